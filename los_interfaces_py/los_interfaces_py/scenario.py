@@ -1,0 +1,420 @@
+"""Scenario files: one YAML file per experiment, loaded into frozen dataclasses.
+
+A scenario holds everything one run needs: sample time, geometry, target motion, robot,
+sensors, estimation settings, guidance settings and the command delay. Every key is
+checked: an unknown key, a missing required key or an invalid value raises
+:class:`ScenarioError` whose message names the dotted key (``sensors[1].sigma_range``).
+
+The paper's examples ship with the package (``list_bundled()``, ``load("6.2a")``). Each
+file has a ``provenance`` mapping that marks every value as ``paper`` (given in Feng et
+al. 2018, Section 6) or ``chosen`` (left open by the paper and chosen here).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from importlib import resources
+from pathlib import Path
+from typing import Any, Callable, Mapping
+
+import yaml
+
+BUNDLED_PACKAGE = "los_interfaces_py"
+BUNDLED_FOLDER = "scenarios"
+DEFAULT_SCENARIO = "6.2a"
+PROVENANCE_VALUES = ("paper", "chosen")
+
+
+class ScenarioError(ValueError):
+    """A scenario file or mapping is invalid; the message names the offending key."""
+
+
+# --------------------------------------------------------------------------- converters
+_REQUIRED = object()
+
+
+def _float(key: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ScenarioError(f"{key}: expected a number, got {value!r}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ScenarioError(f"{key}: must be finite, got {value!r}")
+    return value
+
+
+def _positive(key: str, value: Any) -> float:
+    value = _float(key, value)
+    if value <= 0.0:
+        raise ScenarioError(f"{key}: must be > 0, got {value!r}")
+    return value
+
+
+def _non_negative(key: str, value: Any) -> float:
+    value = _float(key, value)
+    if value < 0.0:
+        raise ScenarioError(f"{key}: must be >= 0, got {value!r}")
+    return value
+
+
+def _optional_positive(key: str, value: Any) -> float | None:
+    return None if value is None else _positive(key, value)
+
+
+def _int_non_negative(key: str, value: Any) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+        raise ScenarioError(f"{key}: expected an integer >= 0, got {value!r}")
+    return int(value)
+
+
+def _bool(key: str, value: Any) -> bool:
+    if not isinstance(value, bool):
+        raise ScenarioError(f"{key}: expected true or false, got {value!r}")
+    return value
+
+
+def _str(key: str, value: Any) -> str:
+    if not isinstance(value, str) or not value:
+        raise ScenarioError(f"{key}: expected a non-empty string, got {value!r}")
+    return value
+
+
+def _point(key: str, value: Any) -> tuple[float, float]:
+    if not isinstance(value, (list, tuple)) or len(value) != 2:
+        raise ScenarioError(f"{key}: expected [x, y], got {value!r}")
+    return (_float(f"{key}[0]", value[0]), _float(f"{key}[1]", value[1]))
+
+
+def _points(key: str, value: Any) -> tuple[tuple[float, float], ...]:
+    if not isinstance(value, (list, tuple)) or len(value) < 2:
+        raise ScenarioError(f"{key}: expected a list of at least two [x, y] points, got {value!r}")
+    return tuple(_point(f"{key}[{i}]", p) for i, p in enumerate(value))
+
+
+def _choice(*options: str) -> Callable[[str, Any], str]:
+    def convert(key: str, value: Any) -> str:
+        if value not in options:
+            raise ScenarioError(f"{key}: expected one of {', '.join(options)}, got {value!r}")
+        return value
+    return convert
+
+
+def _section(key: str, raw: Any, fields: Mapping[str, tuple[Callable, Any]]) -> dict[str, Any]:
+    """Convert one mapping: reject unknown keys, fill defaults, convert every value."""
+    if raw is None:
+        raw = {}
+    if not isinstance(raw, Mapping):
+        raise ScenarioError(f"{key or 'scenario'}: expected a mapping, got {type(raw).__name__}")
+    prefix = f"{key}." if key else ""
+    unknown = sorted(set(map(str, raw)) - set(fields))
+    if unknown:
+        raise ScenarioError(f"{prefix}{unknown[0]}: unknown key (allowed: {', '.join(sorted(fields))})")
+    out = {}
+    for name, (convert, default) in fields.items():
+        if name in raw:
+            out[name] = convert(prefix + name, raw[name])
+        elif default is _REQUIRED:
+            raise ScenarioError(f"{prefix}{name}: required key is missing")
+        else:
+            out[name] = default
+    return out
+
+
+# --------------------------------------------------------------------------- dataclasses
+#: Target motion models and their parameters; los_target_sim.core.motion builds each.
+MOTION_FIELDS: dict[str, dict[str, tuple[Callable, Any]]] = {
+    "circle": {
+        "centre": (_point, _REQUIRED),
+        "radius": (_positive, _REQUIRED),
+        "initial_phase": (_float, _REQUIRED),
+        "clockwise": (_bool, _REQUIRED),
+        "speed": (_positive, _REQUIRED),
+    },
+    "time_varying_heading": {
+        "start": (_point, _REQUIRED),
+        "speed": (_positive, _REQUIRED),
+        "heading0": (_float, _REQUIRED),
+        "amplitude": (_float, 0.0),
+        "angular_frequency": (_float, 0.0),
+        "heading_rate": (_float, 0.0),
+    },
+    "straight": {
+        "start": (_point, _REQUIRED),
+        "heading": (_float, _REQUIRED),
+        "speed": (_positive, _REQUIRED),
+    },
+    "waypoints": {
+        "points": (_points, _REQUIRED),
+        "speed": (_positive, _REQUIRED),
+    },
+}
+
+
+@dataclass(frozen=True)
+class MotionSpec:
+    """A target motion model: ``type`` is a key of MOTION_FIELDS, ``params`` its values."""
+    type: str
+    params: Mapping[str, Any]
+
+    @property
+    def speed(self) -> float:
+        return float(self.params["speed"])
+
+    @property
+    def start_position(self) -> tuple[float, float]:
+        """Target position at t = 0."""
+        if self.type == "circle":
+            cx, cy = self.params["centre"]
+            phase, radius = self.params["initial_phase"], self.params["radius"]
+            return (cx + radius * math.cos(phase), cy + radius * math.sin(phase))
+        if self.type == "waypoints":
+            return self.params["points"][0]
+        return self.params["start"]
+
+
+@dataclass(frozen=True)
+class TargetSpec:
+    motion: MotionSpec
+    process_noise_std: float  # filter's white-acceleration std for the target track [m/s^2]
+
+
+@dataclass(frozen=True)
+class RobotSpec:
+    start: tuple[float, float]
+    speed: float                    # v_R [m/s], negative allowed (law (26))
+    initial_heading: float | None   # [rad]; None: along the initial LOS (law's own choice)
+    max_turn_rate: float | None     # [rad/s]; None: no limit (the paper's robot)
+    process_noise_std: float        # filter's white-acceleration std for the robot track
+
+
+@dataclass(frozen=True)
+class SensorSpec:
+    name: str
+    position: tuple[float, float]
+    sigma_range: float     # [m]
+    sigma_bearing: float   # [rad]
+    rate: float            # [Hz]; its period must be a whole number of sample times
+    seed: int
+
+
+@dataclass(frozen=True)
+class EstimationSpec:
+    initial_velocity_std: float  # prior std of each velocity component at track start [m/s]
+    min_sigma_range: float       # floor on the filter's range std (noise-free sensors) [m]
+    min_sigma_bearing: float     # floor on the filter's bearing std [rad]
+
+
+@dataclass(frozen=True)
+class GuidanceSpec:
+    source: str             # "fused": estimates (38)-(39); "truth": ideal state feedback
+    correction_gain: float  # k in sigma_R' = sigma_T' + k (sigma_T - sigma_R); 0 = paper
+
+
+@dataclass(frozen=True)
+class DelaySpec:
+    steps: int        # n: a command computed at t_k takes effect at t_{k+n}
+    predictor: bool   # evaluate the law at t_{k+n} with the n-step predictor (40)-(43)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str
+    description: str
+    sample_time: float
+    duration: float
+    capture_radius: float
+    observer: tuple[float, float]
+    target: TargetSpec
+    robot: RobotSpec
+    sensors: tuple[SensorSpec, ...]
+    estimation: EstimationSpec
+    guidance: GuidanceSpec
+    delay: DelaySpec
+    provenance: Mapping[str, str] = field(default_factory=dict)
+
+    @property
+    def steps(self) -> int:
+        """Number of sample steps within ``duration``."""
+        return int(math.floor(self.duration / self.sample_time + 1e-9))
+
+    def sensor_period_steps(self, sensor: SensorSpec) -> int:
+        """A sensor reports every this many sample steps."""
+        return int(round(1.0 / (sensor.rate * self.sample_time)))
+
+    def with_overrides(self, **changes: Any) -> "Scenario":
+        """A copy with top-level fields replaced (nested specs via dataclasses.replace)."""
+        return replace(self, **changes)
+
+
+# --------------------------------------------------------------------------- loading
+def _scenario_from_mapping(raw: Any) -> Scenario:
+    top = _section("", raw, {
+        "name": (_str, _REQUIRED),
+        "description": (_str, ""),
+        "sample_time": (_positive, _REQUIRED),
+        "duration": (_positive, _REQUIRED),
+        "capture_radius": (_positive, _REQUIRED),
+        "observer": (lambda k, v: v, _REQUIRED),
+        "target": (lambda k, v: v, _REQUIRED),
+        "robot": (lambda k, v: v, _REQUIRED),
+        "sensors": (lambda k, v: v, _REQUIRED),
+        "estimation": (lambda k, v: v, None),
+        "guidance": (lambda k, v: v, None),
+        "delay": (lambda k, v: v, None),
+        "provenance": (lambda k, v: v, None),
+    })
+    observer = _section("observer", top["observer"], {"position": (_point, _REQUIRED)})
+
+    target_raw = _section("target", top["target"], {
+        "motion": (lambda k, v: v, _REQUIRED),
+        "process_noise_std": (_non_negative, 0.1),
+    })
+    motion_raw = target_raw["motion"]
+    if not isinstance(motion_raw, Mapping) or "type" not in motion_raw:
+        raise ScenarioError(f"target.motion.type: required key is missing (one of {', '.join(MOTION_FIELDS)})")
+    motion_type = _choice(*MOTION_FIELDS)("target.motion.type", motion_raw["type"])
+    motion_params = _section("target.motion", {k: v for k, v in motion_raw.items() if k != "type"},
+                             MOTION_FIELDS[motion_type])
+    target = TargetSpec(MotionSpec(motion_type, motion_params), target_raw["process_noise_std"])
+
+    robot_raw = _section("robot", top["robot"], {
+        "start": (_point, _REQUIRED),
+        "speed": (_float, _REQUIRED),
+        "initial_heading": (lambda k, v: None if v is None else _float(k, v), None),
+        "max_turn_rate": (_optional_positive, None),
+        "process_noise_std": (_non_negative, 0.5),
+    })
+    robot = RobotSpec(**robot_raw)
+
+    sensors_raw = top["sensors"]
+    if not isinstance(sensors_raw, list) or not sensors_raw:
+        raise ScenarioError("sensors: expected a non-empty list of sensors")
+    sensors = []
+    for i, sensor_raw in enumerate(sensors_raw):
+        values = _section(f"sensors[{i}]", sensor_raw, {
+            "name": (_str, f"sensor_{i + 1}"),
+            "position": (_point, _REQUIRED),
+            "sigma_range": (_non_negative, _REQUIRED),
+            "sigma_bearing": (_non_negative, _REQUIRED),
+            "rate": (_positive, None),
+            "seed": (_int_non_negative, i + 1),
+        })
+        if values["rate"] is None:
+            values["rate"] = 1.0 / top["sample_time"]
+        sensors.append(SensorSpec(**values))
+
+    estimation = EstimationSpec(**_section("estimation", top["estimation"], {
+        "initial_velocity_std": (_positive, 10.0),
+        "min_sigma_range": (_positive, 0.01),
+        "min_sigma_bearing": (_positive, 1e-4),
+    }))
+    guidance = GuidanceSpec(**_section("guidance", top["guidance"], {
+        "source": (_choice("fused", "truth"), "fused"),
+        "correction_gain": (_non_negative, 0.0),
+    }))
+    delay = DelaySpec(**_section("delay", top["delay"], {
+        "steps": (_int_non_negative, 0),
+        "predictor": (_bool, True),
+    }))
+
+    provenance_raw = top["provenance"] or {}
+    if not isinstance(provenance_raw, Mapping):
+        raise ScenarioError("provenance: expected a mapping of dotted key -> paper | chosen")
+    provenance = {}
+    for key, origin in provenance_raw.items():
+        if origin not in PROVENANCE_VALUES:
+            raise ScenarioError(f"provenance.{key}: expected paper or chosen, got {origin!r}")
+        provenance[str(key)] = origin
+
+    scenario = Scenario(
+        name=top["name"], description=top["description"], sample_time=top["sample_time"],
+        duration=top["duration"], capture_radius=top["capture_radius"],
+        observer=observer["position"], target=target, robot=robot, sensors=tuple(sensors),
+        estimation=estimation, guidance=guidance, delay=delay, provenance=provenance)
+    validate(scenario)
+    unmarked = [key for key in provenance if key not in leaf_keys(raw)]
+    if unmarked:
+        raise ScenarioError(f"provenance.{unmarked[0]}: names no key of this scenario")
+    return scenario
+
+
+def validate(scenario: Scenario) -> None:
+    """Cross-field checks (the paper's assumptions); raises ScenarioError naming the key."""
+    names = [s.name for s in scenario.sensors]
+    if len(set(names)) != len(names):
+        raise ScenarioError(f"sensors: names must be unique, got {names}")
+    if scenario.robot.speed == 0.0:
+        raise ScenarioError("robot.speed: must be non-zero (Assumption 3.1: |v_R| > v_T > 0)")
+    v_target = scenario.target.motion.speed
+    if abs(scenario.robot.speed) <= v_target:
+        raise ScenarioError(
+            f"robot.speed: |v_R| = {abs(scenario.robot.speed)} must exceed the target speed "
+            f"v_T = {v_target} (Assumption 3.1)")
+    for i, sensor in enumerate(scenario.sensors):
+        period = 1.0 / (sensor.rate * scenario.sample_time)
+        if period < 1.0 - 1e-9 or abs(period - round(period)) > 1e-6:
+            raise ScenarioError(
+                f"sensors[{i}].rate: the sensor period 1/rate = {1.0 / sensor.rate} s must be a whole "
+                f"multiple of sample_time = {scenario.sample_time} s")
+    r_robot = math.dist(scenario.robot.start, scenario.observer)
+    r_target = math.dist(scenario.target.motion.start_position, scenario.observer)
+    if r_robot >= r_target:
+        raise ScenarioError(
+            f"robot.start: the robot must start nearer the observer than the target "
+            f"(r_R = {r_robot:.3f} m >= r_T = {r_target:.3f} m)")
+    if scenario.capture_radius >= 0.5 * scenario.duration * abs(scenario.robot.speed):
+        raise ScenarioError("capture_radius: larger than the distance the robot can travel")
+
+
+def leaf_keys(raw: Any, prefix: str = "") -> list[str]:
+    """Dotted keys of every leaf of a raw scenario mapping (lists count as leaves)."""
+    if not isinstance(raw, Mapping):
+        return [prefix] if prefix else []
+    keys = []
+    for key, value in raw.items():
+        if not prefix and key == "provenance":
+            continue
+        dotted = f"{prefix}.{key}" if prefix else str(key)
+        keys.extend(leaf_keys(value, dotted) if isinstance(value, Mapping) else [dotted])
+    return keys
+
+
+def from_mapping(raw: Any, source: str = "<mapping>") -> Scenario:
+    """Build a Scenario from an already-parsed mapping."""
+    try:
+        return _scenario_from_mapping(raw)
+    except ScenarioError as error:
+        raise ScenarioError(f"scenario {source}: {error}") from None
+
+
+def bundled_path(name: str) -> Path:
+    """Path of a bundled scenario: ``6.2a`` -> .../scenarios/paper_6_2a.yaml."""
+    stem = "paper_" + name.replace(".", "_").replace("-", "_")
+    path = Path(str(resources.files(BUNDLED_PACKAGE).joinpath(BUNDLED_FOLDER, f"{stem}.yaml")))
+    if not path.is_file():
+        raise ScenarioError(f"scenario {name!r}: not a file and not a bundled scenario "
+                            f"(bundled: {', '.join(list_bundled())})")
+    return path
+
+
+def list_bundled() -> list[str]:
+    """Names of the bundled paper scenarios, e.g. ['6.1cw', '6.1ccw', '6.2a', ...]."""
+    folder = resources.files(BUNDLED_PACKAGE).joinpath(BUNDLED_FOLDER)
+    names = []
+    for entry in sorted(folder.iterdir(), key=lambda e: e.name):
+        if entry.name.startswith("paper_") and entry.name.endswith(".yaml"):
+            names.append(entry.name[len("paper_"):-len(".yaml")].replace("_", ".", 1))
+    return names
+
+
+def load(name_or_path: str | Path) -> Scenario:
+    """Load a scenario from a YAML file path or by bundled name (``6.2a``)."""
+    path = Path(name_or_path)
+    if not path.is_file():
+        path = bundled_path(str(name_or_path))
+    try:
+        raw = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as error:
+        raise ScenarioError(f"scenario {path}: not valid YAML: {error}") from None
+    except OSError as error:
+        raise ScenarioError(f"scenario {path}: cannot be read: {error}") from None
+    return from_mapping(raw, str(path))

@@ -1,0 +1,66 @@
+# Feng et al. 2018, Example 6.4, Figure 7: a command delay of n = 2 samples compensated by the
+# n-step-ahead Kalman predictor. The paper gives only n; the rest is chosen: speeds as 6.2a,
+# geometry as 6.3, a coarse sample time (T_s = 0.5 s, so the delay is 1 s) and low-noise sensors,
+# so that the delay, not the sensor noise, dominates the LOS deviation.
+name: '6.4'
+description: 'Example 6.4 (Fig. 7): delay n = 2 samples (1 s), n-step predictor, two sensors fused'
+sample_time: 0.5
+duration: 300.0
+capture_radius: 2.0
+observer:
+  position: [-10.0, -10.0]
+target:
+  motion:
+    type: time_varying_heading
+    start: [160.0, 160.0]
+    speed: 4.0
+    heading0: 2.5
+    amplitude: 0.8
+    angular_frequency: 0.1
+    heading_rate: 0.0
+  process_noise_std: 0.5
+robot:
+  start: [0.0, 0.0]
+  speed: 8.0
+  process_noise_std: 1.0
+sensors:
+- name: sensor_1
+  position: [-10.0, -10.0]
+  sigma_range: 0.5
+  sigma_bearing: 0.002
+  seed: 1
+- name: sensor_2
+  position: [40.0, -30.0]
+  sigma_range: 0.3
+  sigma_bearing: 0.004
+  seed: 2
+estimation: {initial_velocity_std: 10.0, min_sigma_range: 0.01, min_sigma_bearing: 0.0001}
+guidance: {source: fused, correction_gain: 0.5}
+delay: {steps: 2, predictor: true}
+# Where each value comes from: the paper (Section 6) or chosen here.
+provenance:
+  name: chosen
+  description: chosen
+  sample_time: chosen
+  duration: chosen
+  capture_radius: chosen
+  observer.position: chosen
+  target.motion.type: chosen
+  target.motion.start: chosen
+  target.motion.speed: chosen
+  target.motion.heading0: chosen
+  target.motion.amplitude: chosen
+  target.motion.angular_frequency: chosen
+  target.motion.heading_rate: chosen
+  target.process_noise_std: chosen
+  robot.start: chosen
+  robot.speed: chosen
+  robot.process_noise_std: chosen
+  sensors: chosen
+  estimation.initial_velocity_std: chosen
+  estimation.min_sigma_range: chosen
+  estimation.min_sigma_bearing: chosen
+  guidance.source: paper
+  guidance.correction_gain: chosen
+  delay.steps: paper
+  delay.predictor: paper

@@ -1,0 +1,79 @@
+"""Centralised EKF: one filter that stacks every sensor's measurement at each step.
+
+It uses all raw measurements, so it is the optimal reference that the scalar-weighted
+fusion of local filters is measured against.
+"""
+from __future__ import annotations
+
+from typing import Mapping, Sequence
+
+import numpy as np
+from filterpy.kalman import ExtendedKalmanFilter
+from numpy.typing import ArrayLike, NDArray
+from scipy.linalg import block_diag
+
+from los_interfaces_py.measurement import (MEASUREMENT_DIM, STATE_DIM, VX, VY, polar_to_cartesian_covariance,
+                                           position_from_range_bearing, range_bearing_residual, state_range_bearing,
+                                           state_range_bearing_jacobian)
+from los_observer.core.local_ekf import POSITION
+from los_observer.core.ncv import process_noise, transition_matrix
+
+
+class CentralisedEKF:
+    """EKF over the stacked measurements of sensors with known positions and noise."""
+
+    def __init__(self, sensor_positions: Sequence[Sequence[float]], sigmas_range: Sequence[float],
+                 sigmas_bearing: Sequence[float], accel_std: float) -> None:
+        self.sensor_positions = [np.asarray(p, dtype=float)[:2] for p in sensor_positions]
+        self.noise = [np.diag([r**2, b**2]) for r, b in zip(sigmas_range, sigmas_bearing)]
+        self.accel_std = float(accel_std)
+        self.filter = ExtendedKalmanFilter(dim_x=STATE_DIM, dim_z=MEASUREMENT_DIM)
+        self.initialised = False
+
+    @property
+    def state(self) -> NDArray[np.float64]:
+        return self.filter.x.reshape(-1).copy()
+
+    @property
+    def covariance(self) -> NDArray[np.float64]:
+        return self.filter.P.copy()
+
+    def initialise(self, measurements: Mapping[int, ArrayLike], velocity_std: float) -> None:
+        """Start from the information-weighted mean of every sensor's detected position."""
+        information = np.zeros((2, 2))
+        weighted = np.zeros(2)
+        for i, z in measurements.items():
+            sigma_r, sigma_b = np.sqrt(np.diag(self.noise[i]))
+            cov_inv = np.linalg.inv(polar_to_cartesian_covariance(z, sigma_r, sigma_b))
+            information += cov_inv
+            weighted += cov_inv @ position_from_range_bearing(z, self.sensor_positions[i])
+        state = np.zeros(STATE_DIM)
+        covariance = np.zeros((STATE_DIM, STATE_DIM))
+        covariance[np.ix_(POSITION, POSITION)] = np.linalg.inv(information)
+        state[POSITION] = covariance[np.ix_(POSITION, POSITION)] @ weighted
+        covariance[VX, VX] = covariance[VY, VY] = velocity_std**2
+        self.filter.x = state.reshape(STATE_DIM, 1)
+        self.filter.P = covariance
+        self.initialised = True
+
+    def predict(self, dt: float) -> None:
+        self.filter.F = transition_matrix(dt)
+        self.filter.Q = process_noise(dt, self.accel_std)
+        self.filter.predict()
+
+    def update(self, measurements: Mapping[int, ArrayLike]) -> None:
+        """One update with the stacked z = [z_i; z_j; ...] of the sensors that reported."""
+        if not measurements:
+            return
+        order = sorted(measurements)
+        z = np.concatenate([np.asarray(measurements[i], dtype=float).reshape(-1) for i in order])
+        positions = [self.sensor_positions[i] for i in order]
+
+        def stacked_h(x: NDArray[np.float64]) -> NDArray[np.float64]:
+            return np.vstack([state_range_bearing(x, p) for p in positions])
+
+        def stacked_jacobian(x: NDArray[np.float64]) -> NDArray[np.float64]:
+            return np.vstack([state_range_bearing_jacobian(x, p) for p in positions])
+
+        self.filter.update(z.reshape(-1, 1), stacked_jacobian, stacked_h,
+                           R=block_diag(*[self.noise[i] for i in order]), residual=range_bearing_residual)

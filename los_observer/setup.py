@@ -1,0 +1,27 @@
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = 'los_observer'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/config', glob('config/*.yaml')),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='LOS tracking maintainers',
+    maintainer_email='maintainers@los-tracking.invalid',
+    description='Observer: local EKFs, cross-covariance, scalar-weighted fusion, n-step predictor, LOS guidance law and the offline simulator.',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            'los_offline_sim = los_observer.offline_cli:main'
+        ],
+    },
+)

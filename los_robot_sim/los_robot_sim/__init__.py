@@ -1,0 +1,1 @@
+"""Robot simulator: the paper's point robot (pure core in ``core``)."""

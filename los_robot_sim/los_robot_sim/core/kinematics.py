@@ -1,0 +1,78 @@
+"""Robot kinematics, paper equation (27):
+
+    x_R(k+1) = x_R(k) + v_R cos(theta_R(k)) T_s
+    y_R(k+1) = y_R(k) + v_R sin(theta_R(k)) T_s
+
+v_R is the signed speed: with v_R < 0 the robot moves opposite to its heading. The robot
+holds still until its first command arrives. An optional turn-rate limit bounds how far
+the heading may turn toward the commanded one in one step (off by default: the paper's
+robot turns instantly).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from los_interfaces_py.measurement import wrap_angle
+
+
+@dataclass(frozen=True)
+class RobotState:
+    """Position (m), heading (rad) and signed speed (m/s; 0 while waiting for a command)."""
+    x: float
+    y: float
+    heading: float
+    speed: float
+
+    @property
+    def position(self) -> NDArray[np.float64]:
+        return np.array([self.x, self.y])
+
+    @property
+    def velocity(self) -> NDArray[np.float64]:
+        return self.speed * np.array([math.cos(self.heading), math.sin(self.heading)])
+
+    def as_state_vector(self) -> NDArray[np.float64]:
+        """[x, vx, y, vy], the paper's state order."""
+        vx, vy = self.velocity
+        return np.array([self.x, vx, self.y, vy])
+
+
+class RobotKinematics:
+    """Integrates (27) one sample step at a time."""
+
+    def __init__(self, start: tuple[float, float], speed: float, initial_heading: float = 0.0,
+                 max_turn_rate: float | None = None) -> None:
+        if not math.isfinite(speed) or speed == 0.0:
+            raise ValueError(f"robot speed must be finite and non-zero, got {speed!r}")
+        if max_turn_rate is not None and not max_turn_rate > 0.0:
+            raise ValueError(f"max_turn_rate must be > 0 or None, got {max_turn_rate!r}")
+        self.commanded_speed = float(speed)
+        self.max_turn_rate = max_turn_rate
+        self.state = RobotState(float(start[0]), float(start[1]), float(initial_heading), 0.0)
+        self.has_command = False
+
+    def apply_heading(self, commanded_heading: float, sample_time: float) -> float:
+        """Take a heading command; returns the heading actually set (turn-rate limited)."""
+        if not math.isfinite(commanded_heading):
+            raise ValueError(f"commanded heading must be finite, got {commanded_heading!r}")
+        heading = commanded_heading
+        if self.max_turn_rate is not None and self.has_command:
+            turn = wrap_angle(commanded_heading - self.state.heading)
+            max_turn = self.max_turn_rate * sample_time
+            heading = self.state.heading + float(np.clip(turn, -max_turn, max_turn))
+        heading = wrap_angle(heading)
+        self.has_command = True
+        self.state = RobotState(self.state.x, self.state.y, heading, self.commanded_speed)
+        return heading
+
+    def step(self, sample_time: float) -> RobotState:
+        """Advance one sample step with the current heading; returns the new state."""
+        s = self.state
+        if self.has_command:
+            self.state = RobotState(s.x + s.speed * math.cos(s.heading) * sample_time,
+                                    s.y + s.speed * math.sin(s.heading) * sample_time, s.heading, s.speed)
+        return self.state

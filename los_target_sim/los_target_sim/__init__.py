@@ -1,0 +1,1 @@
+"""Target simulator: motion models and noisy range-bearing sensors (pure core in ``core``)."""

@@ -1,0 +1,62 @@
+"""A range-bearing sensor at a known, fixed position, as a radar reports detections.
+
+The paper's h_i is the range from the observer alone; a single fixed station that measures
+only range cannot tell where on the circle of that radius the object is, so here each
+sensor also measures bearing. Noise is white Gaussian, independent between range and
+bearing and between sensors, drawn from the sensor's own seeded generator.
+"""
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from los_interfaces_py.measurement import range_bearing, wrap_angle
+from los_interfaces_py.scenario import SensorSpec
+
+
+class RangeBearingSensor:
+    """Noisy [range, bearing] of any point, reported every ``period_steps`` sample steps."""
+
+    def __init__(self, name: str, position: Sequence[float], sigma_range: float, sigma_bearing: float,
+                 period_steps: int = 1, seed: int | Sequence[int] = 0) -> None:
+        if sigma_range < 0 or sigma_bearing < 0 or not (math.isfinite(sigma_range) and math.isfinite(sigma_bearing)):
+            raise ValueError(f"sensor {name}: noise standard deviations must be finite and >= 0")
+        if period_steps < 1:
+            raise ValueError(f"sensor {name}: period_steps must be >= 1")
+        self.name = name
+        self.position = np.array([float(position[0]), float(position[1])])
+        self.sigma_range, self.sigma_bearing = float(sigma_range), float(sigma_bearing)
+        self.period_steps = int(period_steps)
+        self._rng = np.random.default_rng(seed)
+
+    @classmethod
+    def from_spec(cls, spec: SensorSpec, period_steps: int, run_seed: int | None = None) -> "RangeBearingSensor":
+        """Build from a scenario's sensor; ``run_seed`` makes the draws differ per Monte Carlo run."""
+        seed = spec.seed if run_seed is None else [int(run_seed), spec.seed]
+        return cls(spec.name, spec.position, spec.sigma_range, spec.sigma_bearing, period_steps, seed)
+
+    @property
+    def noise_covariance(self) -> NDArray[np.float64]:
+        """R_i = diag(sigma_range^2, sigma_bearing^2)."""
+        return np.diag([self.sigma_range**2, self.sigma_bearing**2])
+
+    def reports_at(self, step: int) -> bool:
+        """True at the sample steps where this sensor produces a detection."""
+        return step % self.period_steps == 0
+
+    def measure(self, position: ArrayLike) -> NDArray[np.float64]:
+        """A noisy [range, bearing] of ``position``: range >= 0, bearing in (-pi, pi].
+
+        A noise draw that would make the range negative is reflected through the sensor
+        (range |r|, bearing + pi): the same point, as a radar would report it.
+        """
+        true_range, true_bearing = range_bearing(position, self.position)
+        noise = self._rng.standard_normal(2)
+        rng = true_range + self.sigma_range * noise[0]
+        bearing = true_bearing + self.sigma_bearing * noise[1]
+        if rng < 0.0:
+            rng, bearing = -rng, bearing + math.pi
+        return np.array([rng, wrap_angle(bearing)])

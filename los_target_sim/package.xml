@@ -1,0 +1,20 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>los_target_sim</name>
+  <version>0.1.0</version>
+  <description>Target motion models and noisy range-bearing sensors (pure core; ROS nodes wrap it).</description>
+  <maintainer email="maintainers@los-tracking.invalid">LOS tracking maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>los_interfaces_py</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-hypothesis</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>
