@@ -12,10 +12,9 @@ from filterpy.kalman import ExtendedKalmanFilter
 from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import block_diag
 
-from los_interfaces_py.measurement import (MEASUREMENT_DIM, STATE_DIM, VX, VY, polar_to_cartesian_covariance,
-                                           position_from_range_bearing, range_bearing_residual, state_range_bearing,
-                                           state_range_bearing_jacobian)
-from los_observer.core.local_ekf import POSITION
+from los_interfaces_py.measurement import (MEASUREMENT_DIM, STATE_DIM, VX, VY, range_bearing_residual,
+                                           state_range_bearing, state_range_bearing_jacobian)
+from los_observer.core.local_ekf import POSITION, initial_state_from_detection
 from los_observer.core.ncv import process_noise, transition_matrix
 
 
@@ -39,14 +38,17 @@ class CentralisedEKF:
         return self.filter.P.copy()
 
     def initialise(self, measurements: Mapping[int, ArrayLike], velocity_std: float) -> None:
-        """Start from the information-weighted mean of every sensor's detected position."""
+        """Start from the information-weighted mean of each sensor's one-point start
+        (``initial_state_from_detection``); with one sensor, the same start as its local EKF."""
         information = np.zeros((2, 2))
         weighted = np.zeros(2)
         for i, z in measurements.items():
             sigma_r, sigma_b = np.sqrt(np.diag(self.noise[i]))
-            cov_inv = np.linalg.inv(polar_to_cartesian_covariance(z, sigma_r, sigma_b))
+            state_i, covariance_i = initial_state_from_detection(z, self.sensor_positions[i], sigma_r, sigma_b,
+                                                                 velocity_std)
+            cov_inv = np.linalg.inv(covariance_i[np.ix_(POSITION, POSITION)])
             information += cov_inv
-            weighted += cov_inv @ position_from_range_bearing(z, self.sensor_positions[i])
+            weighted += cov_inv @ state_i[POSITION]
         state = np.zeros(STATE_DIM)
         covariance = np.zeros((STATE_DIM, STATE_DIM))
         covariance[np.ix_(POSITION, POSITION)] = np.linalg.inv(information)

@@ -1,0 +1,38 @@
+# Two commands on a fresh machine (see README):
+#   make run    create .venv, install everything, run the main job on the default scenario
+#   make test   install (if needed) and run the whole test suite
+VENV      ?= .venv
+SCENARIO  ?= 6.2a
+PYTHON    ?= python3
+PACKAGES  := los_interfaces_py los_target_sim los_robot_sim los_observer
+SOURCES   := $(shell find $(PACKAGES) -type f -not -path '*/__pycache__/*' -not -path '*/build/*' \
+                                      -not -path '*.egg-info*' 2>/dev/null)
+
+# DDS traffic stays on this machine unless the caller says otherwise.
+export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
+
+.PHONY: run test install clean
+
+run: install
+	$(VENV)/bin/los_offline_sim $(SCENARIO)
+
+test: install
+	$(VENV)/bin/pytest
+
+install: $(VENV)/.packages-installed
+
+$(VENV)/.requirements-installed: requirements.txt
+	$(PYTHON) -m venv $(VENV)
+	$(VENV)/bin/pip install --quiet --upgrade pip
+	$(VENV)/bin/pip install --quiet -r requirements.txt
+	touch $@
+
+# A regular (non-editable) install: it also puts each package's data files (ament index
+# marker, package.xml, scenarios) under $(VENV)/share, as colcon does under install/.
+$(VENV)/.packages-installed: $(VENV)/.requirements-installed $(SOURCES)
+	$(VENV)/bin/pip install --quiet --no-deps --no-build-isolation --force-reinstall $(addprefix ./,$(PACKAGES))
+	rm -rf $(addsuffix /build,$(PACKAGES)) $(addsuffix /*.egg-info,$(PACKAGES))
+	touch $@
+
+clean:
+	rm -rf $(VENV) $(addsuffix /build,$(PACKAGES)) runs build install log

@@ -1,0 +1,54 @@
+"""The ``los_offline_sim`` console entry point, run as a user runs it."""
+import json
+import shutil
+import subprocess
+
+import pytest
+
+EXE = shutil.which("los_offline_sim")
+
+
+@pytest.fixture(autouse=True)
+def _installed():
+    assert EXE, "los_offline_sim is not on PATH: install the packages (make install)"
+
+
+def run(*args, cwd):
+    return subprocess.run([EXE, *args], cwd=cwd, capture_output=True, text=True, timeout=120)
+
+
+def test_default_run_prints_the_table_and_writes_a_png(tmp_path):
+    out = run("6.2a", "--plot", str(tmp_path / "traj.png"), "--json", str(tmp_path / "result.json"), cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert "captured" in out.stdout and "yes, at t =" in out.stdout
+    png = (tmp_path / "traj.png").read_bytes()
+    assert png.startswith(b"\x89PNG") and len(png) > 10_000
+    summary = json.loads((tmp_path / "result.json").read_text())
+    assert summary["captured"] is True and summary["scenario"] == "6.2a"
+
+
+def test_no_predictor_flag_reaches_the_simulator(tmp_path):
+    out = run("6.4", "--no-predictor", "--no-plot", cwd=tmp_path)
+    assert "no compensation" in out.stdout
+    assert not list(tmp_path.iterdir())  # --no-plot writes nothing
+
+
+def test_invalid_scenario_exits_2_with_one_line_naming_the_key(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("name: x\nsample_time: -1\n")
+    out = run(str(bad), "--no-plot", cwd=tmp_path)
+    assert out.returncode == 2
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and "sample_time" in lines[0]
+
+
+def test_unknown_scenario_name_exits_2(tmp_path):
+    out = run("9.9", "--no-plot", cwd=tmp_path)
+    assert out.returncode == 2 and "bundled" in out.stderr
+
+
+def test_list_shows_every_bundled_scenario(tmp_path):
+    out = run("--list", cwd=tmp_path)
+    assert out.returncode == 0
+    for name in ("6.1cw", "6.1ccw", "6.2a", "6.2b", "6.3a", "6.3b", "6.4"):
+        assert name in out.stdout

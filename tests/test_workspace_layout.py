@@ -1,0 +1,104 @@
+"""The four ament_python packages: their layout, the colcon build, the ament index, and the
+rule that every core is pure (no rclpy)."""
+import configparser
+import os
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from catkin_pkg.package import parse_package
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGES = ["los_interfaces_py", "los_target_sim", "los_robot_sim", "los_observer"]
+EXECUTABLES = {"los_observer": ["los_offline_sim"]}
+
+
+@pytest.mark.parametrize("name", PACKAGES)
+def test_package_is_a_proper_ament_python_package(name):
+    folder = ROOT / name
+    package = parse_package(folder / "package.xml")
+    assert package.name == name
+    assert package.package_format == 3
+    assert package.get_build_type() == "ament_python"
+    assert (folder / "resource" / name).is_file()
+    assert (folder / name / "__init__.py").is_file()
+    assert (folder / "setup.py").is_file()
+    cfg = configparser.ConfigParser()
+    cfg.read(folder / "setup.cfg")
+    assert cfg["develop"]["script_dir"] == f"$base/lib/{name}"
+    assert cfg["install"]["install_scripts"] == f"$base/lib/{name}"
+
+
+def test_installed_packages_are_in_the_ament_index(monkeypatch):
+    """`make install` is a regular install: the index markers land under the venv's share/."""
+    from ament_index_python.packages import get_package_share_directory, get_packages_with_prefixes
+    monkeypatch.setenv("AMENT_PREFIX_PATH", os.environ.get("AMENT_PREFIX_PATH", sys.prefix))
+    found = get_packages_with_prefixes()
+    for name in PACKAGES:
+        assert name in found, f"{name} missing from the ament index under {os.environ['AMENT_PREFIX_PATH']}"
+    share = Path(get_package_share_directory("los_interfaces_py"))
+    assert (share / "package.xml").is_file()
+    assert len(list((share / "scenarios").glob("paper_*.yaml"))) == 7
+
+
+def test_colcon_build_gives_ros2_run_layout(tmp_path):
+    """Build with colcon into a temporary folder and find each executable as `ros2 run` does:
+    the package's prefix from the ament index, then lib/<pkg>/<exe>."""
+    colcon = shutil.which("colcon")
+    assert colcon, "colcon is not installed (requirements.txt)"
+    out = subprocess.run([colcon, "--log-base", str(tmp_path / "log"), "build", "--base-paths",
+                          *[str(ROOT / p) for p in PACKAGES], "--build-base", str(tmp_path / "build"),
+                          "--install-base", str(tmp_path / "install")],
+                         cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-2000:]
+    install = tmp_path / "install"
+    env = dict(os.environ)
+    env["AMENT_PREFIX_PATH"] = os.pathsep.join(str(install / p) for p in PACKAGES)
+    env["PYTHONPATH"] = os.pathsep.join(
+        str(install / p / "lib" / f"python{sys.version_info.major}.{sys.version_info.minor}" / "site-packages")
+        for p in PACKAGES)
+    lookup = ("import sys; from ament_index_python.packages import get_package_prefix; "
+              "print(get_package_prefix(sys.argv[1]))")
+    for package, executables in EXECUTABLES.items():
+        prefix = subprocess.run([sys.executable, "-c", lookup, package], env=env, capture_output=True, text=True,
+                                check=True).stdout.strip()
+        assert Path(prefix) == install / package
+        for exe in executables:
+            path = Path(prefix) / "lib" / package / exe
+            assert path.is_file() and os.access(path, os.X_OK)
+            run = subprocess.run([str(path), "--list"], env=env, cwd=tmp_path, capture_output=True, text=True,
+                                 timeout=60)
+            assert run.returncode == 0, run.stderr
+            assert "6.2a" in run.stdout
+            # It ran the code from the colcon install, not from the source tree or the venv.
+            where = subprocess.run([sys.executable, "-c", "import los_observer; print(los_observer.__file__)"],
+                                   env=env, cwd=tmp_path, capture_output=True, text=True, check=True).stdout
+            assert where.startswith(str(install))
+
+
+def test_cores_do_not_import_rclpy():
+    code = ("import sys\n"
+            "import los_interfaces_py.scenario, los_interfaces_py.measurement\n"
+            "import los_target_sim.core, los_robot_sim.core, los_observer.core, los_observer.offline\n"
+            "assert 'rclpy' not in sys.modules, 'a core imported rclpy'\n")
+    subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT / "tests")
+    for package in PACKAGES[1:]:
+        for source in (ROOT / package / package / "core").rglob("*.py"):
+            assert not re.search(r"^\s*(import|from)\s+rclpy", source.read_text(), re.M), f"{source} imports rclpy"
+
+
+def test_ros_2_from_pypi_starts_a_node_on_localhost():
+    """The ROS wheels work here: a real rclpy node on Fast DDS, discovery on the local host."""
+    code = ("import rclpy\n"
+            "rclpy.init(domain_id=71)\n"
+            "node = rclpy.create_node('workspace_smoke_test')\n"
+            "print(node.get_fully_qualified_name(), rclpy.get_rmw_implementation_identifier())\n"
+            "node.destroy_node()\n"
+            "rclpy.try_shutdown()\n")
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    assert "/workspace_smoke_test rmw_fastrtps_cpp" in out.stdout
