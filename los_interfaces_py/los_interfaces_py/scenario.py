@@ -331,9 +331,9 @@ def _scenario_from_mapping(raw: Any) -> Scenario:
         observer=observer["position"], target=target, robot=robot, sensors=tuple(sensors),
         estimation=estimation, guidance=guidance, delay=delay, provenance=provenance)
     validate(scenario)
-    unmarked = [key for key in provenance if key not in leaf_keys(raw)]
-    if unmarked:
-        raise ScenarioError(f"provenance.{unmarked[0]}: names no key of this scenario")
+    stray_marks = [key for key in provenance if key not in leaf_keys(raw)]
+    if stray_marks:
+        raise ScenarioError(f"provenance.{stray_marks[0]}: names no key of this scenario")
     return scenario
 
 
@@ -361,8 +361,6 @@ def validate(scenario: Scenario) -> None:
         raise ScenarioError(
             f"robot.start: the robot must start nearer the observer than the target "
             f"(r_R = {r_robot:.3f} m >= r_T = {r_target:.3f} m)")
-    if scenario.capture_radius >= 0.5 * scenario.duration * abs(scenario.robot.speed):
-        raise ScenarioError("capture_radius: larger than the distance the robot can travel")
 
 
 def leaf_keys(raw: Any, prefix: str = "") -> list[str]:

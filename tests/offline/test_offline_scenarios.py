@@ -93,3 +93,27 @@ def test_paper_law_without_correction_drifts_more_than_with_it():
     print(f"\n6.2a ideal state feedback: LOS deviation max {paper.los_deviation_max:.3f} m with k = 0, "
           f"{corrected.los_deviation_max:.3f} m with k = 0.5")
     assert corrected.los_deviation_max < paper.los_deviation_max
+
+
+@pytest.mark.parametrize("n_sensors", [1, 3, 4])
+def test_any_number_of_sensors_works(n_sensors):
+    """The scenario's sensor list may hold any number of sensors, at different rates."""
+    import yaml
+
+    raw = yaml.safe_load(scenarios.bundled_path("6.3a").read_text())
+    base = raw["sensors"]
+    raw["sensors"] = [dict(base[i % 2], name=f"s{i}", position=[base[i % 2]["position"][0] + 15.0 * i,
+                                                                base[i % 2]["position"][1]], seed=10 + i,
+                           rate=10.0 if i % 2 == 0 else 5.0)
+                      for i in range(n_sensors)]
+    raw["provenance"] = {}
+    scenario = scenarios.from_mapping(raw)
+    results = [simulate(scenario, run_seed=s, with_centralised=False) for s in range(5)]
+    assert all(r.captured for r in results)
+    h = results[0].history
+    assert h.target_local.shape[1] == n_sensors
+    np.testing.assert_allclose(np.nansum(h.target_weights, axis=1)[1:], 1.0)
+    if n_sensors > 1:
+        fused = np.sqrt(np.mean([r.target_rmse["fused"] ** 2 for r in results]))
+        best = min(np.sqrt(np.mean([r.target_rmse[f"s{i}"] ** 2 for r in results])) for i in range(n_sensors))
+        assert fused < best

@@ -2,7 +2,6 @@
 import math
 
 import numpy as np
-import pytest
 
 from los_observer.core.centralised import CentralisedEKF
 from los_observer.core.local_ekf import LocalEKF, initial_state_from_detection
@@ -79,7 +78,7 @@ def test_centralised_with_one_sensor_equals_its_local_ekf():
         z = np.array([math.hypot(*d) + 2.0 * rng.standard_normal(), math.atan2(d[1], d[0]) + 0.02 * rng.standard_normal()])
         if k == 0:
             local.initialise(*initial_state_from_detection(z, (5.0, -3.0), 2.0, 0.02, 10.0))
-            central.initialise({0: z}, 10.0)
+            central.initialise_from_detections({0: z}, 10.0)
         else:
             local.predict(0.1)
             local.update(z)
@@ -91,7 +90,7 @@ def test_centralised_with_one_sensor_equals_its_local_ekf():
 
 def test_centralised_update_with_no_measurement_is_a_no_op():
     central = CentralisedEKF([(0.0, 0.0), (10.0, 0.0)], [1.0, 1.0], [0.01, 0.01], 0.1)
-    central.initialise({0: [50.0, 0.5], 1: [45.0, 0.6]}, 10.0)
+    central.initialise_from_detections({0: [50.0, 0.5], 1: [45.0, 0.6]}, 10.0)
     before = central.state
     central.update({})
     np.testing.assert_array_equal(central.state, before)

@@ -8,36 +8,24 @@ from __future__ import annotations
 from typing import Mapping, Sequence
 
 import numpy as np
-from filterpy.kalman import ExtendedKalmanFilter
 from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import block_diag
 
-from los_interfaces_py.measurement import (MEASUREMENT_DIM, STATE_DIM, VX, VY, range_bearing_residual,
+from los_interfaces_py.measurement import (STATE_DIM, VX, VY, range_bearing_residual,
                                            state_range_bearing, state_range_bearing_jacobian)
-from los_observer.core.local_ekf import POSITION, initial_state_from_detection
-from los_observer.core.ncv import process_noise, transition_matrix
+from los_observer.core.local_ekf import POSITION, NcvEKF, initial_state_from_detection
 
 
-class CentralisedEKF:
+class CentralisedEKF(NcvEKF):
     """EKF over the stacked measurements of sensors with known positions and noise."""
 
     def __init__(self, sensor_positions: Sequence[Sequence[float]], sigmas_range: Sequence[float],
                  sigmas_bearing: Sequence[float], accel_std: float) -> None:
+        super().__init__(accel_std)
         self.sensor_positions = [np.asarray(p, dtype=float)[:2] for p in sensor_positions]
         self.noise = [np.diag([r**2, b**2]) for r, b in zip(sigmas_range, sigmas_bearing)]
-        self.accel_std = float(accel_std)
-        self.filter = ExtendedKalmanFilter(dim_x=STATE_DIM, dim_z=MEASUREMENT_DIM)
-        self.initialised = False
 
-    @property
-    def state(self) -> NDArray[np.float64]:
-        return self.filter.x.reshape(-1).copy()
-
-    @property
-    def covariance(self) -> NDArray[np.float64]:
-        return self.filter.P.copy()
-
-    def initialise(self, measurements: Mapping[int, ArrayLike], velocity_std: float) -> None:
+    def initialise_from_detections(self, measurements: Mapping[int, ArrayLike], velocity_std: float) -> None:
         """Start from the information-weighted mean of each sensor's one-point start
         (``initial_state_from_detection``); with one sensor, the same start as its local EKF."""
         information = np.zeros((2, 2))
@@ -54,14 +42,7 @@ class CentralisedEKF:
         covariance[np.ix_(POSITION, POSITION)] = np.linalg.inv(information)
         state[POSITION] = covariance[np.ix_(POSITION, POSITION)] @ weighted
         covariance[VX, VX] = covariance[VY, VY] = velocity_std**2
-        self.filter.x = state.reshape(STATE_DIM, 1)
-        self.filter.P = covariance
-        self.initialised = True
-
-    def predict(self, dt: float) -> None:
-        self.filter.F = transition_matrix(dt)
-        self.filter.Q = process_noise(dt, self.accel_std)
-        self.filter.predict()
+        self.initialise(state, covariance)
 
     def update(self, measurements: Mapping[int, ArrayLike]) -> None:
         """One update with the stacked z = [z_i; z_j; ...] of the sensors that reported."""

@@ -40,21 +40,13 @@ def initial_state_from_detection(measurement: ArrayLike, sensor_position: ArrayL
     return state, covariance
 
 
-class LocalEKF:
-    """EKF of one range-bearing sensor at a fixed position, tracking one object.
+class NcvEKF:
+    """filterpy EKF on the NCV model (29): the time update and the state accessors that the
+    local and the centralised filters share."""
 
-    After each step ``update_factor`` holds I - K H of that step (the identity when the
-    sensor had no measurement), which the cross-covariance recursion (34) needs.
-    """
-
-    def __init__(self, sensor_position: Sequence[float], sigma_range: float, sigma_bearing: float,
-                 accel_std: float) -> None:
-        self.sensor_position = np.array([float(sensor_position[0]), float(sensor_position[1])])
-        self.sigma_range, self.sigma_bearing = float(sigma_range), float(sigma_bearing)
+    def __init__(self, accel_std: float) -> None:
         self.accel_std = float(accel_std)
         self.filter = ExtendedKalmanFilter(dim_x=STATE_DIM, dim_z=MEASUREMENT_DIM)
-        self.filter.R = np.diag([self.sigma_range**2, self.sigma_bearing**2])
-        self.update_factor = np.eye(STATE_DIM)
         self.initialised = False
 
     @property
@@ -66,14 +58,9 @@ class LocalEKF:
     def covariance(self) -> NDArray[np.float64]:
         return self.filter.P.copy()
 
-    @property
-    def innovation_covariance(self) -> NDArray[np.float64]:
-        return self.filter.S.copy()
-
     def initialise(self, state: ArrayLike, covariance: ArrayLike) -> None:
         self.filter.x = np.asarray(state, dtype=float).reshape(STATE_DIM, 1).copy()
         self.filter.P = np.asarray(covariance, dtype=float).copy()
-        self.update_factor = np.eye(STATE_DIM)
         self.initialised = True
 
     def predict(self, dt: float) -> None:
@@ -81,6 +68,33 @@ class LocalEKF:
         self.filter.F = transition_matrix(dt)
         self.filter.Q = process_noise(dt, self.accel_std)
         self.filter.predict()
+
+
+class LocalEKF(NcvEKF):
+    """EKF of one range-bearing sensor at a fixed position, tracking one object.
+
+    After each step ``update_factor`` holds I - K H of that step (the identity when the
+    sensor had no measurement), which the cross-covariance recursion (34) needs.
+    """
+
+    def __init__(self, sensor_position: Sequence[float], sigma_range: float, sigma_bearing: float,
+                 accel_std: float) -> None:
+        super().__init__(accel_std)
+        self.sensor_position = np.array([float(sensor_position[0]), float(sensor_position[1])])
+        self.sigma_range, self.sigma_bearing = float(sigma_range), float(sigma_bearing)
+        self.filter.R = np.diag([self.sigma_range**2, self.sigma_bearing**2])
+        self.update_factor = np.eye(STATE_DIM)
+
+    @property
+    def innovation_covariance(self) -> NDArray[np.float64]:
+        return self.filter.S.copy()
+
+    def initialise(self, state: ArrayLike, covariance: ArrayLike) -> None:
+        super().initialise(state, covariance)
+        self.update_factor = np.eye(STATE_DIM)
+
+    def predict(self, dt: float) -> None:
+        super().predict(dt)
         self.update_factor = np.eye(STATE_DIM)
 
     def update(self, measurement: ArrayLike) -> None:

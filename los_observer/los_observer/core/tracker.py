@@ -78,10 +78,10 @@ class FusionTracker:
             if dt < 0.0:
                 raise ValueError(f"tracker time went backwards: {self.last_time} -> {t}")
             self._time_and_measurement_update(dt, measurements)
-        started = self._start_filters(measurements)
+        self._start_filters(measurements)
         if self.centralised is not None:
             if not self.centralised.initialised and measurements:
-                self.centralised.initialise(measurements, self.initial_velocity_std)
+                self.centralised.initialise_from_detections(measurements, self.initial_velocity_std)
             elif self.centralised.initialised and self.last_time is not None:
                 self.centralised.predict(float(t) - self.last_time)
                 self.centralised.update(measurements)
