@@ -17,7 +17,7 @@ run: install
 	$(VENV)/bin/los_offline_sim $(SCENARIO)
 
 test: install
-	$(VENV)/bin/pytest
+	PATH="$(abspath $(VENV))/bin:$$PATH" $(VENV)/bin/pytest
 
 install: $(VENV)/.packages-installed
 

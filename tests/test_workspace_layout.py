@@ -3,13 +3,13 @@ rule that every core is pure (no rclpy)."""
 import configparser
 import os
 import re
-import shutil
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 from catkin_pkg.package import parse_package
+from conftest import find_executable
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ["los_interfaces_py", "los_target_sim", "los_robot_sim", "los_observer"]
@@ -47,7 +47,7 @@ def test_installed_packages_are_in_the_ament_index(monkeypatch):
 def test_colcon_build_gives_ros2_run_layout(tmp_path):
     """Build with colcon into a temporary folder and find each executable as `ros2 run` does:
     the package's prefix from the ament index, then lib/<pkg>/<exe>."""
-    colcon = shutil.which("colcon")
+    colcon = find_executable("colcon")
     assert colcon, "colcon is not installed (requirements.txt)"
     out = subprocess.run([colcon, "--log-base", str(tmp_path / "log"), "build", "--base-paths",
                           *[str(ROOT / p) for p in PACKAGES], "--build-base", str(tmp_path / "build"),

@@ -1,11 +1,11 @@
 """The ``los_offline_sim`` console entry point, run as a user runs it."""
 import json
-import shutil
 import subprocess
 
 import pytest
+from conftest import find_executable
 
-EXE = shutil.which("los_offline_sim")
+EXE = find_executable("los_offline_sim")
 
 
 @pytest.fixture(autouse=True)
