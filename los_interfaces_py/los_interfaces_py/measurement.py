@@ -19,8 +19,12 @@ X, VX, Y, VY = 0, 1, 2, 3
 
 
 def wrap_angle(angle: ArrayLike) -> NDArray[np.float64] | float:
-    """Wrap angles to the half-open interval (-pi, pi]."""
-    wrapped = -np.remainder(-np.asarray(angle, dtype=float) + math.pi, 2.0 * math.pi) + math.pi
+    """Wrap angles to the half-open interval (-pi, pi]; angles already inside are returned unchanged."""
+    angle = np.asarray(angle, dtype=float)
+    wrapped = math.pi - np.remainder(math.pi - angle, 2.0 * math.pi)
+    # np.remainder of a tiny negative number can round to 2 pi itself, giving exactly -pi.
+    wrapped = np.where(wrapped <= -math.pi, wrapped + 2.0 * math.pi, wrapped)
+    wrapped = np.where((angle > -math.pi) & (angle <= math.pi), angle, wrapped)
     return float(wrapped) if np.ndim(wrapped) == 0 else wrapped
 
 
@@ -59,7 +63,7 @@ def range_bearing_residual(measured: ArrayLike, predicted: ArrayLike) -> NDArray
     """z - h(x) for stacked [range, bearing, range, bearing, ...] column vectors.
 
     Every bearing entry (odd index) is wrapped to (-pi, pi] so that a target seen at
-    bearing +179 deg and predicted at -179 deg gives a 2 deg residual, not 358 deg.
+    bearing +179 deg and predicted at -179 deg gives a residual of -2 deg, not +358 deg.
     """
     residual = np.asarray(measured, dtype=float) - np.asarray(predicted, dtype=float)
     flat = residual.reshape(-1)

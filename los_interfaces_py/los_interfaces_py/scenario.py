@@ -36,7 +36,10 @@ _REQUIRED = object()
 def _float(key: str, value: Any) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ScenarioError(f"{key}: expected a number, got {value!r}")
-    value = float(value)
+    try:
+        value = float(value)
+    except OverflowError:
+        raise ScenarioError(f"{key}: number out of range") from None
     if not math.isfinite(value):
         raise ScenarioError(f"{key}: must be finite, got {value!r}")
     return value
@@ -350,7 +353,10 @@ def validate(scenario: Scenario) -> None:
             f"robot.speed: |v_R| = {abs(scenario.robot.speed)} must exceed the target speed "
             f"v_T = {v_target} (Assumption 3.1)")
     for i, sensor in enumerate(scenario.sensors):
-        period = 1.0 / (sensor.rate * scenario.sample_time)
+        product = sensor.rate * scenario.sample_time
+        period = 1.0 / product if product > 0.0 else math.inf
+        if not period <= max(scenario.steps, 1):
+            raise ScenarioError(f"sensors[{i}].rate: {sensor.rate} Hz reports less than once within duration")
         if period < 1.0 - 1e-9 or abs(period - round(period)) > 1e-6:
             raise ScenarioError(
                 f"sensors[{i}].rate: the sensor period 1/rate = {1.0 / sensor.rate} s must be a whole "
@@ -395,7 +401,7 @@ def bundled_path(name: str) -> Path:
 
 
 def list_bundled() -> list[str]:
-    """Names of the bundled paper scenarios, e.g. ['6.1cw', '6.1ccw', '6.2a', ...]."""
+    """Names of the bundled paper scenarios, sorted: ['6.1ccw', '6.1cw', '6.2a', ...]."""
     folder = resources.files(BUNDLED_PACKAGE).joinpath(BUNDLED_FOLDER)
     names = []
     for entry in sorted(folder.iterdir(), key=lambda e: e.name):
@@ -413,6 +419,6 @@ def load(name_or_path: str | Path) -> Scenario:
         raw = yaml.safe_load(path.read_text())
     except yaml.YAMLError as error:
         raise ScenarioError(f"scenario {path}: not valid YAML: {error}") from None
-    except OSError as error:
+    except (OSError, UnicodeDecodeError) as error:
         raise ScenarioError(f"scenario {path}: cannot be read: {error}") from None
     return from_mapping(raw, str(path))

@@ -1,5 +1,6 @@
 # Feng et al. 2018, Example 6.1, Figure 2: no sensor noise, target on a circle
 # (counter-clockwise), v_R = -2.55 < 0, capture with law (26).
+# The paper's target start (50, 50) is the chosen centre (40, 50) + radius 10 at initial_phase 0.
 name: 6.1ccw
 description: 'Example 6.1 (Fig. 2): noise-free, counter-clockwise circle, v_R = -2.55, law (26)'
 sample_time: 0.1

@@ -41,6 +41,11 @@ class RobotState:
         return np.array([self.x, vx, self.y, vy])
 
 
+def _check_sample_time(sample_time: float) -> None:
+    if not (math.isfinite(sample_time) and sample_time > 0.0):
+        raise ValueError(f"sample_time must be finite and > 0, got {sample_time!r}")
+
+
 class RobotKinematics:
     """Integrates (27) one sample step at a time."""
 
@@ -48,8 +53,10 @@ class RobotKinematics:
                  max_turn_rate: float | None = None) -> None:
         if not math.isfinite(speed) or speed == 0.0:
             raise ValueError(f"robot speed must be finite and non-zero, got {speed!r}")
-        if max_turn_rate is not None and not max_turn_rate > 0.0:
-            raise ValueError(f"max_turn_rate must be > 0 or None, got {max_turn_rate!r}")
+        if max_turn_rate is not None and not (max_turn_rate > 0.0 and math.isfinite(max_turn_rate)):
+            raise ValueError(f"max_turn_rate must be finite and > 0, or None, got {max_turn_rate!r}")
+        if not (math.isfinite(start[0]) and math.isfinite(start[1]) and math.isfinite(initial_heading)):
+            raise ValueError("robot start and initial heading must be finite")
         self.commanded_speed = float(speed)
         self.max_turn_rate = max_turn_rate
         self.state = RobotState(float(start[0]), float(start[1]), float(initial_heading), 0.0)
@@ -59,6 +66,7 @@ class RobotKinematics:
         """Take a heading command; returns the heading actually set (turn-rate limited)."""
         if not math.isfinite(commanded_heading):
             raise ValueError(f"commanded heading must be finite, got {commanded_heading!r}")
+        _check_sample_time(sample_time)
         heading = commanded_heading
         if self.max_turn_rate is not None and self.has_command:
             turn = wrap_angle(commanded_heading - self.state.heading)
@@ -71,6 +79,7 @@ class RobotKinematics:
 
     def step(self, sample_time: float) -> RobotState:
         """Advance one sample step with the current heading; returns the new state."""
+        _check_sample_time(sample_time)
         s = self.state
         if self.has_command:
             self.state = RobotState(s.x + s.speed * math.cos(s.heading) * sample_time,

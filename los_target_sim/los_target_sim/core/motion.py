@@ -14,12 +14,13 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.integrate import quad
 
+from los_interfaces_py.measurement import wrap_angle
 from los_interfaces_py.scenario import MotionSpec
 
 
 @dataclass(frozen=True)
 class MotionState:
-    """Kinematic state at one instant: position (m), velocity (m/s), heading (rad, from +x)."""
+    """Kinematic state at one instant: position (m), velocity (m/s), heading (rad, from +x, in (-pi, pi])."""
     t: float
     x: float
     y: float
@@ -62,7 +63,7 @@ class TargetMotion(ABC):
 
 
 def _constant_speed_state(t: float, x: float, y: float, speed: float, heading: float) -> MotionState:
-    return MotionState(t, x, y, speed * math.cos(heading), speed * math.sin(heading), heading)
+    return MotionState(t, x, y, speed * math.cos(heading), speed * math.sin(heading), wrap_angle(heading))
 
 
 class CircleMotion(TargetMotion):
@@ -110,7 +111,8 @@ class TimeVaryingHeadingMotion(TargetMotion):
     query gives the same answer whatever the order of earlier queries.
     """
 
-    KNOT_SPACING = 1.0  # s
+    MAX_KNOT_SPACING = 1.0   # s
+    MAX_TURN_PER_KNOT = 0.5  # rad: knots close enough that quad never sees a wildly oscillating integrand
 
     def __init__(self, start: Sequence[float], speed: float, heading0: float, amplitude: float = 0.0,
                  angular_frequency: float = 0.0, heading_rate: float = 0.0) -> None:
@@ -120,6 +122,8 @@ class TimeVaryingHeadingMotion(TargetMotion):
         self.speed, self.heading0 = float(speed), float(heading0)
         self.amplitude, self.angular_frequency = float(amplitude), float(angular_frequency)
         self.heading_rate = float(heading_rate)
+        max_turn_rate = abs(self.amplitude * self.angular_frequency) + abs(self.heading_rate)
+        self.knot_spacing = min(self.MAX_KNOT_SPACING, self.MAX_TURN_PER_KNOT / max(max_turn_rate, 1e-12))
         self._knots: list[tuple[float, float]] = [self.start]
 
     def heading(self, t: float) -> float:
@@ -132,12 +136,12 @@ class TimeVaryingHeadingMotion(TargetMotion):
 
     def state(self, t: float) -> MotionState:
         t = self._check_time(t)
-        knot = int(t // self.KNOT_SPACING)
+        knot = int(t // self.knot_spacing)
         while len(self._knots) <= knot:
             i = len(self._knots) - 1
-            dx, dy = self._displacement(i * self.KNOT_SPACING, (i + 1) * self.KNOT_SPACING)
+            dx, dy = self._displacement(i * self.knot_spacing, (i + 1) * self.knot_spacing)
             self._knots.append((self._knots[i][0] + dx, self._knots[i][1] + dy))
-        dx, dy = self._displacement(knot * self.KNOT_SPACING, t)
+        dx, dy = self._displacement(knot * self.knot_spacing, t)
         x0, y0 = self._knots[knot]
         return _constant_speed_state(t, x0 + dx, y0 + dy, self.speed, self.heading(t))
 
@@ -152,6 +156,8 @@ class WaypointMotion(TargetMotion):
         pts = np.asarray(points, dtype=float)
         if pts.ndim != 2 or pts.shape[0] < 2 or pts.shape[1] != 2:
             raise ValueError("waypoints need at least two [x, y] points")
+        if not np.all(np.isfinite(pts)):
+            raise ValueError("waypoints must be finite")
         legs = np.diff(pts, axis=0)
         lengths = np.hypot(legs[:, 0], legs[:, 1])
         if np.any(lengths <= 0):
