@@ -243,6 +243,15 @@ class Scenario:
         """A sensor reports every this many sample steps."""
         return int(round(1.0 / (sensor.rate * self.sample_time)))
 
+    @property
+    def robot_initial_heading(self) -> float:
+        """robot.initial_heading, or by default along the initial LOS (outward for either sign of v_R)."""
+        if self.robot.initial_heading is not None:
+            return self.robot.initial_heading
+        tx, ty = self.target.motion.start_position
+        sigma0 = math.atan2(ty - self.observer[1], tx - self.observer[0])
+        return sigma0 if self.robot.speed > 0 else sigma0 + math.pi
+
     def with_overrides(self, **changes: Any) -> "Scenario":
         """A copy with top-level fields replaced (nested specs via dataclasses.replace)."""
         return replace(self, **changes)

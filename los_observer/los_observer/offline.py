@@ -107,11 +107,8 @@ def simulate(scenario: Scenario, run_seed: int | None = None, delay_steps: int |
     sensors = [RangeBearingSensor.from_spec(s, scenario.sensor_period_steps(s), run_seed) for s in scenario.sensors]
     observer = Observer(ObserverConfig.from_scenario(scenario), with_centralised)
     robot_spec = scenario.robot
-    initial_heading = robot_spec.initial_heading
-    if initial_heading is None:
-        sigma0 = math.atan2(*(np.asarray(scenario.target.motion.start_position) - observer_position)[::-1])
-        initial_heading = sigma0 if robot_spec.speed > 0 else sigma0 + math.pi
-    robot = RobotKinematics(robot_spec.start, robot_spec.speed, initial_heading, robot_spec.max_turn_rate)
+    robot = RobotKinematics(robot_spec.start, robot_spec.speed, scenario.robot_initial_heading,
+                            robot_spec.max_turn_rate)
     pending: deque[tuple[int, Command]] = deque()
     n_sensors = len(sensors)
     rows: dict[str, list] = {name: [] for name in History.__dataclass_fields__}

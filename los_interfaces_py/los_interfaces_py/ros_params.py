@@ -1,0 +1,123 @@
+"""rclpy helpers shared by every node: parameters declared with descriptors and validated,
+and the Jazzy ``main()`` pattern. (rclpy is imported here, never in a package's core.)"""
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import dataclass
+from typing import Any, Callable, Sequence
+
+import rclpy
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
+from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
+                              ParameterUninitializedException)
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+
+EXIT_INVALID_PARAMETER = 2
+
+
+class ParameterError(ValueError):
+    """A node parameter is invalid; the message starts with the parameter's name."""
+
+
+@dataclass(frozen=True)
+class Param:
+    """One node parameter: its default fixes its type; optional range, choices or check."""
+    name: str
+    default: Any
+    description: str
+    min: float | None = None
+    max: float | None = None
+    choices: tuple[str, ...] | None = None
+    check: Callable[[Any], str | None] | None = None  # returns a problem, or None when fine
+
+    @property
+    def ros_type(self) -> int:
+        value = self.default
+        if isinstance(value, bool):
+            return ParameterType.PARAMETER_BOOL
+        if isinstance(value, int):
+            return ParameterType.PARAMETER_INTEGER
+        if isinstance(value, float):
+            return ParameterType.PARAMETER_DOUBLE
+        if isinstance(value, str):
+            return ParameterType.PARAMETER_STRING
+        if isinstance(value, (list, tuple)) and value and all(isinstance(v, str) for v in value):
+            return ParameterType.PARAMETER_STRING_ARRAY
+        if isinstance(value, (list, tuple)) and value and all(isinstance(v, float) for v in value):
+            return ParameterType.PARAMETER_DOUBLE_ARRAY
+        raise TypeError(f"parameter {self.name}: unsupported default {value!r}")
+
+    def descriptor(self) -> ParameterDescriptor:
+        text = self.description
+        if self.choices:
+            text += f" (one of: {', '.join(self.choices)})"
+        descriptor = ParameterDescriptor(name=self.name, type=self.ros_type, description=text)
+        if self.min is not None or self.max is not None:
+            low = -math.inf if self.min is None else self.min
+            high = math.inf if self.max is None else self.max
+            if self.ros_type == ParameterType.PARAMETER_INTEGER:
+                descriptor.integer_range = [IntegerRange(from_value=int(max(low, -2**62)),
+                                                         to_value=int(min(high, 2**62)), step=1)]
+            elif self.ros_type == ParameterType.PARAMETER_DOUBLE:
+                descriptor.floating_point_range = [FloatingPointRange(from_value=float(low), to_value=float(high),
+                                                                      step=0.0)]
+        return descriptor
+
+    def problem(self, value: Any) -> str | None:
+        """Why ``value`` is invalid, or None."""
+        if isinstance(value, float) and not math.isfinite(value):
+            return f"must be finite, got {value!r}"
+        if self.min is not None and isinstance(value, (int, float)) and value < self.min:
+            return f"must be >= {self.min}, got {value!r}"
+        if self.max is not None and isinstance(value, (int, float)) and value > self.max:
+            return f"must be <= {self.max}, got {value!r}"
+        if self.choices is not None and value not in self.choices:
+            return f"must be one of {', '.join(self.choices)}, got {value!r}"
+        return self.check(value) if self.check else None
+
+
+def declare_parameters(node: Node, params: Sequence[Param]) -> dict[str, Any]:
+    """Declare every parameter with its descriptor, read and validate it.
+
+    Raises ParameterError naming the first invalid parameter.
+    """
+    values: dict[str, Any] = {}
+    for param in params:
+        try:
+            node.declare_parameter(param.name, param.default, param.descriptor())
+            value = node.get_parameter(param.name).value
+        except (InvalidParameterTypeException, InvalidParameterValueException,
+                ParameterUninitializedException) as error:
+            raise ParameterError(f"{param.name}: {error}") from None
+        if isinstance(value, (list, tuple)) or type(value).__name__ == "array":
+            value = list(value)
+        problem = param.problem(value)
+        if problem:
+            raise ParameterError(f"{param.name}: {problem}")
+        values[param.name] = value
+    return values
+
+
+def run_node(node_factory: Callable[[], Node], args: list[str] | None = None) -> int:
+    """The Jazzy main(): init, build the node, spin until Ctrl-C or shutdown, clean up.
+
+    An invalid parameter ends the process with one line on stderr and exit status 2.
+    """
+    rclpy.init(args=args)
+    node = None
+    status = 0
+    try:
+        node = node_factory()
+        rclpy.spin(node)
+    except ParameterError as error:
+        print(f"{sys.argv[0].rsplit('/', 1)[-1]}: invalid parameter {error}", file=sys.stderr)
+        status = EXIT_INVALID_PARAMETER
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return status

@@ -1,0 +1,97 @@
+"""The one table of the graph's topics: name, type, QoS, who publishes, who subscribes, and
+what every field means. The README's topic table is generated from it (``markdown_table``).
+
+Names are relative, so a whole group can run in a namespace; ``/clock`` and ``/diagnostics``
+are global, as ROS tools expect.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class QosSpec:
+    reliability: str = "reliable"     # reliable | best_effort
+    durability: str = "volatile"      # volatile | transient_local
+    depth: int = 50                   # KEEP_LAST depth
+
+    def describe(self) -> str:
+        return f"{self.reliability}, {self.durability}, keep last {self.depth}"
+
+
+DATA_QOS = QosSpec()
+CLOCK_QOS = QosSpec(depth=10)
+DIAGNOSTICS_QOS = QosSpec(depth=20)
+
+
+@dataclass(frozen=True)
+class TopicSpec:
+    name: str
+    type_name: str          # e.g. "nav_msgs/msg/Odometry"
+    qos: QosSpec
+    publisher: str
+    subscribers: str
+    fields: str             # field meanings, SI units, REP-103 frames
+
+
+TARGET_TRUTH = TopicSpec(
+    "target/truth", "nav_msgs/msg/Odometry", DATA_QOS, "target_sim", "range_sensor (each), launcher",
+    "header.stamp = sample time t_k; header.frame_id = map; child_frame_id = target; pose.pose.position.x/y [m]; "
+    "orientation = yaw theta_T; twist.twist.linear.x/y = world-frame velocity [m/s] (not body frame)")
+ROBOT_TRUTH = TopicSpec(
+    "robot/truth", "nav_msgs/msg/Odometry", DATA_QOS, "robot_sim", "range_sensor (each), launcher",
+    "as target/truth, child_frame_id = robot; twist = v_R (cos theta_R, sin theta_R), 0 while waiting")
+DETECTIONS = TopicSpec(
+    "<sensor>/detections", "sensor_msgs/msg/PointCloud2", DATA_QOS, "range_sensor", "observer",
+    "one point per detected object; header.stamp = the sample time of the truth it measured; frame_id = map; "
+    "fields x, y, z (float32, the detected position in map [m], for RViz/Foxglove), range [m] and bearing "
+    "[rad, (-pi, pi], from +x of map, seen from the sensor] (float64, what the filters use), object_id "
+    "(uint32: 0 target, 1 robot), sensor_x, sensor_y (float64, the sensor's position [m])")
+FUSED_TARGET = TopicSpec(
+    "observer/target", "nav_msgs/msg/Odometry", DATA_QOS, "observer", "launcher, recorder",
+    "fused target estimate X_0 (36) at the sample stamp; pose.covariance / twist.covariance: the x, y blocks "
+    "of P_0 (37) (row-major 6x6, x and y entries only)")
+FUSED_ROBOT = TopicSpec(
+    "observer/robot", "nav_msgs/msg/Odometry", DATA_QOS, "observer", "launcher, recorder",
+    "fused robot estimate, as observer/target")
+LOCAL_ESTIMATE = TopicSpec(
+    "observer/<sensor>/target", "nav_msgs/msg/Odometry", DATA_QOS, "observer", "launcher, recorder",
+    "the local EKF estimate of one sensor for the target, with its covariance P_i")
+PREDICTED_TARGET = TopicSpec(
+    "observer/target_predicted", "nav_msgs/msg/Odometry", DATA_QOS, "observer", "launcher, recorder",
+    "the n-step prediction X(k+n|k), P(k+n|k) (40)-(41); header.stamp = t_k + n T_s")
+COMMAND = TopicSpec(
+    "observer/cmd", "geometry_msgs/msg/TwistStamped", DATA_QOS, "observer", "command_link",
+    "steering command: header.stamp = the instant it must take effect (t_k + n T_s with the predictor, t_k "
+    "without); frame_id = map; twist.linear.x/y = v_R (cos theta_R, sin theta_R) [m/s] in map (world frame, "
+    "signed v_R); twist.angular.z = theta_R [rad]")
+ROBOT_COMMAND = TopicSpec(
+    "robot/cmd", "geometry_msgs/msg/TwistStamped", DATA_QOS, "command_link", "robot_sim",
+    "observer/cmd after the link's injected delay, byte for byte")
+CLOCK = TopicSpec(
+    "/clock", "rosgraph_msgs/msg/Clock", CLOCK_QOS, "clock", "every node with use_sim_time",
+    "simulated time, advancing at rate_factor x wall time")
+DIAGNOSTICS = TopicSpec(
+    "/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", DIAGNOSTICS_QOS, "every node", "launcher",
+    "one DiagnosticStatus per node; values are key/value strings (fusion weights, tr P, missing sensors, "
+    "law saturation, link delays, late and early commands, command age)")
+
+TOPICS: tuple[TopicSpec, ...] = (TARGET_TRUTH, ROBOT_TRUTH, DETECTIONS, FUSED_TARGET, FUSED_ROBOT, LOCAL_ESTIMATE,
+                                 PREDICTED_TARGET, COMMAND, ROBOT_COMMAND, CLOCK, DIAGNOSTICS)
+
+
+def detections_topic(sensor_name: str) -> str:
+    return f"{sensor_name}/detections"
+
+
+def local_estimate_topic(sensor_name: str) -> str:
+    return f"observer/{sensor_name}/target"
+
+
+def markdown_table() -> str:
+    """The topic table as markdown, for the README."""
+    lines = ["| topic | type | QoS | publisher | subscribers | fields |", "|---|---|---|---|---|---|"]
+    for t in TOPICS:
+        lines.append(f"| `{t.name}` | `{t.type_name}` | {t.qos.describe()} | {t.publisher} | {t.subscribers} | "
+                     f"{t.fields} |")
+    return "\n".join(lines)
