@@ -1,0 +1,108 @@
+"""Helpers for rclpy integration tests: real nodes as separate processes, each test graph in
+its own ROS_DOMAIN_ID with discovery on the local host, and an in-process probe node that
+publishes, subscribes and waits for conditions with a deadline (never a bare sleep)."""
+from __future__ import annotations
+
+import itertools
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Callable
+
+import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from conftest import find_executable  # noqa: E402
+
+# Domain ids per test file range: 20-99 here; tests/test_* smoke tests use 10-19.
+_domain_ids = itertools.count(int(os.environ.get("LOS_TEST_DOMAIN_BASE", "20")))
+
+
+@pytest.fixture
+def domain_id() -> int:
+    """A fresh ROS_DOMAIN_ID for this test's graph."""
+    value = next(_domain_ids)
+    assert value < 233, "ran out of ROS domain ids"
+    return value
+
+
+def ros_env(domain_id: int) -> dict[str, str]:
+    env = dict(os.environ)
+    env["ROS_DOMAIN_ID"] = str(domain_id)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    env["PYTHONUNBUFFERED"] = "1"
+    return env
+
+
+class NodeProcess:
+    """One node started as its own process (``exe --ros-args ...``)."""
+
+    def __init__(self, exe: str, ros_args: list[str], domain_id: int, extra_args: list[str] | None = None):
+        path = find_executable(exe)
+        assert path, f"{exe} is not installed"
+        self.cmd = [path, *(extra_args or []), "--ros-args", *ros_args]
+        self.proc = subprocess.Popen(self.cmd, env=ros_env(domain_id), stdout=subprocess.PIPE,
+                                     stderr=subprocess.PIPE, text=True)
+
+    def stop(self, timeout: float = 10.0) -> tuple[int, str, str]:
+        """SIGINT, wait; SIGKILL only if it hangs. Returns (returncode, stdout, stderr)."""
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGINT)
+        try:
+            out, err = self.proc.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            out, err = self.proc.communicate()
+        return self.proc.returncode, out, err
+
+
+@pytest.fixture
+def start_node(domain_id):
+    """start_node(exe, ros_args) -> NodeProcess; every process is stopped at teardown."""
+    started: list[NodeProcess] = []
+
+    def start(exe: str, ros_args: list[str], extra_args: list[str] | None = None) -> NodeProcess:
+        node = NodeProcess(exe, ros_args, domain_id, extra_args)
+        started.append(node)
+        return node
+
+    yield start
+    for node in reversed(started):
+        node.stop()
+
+
+class Probe:
+    """An rclpy node inside the test process, in the test's own context and domain."""
+
+    def __init__(self, domain_id: int, name: str = "test_probe"):
+        self.context = Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        self.node = rclpy.create_node(name, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def wait_for(self, condition: Callable[[], bool], timeout: float, what: str = "condition") -> None:
+        """Spin until condition() is true; fail the test after ``timeout`` seconds."""
+        deadline = time.monotonic() + timeout
+        while not condition():
+            if time.monotonic() > deadline:
+                pytest.fail(f"timed out after {timeout} s waiting for {what}")
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+@pytest.fixture
+def probe(domain_id):
+    p = Probe(domain_id)
+    yield p
+    p.close()
