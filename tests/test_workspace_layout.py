@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 from catkin_pkg.package import parse_package
-from conftest import find_executable
+from support import find_executable
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ["los_interfaces_py", "los_target_sim", "los_robot_sim", "los_observer"]

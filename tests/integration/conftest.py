@@ -7,9 +7,7 @@ import itertools
 import os
 import signal
 import subprocess
-import sys
 import time
-from pathlib import Path
 from typing import Callable
 
 import pytest
@@ -17,8 +15,7 @@ import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from conftest import find_executable  # noqa: E402
+from support import find_executable
 
 # Domain ids per test file range: 20-99 here; tests/test_* smoke tests use 10-19.
 _domain_ids = itertools.count(int(os.environ.get("LOS_TEST_DOMAIN_BASE", "20")))

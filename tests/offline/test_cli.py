@@ -3,7 +3,7 @@ import json
 import subprocess
 
 import pytest
-from conftest import find_executable
+from support import find_executable
 
 EXE = find_executable("los_offline_sim")
 
