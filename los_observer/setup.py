@@ -21,7 +21,9 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'los_offline_sim = los_observer.offline_cli:main'
+            'los_offline_sim = los_observer.offline_cli:main',
+            'observer = los_observer.observer_node:main',
+            'los_graph = los_observer.launcher:main',
         ],
     },
 )

@@ -19,6 +19,7 @@ from numpy.typing import NDArray
 
 from los_interfaces_py.measurement import X, Y
 from los_interfaces_py.scenario import Scenario
+from los_observer.core.metrics import closest_approach, line_distance, position_rmse
 from los_observer.core.observer import Command, Observer, ObserverConfig
 from los_robot_sim.core.kinematics import RobotKinematics
 from los_target_sim.core.motion import make_motion
@@ -68,29 +69,6 @@ class SimulationResult:
     def summary(self) -> dict:
         """The scalar results, JSON-friendly."""
         return {k: v for k, v in self.__dict__.items() if k != "history"}
-
-
-def _closest_approach(d0: NDArray[np.float64], d1: NDArray[np.float64]) -> tuple[float, float]:
-    """Minimum of |d0 + s (d1 - d0)| over s in [0, 1], and the s where it occurs."""
-    delta = d1 - d0
-    denom = float(delta @ delta)
-    s = 0.0 if denom == 0.0 else float(np.clip(-(d0 @ delta) / denom, 0.0, 1.0))
-    return float(np.linalg.norm(d0 + s * delta)), s
-
-
-def _line_distance(observer: NDArray[np.float64], target: NDArray[np.float64], point: NDArray[np.float64]) -> float:
-    """Distance of ``point`` from the line through observer and target."""
-    direction = target - observer
-    norm = float(np.linalg.norm(direction))
-    offset = point - observer
-    if norm == 0.0:
-        return float(np.linalg.norm(offset))
-    return abs(direction[0] * offset[1] - direction[1] * offset[0]) / norm
-
-
-def _position_rmse(estimates: NDArray[np.float64], truth: NDArray[np.float64]) -> float:
-    errors = np.hypot(estimates[..., X] - truth[..., X], estimates[..., Y] - truth[..., Y])
-    return float(np.sqrt(np.nanmean(errors**2)))
 
 
 def simulate(scenario: Scenario, run_seed: int | None = None, delay_steps: int | None = None,
@@ -156,12 +134,12 @@ def simulate(scenario: Scenario, run_seed: int | None = None, delay_steps: int |
         rows["commanded_heading"].append(command.heading if command else math.nan)
         rows["applied_heading"].append(robot.state.heading if robot.has_command else math.nan)
         rows["saturated"].append(bool(command and command.guidance.saturated))
-        rows["los_deviation"].append(_line_distance(observer_position, target_position, robot_position))
+        rows["los_deviation"].append(line_distance(observer_position, target_position, robot_position))
         rows["distance"].append(float(np.linalg.norm(target_position - robot_position)))
 
         robot.step(ts)
         next_target = motion.state(t + ts).as_state_vector()[[X, Y]]
-        closest, fraction = _closest_approach(target_position - robot_position,
+        closest, fraction = closest_approach(target_position - robot_position,
                                               next_target - robot.state.position)
         miss_distance = min(miss_distance, closest)
         if closest <= scenario.capture_radius:
@@ -172,11 +150,11 @@ def simulate(scenario: Scenario, run_seed: int | None = None, delay_steps: int |
     names = [s.name for s in scenario.sensors]
 
     def rmse_table(fused, local, central, truth) -> dict[str, float]:
-        table = {"fused": _position_rmse(fused, truth)}
+        table = {"fused": position_rmse(fused, truth)}
         if with_centralised:
-            table["centralised"] = _position_rmse(central, truth)
+            table["centralised"] = position_rmse(central, truth)
         for i, name in enumerate(names):
-            table[name] = _position_rmse(local[:, i], truth)
+            table[name] = position_rmse(local[:, i], truth)
         return table
 
     return SimulationResult(

@@ -1,0 +1,103 @@
+"""Grouping detections by sample stamp before a fusion step (pure; time as arguments).
+
+Detections of N sensors arrive separately. A sample (one stamp) is ready when every sensor
+due at that stamp has reported, or when ``timeout_ns`` has passed since its first detection
+arrived; it is then fused with the sensors it has (counted as a step with a missing sensor).
+Samples are released strictly in stamp order; a detection for a stamp at or before the last
+released one is rejected and counted.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+
+@dataclass
+class Sample:
+    """The detections of one stamp: {sensor index: {object id: [range, bearing]}}."""
+    stamp_ns: int
+    first_arrival_ns: int
+    due: frozenset[int]
+    reports: dict[int, dict[int, NDArray[np.float64]]] = field(default_factory=dict)
+
+    @property
+    def complete(self) -> bool:
+        return self.due.issubset(self.reports)
+
+    @property
+    def missing(self) -> list[int]:
+        return sorted(self.due - set(self.reports))
+
+    def measurements(self, object_id: int) -> dict[int, NDArray[np.float64]]:
+        """{sensor index: [range, bearing]} of one object in this sample."""
+        return {i: objects[object_id] for i, objects in self.reports.items() if object_id in objects}
+
+
+class SampleAssembler:
+    """Collects per-sensor detections into samples and releases them in stamp order."""
+
+    def __init__(self, period_steps: Sequence[int], sample_time_ns: int, origin_ns: int | None,
+                 timeout_ns: int) -> None:
+        if sample_time_ns <= 0 or timeout_ns < 0 or any(p < 1 for p in period_steps):
+            raise ValueError("sample time must be > 0, timeout >= 0 and every period >= 1 step")
+        self.period_steps = list(period_steps)
+        self.sample_time_ns = int(sample_time_ns)
+        self.origin_ns = origin_ns
+        self.timeout_ns = int(timeout_ns)
+        self.pending: dict[int, Sample] = {}
+        self.last_released_ns: int | None = None
+        self.rejected_late = 0
+        self.rejected_off_grid = 0
+        self.duplicates = 0
+        self.released_incomplete = 0
+
+    def step_index(self, stamp_ns: int) -> int:
+        """Scenario step k of a stamp (origin: the time_origin, or the first stamp seen)."""
+        if self.origin_ns is None:
+            self.origin_ns = stamp_ns
+        return int(round((stamp_ns - self.origin_ns) / self.sample_time_ns))
+
+    def due_sensors(self, stamp_ns: int) -> frozenset[int]:
+        k = self.step_index(stamp_ns)
+        return frozenset(i for i, p in enumerate(self.period_steps) if k % p == 0)
+
+    def add(self, sensor: int, stamp_ns: int, objects: dict[int, NDArray[np.float64]],
+            arrival_ns: int) -> list[Sample]:
+        """Take one sensor's detections of one stamp; returns the samples now ready, in order."""
+        if not 0 <= sensor < len(self.period_steps):
+            raise ValueError(f"unknown sensor index {sensor}")
+        if self.last_released_ns is not None and stamp_ns <= self.last_released_ns:
+            self.rejected_late += 1
+            return []
+        if self.step_index(stamp_ns) * self.sample_time_ns + self.origin_ns != stamp_ns:
+            self.rejected_off_grid += 1
+            return []
+        sample = self.pending.get(stamp_ns)
+        if sample is None:
+            sample = self.pending[stamp_ns] = Sample(stamp_ns, arrival_ns, self.due_sensors(stamp_ns))
+        if sensor in sample.reports:
+            self.duplicates += 1
+            return []
+        sample.reports[sensor] = objects
+        return self.release(arrival_ns)
+
+    def release(self, now_ns: int) -> list[Sample]:
+        """Samples ready at ``now_ns``: complete ones, or timed-out ones, oldest first.
+
+        A complete sample waits behind an older incomplete one until that one completes or
+        times out, so that the filters always run forward in time.
+        """
+        ready = []
+        for stamp in sorted(self.pending):
+            sample = self.pending[stamp]
+            timed_out = now_ns - sample.first_arrival_ns >= self.timeout_ns
+            if not (sample.complete or timed_out):
+                break
+            if not sample.complete:
+                self.released_incomplete += 1
+            ready.append(self.pending.pop(stamp))
+            self.last_released_ns = stamp
+        return ready

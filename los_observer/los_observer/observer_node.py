@@ -1,0 +1,195 @@
+"""observer node: local EKFs, cross-covariance, scalar-weighted fusion, n-step predictor and
+the LOS law (``los_observer.core.observer.Observer``) on the sensors' detections.
+
+Subscribes ``<sensor>/detections`` of every sensor; publishes ``~/target``, ``~/robot``,
+``~/<sensor>/target``, ``~/target_predicted`` (nav_msgs/Odometry) and ``~/cmd``
+(geometry_msgs/TwistStamped, stamped with the instant the command takes effect), and its
+diagnostics on /diagnostics. See los_interfaces_py.topics for every field.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import TwistStamped
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from sensor_msgs.msg import PointCloud2
+
+from los_interfaces_py import topics
+from los_interfaces_py.conversions import (NS_PER_S, ROBOT_ID, TARGET_ID, ConversionError, command_twist,
+                                           detections_from_cloud, ns_to_time, odometry)
+from los_interfaces_py.ros_params import Param, ParameterError, declare_parameters, run_node
+from los_observer.core.fusion import FusionError
+from los_observer.core.observer import Observer, ObserverConfig
+from los_observer.core.sample_assembly import Sample, SampleAssembler
+from los_observer.core.tracker import SensorModel
+
+
+def _positive_list(values: list) -> str | None:
+    return None if all(math.isfinite(v) and v >= 0 for v in values) else f"every entry must be >= 0, got {values}"
+
+
+PARAMETERS = [
+    Param("sample_time", 0.1, "sample time T_s [s]", min=1e-6),
+    Param("time_origin", -1.0, "ROS time [s] of scenario t = 0; negative: the first stamp seen"),
+    Param("observer_position", [0.0, 0.0], "observer position [x, y] in map [m]",
+          check=lambda v: None if len(v) == 2 else "must be [x, y]"),
+    Param("robot_speed", 8.0, "signed robot speed v_R [m/s] (negative: law (26))",
+          check=lambda v: None if v != 0.0 else "must be non-zero"),
+    Param("delay_steps", 0, "command delay n [samples] between observer and robot", min=0, max=1000),
+    Param("predictor", True, "evaluate the law at t_k + n T_s with the n-step predictor (40)-(43)"),
+    Param("correction_gain", 0.0, "k [1/s] steering back onto the LOS; 0 = the paper's law", min=0.0),
+    Param("target_accel_std", 0.1, "target white-acceleration std q of the NCV model [m/s^2]", min=0.0),
+    Param("robot_accel_std", 0.5, "robot white-acceleration std q of the NCV model [m/s^2]", min=0.0),
+    Param("initial_velocity_std", 10.0, "prior velocity std when a track starts [m/s]", min=1e-6),
+    Param("min_sigma_range", 0.01, "floor on the filters' range std [m]", min=1e-9),
+    Param("min_sigma_bearing", 1e-4, "floor on the filters' bearing std [rad]", min=1e-12),
+    Param("sensor_names", ["sensor_1", "sensor_2"], "sensor node names; detections on <name>/detections",
+          check=lambda v: None if len(set(v)) == len(v) and all(v) else "names must be unique and non-empty"),
+    Param("sensor_positions", [0.0, 0.0, 0.0, 0.0], "sensor positions, flattened [x1, y1, x2, y2, ...] [m]"),
+    Param("sensor_sigma_range", [1.0, 1.0], "range std of each sensor [m]", check=_positive_list),
+    Param("sensor_sigma_bearing", [0.01, 0.01], "bearing std of each sensor [rad]", check=_positive_list),
+    Param("sensor_rates", [10.0, 10.0], "report rate of each sensor [Hz]",
+          check=lambda v: None if all(r > 0 for r in v) else "every rate must be > 0"),
+    Param("fusion_timeout", 0.0, "fuse with the sensors at hand this long [s] after a sample's first "
+          "detection; 0 = one sample time", min=0.0),
+    Param("diagnostics_period", 1.0, "diagnostics period [s of ROS time]", min=0.01),
+]
+
+
+class ObserverNode(Node):
+    """Thin wrapper: detections -> SampleAssembler -> Observer.step -> estimates and commands."""
+
+    def __init__(self) -> None:
+        super().__init__("observer")
+        p = declare_parameters(self, PARAMETERS)
+        names = p["sensor_names"]
+        n = len(names)
+        for key, per_sensor in (("sensor_positions", 2), ("sensor_sigma_range", 1), ("sensor_sigma_bearing", 1),
+                                ("sensor_rates", 1)):
+            if len(p[key]) != per_sensor * n:
+                raise ParameterError(f"{key}: needs {per_sensor * n} values for {n} sensors, got {len(p[key])}")
+        ts = p["sample_time"]
+        periods = []
+        for i, rate in enumerate(p["sensor_rates"]):
+            period = 1.0 / (rate * ts)
+            if period < 1 - 1e-9 or abs(period - round(period)) > 1e-6:
+                raise ParameterError(f"sensor_rates: sensor {names[i]} period is not a whole number of samples")
+            periods.append(int(round(period)))
+        positions = np.asarray(p["sensor_positions"], dtype=float).reshape(n, 2)
+        sensors = tuple(SensorModel((float(x), float(y)), max(sr, p["min_sigma_range"]),
+                                    max(sb, p["min_sigma_bearing"]))
+                        for (x, y), sr, sb in zip(positions, p["sensor_sigma_range"], p["sensor_sigma_bearing"]))
+        self.config = ObserverConfig(tuple(p["observer_position"]), p["robot_speed"], ts, p["delay_steps"],
+                                     p["predictor"], p["correction_gain"], p["target_accel_std"],
+                                     p["robot_accel_std"], p["initial_velocity_std"], sensors)
+        self.observer = Observer(self.config, with_centralised=False)
+        self.names = names
+        self.sample_time_ns = int(round(ts * NS_PER_S))
+        origin = p["time_origin"]
+        timeout = p["fusion_timeout"] or ts
+        self.assembler = SampleAssembler(periods, self.sample_time_ns,
+                                         None if origin < 0 else int(round(origin * NS_PER_S)),
+                                         int(round(timeout * NS_PER_S)))
+        self.counters = {"samples_fused": 0, "fused_with_missing_sensor": 0, "rejected_detections": 0,
+                         "law_saturated": 0, "fusion_fallbacks": 0, "commands_sent": 0}
+        self.last_weights = np.full(n, np.nan)
+        self.last_traces: dict[str, float] = {}
+
+        qos = QoSProfile(depth=topics.DATA_QOS.depth)
+        self.pub_target = self.create_publisher(Odometry, "~/target", qos)
+        self.pub_robot = self.create_publisher(Odometry, "~/robot", qos)
+        self.pub_predicted = self.create_publisher(Odometry, "~/target_predicted", qos)
+        self.pub_local = [self.create_publisher(Odometry, f"~/{name}/target", qos) for name in names]
+        self.pub_cmd = self.create_publisher(TwistStamped, "~/cmd", qos)
+        self.pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name,
+                                              QoSProfile(depth=topics.DIAGNOSTICS_QOS.depth))
+        for i, name in enumerate(names):
+            self.create_subscription(PointCloud2, f"{name}/detections",
+                                     lambda msg, i=i: self.on_detections(i, msg), qos)
+        self.create_timer(ts / 4.0, self.on_timer)
+        self.create_timer(p["diagnostics_period"], self.publish_diagnostics)
+        self.get_logger().info(f"observer: {n} sensors {names}, n = {p['delay_steps']}, "
+                               f"predictor {'on' if p['predictor'] else 'off'}, k = {p['correction_gain']}")
+
+    def now_ns(self) -> int:
+        return self.get_clock().now().nanoseconds
+
+    def on_detections(self, sensor: int, msg: PointCloud2) -> None:
+        try:
+            stamp, _, detections = detections_from_cloud(msg)
+        except ConversionError as error:
+            self.counters["rejected_detections"] += 1
+            self.get_logger().warning(f"rejected detections from {self.names[sensor]}: {error}")
+            return
+        objects = {d.object_id: np.array([d.range, d.bearing]) for d in detections
+                   if math.isfinite(d.range) and math.isfinite(d.bearing)}
+        self.counters["rejected_detections"] += len(detections) - len(objects)
+        for sample in self.assembler.add(sensor, stamp, objects, self.now_ns()):
+            self.fuse(sample)
+
+    def on_timer(self) -> None:
+        for sample in self.assembler.release(self.now_ns()):
+            self.fuse(sample)
+
+    def fuse(self, sample: Sample) -> None:
+        origin = self.assembler.origin_ns
+        t = (sample.stamp_ns - origin) / NS_PER_S
+        if sample.missing:
+            self.counters["fused_with_missing_sensor"] += 1
+            self.get_logger().warning(f"t = {t:.3f} s fused without {[self.names[i] for i in sample.missing]}")
+        try:
+            step = self.observer.step(t, sample.measurements(TARGET_ID), sample.measurements(ROBOT_ID))
+        except (FusionError, ValueError) as error:
+            self.counters["rejected_detections"] += 1
+            self.get_logger().error(f"t = {t:.3f} s: step rejected: {error}")
+            return
+        self.counters["samples_fused"] += 1
+        stamp = sample.stamp_ns
+        if step.target is not None:
+            est = step.target
+            self.pub_target.publish(odometry(est.fused.state, est.fused.covariance, stamp, "target"))
+            for i, publisher in enumerate(self.pub_local):
+                if np.all(np.isfinite(est.local_states[i])):
+                    publisher.publish(odometry(est.local_states[i], est.local_covariances[i], stamp, "target"))
+            self.last_weights = est.fused.weights
+            self.last_traces = {name: float(np.trace(est.local_covariances[i])) for i, name in enumerate(self.names)}
+            self.last_traces["fused"] = float(np.trace(est.fused.covariance))
+            self.counters["fusion_fallbacks"] = self.observer.target_tracker.fusion_failures
+        if step.robot is not None:
+            self.pub_robot.publish(odometry(step.robot.fused.state, step.robot.fused.covariance, stamp, "robot"))
+        command = step.command
+        if command is not None:
+            effect_ns = origin + int(round(command.stamp * NS_PER_S))
+            _, predicted_cov = self.observer.predict_target(step.target.fused.state, step.target.fused.covariance)
+            self.pub_predicted.publish(odometry(command.target_state, predicted_cov, effect_ns, "target"))
+            self.pub_cmd.publish(command_twist(effect_ns, command.heading, command.speed))
+            self.counters["commands_sent"] += 1
+            self.counters["law_saturated"] += int(command.guidance.saturated)
+
+    def publish_diagnostics(self) -> None:
+        values = dict(self.counters)
+        values.update({f"weight_{name}": float(w) for name, w in zip(self.names, self.last_weights)})
+        values.update({f"trace_P_{key}": v for key, v in self.last_traces.items()})
+        values.update({"late_detections": self.assembler.rejected_late, "off_grid_detections":
+                       self.assembler.rejected_off_grid, "duplicate_detections": self.assembler.duplicates})
+        warn = self.counters["fused_with_missing_sensor"] or self.counters["law_saturated"]
+        status = DiagnosticStatus(level=DiagnosticStatus.WARN if warn else DiagnosticStatus.OK,
+                                  name=self.get_fully_qualified_name(), hardware_id="observer",
+                                  message="fusing" if self.counters["samples_fused"] else "waiting for detections",
+                                  values=[KeyValue(key=k, value=f"{v:.6g}" if isinstance(v, float) else str(v))
+                                          for k, v in values.items()])
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = ns_to_time(max(self.now_ns(), 0))
+        self.pub_diag.publish(msg)
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node(ObserverNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
