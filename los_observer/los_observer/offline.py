@@ -19,7 +19,8 @@ from numpy.typing import NDArray
 
 from los_interfaces_py.measurement import X, Y
 from los_interfaces_py.scenario import Scenario
-from los_observer.core.metrics import closest_approach, line_distance, position_rmse
+from los_observer.core.capture import CaptureMonitor
+from los_observer.core.metrics import line_distance, position_rmse
 from los_observer.core.observer import Command, Observer, ObserverConfig
 from los_robot_sim.core.kinematics import RobotKinematics
 from los_target_sim.core.motion import make_motion
@@ -92,8 +93,7 @@ def simulate(scenario: Scenario, run_seed: int | None = None, delay_steps: int |
     rows: dict[str, list] = {name: [] for name in History.__dataclass_fields__}
     nan4, nan44 = np.full(4, np.nan), np.full((4, 4), np.nan)
 
-    captured, capture_time = False, None
-    miss_distance = math.inf
+    capture = CaptureMonitor(scenario.observer, scenario.capture_radius)
     for k in range(scenario.steps):
         t = k * ts
         target_true = motion.state(t).as_state_vector()
@@ -137,13 +137,10 @@ def simulate(scenario: Scenario, run_seed: int | None = None, delay_steps: int |
         rows["los_deviation"].append(line_distance(observer_position, target_position, robot_position))
         rows["distance"].append(float(np.linalg.norm(target_position - robot_position)))
 
+        if k == 0:
+            capture.add(t, target_position, robot_position)
         robot.step(ts)
-        next_target = motion.state(t + ts).as_state_vector()[[X, Y]]
-        closest, fraction = closest_approach(target_position - robot_position,
-                                              next_target - robot.state.position)
-        miss_distance = min(miss_distance, closest)
-        if closest <= scenario.capture_radius:
-            captured, capture_time = True, t + fraction * ts
+        if capture.add(t + ts, motion.state(t + ts).as_state_vector()[[X, Y]], robot.state.position):
             break
 
     history = History(**{name: np.asarray(values) for name, values in rows.items()})
@@ -159,10 +156,9 @@ def simulate(scenario: Scenario, run_seed: int | None = None, delay_steps: int |
 
     return SimulationResult(
         scenario=scenario.name, sensor_names=names, delay_steps=scenario.delay.steps,
-        predictor=scenario.delay.predictor, run_seed=run_seed, captured=captured, capture_time=capture_time,
-        miss_distance=miss_distance,
-        los_deviation_rms=float(np.sqrt(np.mean(history.los_deviation**2))),
-        los_deviation_max=float(np.max(history.los_deviation)),
+        predictor=scenario.delay.predictor, run_seed=run_seed, captured=capture.captured,
+        capture_time=capture.capture_time, miss_distance=capture.miss_distance,
+        los_deviation_rms=capture.los_deviation_rms, los_deviation_max=capture.los_deviation_max,
         saturated_steps=int(np.sum(history.saturated)),
         target_rmse=rmse_table(history.target_fused, history.target_local, history.target_centralised,
                                history.target_true),

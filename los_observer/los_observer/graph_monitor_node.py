@@ -1,0 +1,104 @@
+"""graph_monitor node (inside the launcher's process): watches the graph of one scenario.
+
+It subscribes to the true states, the observer's fused and local estimates and /diagnostics,
+detects capture with the same rule as the offline simulator (CaptureMonitor), and keeps what
+the launcher needs for its result table. It runs on sim time.
+"""
+from __future__ import annotations
+
+import math
+
+from diagnostic_msgs.msg import DiagnosticArray
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile
+
+from los_interfaces_py import topics
+from los_interfaces_py.conversions import NS_PER_S, ConversionError, state_from_odometry
+from los_interfaces_py.measurement import X, Y
+from los_interfaces_py.scenario import Scenario
+from los_observer.core.capture import CaptureMonitor, rmse_by_stamp
+
+
+class GraphMonitorNode(Node):
+    """Collects truth and estimates by stamp; feeds the capture monitor in stamp order."""
+
+    def __init__(self, scenario: Scenario, time_origin_ns: int = 0) -> None:
+        super().__init__("graph_monitor", parameter_overrides=[Parameter("use_sim_time", value=True)])
+        self.scenario = scenario
+        self.origin_ns = time_origin_ns
+        self.sensor_names = [s.name for s in scenario.sensors]
+        self.capture = CaptureMonitor(scenario.observer, scenario.capture_radius)
+        self.target_truth: dict[int, object] = {}
+        self.robot_truth: dict[int, object] = {}
+        self.fused: dict[int, object] = {}
+        self.local: dict[str, dict[int, object]] = {name: {} for name in self.sensor_names}
+        self.diagnostics: dict[str, dict[str, str]] = {}
+        self.rejected = 0
+        self._fed_until = -1
+        self.latest_distance = math.nan
+        qos = QoSProfile(depth=topics.DATA_QOS.depth)
+        self.create_subscription(Odometry, topics.TARGET_TRUTH.name, lambda m: self._store(self.target_truth, m), qos)
+        self.create_subscription(Odometry, topics.ROBOT_TRUTH.name, lambda m: self._store(self.robot_truth, m), qos)
+        self.create_subscription(Odometry, topics.FUSED_TARGET.name, lambda m: self._store(self.fused, m), qos)
+        for name in self.sensor_names:
+            self.create_subscription(Odometry, topics.local_estimate_topic(name),
+                                     lambda m, name=name: self._store(self.local[name], m), qos)
+        self.create_subscription(DiagnosticArray, topics.DIAGNOSTICS.name, self._on_diagnostics,
+                                 QoSProfile(depth=topics.DIAGNOSTICS_QOS.depth))
+
+    def _store(self, table: dict, msg: Odometry) -> None:
+        try:
+            stamp, state, _ = state_from_odometry(msg)
+        except ConversionError:
+            self.rejected += 1
+            return
+        table[stamp] = state
+        self._feed_capture()
+
+    def _feed_capture(self) -> None:
+        for stamp in sorted(s for s in self.target_truth.keys() & self.robot_truth.keys() if s > self._fed_until):
+            target, robot = self.target_truth[stamp], self.robot_truth[stamp]
+            self.capture.add((stamp - self.origin_ns) / NS_PER_S, target[[X, Y]], robot[[X, Y]])
+            self.latest_distance = math.hypot(target[X] - robot[X], target[Y] - robot[Y])
+            self._fed_until = stamp
+
+    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
+        for status in msg.status:
+            self.diagnostics[status.name.lstrip("/")] = {kv.key: kv.value for kv in status.values}
+
+    @property
+    def sim_time(self) -> float:
+        return (self.get_clock().now().nanoseconds - self.origin_ns) / NS_PER_S
+
+    def rmse(self) -> dict[str, float]:
+        """Target position RMSE of the fused and of each local estimate, over common stamps."""
+        table = {"fused": rmse_by_stamp(self.fused, self.target_truth)}
+        for name in self.sensor_names:
+            table[name] = rmse_by_stamp(self.local[name], self.target_truth)
+        return table
+
+    def graph_ready(self) -> list[str]:
+        """What is not yet connected (empty when every data path has its both ends)."""
+        n = len(self.sensor_names)
+        need = [(self.count_publishers, topics.TARGET_TRUTH.name, 1),
+                (self.count_subscribers, topics.TARGET_TRUTH.name, n + 1),
+                (self.count_publishers, topics.ROBOT_TRUTH.name, 1),
+                (self.count_subscribers, topics.ROBOT_TRUTH.name, n + 1),
+                (self.count_subscribers, topics.COMMAND.name, 1),
+                (self.count_publishers, topics.COMMAND.name, 1),
+                (self.count_publishers, topics.ROBOT_COMMAND.name, 1),
+                (self.count_subscribers, topics.ROBOT_COMMAND.name, 1),
+                (self.count_publishers, topics.FUSED_TARGET.name, 1),
+                (self.count_subscribers, topics.CLOCK.name, n + 5)]
+        for name in self.sensor_names:
+            need.append((self.count_publishers, topics.detections_topic(name), 1))
+            need.append((self.count_subscribers, topics.detections_topic(name), 1))
+        missing = []
+        for count, topic, wanted in need:
+            have = count(topic)
+            if have < wanted:
+                kind = "publishers" if count == self.count_publishers else "subscribers"
+                missing.append(f"{topic}: {have}/{wanted} {kind}")
+        return missing
