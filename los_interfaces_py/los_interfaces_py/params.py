@@ -13,6 +13,8 @@ from __future__ import annotations
 
 from typing import Any
 
+from pathlib import Path
+
 import yaml
 
 from los_interfaces_py.scenario import Scenario
@@ -111,3 +113,48 @@ def parameters_yaml(params: dict[str, dict[str, Any]]) -> str:
     """The ``--params-file`` layout: {node: {ros__parameters: {...}}}."""
     return yaml.safe_dump({node: {"ros__parameters": values} for node, values in params.items()},
                           sort_keys=False, default_flow_style=None, width=110)
+
+
+#: Which package's config/ folder holds the parameters of which nodes.
+CONFIG_PACKAGES = {
+    "los_target_sim": lambda names: [TARGET_NODE, *names["sensors"]],
+    "los_observer": lambda names: [OBSERVER_NODE],
+    "los_robot_sim": lambda names: [LINK_NODE, ROBOT_NODE],
+}
+
+
+def config_files(scenario: Scenario) -> dict[str, str]:
+    """package -> text of its config/paper_<scenario>.yaml for a bundled scenario."""
+    params = node_parameters(scenario, time_origin=-1.0)
+    names = {"sensors": [s.name for s in scenario.sensors]}
+    header = (f"# Generated from los_interfaces_py/scenarios for scenario {scenario.name} by\n"
+              f"#   python -m los_interfaces_py.params <workspace root>\n"
+              f"# Use with: ros2 run <pkg> <node> --ros-args --params-file <this file> [-p use_sim_time:=true]\n"
+              f"# time_origin -1: scenario time t = 0 is each node's first sample (wall or sim time).\n")
+    return {package: header + parameters_yaml({node: params[node] for node in nodes(names)})
+            for package, nodes in CONFIG_PACKAGES.items()}
+
+
+def config_file_name(scenario_name: str) -> str:
+    return "paper_" + scenario_name.replace(".", "_") + ".yaml"
+
+
+def write_config_files(workspace: Path) -> list[Path]:
+    """(Re)write every package's config/paper_*.yaml from the bundled scenarios."""
+    from los_interfaces_py.scenario import list_bundled, load
+
+    written = []
+    for name in list_bundled():
+        for package, text in config_files(load(name)).items():
+            path = workspace / package / "config" / config_file_name(name)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text(text)
+            written.append(path)
+    return written
+
+
+if __name__ == "__main__":
+    import sys
+
+    for written_path in write_config_files(Path(sys.argv[1] if len(sys.argv) > 1 else ".")):
+        print(written_path)

@@ -1,0 +1,23 @@
+# Generated from los_interfaces_py/scenarios for scenario 6.1ccw by
+#   python -m los_interfaces_py.params <workspace root>
+# Use with: ros2 run <pkg> <node> --ros-args --params-file <this file> [-p use_sim_time:=true]
+# time_origin -1: scenario time t = 0 is each node's first sample (wall or sim time).
+observer:
+  ros__parameters:
+    sample_time: 0.1
+    time_origin: -1.0
+    observer_position: [-5.0, -5.0]
+    robot_speed: -2.55
+    delay_steps: 0
+    predictor: true
+    correction_gain: 0.5
+    target_accel_std: 0.3
+    robot_accel_std: 1.0
+    initial_velocity_std: 10.0
+    min_sigma_range: 0.01
+    min_sigma_bearing: 0.0001
+    sensor_names: [sensor_1, sensor_2]
+    sensor_positions: [-5.0, -5.0, 45.0, -25.0]
+    sensor_sigma_range: [0.0, 0.0]
+    sensor_sigma_bearing: [0.0, 0.0]
+    sensor_rates: [10.0, 10.0]

@@ -1,0 +1,33 @@
+# Generated from los_interfaces_py/scenarios for scenario 6.2b by
+#   python -m los_interfaces_py.params <workspace root>
+# Use with: ros2 run <pkg> <node> --ros-args --params-file <this file> [-p use_sim_time:=true]
+# time_origin -1: scenario time t = 0 is each node's first sample (wall or sim time).
+target_sim:
+  ros__parameters:
+    sample_time: 0.1
+    time_origin: -1.0
+    motion_type: time_varying_heading
+    speed: 6.0
+    start: [310.0, -189.0]
+    heading0: 1.5708
+    amplitude: 0.8
+    angular_frequency: 0.1
+    heading_rate: 0.0
+sensor_1:
+  ros__parameters:
+    sample_time: 0.1
+    time_origin: -1.0
+    position: [0.0, 0.0]
+    sigma_range: 0.0
+    sigma_bearing: 0.0
+    rate: 10.0
+    seed: 1
+sensor_2:
+  ros__parameters:
+    sample_time: 0.1
+    time_origin: -1.0
+    position: [50.0, -20.0]
+    sigma_range: 0.0
+    sigma_bearing: 0.0
+    rate: 10.0
+    seed: 2
