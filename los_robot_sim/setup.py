@@ -21,7 +21,8 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-
+            'command_link = los_robot_sim.command_link_node:main',
+            'robot_sim = los_robot_sim.robot_sim_node:main',
         ],
     },
 )

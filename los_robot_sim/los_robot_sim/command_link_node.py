@@ -1,0 +1,232 @@
+"""command_link: the latency injector on a DDS path (by default observer/cmd -> robot/cmd).
+
+Every message on ``input_topic`` is taken as serialized bytes (``raw=True``), held for
+``delay + delay_steps * sample_time`` (+ uniform jitter, clipped at >= 0) of ROS time or
+dropped with ``drop_probability``, and republished byte for byte on ``output_topic``. It never
+deserializes, so it works for any message type (``message_type``; "" detects the type of the
+input topic from the graph, waiting until a publisher appears). The logic is
+``los_robot_sim.core.link.DelayLine``; this node only moves bytes and reads the clock.
+"""
+from __future__ import annotations
+
+import importlib
+import math
+import re
+import sys
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.type_support import check_is_valid_msg_type
+
+from los_interfaces_py.params import LINK_NODE
+from los_interfaces_py.ros_params import Param, ParameterError, declare_parameters, run_node
+from los_interfaces_py.topics import COMMAND, DATA_QOS, DIAGNOSTICS, DIAGNOSTICS_QOS, ROBOT_COMMAND, QosSpec
+from los_robot_sim.core.link import DelayLine
+
+TYPE_DETECTION_PERIOD = 0.1   # [s, steady clock] how often the graph is polled for the input type
+_TYPE_NAME = re.compile(r"^([A-Za-z][A-Za-z0-9_]*)/msg/([A-Za-z][A-Za-z0-9_]*)$")
+
+
+def qos_profile(spec: QosSpec) -> QoSProfile:
+    """The rclpy profile of a ``topics.QosSpec``."""
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST, depth=spec.depth,
+        reliability=ReliabilityPolicy.BEST_EFFORT if spec.reliability == "best_effort" else ReliabilityPolicy.RELIABLE,
+        durability=(DurabilityPolicy.TRANSIENT_LOCAL if spec.durability == "transient_local"
+                    else DurabilityPolicy.VOLATILE))
+
+
+def import_message_type(type_name: str) -> Any:
+    """``"pkg/msg/Type"`` -> the message class ``pkg.msg.Type``; ValueError if it is not one."""
+    match = _TYPE_NAME.match(type_name)
+    if not match:
+        raise ValueError(f"must look like pkg/msg/Type, got {type_name!r}")
+    package, name = match.groups()
+    try:
+        cls = getattr(importlib.import_module(f"{package}.msg"), name)
+        check_is_valid_msg_type(cls())
+    except Exception as error:  # noqa: BLE001  (ImportError, AttributeError, the type support's RuntimeError)
+        raise ValueError(f"cannot use message type {type_name!r}: {type(error).__name__}: {error}") from None
+    return cls
+
+
+def _message_type_problem(value: str) -> str | None:
+    if value == "":
+        return None
+    try:
+        import_message_type(value)
+    except ValueError as error:
+        return str(error)
+    return None
+
+
+def _positive(value: float) -> str | None:
+    return None if value > 0.0 else f"must be > 0, got {value!r}"
+
+
+def _topic_problem(value: str) -> str | None:
+    return None if value.strip() else "must be a topic name, got an empty string"
+
+
+PARAMETERS = (
+    Param("input_topic", COMMAND.name, "topic whose messages are delayed", check=_topic_problem),
+    Param("output_topic", ROBOT_COMMAND.name, "topic the delayed messages are republished on", check=_topic_problem),
+    Param("message_type", COMMAND.type_name,
+          "message type of both topics, pkg/msg/Type; empty: detect it from the graph (waits for the input topic)",
+          check=_message_type_problem),
+    Param("delay", 0.0, "fixed delay [s of ROS time]", min=0.0),
+    Param("delay_steps", 0, "further delay in samples: total delay = delay + delay_steps * sample_time", min=0),
+    Param("sample_time", 0.1, "sample time T_s [s] for delay_steps", min=0.0, check=_positive),
+    Param("jitter", 0.0, "uniform jitter [s]: each delay + U[-jitter, +jitter], clipped at >= 0", min=0.0),
+    Param("drop_probability", 0.0, "probability that a message is dropped", min=0.0, max=1.0),
+    Param("seed", 0, "seed of the drop and jitter draws (numpy default_rng)", min=0),
+    Param("check_period", 0.002, "how often due messages are released [s of ROS time]", min=0.0, check=_positive),
+    Param("max_pending", 10000, "most messages held at once; more are refused and counted", min=1),
+    Param("diagnostics_period", 1.0, "period of the /diagnostics status [s of ROS time]", min=0.0, check=_positive),
+)
+
+
+def _ms(ns: float | None) -> str:
+    return "nan" if ns is None or (isinstance(ns, float) and math.isnan(ns)) else f"{ns / 1e6:.3f}"
+
+
+class CommandLinkNode(Node):
+    """Delays (and optionally drops) the serialized messages of one topic onto another."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(LINK_NODE, **kwargs)
+        p = declare_parameters(self, PARAMETERS)
+        try:
+            self._input = self.resolve_topic_name(p["input_topic"])
+        except RuntimeError as error:
+            raise ParameterError(f"input_topic: {str(error).split(', at ')[0]}") from None
+        try:
+            self._output = self.resolve_topic_name(p["output_topic"])
+        except RuntimeError as error:
+            raise ParameterError(f"output_topic: {str(error).split(', at ')[0]}") from None
+        if self._input == self._output:
+            raise ParameterError(f"output_topic: must differ from input_topic, both resolve to {self._input}")
+        self._delay_s = p["delay"] + p["delay_steps"] * p["sample_time"]
+        self._line = DelayLine(self._delay_s, p["jitter"], p["drop_probability"], p["seed"], p["max_pending"])
+        self._params = p
+        self._type_name: str | None = None
+        self._pub = None
+        self._sub = None
+        self._check_timer = None
+        self._detect_timer = None
+        self._summary_logged = False
+
+        self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS.name, qos_profile(DIAGNOSTICS_QOS))
+        self._diag_timer = self.create_timer(p["diagnostics_period"], self._publish_diagnostics)
+        if p["message_type"]:
+            self._connect(p["message_type"], import_message_type(p["message_type"]))
+        else:
+            self.get_logger().info(f"waiting for a publisher on {self._input} to learn its message type")
+            self._detect_timer = self.create_timer(TYPE_DETECTION_PERIOD, self._detect_type,
+                                                   clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    # ------------------------------------------------------------------ setup
+    def _connect(self, type_name: str, msg_type: Any) -> None:
+        qos = qos_profile(DATA_QOS)
+        self._type_name = type_name
+        self._pub = self.create_publisher(msg_type, self._output, qos)
+        self._sub = self.create_subscription(msg_type, self._input, self._on_message, qos, raw=True)
+        self._check_timer = self.create_timer(self._params["check_period"], self._on_check)
+        self.get_logger().info(
+            f"{self._input} -> {self._output} ({type_name}): delay {self._delay_s:.6g} s, jitter "
+            f"{self._params['jitter']:.6g} s, drop probability {self._params['drop_probability']:.6g}, "
+            f"seed {self._params['seed']}")
+
+    def _detect_type(self) -> None:
+        types = dict(self.get_topic_names_and_types()).get(self._input)
+        if not types:
+            return
+        if len(types) > 1:
+            self.get_logger().warning(f"{self._input} carries several types {types}; using {types[0]}")
+        try:
+            msg_type = import_message_type(types[0])
+        except ValueError as error:
+            self.get_logger().error(f"{self._input}: {error}", throttle_duration_sec=10.0)
+            return
+        self.destroy_timer(self._detect_timer)
+        self._detect_timer = None
+        self._connect(types[0], msg_type)
+
+    # ------------------------------------------------------------------ data path
+    def _on_message(self, data: bytes) -> None:
+        now = self.get_clock().now().nanoseconds
+        if self._line.push(data, now) is None:
+            self.get_logger().debug(f"dropped message {self._line.received} ({self._line.dropped} dropped, "
+                                    f"{self._line.overflowed} refused: queue full)")
+            if self._line.overflowed:
+                self.get_logger().warning(f"{self._line.overflowed} messages refused: {self._line.pending} pending",
+                                          throttle_duration_sec=5.0)
+        self._release(now)     # a zero delay goes straight through
+
+    def _on_check(self) -> None:
+        self._release(self.get_clock().now().nanoseconds)
+
+    def _release(self, now_ns: int) -> None:
+        for item in self._line.pop_due(now_ns):
+            self._pub.publish(item.payload)
+
+    # ------------------------------------------------------------------ reporting
+    def _values(self) -> dict[str, str]:
+        stats = self._line.stats()
+        return {
+            "input_topic": self._input, "output_topic": self._output,
+            "message_type": self._type_name or "(waiting for the input topic)",
+            "configured_delay_ms": f"{self._delay_s * 1e3:.3f}",
+            "jitter_ms": f"{self._params['jitter'] * 1e3:.3f}",
+            "drop_probability": f"{self._params['drop_probability']:.6g}",
+            "received": str(self._line.received), "released": str(self._line.released),
+            "dropped": str(self._line.dropped), "overflowed": str(self._line.overflowed),
+            "pending": str(self._line.pending),
+            "applied_delay_count": str(stats.count), "applied_delay_mean_ms": _ms(stats.mean_ns),
+            "applied_delay_min_ms": _ms(stats.min_ns), "applied_delay_max_ms": _ms(stats.max_ns),
+            "applied_delay_last_ms": _ms(stats.last_ns),
+            "max_release_lateness_ms": _ms(self._line.max_release_lateness_ns),
+        }
+
+    def _publish_diagnostics(self) -> None:
+        status = DiagnosticStatus(name=self.get_name(), hardware_id="")
+        if self._type_name is None:
+            status.level, status.message = DiagnosticStatus.WARN, "waiting for the input topic's type"
+        elif self._line.overflowed:
+            status.level, status.message = DiagnosticStatus.WARN, "queue full: messages refused"
+        else:
+            status.level, status.message = DiagnosticStatus.OK, "delaying"
+        status.values = [KeyValue(key=k, value=v) for k, v in self._values().items()]
+        array = DiagnosticArray(status=[status])
+        array.header.stamp = self.get_clock().now().to_msg()
+        self._diag_pub.publish(array)
+
+    def summary(self) -> str:
+        """One line: what the link did (also logged at shutdown)."""
+        v = self._values()
+        return (f"link {v['input_topic']} -> {v['output_topic']}: received {v['received']}, released "
+                f"{v['released']}, dropped {v['dropped']}, refused {v['overflowed']}, pending {v['pending']}; "
+                f"applied delay [ms] mean {v['applied_delay_mean_ms']} min {v['applied_delay_min_ms']} max "
+                f"{v['applied_delay_max_ms']} (configured {v['configured_delay_ms']}, jitter {v['jitter_ms']})")
+
+    def destroy_node(self) -> None:
+        summary, first = self.summary(), not self._summary_logged
+        self._summary_logged = True
+        if first and self.context.ok():
+            self.get_logger().info(summary)
+        super().destroy_node()
+        if first and not self.context.ok():
+            # After Ctrl-C the context is gone: log once the node (and its /rosout publisher) is
+            # destroyed, so that the line reaches the console without a rosout error.
+            self.get_logger().info(summary)
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node(CommandLinkNode, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,201 @@
+"""Time-stamped steering commands applied on the robot's sample grid.
+
+Pure: no rclpy, no clock; every time is integer nanoseconds of ROS time passed in.
+
+A command's stamp is the instant it must take effect. On the grid t_k = k T_s the robot, for
+each tick k in order:
+
+1. reports its true state x(k) stamped t_k;
+2. takes the command in effect: among the received commands with stamp <= t_k, the one with
+   the latest stamp (the later received one for equal stamps); every other command with
+   stamp <= t_k that was not applied yet is *superseded*, and so is a command older than the
+   one already in effect; commands with stamp > t_k wait;
+3. turns to its heading (``RobotKinematics.apply_heading``) and integrates (27) to x(k+1).
+
+A command is *late* when it arrived after its stamp (it takes effect at the first tick after
+its arrival), *early* when it arrived before its stamp (it waits). Its *age* when applied is
+t_k - stamp: 0 for a command stamped on the tick it takes effect at.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+from los_robot_sim.core.kinematics import RobotKinematics, RobotState
+
+NS_PER_S = 1_000_000_000
+
+ON_TIME, EARLY, LATE, REJECTED = "on_time", "early", "late", "rejected"
+
+
+@dataclass(frozen=True)
+class Command:
+    """A received steering command (heading theta_R [rad], signed speed v_R [m/s])."""
+    stamp_ns: int
+    heading: float
+    speed: float
+    received_ns: int
+    sequence: int = field(default=0, compare=False)   # reception order, breaks stamp ties
+
+
+@dataclass(frozen=True)
+class AppliedCommand:
+    """A command taking effect at tick ``tick_ns``; ``age_ns`` = tick - stamp."""
+    command: Command
+    tick_ns: int
+    age_ns: int
+
+
+class Receipt(NamedTuple):
+    """What ``CommandSchedule.receive`` made of a command: a status and, if rejected, why."""
+    status: str            # ON_TIME | EARLY | LATE | REJECTED
+    reason: str | None = None
+
+
+class CommandSchedule:
+    """Pending commands, the choice of the command in effect, and the timing counters."""
+
+    def __init__(self, max_pending: int = 1000) -> None:
+        if max_pending < 1:
+            raise ValueError(f"max_pending must be >= 1, got {max_pending!r}")
+        self.max_pending = int(max_pending)
+        self._pending: list[Command] = []
+        self.current: AppliedCommand | None = None
+        self.received = 0
+        self.applied = 0
+        self.late = 0
+        self.early = 0
+        self.superseded = 0
+        self.rejected = 0
+        self.last_age_ns: int | None = None
+        self.max_age_ns: int | None = None
+        self.last_rejection: str | None = None
+        self._sequence = 0
+
+    @property
+    def pending(self) -> int:
+        """Commands received and neither applied nor superseded yet."""
+        return len(self._pending)
+
+    def reject(self, reason: str) -> Receipt:
+        """Count a command that could not even be read (e.g. a failed message conversion)."""
+        self.received += 1
+        self.rejected += 1
+        self.last_rejection = reason
+        return Receipt(REJECTED, reason)
+
+    def receive(self, stamp_ns: int, heading: float, speed: float, received_ns: int) -> Receipt:
+        """Take a command stamped ``stamp_ns`` that arrived at ``received_ns``."""
+        if not (math.isfinite(heading) and math.isfinite(speed)):
+            return self.reject(f"non-finite command heading={heading!r} speed={speed!r}")
+        if stamp_ns < 0:
+            return self.reject(f"negative stamp {stamp_ns} ns")
+        if len(self._pending) >= self.max_pending:
+            return self.reject(f"{self.max_pending} commands already pending")
+        self.received += 1
+        command = Command(int(stamp_ns), float(heading), float(speed), int(received_ns), self._sequence)
+        self._sequence += 1
+        self._pending.append(command)
+        if received_ns > stamp_ns:
+            self.late += 1
+            return Receipt(LATE)
+        if received_ns < stamp_ns:
+            self.early += 1
+            return Receipt(EARLY)
+        return Receipt(ON_TIME)
+
+    def take_effect(self, tick_ns: int) -> AppliedCommand | None:
+        """The command that newly takes effect at tick ``tick_ns`` (None: keep the current one).
+
+        Ticks must be passed in increasing order.
+        """
+        due = [c for c in self._pending if c.stamp_ns <= tick_ns]
+        if not due:
+            return None
+        self._pending = [c for c in self._pending if c.stamp_ns > tick_ns]
+        best = max(due, key=lambda c: (c.stamp_ns, c.sequence))
+        current = self.current.command if self.current is not None else None
+        if current is not None and (best.stamp_ns, best.sequence) < (current.stamp_ns, current.sequence):
+            self.superseded += len(due)        # all older than the command already in effect
+            return None
+        self.superseded += len(due) - 1
+        age = int(tick_ns) - best.stamp_ns
+        self.applied += 1
+        self.last_age_ns = age
+        self.max_age_ns = age if self.max_age_ns is None else max(self.max_age_ns, age)
+        self.current = AppliedCommand(best, int(tick_ns), age)
+        return self.current
+
+
+class Tick(NamedTuple):
+    """One processed grid tick: the state x(k) reported at t_k and the command that took effect."""
+    index: int
+    stamp_ns: int
+    state: RobotState
+    applied: AppliedCommand | None
+    heading_set: float | None      # the heading actually set (turn-rate limited), if a command took effect
+
+
+def _ceil_div(a: int, b: int) -> int:
+    return -((-a) // b)
+
+
+class ScheduledRobot:
+    """RobotKinematics driven by a CommandSchedule on the grid t_k = k T_s.
+
+    ``time_origin_ns`` is scenario t = 0: the first tick is the grid index at or after it; None
+    means the first grid tick at or after the first ``advance`` call. If the origin lies more
+    than ``max_start_lag_ns`` before the first ``advance`` (e.g. origin 0 on wall time), the
+    robot starts at the current tick instead and ``skipped_ticks`` says how many it skipped.
+    """
+
+    def __init__(self, kinematics: RobotKinematics, schedule: CommandSchedule, sample_time_ns: int,
+                 time_origin_ns: int | None = None, max_start_lag_ns: int | None = None) -> None:
+        if sample_time_ns <= 0:
+            raise ValueError(f"sample_time_ns must be > 0, got {sample_time_ns!r}")
+        if time_origin_ns is not None and time_origin_ns < 0:
+            raise ValueError(f"time_origin_ns must be >= 0 or None, got {time_origin_ns!r}")
+        self.kinematics = kinematics
+        self.schedule = schedule
+        self.sample_time_ns = int(sample_time_ns)
+        self.sample_time = self.sample_time_ns / NS_PER_S
+        self.time_origin_ns = time_origin_ns
+        self.max_start_lag_ns = max_start_lag_ns
+        self.next_index: int | None = None
+        self.first_index: int | None = None
+        self.skipped_ticks = 0
+
+    @property
+    def state(self) -> RobotState:
+        return self.kinematics.state
+
+    def _start(self, now_ns: int) -> None:
+        now_index = _ceil_div(now_ns, self.sample_time_ns)
+        if self.time_origin_ns is None:
+            self.next_index = self.first_index = now_index
+            return
+        first = _ceil_div(self.time_origin_ns, self.sample_time_ns)
+        lag = now_ns - first * self.sample_time_ns
+        if self.max_start_lag_ns is not None and lag > self.max_start_lag_ns:
+            self.skipped_ticks = now_index - first
+            first = now_index
+        self.next_index = self.first_index = first
+
+    def advance(self, now_ns: int) -> list[Tick]:
+        """Process every tick t_k <= ``now_ns`` not processed yet, in order."""
+        if self.next_index is None:
+            self._start(int(now_ns))
+        ticks: list[Tick] = []
+        while self.next_index * self.sample_time_ns <= now_ns:
+            k = self.next_index
+            t_k = k * self.sample_time_ns
+            state = self.kinematics.state                      # x(k), reported at t_k
+            applied = self.schedule.take_effect(t_k)
+            heading = None
+            if applied is not None:
+                heading = self.kinematics.apply_heading(applied.command.heading, self.sample_time)
+            self.kinematics.step(self.sample_time)             # x(k+1)
+            ticks.append(Tick(k, t_k, state, applied, heading))
+            self.next_index = k + 1
+        return ticks

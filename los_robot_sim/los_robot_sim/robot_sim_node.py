@@ -1,0 +1,167 @@
+"""robot_sim: the paper's robot (27) on the sample grid t_k = k * sample_time of ROS time.
+
+For every grid tick the node publishes the true state x(k) on robot/truth (nav_msgs/Odometry,
+child_frame_id "robot", stamped t_k), takes the command in effect (the received command on
+robot/cmd with the latest stamp <= t_k) and integrates to x(k+1). Timing, command choice and
+the late/early/superseded/age bookkeeping are ``los_robot_sim.core.command_schedule``; this
+node converts messages and reads the clock (``get_clock()``, so use_sim_time is honoured).
+"""
+from __future__ import annotations
+
+import math
+import sys
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import TwistStamped
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+
+from los_interfaces_py.conversions import ConversionError, command_from_twist, odometry, seconds_to_ns
+from los_interfaces_py.params import ROBOT_NODE
+from los_interfaces_py.ros_params import Param, declare_parameters, run_node
+from los_interfaces_py.topics import DATA_QOS, DIAGNOSTICS, DIAGNOSTICS_QOS, ROBOT_COMMAND, ROBOT_TRUTH
+from los_robot_sim.command_link_node import qos_profile
+from los_robot_sim.core.command_schedule import REJECTED, CommandSchedule, ScheduledRobot
+from los_robot_sim.core.kinematics import RobotKinematics
+
+CHILD_FRAME = "robot"
+
+
+def _positive(value: float) -> str | None:
+    return None if value > 0.0 else f"must be > 0, got {value!r}"
+
+
+def _non_zero(value: float) -> str | None:
+    return None if value != 0.0 else "must be non-zero (negative allowed), got 0.0"
+
+
+def _point(value: list[float]) -> str | None:
+    if len(value) != 2 or not all(math.isfinite(v) for v in value):
+        return f"must be 2 finite numbers [x, y], got {value!r}"
+    return None
+
+
+PARAMETERS = (
+    Param("sample_time", 0.1, "sample time T_s [s]; ticks lie on t_k = k * T_s of ROS time", min=0.0,
+          check=_positive),
+    Param("time_origin", -1.0, "ROS time [s] of scenario t = 0 (first tick at or after it); negative: start at "
+          "the first tick after the node starts"),
+    Param("start", [0.0, 0.0], "start position [x, y] in map [m]", check=_point),
+    Param("speed", 1.0, "signed robot speed v_R [m/s] (non-zero; negative moves opposite to the heading)",
+          check=_non_zero),
+    Param("initial_heading", 0.0, "heading before the first command [rad]"),
+    Param("max_turn_rate", 0.0, "turn-rate limit [rad/s]; 0 = unlimited (the paper's robot)", min=0.0),
+    Param("command_timeout", 0.0, "reserved: age [s] after which a command counts as stale; 0 = off", min=0.0),
+    Param("check_period", 0.0, "timer period [s of ROS time] that processes due ticks; 0 = sample_time / 4",
+          min=0.0),
+    Param("max_pending", 1000, "most commands waiting for their stamp; more are rejected", min=1),
+    Param("max_start_lag", 600.0, "if time_origin lies more than this [s] before the first tick, start at the "
+          "current tick instead of catching up (e.g. time_origin 0 on wall time)", min=0.0),
+    Param("diagnostics_period", 1.0, "period of the /diagnostics status [s of ROS time]", min=0.0, check=_positive),
+)
+
+
+def _ms(ns: int | None) -> str:
+    return "nan" if ns is None else f"{ns / 1e6:.3f}"
+
+
+class RobotSimNode(Node):
+    """Publishes the robot's true state on the grid and applies time-stamped commands."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(ROBOT_NODE, **kwargs)
+        p = declare_parameters(self, PARAMETERS)
+        self._speed = p["speed"]
+        kinematics = RobotKinematics(tuple(p["start"]), p["speed"], p["initial_heading"],
+                                     p["max_turn_rate"] or None)
+        self._schedule = CommandSchedule(p["max_pending"])
+        origin = seconds_to_ns(p["time_origin"]) if p["time_origin"] >= 0.0 else None
+        self._robot = ScheduledRobot(kinematics, self._schedule, seconds_to_ns(p["sample_time"]), origin,
+                                     seconds_to_ns(p["max_start_lag"]))
+        self._speed_mismatch = 0
+        self._published = 0
+        self._clock_jumps_back = 0
+        self._last_now: int | None = None
+        self._skip_reported = False
+
+        qos = qos_profile(DATA_QOS)
+        self._truth_pub = self.create_publisher(Odometry, ROBOT_TRUTH.name, qos)
+        self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS.name, qos_profile(DIAGNOSTICS_QOS))
+        self._cmd_sub = self.create_subscription(TwistStamped, ROBOT_COMMAND.name, self._on_command, qos)
+        period = p["check_period"] or p["sample_time"] / 4.0
+        self._tick_timer = self.create_timer(period, self._on_timer)
+        self._diag_timer = self.create_timer(p["diagnostics_period"], self._publish_diagnostics)
+        origin_text = "the first tick" if origin is None else f"{p['time_origin']:.6g} s"
+        self.get_logger().info(f"robot at {p['start']} m, v_R {p['speed']:.6g} m/s, T_s {p['sample_time']:.6g} s, "
+                               f"time origin {origin_text}")
+
+    def _on_command(self, msg: TwistStamped) -> None:
+        now = self.get_clock().now().nanoseconds
+        try:
+            stamp, heading, speed = command_from_twist(msg)
+        except ConversionError as error:
+            receipt = self._schedule.reject(str(error))
+        else:
+            receipt = self._schedule.receive(stamp, heading, speed, now)
+            if receipt.status != REJECTED and abs(speed - self._speed) > 1e-6 * max(1.0, abs(self._speed)):
+                self._speed_mismatch += 1
+                self.get_logger().warning(f"command speed {speed:.6g} m/s differs from v_R {self._speed:.6g} m/s; "
+                                          "the robot keeps v_R", throttle_duration_sec=5.0)
+        if receipt.status == REJECTED:
+            self.get_logger().warning(f"rejected command ({self._schedule.rejected} so far): {receipt.reason}",
+                                      throttle_duration_sec=1.0)
+
+    def _on_timer(self) -> None:
+        now = self.get_clock().now().nanoseconds
+        if self._last_now is not None and now < self._last_now:
+            self._clock_jumps_back += 1
+            self.get_logger().warning(f"ROS time jumped back from {self._last_now} to {now} ns; ticks already "
+                                      "processed are not repeated", throttle_duration_sec=5.0)
+        self._last_now = now
+        for tick in self._robot.advance(now):
+            self._truth_pub.publish(odometry(tick.state.as_state_vector(), None, tick.stamp_ns, CHILD_FRAME))
+            self._published += 1
+            if tick.applied is not None:
+                self.get_logger().debug(f"tick {tick.index}: heading {tick.heading_set:.6g} rad (command stamped "
+                                        f"{tick.applied.command.stamp_ns} ns, age {_ms(tick.applied.age_ns)} ms)")
+        if self._robot.skipped_ticks and not self._skip_reported:
+            self._skip_reported = True
+            self.get_logger().warning(f"time_origin lies more than max_start_lag before now: started at tick "
+                                      f"{self._robot.first_index}, {self._robot.skipped_ticks} ticks skipped")
+
+    def _values(self) -> dict[str, str]:
+        s, state = self._schedule, self._robot.state
+        return {
+            "commands_received": str(s.received), "commands_applied": str(s.applied),
+            "commands_late": str(s.late), "commands_early": str(s.early),
+            "commands_superseded": str(s.superseded), "commands_rejected": str(s.rejected),
+            "commands_pending": str(s.pending), "speed_mismatch": str(self._speed_mismatch),
+            "last_command_age_ms": _ms(s.last_age_ns), "max_command_age_ms": _ms(s.max_age_ns),
+            "last_rejection": s.last_rejection or "",
+            "ticks_published": str(self._published), "skipped_ticks": str(self._robot.skipped_ticks),
+            "clock_jumps_back": str(self._clock_jumps_back),
+            "x": f"{state.x:.6f}", "y": f"{state.y:.6f}", "heading": f"{state.heading:.6f}",
+            "speed": f"{state.speed:.6g}",
+        }
+
+    def _publish_diagnostics(self) -> None:
+        status = DiagnosticStatus(name=self.get_name(), hardware_id="")
+        if self._schedule.rejected:
+            status.level, status.message = DiagnosticStatus.WARN, f"{self._schedule.rejected} commands rejected"
+        elif not self._robot.kinematics.has_command:
+            status.level, status.message = DiagnosticStatus.OK, "waiting for the first command"
+        else:
+            status.level, status.message = DiagnosticStatus.OK, "moving"
+        status.values = [KeyValue(key=k, value=v) for k, v in self._values().items()]
+        array = DiagnosticArray(status=[status])
+        array.header.stamp = self.get_clock().now().to_msg()
+        self._diag_pub.publish(array)
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node(RobotSimNode, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
