@@ -21,7 +21,9 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-
+            'sim_clock = los_target_sim.sim_clock_node:main',
+            'target_sim = los_target_sim.target_sim_node:main',
+            'range_sensor = los_target_sim.range_sensor_node:main',
         ],
     },
 )

@@ -3,6 +3,7 @@ rule that every core is pure (no rclpy)."""
 import configparser
 import os
 import re
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -13,7 +14,9 @@ from support import find_executable
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ["los_interfaces_py", "los_target_sim", "los_robot_sim", "los_observer"]
-EXECUTABLES = {"los_observer": ["los_offline_sim"]}
+EXECUTABLES = {"los_observer": ["los_offline_sim", "observer", "los_graph"],
+               "los_target_sim": ["sim_clock", "target_sim", "range_sensor"],
+               "los_robot_sim": ["command_link", "robot_sim"]}
 
 
 @pytest.mark.parametrize("name", PACKAGES)
@@ -68,15 +71,40 @@ def test_colcon_build_gives_ros2_run_layout(tmp_path):
         assert Path(prefix) == install / package
         for exe in executables:
             path = Path(prefix) / "lib" / package / exe
-            assert path.is_file() and os.access(path, os.X_OK)
-            run = subprocess.run([str(path), "--list"], env=env, cwd=tmp_path, capture_output=True, text=True,
-                                 timeout=60)
-            assert run.returncode == 0, run.stderr
-            assert "6.2a" in run.stdout
-            # It ran the code from the colcon install, not from the source tree or the venv.
-            where = subprocess.run([sys.executable, "-c", "import los_observer; print(los_observer.__file__)"],
-                                   env=env, cwd=tmp_path, capture_output=True, text=True, check=True).stdout
-            assert where.startswith(str(install))
+            assert path.is_file() and os.access(path, os.X_OK), path
+    run = subprocess.run([str(install / "los_observer" / "lib" / "los_observer" / "los_offline_sim"), "--list"],
+                         env=env, cwd=tmp_path, capture_output=True, text=True, timeout=60)
+    assert run.returncode == 0, run.stderr
+    assert "6.2a" in run.stdout
+    # The code runs from the colcon install, not from the source tree or the venv.
+    where = subprocess.run([sys.executable, "-c", "import los_observer; print(los_observer.__file__)"],
+                           env=env, cwd=tmp_path, capture_output=True, text=True, check=True).stdout
+    assert where.startswith(str(install))
+    # Start one node from the colcon install, as `ros2 run los_target_sim target_sim` would, and see it publish.
+    config = install / "los_target_sim" / "share" / "los_target_sim" / "config" / "paper_6_2a.yaml"
+    assert config.is_file()
+    env.update(ROS_DOMAIN_ID="12", ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    listen = ("import rclpy, sys\n"
+              "from nav_msgs.msg import Odometry\n"
+              "rclpy.init(domain_id=12)\n"
+              "node = rclpy.create_node('listener')\n"
+              "got = []\n"
+              "node.create_subscription(Odometry, 'target/truth', got.append, 10)\n"
+              "import time\n"
+              "deadline = time.monotonic() + 30\n"
+              "while len(got) < 3 and time.monotonic() < deadline:\n"
+              "    rclpy.spin_once(node, timeout_sec=0.1)\n"
+              "print(len(got), got[-1].child_frame_id if got else '')\n"
+              "rclpy.try_shutdown()\n")
+    node = subprocess.Popen([str(install / "los_target_sim" / "lib" / "los_target_sim" / "target_sim"),
+                             "--ros-args", "--params-file", str(config)], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        heard = subprocess.run([sys.executable, "-c", listen], env=env, capture_output=True, text=True, timeout=60)
+    finally:
+        node.send_signal(signal.SIGINT)
+        node.communicate(timeout=20)
+    assert heard.stdout.split() == ["3", "target"], heard.stdout + heard.stderr
 
 
 def test_cores_do_not_import_rclpy():

@@ -35,6 +35,7 @@ class GraphMonitorNode(Node):
         self.fused: dict[int, object] = {}
         self.local: dict[str, dict[int, object]] = {name: {} for name in self.sensor_names}
         self.diagnostics: dict[str, dict[str, str]] = {}
+        self.diagnostics_stamp: dict[str, int] = {}
         self.rejected = 0
         self._fed_until = -1
         self.latest_distance = math.nan
@@ -65,18 +66,31 @@ class GraphMonitorNode(Node):
             self._fed_until = stamp
 
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
+        stamp = msg.header.stamp.sec * NS_PER_S + msg.header.stamp.nanosec
         for status in msg.status:
-            self.diagnostics[status.name.lstrip("/")] = {kv.key: kv.value for kv in status.values}
+            name = status.name.lstrip("/")
+            self.diagnostics[name] = {kv.key: kv.value for kv in status.values}
+            self.diagnostics_stamp[name] = stamp
 
     @property
     def sim_time(self) -> float:
         return (self.get_clock().now().nanoseconds - self.origin_ns) / NS_PER_S
 
+    def diagnostics_newer_than(self, names: list[str], sim_time: float) -> bool:
+        """True when every named node has reported diagnostics stamped after ``sim_time``."""
+        limit = self.origin_ns + int(sim_time * NS_PER_S)
+        return all(self.diagnostics_stamp.get(name, -1) > limit for name in names)
+
     def rmse(self) -> dict[str, float]:
-        """Target position RMSE of the fused and of each local estimate, over common stamps."""
-        table = {"fused": rmse_by_stamp(self.fused, self.target_truth)}
+        """Target position RMSE of the fused and of each local estimate, over the samples up to
+        the capture (the offline simulator's steps), or all samples when there was none."""
+        truth = self.target_truth
+        if self.capture.captured:
+            last = self.origin_ns + int(self.capture.capture_time * NS_PER_S)
+            truth = {stamp: state for stamp, state in truth.items() if stamp <= last}
+        table = {"fused": rmse_by_stamp(self.fused, truth)}
         for name in self.sensor_names:
-            table[name] = rmse_by_stamp(self.local[name], self.target_truth)
+            table[name] = rmse_by_stamp(self.local[name], truth)
         return table
 
     def graph_ready(self) -> list[str]:

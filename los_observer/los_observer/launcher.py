@@ -149,8 +149,11 @@ def run(args: argparse.Namespace) -> int:
             settle = time.monotonic() + 0.5  # let each writer match its readers after discovery
             while time.monotonic() < settle:
                 rclpy.spin_once(monitor, timeout_sec=0.05)
+            # Four /clock ticks per sample: every node's sample timer (T_s / 4) sees each grid point.
             graph.start(node_params.CLOCK_NODE, "sim_clock",
-                        ["-p", f"rate_factor:={args.rate}", "-p", f"end_time:={time_limit + 1.0}"])
+                        ["-p", f"rate_factor:={args.rate}", "-p", f"step:={scenario.sample_time / 4.0}",
+                         "-p", f"wait_for_subscribers:={len(scenario.sensors) + 5}",
+                         "-p", f"end_time:={time_limit + 5.0}"])
             print(f"los_graph: scenario {scenario.name}, {len(graph.processes)} processes, rate x{args.rate:g}, "
                   f"ROS_DOMAIN_ID={env.get('ROS_DOMAIN_ID', '0')}, run folder {run_dir}", flush=True)
             last_report = 0.0
@@ -165,6 +168,11 @@ def run(args: argparse.Namespace) -> int:
                           f"{monitor.latest_distance:8.2f} m", flush=True)
             if not failure:
                 status = EXIT_CAPTURED if monitor.capture.captured else EXIT_NOT_CAPTURED
+                # The nodes report once per second of sim time: wait for a report after the end.
+                end, deadline = monitor.sim_time, time.monotonic() + 10.0
+                reporting = [node_params.LINK_NODE, node_params.ROBOT_NODE, node_params.OBSERVER_NODE]
+                while not monitor.diagnostics_newer_than(reporting, end) and time.monotonic() < deadline:
+                    rclpy.spin_once(monitor, timeout_sec=0.05)
     except KeyboardInterrupt:
         failure = "interrupted"
     finally:

@@ -15,7 +15,7 @@ import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 
-from support import find_executable
+from support import find_executable, ros_env
 
 # Domain ids per test file range: 20-99 here; tests/test_* smoke tests use 10-19.
 _domain_ids = itertools.count(int(os.environ.get("LOS_TEST_DOMAIN_BASE", "20")))
@@ -27,14 +27,6 @@ def domain_id() -> int:
     value = next(_domain_ids)
     assert value < 233, "ran out of ROS domain ids"
     return value
-
-
-def ros_env(domain_id: int) -> dict[str, str]:
-    env = dict(os.environ)
-    env["ROS_DOMAIN_ID"] = str(domain_id)
-    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    env["PYTHONUNBUFFERED"] = "1"
-    return env
 
 
 class NodeProcess:

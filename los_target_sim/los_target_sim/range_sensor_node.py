@@ -1,0 +1,223 @@
+"""``range_sensor``: a noisy range-bearing sensor at a fixed position. Run one per sensor
+(``--ros-args -r __node:=sensor_1``); detections go to its private ``~/detections``.
+
+It subscribes target/truth and robot/truth and reports at the grid stamps whose scenario step
+is a multiple of period_steps = 1 / (rate T_s). For each such stamp it waits for both truths
+of exactly that stamp (``core.sampling.TruthPairer``) and draws, in stamp order, the target's
+measurement first and then the robot's from one seeded ``RangeBearingSensor``: the offline
+simulator's order, so equal seeds give equal detections. When the robot truth of a stamp
+does not arrive within robot_wait (s of ROS time) it publishes the target alone (counted);
+the robot's draw is still made and discarded, so later draws stay aligned with the offline
+simulator. Malformed, off-grid, late and duplicate truths are rejected, logged and counted.
+"""
+from __future__ import annotations
+
+import math
+from collections import Counter
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import PointCloud2
+
+from los_interfaces_py import topics
+from los_interfaces_py.conversions import (MAP_FRAME, ROBOT_ID, TARGET_ID, ConversionError, Detection,
+                                           detections_cloud, ns_to_time, state_from_odometry)
+from los_interfaces_py.measurement import X, Y
+from los_interfaces_py.ros_params import Param, ParameterError, declare_parameters, run_node
+from los_target_sim.core.sampling import (ROBOT, TARGET, SampleGrid, TruthPairer, period_steps, resolve_origin,
+                                          sample_period_ns, seconds_to_ns)
+from los_target_sim.core.sensor import RangeBearingSensor
+
+REJECTIONS = ("malformed", "wrong_frame", "off_grid", "late", "duplicate")
+
+
+def _sample_time_problem(value: float) -> str | None:
+    try:
+        sample_period_ns(value)
+    except ValueError as error:
+        return str(error).replace("sample_time ", "")
+    return None
+
+
+def _point_problem(value: list[float]) -> str | None:
+    if len(value) != 2 or not all(math.isfinite(v) for v in value):
+        return f"expected [x, y] (two finite numbers), got {value!r}"
+    return None
+
+
+PARAMETERS = (
+    Param("sample_time", 0.1, "sample time T_s [s]; stamps lie on t_k = k T_s of ROS time", min=0.0,
+          check=_sample_time_problem),
+    Param("time_origin", 0.0, "ROS time [s] of scenario time 0; negative: the first grid point at or after "
+          "this node's start"),
+    Param("position", [0.0, 0.0], "sensor position [x, y] in map [m]", check=_point_problem),
+    Param("sigma_range", 0.0, "range noise standard deviation [m]", min=0.0),
+    Param("sigma_bearing", 0.0, "bearing noise standard deviation [rad]", min=0.0),
+    Param("rate", 0.0, "report rate [Hz]; 1/rate must be a whole number of sample times (0: every sample)",
+          min=0.0),
+    Param("seed", 0, "seed of the sensor's noise generator", min=0),
+    Param("run_seed", -1, "Monte Carlo run seed: >= 0 draws from the seed sequence [run_seed, seed], as the "
+          "offline simulator does; -1: none", min=-1),
+    Param("robot_wait", 0.0, "ROS time [s] to wait for the robot truth of a stamp before reporting the target "
+          "alone (0: 2 sample_time)", min=0.0),
+    Param("target_only", True, "report the target alone when the robot truth does not come within robot_wait "
+          "(false: drop the stamp, counted as unmatched)"),
+    Param("pair_horizon", 0.0, "ROS time [s] after which an unpaired truth is dropped (0: the larger of "
+          "10 sample_time and 2 robot_wait); must exceed robot_wait", min=0.0),
+)
+
+
+def _qos(spec: topics.QosSpec) -> QoSProfile:
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=spec.depth,
+                      reliability=(ReliabilityPolicy.RELIABLE if spec.reliability == "reliable"
+                                   else ReliabilityPolicy.BEST_EFFORT),
+                      durability=(DurabilityPolicy.TRANSIENT_LOCAL if spec.durability == "transient_local"
+                                  else DurabilityPolicy.VOLATILE))
+
+
+class RangeSensorNode(Node):
+    """Publishes sensor_msgs/PointCloud2 detections (target, then robot) on ~/detections."""
+
+    def __init__(self) -> None:
+        super().__init__("range_sensor")
+        p = declare_parameters(self, PARAMETERS)
+        self.sample_time = float(p["sample_time"])
+        self.time_origin = float(p["time_origin"])
+        rate = float(p["rate"]) or 1.0 / self.sample_time
+        try:
+            self.period_steps = period_steps(rate, self.sample_time)
+        except ValueError as error:
+            raise ParameterError(f"rate: {error}") from None
+        robot_wait = float(p["robot_wait"]) or 2.0 * self.sample_time
+        horizon = float(p["pair_horizon"]) or max(10.0 * self.sample_time, 2.0 * robot_wait)
+        if horizon <= robot_wait:
+            raise ParameterError(f"pair_horizon: must exceed robot_wait = {robot_wait!r} s, got {horizon!r}")
+        self.pairer = TruthPairer(horizon_ns=seconds_to_ns(horizon),
+                                  robot_wait_ns=seconds_to_ns(robot_wait) if p["target_only"] else None)
+        seed = int(p["seed"]) if p["run_seed"] < 0 else [int(p["run_seed"]), int(p["seed"])]
+        self.sensor = RangeBearingSensor(self.get_name(), p["position"], p["sigma_range"], p["sigma_bearing"],
+                                         self.period_steps, seed)
+        self.grid: SampleGrid | None = None
+        if self.time_origin >= 0.0:
+            self.grid = SampleGrid.create(self.sample_time, self.time_origin, 0)
+
+        self.rejected: Counter = Counter()
+        self.before_origin = 0
+        self.published = 0
+        self.last_stamp: int | None = None
+        self._reported_problems = 0
+
+        qos = _qos(topics.DATA_QOS)
+        self.detections_pub = self.create_publisher(PointCloud2, "~/detections", qos)
+        self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name, _qos(topics.DIAGNOSTICS_QOS))
+        self.create_subscription(Odometry, topics.TARGET_TRUTH.name, lambda m: self._on_truth(TARGET, m), qos)
+        self.create_subscription(Odometry, topics.ROBOT_TRUTH.name, lambda m: self._on_truth(ROBOT, m), qos)
+        self.timer = self.create_timer(self.sample_time / 4.0, self._on_timer)
+        self.diag_timer = self.create_timer(1.0, self._publish_diagnostics)
+        self.get_logger().info(
+            f"sensor at {list(self.sensor.position)}, sigma {self.sensor.sigma_range} m / "
+            f"{self.sensor.sigma_bearing} rad, every {self.period_steps} sample(s) of {self.sample_time} s, "
+            f"seed {seed}, detections on {self.detections_pub.topic_name}")
+
+    # ------------------------------------------------------------------ time
+    def _now_ns(self) -> int:
+        return self.get_clock().now().nanoseconds
+
+    def _clock_started(self, now: int) -> bool:
+        return now != 0 or not getattr(self.get_clock(), "ros_time_is_active", False)
+
+    def _ensure_grid(self, now: int) -> SampleGrid | None:
+        """The grid; with a negative time_origin it is fixed at the first valid node time."""
+        if self.grid is None and self._clock_started(now):
+            self.grid = SampleGrid(self.sample_time, resolve_origin(self.time_origin, sample_period_ns(
+                self.sample_time), now))
+            self.get_logger().info(f"scenario time 0 at ROS time {self.grid.origin_ns / 1e9:.9f} s")
+        return self.grid
+
+    # ------------------------------------------------------------------ input
+    def _reject(self, reason: str, source: str, detail: str) -> None:
+        self.rejected[reason] += 1
+        self.get_logger().warning(f"rejected {source} truth ({reason}): {detail}", throttle_duration_sec=5.0)
+
+    def _on_truth(self, source: str, msg: Odometry) -> None:
+        now = self._now_ns()
+        try:
+            stamp, state, _ = state_from_odometry(msg)
+        except ConversionError as error:
+            self._reject("malformed", source, str(error))
+            return
+        if msg.header.frame_id != MAP_FRAME:
+            self._reject("wrong_frame", source, f"frame_id {msg.header.frame_id!r}, expected {MAP_FRAME!r}")
+            return
+        grid = self._ensure_grid(now)
+        if grid is None:
+            self.before_origin += 1     # negative time_origin and no /clock yet
+            return
+        index = grid.index(stamp)
+        if index is None:
+            self._reject("off_grid", source, f"stamp {stamp} ns is not a multiple of {grid.sample_ns} ns")
+            return
+        if grid.scenario_step(index) < 0:
+            self.before_origin += 1
+            return
+        if not grid.reports(index, self.period_steps):
+            return
+        reason = self.pairer.add(source, stamp, state[[X, Y]], now)
+        if reason is not None:
+            self._reject(reason, source, f"stamp {stamp / 1e9:.9f} s")
+            return
+        self._release(now)
+
+    def _on_timer(self) -> None:
+        now = self._now_ns()
+        self._ensure_grid(now)
+        self._release(now)
+
+    # ------------------------------------------------------------------ output
+    def _release(self, now: int) -> None:
+        for pair in self.pairer.pop_ready(now):
+            target = self.sensor.measure(pair.target)
+            # The robot's draw is made even without its truth, so the stream stays aligned.
+            robot = self.sensor.measure(pair.robot if pair.robot is not None else self.sensor.position + [1.0, 0.0])
+            detections = [Detection(TARGET_ID, float(target[0]), float(target[1]))]
+            if pair.robot is not None:
+                detections.append(Detection(ROBOT_ID, float(robot[0]), float(robot[1])))
+            self.detections_pub.publish(detections_cloud(pair.stamp_ns, self.sensor.position, detections))
+            self.published += 1
+            self.last_stamp = pair.stamp_ns
+
+    def _publish_diagnostics(self) -> None:
+        now = self._now_ns()
+        pairing = self.pairer.summary()
+        rejected = {reason: self.rejected[reason] for reason in REJECTIONS}   # late/duplicate: the pairer's verdicts
+        values = {
+            "published": str(self.published), "period_steps": str(self.period_steps),
+            "last_stamp": "none" if self.last_stamp is None else f"{self.last_stamp / 1e9:.9f}",
+            "time_origin": "unresolved" if self.grid is None else f"{self.grid.origin_ns / 1e9:.9f}",
+            "paired": str(pairing["paired"]), "target_only": str(pairing["target_only"]),
+            "unmatched_target": str(pairing["unmatched_target"]), "unmatched_robot": str(pairing["unmatched_robot"]),
+            "pending": str(pairing["pending"]), "overflow": str(pairing["overflow"]),
+            "before_origin": str(self.before_origin),
+            **{f"rejected_{reason}": str(count) for reason, count in rejected.items()},
+        }
+        problems = (sum(rejected.values()) + pairing["target_only"] + pairing["unmatched_target"]
+                    + pairing["unmatched_robot"] + pairing["overflow"])
+        new_problems, self._reported_problems = problems - self._reported_problems, problems
+        status = DiagnosticStatus(
+            level=DiagnosticStatus.WARN if new_problems else DiagnosticStatus.OK, name=self.get_name(),
+            message=f"{self.published} detections" + (f", {new_problems} new problems" if new_problems else ""),
+            hardware_id=self.get_fully_qualified_name(),
+            values=[KeyValue(key=k, value=v) for k, v in values.items()])
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = ns_to_time(max(now, 0))
+        self.diag_pub.publish(msg)
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node(RangeSensorNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

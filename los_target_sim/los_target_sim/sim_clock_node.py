@@ -1,0 +1,158 @@
+"""``sim_clock``: the one source of /clock. It runs on wall time (never use_sim_time) and
+advances simulated time by ``step`` every ``step / rate_factor`` wall seconds.
+
+The simulated time after a wall time w since the start is start_time + floor(w rate_factor /
+step) step: when the process falls behind, one message advances several steps (counted as
+``coalesced_steps``) so that the rate factor holds on average; every published time is on the
+grid start_time + n step. With ``wait_for_subscribers`` = N it publishes start_time until N
+subscriptions to /clock exist, then starts. At ``end_time`` (> 0) it stops advancing and keeps
+publishing end_time once per wall second.
+"""
+from __future__ import annotations
+
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock as ClockMsg
+
+from los_interfaces_py import topics
+from los_interfaces_py.conversions import clock_message, ns_to_time
+from los_interfaces_py.ros_params import Param, ParameterError, declare_parameters, run_node
+
+NS_PER_S = 1_000_000_000
+
+
+def _positive(value: float) -> str | None:
+    return None if value > 0.0 else f"must be > 0, got {value!r}"
+
+
+PARAMETERS = (
+    Param("rate_factor", 1.0, "simulated seconds per wall second (1 = real time, 10 = ten times faster)",
+          min=0.0, check=_positive),
+    Param("step", 0.005, "simulated seconds per /clock message [s]", min=0.0,
+          check=lambda v: _positive(v) or (None if round(v * NS_PER_S) >= 1 else "must be at least 1 ns")),
+    Param("start_time", 0.0, "simulated time of the first /clock message [s]", min=0.0),
+    Param("wait_for_subscribers", 0, "hold the time at start_time until at least this many subscriptions to "
+          "/clock exist (0: start at once)", min=0),
+    Param("end_time", 0.0, "stop advancing at this simulated time [s] (0: run forever)", min=0.0),
+)
+
+
+def _qos(spec: topics.QosSpec) -> QoSProfile:
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=spec.depth,
+                      reliability=(ReliabilityPolicy.RELIABLE if spec.reliability == "reliable"
+                                   else ReliabilityPolicy.BEST_EFFORT),
+                      durability=(DurabilityPolicy.TRANSIENT_LOCAL if spec.durability == "transient_local"
+                                  else DurabilityPolicy.VOLATILE))
+
+
+class SimClockNode(Node):
+    """Publishes rosgraph_msgs/Clock on /clock from a wall-clock (steady) timer."""
+
+    def __init__(self) -> None:
+        super().__init__("sim_clock")
+        if self.get_parameter("use_sim_time").value:
+            raise ParameterError("use_sim_time: sim_clock is the source of /clock and runs on wall time; "
+                                 "it cannot use simulated time")
+        p = declare_parameters(self, PARAMETERS)
+        self.rate_factor = float(p["rate_factor"])
+        self.step_ns = int(round(p["step"] * NS_PER_S))
+        self.start_ns = int(round(p["start_time"] * NS_PER_S))
+        self.end_ns = int(round(p["end_time"] * NS_PER_S)) if p["end_time"] > 0.0 else None
+        if self.end_ns is not None and self.end_ns <= self.start_ns:
+            raise ParameterError(f"end_time: must be > start_time = {p['start_time']!r} (or 0: run forever), "
+                                 f"got {p['end_time']!r}")
+        self.wait_for_subscribers = int(p["wait_for_subscribers"])
+
+        self.sim_ns = self.start_ns
+        self.running_since: float | None = None   # wall (monotonic) time when time started advancing
+        self.published = 0
+        self.coalesced_steps = 0
+        self.finished = False
+        self._last_end_publish = 0.0
+        self._last_diag_sim_ns = self.start_ns
+        self._last_diag_wall = time.monotonic()
+
+        self.clock_pub = self.create_publisher(ClockMsg, topics.CLOCK.name, _qos(topics.CLOCK_QOS))
+        self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name, _qos(topics.DIAGNOSTICS_QOS))
+        period = self.step_ns / NS_PER_S / self.rate_factor
+        self.timer = self.create_timer(period, self._on_timer, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.get_logger().info(
+            f"/clock from {p['start_time']} s, step {p['step']} s every {period:.6f} wall s (rate x{self.rate_factor:g})"
+            + (f", waiting for {self.wait_for_subscribers} subscribers" if self.wait_for_subscribers else "")
+            + (f", until {p['end_time']} s" if self.end_ns is not None else ""))
+
+    # ------------------------------------------------------------------ timer
+    def _on_timer(self) -> None:
+        wall = time.monotonic()
+        if self.running_since is None:
+            # The graph's count, and the publisher's own matched count (a subscription can be in the
+            # graph a moment before this publisher matches it; messages sent before are lost).
+            subscribers = min(self.count_subscribers(topics.CLOCK.name), self.clock_pub.get_subscription_count())
+            if subscribers < self.wait_for_subscribers:
+                self._publish(self.start_ns)          # hold at start_time
+                self._maybe_diagnostics(wall)
+                return
+            self.running_since = wall
+            self.get_logger().info(f"starting: {subscribers} subscriber(s) on {topics.CLOCK.name}")
+            self._publish(self.start_ns)
+        if self.finished:
+            if wall - self._last_end_publish >= 1.0:
+                self._publish(self.sim_ns)
+                self._last_end_publish = wall
+            self._maybe_diagnostics(wall)
+            return
+        steps = int((wall - self.running_since) * self.rate_factor * NS_PER_S // self.step_ns)
+        target = self.start_ns + steps * self.step_ns
+        if self.end_ns is not None and target >= self.end_ns:
+            target, self.finished = self.end_ns, True
+            self._last_end_publish = wall
+            self.get_logger().info(f"reached end_time {self.end_ns / NS_PER_S} s; holding")
+        if target > self.sim_ns or self.published == 0:
+            advanced = (target - self.sim_ns) // self.step_ns
+            self.coalesced_steps += max(advanced - 1, 0)
+            self.sim_ns = target
+            self._publish(target)
+        self._maybe_diagnostics(wall)
+
+    def _publish(self, stamp_ns: int) -> None:
+        self.clock_pub.publish(clock_message(stamp_ns))
+        self.published += 1
+
+    # ------------------------------------------------------------------ diagnostics
+    def achieved_rate(self, wall: float) -> float:
+        if self.running_since is None or wall <= self.running_since:
+            return 0.0
+        return (self.sim_ns - self.start_ns) / NS_PER_S / (wall - self.running_since)
+
+    def _maybe_diagnostics(self, wall: float) -> None:
+        """About once per simulated second, and at least once per wall second."""
+        if self.sim_ns - self._last_diag_sim_ns < NS_PER_S and wall - self._last_diag_wall < 1.0:
+            return
+        self._last_diag_sim_ns, self._last_diag_wall = self.sim_ns, wall
+        state = "finished" if self.finished else "running" if self.running_since is not None else "waiting"
+        values = {
+            "sim_time": f"{self.sim_ns / NS_PER_S:.6f}", "state": state,
+            "rate_factor": f"{self.rate_factor:g}", "achieved_rate_factor": f"{self.achieved_rate(wall):.4f}",
+            "step": f"{self.step_ns / NS_PER_S:g}", "messages": str(self.published),
+            "coalesced_steps": str(self.coalesced_steps),
+            "subscribers": str(self.count_subscribers(topics.CLOCK.name)),
+        }
+        status = DiagnosticStatus(level=DiagnosticStatus.OK, name=self.get_name(),
+                                  message=f"{state} at {self.sim_ns / NS_PER_S:.3f} s",
+                                  hardware_id=self.get_fully_qualified_name(),
+                                  values=[KeyValue(key=k, value=v) for k, v in values.items()])
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = ns_to_time(self.sim_ns)
+        self.diag_pub.publish(msg)
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node(SimClockNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,202 @@
+"""``target_sim``: publishes the target's true state on ``target/truth`` at every sample stamp.
+
+A timer of period sample_time / 4 on the node clock (use_sim_time honoured) publishes, on
+each call, every grid index k not yet published with t_k <= now, stamped t_k, with the motion
+model's state at the scenario time of t_k (see ``core/sampling.py``); so no sample is skipped
+when the clock jumps. Samples before time_origin are not published. Under use_sim_time, ROS
+time 0 means that no /clock message has arrived yet, and nothing is published.
+"""
+from __future__ import annotations
+
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from los_interfaces_py import topics
+from los_interfaces_py.conversions import OBJECT_NAMES, TARGET_ID, ConversionError, ns_to_time, odometry
+from los_interfaces_py.params import MOTION_PARAMETER_DEFAULTS
+from los_interfaces_py.ros_params import Param, ParameterError, declare_parameters, run_node
+from los_interfaces_py.scenario import MOTION_FIELDS, MotionSpec, ScenarioError
+from los_target_sim.core.motion import TargetMotion, make_motion
+from los_target_sim.core.sampling import SampleGrid, sample_period_ns
+
+_MOTION_DESCRIPTIONS = {
+    "centre": "circle: centre [x, y] [m]",
+    "radius": "circle: radius [m] (> 0)",
+    "initial_phase": "circle: angle of the start point seen from the centre [rad]",
+    "clockwise": "circle: move clockwise (else counter-clockwise)",
+    "start": "time_varying_heading, straight: position [x, y] at t = 0 [m]",
+    "heading0": "time_varying_heading: theta(t) = heading0 + amplitude sin(angular_frequency t) + heading_rate t "
+                "[rad]",
+    "amplitude": "time_varying_heading: amplitude of the heading's sine term [rad]",
+    "angular_frequency": "time_varying_heading: angular frequency of the heading's sine term [rad/s]",
+    "heading_rate": "time_varying_heading: constant turn rate [rad/s]",
+    "heading": "straight: heading [rad, counter-clockwise from +x of map]",
+    "points": "waypoints: the points flattened, [x0, y0, x1, y1, ...] [m], at least two points",
+}
+
+
+def _sample_time_problem(value: float) -> str | None:
+    try:
+        sample_period_ns(value)
+    except ValueError as error:
+        return str(error).replace("sample_time ", "")
+    return None
+
+
+PARAMETERS = (
+    Param("sample_time", 0.1, "sample time T_s [s]; stamps lie on t_k = k T_s of ROS time", min=0.0,
+          check=_sample_time_problem),
+    Param("time_origin", 0.0, "ROS time [s] of scenario time 0; negative: the first grid point at or after "
+          "this node's start"),
+    Param("motion_type", "straight", "target motion model", choices=tuple(MOTION_FIELDS)),
+    Param("speed", 1.0, "target speed v_T [m/s] (> 0)", min=0.0),
+    *(Param(name, default, _MOTION_DESCRIPTIONS.get(name, f"target motion parameter {name}"))
+      for name, default in MOTION_PARAMETER_DEFAULTS.items()),
+    Param("max_catch_up", 10000, "most samples published in one timer call; at start more than this many "
+          "due samples is an invalid time_origin, later the oldest are skipped (counted)", min=1),
+)
+
+
+def _qos(spec: topics.QosSpec) -> QoSProfile:
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=spec.depth,
+                      reliability=(ReliabilityPolicy.RELIABLE if spec.reliability == "reliable"
+                                   else ReliabilityPolicy.BEST_EFFORT),
+                      durability=(DurabilityPolicy.TRANSIENT_LOCAL if spec.durability == "transient_local"
+                                  else DurabilityPolicy.VOLATILE))
+
+
+def motion_from_parameters(values: dict[str, Any]) -> TargetMotion:
+    """The motion model of the chosen ``motion_type``, its parameters checked by the scenario
+    loader's converters; raises ParameterError naming the parameter."""
+    motion_type = values["motion_type"]
+    params: dict[str, Any] = {}
+    for name, (convert, _default) in MOTION_FIELDS[motion_type].items():
+        if name not in values:
+            raise ParameterError(f"{name}: motion type {motion_type} needs it, but target_sim does not declare it")
+        value = values[name]
+        if name == "points":
+            if len(value) % 2:
+                raise ParameterError(f"points: expected [x0, y0, x1, y1, ...] (an even count), got {value!r}")
+            value = [value[i:i + 2] for i in range(0, len(value), 2)]
+        try:
+            params[name] = convert(name, value)
+        except ScenarioError as error:
+            raise ParameterError(str(error)) from None
+    try:
+        motion = make_motion(MotionSpec(motion_type, params))
+        motion.state(0.0)
+    except (ValueError, ArithmeticError) as error:
+        raise ParameterError(f"{'points' if motion_type == 'waypoints' else 'motion_type'}: "
+                             f"{motion_type}: {error}") from None
+    return motion
+
+
+class TargetSimNode(Node):
+    """Publishes nav_msgs/Odometry of the target's true state on target/truth, one per sample."""
+
+    def __init__(self) -> None:
+        super().__init__("target_sim")
+        p = declare_parameters(self, PARAMETERS)
+        self.sample_time = float(p["sample_time"])
+        self.time_origin = float(p["time_origin"])
+        self.max_catch_up = int(p["max_catch_up"])
+        self.motion_type = p["motion_type"]
+        self.motion = motion_from_parameters(p)
+
+        self.grid: SampleGrid | None = None
+        self.next_index = 0
+        self.published = 0
+        self.last_stamp: int | None = None
+        self.skipped = 0
+        self.model_errors = 0
+        self.clock_backwards = 0
+
+        self.truth_pub = self.create_publisher(Odometry, topics.TARGET_TRUTH.name, _qos(topics.DATA_QOS))
+        self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name, _qos(topics.DIAGNOSTICS_QOS))
+        self.timer = self.create_timer(self.sample_time / 4.0, self._on_timer)
+        self.diag_timer = self.create_timer(1.0, self._publish_diagnostics)
+        self.get_logger().info(f"{self.motion_type} target, T_s = {self.sample_time} s, "
+                               f"time_origin = {self.time_origin} s")
+
+    def _now_ns(self) -> int | None:
+        """Node time in ns, or None while use_sim_time waits for the first /clock message."""
+        now = self.get_clock().now().nanoseconds
+        if now == 0 and getattr(self.get_clock(), "ros_time_is_active", False):
+            return None
+        return now
+
+    def _on_timer(self) -> None:
+        now = self._now_ns()
+        if now is None:
+            return
+        if self.grid is None:
+            self.grid = SampleGrid.create(self.sample_time, self.time_origin, now)
+            self.next_index = self.grid.first_index
+            backlog = len(self.grid.due(self.next_index, now))
+            if backlog > self.max_catch_up:
+                raise ParameterError(
+                    f"time_origin: {self.time_origin} s leaves {backlog} samples due at ROS time "
+                    f"{now / 1e9:.3f} s (more than max_catch_up = {self.max_catch_up}); on wall time use a "
+                    f"negative time_origin")
+            self.get_logger().info(f"scenario time 0 at ROS time {self.grid.origin_ns / 1e9:.9f} s")
+        if self.last_stamp is not None and now < self.last_stamp:
+            self.clock_backwards += 1
+            self.get_logger().warning(f"ROS time went back to {now / 1e9:.3f} s, before the last sample "
+                                      f"{self.last_stamp / 1e9:.3f} s; waiting for it to catch up",
+                                      throttle_duration_sec=5.0)
+            return
+        due = self.grid.due(self.next_index, now)
+        if len(due) > self.max_catch_up:
+            self.skipped += len(due) - self.max_catch_up
+            self.get_logger().warning(f"time jumped: skipped {len(due) - self.max_catch_up} samples "
+                                      f"(more than max_catch_up = {self.max_catch_up})")
+            due = range(due.stop - self.max_catch_up, due.stop)
+        for index in due:
+            self._publish_sample(index)
+        if len(due):
+            self.next_index = due.stop
+
+    def _publish_sample(self, index: int) -> None:
+        stamp = self.grid.stamp(index)
+        try:
+            state = self.motion.state(self.grid.scenario_time(index)).as_state_vector()
+            msg = odometry(state, None, stamp, OBJECT_NAMES[TARGET_ID])
+        except (ValueError, ArithmeticError, ConversionError) as error:
+            self.model_errors += 1
+            self.get_logger().error(f"no target state at {stamp / 1e9:.3f} s: {error}", throttle_duration_sec=5.0)
+            return
+        self.truth_pub.publish(msg)
+        self.published += 1
+        self.last_stamp = stamp
+
+    def _publish_diagnostics(self) -> None:
+        now = self.get_clock().now().nanoseconds
+        values = {
+            "motion_type": self.motion_type, "sample_time": f"{self.sample_time:g}",
+            "time_origin": "unresolved" if self.grid is None else f"{self.grid.origin_ns / 1e9:.9f}",
+            "published": str(self.published),
+            "last_stamp": "none" if self.last_stamp is None else f"{self.last_stamp / 1e9:.9f}",
+            "skipped": str(self.skipped), "model_errors": str(self.model_errors),
+            "clock_backwards": str(self.clock_backwards),
+        }
+        problems = self.skipped + self.model_errors + self.clock_backwards
+        status = DiagnosticStatus(
+            level=DiagnosticStatus.WARN if problems else DiagnosticStatus.OK, name=self.get_name(),
+            message=f"{self.published} samples" + (f", {problems} problems" if problems else ""),
+            hardware_id=self.get_fully_qualified_name(),
+            values=[KeyValue(key=k, value=v) for k, v in values.items()])
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = ns_to_time(max(now, 0))
+        self.diag_pub.publish(msg)
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node(TargetSimNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,78 @@
+"""The whole ROS 2 graph (every node its own process, real DDS, sim time at an accelerated
+rate) reproduces the offline simulator on the same scenario and seeds.
+
+Stated tolerances. 6.4 (n = 2, predictor on): capture time within one sample time, target
+RMSE within 5 %; with no late command and no step fused with a missing sensor the graph and
+the offline simulator compute identical numbers (measured: equal capture time, miss distance
+and LOS deviation). 6.2a (n = 0): the graph has an inherent one-sample hold (a command
+computed from t_k data takes effect at t_{k+1} at the earliest), so it is compared with the
+offline simulator at n = 1, no compensation, which models exactly that; a command that misses
+its tick by processing time acts one sample later still, so the tolerance is two samples.
+"""
+import json
+import subprocess
+
+import pytest
+
+from los_interfaces_py import scenario as scenarios
+from los_observer.offline import simulate
+from support import find_executable, ros_env
+
+
+def run_graph(tmp_path, domain_id, *args, timeout=240):
+    exe = find_executable("los_graph")
+    assert exe, "los_graph is not installed"
+    run_dir = tmp_path / "run"
+    out = subprocess.run([exe, *args, "--run-dir", str(run_dir), "--quiet"], env=ros_env(domain_id),
+                         capture_output=True, text=True, timeout=timeout, cwd=tmp_path)
+    print(out.stdout)
+    result_file = run_dir / "result.json"
+    assert result_file.is_file(), out.stdout + out.stderr
+    return out, json.loads(result_file.read_text())
+
+
+def assert_matches_offline(result, offline, time_tolerance, rmse_tolerance=0.05):
+    assert result["captured"] and offline.captured
+    assert abs(result["capture_time"] - offline.capture_time) <= time_tolerance + 1e-9
+    for key, value in offline.target_rmse.items():
+        if key in result["target_rmse"]:
+            assert result["target_rmse"][key] == pytest.approx(value, rel=rmse_tolerance), key
+
+
+def test_graph_6_4_with_predictor_reproduces_offline_and_commands_arrive_on_time(tmp_path, domain_id):
+    scenario = scenarios.load("6.4")
+    out, result = run_graph(tmp_path, domain_id, "6.4", "--rate", "5")
+    assert out.returncode == 0, out.stderr
+    offline = simulate(scenario)
+    print(f"graph: capture {result['capture_time']:.3f} s, RMSE {result['target_rmse']}; offline: "
+          f"{offline.capture_time:.3f} s, {offline.target_rmse}")
+    assert_matches_offline(result, offline, scenario.sample_time)
+    assert result["miss_distance"] == pytest.approx(offline.miss_distance, abs=1e-6)
+    link, robot = result["link"], result["robot"]
+    # The link's measured delays match the configured one (n - 1 samples on the wire).
+    assert float(link["configured_delay_ms"]) == pytest.approx(500.0)
+    assert float(link["applied_delay_mean_ms"]) == pytest.approx(500.0, abs=60.0)
+    assert float(link["applied_delay_min_ms"]) >= 500.0 - 1e-6
+    # With n = 2 and the predictor, every command arrives before its stamp and acts at it.
+    assert int(robot["commands_late"]) == 0
+    assert int(robot["commands_early"]) >= int(robot["commands_applied"]) > 0
+    assert float(robot["max_command_age_ms"]) == pytest.approx(0.0, abs=1e-6)
+    assert int(result["observer"]["fused_with_missing_sensor"]) == 0
+
+
+def test_graph_6_2a_captures_and_agrees_with_offline(tmp_path, domain_id):
+    scenario = scenarios.load("6.2a")
+    out, result = run_graph(tmp_path, domain_id, "6.2a", "--rate", "3")
+    assert out.returncode == 0, out.stderr
+    offline = simulate(scenario, delay_steps=1, predictor=False)
+    print(f"graph: capture {result['capture_time']:.3f} s; offline (n = 1 hold): {offline.capture_time:.3f} s; "
+          f"offline n = 0: {simulate(scenario).capture_time:.3f} s")
+    assert_matches_offline(result, offline, 2 * scenario.sample_time)
+
+
+def test_launcher_rejects_invalid_arguments(tmp_path, domain_id):
+    exe = find_executable("los_graph")
+    out = subprocess.run([exe, "6.2a", "--rate", "-1"], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2 and "--rate" in out.stderr
+    out = subprocess.run([exe, "no-such-scenario"], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2 and "bundled" in out.stderr

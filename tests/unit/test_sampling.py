@@ -1,0 +1,191 @@
+"""core/sampling.py: the sample grid of the ROS graph and the pairing of truths by stamp."""
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from los_target_sim.core.sampling import (ROBOT, TARGET, SampleGrid, TruthPairer, period_steps, resolve_origin,
+                                          sample_period_ns)
+
+MS = 1_000_000  # ns
+TS = 100 * MS   # 0.1 s
+
+
+# --------------------------------------------------------------------------- grid
+def test_sample_period_is_integer_nanoseconds():
+    assert sample_period_ns(0.1) == 100_000_000
+    assert sample_period_ns(0.005) == 5_000_000
+    assert sample_period_ns(1e-9) == 1
+    for bad in (0.0, -0.1, float("nan"), float("inf"), 4e-10):
+        with pytest.raises(ValueError):
+            sample_period_ns(bad)
+
+
+def test_stamps_and_indices_on_the_grid():
+    grid = SampleGrid(0.1, 0)
+    assert [grid.stamp(k) for k in range(4)] == [0, TS, 2 * TS, 3 * TS]
+    assert grid.index(7 * TS) == 7
+    assert grid.index(7 * TS + 1) is None      # one nanosecond off the grid
+    assert grid.index(0) == 0
+
+
+def test_negative_origin_is_the_first_grid_point_at_or_after_the_start():
+    assert resolve_origin(-1.0, TS, 1_230 * MS) == 1_300 * MS
+    assert resolve_origin(-1.0, TS, 1_300 * MS) == 1_300 * MS     # on the grid: itself
+    assert resolve_origin(-1.0, TS, 1_300 * MS + 1) == 1_400 * MS
+    assert resolve_origin(2.5, TS, 9_999 * MS) == 2_500 * MS      # >= 0: as given, start ignored
+    grid = SampleGrid.create(0.1, -1.0, 1_230 * MS)
+    assert grid.origin_ns == 1_300 * MS and grid.first_index == 13 and grid.scenario_step(13) == 0
+
+
+def test_scenario_time_equals_the_offline_simulators_k_times_ts():
+    """Bit for bit (k * ts, as los_observer.offline computes it), with the origin on the grid."""
+    grid = SampleGrid(0.1, 300 * MS)
+    assert grid.first_index == 3
+    for k in range(3, 200):
+        assert grid.scenario_time(k) == (k - 3) * 0.1
+    off = SampleGrid(0.1, 250 * MS)      # origin between grid points: t_k - origin
+    assert off.first_index == 3 and off.scenario_time(3) == pytest.approx(0.05, abs=1e-15)
+    assert off.scenario_step(3) == 0
+
+
+def test_due_indices_catch_up_after_a_jump_and_start_at_the_origin():
+    grid = SampleGrid(0.1, 0)
+    assert list(grid.due(0, 0)) == [0]
+    assert list(grid.due(1, 99 * MS)) == []                  # t_1 = 0.1 not reached yet
+    assert list(grid.due(1, TS)) == [1]
+    assert list(grid.due(3, 750 * MS)) == [3, 4, 5, 6, 7]    # clock jumped: nothing skipped
+    late = SampleGrid(0.1, 300 * MS)
+    assert list(late.due(0, 550 * MS)) == [3, 4, 5]          # nothing before the origin
+    assert list(late.due(0, 200 * MS)) == []
+
+
+@pytest.mark.parametrize("period, origin_ns, expected", [
+    (1, 0, [0, 1, 2, 3, 4, 5, 6, 7, 8]),
+    (3, 0, [0, 3, 6]),
+    (3, 200 * MS, [2, 5, 8]),        # counted from the origin, not from ROS time 0
+    (1, 200 * MS, [2, 3, 4, 5, 6, 7, 8]),
+])
+def test_due_sensor_indices(period, origin_ns, expected):
+    grid = SampleGrid(0.1, origin_ns)
+    assert [k for k in range(9) if grid.reports(k, period)] == expected
+
+
+def test_period_steps_must_be_a_whole_number_of_samples():
+    assert period_steps(10.0, 0.1) == 1
+    assert period_steps(5.0, 0.1) == 2
+    assert period_steps(2.0, 0.5) == 1
+    assert period_steps(1.0 / 0.3, 0.1) == 3
+    for rate in (3.0, 20.0, 0.0, -1.0, float("nan")):
+        with pytest.raises(ValueError):
+            period_steps(rate, 0.1)
+
+
+# --------------------------------------------------------------------------- pairing
+def pairer(**kw) -> TruthPairer:
+    kw.setdefault("horizon_ns", 10 * TS)
+    kw.setdefault("robot_wait_ns", 2 * TS)
+    return TruthPairer(**kw)
+
+
+def stamps(pairs):
+    return [p.stamp_ns for p in pairs]
+
+
+def test_pairs_in_order():
+    p = pairer()
+    out = []
+    for k in range(5):
+        assert p.add(TARGET, k * TS, [k, 0.0], k * TS) is None
+        assert p.pop_ready(k * TS) == []                 # the robot's truth is not there yet
+        assert p.add(ROBOT, k * TS, [0.0, k], k * TS) is None
+        out += p.pop_ready(k * TS)
+    assert stamps(out) == [k * TS for k in range(5)]
+    assert [tuple(q.target) for q in out] == [(k, 0.0) for k in range(5)]
+    assert [tuple(q.robot) for q in out] == [(0.0, k) for k in range(5)]
+    assert p.summary()["paired"] == 5 and p.pending == 0
+
+
+def test_out_of_order_arrival_is_released_in_stamp_order():
+    p = pairer()
+    now = 3 * TS
+    p.add(TARGET, 0, [0, 0], now)
+    p.add(TARGET, TS, [1, 1], now)
+    p.add(ROBOT, TS, [1, 1], now)            # stamp 1 complete, but stamp 0 still waits for its robot
+    assert p.pop_ready(now - 2 * TS) == []   # (0 s old: robot_wait not over)
+    p.add(ROBOT, 2 * TS, [2, 2], now)        # robot ahead of the target
+    p.add(ROBOT, 0, [0, 0], now)
+    p.add(TARGET, 2 * TS, [2, 2], now)
+    assert stamps(p.pop_ready(now)) == [0, TS, 2 * TS]
+    assert p.summary()["target_only"] == 0
+
+
+@given(st.lists(st.booleans(), min_size=20, max_size=20))
+def test_any_interleaving_of_two_in_order_streams_pairs_everything(order):
+    """Each topic delivers in stamp order (one reliable publisher); across topics any order."""
+    p = pairer()
+    queues = {TARGET: list(range(10)), ROBOT: list(range(10))}
+    out = []
+    for pick_target in order:
+        source = TARGET if pick_target else ROBOT
+        if not queues[source]:
+            source = ROBOT if source == TARGET else TARGET
+        k = queues[source].pop(0)
+        assert p.add(source, k * TS, [k, k], k * TS) is None
+        out += p.pop_ready(0)                # time stands still: only complete pairs leave
+    assert stamps(out) == [k * TS for k in range(10)]
+    assert all(q.robot is not None for q in out)
+
+
+def test_target_alone_after_robot_wait_and_counted():
+    p = pairer(robot_wait_ns=2 * TS)
+    p.add(TARGET, 0, [0, 0], 0)
+    p.add(TARGET, TS, [1, 1], TS)
+    p.add(ROBOT, TS, [1, 1], TS)             # 1 is complete but must not overtake 0
+    assert p.pop_ready(TS) == []
+    assert p.pop_ready(2 * TS - 1) == []
+    out = p.pop_ready(2 * TS)
+    assert stamps(out) == [0, TS] and out[0].robot is None and out[1].robot is not None
+    assert p.add(ROBOT, 0, [0, 0], 2 * TS) == "late"       # its stamp is gone
+    assert p.summary()["target_only"] == 1 and p.summary()["late"] == 1
+
+
+def test_horizon_prunes_unmatched_entries_and_counts_them():
+    p = pairer(robot_wait_ns=None, horizon_ns=5 * TS)      # target-only reporting off
+    p.add(ROBOT, 0, [0, 0], 0)           # its target never comes
+    p.add(TARGET, TS, [1, 1], TS)        # its robot never comes
+    p.add(TARGET, 2 * TS, [2, 2], 2 * TS)
+    p.add(ROBOT, 2 * TS, [2, 2], 2 * TS)
+    assert p.pop_ready(5 * TS) == []     # blocked by the older, still hoped-for stamps
+    assert p.pop_ready(5 * TS + 1) == []  # stamp 0 dropped; stamp 1 (4 TS old) still blocks
+    out = p.pop_ready(6 * TS + 1)
+    assert stamps(out) == [2 * TS]
+    s = p.summary()
+    assert (s["unmatched_robot"], s["unmatched_target"], s["paired"], s["pending"]) == (1, 1, 1, 0)
+    assert p.add(TARGET, 3 * TS, [3, 3], 9 * TS) == "late"   # older than the horizon on arrival
+
+
+def test_duplicates_overflow_and_bad_settings():
+    p = pairer()
+    assert p.add(TARGET, 0, [0, 0], 0) is None
+    assert p.add(TARGET, 0, [9, 9], 0) == "duplicate"
+    small = pairer(max_pending=3)
+    for k in range(5):
+        small.add(ROBOT, k * TS, [k, k], 0)
+    assert small.pending == 3 and small.summary()["overflow"] == 2 and small.summary()["unmatched_robot"] == 2
+    with pytest.raises(ValueError):
+        TruthPairer(horizon_ns=TS, robot_wait_ns=TS)       # robot_wait must be shorter than the horizon
+    with pytest.raises(ValueError):
+        TruthPairer(horizon_ns=0)
+    with pytest.raises(ValueError):
+        p.add("observer", 0, [0, 0], 0)
+
+
+def test_stored_positions_are_copies():
+    p = pairer()
+    position = np.array([1.0, 2.0])
+    p.add(TARGET, 0, position, 0)
+    p.add(ROBOT, 0, position, 0)
+    position[0] = 99.0
+    (pair,) = p.pop_ready(0)
+    assert pair.target[0] == 1.0 and pair.robot[0] == 1.0
