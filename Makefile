@@ -1,8 +1,10 @@
 # Two commands on a fresh machine (see README):
-#   make run    create .venv, install everything, run the main job on the default scenario
+#   make run    create .venv, install everything, run the main job: the ROS 2 graph of the
+#               default scenario, every node its own process, at RATE x real time
 #   make test   install (if needed) and run the whole test suite
 VENV      ?= .venv
 SCENARIO  ?= 6.2a
+RATE      ?= 2
 PYTHON    ?= python3
 PACKAGES  := los_interfaces_py los_target_sim los_robot_sim los_observer
 SOURCES   := $(shell find $(PACKAGES) -type f -not -path '*/__pycache__/*' -not -path '*/build/*' \
@@ -11,10 +13,14 @@ SOURCES   := $(shell find $(PACKAGES) -type f -not -path '*/__pycache__/*' -not 
 # DDS traffic stays on this machine unless the caller says otherwise.
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: run test install clean
+.DEFAULT_GOAL := run
+.PHONY: run offline test install clean
+
+offline: install
+	$(VENV)/bin/los_offline_sim $(SCENARIO)
 
 run: install
-	$(VENV)/bin/los_offline_sim $(SCENARIO)
+	PATH="$(abspath $(VENV))/bin:$$PATH" $(VENV)/bin/los_graph $(SCENARIO) --rate $(RATE)
 
 test: install
 	PATH="$(abspath $(VENV))/bin:$$PATH" $(VENV)/bin/pytest

@@ -53,10 +53,12 @@ def clock_message(stamp_ns: int) -> Clock:
 
 # --------------------------------------------------------------------------- odometry
 def odometry(state: ArrayLike, covariance: ArrayLike | None, stamp_ns: int, child_frame_id: str,
-             frame_id: str = MAP_FRAME) -> Odometry:
+             frame_id: str = MAP_FRAME, yaw: float | None = None) -> Odometry:
     """Odometry of a state [x, vx, y, vy] with optional 4x4 covariance.
 
-    Orientation is the yaw of the velocity (0 at rest); twist is the world-frame velocity.
+    Orientation is ``yaw`` (the robot passes its heading theta_R, which points against its
+    motion when v_R < 0), by default the direction of the velocity (0 at rest); twist is the
+    world-frame velocity.
     Covariance: pose.covariance carries the (x, y) block, twist.covariance the (vx, vy) block;
     the position-velocity cross terms have no place in Odometry and are dropped.
     """
@@ -68,7 +70,8 @@ def odometry(state: ArrayLike, covariance: ArrayLike | None, stamp_ns: int, chil
     msg.header.frame_id = frame_id
     msg.child_frame_id = child_frame_id
     msg.pose.pose.position.x, msg.pose.pose.position.y = float(state[X]), float(state[Y])
-    yaw = math.atan2(state[VY], state[VX]) if (state[VX] or state[VY]) else 0.0
+    if yaw is None:
+        yaw = math.atan2(state[VY], state[VX]) if (state[VX] or state[VY]) else 0.0
     msg.pose.pose.orientation.z, msg.pose.pose.orientation.w = math.sin(yaw / 2.0), math.cos(yaw / 2.0)
     msg.twist.twist.linear.x, msg.twist.twist.linear.y = float(state[VX]), float(state[VY])
     if covariance is not None:

@@ -13,6 +13,9 @@ from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterVal
                               ParameterUninitializedException)
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from los_interfaces_py.topics import QosSpec
 
 EXIT_INVALID_PARAMETER = 2
 
@@ -98,6 +101,15 @@ def declare_parameters(node: Node, params: Sequence[Param]) -> dict[str, Any]:
             raise ParameterError(f"{param.name}: {problem}")
         values[param.name] = value
     return values
+
+
+def qos_profile(spec: QosSpec) -> QoSProfile:
+    """The rclpy profile of a ``topics.QosSpec``."""
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST, depth=spec.depth,
+        reliability=ReliabilityPolicy.BEST_EFFORT if spec.reliability == "best_effort" else ReliabilityPolicy.RELIABLE,
+        durability=(DurabilityPolicy.TRANSIENT_LOCAL if spec.durability == "transient_local"
+                    else DurabilityPolicy.VOLATILE))
 
 
 def run_node(node_factory: Callable[[], Node], args: list[str] | None = None) -> int:

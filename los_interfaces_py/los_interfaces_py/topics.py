@@ -40,7 +40,8 @@ TARGET_TRUTH = TopicSpec(
     "orientation = yaw theta_T; twist.twist.linear.x/y = world-frame velocity [m/s] (not body frame)")
 ROBOT_TRUTH = TopicSpec(
     "robot/truth", "nav_msgs/msg/Odometry", DATA_QOS, "robot_sim", "range_sensor (each), launcher",
-    "as target/truth, child_frame_id = robot; twist = v_R (cos theta_R, sin theta_R), 0 while waiting")
+    "as target/truth, child_frame_id = robot; orientation = yaw theta_R (the commanded heading; with v_R < 0 "
+    "the robot moves against it); twist = v_R (cos theta_R, sin theta_R), 0 while waiting")
 DETECTIONS = TopicSpec(
     "<sensor>/detections", "sensor_msgs/msg/PointCloud2", DATA_QOS, "range_sensor", "observer",
     "one point per detected object; header.stamp = the sample time of the truth it measured; frame_id = map; "
@@ -67,7 +68,8 @@ COMMAND = TopicSpec(
     "signed v_R); twist.angular.z = theta_R [rad]")
 ROBOT_COMMAND = TopicSpec(
     "robot/cmd", "geometry_msgs/msg/TwistStamped", DATA_QOS, "command_link", "robot_sim",
-    "observer/cmd after the link's injected delay, byte for byte")
+    "observer/cmd after the link's injected delay: the same serialized CDR message, never deserialized "
+    "(Fast DDS may pad an odd-length payload with up to 3 zero bytes)")
 CLOCK = TopicSpec(
     "/clock", "rosgraph_msgs/msg/Clock", CLOCK_QOS, "clock", "every node with use_sim_time",
     "simulated time, advancing at rate_factor x wall time")

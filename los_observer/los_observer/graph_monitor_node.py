@@ -12,11 +12,11 @@ from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import QoSProfile
 
 from los_interfaces_py import topics
 from los_interfaces_py.conversions import NS_PER_S, ConversionError, state_from_odometry
 from los_interfaces_py.measurement import X, Y
+from los_interfaces_py.ros_params import qos_profile
 from los_interfaces_py.scenario import Scenario
 from los_observer.core.capture import CaptureMonitor, rmse_by_stamp
 
@@ -39,7 +39,7 @@ class GraphMonitorNode(Node):
         self.rejected = 0
         self._fed_until = -1
         self.latest_distance = math.nan
-        qos = QoSProfile(depth=topics.DATA_QOS.depth)
+        qos = qos_profile(topics.DATA_QOS)
         self.create_subscription(Odometry, topics.TARGET_TRUTH.name, lambda m: self._store(self.target_truth, m), qos)
         self.create_subscription(Odometry, topics.ROBOT_TRUTH.name, lambda m: self._store(self.robot_truth, m), qos)
         self.create_subscription(Odometry, topics.FUSED_TARGET.name, lambda m: self._store(self.fused, m), qos)
@@ -47,7 +47,7 @@ class GraphMonitorNode(Node):
             self.create_subscription(Odometry, topics.local_estimate_topic(name),
                                      lambda m, name=name: self._store(self.local[name], m), qos)
         self.create_subscription(DiagnosticArray, topics.DIAGNOSTICS.name, self._on_diagnostics,
-                                 QoSProfile(depth=topics.DIAGNOSTICS_QOS.depth))
+                                 qos_profile(topics.DIAGNOSTICS_QOS))
 
     def _store(self, table: dict, msg: Odometry) -> None:
         try:

@@ -162,7 +162,7 @@ def run(args: argparse.Namespace) -> int:
                     failure = "; ".join(graph.failed())
                     break
                 rclpy.spin_once(monitor, timeout_sec=0.05)
-                if not args.quiet and time.monotonic() - last_report > 2.0:
+                if not args.quiet and time.monotonic() - last_report > 2.0 and monitor.target_truth:
                     last_report = time.monotonic()
                     print(f"  sim t = {max(monitor.sim_time, 0.0):7.2f} s   robot-target "
                           f"{monitor.latest_distance:8.2f} m", flush=True)

@@ -15,13 +15,12 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
-from rclpy.qos import QoSProfile
 from sensor_msgs.msg import PointCloud2
 
 from los_interfaces_py import topics
 from los_interfaces_py.conversions import (NS_PER_S, ROBOT_ID, TARGET_ID, ConversionError, command_twist,
                                            detections_from_cloud, ns_to_time, odometry)
-from los_interfaces_py.ros_params import Param, ParameterError, declare_parameters, run_node
+from los_interfaces_py.ros_params import Param, ParameterError, declare_parameters, qos_profile, run_node
 from los_observer.core.fusion import FusionError
 from los_observer.core.observer import Observer, ObserverConfig
 from los_observer.core.sample_assembly import Sample, SampleAssembler
@@ -99,14 +98,14 @@ class ObserverNode(Node):
         self.last_weights = np.full(n, np.nan)
         self.last_traces: dict[str, float] = {}
 
-        qos = QoSProfile(depth=topics.DATA_QOS.depth)
+        qos = qos_profile(topics.DATA_QOS)
         self.pub_target = self.create_publisher(Odometry, "~/target", qos)
         self.pub_robot = self.create_publisher(Odometry, "~/robot", qos)
         self.pub_predicted = self.create_publisher(Odometry, "~/target_predicted", qos)
         self.pub_local = [self.create_publisher(Odometry, f"~/{name}/target", qos) for name in names]
         self.pub_cmd = self.create_publisher(TwistStamped, "~/cmd", qos)
         self.pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name,
-                                              QoSProfile(depth=topics.DIAGNOSTICS_QOS.depth))
+                                              qos_profile(topics.DIAGNOSTICS_QOS))
         for i, name in enumerate(names):
             self.create_subscription(PointCloud2, f"{name}/detections",
                                      lambda msg, i=i: self.on_detections(i, msg), qos)

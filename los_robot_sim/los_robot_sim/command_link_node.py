@@ -18,25 +18,15 @@ from typing import Any
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.type_support import check_is_valid_msg_type
 
 from los_interfaces_py.params import LINK_NODE
-from los_interfaces_py.ros_params import Param, ParameterError, declare_parameters, run_node
-from los_interfaces_py.topics import COMMAND, DATA_QOS, DIAGNOSTICS, DIAGNOSTICS_QOS, ROBOT_COMMAND, QosSpec
+from los_interfaces_py.ros_params import Param, ParameterError, declare_parameters, qos_profile, run_node
+from los_interfaces_py.topics import COMMAND, DATA_QOS, DIAGNOSTICS, DIAGNOSTICS_QOS, ROBOT_COMMAND
 from los_robot_sim.core.link import DelayLine
 
 TYPE_DETECTION_PERIOD = 0.1   # [s, steady clock] how often the graph is polled for the input type
 _TYPE_NAME = re.compile(r"^([A-Za-z][A-Za-z0-9_]*)/msg/([A-Za-z][A-Za-z0-9_]*)$")
-
-
-def qos_profile(spec: QosSpec) -> QoSProfile:
-    """The rclpy profile of a ``topics.QosSpec``."""
-    return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST, depth=spec.depth,
-        reliability=ReliabilityPolicy.BEST_EFFORT if spec.reliability == "best_effort" else ReliabilityPolicy.RELIABLE,
-        durability=(DurabilityPolicy.TRANSIENT_LOCAL if spec.durability == "transient_local"
-                    else DurabilityPolicy.VOLATILE))
 
 
 def import_message_type(type_name: str) -> Any:

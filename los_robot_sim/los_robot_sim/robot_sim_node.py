@@ -19,9 +19,8 @@ from rclpy.node import Node
 
 from los_interfaces_py.conversions import ConversionError, command_from_twist, odometry, seconds_to_ns
 from los_interfaces_py.params import ROBOT_NODE
-from los_interfaces_py.ros_params import Param, declare_parameters, run_node
+from los_interfaces_py.ros_params import Param, declare_parameters, qos_profile, run_node
 from los_interfaces_py.topics import DATA_QOS, DIAGNOSTICS, DIAGNOSTICS_QOS, ROBOT_COMMAND, ROBOT_TRUTH
-from los_robot_sim.command_link_node import qos_profile
 from los_robot_sim.core.command_schedule import REJECTED, CommandSchedule, ScheduledRobot
 from los_robot_sim.core.kinematics import RobotKinematics
 
@@ -120,7 +119,8 @@ class RobotSimNode(Node):
                                       "processed are not repeated", throttle_duration_sec=5.0)
         self._last_now = now
         for tick in self._robot.advance(now):
-            self._truth_pub.publish(odometry(tick.state.as_state_vector(), None, tick.stamp_ns, CHILD_FRAME))
+            self._truth_pub.publish(odometry(tick.state.as_state_vector(), None, tick.stamp_ns, CHILD_FRAME,
+                                                yaw=tick.state.heading))
             self._published += 1
             if tick.applied is not None:
                 self.get_logger().debug(f"tick {tick.index}: heading {tick.heading_set:.6g} rad (command stamped "

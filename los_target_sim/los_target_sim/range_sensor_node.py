@@ -5,10 +5,14 @@ It subscribes target/truth and robot/truth and reports at the grid stamps whose 
 is a multiple of period_steps = 1 / (rate T_s). For each such stamp it waits for both truths
 of exactly that stamp (``core.sampling.TruthPairer``) and draws, in stamp order, the target's
 measurement first and then the robot's from one seeded ``RangeBearingSensor``: the offline
-simulator's order, so equal seeds give equal detections. When the robot truth of a stamp
-does not arrive within robot_wait (s of ROS time) it publishes the target alone (counted);
-the robot's draw is still made and discarded, so later draws stay aligned with the offline
-simulator. Malformed, off-grid, late and duplicate truths are rejected, logged and counted.
+simulator's order, so equal seeds give equal detections. When the robot truth of a stamp has
+not come once the truths have moved robot_wait (s of ROS time, on the truth stamps) past it,
+it publishes the target alone (counted); the robot's draw is still made and discarded, so
+later draws stay aligned with the offline simulator. Waits are measured on the truth stamps,
+not on this node's clock: under load /clock runs ahead of the queued truths, and a clock-based
+wait would give up on robot truths that are merely queued. Malformed, off-grid, late,
+duplicate and future (more than pair_horizon ahead of the node clock) truths are rejected,
+logged and counted.
 """
 from __future__ import annotations
 
@@ -18,19 +22,18 @@ from collections import Counter
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import PointCloud2
 
 from los_interfaces_py import topics
 from los_interfaces_py.conversions import (MAP_FRAME, ROBOT_ID, TARGET_ID, ConversionError, Detection,
                                            detections_cloud, ns_to_time, state_from_odometry)
 from los_interfaces_py.measurement import X, Y
-from los_interfaces_py.ros_params import Param, ParameterError, declare_parameters, run_node
+from los_interfaces_py.ros_params import Param, ParameterError, declare_parameters, qos_profile, run_node
 from los_target_sim.core.sampling import (ROBOT, TARGET, SampleGrid, TruthPairer, period_steps, resolve_origin,
                                           sample_period_ns, seconds_to_ns)
 from los_target_sim.core.sensor import RangeBearingSensor
 
-REJECTIONS = ("malformed", "wrong_frame", "off_grid", "late", "duplicate")
+REJECTIONS = ("malformed", "wrong_frame", "off_grid", "future", "late", "duplicate")
 
 
 def _sample_time_problem(value: float) -> str | None:
@@ -60,21 +63,14 @@ PARAMETERS = (
     Param("seed", 0, "seed of the sensor's noise generator", min=0),
     Param("run_seed", -1, "Monte Carlo run seed: >= 0 draws from the seed sequence [run_seed, seed], as the "
           "offline simulator does; -1: none", min=-1),
-    Param("robot_wait", 0.0, "ROS time [s] to wait for the robot truth of a stamp before reporting the target "
-          "alone (0: 2 sample_time)", min=0.0),
+    Param("robot_wait", 0.0, "how far [s of ROS time, on the truth stamps] the truths may move past a stamp "
+          "before its target is reported alone (0: 2 sample_time)", min=0.0),
     Param("target_only", True, "report the target alone when the robot truth does not come within robot_wait "
           "(false: drop the stamp, counted as unmatched)"),
-    Param("pair_horizon", 0.0, "ROS time [s] after which an unpaired truth is dropped (0: the larger of "
-          "10 sample_time and 2 robot_wait); must exceed robot_wait", min=0.0),
+    Param("pair_horizon", 0.0, "an unpaired truth this much [s of ROS time] older than the newest truth is "
+          "dropped, and a truth this much ahead of the node clock is rejected (0: the larger of 10 sample_time "
+          "and 2 robot_wait); must exceed robot_wait", min=0.0),
 )
-
-
-def _qos(spec: topics.QosSpec) -> QoSProfile:
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=spec.depth,
-                      reliability=(ReliabilityPolicy.RELIABLE if spec.reliability == "reliable"
-                                   else ReliabilityPolicy.BEST_EFFORT),
-                      durability=(DurabilityPolicy.TRANSIENT_LOCAL if spec.durability == "transient_local"
-                                  else DurabilityPolicy.VOLATILE))
 
 
 class RangeSensorNode(Node):
@@ -94,7 +90,8 @@ class RangeSensorNode(Node):
         horizon = float(p["pair_horizon"]) or max(10.0 * self.sample_time, 2.0 * robot_wait)
         if horizon <= robot_wait:
             raise ParameterError(f"pair_horizon: must exceed robot_wait = {robot_wait!r} s, got {horizon!r}")
-        self.pairer = TruthPairer(horizon_ns=seconds_to_ns(horizon),
+        self.horizon_ns = seconds_to_ns(horizon)
+        self.pairer = TruthPairer(horizon_ns=self.horizon_ns,
                                   robot_wait_ns=seconds_to_ns(robot_wait) if p["target_only"] else None)
         seed = int(p["seed"]) if p["run_seed"] < 0 else [int(p["run_seed"]), int(p["seed"])]
         self.sensor = RangeBearingSensor(self.get_name(), p["position"], p["sigma_range"], p["sigma_bearing"],
@@ -109,12 +106,11 @@ class RangeSensorNode(Node):
         self.last_stamp: int | None = None
         self._reported_problems = 0
 
-        qos = _qos(topics.DATA_QOS)
+        qos = qos_profile(topics.DATA_QOS)
         self.detections_pub = self.create_publisher(PointCloud2, "~/detections", qos)
-        self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name, _qos(topics.DIAGNOSTICS_QOS))
+        self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name, qos_profile(topics.DIAGNOSTICS_QOS))
         self.create_subscription(Odometry, topics.TARGET_TRUTH.name, lambda m: self._on_truth(TARGET, m), qos)
         self.create_subscription(Odometry, topics.ROBOT_TRUTH.name, lambda m: self._on_truth(ROBOT, m), qos)
-        self.timer = self.create_timer(self.sample_time / 4.0, self._on_timer)
         self.diag_timer = self.create_timer(1.0, self._publish_diagnostics)
         self.get_logger().info(
             f"sensor at {list(self.sensor.position)}, sigma {self.sensor.sigma_range} m / "
@@ -164,20 +160,19 @@ class RangeSensorNode(Node):
             return
         if not grid.reports(index, self.period_steps):
             return
-        reason = self.pairer.add(source, stamp, state[[X, Y]], now)
+        if self._clock_started(now) and stamp - now > self.horizon_ns:
+            self._reject("future", source, f"stamp {stamp / 1e9:.9f} s is more than pair_horizon ahead of "
+                         f"the node clock {now / 1e9:.9f} s")
+            return
+        reason = self.pairer.add(source, stamp, state[[X, Y]])
         if reason is not None:
             self._reject(reason, source, f"stamp {stamp / 1e9:.9f} s")
             return
-        self._release(now)
-
-    def _on_timer(self) -> None:
-        now = self._now_ns()
-        self._ensure_grid(now)
-        self._release(now)
+        self._release()
 
     # ------------------------------------------------------------------ output
-    def _release(self, now: int) -> None:
-        for pair in self.pairer.pop_ready(now):
+    def _release(self) -> None:
+        for pair in self.pairer.pop_ready():
             target = self.sensor.measure(pair.target)
             # The robot's draw is made even without its truth, so the stream stays aligned.
             robot = self.sensor.measure(pair.robot if pair.robot is not None else self.sensor.position + [1.0, 0.0])

@@ -15,12 +15,11 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from los_interfaces_py import topics
 from los_interfaces_py.conversions import clock_message, ns_to_time
-from los_interfaces_py.ros_params import Param, ParameterError, declare_parameters, run_node
+from los_interfaces_py.ros_params import Param, ParameterError, declare_parameters, qos_profile, run_node
 
 NS_PER_S = 1_000_000_000
 
@@ -39,14 +38,6 @@ PARAMETERS = (
           "/clock exist (0: start at once)", min=0),
     Param("end_time", 0.0, "stop advancing at this simulated time [s] (0: run forever)", min=0.0),
 )
-
-
-def _qos(spec: topics.QosSpec) -> QoSProfile:
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=spec.depth,
-                      reliability=(ReliabilityPolicy.RELIABLE if spec.reliability == "reliable"
-                                   else ReliabilityPolicy.BEST_EFFORT),
-                      durability=(DurabilityPolicy.TRANSIENT_LOCAL if spec.durability == "transient_local"
-                                  else DurabilityPolicy.VOLATILE))
 
 
 class SimClockNode(Node):
@@ -76,12 +67,13 @@ class SimClockNode(Node):
         self._last_diag_sim_ns = self.start_ns
         self._last_diag_wall = time.monotonic()
 
-        self.clock_pub = self.create_publisher(ClockMsg, topics.CLOCK.name, _qos(topics.CLOCK_QOS))
-        self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name, _qos(topics.DIAGNOSTICS_QOS))
+        self.clock_pub = self.create_publisher(ClockMsg, topics.CLOCK.name, qos_profile(topics.CLOCK_QOS))
+        self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name, qos_profile(topics.DIAGNOSTICS_QOS))
         period = self.step_ns / NS_PER_S / self.rate_factor
         self.timer = self.create_timer(period, self._on_timer, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(
-            f"/clock from {p['start_time']} s, step {p['step']} s every {period:.6f} wall s (rate x{self.rate_factor:g})"
+            f"/clock from {p['start_time']} s, step {p['step']} s every {period:.6f} wall s "
+            f"(rate x{self.rate_factor:g})"
             + (f", waiting for {self.wait_for_subscribers} subscribers" if self.wait_for_subscribers else "")
             + (f", until {p['end_time']} s" if self.end_ns is not None else ""))
 

@@ -13,12 +13,11 @@ from typing import Any
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from los_interfaces_py import topics
 from los_interfaces_py.conversions import OBJECT_NAMES, TARGET_ID, ConversionError, ns_to_time, odometry
 from los_interfaces_py.params import MOTION_PARAMETER_DEFAULTS
-from los_interfaces_py.ros_params import Param, ParameterError, declare_parameters, run_node
+from los_interfaces_py.ros_params import Param, ParameterError, declare_parameters, qos_profile, run_node
 from los_interfaces_py.scenario import MOTION_FIELDS, MotionSpec, ScenarioError
 from los_target_sim.core.motion import TargetMotion, make_motion
 from los_target_sim.core.sampling import SampleGrid, sample_period_ns
@@ -59,14 +58,6 @@ PARAMETERS = (
     Param("max_catch_up", 10000, "most samples published in one timer call; at start more than this many "
           "due samples is an invalid time_origin, later the oldest are skipped (counted)", min=1),
 )
-
-
-def _qos(spec: topics.QosSpec) -> QoSProfile:
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=spec.depth,
-                      reliability=(ReliabilityPolicy.RELIABLE if spec.reliability == "reliable"
-                                   else ReliabilityPolicy.BEST_EFFORT),
-                      durability=(DurabilityPolicy.TRANSIENT_LOCAL if spec.durability == "transient_local"
-                                  else DurabilityPolicy.VOLATILE))
 
 
 def motion_from_parameters(values: dict[str, Any]) -> TargetMotion:
@@ -115,8 +106,8 @@ class TargetSimNode(Node):
         self.model_errors = 0
         self.clock_backwards = 0
 
-        self.truth_pub = self.create_publisher(Odometry, topics.TARGET_TRUTH.name, _qos(topics.DATA_QOS))
-        self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name, _qos(topics.DIAGNOSTICS_QOS))
+        self.truth_pub = self.create_publisher(Odometry, topics.TARGET_TRUTH.name, qos_profile(topics.DATA_QOS))
+        self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name, qos_profile(topics.DIAGNOSTICS_QOS))
         self.timer = self.create_timer(self.sample_time / 4.0, self._on_timer)
         self.diag_timer = self.create_timer(1.0, self._publish_diagnostics)
         self.get_logger().info(f"{self.motion_type} target, T_s = {self.sample_time} s, "

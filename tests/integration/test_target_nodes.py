@@ -76,13 +76,19 @@ def start_node(start_node, request):
 
 
 def assert_clean_exit(node) -> None:
+    """SIGINT ends the node with status 0 and no traceback (but rclpy's own "Exception ignored in"
+    reports from finalizers interrupted by the KeyboardInterrupt, rare and harmless)."""
     code, _, err = node.stop()
-    assert code == 0 and "Traceback" not in err, err[-2000:]
+    lines = err.splitlines()
+    tracebacks = [i for i, line in enumerate(lines) if line.startswith("Traceback")
+                  and not (i and lines[i - 1].startswith("Exception ignored in"))]
+    assert code == 0 and not tracebacks, err[-3000:]
 
 
 # --------------------------------------------------------------------------- (a) sim_clock
 def test_sim_clock_runs_ten_times_faster_than_wall_time_monotonically(start_node, probe):
     node = start_node("sim_clock", ["-p", "rate_factor:=10.0", "-p", "step:=0.01"])
+    diagnostics = diagnostics_of(probe, "sim_clock")
     received: list[tuple[float, int]] = []
     probe.node.create_subscription(Clock, topics.CLOCK.name,
                                    lambda m: received.append((time.monotonic(), time_to_ns(m.clock))),
@@ -98,6 +104,10 @@ def test_sim_clock_runs_ten_times_faster_than_wall_time_monotonically(start_node
     assert 5.0 < factor < 15.0
     assert all(b > a for a, b in zip(sims, sims[1:])), "/clock went backwards or repeated"
     assert all(s % (10 * MS) == 0 for s in sims), "a /clock time off the step grid"
+    probe.wait_for(lambda: any(float(d["sim_time"]) >= 10.0 for d in diagnostics), 5.0, "sim_clock diagnostics")
+    reported = float(next(d for d in diagnostics if float(d["sim_time"]) >= 10.0)["achieved_rate_factor"])
+    print(f"sim_clock diagnostics: achieved_rate_factor {reported}")
+    assert 5.0 < reported < 15.0
     assert_clean_exit(node)
 
 
@@ -170,7 +180,7 @@ def test_target_truth_on_the_sample_grid_equals_the_motion_model(start_node, pro
     assert stamps == [k * TS_NS for k in range(first, 21)]
     motion = make_motion(scn.target.motion)
     for k, msg in zip(range(first, 21), truths):
-        stamp, state, covariance = state_from_odometry(msg)
+        _, state, covariance = state_from_odometry(msg)
         expected = motion.state((k - first) * scn.sample_time).as_state_vector()
         np.testing.assert_array_equal(state, expected)       # bit for bit: same model, same t as offline
         assert msg.header.frame_id == "map" and msg.child_frame_id == "target"
@@ -268,7 +278,7 @@ def test_sensors_report_the_seeded_draws_target_then_robot(start_node, probe, tm
         feed.clock.publish(clock_message(k * TS_NS))
         feed.pair(k, robot_first=k % 2 == 1)           # either topic may come first
         # In lockstep, as in the graph: the clock never runs robot_wait ahead of a pair.
-        probe.wait_for(lambda: len(got["sensor_1"]) > k - ORIGIN_K, 5.0, f"sensor_1's detection of index {k}")
+        probe.wait_for(lambda n=k - ORIGIN_K: len(got["sensor_1"]) > n, 5.0, f"sensor_1's detection of index {k}")
     probe.wait_for(lambda: len(got["sensor_2"]) >= 6, 5.0, "sensor_2's detections")
 
     for name, period in (("sensor_1", 1), ("sensor_2", 2)):
@@ -313,13 +323,13 @@ def test_sensor_reports_target_alone_and_counts_rejected_truths(start_node, prob
     probe.wait_for(lambda: len(received) >= 3, 5.0, "the target-only detection and the pair behind it")
     feed.clock.publish(clock_message(2_000 * MS))                  # a whole second: diagnostics
     probe.wait_for(lambda: any(d["stamp"] >= 2_000 * MS for d in diagnostics), 5.0, "diagnostics at 2 s")
-    before = [d for d in diagnostics if d["stamp"] >= 2_000 * MS][0]
+    before = next(d for d in diagnostics if d["stamp"] >= 2_000 * MS)
     feed.robot.publish(feed.truth(k + 1, "robot"))                 # too late now
     feed.pair(20)
     probe.wait_for(lambda: len(received) >= 4, 5.0, "the detection of index 20")
     feed.clock.publish(clock_message(3_000 * MS))
     probe.wait_for(lambda: any(d["stamp"] >= 3_000 * MS for d in diagnostics), 5.0, "diagnostics at 3 s")
-    after = [d for d in diagnostics if d["stamp"] >= 3_000 * MS][0]
+    after = next(d for d in diagnostics if d["stamp"] >= 3_000 * MS)
 
     reference = reference_sensor("sensor_1", node_params["sensor_1"], 1)
     clouds = [detections_from_cloud(m) for m in received]

@@ -1,4 +1,7 @@
 """core/sampling.py: the sample grid of the ROS graph and the pairing of truths by stamp."""
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 from hypothesis import given
@@ -189,3 +192,8 @@ def test_stored_positions_are_copies():
     position[0] = 99.0
     (pair,) = p.pop_ready(0)
     assert pair.target[0] == 1.0 and pair.robot[0] == 1.0
+
+
+def test_sampling_is_pure():
+    code = "import sys, los_target_sim.core.sampling; assert 'rclpy' not in sys.modules, 'sampling imported rclpy'"
+    subprocess.run([sys.executable, "-c", code], check=True)

@@ -139,13 +139,17 @@ class _Entry:
 class TruthPairer:
     """Buffers target and robot truths by stamp and releases them in stamp order.
 
-    ``pop_ready(now)`` walks the buffer from the oldest stamp: a complete pair is released; a
-    target alone is released target-only once it is ``robot_wait_ns`` old (never when
-    ``robot_wait_ns`` is None); anything older than ``horizon_ns`` is dropped and counted as
-    unmatched; otherwise the walk stops, so a later pair never overtakes an earlier stamp.
-    Truths at or before the last released stamp, or older than the horizon, are late.
-    Counters (``counts``): paired, target_only, unmatched_target, unmatched_robot, late,
-    duplicate, overflow.
+    Time here is data time: the newest truth stamp added (``newest``), never a clock. (A node's
+    /clock, kept last-10, runs ahead of its queued input when the process falls behind; a wait
+    measured on it would give up on robot truths that are merely queued.)
+
+    ``pop_ready()`` walks the buffer from the oldest stamp: a complete pair is released; a
+    target alone is released target-only once ``newest`` is ``robot_wait_ns`` past its stamp
+    (never when ``robot_wait_ns`` is None); anything more than ``horizon_ns`` older than
+    ``newest`` is dropped and counted as unmatched; otherwise the walk stops, so a later pair
+    never overtakes an earlier stamp. Truths at or before the last released stamp, or more than
+    the horizon older than ``newest``, are late. Counters (``counts``): paired, target_only,
+    unmatched_target, unmatched_robot, late, duplicate, overflow.
     """
     horizon_ns: int
     robot_wait_ns: int | None = None
@@ -153,6 +157,7 @@ class TruthPairer:
     counts: Counter = field(default_factory=Counter)
     _pending: dict[int, _Entry] = field(default_factory=dict, repr=False)
     _last_released: int | None = field(default=None, repr=False)
+    _newest: int | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         if self.horizon_ns <= 0:
@@ -172,13 +177,18 @@ class TruthPairer:
     def last_released(self) -> int | None:
         return self._last_released
 
-    def add(self, source: str, stamp_ns: int, position: ArrayLike, now_ns: int) -> str | None:
+    @property
+    def newest(self) -> int | None:
+        """The newest stamp added: the pairer's notion of now."""
+        return self._newest
+
+    def add(self, source: str, stamp_ns: int, position: ArrayLike) -> str | None:
         """Buffer one truth (``source`` TARGET or ROBOT); returns why it was rejected, or None."""
         if source not in (TARGET, ROBOT):
             raise ValueError(f"source must be {TARGET!r} or {ROBOT!r}, got {source!r}")
         stamp_ns = int(stamp_ns)
         if (self._last_released is not None and stamp_ns <= self._last_released) \
-                or now_ns - stamp_ns > self.horizon_ns:
+                or (self._newest is not None and self._newest - stamp_ns > self.horizon_ns):
             self.counts["late"] += 1
             return "late"
         entry = self._pending.setdefault(stamp_ns, _Entry())
@@ -186,18 +196,18 @@ class TruthPairer:
             self.counts["duplicate"] += 1
             return "duplicate"
         setattr(entry, source, np.array(position, dtype=float))
+        self._newest = stamp_ns if self._newest is None else max(self._newest, stamp_ns)
         while len(self._pending) > self.max_pending:
-            oldest = min(self._pending)
-            self._count_unmatched(self._pending.pop(oldest))
+            self._count_unmatched(self._pending.pop(min(self._pending)))
             self.counts["overflow"] += 1
         return None
 
-    def pop_ready(self, now_ns: int) -> list[TruthPair]:
+    def pop_ready(self) -> list[TruthPair]:
         """The pairs that can be released now, in stamp order (see the class docstring)."""
         released: list[TruthPair] = []
         for stamp in sorted(self._pending):
             entry = self._pending[stamp]
-            age = now_ns - stamp
+            age = self._newest - stamp
             if entry.target is not None and entry.robot is not None:
                 released.append(TruthPair(stamp, entry.target, entry.robot))
                 self.counts["paired"] += 1
