@@ -108,7 +108,8 @@ class RangeSensorNode(Node):
 
         qos = qos_profile(topics.DATA_QOS)
         self.detections_pub = self.create_publisher(PointCloud2, "~/detections", qos)
-        self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name, qos_profile(topics.DIAGNOSTICS_QOS))
+        self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name,
+                                              qos_profile(topics.DIAGNOSTICS_QOS))
         self.create_subscription(Odometry, topics.TARGET_TRUTH.name, lambda m: self._on_truth(TARGET, m), qos)
         self.create_subscription(Odometry, topics.ROBOT_TRUTH.name, lambda m: self._on_truth(ROBOT, m), qos)
         self.diag_timer = self.create_timer(1.0, self._publish_diagnostics)

@@ -68,7 +68,8 @@ class SimClockNode(Node):
         self._last_diag_wall = time.monotonic()
 
         self.clock_pub = self.create_publisher(ClockMsg, topics.CLOCK.name, qos_profile(topics.CLOCK_QOS))
-        self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name, qos_profile(topics.DIAGNOSTICS_QOS))
+        self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name,
+                                              qos_profile(topics.DIAGNOSTICS_QOS))
         period = self.step_ns / NS_PER_S / self.rate_factor
         self.timer = self.create_timer(period, self._on_timer, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(

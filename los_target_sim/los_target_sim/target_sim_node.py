@@ -107,7 +107,8 @@ class TargetSimNode(Node):
         self.clock_backwards = 0
 
         self.truth_pub = self.create_publisher(Odometry, topics.TARGET_TRUTH.name, qos_profile(topics.DATA_QOS))
-        self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name, qos_profile(topics.DIAGNOSTICS_QOS))
+        self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name,
+                                              qos_profile(topics.DIAGNOSTICS_QOS))
         self.timer = self.create_timer(self.sample_time / 4.0, self._on_timer)
         self.diag_timer = self.create_timer(1.0, self._publish_diagnostics)
         self.get_logger().info(f"{self.motion_type} target, T_s = {self.sample_time} s, "

@@ -317,38 +317,41 @@ def test_sensor_reports_target_alone_and_counts_rejected_truths(start_node, prob
     feed.target.publish(junk)                                      # malformed
     feed.robot.publish(feed.truth(k + 2, "robot", frame="odom"))  # wrong frame
     feed.robot.publish(feed.truth(k + 2, "robot", stamp_ns=(k + 2) * TS_NS + 5 * MS))   # off the grid
+    feed.target.publish(feed.truth(k + 2, "target", stamp_ns=1000 * TS_NS))   # 100 s: far ahead of the clock
     feed.clock.publish(clock_message((k + 2) * TS_NS))
     feed.pair(k + 2)                                               # complete, but waits behind index 11
-    feed.clock.publish(clock_message((k + 3) * TS_NS))             # index 11 is robot_wait old: target alone
-    probe.wait_for(lambda: len(received) >= 3, 5.0, "the target-only detection and the pair behind it")
+    feed.clock.publish(clock_message((k + 3) * TS_NS))
+    feed.pair(k + 3)                  # the truths are robot_wait past index 11 now: its target alone
+    probe.wait_for(lambda: len(received) >= 4, 5.0, "the target-only detection and the pairs behind it")
     feed.clock.publish(clock_message(2_000 * MS))                  # a whole second: diagnostics
     probe.wait_for(lambda: any(d["stamp"] >= 2_000 * MS for d in diagnostics), 5.0, "diagnostics at 2 s")
     before = next(d for d in diagnostics if d["stamp"] >= 2_000 * MS)
     feed.robot.publish(feed.truth(k + 1, "robot"))                 # too late now
     feed.pair(20)
-    probe.wait_for(lambda: len(received) >= 4, 5.0, "the detection of index 20")
+    probe.wait_for(lambda: len(received) >= 5, 5.0, "the detection of index 20")
     feed.clock.publish(clock_message(3_000 * MS))
     probe.wait_for(lambda: any(d["stamp"] >= 3_000 * MS for d in diagnostics), 5.0, "diagnostics at 3 s")
     after = next(d for d in diagnostics if d["stamp"] >= 3_000 * MS)
 
     reference = reference_sensor("sensor_1", node_params["sensor_1"], 1)
     clouds = [detections_from_cloud(m) for m in received]
-    indices = [k, k + 1, k + 2, 20]
+    indices = [k, k + 1, k + 2, k + 3, 20]
     assert [c[0] for c in clouds] == [i * TS_NS for i in indices]
-    assert [[d.object_id for d in c[2]] for c in clouds] == [[0, 1], [0], [0, 1], [0, 1]]
+    assert [[d.object_id for d in c[2]] for c in clouds] == [[0, 1], [0], [0, 1], [0, 1], [0, 1]]
     for index, (_, _, detections) in zip(indices, clouds):
         target, robot = truth_states(scn, index)
         expected = [reference.measure(target[[X, Y]]), reference.measure(robot[[X, Y]])]  # robot drawn at 11 too
         for detection, draw in zip(detections, expected):
             np.testing.assert_array_equal([detection.range, detection.bearing], draw)
-    keys = ("published", "paired", "target_only", "rejected_malformed", "rejected_wrong_frame", "rejected_off_grid")
+    keys = ("published", "paired", "target_only", "rejected_malformed", "rejected_wrong_frame", "rejected_off_grid",
+            "rejected_future")
     counts = {key: before[key] for key in keys}
     print(f"\nsensor_1 diagnostics at 2 s: {counts}; rejected_late {before['rejected_late']} -> "
           f"{after['rejected_late']} at 3 s")
-    assert counts == {"published": "3", "paired": "2", "target_only": "1", "rejected_malformed": "1",
-                      "rejected_wrong_frame": "1", "rejected_off_grid": "1"}
+    assert counts == {"published": "4", "paired": "3", "target_only": "1", "rejected_malformed": "1",
+                      "rejected_wrong_frame": "1", "rejected_off_grid": "1", "rejected_future": "1"}
     assert int(after["rejected_late"]) - int(before["rejected_late"]) == 1
-    assert after["published"] == "4" and after["paired"] == "3"
+    assert after["published"] == "5" and after["paired"] == "4"
     assert_clean_exit(node)
 
 

@@ -99,34 +99,35 @@ def test_pairs_in_order():
     p = pairer()
     out = []
     for k in range(5):
-        assert p.add(TARGET, k * TS, [k, 0.0], k * TS) is None
-        assert p.pop_ready(k * TS) == []                 # the robot's truth is not there yet
-        assert p.add(ROBOT, k * TS, [0.0, k], k * TS) is None
-        out += p.pop_ready(k * TS)
+        assert p.add(TARGET, k * TS, [k, 0.0]) is None
+        assert p.pop_ready() == []                 # the robot's truth is not there yet
+        assert p.add(ROBOT, k * TS, [0.0, k]) is None
+        out += p.pop_ready()
     assert stamps(out) == [k * TS for k in range(5)]
     assert [tuple(q.target) for q in out] == [(k, 0.0) for k in range(5)]
     assert [tuple(q.robot) for q in out] == [(0.0, k) for k in range(5)]
-    assert p.summary()["paired"] == 5 and p.pending == 0
+    assert p.summary()["paired"] == 5 and p.pending == 0 and p.newest == 4 * TS
 
 
 def test_out_of_order_arrival_is_released_in_stamp_order():
-    p = pairer()
-    now = 3 * TS
-    p.add(TARGET, 0, [0, 0], now)
-    p.add(TARGET, TS, [1, 1], now)
-    p.add(ROBOT, TS, [1, 1], now)            # stamp 1 complete, but stamp 0 still waits for its robot
-    assert p.pop_ready(now - 2 * TS) == []   # (0 s old: robot_wait not over)
-    p.add(ROBOT, 2 * TS, [2, 2], now)        # robot ahead of the target
-    p.add(ROBOT, 0, [0, 0], now)
-    p.add(TARGET, 2 * TS, [2, 2], now)
-    assert stamps(p.pop_ready(now)) == [0, TS, 2 * TS]
+    p = pairer(robot_wait_ns=3 * TS)
+    p.add(TARGET, 0, [0, 0])
+    p.add(TARGET, TS, [1, 1])
+    p.add(ROBOT, TS, [1, 1])             # stamp 1 complete, but stamp 0 still waits for its robot
+    assert p.pop_ready() == []
+    p.add(ROBOT, 2 * TS, [2, 2])         # robot ahead of the target
+    assert p.pop_ready() == []
+    p.add(ROBOT, 0, [0, 0])
+    p.add(TARGET, 2 * TS, [2, 2])
+    assert stamps(p.pop_ready()) == [0, TS, 2 * TS]
     assert p.summary()["target_only"] == 0
 
 
 @given(st.lists(st.booleans(), min_size=20, max_size=20))
 def test_any_interleaving_of_two_in_order_streams_pairs_everything(order):
-    """Each topic delivers in stamp order (one reliable publisher); across topics any order."""
-    p = pairer()
+    """Each topic delivers in stamp order (one reliable publisher); across topics any order.
+    With robot_wait longer than either stream can run ahead, every stamp is paired."""
+    p = pairer(robot_wait_ns=20 * TS, horizon_ns=30 * TS)
     queues = {TARGET: list(range(10)), ROBOT: list(range(10))}
     out = []
     for pick_target in order:
@@ -134,63 +135,83 @@ def test_any_interleaving_of_two_in_order_streams_pairs_everything(order):
         if not queues[source]:
             source = ROBOT if source == TARGET else TARGET
         k = queues[source].pop(0)
-        assert p.add(source, k * TS, [k, k], k * TS) is None
-        out += p.pop_ready(0)                # time stands still: only complete pairs leave
+        assert p.add(source, k * TS, [k, k]) is None
+        out += p.pop_ready()
     assert stamps(out) == [k * TS for k in range(10)]
     assert all(q.robot is not None for q in out)
 
 
-def test_target_alone_after_robot_wait_and_counted():
+def test_target_alone_once_the_truths_move_robot_wait_past_it():
     p = pairer(robot_wait_ns=2 * TS)
-    p.add(TARGET, 0, [0, 0], 0)
-    p.add(TARGET, TS, [1, 1], TS)
-    p.add(ROBOT, TS, [1, 1], TS)             # 1 is complete but must not overtake 0
-    assert p.pop_ready(TS) == []
-    assert p.pop_ready(2 * TS - 1) == []
-    out = p.pop_ready(2 * TS)
+    p.add(TARGET, 0, [0, 0])
+    p.add(TARGET, TS, [1, 1])
+    p.add(ROBOT, TS, [1, 1])             # 1 is complete but must not overtake 0
+    assert p.pop_ready() == []           # the truths are 1 T_s past stamp 0
+    p.add(TARGET, 2 * TS, [2, 2])        # now 2 T_s past: give up on stamp 0's robot
+    out = p.pop_ready()
     assert stamps(out) == [0, TS] and out[0].robot is None and out[1].robot is not None
-    assert p.add(ROBOT, 0, [0, 0], 2 * TS) == "late"       # its stamp is gone
-    assert p.summary()["target_only"] == 1 and p.summary()["late"] == 1
+    assert p.add(ROBOT, 0, [0, 0]) == "late"       # its stamp is gone
+    assert p.add(ROBOT, 2 * TS, [2, 2]) is None
+    assert stamps(p.pop_ready()) == [2 * TS]
+    assert p.summary()["target_only"] == 1 and p.summary()["late"] == 1 and p.summary()["paired"] == 2
+
+
+def test_a_queued_robot_truth_is_not_given_up_however_late_by_the_clock():
+    """Nothing but stamps counts: a robot truth that arrives after any wall or ROS delay still
+    pairs, as long as the truths themselves have not moved robot_wait past it."""
+    p = pairer(robot_wait_ns=2 * TS)
+    p.add(TARGET, 5 * TS, [5, 5])
+    for _ in range(3):
+        assert p.pop_ready() == []
+    p.add(ROBOT, 5 * TS, [5, 5])
+    assert p.pop_ready()[0].robot is not None
 
 
 def test_horizon_prunes_unmatched_entries_and_counts_them():
     p = pairer(robot_wait_ns=None, horizon_ns=5 * TS)      # target-only reporting off
-    p.add(ROBOT, 0, [0, 0], 0)           # its target never comes
-    p.add(TARGET, TS, [1, 1], TS)        # its robot never comes
-    p.add(TARGET, 2 * TS, [2, 2], 2 * TS)
-    p.add(ROBOT, 2 * TS, [2, 2], 2 * TS)
-    assert p.pop_ready(5 * TS) == []     # blocked by the older, still hoped-for stamps
-    assert p.pop_ready(5 * TS + 1) == []  # stamp 0 dropped; stamp 1 (4 TS old) still blocks
-    out = p.pop_ready(6 * TS + 1)
+    p.add(ROBOT, 0, [0, 0])              # its target never comes
+    p.add(TARGET, TS, [1, 1])            # its robot never comes
+    p.add(TARGET, 2 * TS, [2, 2])
+    p.add(ROBOT, 2 * TS, [2, 2])
+    p.add(ROBOT, 5 * TS, [5, 5])
+    assert p.pop_ready() == []           # blocked by the older, still hoped-for stamps
+    p.add(TARGET, 5 * TS + 1, [9, 9])    # (off the grid: the pairer does not care) 5 T_s + 1 ns
+    assert p.pop_ready() == []           # stamp 0 dropped; stamp 1 (4 T_s + 1 ns old) still blocks
+    p.add(ROBOT, 6 * TS + 1, [9, 9])
+    out = p.pop_ready()
     assert stamps(out) == [2 * TS]
     s = p.summary()
-    assert (s["unmatched_robot"], s["unmatched_target"], s["paired"], s["pending"]) == (1, 1, 1, 0)
-    assert p.add(TARGET, 3 * TS, [3, 3], 9 * TS) == "late"   # older than the horizon on arrival
+    assert (s["unmatched_robot"], s["unmatched_target"], s["paired"]) == (1, 1, 1)
+    assert p.add(TARGET, TS + 2, [3, 3]) == "late"          # before the last released stamp
+    fresh = pairer(robot_wait_ns=None, horizon_ns=5 * TS)
+    fresh.add(TARGET, 10 * TS, [0, 0])
+    assert fresh.add(ROBOT, 4 * TS, [0, 0]) == "late"       # more than the horizon older than the newest
+    assert fresh.add(ROBOT, 5 * TS, [0, 0]) is None
 
 
 def test_duplicates_overflow_and_bad_settings():
     p = pairer()
-    assert p.add(TARGET, 0, [0, 0], 0) is None
-    assert p.add(TARGET, 0, [9, 9], 0) == "duplicate"
+    assert p.add(TARGET, 0, [0, 0]) is None
+    assert p.add(TARGET, 0, [9, 9]) == "duplicate"
     small = pairer(max_pending=3)
     for k in range(5):
-        small.add(ROBOT, k * TS, [k, k], 0)
+        small.add(ROBOT, k * TS, [k, k])
     assert small.pending == 3 and small.summary()["overflow"] == 2 and small.summary()["unmatched_robot"] == 2
     with pytest.raises(ValueError):
         TruthPairer(horizon_ns=TS, robot_wait_ns=TS)       # robot_wait must be shorter than the horizon
     with pytest.raises(ValueError):
         TruthPairer(horizon_ns=0)
     with pytest.raises(ValueError):
-        p.add("observer", 0, [0, 0], 0)
+        p.add("observer", 0, [0, 0])
 
 
 def test_stored_positions_are_copies():
     p = pairer()
     position = np.array([1.0, 2.0])
-    p.add(TARGET, 0, position, 0)
-    p.add(ROBOT, 0, position, 0)
+    p.add(TARGET, 0, position)
+    p.add(ROBOT, 0, position)
     position[0] = 99.0
-    (pair,) = p.pop_ready(0)
+    (pair,) = p.pop_ready()
     assert pair.target[0] == 1.0 and pair.robot[0] == 1.0
 
 
