@@ -8,6 +8,8 @@ from dataclasses import dataclass
 from typing import Any, Callable, Sequence
 
 import rclpy
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
                               ParameterUninitializedException)
@@ -110,6 +112,17 @@ def qos_profile(spec: QosSpec) -> QoSProfile:
         reliability=ReliabilityPolicy.BEST_EFFORT if spec.reliability == "best_effort" else ReliabilityPolicy.RELIABLE,
         durability=(DurabilityPolicy.TRANSIENT_LOCAL if spec.durability == "transient_local"
                     else DurabilityPolicy.VOLATILE))
+
+
+def diagnostics_message(name: str, level: bytes, message: str, values: dict[str, object], stamp_ns: int,
+                        hardware_id: str = "") -> DiagnosticArray:
+    """A DiagnosticArray with one status of key/value strings (floats to 6 significant digits)."""
+    status = DiagnosticStatus(level=level, name=name, message=message, hardware_id=hardware_id,
+                              values=[KeyValue(key=str(k), value=f"{v:.6g}" if isinstance(v, float) else str(v))
+                                      for k, v in values.items()])
+    array = DiagnosticArray(status=[status])
+    array.header.stamp = Time(sec=max(stamp_ns, 0) // 1_000_000_000, nanosec=max(stamp_ns, 0) % 1_000_000_000)
+    return array
 
 
 def run_node(node_factory: Callable[[], Node], args: list[str] | None = None) -> int:

@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
@@ -19,8 +19,9 @@ from sensor_msgs.msg import PointCloud2
 
 from los_interfaces_py import topics
 from los_interfaces_py.conversions import (NS_PER_S, ROBOT_ID, TARGET_ID, ConversionError, command_twist,
-                                           detections_from_cloud, ns_to_time, odometry)
-from los_interfaces_py.ros_params import Param, ParameterError, declare_parameters, qos_profile, run_node
+                                           detections_from_cloud, odometry)
+from los_interfaces_py.ros_params import (Param, ParameterError, declare_parameters, diagnostics_message,
+                                           qos_profile, run_node)
 from los_observer.core.fusion import FusionError
 from los_observer.core.observer import Observer, ObserverConfig
 from los_observer.core.sample_assembly import Sample, SampleAssembler
@@ -176,14 +177,10 @@ class ObserverNode(Node):
         values.update({"late_detections": self.assembler.rejected_late, "off_grid_detections":
                        self.assembler.rejected_off_grid, "duplicate_detections": self.assembler.duplicates})
         warn = self.counters["fused_with_missing_sensor"] or self.counters["law_saturated"]
-        status = DiagnosticStatus(level=DiagnosticStatus.WARN if warn else DiagnosticStatus.OK,
-                                  name=self.get_fully_qualified_name(), hardware_id="observer",
-                                  message="fusing" if self.counters["samples_fused"] else "waiting for detections",
-                                  values=[KeyValue(key=k, value=f"{v:.6g}" if isinstance(v, float) else str(v))
-                                          for k, v in values.items()])
-        msg = DiagnosticArray(status=[status])
-        msg.header.stamp = ns_to_time(max(self.now_ns(), 0))
-        self.pub_diag.publish(msg)
+        self.pub_diag.publish(diagnostics_message(
+            self.get_name(), DiagnosticStatus.WARN if warn else DiagnosticStatus.OK,
+            "fusing" if self.counters["samples_fused"] else "waiting for detections", values, self.now_ns(),
+            self.get_fully_qualified_name()))
 
 
 def main(args: list[str] | None = None) -> int:

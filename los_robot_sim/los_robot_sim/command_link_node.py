@@ -15,13 +15,14 @@ import re
 import sys
 from typing import Any
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.type_support import check_is_valid_msg_type
 
 from los_interfaces_py.params import LINK_NODE
-from los_interfaces_py.ros_params import Param, ParameterError, declare_parameters, qos_profile, run_node
+from los_interfaces_py.ros_params import (Param, ParameterError, declare_parameters, diagnostics_message,
+                                           qos_profile, run_node)
 from los_interfaces_py.topics import COMMAND, DATA_QOS, DIAGNOSTICS, DIAGNOSTICS_QOS, ROBOT_COMMAND
 from los_robot_sim.core.link import DelayLine
 
@@ -182,17 +183,14 @@ class CommandLinkNode(Node):
         }
 
     def _publish_diagnostics(self) -> None:
-        status = DiagnosticStatus(name=self.get_name(), hardware_id="")
         if self._type_name is None:
-            status.level, status.message = DiagnosticStatus.WARN, "waiting for the input topic's type"
+            level, message = DiagnosticStatus.WARN, "waiting for the input topic's type"
         elif self._line.overflowed:
-            status.level, status.message = DiagnosticStatus.WARN, "queue full: messages refused"
+            level, message = DiagnosticStatus.WARN, "queue full: messages refused"
         else:
-            status.level, status.message = DiagnosticStatus.OK, "delaying"
-        status.values = [KeyValue(key=k, value=v) for k, v in self._values().items()]
-        array = DiagnosticArray(status=[status])
-        array.header.stamp = self.get_clock().now().to_msg()
-        self._diag_pub.publish(array)
+            level, message = DiagnosticStatus.OK, "delaying"
+        self._diag_pub.publish(diagnostics_message(self.get_name(), level, message, self._values(),
+                                                   self.get_clock().now().nanoseconds))
 
     def summary(self) -> str:
         """One line: what the link did (also logged at shutdown)."""

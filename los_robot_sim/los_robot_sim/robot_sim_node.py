@@ -12,14 +12,14 @@ import math
 import sys
 from typing import Any
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 
 from los_interfaces_py.conversions import ConversionError, command_from_twist, odometry, seconds_to_ns
 from los_interfaces_py.params import ROBOT_NODE
-from los_interfaces_py.ros_params import Param, declare_parameters, qos_profile, run_node
+from los_interfaces_py.ros_params import Param, declare_parameters, diagnostics_message, qos_profile, run_node
 from los_interfaces_py.topics import DATA_QOS, DIAGNOSTICS, DIAGNOSTICS_QOS, ROBOT_COMMAND, ROBOT_TRUTH
 from los_robot_sim.core.command_schedule import REJECTED, CommandSchedule, ScheduledRobot
 from los_robot_sim.core.kinematics import RobotKinematics
@@ -146,17 +146,14 @@ class RobotSimNode(Node):
         }
 
     def _publish_diagnostics(self) -> None:
-        status = DiagnosticStatus(name=self.get_name(), hardware_id="")
         if self._schedule.rejected:
-            status.level, status.message = DiagnosticStatus.WARN, f"{self._schedule.rejected} commands rejected"
+            level, message = DiagnosticStatus.WARN, f"{self._schedule.rejected} commands rejected"
         elif not self._robot.kinematics.has_command:
-            status.level, status.message = DiagnosticStatus.OK, "waiting for the first command"
+            level, message = DiagnosticStatus.OK, "waiting for the first command"
         else:
-            status.level, status.message = DiagnosticStatus.OK, "moving"
-        status.values = [KeyValue(key=k, value=v) for k, v in self._values().items()]
-        array = DiagnosticArray(status=[status])
-        array.header.stamp = self.get_clock().now().to_msg()
-        self._diag_pub.publish(array)
+            level, message = DiagnosticStatus.OK, "moving"
+        self._diag_pub.publish(diagnostics_message(self.get_name(), level, message, self._values(),
+                                                   self.get_clock().now().nanoseconds))
 
 
 def main(args: list[str] | None = None) -> int:

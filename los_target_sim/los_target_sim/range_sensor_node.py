@@ -19,16 +19,17 @@ from __future__ import annotations
 import math
 from collections import Counter
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from sensor_msgs.msg import PointCloud2
 
 from los_interfaces_py import topics
 from los_interfaces_py.conversions import (MAP_FRAME, ROBOT_ID, TARGET_ID, ConversionError, Detection,
-                                           detections_cloud, ns_to_time, state_from_odometry)
+                                           detections_cloud, state_from_odometry)
 from los_interfaces_py.measurement import X, Y
-from los_interfaces_py.ros_params import Param, ParameterError, declare_parameters, qos_profile, run_node
+from los_interfaces_py.ros_params import (Param, ParameterError, declare_parameters, diagnostics_message,
+                                           qos_profile, run_node)
 from los_target_sim.core.sampling import (ROBOT, TARGET, SampleGrid, TruthPairer, period_steps, resolve_origin,
                                           sample_period_ns, seconds_to_ns)
 from los_target_sim.core.sensor import RangeBearingSensor
@@ -201,14 +202,10 @@ class RangeSensorNode(Node):
         problems = (sum(rejected.values()) + pairing["target_only"] + pairing["unmatched_target"]
                     + pairing["unmatched_robot"] + pairing["overflow"])
         new_problems, self._reported_problems = problems - self._reported_problems, problems
-        status = DiagnosticStatus(
-            level=DiagnosticStatus.WARN if new_problems else DiagnosticStatus.OK, name=self.get_name(),
-            message=f"{self.published} detections" + (f", {new_problems} new problems" if new_problems else ""),
-            hardware_id=self.get_fully_qualified_name(),
-            values=[KeyValue(key=k, value=v) for k, v in values.items()])
-        msg = DiagnosticArray(status=[status])
-        msg.header.stamp = ns_to_time(max(now, 0))
-        self.diag_pub.publish(msg)
+        self.diag_pub.publish(diagnostics_message(
+            self.get_name(), DiagnosticStatus.WARN if new_problems else DiagnosticStatus.OK,
+            f"{self.published} detections" + (f", {new_problems} new problems" if new_problems else ""),
+            values, now, self.get_fully_qualified_name()))
 
 
 def main(args: list[str] | None = None) -> int:

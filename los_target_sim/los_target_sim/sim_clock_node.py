@@ -12,14 +12,15 @@ from __future__ import annotations
 
 import time
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from los_interfaces_py import topics
-from los_interfaces_py.conversions import clock_message, ns_to_time
-from los_interfaces_py.ros_params import Param, ParameterError, declare_parameters, qos_profile, run_node
+from los_interfaces_py.conversions import clock_message
+from los_interfaces_py.ros_params import (Param, ParameterError, declare_parameters, diagnostics_message,
+                                           qos_profile, run_node)
 
 NS_PER_S = 1_000_000_000
 
@@ -134,13 +135,9 @@ class SimClockNode(Node):
             "coalesced_steps": str(self.coalesced_steps),
             "subscribers": str(self.count_subscribers(topics.CLOCK.name)),
         }
-        status = DiagnosticStatus(level=DiagnosticStatus.OK, name=self.get_name(),
-                                  message=f"{state} at {self.sim_ns / NS_PER_S:.3f} s",
-                                  hardware_id=self.get_fully_qualified_name(),
-                                  values=[KeyValue(key=k, value=v) for k, v in values.items()])
-        msg = DiagnosticArray(status=[status])
-        msg.header.stamp = ns_to_time(self.sim_ns)
-        self.diag_pub.publish(msg)
+        self.diag_pub.publish(diagnostics_message(self.get_name(), DiagnosticStatus.OK,
+                                                  f"{state} at {self.sim_ns / NS_PER_S:.3f} s", values, self.sim_ns,
+                                                  self.get_fully_qualified_name()))
 
 
 def main(args: list[str] | None = None) -> int:

@@ -10,14 +10,15 @@ from __future__ import annotations
 
 from typing import Any
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 
 from los_interfaces_py import topics
-from los_interfaces_py.conversions import OBJECT_NAMES, TARGET_ID, ConversionError, ns_to_time, odometry
+from los_interfaces_py.conversions import OBJECT_NAMES, TARGET_ID, ConversionError, odometry
 from los_interfaces_py.params import MOTION_PARAMETER_DEFAULTS
-from los_interfaces_py.ros_params import Param, ParameterError, declare_parameters, qos_profile, run_node
+from los_interfaces_py.ros_params import (Param, ParameterError, declare_parameters, diagnostics_message,
+                                           qos_profile, run_node)
 from los_interfaces_py.scenario import MOTION_FIELDS, MotionSpec, ScenarioError
 from los_target_sim.core.motion import TargetMotion, make_motion
 from los_target_sim.core.sampling import SampleGrid, sample_period_ns
@@ -176,14 +177,10 @@ class TargetSimNode(Node):
             "clock_backwards": str(self.clock_backwards),
         }
         problems = self.skipped + self.model_errors + self.clock_backwards
-        status = DiagnosticStatus(
-            level=DiagnosticStatus.WARN if problems else DiagnosticStatus.OK, name=self.get_name(),
-            message=f"{self.published} samples" + (f", {problems} problems" if problems else ""),
-            hardware_id=self.get_fully_qualified_name(),
-            values=[KeyValue(key=k, value=v) for k, v in values.items()])
-        msg = DiagnosticArray(status=[status])
-        msg.header.stamp = ns_to_time(max(now, 0))
-        self.diag_pub.publish(msg)
+        self.diag_pub.publish(diagnostics_message(
+            self.get_name(), DiagnosticStatus.WARN if problems else DiagnosticStatus.OK,
+            f"{self.published} samples" + (f", {problems} problems" if problems else ""),
+            values, now, self.get_fully_qualified_name()))
 
 
 def main(args: list[str] | None = None) -> int:
