@@ -204,7 +204,7 @@ def summarise(scenario, monitor, wall_seconds: float, failure: str, args) -> dic
 
 def format_result(result: dict) -> str:
     def row(label: str, value: str) -> str:
-        return f"  {label:<30}{value}"
+        return f"  {label:<36}{value}"
 
     capture = f"yes, at t = {result['capture_time']:.2f} s" if result["captured"] else "no"
     miss = result["miss_distance"]
