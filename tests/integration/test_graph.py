@@ -7,7 +7,8 @@ the offline simulator compute identical numbers (measured: equal capture time, m
 and LOS deviation). 6.2a (n = 0): the graph has an inherent one-sample hold (a command
 computed from t_k data takes effect at t_{k+1} at the earliest), so it is compared with the
 offline simulator at n = 1, no compensation, which models exactly that; a command that misses
-its tick by processing time acts one sample later still, so the tolerance is two samples.
+its tick by processing time acts one sample later still, so the tolerance is two samples and
+the rate x1.5 (at x3 one CI run missed enough ticks to move the capture by 7.5 s).
 """
 import json
 import subprocess
@@ -62,7 +63,7 @@ def test_graph_6_4_with_predictor_reproduces_offline_and_commands_arrive_on_time
 
 def test_graph_6_2a_captures_and_agrees_with_offline(tmp_path, domain_id):
     scenario = scenarios.load("6.2a")
-    out, result = run_graph(tmp_path, domain_id, "6.2a", "--rate", "3")
+    out, result = run_graph(tmp_path, domain_id, "6.2a", "--rate", "1.5")
     assert out.returncode == 0, out.stderr
     offline = simulate(scenario, delay_steps=1, predictor=False)
     print(f"graph: capture {result['capture_time']:.3f} s; offline (n = 1 hold): {offline.capture_time:.3f} s; "
