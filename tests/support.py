@@ -20,3 +20,13 @@ def ros_env(domain_id: int) -> dict[str, str]:
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env["PYTHONUNBUFFERED"] = "1"
     return env
+
+
+def assert_parameter_error(node, exe: str, name: str, within: float = 10.0) -> None:
+    """A node process (tests/integration NodeProcess) exits by itself with status 2 and one
+    stderr line naming parameter ``name``."""
+    node.proc.wait(timeout=within)  # TimeoutExpired fails the test
+    code, out, err = node.stop()
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert code == 2, (out, err)
+    assert len(lines) == 1 and lines[0].startswith(f"{exe}: invalid parameter {name}:"), err

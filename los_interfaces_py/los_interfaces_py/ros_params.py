@@ -83,6 +83,13 @@ class Param:
         return self.check(value) if self.check else None
 
 
+def point_problem(value: list[float]) -> str | None:
+    """Param check for an [x, y] position: two finite numbers."""
+    if len(value) != 2 or not all(math.isfinite(v) for v in value):
+        return f"must be [x, y], two finite numbers, got {value!r}"
+    return None
+
+
 def declare_parameters(node: Node, params: Sequence[Param]) -> dict[str, Any]:
     """Declare every parameter with its descriptor, read and validate it.
 

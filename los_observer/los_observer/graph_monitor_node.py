@@ -9,15 +9,15 @@ from __future__ import annotations
 import math
 
 from diagnostic_msgs.msg import DiagnosticArray
+from los_interfaces_py.conversions import NS_PER_S, ConversionError, state_from_odometry
+from los_interfaces_py.measurement import X, Y
+from los_interfaces_py.ros_params import qos_profile
+from los_interfaces_py.scenario import Scenario
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from los_interfaces_py import topics
-from los_interfaces_py.conversions import NS_PER_S, ConversionError, state_from_odometry
-from los_interfaces_py.measurement import X, Y
-from los_interfaces_py.ros_params import qos_profile
-from los_interfaces_py.scenario import Scenario
 from los_observer.core.capture import CaptureMonitor, rmse_by_stamp
 
 

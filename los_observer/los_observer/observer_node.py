@@ -21,7 +21,7 @@ from los_interfaces_py import topics
 from los_interfaces_py.conversions import (NS_PER_S, ROBOT_ID, TARGET_ID, ConversionError, command_twist,
                                            detections_from_cloud, odometry)
 from los_interfaces_py.ros_params import (Param, ParameterError, declare_parameters, diagnostics_message,
-                                           qos_profile, run_node)
+                                           point_problem, qos_profile, run_node)
 from los_observer.core.fusion import FusionError
 from los_observer.core.observer import Observer, ObserverConfig
 from los_observer.core.sample_assembly import Sample, SampleAssembler
@@ -35,8 +35,7 @@ def _positive_list(values: list) -> str | None:
 PARAMETERS = [
     Param("sample_time", 0.1, "sample time T_s [s]", min=1e-6),
     Param("time_origin", -1.0, "ROS time [s] of scenario t = 0; negative: the first stamp seen"),
-    Param("observer_position", [0.0, 0.0], "observer position [x, y] in map [m]",
-          check=lambda v: None if len(v) == 2 else "must be [x, y]"),
+    Param("observer_position", [0.0, 0.0], "observer position [x, y] in map [m]", check=point_problem),
     Param("robot_speed", 8.0, "signed robot speed v_R [m/s] (negative: law (26))",
           check=lambda v: None if v != 0.0 else "must be non-zero"),
     Param("delay_steps", 0, "command delay n [samples] between observer and robot", min=0, max=1000),

@@ -16,14 +16,26 @@ import sys
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from los_interfaces_py.params import LINK_NODE
+from los_interfaces_py.ros_params import (
+    Param,
+    ParameterError,
+    declare_parameters,
+    diagnostics_message,
+    qos_profile,
+    run_node,
+)
+from los_interfaces_py.topics import (
+    COMMAND,
+    DATA_QOS,
+    DIAGNOSTICS,
+    DIAGNOSTICS_QOS,
+    ROBOT_COMMAND,
+)
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.type_support import check_is_valid_msg_type
 
-from los_interfaces_py.params import LINK_NODE
-from los_interfaces_py.ros_params import (Param, ParameterError, declare_parameters, diagnostics_message,
-                                           qos_profile, run_node)
-from los_interfaces_py.topics import COMMAND, DATA_QOS, DIAGNOSTICS, DIAGNOSTICS_QOS, ROBOT_COMMAND
 from los_robot_sim.core.link import DelayLine
 
 TYPE_DETECTION_PERIOD = 0.1   # [s, steady clock] how often the graph is polled for the input type

@@ -8,20 +8,41 @@ node converts messages and reads the clock (``get_clock()``, so use_sim_time is 
 """
 from __future__ import annotations
 
-import math
 import sys
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import TwistStamped
+from los_interfaces_py.conversions import (
+    ConversionError,
+    command_from_twist,
+    odometry,
+    seconds_to_ns,
+)
+from los_interfaces_py.params import ROBOT_NODE
+from los_interfaces_py.ros_params import (
+    Param,
+    declare_parameters,
+    diagnostics_message,
+    point_problem,
+    qos_profile,
+    run_node,
+)
+from los_interfaces_py.topics import (
+    DATA_QOS,
+    DIAGNOSTICS,
+    DIAGNOSTICS_QOS,
+    ROBOT_COMMAND,
+    ROBOT_TRUTH,
+)
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 
-from los_interfaces_py.conversions import ConversionError, command_from_twist, odometry, seconds_to_ns
-from los_interfaces_py.params import ROBOT_NODE
-from los_interfaces_py.ros_params import Param, declare_parameters, diagnostics_message, qos_profile, run_node
-from los_interfaces_py.topics import DATA_QOS, DIAGNOSTICS, DIAGNOSTICS_QOS, ROBOT_COMMAND, ROBOT_TRUTH
-from los_robot_sim.core.command_schedule import REJECTED, CommandSchedule, ScheduledRobot
+from los_robot_sim.core.command_schedule import (
+    REJECTED,
+    CommandSchedule,
+    ScheduledRobot,
+)
 from los_robot_sim.core.kinematics import RobotKinematics
 
 CHILD_FRAME = "robot"
@@ -35,18 +56,12 @@ def _non_zero(value: float) -> str | None:
     return None if value != 0.0 else "must be non-zero (negative allowed), got 0.0"
 
 
-def _point(value: list[float]) -> str | None:
-    if len(value) != 2 or not all(math.isfinite(v) for v in value):
-        return f"must be 2 finite numbers [x, y], got {value!r}"
-    return None
-
-
 PARAMETERS = (
     Param("sample_time", 0.1, "sample time T_s [s]; ticks lie on t_k = k * T_s of ROS time", min=0.0,
           check=_positive),
     Param("time_origin", -1.0, "ROS time [s] of scenario t = 0 (first tick at or after it); negative: start at "
           "the first tick after the node starts"),
-    Param("start", [0.0, 0.0], "start position [x, y] in map [m]", check=_point),
+    Param("start", [0.0, 0.0], "start position [x, y] in map [m]", check=point_problem),
     Param("speed", 1.0, "signed robot speed v_R [m/s] (non-zero; negative moves opposite to the heading)",
           check=_non_zero),
     Param("initial_heading", 0.0, "heading before the first command [rad]"),

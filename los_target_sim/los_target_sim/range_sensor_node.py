@@ -16,7 +16,6 @@ logged and counted.
 """
 from __future__ import annotations
 
-import math
 from collections import Counter
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -29,7 +28,7 @@ from los_interfaces_py.conversions import (MAP_FRAME, ROBOT_ID, TARGET_ID, Conve
                                            detections_cloud, state_from_odometry)
 from los_interfaces_py.measurement import X, Y
 from los_interfaces_py.ros_params import (Param, ParameterError, declare_parameters, diagnostics_message,
-                                           qos_profile, run_node)
+                                           point_problem, qos_profile, run_node)
 from los_target_sim.core.sampling import (ROBOT, TARGET, SampleGrid, TruthPairer, period_steps, resolve_origin,
                                           sample_period_ns, seconds_to_ns)
 from los_target_sim.core.sensor import RangeBearingSensor
@@ -45,18 +44,12 @@ def _sample_time_problem(value: float) -> str | None:
     return None
 
 
-def _point_problem(value: list[float]) -> str | None:
-    if len(value) != 2 or not all(math.isfinite(v) for v in value):
-        return f"expected [x, y] (two finite numbers), got {value!r}"
-    return None
-
-
 PARAMETERS = (
     Param("sample_time", 0.1, "sample time T_s [s]; stamps lie on t_k = k T_s of ROS time", min=0.0,
           check=_sample_time_problem),
     Param("time_origin", 0.0, "ROS time [s] of scenario time 0; negative: the first grid point at or after "
           "this node's start"),
-    Param("position", [0.0, 0.0], "sensor position [x, y] in map [m]", check=_point_problem),
+    Param("position", [0.0, 0.0], "sensor position [x, y] in map [m]", check=point_problem),
     Param("sigma_range", 0.0, "range noise standard deviation [m]", min=0.0),
     Param("sigma_bearing", 0.0, "bearing noise standard deviation [rad]", min=0.0),
     Param("rate", 0.0, "report rate [Hz]; 1/rate must be a whole number of sample times (0: every sample)",

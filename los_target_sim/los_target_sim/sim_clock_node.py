@@ -13,14 +13,20 @@ from __future__ import annotations
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from los_interfaces_py.conversions import clock_message
+from los_interfaces_py.ros_params import (
+    Param,
+    ParameterError,
+    declare_parameters,
+    diagnostics_message,
+    qos_profile,
+    run_node,
+)
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from los_interfaces_py import topics
-from los_interfaces_py.conversions import clock_message
-from los_interfaces_py.ros_params import (Param, ParameterError, declare_parameters, diagnostics_message,
-                                           qos_profile, run_node)
 
 NS_PER_S = 1_000_000_000
 

@@ -11,15 +11,26 @@ from __future__ import annotations
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from los_interfaces_py.conversions import (
+    OBJECT_NAMES,
+    TARGET_ID,
+    ConversionError,
+    odometry,
+)
+from los_interfaces_py.params import MOTION_PARAMETER_DEFAULTS
+from los_interfaces_py.ros_params import (
+    Param,
+    ParameterError,
+    declare_parameters,
+    diagnostics_message,
+    qos_profile,
+    run_node,
+)
+from los_interfaces_py.scenario import MOTION_FIELDS, MotionSpec, ScenarioError
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 
 from los_interfaces_py import topics
-from los_interfaces_py.conversions import OBJECT_NAMES, TARGET_ID, ConversionError, odometry
-from los_interfaces_py.params import MOTION_PARAMETER_DEFAULTS
-from los_interfaces_py.ros_params import (Param, ParameterError, declare_parameters, diagnostics_message,
-                                           qos_profile, run_node)
-from los_interfaces_py.scenario import MOTION_FIELDS, MotionSpec, ScenarioError
 from los_target_sim.core.motion import TargetMotion, make_motion
 from los_target_sim.core.sampling import SampleGrid, sample_period_ns
 

@@ -14,7 +14,6 @@ import pytest
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
-
 from support import find_executable, ros_env
 
 # Domain ids per test file range: 20-99 here; tests/test_* smoke tests use 10-19.

@@ -7,13 +7,13 @@ import time
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import TwistStamped
-from rosgraph_msgs.msg import Clock
-from rclpy.serialization import deserialize_message, serialize_message
-from std_msgs.msg import String
-
 from los_interfaces_py.conversions import clock_message, command_twist, time_to_ns
 from los_interfaces_py.topics import CLOCK_QOS, DATA_QOS, DIAGNOSTICS_QOS
-from los_robot_sim.command_link_node import qos_profile
+from los_interfaces_py.ros_params import qos_profile
+from rclpy.serialization import deserialize_message, serialize_message
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import String
+from support import assert_parameter_error
 
 T_NS = 100_000_000
 MS_NS = 1_000_000
@@ -205,11 +205,4 @@ def test_delay_runs_on_ros_time_with_use_sim_time(start_node, probe):
                                        ("message_type:=geometry_msgs/TwistStamped", "message_type"),
                                        ("check_period:=0.0", "check_period")])
 def test_invalid_parameter_exits_2_with_one_line_naming_it(start_node, arg, name):
-    proc = start_node("command_link", ["-p", arg])
-    started = time.monotonic()
-    proc.proc.wait(timeout=10.0)                 # exits by itself (TimeoutExpired fails the test)
-    code, out, err = proc.stop()
-    assert time.monotonic() - started < 5.0
-    assert code == 2, (out, err)
-    lines = [line for line in err.splitlines() if line.strip()]
-    assert len(lines) == 1 and f"invalid parameter {name}:" in lines[0], err
+    assert_parameter_error(start_node("command_link", ["-p", arg]), "command_link", name)

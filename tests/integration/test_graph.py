@@ -14,10 +14,10 @@ import json
 import subprocess
 
 import pytest
-
-from los_interfaces_py import scenario as scenarios
 from los_observer.offline import simulate
 from support import find_executable, ros_env
+
+from los_interfaces_py import scenario as scenarios
 
 
 def run_graph(tmp_path, domain_id, *args, timeout=240):

@@ -5,16 +5,24 @@ import math
 import numpy as np
 import pytest
 from geometry_msgs.msg import TwistStamped
+from los_interfaces_py.conversions import (
+    NS_PER_S,
+    Detection,
+    clock_message,
+    command_from_twist,
+    detections_cloud,
+    state_from_odometry,
+)
+from los_observer.offline import simulate
+from los_target_sim.core.sensor import RangeBearingSensor
 from nav_msgs.msg import Odometry
 from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import PointCloud2
+from support import assert_parameter_error
 
-from los_interfaces_py import params, scenario as scenarios
-from los_interfaces_py.conversions import (NS_PER_S, Detection, clock_message, command_from_twist,
-                                           detections_cloud, state_from_odometry)
-from los_observer.offline import simulate
-from los_target_sim.core.sensor import RangeBearingSensor
+from los_interfaces_py import params
+from los_interfaces_py import scenario as scenarios
 
 STEPS = 12
 
@@ -86,8 +94,5 @@ def _odometry_entry(msg):
 
 
 def test_observer_rejects_an_invalid_parameter_with_one_line(start_node):
-    node = start_node("observer", ["-p", "sensor_sigma_range:=[1.0]"])
-    node.proc.wait(timeout=20)
-    code, _, err = node.stop()
-    assert code == 2
-    assert err.strip().splitlines()[-1].startswith("observer: invalid parameter sensor_sigma_range")
+    assert_parameter_error(start_node("observer", ["-p", "sensor_sigma_range:=[1.0]"]), "observer",
+                           "sensor_sigma_range", within=20.0)

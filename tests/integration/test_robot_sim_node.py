@@ -10,12 +10,12 @@ import time
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import TwistStamped
-from nav_msgs.msg import Odometry
-from rosgraph_msgs.msg import Clock
-
 from los_interfaces_py.conversions import clock_message, command_twist, time_to_ns
 from los_interfaces_py.topics import CLOCK_QOS, DATA_QOS, DIAGNOSTICS_QOS
-from los_robot_sim.command_link_node import qos_profile
+from los_interfaces_py.ros_params import qos_profile
+from nav_msgs.msg import Odometry
+from rosgraph_msgs.msg import Clock
+from support import assert_parameter_error
 
 TS = 0.1
 TS_NS = 100_000_000
@@ -225,11 +225,4 @@ def test_sim_time_commands_take_effect_at_their_stamps(start_node, probe):
                                        ("start:=[1.0]", "start"), ("max_turn_rate:=-1.0", "max_turn_rate"),
                                        ("command_timeout:=-2.0", "command_timeout")])
 def test_invalid_parameter_exits_2_with_one_line_naming_it(start_node, arg, name):
-    proc = start_node("robot_sim", ["-p", arg])
-    started = time.monotonic()
-    proc.proc.wait(timeout=10.0)                 # exits by itself (TimeoutExpired fails the test)
-    code, out, err = proc.stop()
-    assert time.monotonic() - started < 5.0
-    assert code == 2, (out, err)
-    lines = [line for line in err.splitlines() if line.strip()]
-    assert len(lines) == 1 and f"invalid parameter {name}:" in lines[0], err
+    assert_parameter_error(start_node("robot_sim", ["-p", arg]), "robot_sim", name)

@@ -10,17 +10,25 @@ import time
 import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
+from los_interfaces_py.conversions import (
+    ROBOT_ID,
+    TARGET_ID,
+    clock_message,
+    detections_from_cloud,
+    odometry,
+    state_from_odometry,
+    time_to_ns,
+)
+from los_interfaces_py.measurement import X, Y
+from los_target_sim.core.motion import make_motion
+from los_target_sim.core.sensor import RangeBearingSensor
 from nav_msgs.msg import Odometry
 from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import PointCloud2
+from support import assert_parameter_error
 
 from los_interfaces_py import params, scenario, topics
-from los_interfaces_py.conversions import (ROBOT_ID, TARGET_ID, clock_message, detections_from_cloud, odometry,
-                                           state_from_odometry, time_to_ns)
-from los_interfaces_py.measurement import X, Y
-from los_target_sim.core.motion import make_motion
-from los_target_sim.core.sensor import RangeBearingSensor
 
 MS = 1_000_000
 TS_NS = 100 * MS   # the bundled scenarios' T_s = 0.1 s
@@ -364,11 +372,4 @@ def test_sensor_reports_target_alone_and_counts_rejected_truths(start_node, prob
     ("sim_clock", ["-p", "rate_factor:=0.0"], "rate_factor"),
 ])
 def test_invalid_parameter_exits_2_with_one_line_naming_it(start_node, exe, args, name):
-    node = start_node(exe, args)
-    started = time.monotonic()
-    node.proc.wait(timeout=10.0)
-    code, _, err = node.stop()
-    lines = [line for line in err.splitlines() if line.strip()]
-    print(f"\n{exe} {' '.join(args)} -> exit {code} after {time.monotonic() - started:.2f} s: {lines}")
-    assert code == 2
-    assert len(lines) == 1 and lines[0].startswith(f"{exe}: invalid parameter {name}:"), err
+    assert_parameter_error(start_node(exe, args), exe, name)
