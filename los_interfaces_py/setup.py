@@ -23,7 +23,9 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-
+            'recorder = los_interfaces_py.recorder_node:main',
+            'player = los_interfaces_py.player_node:main',
+            'los_bag = los_interfaces_py.bag_cli:main',
         ],
     },
 )

@@ -15,6 +15,7 @@ from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterVal
                               ParameterUninitializedException)
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from los_interfaces_py.topics import QosSpec
@@ -48,8 +49,8 @@ class Param:
             return ParameterType.PARAMETER_DOUBLE
         if isinstance(value, str):
             return ParameterType.PARAMETER_STRING
-        if isinstance(value, (list, tuple)) and value and all(isinstance(v, str) for v in value):
-            return ParameterType.PARAMETER_STRING_ARRAY
+        if isinstance(value, (list, tuple)) and all(isinstance(v, str) for v in value):
+            return ParameterType.PARAMETER_STRING_ARRAY  # an empty default is a string array
         if isinstance(value, (list, tuple)) and value and all(isinstance(v, float) for v in value):
             return ParameterType.PARAMETER_DOUBLE_ARRAY
         raise TypeError(f"parameter {self.name}: unsupported default {value!r}")
@@ -97,9 +98,17 @@ def declare_parameters(node: Node, params: Sequence[Param]) -> dict[str, Any]:
     """
     values: dict[str, Any] = {}
     for param in params:
+        empty_array = isinstance(param.default, (list, tuple)) and not param.default
         try:
-            node.declare_parameter(param.name, param.default, param.descriptor())
-            value = node.get_parameter(param.name).value
+            # rclpy would take an empty list for a byte array: declare the type instead.
+            node.declare_parameter(param.name, Parameter.Type.STRING_ARRAY if empty_array else param.default,
+                                   param.descriptor())
+            try:
+                value = node.get_parameter(param.name).value
+            except ParameterUninitializedException:
+                if not empty_array:
+                    raise
+                value = []
         except (InvalidParameterTypeException, InvalidParameterValueException,
                 ParameterUninitializedException) as error:
             raise ParameterError(f"{param.name}: {error}") from None

@@ -93,7 +93,17 @@ class GraphMonitorNode(Node):
             table[name] = rmse_by_stamp(self.local[name], truth)
         return table
 
-    def graph_ready(self) -> list[str]:
+    def recorder_ready(self, recorder: str) -> list[str]:
+        """The published topics the recorder node has not subscribed to yet (hidden ones aside)."""
+        missing = []
+        for topic, _ in self.get_topic_names_and_types():
+            if "/_" in topic or not self.get_publishers_info_by_topic(topic):
+                continue
+            if not any(info.node_name == recorder for info in self.get_subscriptions_info_by_topic(topic)):
+                missing.append(f"{topic}: not recorded yet")
+        return missing
+
+    def graph_ready(self, extra_clock_subscribers: int = 0) -> list[str]:
         """What is not yet connected (empty when every data path has its both ends)."""
         n = len(self.sensor_names)
         need = [(self.count_publishers, topics.TARGET_TRUTH.name, 1),
@@ -105,7 +115,7 @@ class GraphMonitorNode(Node):
                 (self.count_publishers, topics.ROBOT_COMMAND.name, 1),
                 (self.count_subscribers, topics.ROBOT_COMMAND.name, 1),
                 (self.count_publishers, topics.FUSED_TARGET.name, 1),
-                (self.count_subscribers, topics.CLOCK.name, n + 5)]
+                (self.count_subscribers, topics.CLOCK.name, n + 5 + extra_clock_subscribers)]
         for name in self.sensor_names:
             need.append((self.count_publishers, topics.detections_topic(name), 1))
             need.append((self.count_subscribers, topics.detections_topic(name), 1))

@@ -3,14 +3,17 @@
     los_graph 6.2a --rate 5              # five times faster than real time
     los_graph 6.4 --no-predictor         # the same delay without compensation
     los_graph 6.4 --jitter 0.25 --drop 0.2
+    los_graph 6.4 --no-record            # no bag
 
-Like ``ros2 launch``, it starts target_sim, one range_sensor per sensor, observer,
-command_link and robot_sim as separate processes with a generated parameter file, waits
-until every data path is connected, then starts sim_clock. It shows progress (sim time,
-robot-target distance), stops every process with SIGINT when the robot captures the target
-or the time limit passes, and prints the result. Logs, parameters and result.json go to the
-run folder. Exit status: 0 captured, 1 not captured, 3 a node failed or the graph never
-connected, 2 invalid arguments.
+Like ``ros2 launch``, it starts the recorder, target_sim, one range_sensor per sensor,
+observer, command_link and robot_sim as separate processes with a generated parameter file,
+waits until every data path is connected (and the recorder subscribed to every topic), then
+starts sim_clock. It shows progress (sim time, robot-target distance), stops every process
+with SIGINT when the robot captures the target or the time limit passes, and prints the
+result. The run folder gets the bag (``bag/``, every topic, on sim time, with the scenario in
+its custom_data), result.json, the report from the bag (``report.json``, ``report.png``),
+logs and parameters. Exit status: 0 captured, 1 not captured, 3 a node failed or the graph
+never connected, 2 invalid arguments.
 """
 from __future__ import annotations
 
@@ -27,9 +30,12 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from los_interfaces_py import params as node_params
+from los_interfaces_py import run_info
 from los_interfaces_py import scenario as scenarios
 
 EXIT_CAPTURED, EXIT_NOT_CAPTURED, EXIT_INVALID, EXIT_GRAPH_FAILED = 0, 1, 2, 3
+RECORDER_NODE = "recorder"
+BAG_FOLDER = "bag"
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -44,6 +50,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--link-seed", type=int, default=0)
     parser.add_argument("--run-dir", type=Path, default=None, help="default runs/graph_<scenario>_<utc time>")
     parser.add_argument("--connect-timeout", type=float, default=60.0, help="wall seconds to connect the graph")
+    parser.add_argument("--no-record", action="store_true", help="do not record a bag of the run")
+    parser.add_argument("--compression", choices=("zstd", "none"), default="zstd", help="bag chunk compression")
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
     return parser
 
@@ -109,6 +117,9 @@ def run(args: argparse.Namespace) -> int:
 
     params = node_params.node_parameters(scenario, time_origin=0.0)
     params[node_params.LINK_NODE].update(jitter=args.jitter, drop_probability=args.drop, seed=args.link_seed)
+    record = not args.no_record
+    if record:
+        params[RECORDER_NODE] = recorder_parameters(run_dir, args, scenario)
     params_file = run_dir / "params.yaml"
     params_file.write_text(node_params.parameters_yaml(params))
 
@@ -128,6 +139,8 @@ def run(args: argparse.Namespace) -> int:
     failure = ""
     wall_start = time.monotonic()
     try:
+        if record:
+            graph.start(RECORDER_NODE, "recorder", common)
         graph.start(node_params.ROBOT_NODE, "robot_sim", common)
         graph.start(node_params.TARGET_NODE, "target_sim", common)
         for sensor in scenario.sensors:
@@ -136,13 +149,20 @@ def run(args: argparse.Namespace) -> int:
         graph.start(node_params.LINK_NODE, "command_link", common)
 
         deadline = time.monotonic() + args.connect_timeout
-        missing = monitor.graph_ready()
+        # The recorder's own /clock subscription (use_sim_time) counts in graph_ready's tally.
+        extra_clock = 1 if record else 0
+
+        def not_ready() -> list[str]:
+            missing = monitor.graph_ready(extra_clock)
+            return missing or (monitor.recorder_ready(RECORDER_NODE) if record else [])
+
+        missing = not_ready()
         while missing and not graph.failed():
             if time.monotonic() > deadline:
                 failure = "graph did not connect: " + "; ".join(missing)
                 break
             rclpy.spin_once(monitor, timeout_sec=0.1)
-            missing = monitor.graph_ready()
+            missing = not_ready()
         if graph.failed():
             failure = "; ".join(graph.failed())
         if not failure:
@@ -152,7 +172,8 @@ def run(args: argparse.Namespace) -> int:
             # Four /clock ticks per sample: every node's sample timer (T_s / 4) sees each grid point.
             graph.start(node_params.CLOCK_NODE, "sim_clock",
                         ["-p", f"rate_factor:={args.rate}", "-p", f"step:={scenario.sample_time / 4.0}",
-                         "-p", f"wait_for_subscribers:={len(scenario.sensors) + 5}",
+                         # + the recorder's raw /clock subscription, made once sim_clock appears
+                         "-p", f"wait_for_subscribers:={len(scenario.sensors) + 5 + 2 * extra_clock}",
                          "-p", f"end_time:={time_limit + 5.0}"])
             print(f"los_graph: scenario {scenario.name}, {len(graph.processes)} processes, rate x{args.rate:g}, "
                   f"ROS_DOMAIN_ID={env.get('ROS_DOMAIN_ID', '0')}, run folder {run_dir}", flush=True)
@@ -180,11 +201,45 @@ def run(args: argparse.Namespace) -> int:
         result = summarise(scenario, monitor, time.monotonic() - wall_start, failure, args)
         monitor.destroy_node()
         rclpy.try_shutdown()
+    if record:
+        result["bag"] = write_bag_report(run_dir, scenario)
     (run_dir / "result.json").write_text(json.dumps(result, indent=2))
     print(format_result(result))
     if failure:
         print(f"los_graph: error: {failure} (logs in {run_dir})", file=sys.stderr)
     return status
+
+
+def recorder_parameters(run_dir: Path, args: argparse.Namespace, scenario: scenarios.Scenario) -> dict:
+    """The recorder's parameters: every topic into run_dir/bag, with the scenario and the run's
+    settings in the bag's custom_data (so that a report or a replay needs the bag alone)."""
+    scenario_file = run_dir / "scenario.yaml"
+    scenario_file.write_text(run_info.scenario_text(args.scenario, delay_steps=scenario.delay.steps,
+                                                    predictor=scenario.delay.predictor))
+    run_file = run_dir / "run.json"
+    run_file.write_text(json.dumps({"tool": "los_graph", "scenario": scenario.name, "rate_factor": args.rate,
+                                    "time_limit": args.time_limit, "jitter": args.jitter, "drop": args.drop,
+                                    "link_seed": args.link_seed, "run_dir": str(run_dir)}))
+    return {"output": str((run_dir / BAG_FOLDER).resolve()), "compression": args.compression,
+            "custom_data_files": [f"{run_info.SCENARIO_KEY}={scenario_file.resolve()}",
+                                  f"{run_info.RUN_KEY}={run_file.resolve()}"]}
+
+
+def write_bag_report(run_dir: Path, scenario: scenarios.Scenario) -> dict:
+    """The report from the recorded bag alone: report.json and report.png in the run folder."""
+    from los_interfaces_py.bag import store
+    from los_observer import bag_report
+
+    bag = run_dir / BAG_FOLDER
+    try:
+        report, _ = bag_report.report_from_bag(bag)
+        (run_dir / "report.json").write_text(json.dumps(report, indent=2))
+        bag_report.plot_report(bag, run_dir / "report.png")
+        return {"path": str(bag), "messages": store.info(bag).message_count, "report": "report.json",
+                "plot": "report.png"}
+    except (store.BagError, scenarios.ScenarioError, OSError, ValueError) as error:
+        print(f"los_graph: warning: no report from the bag: {error}", file=sys.stderr)
+        return {"path": str(bag), "error": str(error)}
 
 
 def summarise(scenario, monitor, wall_seconds: float, failure: str, args) -> dict:
