@@ -5,6 +5,7 @@
 VENV      ?= .venv
 SCENARIO  ?= 6.2a
 RATE      ?= 2
+BAG_RATE  ?= 1.5
 PYTHON    ?= python3
 PACKAGES  := los_interfaces_py los_target_sim los_robot_sim los_observer
 SOURCES   := $(shell find $(PACKAGES) -type f -not -path '*/__pycache__/*' -not -path '*/build/*' \
@@ -14,7 +15,7 @@ SOURCES   := $(shell find $(PACKAGES) -type f -not -path '*/__pycache__/*' -not 
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
 .DEFAULT_GOAL := run
-.PHONY: run offline test install clean
+.PHONY: run offline test install clean bags
 
 offline: install
 	$(VENV)/bin/los_offline_sim $(SCENARIO)
@@ -26,6 +27,10 @@ test: install
 	PATH="$(abspath $(VENV))/bin:$$PATH" $(VENV)/bin/pytest
 
 install: $(VENV)/.packages-installed
+
+# Re-record the committed bags (bags/README.md): one graph run per paper scenario.
+bags: install
+	PATH="$(abspath $(VENV))/bin:$$PATH" bags/record.sh $(BAG_RATE)
 
 $(VENV)/.requirements-installed: requirements.txt
 	$(PYTHON) -m venv $(VENV)

@@ -24,6 +24,7 @@ setup(
             'los_offline_sim = los_observer.offline_cli:main',
             'observer = los_observer.observer_node:main',
             'los_graph = los_observer.launcher:main',
+            'los_bag_report = los_observer.bag_report:main',
         ],
     },
 )

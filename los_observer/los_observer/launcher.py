@@ -219,7 +219,7 @@ def recorder_parameters(run_dir: Path, args: argparse.Namespace, scenario: scena
     run_file = run_dir / "run.json"
     run_file.write_text(json.dumps({"tool": "los_graph", "scenario": scenario.name, "rate_factor": args.rate,
                                     "time_limit": args.time_limit, "jitter": args.jitter, "drop": args.drop,
-                                    "link_seed": args.link_seed, "run_dir": str(run_dir)}))
+                                    "link_seed": args.link_seed, "time_origin": 0.0, "run_dir": str(run_dir)}))
     return {"output": str((run_dir / BAG_FOLDER).resolve()), "compression": args.compression,
             "custom_data_files": [f"{run_info.SCENARIO_KEY}={scenario_file.resolve()}",
                                   f"{run_info.RUN_KEY}={run_file.resolve()}"]}
@@ -232,12 +232,12 @@ def write_bag_report(run_dir: Path, scenario: scenarios.Scenario) -> dict:
 
     bag = run_dir / BAG_FOLDER
     try:
-        report, _ = bag_report.report_from_bag(bag)
-        (run_dir / "report.json").write_text(json.dumps(report, indent=2))
-        bag_report.plot_report(bag, run_dir / "report.png")
+        data = bag_report.read_bag(bag)
+        (run_dir / "report.json").write_text(json.dumps(bag_report.summarise_bag(data), indent=2))
+        bag_report.plot_report(data, run_dir / bag_report.REPORT_PNG)
         return {"path": str(bag), "messages": store.info(bag).message_count, "report": "report.json",
-                "plot": "report.png"}
-    except (store.BagError, scenarios.ScenarioError, OSError, ValueError) as error:
+                "plot": bag_report.REPORT_PNG}
+    except (store.BagError, bag_report.BagReportError, scenarios.ScenarioError, OSError, ValueError) as error:
         print(f"los_graph: warning: no report from the bag: {error}", file=sys.stderr)
         return {"path": str(bag), "error": str(error)}
 
