@@ -14,7 +14,8 @@ from support import find_executable
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ["los_interfaces_py", "los_target_sim", "los_robot_sim", "los_observer"]
-EXECUTABLES = {"los_observer": ["los_offline_sim", "observer", "los_graph"],
+EXECUTABLES = {"los_interfaces_py": ["recorder", "player", "los_bag"],
+               "los_observer": ["los_offline_sim", "observer", "los_graph", "los_bag_report"],
                "los_target_sim": ["sim_clock", "target_sim", "range_sensor"],
                "los_robot_sim": ["command_link", "robot_sim"]}
 

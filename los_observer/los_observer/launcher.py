@@ -220,7 +220,7 @@ def recorder_parameters(run_dir: Path, args: argparse.Namespace, scenario: scena
     run_file.write_text(json.dumps({"tool": "los_graph", "scenario": scenario.name, "rate_factor": args.rate,
                                     "time_limit": args.time_limit, "jitter": args.jitter, "drop": args.drop,
                                     "link_seed": args.link_seed, "time_origin": 0.0, "run_dir": str(run_dir)}))
-    return {"output": str((run_dir / BAG_FOLDER).resolve()), "compression": args.compression,
+    return {"output": str(run_dir / BAG_FOLDER), "compression": args.compression,
             "custom_data_files": [f"{run_info.SCENARIO_KEY}={scenario_file.resolve()}",
                                   f"{run_info.RUN_KEY}={run_file.resolve()}"]}
 

@@ -17,7 +17,9 @@ import pytest
 from los_observer.offline import simulate
 from support import find_executable, ros_env
 
+from los_interfaces_py import run_info
 from los_interfaces_py import scenario as scenarios
+from los_interfaces_py.bag import store
 
 
 def run_graph(tmp_path, domain_id, *args, timeout=240):
@@ -60,11 +62,23 @@ def test_graph_6_4_with_predictor_reproduces_offline_and_commands_arrive_on_time
     assert float(robot["max_command_age_ms"]) == pytest.approx(0.0, abs=1e-6)
     assert int(result["observer"]["fused_with_missing_sensor"]) == 0
 
+    # The run was recorded: the report from the bag alone gives the monitor's numbers.
+    run_dir = tmp_path / "run"
+    bag_info = store.info(run_dir / "bag")
+    assert run_info.scenario_from_custom_data(bag_info.custom_data).name == "6.4"
+    counts = {t.name: t.count for t in bag_info.topics}
+    assert counts["/observer/cmd"] == counts["/robot/cmd"] > 0 and counts["/target/truth"] >= result["samples"]
+    report = json.loads((run_dir / "report.json").read_text())
+    assert report["capture_time"] == pytest.approx(result["capture_time"], abs=1e-9)
+    assert report["target_rmse"] == pytest.approx(result["target_rmse"], rel=1e-9)
+    assert (run_dir / "report.png").stat().st_size > 10_000 and result["bag"]["messages"] == bag_info.message_count
+
 
 def test_graph_6_2a_captures_and_agrees_with_offline(tmp_path, domain_id):
     scenario = scenarios.load("6.2a")
-    out, result = run_graph(tmp_path, domain_id, "6.2a", "--rate", "1.5")
+    out, result = run_graph(tmp_path, domain_id, "6.2a", "--rate", "1.5", "--no-record")
     assert out.returncode == 0, out.stderr
+    assert not (tmp_path / "run" / "bag").exists() and "bag" not in result
     offline = simulate(scenario, delay_steps=1, predictor=False)
     print(f"graph: capture {result['capture_time']:.3f} s; offline (n = 1 hold): {offline.capture_time:.3f} s; "
           f"offline n = 0: {simulate(scenario).capture_time:.3f} s")
