@@ -191,3 +191,44 @@ def test_info_and_player_refuse_a_missing_or_corrupt_bag_in_one_line(tmp_path, d
         result = run_los_bag(domain_id, *args)
         lines = result.stderr.strip().splitlines()
         assert result.returncode in (1, 2) and len(lines) == 1 and "Traceback" not in result.stderr, result.stderr
+
+
+def test_player_clock_remap_loop_and_recorded_qos(tmp_path, start_node, probe):
+    from rosgraph_msgs.msg import Clock
+    from rclpy.serialization import serialize_message
+
+    bag = tmp_path / "small"
+    best_effort = store.qos_from_mapping({
+        "history": "unknown", "depth": 0, "reliability": "best_effort", "durability": "volatile",
+        "deadline": {"sec": 9223372036, "nsec": 854775807}, "lifespan": {"sec": 9223372036, "nsec": 854775807},
+        "liveliness": "automatic", "liveliness_lease_duration": {"sec": 9223372036, "nsec": 854775807},
+        "avoid_ros_namespace_conventions": False})
+    writer = store.BagWriter(bag)
+    writer.add_topic("/observer/cmd", "geometry_msgs/msg/TwistStamped", [best_effort])
+    writer.add_topic("/clock", "rosgraph_msgs/msg/Clock")
+    for i in range(10):   # 10 commands 0.1 s apart from t = 5 s, and a recorded /clock that must be left out
+        t = 5 * 10**9 + i * 10**8
+        writer.write("/clock", t, serialize_message(Clock()))
+        writer.write("/observer/cmd", t, serialize_message(command_twist(t, heading=0.01 * i, speed=8.0)))
+    writer.close()
+
+    headings, clocks = [], []
+    probe.node.create_subscription(TwistStamped, "/replayed/cmd",
+                                   lambda m: headings.append(round(m.twist.angular.z, 9)),
+                                   QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT))
+    probe.node.create_subscription(Clock, "/clock", lambda m: clocks.append(m.clock.sec * 10**9 + m.clock.nanosec),
+                                   100)
+    player = start_node("player", ["-p", f"bag:={bag}", "-p", "rate:=4.0", "-p", "clock:=true", "-p", "loop:=true",
+                                   "-p", "remap:=['/observer/cmd:=/replayed/cmd']",
+                                   "-p", "wait_for_subscribers:=true"])
+    probe.wait_for(lambda: len(headings) >= 25, 30.0, "two and a half passes of the looped bag")
+    offered = probe.node.get_publishers_info_by_topic("/replayed/cmd")
+    code, _, err = player.stop()
+    assert code == 0, err
+    assert len(offered) == 1 and offered[0].qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
+    one_pass = [round(0.01 * i, 9) for i in range(10)]
+    assert set(headings) <= set(one_pass)          # remapped bytes of the bag's commands
+    restarts = sum(1 for a, b in zip(headings, headings[1:]) if b < a)
+    assert restarts >= 2                            # looped (best effort: a lost message is allowed)
+    # /clock: the bag's time (5.0 to 5.9 s), never the recorded zero stamps
+    assert clocks and min(clocks) >= 5 * 10**9 and max(clocks) <= 5 * 10**9 + 9 * 10**8
