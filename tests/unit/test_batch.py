@@ -1,0 +1,102 @@
+"""The batched Monte Carlo simulator equals the per-run offline simulator on the same seeds.
+
+Tolerance 1e-9 absolute, or relative for values above 1 (np.allclose with rtol = atol = 1e-9),
+on every recorded array and on the capture numbers. One exception, stated: in 6.2b the robot
+starts on sensor_1 (a range-0 detection; the bearing Jacobian is clamped at 1e6 1/m), so the
+robot's centralised estimate, a reference that guidance does not use, amplifies rounding
+differences to about 1e-7 relative there; it is compared at 1e-6.
+"""
+import dataclasses
+
+import numpy as np
+import pytest
+
+from los_interfaces_py import scenario as scenarios
+from los_observer.core.batch import effect_steps, simulate_batch
+from los_observer.offline import simulate
+
+FIELDS = ["robot_true", "target_local", "target_local_cov", "target_fused", "target_fused_cov",
+          "target_centralised", "target_centralised_cov", "robot_local", "robot_fused", "robot_centralised",
+          "commanded_heading", "los_deviation", "distance", "saturated"]
+
+
+def assert_equal_to_per_run(batch, scenario, seeds, rtol=1e-9, overrides=None, **kwargs):
+    for m, seed in enumerate(seeds):
+        single = simulate(scenario, run_seed=seed, **kwargs)
+        steps = len(single.history.t)
+        assert batch.history.active[m].sum() == steps and batch.history.active[m, :steps].all()
+        for name in FIELDS:
+            tol = (overrides or {}).get(name, rtol)
+            got, want = getattr(batch.history, name)[m, :steps], getattr(single.history, name)
+            assert np.allclose(got, want, rtol=tol, atol=tol, equal_nan=True), (scenario.name, seed, name)
+        assert bool(batch.captured[m]) == single.captured
+        for got, want in ((batch.capture_time[m], single.capture_time), (batch.miss_distance[m], single.miss_distance),
+                          (batch.los_deviation_rms[m], single.los_deviation_rms),
+                          (batch.los_deviation_max[m], single.los_deviation_max)):
+            assert np.isclose(got, np.nan if want is None else want, rtol=rtol, atol=rtol, equal_nan=True)
+
+
+@pytest.mark.parametrize("name", ["6.1ccw", "6.1cw", "6.2a", "6.3a", "6.3b", "6.4"])
+def test_batch_equals_the_per_run_simulator(name):
+    scenario = scenarios.load(name)
+    seeds = [0, 1, 7]
+    assert_equal_to_per_run(simulate_batch(scenario, seeds), scenario, seeds)
+
+
+def test_batch_equals_the_per_run_simulator_with_the_robot_starting_on_a_sensor():
+    scenario = scenarios.load("6.2b")
+    seeds = [0, 3]
+    assert_equal_to_per_run(simulate_batch(scenario, seeds), scenario, seeds,
+                            overrides={"robot_centralised": 1e-6})
+
+
+@pytest.mark.parametrize("delay_steps, predictor", [(1, False), (5, True), (5, False)])
+def test_batch_equals_the_per_run_simulator_with_delay_overrides(delay_steps, predictor):
+    scenario = scenarios.load("6.4")
+    seeds = [2, 5]
+    batch = simulate_batch(scenario, seeds, delay_steps=delay_steps, predictor=predictor)
+    assert batch.scenario.delay.steps == delay_steps
+    assert_equal_to_per_run(batch, scenario, seeds, delay_steps=delay_steps, predictor=predictor)
+
+
+def test_batch_equals_the_per_run_simulator_with_truth_guidance_a_slow_sensor_and_a_turn_limit():
+    base = scenarios.load("6.3a")
+    scenario = dataclasses.replace(
+        base, guidance=dataclasses.replace(base.guidance, source="truth"),
+        robot=dataclasses.replace(base.robot, max_turn_rate=0.5),
+        sensors=(base.sensors[0], dataclasses.replace(base.sensors[1], rate=5.0)))
+    seeds = [0, 4]
+    assert_equal_to_per_run(simulate_batch(scenario, seeds), scenario, seeds)
+
+
+def test_history_steps_truncates_the_record_but_not_the_runs():
+    scenario = scenarios.load("6.3a")
+    full = simulate_batch(scenario, [0, 1])
+    short = simulate_batch(scenario, [0, 1], history_steps=50)
+    assert short.history.t.shape == (50,) and short.history.target_fused.shape[:2] == (2, 50)
+    np.testing.assert_array_equal(short.capture_time, full.capture_time)
+    np.testing.assert_array_equal(short.los_deviation_rms, full.los_deviation_rms)
+    np.testing.assert_array_equal(short.history.target_fused, full.history.target_fused[:, :50])
+
+
+def test_effect_steps_with_jitter():
+    ts = 0.5
+    u = np.array([0.0, 0.2, 0.49, 0.5, 0.7, -0.3])
+    # n = 2: the link delays by T_s + u; the robot acts at its first tick after arrival, never before t_{k+2}.
+    assert effect_steps(10, 2, True, u, ts).tolist() == [12, 12, 12, 13, 13, 12]
+    # without the predictor the stamp is t_k: an early arrival acts at the tick after it arrived
+    assert effect_steps(10, 2, False, np.array([-0.3, -0.6]), ts).tolist() == [11, 11]
+    assert effect_steps(10, 0, True, u, ts).tolist() == [10] * 6      # n = 0: no link
+
+
+def test_jitter_is_seeded_and_changes_only_what_it_should():
+    scenario = scenarios.load("6.4")
+    plain = simulate_batch(scenario, [0, 1])
+    jittered = simulate_batch(scenario, [0, 1], jitter=0.25)                 # half of (n - 1) T_s = 0.5 s
+    assert np.allclose(jittered.capture_time, plain.capture_time, atol=1e-12)  # within a tick: no effect
+    a = simulate_batch(scenario, [0, 1], jitter=0.9, link_seed=3)
+    b = simulate_batch(scenario, [0, 1], jitter=0.9, link_seed=3)
+    np.testing.assert_array_equal(a.capture_time, b.capture_time)
+    assert not np.allclose(a.history.robot_true[:, 20], plain.history.robot_true[:, 20], equal_nan=True)
+    with pytest.raises(ValueError, match="jitter"):
+        simulate_batch(scenario, [0], jitter=-1.0)
