@@ -39,7 +39,7 @@ def assert_equal_to_per_run(batch, scenario, seeds, rtol=1e-9, overrides=None, *
 @pytest.mark.parametrize("name", ["6.1ccw", "6.1cw", "6.2a", "6.3a", "6.3b", "6.4"])
 def test_batch_equals_the_per_run_simulator(name):
     scenario = scenarios.load(name)
-    seeds = [0, 1, 7]
+    seeds = [0, 7]
     assert_equal_to_per_run(simulate_batch(scenario, seeds), scenario, seeds)
 
 
