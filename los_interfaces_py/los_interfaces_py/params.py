@@ -72,6 +72,7 @@ def observer_parameters(scenario: Scenario, time_origin: float = 0.0) -> dict[st
         "robot_accel_std": scenario.robot.process_noise_std,
         "initial_velocity_std": est.initial_velocity_std,
         "min_sigma_range": est.min_sigma_range, "min_sigma_bearing": est.min_sigma_bearing,
+        "innovation_gate": est.innovation_gate,
         "sensor_names": [s.name for s in scenario.sensors],
         "sensor_positions": _flat(s.position for s in scenario.sensors),
         "sensor_sigma_range": [s.sigma_range for s in scenario.sensors],

@@ -22,6 +22,12 @@ import yaml
 BUNDLED_PACKAGE = "los_interfaces_py"
 BUNDLED_FOLDER = "scenarios"
 DEFAULT_SCENARIO = "6.2a"
+#: A measurement whose innovation y^T S^-1 y (chi-square, 2 dof) exceeds this is rejected:
+#: about a 10-sigma gate. chi2(2) at 99.99 % would be 18.4, but the NCV model does not
+#: follow the robot's turns nor 6.4's target closely enough: at 18.4 the filters rejected good
+#: measurements and lost the track (6.4: 27 of 50 runs captured). At 100 nothing was gated in
+#: 50 runs each of 6.2a, 6.3a and 6.4, and an outlier of 50 sigma (y^T S^-1 y ~ 2500) is.
+DEFAULT_INNOVATION_GATE = 100.0
 PROVENANCE_VALUES = ("paper", "chosen")
 
 
@@ -204,6 +210,7 @@ class EstimationSpec:
     initial_velocity_std: float  # prior std of each velocity component at track start [m/s]
     min_sigma_range: float       # floor on the filter's range std (noise-free sensors) [m]
     min_sigma_bearing: float     # floor on the filter's bearing std [rad]
+    innovation_gate: float = DEFAULT_INNOVATION_GATE  # chi-square gate on each [range, bearing] innovation; 0 = off
 
 
 @dataclass(frozen=True)
@@ -318,6 +325,7 @@ def _scenario_from_mapping(raw: Any) -> Scenario:
         "initial_velocity_std": (_positive, 10.0),
         "min_sigma_range": (_positive, 0.01),
         "min_sigma_bearing": (_positive, 1e-4),
+        "innovation_gate": (_non_negative, DEFAULT_INNOVATION_GATE),
     }))
     guidance = GuidanceSpec(**_section("guidance", top["guidance"], {
         "source": (_choice("fused", "truth"), "fused"),

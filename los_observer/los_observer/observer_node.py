@@ -20,6 +20,7 @@ from sensor_msgs.msg import PointCloud2
 from los_interfaces_py import topics
 from los_interfaces_py.conversions import (NS_PER_S, ROBOT_ID, TARGET_ID, ConversionError, command_twist,
                                            detections_from_cloud, odometry)
+from los_interfaces_py.scenario import DEFAULT_INNOVATION_GATE
 from los_interfaces_py.ros_params import (Param, ParameterError, declare_parameters, diagnostics_message,
                                            point_problem, qos_profile, run_node)
 from los_observer.core.fusion import FusionError
@@ -46,6 +47,8 @@ PARAMETERS = [
     Param("initial_velocity_std", 10.0, "prior velocity std when a track starts [m/s]", min=1e-6),
     Param("min_sigma_range", 0.01, "floor on the filters' range std [m]", min=1e-9),
     Param("min_sigma_bearing", 1e-4, "floor on the filters' bearing std [rad]", min=1e-12),
+    Param("innovation_gate", DEFAULT_INNOVATION_GATE, "reject a measurement whose innovation y^T S^-1 y "
+          "(chi-square, 2 dof) exceeds this; 0 = no gate", min=0.0),
     Param("sensor_names", ["sensor_1", "sensor_2"], "sensor node names; detections on <name>/detections",
           check=lambda v: None if len(set(v)) == len(v) and all(v) else "names must be unique and non-empty"),
     Param("sensor_positions", [0.0, 0.0, 0.0, 0.0], "sensor positions, flattened [x1, y1, x2, y2, ...] [m]"),
@@ -84,7 +87,8 @@ class ObserverNode(Node):
                         for (x, y), sr, sb in zip(positions, p["sensor_sigma_range"], p["sensor_sigma_bearing"]))
         self.config = ObserverConfig(tuple(p["observer_position"]), p["robot_speed"], ts, p["delay_steps"],
                                      p["predictor"], p["correction_gain"], p["target_accel_std"],
-                                     p["robot_accel_std"], p["initial_velocity_std"], sensors)
+                                     p["robot_accel_std"], p["initial_velocity_std"], sensors,
+                                     p["innovation_gate"])
         self.observer = Observer(self.config, with_centralised=False)
         self.names = names
         self.sample_time_ns = int(round(ts * NS_PER_S))
@@ -173,6 +177,7 @@ class ObserverNode(Node):
         values = dict(self.counters)
         values.update({f"weight_{name}": float(w) for name, w in zip(self.names, self.last_weights)})
         values.update({f"trace_P_{key}": v for key, v in self.last_traces.items()})
+        values["gated_measurements"] = self.observer.target_tracker.gated + self.observer.robot_tracker.gated
         values.update({"late_detections": self.assembler.rejected_late, "off_grid_detections":
                        self.assembler.rejected_off_grid, "duplicate_detections": self.assembler.duplicates})
         warn = self.counters["fused_with_missing_sensor"] or self.counters["law_saturated"]

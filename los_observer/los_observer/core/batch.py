@@ -143,6 +143,15 @@ def _one_point_start(z: Array, sensor_position: Array, sigma_range: float, sigma
     return state, cov
 
 
+def _innovation_distance(x: Array, p: Array, z: Array, sensor_positions: Array, r: Array) -> Array:
+    """local_ekf.innovation_distance for (..., 4) states and (..., 2) measurements of one sensor each."""
+    hx, jac = _h_and_jacobian(x, sensor_positions)
+    residual = z - hx
+    residual[..., 1] = wrap_angle(residual[..., 1])
+    s = jac @ p @ np.swapaxes(jac, -1, -2) + r
+    return np.einsum("...i,...i->...", residual, np.linalg.solve(s, residual[..., None])[..., 0])
+
+
 def _ekf_update(x: Array, p: Array, z: Array, sensor_positions: Array, r: Array) -> tuple[Array, Array, Array]:
     """filterpy's ExtendedKalmanFilter.update, batched: (x, P, I - K H) after the update.
 
@@ -169,7 +178,8 @@ class _BatchTracker:
     """tracker.FusionTracker for M runs at once (which filters run is the same in every run)."""
 
     def __init__(self, runs: int, positions: Array, sigmas: Array, accel_std: float, velocity_std: float,
-                 with_centralised: bool) -> None:
+                 with_centralised: bool, innovation_gate: float = 0.0) -> None:
+        self.gate = float(innovation_gate)
         n = len(positions)
         self.n, self.positions, self.sigmas = n, positions, sigmas
         self.noise = np.stack([np.diag(s**2) for s in sigmas])          # (N, 2, 2)
@@ -197,9 +207,14 @@ class _BatchTracker:
             factors = np.broadcast_to(np.eye(STATE_DIM), (runs, self.n, STATE_DIM, STATE_DIM)).copy()
             updated = np.flatnonzero(self.started & reported)
             if len(updated):
-                self.x[:, updated], self.p[:, updated], factors[:, updated] = _ekf_update(
-                    self.x[:, updated], self.p[:, updated], z[:, updated], self.positions[updated][:, None, :],
-                    self.noise[updated])
+                x, p, zu = self.x[:, updated], self.p[:, updated], z[:, updated]
+                x_new, p_new, f_new = _ekf_update(x, p, zu, self.positions[updated][:, None, :], self.noise[updated])
+                if self.gate > 0.0:   # a gated measurement leaves its filter as predicted
+                    accept = _innovation_distance(x, p, zu, self.positions[updated], self.noise[updated]) <= self.gate
+                    x_new = np.where(accept[..., None], x_new, x)
+                    p_new = np.where(accept[..., None, None], p_new, p)
+                    f_new = np.where(accept[..., None, None], f_new, factors[:, updated])
+                self.x[:, updated], self.p[:, updated], factors[:, updated] = x_new, p_new, f_new
             for a, i in enumerate(active):
                 for j in active[a + 1:]:
                     predicted = f @ self.cross[:, i, j] @ f.T + q
@@ -216,15 +231,32 @@ class _BatchTracker:
                 self.cp = f @ self.cp @ f.T + q
                 order = np.flatnonzero(reported)
                 if len(order):
-                    r = np.zeros((2 * len(order), 2 * len(order)))
-                    for a, i in enumerate(order):
-                        r[2 * a:2 * a + 2, 2 * a:2 * a + 2] = self.noise[i]
-                    self.cx, self.cp, _ = _ekf_update(self.cx, self.cp, z[:, order].reshape(runs, -1),
-                                                      self.positions[order], r)
+                    self._update_centralised(z, order)
         if not self.started.any():
             return None
         self.last_time = t
         return self._fuse()
+
+    def _update_centralised(self, z: Array, order: NDArray[np.int64]) -> None:
+        """The stacked update over the reporting sensors that pass the gate, per run: runs are
+        grouped by which sensors passed (nearly always all of them)."""
+        runs = z.shape[0]
+        accept = np.ones((runs, len(order)), dtype=bool)
+        if self.gate > 0.0:
+            for a, i in enumerate(order):
+                accept[:, a] = _innovation_distance(self.cx, self.cp, z[:, i], self.positions[i], self.noise[i]) \
+                    <= self.gate
+        for pattern in np.unique(accept, axis=0):
+            members = np.flatnonzero(np.all(accept == pattern, axis=1))
+            sensors = order[pattern]
+            if not len(sensors):
+                continue
+            r = np.zeros((2 * len(sensors), 2 * len(sensors)))
+            for a, i in enumerate(sensors):
+                r[2 * a:2 * a + 2, 2 * a:2 * a + 2] = self.noise[i]
+            self.cx[members], self.cp[members], _ = _ekf_update(
+                self.cx[members], self.cp[members], z[members][:, sensors].reshape(len(members), -1),
+                self.positions[sensors], r)
 
     def keep(self, mask: NDArray[np.bool_]) -> None:
         """Drop the runs where ``mask`` is False."""
@@ -417,7 +449,7 @@ def simulate_batch(scenario: Scenario, run_seeds: Sequence[int | None], delay_st
     filter_sigmas = np.array([[s.sigma_range, s.sigma_bearing] for s in config.sensors], dtype=float)
     state = _RunState(
         runs, scenario, trackers=[_BatchTracker(runs, positions, filter_sigmas, accel, config.initial_velocity_std,
-                                                with_centralised)
+                                                with_centralised, config.innovation_gate)
                                   for accel in (config.target_accel_std, config.robot_accel_std)],
         noise=_sensor_noise(scenario, seeds, steps),
         jitter_rng=[np.random.default_rng([0 if s is None else int(s), int(link_seed)]) for s in seeds])

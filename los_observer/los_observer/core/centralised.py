@@ -13,15 +13,17 @@ from scipy.linalg import block_diag
 
 from los_interfaces_py.measurement import (STATE_DIM, VX, VY, range_bearing_residual,
                                            state_range_bearing, state_range_bearing_jacobian)
-from los_observer.core.local_ekf import POSITION, NcvEKF, initial_state_from_detection
+from los_observer.core.local_ekf import POSITION, NcvEKF, initial_state_from_detection, innovation_distance
 
 
 class CentralisedEKF(NcvEKF):
     """EKF over the stacked measurements of sensors with known positions and noise."""
 
     def __init__(self, sensor_positions: Sequence[Sequence[float]], sigmas_range: Sequence[float],
-                 sigmas_bearing: Sequence[float], accel_std: float) -> None:
+                 sigmas_bearing: Sequence[float], accel_std: float, innovation_gate: float = 0.0) -> None:
         super().__init__(accel_std)
+        self.innovation_gate = float(innovation_gate)
+        self.gated = 0
         self.sensor_positions = [np.asarray(p, dtype=float)[:2] for p in sensor_positions]
         self.noise = [np.diag([r**2, b**2]) for r, b in zip(sigmas_range, sigmas_bearing)]
 
@@ -44,11 +46,21 @@ class CentralisedEKF(NcvEKF):
         covariance[VX, VX] = covariance[VY, VY] = velocity_std**2
         self.initialise(state, covariance)
 
-    def update(self, measurements: Mapping[int, ArrayLike]) -> None:
-        """One update with the stacked z = [z_i; z_j; ...] of the sensors that reported."""
-        if not measurements:
-            return
-        order = sorted(measurements)
+    def update(self, measurements: Mapping[int, ArrayLike]) -> list[int]:
+        """One update with the stacked z = [z_i; z_j; ...] of the sensors that reported and
+        passed the chi-square gate (each against the prediction); returns the gated ones."""
+        gated = []
+        if self.innovation_gate > 0.0:
+            for i in sorted(measurements):
+                p = self.sensor_positions[i]
+                if innovation_distance(measurements[i], self.filter.x, self.filter.P,
+                                       state_range_bearing_jacobian(self.filter.x, p), self.noise[i],
+                                       p) > self.innovation_gate:
+                    gated.append(i)
+            self.gated += len(gated)
+        order = sorted(i for i in measurements if i not in gated)
+        if not order:
+            return gated
         z = np.concatenate([np.asarray(measurements[i], dtype=float).reshape(-1) for i in order])
         positions = [self.sensor_positions[i] for i in order]
 
@@ -60,3 +72,4 @@ class CentralisedEKF(NcvEKF):
 
         self.filter.update(z.reshape(-1, 1), stacked_jacobian, stacked_h,
                            R=block_diag(*[self.noise[i] for i in order]), residual=range_bearing_residual)
+        return gated

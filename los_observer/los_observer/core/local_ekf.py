@@ -78,8 +78,10 @@ class LocalEKF(NcvEKF):
     """
 
     def __init__(self, sensor_position: Sequence[float], sigma_range: float, sigma_bearing: float,
-                 accel_std: float) -> None:
+                 accel_std: float, innovation_gate: float = 0.0) -> None:
         super().__init__(accel_std)
+        self.innovation_gate = float(innovation_gate)
+        self.gated = 0
         self.sensor_position = np.array([float(sensor_position[0]), float(sensor_position[1])])
         self.sigma_range, self.sigma_bearing = float(sigma_range), float(sigma_bearing)
         self.filter.R = np.diag([self.sigma_range**2, self.sigma_bearing**2])
@@ -97,11 +99,27 @@ class LocalEKF(NcvEKF):
         super().predict(dt)
         self.update_factor = np.eye(STATE_DIM)
 
-    def update(self, measurement: ArrayLike) -> None:
-        """Measurement update (32)-(33) with z = [range, bearing]."""
+    def update(self, measurement: ArrayLike) -> bool:
+        """Measurement update (32)-(33) with z = [range, bearing]. Returns False (and leaves the
+        filter as predicted) when the innovation fails the chi-square gate."""
         z = np.asarray(measurement, dtype=float).reshape(MEASUREMENT_DIM, 1)  # filterpy wants a column
         jacobian = state_range_bearing_jacobian(self.filter.x, self.sensor_position)
+        if self.innovation_gate > 0.0 and innovation_distance(
+                z, self.filter.x, self.filter.P, jacobian, self.filter.R, self.sensor_position) > self.innovation_gate:
+            self.gated += 1
+            return False
         self.filter.update(z, state_range_bearing_jacobian, state_range_bearing,
                            args=(self.sensor_position,), hx_args=(self.sensor_position,),
                            residual=range_bearing_residual)
         self.update_factor = np.eye(STATE_DIM) - self.filter.K @ jacobian
+        return True
+
+
+def innovation_distance(z: ArrayLike, x: ArrayLike, covariance: ArrayLike, jacobian: ArrayLike, noise: ArrayLike,
+                        sensor_position: ArrayLike) -> float:
+    """y^T S^-1 y of a [range, bearing] measurement against the prediction (chi-square, 2 dof)."""
+    innovation = range_bearing_residual(np.asarray(z, dtype=float).reshape(MEASUREMENT_DIM, 1),
+                                        state_range_bearing(x, sensor_position))
+    jacobian = np.asarray(jacobian, dtype=float)
+    s = jacobian @ np.asarray(covariance, dtype=float) @ jacobian.T + np.asarray(noise, dtype=float)
+    return float((innovation.T @ np.linalg.solve(s, innovation)).item())

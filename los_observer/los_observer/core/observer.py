@@ -32,6 +32,7 @@ class ObserverConfig:
     robot_accel_std: float
     initial_velocity_std: float
     sensors: tuple[SensorModel, ...]
+    innovation_gate: float = 0.0   # chi-square threshold on each sensor's innovation; 0 = no gate
 
     @classmethod
     def from_scenario(cls, scenario: Scenario) -> "ObserverConfig":
@@ -41,7 +42,7 @@ class ObserverConfig:
                                     max(s.sigma_bearing, est.min_sigma_bearing)) for s in scenario.sensors)
         return cls(scenario.observer, scenario.robot.speed, scenario.sample_time, scenario.delay.steps,
                    scenario.delay.predictor, scenario.guidance.correction_gain, scenario.target.process_noise_std,
-                   scenario.robot.process_noise_std, est.initial_velocity_std, sensors)
+                   scenario.robot.process_noise_std, est.initial_velocity_std, sensors, est.innovation_gate)
 
     @property
     def prediction_steps(self) -> int:
@@ -74,9 +75,9 @@ class Observer:
     def __init__(self, config: ObserverConfig, with_centralised: bool = True) -> None:
         self.config = config
         self.target_tracker = FusionTracker(config.sensors, config.target_accel_std, config.initial_velocity_std,
-                                            with_centralised)
+                                            with_centralised, config.innovation_gate)
         self.robot_tracker = FusionTracker(config.sensors, config.robot_accel_std, config.initial_velocity_std,
-                                           with_centralised)
+                                           with_centralised, config.innovation_gate)
         dt = config.sample_time
         self._transition = transition_matrix(dt)
         self._target_noise = process_noise(dt, config.target_accel_std)

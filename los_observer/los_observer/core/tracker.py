@@ -45,20 +45,26 @@ class FusionTracker:
     """N local EKFs + cross-covariances + scalar-weighted fusion for one tracked object."""
 
     def __init__(self, sensors: Sequence[SensorModel], accel_std: float, initial_velocity_std: float,
-                 with_centralised: bool = True) -> None:
+                 with_centralised: bool = True, innovation_gate: float = 0.0) -> None:
         if not sensors:
             raise ValueError("a tracker needs at least one sensor")
         self.sensors = list(sensors)
         self.accel_std = float(accel_std)
         self.initial_velocity_std = float(initial_velocity_std)
-        self.filters = [LocalEKF(s.position, s.sigma_range, s.sigma_bearing, accel_std) for s in sensors]
+        self.filters = [LocalEKF(s.position, s.sigma_range, s.sigma_bearing, accel_std, innovation_gate)
+                        for s in sensors]
         n = len(sensors)
         self.cross = np.zeros((n, n, STATE_DIM, STATE_DIM))  # P_ij for i != j
         self.centralised = (CentralisedEKF([s.position for s in sensors], [s.sigma_range for s in sensors],
-                                           [s.sigma_bearing for s in sensors], accel_std)
+                                           [s.sigma_bearing for s in sensors], accel_std, innovation_gate)
                             if with_centralised else None)
         self.last_time: float | None = None
         self.fusion_failures = 0
+
+    @property
+    def gated(self) -> int:
+        """Measurements the local filters rejected at the chi-square gate so far."""
+        return sum(f.gated for f in self.filters)
 
     @property
     def initialised(self) -> bool:
