@@ -29,7 +29,6 @@ import time
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 
 from los_interfaces_py import scenario as scenarios
 from los_observer.benchmarks.common import fmt, machine_line, markdown_table
