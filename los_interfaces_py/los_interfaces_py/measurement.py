@@ -28,6 +28,18 @@ def wrap_angle(angle: ArrayLike) -> NDArray[np.float64] | float:
     return float(wrapped) if np.ndim(wrapped) == 0 else wrapped
 
 
+def measurement_problem(rng: float, bearing: float) -> str | None:
+    """Why a [range, bearing] detection is unusable (non-finite, negative range, bearing
+    outside (-pi, pi]), or None when it is fine."""
+    if not (math.isfinite(rng) and math.isfinite(bearing)):
+        return "not finite"
+    if rng < 0.0:
+        return "negative range"
+    if not -math.pi < bearing <= math.pi:
+        return "bearing outside (-pi, pi]"
+    return None
+
+
 def range_bearing(position: ArrayLike, sensor_position: ArrayLike) -> NDArray[np.float64]:
     """Noise-free [range, bearing] of a point ``position`` (x, y) seen from ``sensor_position``."""
     dx, dy = np.asarray(position, dtype=float)[:2] - np.asarray(sensor_position, dtype=float)[:2]

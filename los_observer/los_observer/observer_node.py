@@ -20,6 +20,7 @@ from sensor_msgs.msg import PointCloud2
 from los_interfaces_py import topics
 from los_interfaces_py.conversions import (NS_PER_S, ROBOT_ID, TARGET_ID, ConversionError, command_twist,
                                            detections_from_cloud, odometry)
+from los_interfaces_py.measurement import measurement_problem
 from los_interfaces_py.scenario import DEFAULT_INNOVATION_GATE
 from los_interfaces_py.ros_params import (Param, ParameterError, declare_parameters, diagnostics_message,
                                            point_problem, qos_profile, run_node)
@@ -99,6 +100,7 @@ class ObserverNode(Node):
                                          int(round(timeout * NS_PER_S)))
         self.counters = {"samples_fused": 0, "fused_with_missing_sensor": 0, "rejected_detections": 0,
                          "law_saturated": 0, "fusion_fallbacks": 0, "commands_sent": 0}
+        self.rejection_reasons: dict[str, int] = {}
         self.last_weights = np.full(n, np.nan)
         self.last_traces: dict[str, float] = {}
 
@@ -128,9 +130,16 @@ class ObserverNode(Node):
             self.counters["rejected_detections"] += 1
             self.get_logger().warning(f"rejected detections from {self.names[sensor]}: {error}")
             return
-        objects = {d.object_id: np.array([d.range, d.bearing]) for d in detections
-                   if math.isfinite(d.range) and math.isfinite(d.bearing)}
-        self.counters["rejected_detections"] += len(detections) - len(objects)
+        objects = {}
+        for d in detections:
+            problem = measurement_problem(d.range, d.bearing)
+            if problem is None:
+                objects[d.object_id] = np.array([d.range, d.bearing])
+            else:   # never reaches a filter
+                self.counters["rejected_detections"] += 1
+                self.rejection_reasons[problem] = self.rejection_reasons.get(problem, 0) + 1
+                self.get_logger().warning(f"rejected a detection from {self.names[sensor]}: {problem} "
+                                          f"(range {d.range!r}, bearing {d.bearing!r})", throttle_duration_sec=5.0)
         for sample in self.assembler.add(sensor, stamp, objects, self.now_ns()):
             self.fuse(sample)
 
@@ -177,6 +186,7 @@ class ObserverNode(Node):
         values = dict(self.counters)
         values.update({f"weight_{name}": float(w) for name, w in zip(self.names, self.last_weights)})
         values.update({f"trace_P_{key}": v for key, v in self.last_traces.items()})
+        values.update({f"rejected: {reason}": count for reason, count in self.rejection_reasons.items()})
         values["gated_measurements"] = self.observer.target_tracker.gated + self.observer.robot_tracker.gated
         values.update({"late_detections": self.assembler.rejected_late, "off_grid_detections":
                        self.assembler.rejected_off_grid, "duplicate_detections": self.assembler.duplicates})

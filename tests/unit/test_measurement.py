@@ -215,3 +215,14 @@ def test_polar_covariance_symmetric_with_rotation_invariant_trace(rng, bearing, 
     scale = sr**2 + rng**2 * sb**2
     assert np.trace(cov) == pytest.approx(scale, rel=1e-9, abs=1e-12)
     assert np.min(np.linalg.eigvalsh(cov)) >= -1e-9 * max(1.0, scale)
+
+
+def test_measurement_problem_names_each_kind_of_bad_detection():
+    from los_interfaces_py.measurement import measurement_problem
+    assert measurement_problem(10.0, 0.5) is None
+    assert measurement_problem(0.0, math.pi) is None
+    assert measurement_problem(float("nan"), 0.0) == "not finite"
+    assert measurement_problem(1.0, float("inf")) == "not finite"
+    assert measurement_problem(-0.1, 0.0) == "negative range"
+    assert measurement_problem(1.0, -math.pi) == "bearing outside (-pi, pi]"
+    assert measurement_problem(1.0, 3.5) == "bearing outside (-pi, pi]"
