@@ -66,7 +66,13 @@ PARAMETERS = (
           check=_non_zero),
     Param("initial_heading", 0.0, "heading before the first command [rad]"),
     Param("max_turn_rate", 0.0, "turn-rate limit [rad/s]; 0 = unlimited (the paper's robot)", min=0.0),
-    Param("command_timeout", 0.0, "reserved: age [s] after which a command counts as stale; 0 = off", min=0.0),
+    Param("command_timeout", 2.0, "with no valid command received for longer than this [s of ROS time] the "
+          "robot stops (speed 0) until the next command; 0 = never", min=0.0),
+    Param("max_speed", 0.0, "reject commands with |v_R| above this [m/s]; 0 = |speed|", min=0.0),
+    Param("max_command_age", 10.0, "reject commands stamped more than this [s] before they arrived; 0 = no bound",
+          min=0.0),
+    Param("max_command_lead", 60.0, "reject commands stamped more than this [s] after they arrived; 0 = no bound",
+          min=0.0),
     Param("check_period", 0.0, "timer period [s of ROS time] that processes due ticks; 0 = sample_time / 4",
           min=0.0),
     Param("max_pending", 1000, "most commands waiting for their stamp; more are rejected", min=1),
@@ -89,10 +95,16 @@ class RobotSimNode(Node):
         self._speed = p["speed"]
         kinematics = RobotKinematics(tuple(p["start"]), p["speed"], p["initial_heading"],
                                      p["max_turn_rate"] or None)
-        self._schedule = CommandSchedule(p["max_pending"])
+        max_speed = p["max_speed"] or abs(p["speed"]) * (1.0 + 1e-9)
+        self._schedule = CommandSchedule(p["max_pending"], max_speed,
+                                         seconds_to_ns(p["max_command_age"]) if p["max_command_age"] else None,
+                                         seconds_to_ns(p["max_command_lead"]) if p["max_command_lead"] else None)
         origin = seconds_to_ns(p["time_origin"]) if p["time_origin"] >= 0.0 else None
+        self._command_timeout = p["command_timeout"]
         self._robot = ScheduledRobot(kinematics, self._schedule, seconds_to_ns(p["sample_time"]), origin,
-                                     seconds_to_ns(p["max_start_lag"]))
+                                     seconds_to_ns(p["max_start_lag"]),
+                                     seconds_to_ns(p["command_timeout"]) if p["command_timeout"] else None)
+        self._was_stopped = False
         self._speed_mismatch = 0
         self._published = 0
         self._clock_jumps_back = 0
@@ -134,6 +146,13 @@ class RobotSimNode(Node):
                                       "processed are not repeated", throttle_duration_sec=5.0)
         self._last_now = now
         for tick in self._robot.advance(now):
+            if self._robot.stopped != self._was_stopped:
+                self._was_stopped = self._robot.stopped
+                if self._robot.stopped:
+                    self.get_logger().warning(f"no valid command for more than {self._command_timeout:g} s: "
+                                              "stopped (speed 0) until the next command")
+                else:
+                    self.get_logger().info("commands again: moving")
             self._truth_pub.publish(odometry(tick.state.as_state_vector(), None, tick.stamp_ns, CHILD_FRAME,
                                                 yaw=tick.state.heading))
             self._published += 1
@@ -156,12 +175,16 @@ class RobotSimNode(Node):
             "last_rejection": s.last_rejection or "",
             "ticks_published": str(self._published), "skipped_ticks": str(self._robot.skipped_ticks),
             "clock_jumps_back": str(self._clock_jumps_back),
+            "stopped": str(self._robot.stopped).lower(), "command_timeouts": str(self._robot.timeouts),
+            **{f"rejected: {kind}": str(n) for kind, n in sorted(s.rejections.items())},
             "x": f"{state.x:.6f}", "y": f"{state.y:.6f}", "heading": f"{state.heading:.6f}",
             "speed": f"{state.speed:.6g}",
         }
 
     def _publish_diagnostics(self) -> None:
-        if self._schedule.rejected:
+        if self._robot.stopped:
+            level, message = DiagnosticStatus.WARN, f"stopped: no valid command for > {self._command_timeout:g} s"
+        elif self._schedule.rejected:
             level, message = DiagnosticStatus.WARN, f"{self._schedule.rejected} commands rejected"
         elif not self._robot.kinematics.has_command:
             level, message = DiagnosticStatus.OK, "waiting for the first command"

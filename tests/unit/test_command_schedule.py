@@ -175,3 +175,37 @@ def test_superseded_command_never_moves_the_robot():
     assert all(t.applied is None for t in ticks[1:])
     assert r.schedule.superseded == 2 and r.schedule.applied == 1
     assert (r.state.x, r.state.y) == (pytest.approx(2.0 * 0.1 * 5, abs=1e-12), 0.0)    # x(7): 5 steps east
+
+
+def test_commands_out_of_bounds_are_rejected_by_kind():
+    from los_robot_sim.core.command_schedule import REJECTED, CommandSchedule
+    schedule = CommandSchedule(max_speed=8.0, age_limit_ns=10 * S, lead_limit_ns=60 * S)
+    now = 100 * S
+    assert schedule.receive(now, 0.1, 8.0, now).status != REJECTED
+    assert schedule.receive(now, 0.1, -8.0, now).status != REJECTED
+    assert schedule.receive(now, 0.1, 9.0, now).status == REJECTED
+    assert schedule.receive(now - 11 * S, 0.1, 8.0, now).status == REJECTED
+    assert schedule.receive(now + 61 * S, 0.1, 8.0, now).status == REJECTED
+    assert schedule.receive(now, float("nan"), 8.0, now).status == REJECTED
+    assert schedule.rejections == {"over speed": 1, "stale stamp": 1, "future stamp": 1, "non-finite": 1}
+    assert schedule.rejected == 4 and schedule.last_valid_received_ns == now
+
+
+def test_the_robot_stops_without_commands_and_resumes_on_the_next():
+    from los_robot_sim.core.command_schedule import CommandSchedule, ScheduledRobot
+    from los_robot_sim.core.kinematics import RobotKinematics
+    schedule = CommandSchedule()
+    robot = ScheduledRobot(RobotKinematics((0.0, 0.0), 2.0), schedule, S // 10, time_origin_ns=0,
+                           command_timeout_ns=1 * S)
+    schedule.receive(0, 0.0, 2.0, 0)
+    robot.advance(S)                               # moving along +x at 2 m/s
+    moved = robot.state.x
+    assert moved > 0 and not robot.stopped
+    robot.advance(3 * S)                           # no command since t = 0: stopped after 1 s
+    assert robot.stopped and robot.timeouts == 1 and robot.state.speed == 0.0
+    x_stopped = robot.state.x
+    robot.advance(4 * S)
+    assert robot.state.x == x_stopped              # stands still
+    schedule.receive(4 * S + S // 10, 1.5707963267948966, 2.0, 4 * S)
+    robot.advance(5 * S)
+    assert not robot.stopped and robot.state.y > 0.0 and robot.timeouts == 1

@@ -56,10 +56,19 @@ class Receipt(NamedTuple):
 class CommandSchedule:
     """Pending commands, the choice of the command in effect, and the timing counters."""
 
-    def __init__(self, max_pending: int = 1000) -> None:
+    def __init__(self, max_pending: int = 1000, max_speed: float = math.inf, age_limit_ns: int | None = None,
+                 lead_limit_ns: int | None = None) -> None:
+        """``max_speed`` bounds |v_R| of a command; a command stamped more than ``age_limit_ns``
+        before its arrival, or more than ``lead_limit_ns`` after it, is rejected (None: no bound)."""
         if max_pending < 1:
             raise ValueError(f"max_pending must be >= 1, got {max_pending!r}")
+        if not max_speed > 0:
+            raise ValueError(f"max_speed must be > 0, got {max_speed!r}")
         self.max_pending = int(max_pending)
+        self.max_speed = float(max_speed)
+        self.age_limit_ns, self.lead_limit_ns = age_limit_ns, lead_limit_ns
+        self.rejections: dict[str, int] = {}    # kind -> count
+        self.last_valid_received_ns: int | None = None
         self._pending: list[Command] = []
         self.current: AppliedCommand | None = None
         self.received = 0
@@ -78,22 +87,30 @@ class CommandSchedule:
         """Commands received and neither applied nor superseded yet."""
         return len(self._pending)
 
-    def reject(self, reason: str) -> Receipt:
-        """Count a command that could not even be read (e.g. a failed message conversion)."""
+    def reject(self, reason: str, kind: str = "unreadable") -> Receipt:
+        """Count a rejected command (``kind`` groups the counts: unreadable, non-finite, ...)."""
         self.received += 1
         self.rejected += 1
         self.last_rejection = reason
+        self.rejections[kind] = self.rejections.get(kind, 0) + 1
         return Receipt(REJECTED, reason)
 
     def receive(self, stamp_ns: int, heading: float, speed: float, received_ns: int) -> Receipt:
         """Take a command stamped ``stamp_ns`` that arrived at ``received_ns``."""
         if not (math.isfinite(heading) and math.isfinite(speed)):
-            return self.reject(f"non-finite command heading={heading!r} speed={speed!r}")
+            return self.reject(f"non-finite command heading={heading!r} speed={speed!r}", "non-finite")
+        if abs(speed) > self.max_speed:
+            return self.reject(f"speed {speed!r} m/s above the maximum {self.max_speed:g} m/s", "over speed")
         if stamp_ns < 0:
-            return self.reject(f"negative stamp {stamp_ns} ns")
+            return self.reject(f"negative stamp {stamp_ns} ns", "stamp")
+        if self.age_limit_ns is not None and stamp_ns < received_ns - self.age_limit_ns:
+            return self.reject(f"stamp {(received_ns - stamp_ns) / NS_PER_S:.3f} s in the past", "stale stamp")
+        if self.lead_limit_ns is not None and stamp_ns > received_ns + self.lead_limit_ns:
+            return self.reject(f"stamp {(stamp_ns - received_ns) / NS_PER_S:.3f} s in the future", "future stamp")
         if len(self._pending) >= self.max_pending:
-            return self.reject(f"{self.max_pending} commands already pending")
+            return self.reject(f"{self.max_pending} commands already pending", "queue full")
         self.received += 1
+        self.last_valid_received_ns = int(received_ns)
         command = Command(int(stamp_ns), float(heading), float(speed), int(received_ns), self._sequence)
         self._sequence += 1
         self._pending.append(command)
@@ -151,7 +168,10 @@ class ScheduledRobot:
     """
 
     def __init__(self, kinematics: RobotKinematics, schedule: CommandSchedule, sample_time_ns: int,
-                 time_origin_ns: int | None = None, max_start_lag_ns: int | None = None) -> None:
+                 time_origin_ns: int | None = None, max_start_lag_ns: int | None = None,
+                 command_timeout_ns: int | None = None) -> None:
+        """``command_timeout_ns``: with no valid command received for longer than this, the
+        robot stops (speed 0) until the next command takes effect (None: never)."""
         if sample_time_ns <= 0:
             raise ValueError(f"sample_time_ns must be > 0, got {sample_time_ns!r}")
         if time_origin_ns is not None and time_origin_ns < 0:
@@ -165,10 +185,18 @@ class ScheduledRobot:
         self.next_index: int | None = None
         self.first_index: int | None = None
         self.skipped_ticks = 0
+        self.command_timeout_ns = command_timeout_ns
+        self.stopped = False
+        self.timeouts = 0
 
     @property
     def state(self) -> RobotState:
         return self.kinematics.state
+
+    def _timed_out(self, tick_ns: int) -> bool:
+        last = self.schedule.last_valid_received_ns
+        return (self.command_timeout_ns is not None and self.kinematics.has_command and last is not None
+                and tick_ns - last > self.command_timeout_ns)
 
     def _start(self, now_ns: int) -> None:
         now_index = _ceil_div(now_ns, self.sample_time_ns)
@@ -195,6 +223,11 @@ class ScheduledRobot:
             heading = None
             if applied is not None:
                 heading = self.kinematics.apply_heading(applied.command.heading, self.sample_time)
+                self.stopped = False
+            elif self._timed_out(t_k):
+                self.kinematics.stop()
+                self.stopped = True
+                self.timeouts += 1
             self.kinematics.step(self.sample_time)             # x(k+1)
             ticks.append(Tick(k, t_k, state, applied, heading))
             self.next_index = k + 1

@@ -77,6 +77,12 @@ class RobotKinematics:
         self.state = RobotState(self.state.x, self.state.y, heading, self.commanded_speed)
         return heading
 
+    def stop(self) -> None:
+        """Stand still (speed 0) until the next ``apply_heading``, which turns instantly."""
+        s = self.state
+        self.state = RobotState(s.x, s.y, s.heading, 0.0)
+        self.has_command = False
+
     def step(self, sample_time: float) -> RobotState:
         """Advance one sample step with the current heading; returns the new state."""
         _check_sample_time(sample_time)
