@@ -59,6 +59,12 @@ PARAMETERS = [
           check=lambda v: None if all(r > 0 for r in v) else "every rate must be > 0"),
     Param("fusion_timeout", 0.0, "fuse with the sensors at hand this long [s] after a sample's first "
           "detection; 0 = one sample time", min=0.0),
+    Param("coast_after", 0.0, "with no detection of a sample this long [s] after its stamp, predict through it "
+          "without updates; 0 = fusion_timeout + one sample time", min=0.0),
+    Param("max_coast", 1.0, "stop sending commands after coasting this long [s] without any detection; "
+          "they resume with the next detections", min=0.0),
+    Param("max_future", 5.0, "reject detections stamped more than this [s] ahead of the observer's clock",
+          min=0.0),
     Param("diagnostics_period", 1.0, "diagnostics period [s of ROS time]", min=0.01),
 ]
 
@@ -99,7 +105,15 @@ class ObserverNode(Node):
                                          None if origin < 0 else int(round(origin * NS_PER_S)),
                                          int(round(timeout * NS_PER_S)))
         self.counters = {"samples_fused": 0, "fused_with_missing_sensor": 0, "rejected_detections": 0,
-                         "law_saturated": 0, "fusion_fallbacks": 0, "commands_sent": 0}
+                         "law_saturated": 0, "fusion_fallbacks": 0, "commands_sent": 0, "coasted_samples": 0,
+                         "commands_withheld": 0, "future_detections": 0, "time_resets": 0}
+        self.coast_after_ns = int(round((p["coast_after"] or (timeout + ts)) * NS_PER_S))
+        self.max_coast_ns = int(round(p["max_coast"] * NS_PER_S))
+        self.max_future_ns = int(round(p["max_future"] * NS_PER_S))
+        self.coasting_since_ns: int | None = None
+        self.last_missing: list[str] = []
+        self.last_now_ns: int | None = None
+        self._observer_args = (self.config, periods, origin, timeout)
         self.rejection_reasons: dict[str, int] = {}
         self.last_weights = np.full(n, np.nan)
         self.last_traces: dict[str, float] = {}
@@ -130,6 +144,12 @@ class ObserverNode(Node):
             self.counters["rejected_detections"] += 1
             self.get_logger().warning(f"rejected detections from {self.names[sensor]}: {error}")
             return
+        if stamp > self.now_ns() + self.max_future_ns:
+            self.counters["future_detections"] += 1
+            self.get_logger().warning(f"rejected detections from {self.names[sensor]} stamped "
+                                      f"{(stamp - self.now_ns()) / NS_PER_S:.3f} s ahead of the clock",
+                                      throttle_duration_sec=5.0)
+            return
         objects = {}
         for d in detections:
             problem = measurement_problem(d.range, d.bearing)
@@ -144,17 +164,53 @@ class ObserverNode(Node):
             self.fuse(sample)
 
     def on_timer(self) -> None:
-        for sample in self.assembler.release(self.now_ns()):
+        now = self.now_ns()
+        if self.last_now_ns is not None and now < self.last_now_ns - self.sample_time_ns:
+            self.reset(f"ROS time jumped back from {self.last_now_ns / NS_PER_S:.3f} s to {now / NS_PER_S:.3f} s")
+        self.last_now_ns = now
+        for sample in self.assembler.release(now):
             self.fuse(sample)
+        for stamp in self.assembler.silent_stamps(now, self.coast_after_ns):
+            self.coast(stamp)
 
-    def fuse(self, sample: Sample) -> None:
+    def reset(self, why: str) -> None:
+        """Start over: new filters, new sample grouping (a restarted sim clock, a looping bag)."""
+        config, periods, origin, timeout = self._observer_args
+        self.observer = Observer(config, with_centralised=False)
+        self.assembler = SampleAssembler(periods, self.sample_time_ns,
+                                         None if origin < 0 else int(round(origin * NS_PER_S)),
+                                         int(round(timeout * NS_PER_S)))
+        self.coasting_since_ns = None
+        self.counters["time_resets"] += 1
+        self.get_logger().warning(f"{why}: observer reset, tracks start again from the next detections")
+
+    def coast(self, stamp: int) -> None:
+        """A sample no sensor reported: predict without updates; commands stop after max_coast."""
+        if self.coasting_since_ns is None:
+            self.coasting_since_ns = stamp
+            self.get_logger().warning(f"no detections since t = {(stamp - self.assembler.origin_ns) / NS_PER_S:.3f} "
+                                      "s: predicting without updates")
+        allow = stamp - self.coasting_since_ns < self.max_coast_ns
+        self.counters["coasted_samples"] += 1
+        if not allow:
+            self.counters["commands_withheld"] += 1
+        self.fuse(Sample(stamp, stamp, frozenset()), allow_command=allow)
+    def fuse(self, sample: Sample, allow_command: bool = True) -> None:
         origin = self.assembler.origin_ns
         t = (sample.stamp_ns - origin) / NS_PER_S
-        if sample.missing:
+        if sample.reports and self.coasting_since_ns is not None:
+            self.get_logger().info(f"t = {t:.3f} s: detections again after "
+                                   f"{(sample.stamp_ns - self.coasting_since_ns) / NS_PER_S:.3f} s")
+            self.coasting_since_ns = None
+        if sample.missing and sample.reports:
             self.counters["fused_with_missing_sensor"] += 1
-            self.get_logger().warning(f"t = {t:.3f} s fused without {[self.names[i] for i in sample.missing]}")
+            self.last_missing = [self.names[i] for i in sample.missing]
+            self.get_logger().warning(f"t = {t:.3f} s fused without {self.last_missing}", throttle_duration_sec=1.0)
+        elif sample.reports:
+            self.last_missing = []
         try:
-            step = self.observer.step(t, sample.measurements(TARGET_ID), sample.measurements(ROBOT_ID))
+            step = self.observer.step(t, sample.measurements(TARGET_ID), sample.measurements(ROBOT_ID),
+                                      command=allow_command)
         except (FusionError, ValueError) as error:
             self.counters["rejected_detections"] += 1
             self.get_logger().error(f"t = {t:.3f} s: step rejected: {error}")
@@ -190,10 +246,19 @@ class ObserverNode(Node):
         values["gated_measurements"] = self.observer.target_tracker.gated + self.observer.robot_tracker.gated
         values.update({"late_detections": self.assembler.rejected_late, "off_grid_detections":
                        self.assembler.rejected_off_grid, "duplicate_detections": self.assembler.duplicates})
-        warn = self.counters["fused_with_missing_sensor"] or self.counters["law_saturated"]
+        values["missing_sensors"] = ",".join(self.last_missing)
+        values["coasting"] = str(self.coasting_since_ns is not None).lower()
+        if self.coasting_since_ns is not None:
+            silent = (self.now_ns() - self.coasting_since_ns) / NS_PER_S
+            state = f"coasting: no detections for {silent:.1f} s" + (
+                ", commands withheld" if silent * NS_PER_S >= self.max_coast_ns else "")
+        elif self.last_missing:
+            state = f"fusing without {', '.join(self.last_missing)}"
+        else:
+            state = "fusing" if self.counters["samples_fused"] else "waiting for detections"
+        warn = self.last_missing or self.coasting_since_ns is not None or self.counters["law_saturated"]
         self.pub_diag.publish(diagnostics_message(
-            self.get_name(), DiagnosticStatus.WARN if warn else DiagnosticStatus.OK,
-            "fusing" if self.counters["samples_fused"] else "waiting for detections", values, self.now_ns(),
+            self.get_name(), DiagnosticStatus.WARN if warn else DiagnosticStatus.OK, state, values, self.now_ns(),
             self.get_fully_qualified_name()))
 
 

@@ -59,3 +59,17 @@ def test_origin_defaults_to_the_first_stamp_and_bad_arguments_raise():
         SampleAssembler([0], TS, 0, 0)
     with pytest.raises(ValueError):
         a.add(5, 8 * TS, Z, 0)
+
+
+def test_silent_stamps_are_predicted_through_and_later_detections_for_them_are_late():
+    from los_observer.core.sample_assembly import SampleAssembler
+    T = 100_000_000
+    assembler = SampleAssembler([1, 1], T, origin_ns=0, timeout_ns=T)
+    assert assembler.silent_stamps(10 * T, 2 * T) == []                 # nothing released yet: no track
+    assembler.add(0, 0, {0: [1.0, 0.0]}, 0)
+    assert [s.stamp_ns for s in assembler.add(1, 0, {0: [1.0, 0.0]}, 0)] == [0]
+    assert assembler.silent_stamps(3 * T, 2 * T) == [T]                 # t_1 silent for 2 T_s
+    assert assembler.silent_stamps(5 * T, 2 * T) == [2 * T, 3 * T]
+    assert assembler.add(0, 2 * T, {0: [1.0, 0.0]}, 5 * T) == [] and assembler.rejected_late == 1
+    assembler.add(0, 4 * T, {0: [1.0, 0.0]}, 5 * T)                     # a pending sample stops the coasting
+    assert assembler.silent_stamps(9 * T, 2 * T) == []

@@ -84,14 +84,15 @@ class Observer:
         self._issued: deque[tuple[float, float]] = deque()  # (stamp, heading) of sent commands
 
     def step(self, t: float, target_measurements: Mapping[int, ArrayLike],
-             robot_measurements: Mapping[int, ArrayLike]) -> ObserverStep:
-        """Fuse one sample (time t, {sensor index: [range, bearing]} per object) and command."""
+             robot_measurements: Mapping[int, ArrayLike], command: bool = True) -> ObserverStep:
+        """Fuse one sample (time t, {sensor index: [range, bearing]} per object) and command
+        (unless ``command`` is False). With no measurements the filters only predict."""
         target = self.target_tracker.step(t, target_measurements)
         robot = self.robot_tracker.step(t, robot_measurements)
-        command = None
-        if target is not None and robot is not None:
-            command = self.command(t, target.fused.state, target.fused.covariance, robot.fused.state)
-        return ObserverStep(target, robot, command)
+        issued = None
+        if command and target is not None and robot is not None:
+            issued = self.command(t, target.fused.state, target.fused.covariance, robot.fused.state)
+        return ObserverStep(target, robot, issued)
 
     def predict_target(self, target_state: ArrayLike, target_covariance: ArrayLike
                        ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

@@ -84,6 +84,22 @@ class SampleAssembler:
         sample.reports[sensor] = objects
         return self.release(arrival_ns)
 
+    def silent_stamps(self, now_ns: int, silence_ns: int) -> list[int]:
+        """Grid stamps after the last released one that no sensor reported for ``silence_ns``
+        (stamp <= now - silence, nothing pending at or before it): the observer predicts
+        through them. They count as released: a detection arriving later for one is late."""
+        if self.last_released_ns is None or self.origin_ns is None:
+            return []
+        stamps = []
+        stamp = self.last_released_ns + self.sample_time_ns
+        oldest_pending = min(self.pending) if self.pending else None
+        while stamp <= now_ns - silence_ns and (oldest_pending is None or stamp < oldest_pending):
+            if self.due_sensors(stamp):
+                stamps.append(stamp)
+            self.last_released_ns = stamp
+            stamp += self.sample_time_ns
+        return stamps
+
     def release(self, now_ns: int) -> list[Sample]:
         """Samples ready at ``now_ns``: complete ones, or timed-out ones, oldest first.
 
