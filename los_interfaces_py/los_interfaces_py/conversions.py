@@ -135,7 +135,9 @@ def detections_cloud(stamp_ns: int, sensor_position: ArrayLike, detections: Iter
     sensor = np.asarray(sensor_position, dtype=float)[:2]
     points = np.zeros(len(detections), dtype=DETECTION_DTYPE)
     for i, d in enumerate(detections):
-        x, y = position_from_range_bearing((d.range, d.bearing), sensor)
+        finite = math.isfinite(d.range) and math.isfinite(d.bearing)
+        # x, y are for display only; a detection that has no position (a faulty sensor) gets NaN
+        x, y = position_from_range_bearing((d.range, d.bearing), sensor) if finite else (math.nan, math.nan)
         points[i] = (x, y, 0.0, d.range, d.bearing, d.object_id, sensor[0], sensor[1])
     msg = PointCloud2()
     msg.header.stamp = ns_to_time(stamp_ns)
@@ -146,7 +148,7 @@ def detections_cloud(stamp_ns: int, sensor_position: ArrayLike, detections: Iter
     msg.point_step = DETECTION_DTYPE.itemsize
     msg.row_step = msg.point_step * msg.width
     msg.data = points.tobytes()
-    msg.is_dense = True
+    msg.is_dense = all(math.isfinite(d.range) and math.isfinite(d.bearing) for d in detections)
     return msg
 
 

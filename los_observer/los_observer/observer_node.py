@@ -14,6 +14,8 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry
+from rclpy.clock import JumpThreshold
+from rclpy.duration import Duration
 from rclpy.node import Node
 from sensor_msgs.msg import PointCloud2
 
@@ -112,7 +114,6 @@ class ObserverNode(Node):
         self.max_future_ns = int(round(p["max_future"] * NS_PER_S))
         self.coasting_since_ns: int | None = None
         self.last_missing: list[str] = []
-        self.last_now_ns: int | None = None
         self._observer_args = (self.config, periods, origin, timeout)
         self.rejection_reasons: dict[str, int] = {}
         self.last_weights = np.full(n, np.nan)
@@ -130,6 +131,10 @@ class ObserverNode(Node):
             self.create_subscription(PointCloud2, f"{name}/detections",
                                      lambda msg, i=i: self.on_detections(i, msg), qos)
         self.create_timer(ts / 4.0, self.on_timer)
+        # A backward jump of ROS time (sim clock restarted, a bag looping) resets at once: the
+        # sim-time timers would not fire again before time passes where it was.
+        threshold = JumpThreshold(min_forward=None, min_backward=Duration(nanoseconds=-1), on_clock_change=True)
+        self._jump_handle = self.get_clock().create_jump_callback(threshold, post_callback=self._on_time_jump)
         self.create_timer(p["diagnostics_period"], self.publish_diagnostics)
         self.get_logger().info(f"observer: {n} sensors {names}, n = {p['delay_steps']}, "
                                f"predictor {'on' if p['predictor'] else 'off'}, k = {p['correction_gain']}")
@@ -163,11 +168,12 @@ class ObserverNode(Node):
         for sample in self.assembler.add(sensor, stamp, objects, self.now_ns()):
             self.fuse(sample)
 
+    def _on_time_jump(self, jump) -> None:
+        if jump.delta.nanoseconds < 0 and self.assembler.last_released_ns is not None:
+            self.reset(f"ROS time jumped back by {-jump.delta.nanoseconds / NS_PER_S:.3f} s")
+
     def on_timer(self) -> None:
         now = self.now_ns()
-        if self.last_now_ns is not None and now < self.last_now_ns - self.sample_time_ns:
-            self.reset(f"ROS time jumped back from {self.last_now_ns / NS_PER_S:.3f} s to {now / NS_PER_S:.3f} s")
-        self.last_now_ns = now
         for sample in self.assembler.release(now):
             self.fuse(sample)
         for stamp in self.assembler.silent_stamps(now, self.coast_after_ns):

@@ -127,7 +127,7 @@ class RobotSimNode(Node):
         try:
             stamp, heading, speed = command_from_twist(msg)
         except ConversionError as error:
-            receipt = self._schedule.reject(str(error))
+            receipt = self._schedule.reject(str(error), "non-finite" if "non-finite" in str(error) else "unreadable")
         else:
             receipt = self._schedule.receive(stamp, heading, speed, now)
             if receipt.status != REJECTED and abs(speed - self._speed) > 1e-6 * max(1.0, abs(self._speed)):
