@@ -31,6 +31,14 @@ SCENARIO = scenarios.load("6.4")
 TS_NS = int(round(SCENARIO.sample_time * NS_PER_S))
 
 
+def spin_until(probe, condition, timeout: float) -> bool:
+    """Spin the probe until condition() or the timeout; returns condition()."""
+    deadline = time.monotonic() + timeout
+    while not condition() and time.monotonic() < deadline:
+        probe.executor.spin_once(timeout_sec=0.02)
+    return condition()
+
+
 class LastStamp:
     """Remembers the last /clock value a rig published (for the 1 ms nudges of its waits)."""
     value = 0
@@ -103,6 +111,12 @@ class ObserverRig:
     def run(self, steps, sensors=(0, 1)):
         for k in steps:
             self.send(k, sensors)
+            # The very first messages can be lost while discovery completes on the observer's
+            # side: resend the first step until it is answered (a resend is a counted duplicate).
+            for _ in range(5):
+                if self.fused or spin_until(self.probe, lambda: bool(self.fused), 1.0):
+                    break
+                self.send(k, sensors)
             wait_with_clock(self.probe, self.clock, k * TS_NS, lambda k=k: k * TS_NS in self.fused,
                             f"the fused estimate of step {k}")
 
@@ -176,6 +190,8 @@ def test_a_50_sigma_outlier_is_gated_counted_and_does_not_pull_the_estimate(rig)
 
 def test_late_duplicate_and_far_future_detections_follow_the_stated_rule(rig):
     rig.run(range(6))
+    start = rig.wait_diagnostics(lambda d: d.get("samples_fused") == "6", "six samples fused")
+    dropped_before = int(start["late_detections"]) + int(start["duplicate_detections"])
     for i in (0, 1):                                        # older than the last fused sample: rejected
         rig.clouds[i].publish(detections_cloud(3 * TS_NS, SCENARIO.sensors[i].position, rig.detections(3, i)))
     rig.clock.publish(clock_message(6 * TS_NS))
@@ -187,10 +203,11 @@ def test_late_duplicate_and_far_future_detections_follow_the_stated_rule(rig):
     rig.run(range(7, 9))
     assert max(rig.error(k) for k in range(6, 9)) < 0.5
     diag = rig.wait_diagnostics(lambda d: d.get("future_detections") == "1" and int(d["late_detections"])
-                                + int(d["duplicate_detections"]) >= 3, "the far-future, late and duplicate counted")
+                                + int(d["duplicate_detections"]) >= dropped_before + 3,
+                                "the far-future, late and duplicate counted")
     # The duplicate is dropped as a duplicate if its sample is still pending, or as late if sensor_2's
     # detection (another topic, no order across topics) completed and released the sample first.
-    assert int(diag["late_detections"]) + int(diag["duplicate_detections"]) == 3
+    assert int(diag["late_detections"]) + int(diag["duplicate_detections"]) == dropped_before + 3
 
 
 def test_one_sensor_silent_for_5_s_is_fused_around_and_named(rig):
@@ -289,10 +306,11 @@ def test_the_robot_stops_without_valid_commands_and_resumes(start_node, probe):
                            "stopped in diagnostics")
     robot.cmd.publish(command_twist(10 * TS_NS, 0.7, SCENARIO.robot.speed))
     robot.wait_diagnostics(lambda d: d.get("commands_received") == "2", "the second command received")
-    for k in range(10, 13):
+    for k in range(10, 12):                                   # applied at t_10; t_11 is within 1 s of its arrival
         robot.tick(k)
     assert math.hypot(*robot.truth[11 * TS_NS][[1, 3]]) == pytest.approx(SCENARIO.robot.speed)
-    robot.wait_diagnostics(lambda d: d.get("stopped") == "false", "moving again")
+    diag = robot.wait_diagnostics(lambda d: d.get("stopped") == "false", "moving again")
+    assert diag["command_timeouts"] == "1"
 
 
 def test_malformed_commands_are_rejected_and_counted(start_node, probe):
