@@ -22,12 +22,14 @@ import yaml
 BUNDLED_PACKAGE = "los_interfaces_py"
 BUNDLED_FOLDER = "scenarios"
 DEFAULT_SCENARIO = "6.2a"
-#: A measurement whose innovation y^T S^-1 y (chi-square, 2 dof) exceeds this is rejected:
-#: about a 10-sigma gate. chi2(2) at 99.99 % would be 18.4, but the NCV model does not
-#: follow the robot's turns nor 6.4's target closely enough: at 18.4 the filters rejected good
-#: measurements and lost the track (6.4: 27 of 50 runs captured). At 100 nothing was gated in
-#: 50 runs each of 6.2a, 6.3a and 6.4, and an outlier of 50 sigma (y^T S^-1 y ~ 2500) is.
-DEFAULT_INNOVATION_GATE = 100.0
+#: The chi-square gate on each [range, bearing] innovation y^T S^-1 y (2 dof) is off by default
+#: (0). The NCV filters are too confident for a gate where the model does not follow the motion:
+#: at 18.4 (chi2(2) at 99.99 %) 6.4 captured in 27 of 50 runs; at 100 (about 10 sigma) 6.2a
+#: with its noise floors (0.01 m, 1e-4 rad) and a one-sample command hold gated 6011
+#: measurements and missed. ``RECOMMENDED_INNOVATION_GATE`` rejects a 50-sigma outlier
+#: (y^T S^-1 y ~ 2500) and gated nothing in 50 runs each of 6.3a and 6.4 (noisy sensors).
+DEFAULT_INNOVATION_GATE = 0.0
+RECOMMENDED_INNOVATION_GATE = 100.0
 PROVENANCE_VALUES = ("paper", "chosen")
 
 

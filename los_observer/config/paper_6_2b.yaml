@@ -16,7 +16,7 @@ observer:
     initial_velocity_std: 10.0
     min_sigma_range: 0.01
     min_sigma_bearing: 0.0001
-    innovation_gate: 100.0
+    innovation_gate: 0.0
     sensor_names: [sensor_1, sensor_2]
     sensor_positions: [0.0, 0.0, 50.0, -20.0]
     sensor_sigma_range: [0.0, 0.0]

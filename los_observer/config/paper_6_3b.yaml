@@ -16,7 +16,7 @@ observer:
     initial_velocity_std: 10.0
     min_sigma_range: 0.01
     min_sigma_bearing: 0.0001
-    innovation_gate: 100.0
+    innovation_gate: 0.0
     sensor_names: [sensor_1, sensor_2]
     sensor_positions: [-10.0, -10.0, 40.0, -30.0]
     sensor_sigma_range: [2.0, 1.0]

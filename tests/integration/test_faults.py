@@ -22,6 +22,7 @@ from support import find_executable, ros_env
 
 from los_interfaces_py import params
 from los_interfaces_py import scenario as scenarios
+from los_interfaces_py.scenario import RECOMMENDED_INNOVATION_GATE
 from los_interfaces_py.conversions import (NS_PER_S, Detection, clock_message, command_twist, detections_cloud,
                                            state_from_odometry)
 from los_interfaces_py.measurement import range_bearing
@@ -178,7 +179,8 @@ def test_detections_with_nan_inf_negative_range_or_bad_bearing_never_reach_a_fil
     assert diag["rejected: bearing outside (-pi, pi]"] == "1"
 
 
-def test_a_50_sigma_outlier_is_gated_counted_and_does_not_pull_the_estimate(rig):
+def test_a_50_sigma_outlier_is_gated_counted_and_does_not_pull_the_estimate(start_node, probe, tmp_path):
+    rig = ObserverRig(start_node, probe, tmp_path, innovation_gate=RECOMMENDED_INNOVATION_GATE)
     rig.run(range(8))
     sigma = SCENARIO.sensors[1].sigma_range
     rig.send(8, overrides={1: rig.detections(8, 1, target_offset=(50 * sigma, 0.0))})

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from los_interfaces_py.measurement import range_bearing
-from los_interfaces_py.scenario import DEFAULT_INNOVATION_GATE
+from los_interfaces_py.scenario import RECOMMENDED_INNOVATION_GATE as DEFAULT_INNOVATION_GATE
 from los_observer.core.centralised import CentralisedEKF
 from los_observer.core.local_ekf import LocalEKF, innovation_distance
 from los_observer.core.tracker import FusionTracker, SensorModel
