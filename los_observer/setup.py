@@ -25,6 +25,11 @@ setup(
             'observer = los_observer.observer_node:main',
             'los_graph = los_observer.launcher:main',
             'los_bag_report = los_observer.bag_report:main',
+            'los_evaluate = los_observer.evaluate_cli:main',
+            'los_bench_observer = los_observer.benchmarks.observer_bench:main',
+            'los_bench_latency = los_observer.benchmarks.latency_bench:main',
+            'los_bench_rate = los_observer.benchmarks.rate_bench:main',
+            'los_bench_scale = los_observer.benchmarks.scale_bench:main',
         ],
     },
 )

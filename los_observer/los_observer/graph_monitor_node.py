@@ -2,13 +2,24 @@
 
 It subscribes to the true states, the observer's fused and local estimates and /diagnostics,
 detects capture with the same rule as the offline simulator (CaptureMonitor), and keeps what
-the launcher needs for its result table. It runs on sim time.
+the launcher needs for its result table. It counts the commands on both sides of the command
+link (observer/cmd, robot/cmd) so that the launcher knows when the link is empty. It runs on
+sim time.
+
+With ``namespace`` (e.g. ``/g2``) it watches one group of a multi-group graph: its topic names
+are relative, so they resolve into the group (``/g2/target/truth``), and it reads the
+diagnostics on ``diagnostics_topic`` (the launcher gives each group its own,
+``/g2/diagnostics``). A status whose ``hardware_id`` (the nodes that set one put their fully
+qualified name there) or, for the command link, whose ``input_topic`` names another
+namespace is ignored, so the groups could also share ``/diagnostics`` but for the nodes
+that set neither (robot_sim).
 """
 from __future__ import annotations
 
 import math
 
 from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import TwistStamped
 from los_interfaces_py.conversions import NS_PER_S, ConversionError, state_from_odometry
 from los_interfaces_py.measurement import X, Y
 from los_interfaces_py.ros_params import qos_profile
@@ -24,8 +35,11 @@ from los_observer.core.capture import CaptureMonitor, rmse_by_stamp
 class GraphMonitorNode(Node):
     """Collects truth and estimates by stamp; feeds the capture monitor in stamp order."""
 
-    def __init__(self, scenario: Scenario, time_origin_ns: int = 0) -> None:
-        super().__init__("graph_monitor", parameter_overrides=[Parameter("use_sim_time", value=True)])
+    def __init__(self, scenario: Scenario, time_origin_ns: int = 0, namespace: str = "",
+                 diagnostics_topic: str = topics.DIAGNOSTICS.name) -> None:
+        super().__init__("graph_monitor", namespace=namespace or None,
+                         parameter_overrides=[Parameter("use_sim_time", value=True)])
+        self.group = namespace.rstrip("/")   # "" for the whole graph in the root namespace
         self.scenario = scenario
         self.origin_ns = time_origin_ns
         self.sensor_names = [s.name for s in scenario.sensors]
@@ -46,8 +60,14 @@ class GraphMonitorNode(Node):
         for name in self.sensor_names:
             self.create_subscription(Odometry, topics.local_estimate_topic(name),
                                      lambda m, name=name: self._store(self.local[name], m), qos)
-        self.create_subscription(DiagnosticArray, topics.DIAGNOSTICS.name, self._on_diagnostics,
+        self.create_subscription(DiagnosticArray, diagnostics_topic, self._on_diagnostics,
                                  qos_profile(topics.DIAGNOSTICS_QOS))
+        # Commands counted on both sides of the link (raw: never deserialized), so that the
+        # launcher can stop the graph once the link holds nothing.
+        self.commands_seen = 0
+        self.robot_commands_seen = 0
+        self.create_subscription(TwistStamped, topics.COMMAND.name, self._count_command, qos, raw=True)
+        self.create_subscription(TwistStamped, topics.ROBOT_COMMAND.name, self._count_robot_command, qos, raw=True)
 
     def _store(self, table: dict, msg: Odometry) -> None:
         try:
@@ -57,6 +77,12 @@ class GraphMonitorNode(Node):
             return
         table[stamp] = state
         self._feed_capture()
+
+    def _count_command(self, _data: bytes) -> None:
+        self.commands_seen += 1
+
+    def _count_robot_command(self, _data: bytes) -> None:
+        self.robot_commands_seen += 1
 
     def _feed_capture(self) -> None:
         for stamp in sorted(s for s in self.target_truth.keys() & self.robot_truth.keys() if s > self._fed_until):
@@ -68,9 +94,19 @@ class GraphMonitorNode(Node):
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
         stamp = msg.header.stamp.sec * NS_PER_S + msg.header.stamp.nanosec
         for status in msg.status:
+            if self.group and not self._in_group(status):
+                continue
             name = status.name.lstrip("/")
             self.diagnostics[name] = {kv.key: kv.value for kv in status.values}
             self.diagnostics_stamp[name] = stamp
+
+    def _in_group(self, status) -> bool:
+        """False when the status names a node or topic outside this monitor's namespace."""
+        names = [status.hardware_id] + [kv.value for kv in status.values if kv.key == "input_topic"]
+        for name in names:
+            if name.startswith("/") and not name.startswith(self.group + "/"):
+                return False
+        return True
 
     @property
     def sim_time(self) -> float:
@@ -103,9 +139,15 @@ class GraphMonitorNode(Node):
                 missing.append(f"{topic}: not recorded yet")
         return missing
 
-    def graph_ready(self, extra_clock_subscribers: int = 0) -> list[str]:
-        """What is not yet connected (empty when every data path has its both ends)."""
+    def graph_ready(self, extra_clock_subscribers: int = 0, clock_subscribers: int | None = None) -> list[str]:
+        """What is not yet connected (empty when every data path has its both ends).
+
+        Topics are counted in this monitor's namespace; /clock is global: by default it needs
+        the subscriptions of one group (its nodes and this monitor) plus
+        ``extra_clock_subscribers``; ``clock_subscribers`` gives the whole graph's count instead."""
         n = len(self.sensor_names)
+        if clock_subscribers is None:
+            clock_subscribers = n + 5 + extra_clock_subscribers
         need = [(self.count_publishers, topics.TARGET_TRUTH.name, 1),
                 (self.count_subscribers, topics.TARGET_TRUTH.name, n + 1),
                 (self.count_publishers, topics.ROBOT_TRUTH.name, 1),
@@ -115,7 +157,7 @@ class GraphMonitorNode(Node):
                 (self.count_publishers, topics.ROBOT_COMMAND.name, 1),
                 (self.count_subscribers, topics.ROBOT_COMMAND.name, 1),
                 (self.count_publishers, topics.FUSED_TARGET.name, 1),
-                (self.count_subscribers, topics.CLOCK.name, n + 5 + extra_clock_subscribers)]
+                (self.count_subscribers, topics.CLOCK.name, clock_subscribers)]
         for name in self.sensor_names:
             need.append((self.count_publishers, topics.detections_topic(name), 1))
             need.append((self.count_subscribers, topics.detections_topic(name), 1))
@@ -124,5 +166,6 @@ class GraphMonitorNode(Node):
             have = count(topic)
             if have < wanted:
                 kind = "publishers" if count == self.count_publishers else "subscribers"
-                missing.append(f"{topic}: {have}/{wanted} {kind}")
+                shown = topic if topic.startswith("/") or not self.group else f"{self.group}/{topic}"
+                missing.append(f"{shown}: {have}/{wanted} {kind}")
         return missing

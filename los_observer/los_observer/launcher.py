@@ -4,6 +4,7 @@
     los_graph 6.4 --no-predictor         # the same delay without compensation
     los_graph 6.4 --jitter 0.25 --drop 0.2
     los_graph 6.4 --no-record            # no bag
+    los_graph 6.2a --groups 4            # four independent groups /g1 ... /g4, one sim_clock
 
 Like ``ros2 launch``, it starts the recorder, target_sim, one range_sensor per sensor,
 observer, command_link and robot_sim as separate processes with a generated parameter file,
@@ -14,10 +15,22 @@ result. The run folder gets the bag (``bag/``, every topic, on sim time, with th
 its custom_data), result.json, the report from the bag (``report.json``, ``report.png``),
 logs and parameters. Exit status: 0 captured, 1 not captured, 3 a node failed or the graph
 never connected, 2 invalid arguments.
+
+``--groups K`` (K > 1) starts K independent copies of the scenario's nodes (target_sim, the
+sensors, observer, command_link, robot_sim), group i in the namespace ``/g<i>`` (``-r
+__ns:=/g<i>``; every topic name of the nodes is relative, so the whole group moves), with one
+sim_clock and one recorder for all. ``/clock`` stays global; each group's diagnostics go to
+``/g<i>/diagnostics`` (robot_sim and command_link name their status by the node's short name
+alone, so on one shared /diagnostics the groups' statuses could not be told apart). One
+monitor per group; the result (result.json, the table) is per group, and the exit status is 0
+only when every group captured. The bag holds every group's topics; the report from the bag
+(report.json, report.png) is made for one group only. result.json also gives the CPU time of
+every process (from /proc/<pid>/stat), in all and while the clock ran.
 """
 from __future__ import annotations
 
 import argparse
+import copy
 import json
 import math
 import os
@@ -30,12 +43,18 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from los_interfaces_py import params as node_params
-from los_interfaces_py import run_info
+from los_interfaces_py import run_info, topics
 from los_interfaces_py import scenario as scenarios
 
 EXIT_CAPTURED, EXIT_NOT_CAPTURED, EXIT_INVALID, EXIT_GRAPH_FAILED = 0, 1, 2, 3
 RECORDER_NODE = "recorder"
 BAG_FOLDER = "bag"
+LAUNCHER_PROCESS = "los_graph"   # the launcher itself (the monitors) in result["processes"]
+MAX_GROUPS = 32
+# With ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, Fast DDS (rmw_fastrtps, Jazzy) finds peers through
+# 127.0.0.1 on the ports of participant ids 0 .. 31 only: measured here, a 46th participant
+# saw 32 of the 45 others. Two participants with ids >= 32 never meet.
+LOCALHOST_PARTICIPANTS = 32
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -53,7 +72,41 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--no-record", action="store_true", help="do not record a bag of the run")
     parser.add_argument("--compression", choices=("zstd", "none"), default="zstd", help="bag chunk compression")
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
+    parser.add_argument("--groups", type=int, default=1,
+                        help="K independent groups of the scenario's nodes, in namespaces /g1 ... /gK (default 1: "
+                             "one group, in the root namespace)")
     return parser
+
+
+def group_namespaces(groups: int) -> list[str]:
+    """The namespace of each group: the root namespace ("") for one group, else /g1 ... /gK."""
+    return [""] if groups == 1 else [f"/g{i}" for i in range(1, groups + 1)]
+
+
+def group_node_names(scenario: scenarios.Scenario) -> list[str]:
+    """The nodes of one group, in the order the launcher starts them."""
+    return [node_params.ROBOT_NODE, node_params.TARGET_NODE, *(s.name for s in scenario.sensors),
+            node_params.OBSERVER_NODE, node_params.LINK_NODE]
+
+
+def clock_subscribers_per_group(scenario: scenarios.Scenario) -> int:
+    """/clock subscriptions of one group: its nodes (use_sim_time) and its monitor."""
+    return len(group_node_names(scenario)) + 1
+
+
+def graph_participants(scenario: scenarios.Scenario, groups: int, record: bool) -> int:
+    """DDS participants of a run: every node process, sim_clock, the launcher and the recorder."""
+    return groups * len(group_node_names(scenario)) + 2 + int(record)
+
+
+def process_cpu_seconds(pid: int) -> float | None:
+    """User + system CPU time [s] of a live process (/proc/<pid>/stat utime + stime); None if gone."""
+    try:
+        text = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return None
+    fields = text[text.rindex(")") + 2:].split()   # fields[0] is field 3 (state); utime is 14, stime 15
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 class Graph:
@@ -62,17 +115,41 @@ class Graph:
     def __init__(self, run_dir: Path, env: dict[str, str]) -> None:
         self.run_dir, self.env = run_dir, env
         self.processes: list[tuple[str, subprocess.Popen, object]] = []
+        self.stopped: set[str] = set()
 
-    def start(self, name: str, executable: str, ros_args: list[str]) -> None:
-        log = open(self.run_dir / f"{name}.log", "w")  # noqa: SIM115 (closed in stop())
+    def start(self, name: str, executable: str, ros_args: list[str], namespace: str = "") -> None:
+        """Start node ``name``; in ``namespace`` (e.g. /g2) it is listed and logged as g2/name."""
+        label = f"{namespace.strip('/')}/{name}" if namespace else name
+        log = open(self.run_dir / f"{label.replace('/', '_')}.log", "w")  # noqa: SIM115 (closed in stop())
         exe = _executable(executable)
-        proc = subprocess.Popen([exe, "--ros-args", "-r", f"__node:={name}", *ros_args], env=self.env,
+        where = ["-r", f"__ns:={namespace}"] if namespace else []
+        proc = subprocess.Popen([exe, "--ros-args", "-r", f"__node:={name}", *where, *ros_args], env=self.env,
                                 stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
-        self.processes.append((name, proc, log))
+        self.processes.append((label, proc, log))
+
+    def cpu_seconds(self) -> dict[str, float | None]:
+        """CPU time [s] used so far by each process (None for one that has exited)."""
+        return {name: process_cpu_seconds(proc.pid) for name, proc, _ in self.processes}
+
+    def labels(self) -> list[str]:
+        return [name for name, _, _ in self.processes]
 
     def failed(self) -> list[str]:
+        """The processes that exited, but for those stopped on purpose (stop_nodes)."""
         return [f"{name} exited with status {proc.returncode}" for name, proc, _ in self.processes
-                if proc.poll() is not None]
+                if proc.poll() is not None and name not in self.stopped]
+
+    def running(self, labels: list[str]) -> bool:
+        """True while any of the labelled processes is still alive."""
+        return any(proc.poll() is None for name, proc, _ in self.processes if name in labels)
+
+    def stop_nodes(self, labels: list[str]) -> None:
+        """Send SIGINT to some processes now (``stop`` waits for them); the rest run on."""
+        for name, proc, _ in self.processes:
+            if name in labels:
+                self.stopped.add(name)
+                if proc.poll() is None:
+                    proc.send_signal(signal.SIGINT)
 
     def stop(self, timeout: float = 10.0) -> None:
         for _, proc, _ in reversed(self.processes):
@@ -115,8 +192,13 @@ def run(args: argparse.Namespace) -> int:
     run_dir = args.run_dir or Path("runs") / f"graph_{scenario.name}_{stamp}"
     run_dir.mkdir(parents=True, exist_ok=True)
 
-    params = node_params.node_parameters(scenario, time_origin=0.0)
-    params[node_params.LINK_NODE].update(jitter=args.jitter, drop_probability=args.drop, seed=args.link_seed)
+    namespaces = group_namespaces(args.groups)
+    group_params = node_params.node_parameters(scenario, time_origin=0.0)
+    group_params[node_params.LINK_NODE].update(jitter=args.jitter, drop_probability=args.drop, seed=args.link_seed)
+    # A parameter file's node key is matched against the fully qualified node name.
+    # Copies: shared objects would become YAML aliases, which rcl's parser refuses.
+    params = {f"{ns}/{node}" if ns else node: copy.deepcopy(values)
+              for ns in namespaces for node, values in group_params.items()}
     record = not args.no_record
     if record:
         params[RECORDER_NODE] = recorder_parameters(run_dir, args, scenario)
@@ -129,31 +211,63 @@ def run(args: argparse.Namespace) -> int:
     os.environ.update({k: env[k] for k in ("ROS_AUTOMATIC_DISCOVERY_RANGE",)})
     common = ["--params-file", str(params_file), "-p", "use_sim_time:=true"]
     graph = Graph(run_dir, env)
+    participants = graph_participants(scenario, len(namespaces), record)
+    if env["ROS_AUTOMATIC_DISCOVERY_RANGE"].upper() == "LOCALHOST" and participants > LOCALHOST_PARTICIPANTS:
+        print(f"los_graph: warning: {participants} processes (DDS participants) in one domain; with "
+              f"ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST a participant finds at most {LOCALHOST_PARTICIPANTS} "
+              "others on this host, so the graph may not connect (sim_clock then never starts)", file=sys.stderr)
 
     import rclpy  # after the environment is set
+    from rclpy.executors import SingleThreadedExecutor
+
     from los_observer.graph_monitor_node import GraphMonitorNode
 
     rclpy.init()
-    monitor = GraphMonitorNode(scenario)
+    grouped = len(namespaces) > 1
+    monitors = [GraphMonitorNode(scenario, namespace=ns, diagnostics_topic=f"{ns}/diagnostics" if grouped
+                                 else topics.DIAGNOSTICS.name) for ns in namespaces]
+    monitor = monitors[0]
+    executor = SingleThreadedExecutor()
+    for node in monitors:
+        executor.add_node(node)
     status = EXIT_GRAPH_FAILED
     failure = ""
     wall_start = time.monotonic()
+    cpu_at_clock_start: dict[str, float | None] = {}
+    cpu_at_end: dict[str, float | None] = {}
+    run_wall = [math.nan, math.nan]   # wall (monotonic) times of the clock's start and of the run's end
+
+    def sample_cpu() -> dict[str, float | None]:
+        values = graph.cpu_seconds()
+        values[LAUNCHER_PROCESS] = sum(os.times()[:2])
+        return values
+
     try:
         if record:
             graph.start(RECORDER_NODE, "recorder", common)
-        graph.start(node_params.ROBOT_NODE, "robot_sim", common)
-        graph.start(node_params.TARGET_NODE, "target_sim", common)
-        for sensor in scenario.sensors:
-            graph.start(sensor.name, "range_sensor", common)
-        graph.start(node_params.OBSERVER_NODE, "observer", common)
-        graph.start(node_params.LINK_NODE, "command_link", common)
+        for ns in namespaces:
+            # Each group's diagnostics on its own topic: see the module docstring.
+            group_args = common + (["-r", f"{topics.DIAGNOSTICS.name}:={ns}/diagnostics"] if grouped else [])
+            graph.start(node_params.ROBOT_NODE, "robot_sim", group_args, ns)
+            graph.start(node_params.TARGET_NODE, "target_sim", group_args, ns)
+            for sensor in scenario.sensors:
+                graph.start(sensor.name, "range_sensor", group_args, ns)
+            graph.start(node_params.OBSERVER_NODE, "observer", group_args, ns)
+            graph.start(node_params.LINK_NODE, "command_link", group_args, ns)
 
         deadline = time.monotonic() + args.connect_timeout
         # The recorder's own /clock subscription (use_sim_time) counts in graph_ready's tally.
         extra_clock = 1 if record else 0
+        clock_total = len(namespaces) * clock_subscribers_per_group(scenario) + extra_clock
+        # Sim seconds the links need after the observers stopped: their delay + one /clock step.
+        drain_seconds = group_params[node_params.LINK_NODE]["delay"] + args.jitter + scenario.sample_time / 4.0
 
         def not_ready() -> list[str]:
-            missing = monitor.graph_ready(extra_clock)
+            if grouped:
+                missing = [item for m in monitors for item in m.graph_ready(clock_subscribers=clock_total)]
+                missing = list(dict.fromkeys(missing))   # the /clock line once, not once per group
+            else:
+                missing = monitor.graph_ready(extra_clock)
             return missing or (monitor.recorder_ready(RECORDER_NODE) if record else [])
 
         missing = not_ready()
@@ -161,53 +275,128 @@ def run(args: argparse.Namespace) -> int:
             if time.monotonic() > deadline:
                 failure = "graph did not connect: " + "; ".join(missing)
                 break
-            rclpy.spin_once(monitor, timeout_sec=0.1)
+            executor.spin_once(timeout_sec=0.1)
             missing = not_ready()
         if graph.failed():
             failure = "; ".join(graph.failed())
         if not failure:
             settle = time.monotonic() + 0.5  # let each writer match its readers after discovery
             while time.monotonic() < settle:
-                rclpy.spin_once(monitor, timeout_sec=0.05)
+                executor.spin_once(timeout_sec=0.05)
             # Four /clock ticks per sample: every node's sample timer (T_s / 4) sees each grid point.
             graph.start(node_params.CLOCK_NODE, "sim_clock",
                         ["-p", f"rate_factor:={args.rate}", "-p", f"step:={scenario.sample_time / 4.0}",
                          # + the recorder's raw /clock subscription, made once sim_clock appears
-                         "-p", f"wait_for_subscribers:={len(scenario.sensors) + 5 + 2 * extra_clock}",
-                         "-p", f"end_time:={time_limit + 5.0}"])
-            print(f"los_graph: scenario {scenario.name}, {len(graph.processes)} processes, rate x{args.rate:g}, "
-                  f"ROS_DOMAIN_ID={env.get('ROS_DOMAIN_ID', '0')}, run folder {run_dir}", flush=True)
+                         "-p", f"wait_for_subscribers:={clock_total + extra_clock}",
+                         "-p", f"end_time:={time_limit + 5.0 + drain_seconds}"])
+            groups_text = f", {len(namespaces)} groups" if grouped else ""
+            print(f"los_graph: scenario {scenario.name}{groups_text}, {len(graph.processes)} processes, "
+                  f"rate x{args.rate:g}, ROS_DOMAIN_ID={env.get('ROS_DOMAIN_ID', '0')}, run folder {run_dir}",
+                  flush=True)
             last_report = 0.0
-            while not monitor.capture.captured and monitor.sim_time < time_limit:
+            # sim_clock holds the time at 0 until it has matched every /clock subscription itself.
+            clock_deadline = time.monotonic() + args.connect_timeout
+            while not all(m.capture.captured for m in monitors) and monitor.sim_time < time_limit:
                 if graph.failed():
                     failure = "; ".join(graph.failed())
                     break
-                rclpy.spin_once(monitor, timeout_sec=0.05)
+                executor.spin_once(timeout_sec=0.05)
+                if not cpu_at_clock_start and monitor.sim_time > 0.0:
+                    cpu_at_clock_start, run_wall[0] = sample_cpu(), time.monotonic()
+                if not cpu_at_clock_start and time.monotonic() > clock_deadline:
+                    failure = (f"sim_clock did not start within {args.connect_timeout:g} s: it waits until it has "
+                               f"matched {clock_total + extra_clock} /clock subscriptions (the launcher sees "
+                               f"{monitor.count_subscribers(topics.CLOCK.name)})")
+                    break
                 if not args.quiet and time.monotonic() - last_report > 2.0 and monitor.target_truth:
                     last_report = time.monotonic()
-                    print(f"  sim t = {max(monitor.sim_time, 0.0):7.2f} s   robot-target "
-                          f"{monitor.latest_distance:8.2f} m", flush=True)
+                    print(f"  sim t = {max(monitor.sim_time, 0.0):7.2f} s   robot-target " + (
+                        "  ".join(f"{m.group.strip('/')} {m.latest_distance:.2f}" for m in monitors) + " m"
+                        if grouped else f"{monitor.latest_distance:8.2f} m"), flush=True)
+            cpu_at_end, run_wall[1] = sample_cpu(), time.monotonic()
             if not failure:
-                status = EXIT_CAPTURED if monitor.capture.captured else EXIT_NOT_CAPTURED
+                captured = all(m.capture.captured for m in monitors)
+                status = EXIT_CAPTURED if captured else EXIT_NOT_CAPTURED
                 # The nodes report once per second of sim time: wait for a report after the end.
                 end, deadline = monitor.sim_time, time.monotonic() + 10.0
                 reporting = [node_params.LINK_NODE, node_params.ROBOT_NODE, node_params.OBSERVER_NODE]
-                while not monitor.diagnostics_newer_than(reporting, end) and time.monotonic() < deadline:
-                    rclpy.spin_once(monitor, timeout_sec=0.05)
+                while (not all(m.diagnostics_newer_than(reporting, end) for m in monitors)
+                       and time.monotonic() < deadline):
+                    executor.spin_once(timeout_sec=0.05)
+                # The result keeps the counters as they were at the end (without the observer the
+                # robot would report a command timeout during the drain).
+                reports = [copy.deepcopy(m.diagnostics) for m in monitors]
+                drain_links(graph, executor, monitors, drain_seconds, args.rate)
+                for m, report in zip(monitors, reports):
+                    m.diagnostics = report
     except KeyboardInterrupt:
         failure = "interrupted"
     finally:
+        if not cpu_at_end:
+            cpu_at_end, run_wall[1] = sample_cpu(), time.monotonic()
+        pids = {name: proc.pid for name, proc, _ in graph.processes}
         graph.stop()
-        result = summarise(scenario, monitor, time.monotonic() - wall_start, failure, args)
-        monitor.destroy_node()
+        wall_seconds = time.monotonic() - wall_start
+        if grouped:
+            result = summarise_groups(scenario, monitors, wall_seconds, failure, args)
+        else:
+            result = summarise(scenario, monitor, wall_seconds, failure, args)
+        result.update(cpu_usage(pids, cpu_at_clock_start, cpu_at_end, run_wall))
+        executor.shutdown()
+        for node in monitors:
+            node.destroy_node()
         rclpy.try_shutdown()
     if record:
-        result["bag"] = write_bag_report(run_dir, scenario)
+        result["bag"] = write_bag_report(run_dir, scenario) if not grouped else bag_summary(run_dir)
     (run_dir / "result.json").write_text(json.dumps(result, indent=2))
     print(format_result(result))
     if failure:
         print(f"los_graph: error: {failure} (logs in {run_dir})", file=sys.stderr)
     return status
+
+
+def drain_links(graph: Graph, executor, monitors: list, drain_seconds: float, rate: float) -> None:
+    """Stop the observers (no new command), then let the clock run until each command link has
+    released what it holds: every command the observers sent reaches its robot, and the bag,
+    before the graph stops (without this the stop cut one command in the link now and then)."""
+    observers = [label for label in graph.labels() if label.rsplit("/", 1)[-1] == node_params.OBSERVER_NODE]
+    graph.stop_nodes(observers)
+    deadline = time.monotonic() + 10.0
+    while graph.running(observers) and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.05)
+    release = monitors[0].sim_time + drain_seconds
+    deadline = time.monotonic() + 5.0 + drain_seconds / rate
+    while time.monotonic() < deadline and not (
+            monitors[0].sim_time >= release and all(m.robot_commands_seen >= m.commands_seen for m in monitors)):
+        executor.spin_once(timeout_sec=0.05)
+
+
+def cpu_usage(pids: dict[str, int], at_start: dict[str, float | None], at_end: dict[str, float | None],
+              run_wall: list[float]) -> dict:
+    """Per process: pid, CPU seconds in all (up to the end of the run) and while the clock ran
+    (from the first advance of /clock the launcher saw to the end), and that share of one core."""
+    run_seconds = run_wall[1] - run_wall[0] if at_start else math.nan
+    processes = {}
+    for name, total in at_end.items():
+        start = at_start.get(name)
+        during = total - start if total is not None and start is not None else None
+        processes[name] = {"pid": pids.get(name, os.getpid()), "cpu_seconds": total, "run_cpu_seconds": during,
+                           "run_cpu_share": during / run_seconds if during is not None and run_seconds > 0 else None}
+    return {"run_wall_seconds": run_seconds if math.isfinite(run_seconds) else None, "processes": processes}
+
+
+def bag_summary(run_dir: Path) -> dict:
+    """The recorded bag of a multi-group run: its path, message count and topics (no report)."""
+    from los_interfaces_py.bag import store
+
+    bag = run_dir / BAG_FOLDER
+    try:
+        info = store.info(bag)
+        return {"path": str(bag), "messages": info.message_count, "topics": {t.name: t.count for t in info.topics},
+                "report": None}
+    except (store.BagError, OSError, ValueError) as error:
+        print(f"los_graph: warning: cannot read the bag: {error}", file=sys.stderr)
+        return {"path": str(bag), "error": str(error)}
 
 
 def recorder_parameters(run_dir: Path, args: argparse.Namespace, scenario: scenarios.Scenario) -> dict:
@@ -228,6 +417,7 @@ def recorder_parameters(run_dir: Path, args: argparse.Namespace, scenario: scena
 def write_bag_report(run_dir: Path, scenario: scenarios.Scenario) -> dict:
     """The report from the recorded bag alone: report.json and report.png in the run folder."""
     from los_interfaces_py.bag import store
+
     from los_observer import bag_report
 
     bag = run_dir / BAG_FOLDER
@@ -257,10 +447,38 @@ def summarise(scenario, monitor, wall_seconds: float, failure: str, args) -> dic
     }
 
 
+def summarise_groups(scenario, monitors, wall_seconds: float, failure: str, args) -> dict:
+    """The result of a multi-group run: the run's settings and one ``summarise`` per group."""
+    groups = {m.group.strip("/"): summarise(scenario, m, wall_seconds, failure, args) for m in monitors}
+    return {"scenario": scenario.name, "delay_steps": scenario.delay.steps, "predictor": scenario.delay.predictor,
+            "rate_factor": args.rate, "groups": len(monitors), "captured": all(g["captured"] for g in groups.values()),
+            "samples": min(g["samples"] for g in groups.values()), "wall_seconds": wall_seconds,
+            "failure": failure or None, "group_results": groups}
+
+
+def format_groups_result(result: dict) -> str:
+    """The table of a multi-group run: one row per group."""
+    header = (f"scenario {result['scenario']} (ROS 2 graph, {result['groups']} groups, "
+              f"rate x{result['rate_factor']:g}, {result['wall_seconds']:.1f} s wall)")
+    columns = "  group  captured at  miss [m]  LOS rms/max [m]  fused RMSE [m]  late  early  max age [ms]  missing sensor"
+    lines = [header, columns]
+    for name, g in result["group_results"].items():
+        robot, observer = g["robot"], g["observer"]
+        capture = f"{g['capture_time']:9.2f} s" if g["captured"] else "       no  "
+        miss = "-" if g["miss_distance"] is None else f"{g['miss_distance']:.3f}"
+        lines.append(f"  {name:<5}  {capture}  {miss:>8}  {g['los_deviation_rms']:6.3f}/{g['los_deviation_max']:<7.3f}  "
+                     f"{g['target_rmse'].get('fused', math.nan):14.3f}  {robot.get('commands_late', '-'):>4}  "
+                     f"{robot.get('commands_early', '-'):>5}  {robot.get('max_command_age_ms', '-'):>12}  "
+                     f"{observer.get('fused_with_missing_sensor', '-'):>14}")
+    return "\n".join(lines)
+
+
 def format_result(result: dict) -> str:
     def row(label: str, value: str) -> str:
         return f"  {label:<36}{value}"
 
+    if "group_results" in result:
+        return format_groups_result(result)
     capture = f"yes, at t = {result['capture_time']:.2f} s" if result["captured"] else "no"
     miss = result["miss_distance"]
     lines = [f"scenario {result['scenario']} (ROS 2 graph, rate x{result['rate_factor']:g}, "
@@ -290,6 +508,8 @@ def main(argv: list[str] | None = None) -> int:
             raise scenarios.ScenarioError("--rate: must be > 0")
         if not 0.0 <= args.drop <= 1.0 or args.jitter < 0:
             raise scenarios.ScenarioError("--drop must be in [0, 1] and --jitter >= 0")
+        if not 1 <= args.groups <= MAX_GROUPS:
+            raise scenarios.ScenarioError(f"--groups: must be in [1, {MAX_GROUPS}], got {args.groups}")
         scenarios.load(args.scenario)
     except scenarios.ScenarioError as error:
         print(f"los_graph: error: {error}", file=sys.stderr)

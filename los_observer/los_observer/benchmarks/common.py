@@ -1,0 +1,120 @@
+"""What every benchmark shares: the header (date, machine), markdown tables, and running
+``los_graph`` as a subprocess with a result.json to read."""
+from __future__ import annotations
+
+import json
+import math
+import os
+import platform
+import shutil
+import subprocess
+import sys
+import tempfile
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Sequence
+
+
+def cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.lower().startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown CPU"
+
+
+def machine_line() -> str:
+    """One line: date (UTC), cores, CPU model, Python, numpy, load average at the start."""
+    import numpy
+
+    try:
+        load = ", load average {:.2f} {:.2f} {:.2f}".format(*os.getloadavg())
+    except OSError:
+        load = ""
+    blas = "".join(f", {k}={os.environ[k]}" for k in ("OPENBLAS_CORETYPE", "OPENBLAS_NUM_THREADS",
+                                                      "OMP_NUM_THREADS") if k in os.environ)
+    return (f"{datetime.now(timezone.utc).strftime('%Y-%m-%d %H:%M UTC')}; {os.cpu_count()} cores, {cpu_model()}, "
+            f"Python {platform.python_version()}, numpy {numpy.__version__}{blas}{load}")
+
+
+def header(title: str, command: str) -> str:
+    return f"### {title}\n\n`{command}` -- {machine_line()}\n"
+
+
+def fmt(value: float | int | None, digits: int = 3) -> str:
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return "-"
+    if isinstance(value, int):
+        return str(value)
+    return f"{value:.{digits}f}"
+
+
+def markdown_table(columns: Sequence[str], rows: Sequence[Sequence[object]]) -> str:
+    lines = ["| " + " | ".join(columns) + " |", "|" + "|".join("---" for _ in columns) + "|"]
+    lines += ["| " + " | ".join(str(cell) for cell in row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+def command_line(prog: str, argv: Sequence[str] | None) -> str:
+    args = list(sys.argv[1:] if argv is None else argv)
+    return " ".join([f".venv/bin/{prog}", *args])
+
+
+def ros_environment(domain_id: int | None) -> dict[str, str]:
+    """The environment of a benchmark's graph: discovery on this host, the given domain."""
+    env = dict(os.environ)
+    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    if domain_id is not None:
+        env["ROS_DOMAIN_ID"] = str(domain_id)
+    env["PYTHONUNBUFFERED"] = "1"
+    os.environ.update({k: env[k] for k in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_DOMAIN_ID") if k in env})
+    return env
+
+
+def executable(name: str) -> str:
+    here = Path(sys.executable).parent / name
+    if here.exists():
+        return str(here)
+    found = shutil.which(name)
+    if not found:
+        raise FileNotFoundError(f"executable {name} not found (is the workspace installed?)")
+    return found
+
+
+@dataclass
+class GraphRun:
+    returncode: int
+    result: dict | None
+    stdout: str
+    stderr: str
+    run_dir: Path
+
+
+def run_graph(args: Sequence[str], env: dict[str, str], run_dir: Path | None = None, timeout: float = 600.0,
+              popen_hook=None) -> GraphRun:
+    """Run ``los_graph ARGS --run-dir DIR --quiet`` and read its result.json.
+
+    ``popen_hook(process)`` is called once the launcher has started and again (with None) when
+    it has ended, e.g. to spin a probe node meanwhile; it must return when the process ends."""
+    run_dir = Path(run_dir or tempfile.mkdtemp(prefix="los_bench_"))
+    run_dir.mkdir(parents=True, exist_ok=True)
+    cmd = [executable("los_graph"), *args, "--run-dir", str(run_dir), "--quiet"]
+    with open(run_dir / "los_graph.stdout", "w+") as out, open(run_dir / "los_graph.stderr", "w+") as err:
+        proc = subprocess.Popen(cmd, env=env, stdout=out, stderr=err)
+        try:
+            if popen_hook is not None:
+                popen_hook(proc)
+            proc.wait(timeout=timeout)
+        except BaseException:
+            proc.terminate()
+            proc.wait(timeout=30)
+            raise
+        out.seek(0)
+        err.seek(0)
+        stdout, stderr = out.read(), err.read()
+    result_file = run_dir / "result.json"
+    result = json.loads(result_file.read_text()) if result_file.is_file() else None
+    return GraphRun(proc.returncode, result, stdout, stderr, run_dir)

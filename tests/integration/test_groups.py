@@ -1,0 +1,67 @@
+"""``los_graph --groups 2``: two independent groups of the scenario's nodes in one graph, each
+in its own namespace (/g1, /g2), with one sim_clock and one recorder.
+
+Stated expectations. Both groups run the same scenario with the same seeds, so each must
+capture like the offline simulator (6.4, n = 2 with the predictor: within one sample time,
+as in test_graph) and like the other group. Every data topic of a group is published under
+its namespace and none in the root namespace; each group's diagnostics (on /g<i>/diagnostics)
+reach its monitor, so the result has the robot's and the link's counters per group; the bag
+holds both groups' topics. The launcher's per-process CPU figures cover every process.
+"""
+import json
+import subprocess
+
+import pytest
+from los_observer.offline import simulate
+from support import find_executable, ros_env
+
+from los_interfaces_py import scenario as scenarios
+from los_interfaces_py.bag import store
+
+GROUP_TOPICS = ["target/truth", "robot/truth", "sensor_1/detections", "sensor_2/detections", "observer/target",
+                "observer/robot", "observer/sensor_1/target", "observer/sensor_2/target", "observer/target_predicted",
+                "observer/cmd", "robot/cmd", "diagnostics"]
+
+
+def test_two_groups_capture_each_in_its_namespace(tmp_path, domain_id):
+    exe = find_executable("los_graph")
+    assert exe, "los_graph is not installed"
+    run_dir = tmp_path / "run"
+    out = subprocess.run([exe, "6.4", "--groups", "2", "--rate", "5", "--run-dir", str(run_dir), "--quiet"],
+                         env=ros_env(domain_id), capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    print(out.stdout)
+    assert (run_dir / "result.json").is_file(), out.stdout + out.stderr
+    result = json.loads((run_dir / "result.json").read_text())
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert result["groups"] == 2 and set(result["group_results"]) == {"g1", "g2"}
+
+    scenario = scenarios.load("6.4")
+    offline = simulate(scenario)
+    for name, group in result["group_results"].items():
+        assert group["captured"], name
+        assert abs(group["capture_time"] - offline.capture_time) <= scenario.sample_time + 1e-9, name
+        assert group["target_rmse"]["fused"] == pytest.approx(offline.target_rmse["fused"], rel=0.05), name
+        # The group's own diagnostics reached its monitor: its robot and its link, not the other's.
+        assert int(group["robot"]["commands_applied"]) > 0, name
+        assert group["link"]["input_topic"] == f"/{name}/observer/cmd", name
+        assert group["link"]["output_topic"] == f"/{name}/robot/cmd", name
+    g1, g2 = result["group_results"]["g1"], result["group_results"]["g2"]
+    assert g1["capture_time"] == pytest.approx(g2["capture_time"], abs=scenario.sample_time)
+
+    # Every group topic in its namespace, none in the root namespace: the bag saw them all.
+    topics = {t.name: t.count for t in store.info(run_dir / "bag").topics}
+    for topic in GROUP_TOPICS:
+        assert f"/g1/{topic}" in topics and f"/g2/{topic}" in topics, topic
+        if topic != "diagnostics":
+            assert f"/{topic}" not in topics, topic
+            assert topics[f"/g1/{topic}"] > 0 and topics[f"/g2/{topic}"] > 0, topic
+    assert "/clock" in topics
+    assert result["bag"]["messages"] == sum(topics.values())
+
+    # CPU per process: every node of both groups, sim_clock, the recorder and the launcher.
+    processes = result["processes"]
+    for name in ("g1/observer", "g2/observer", "g1/robot_sim", "g2/command_link", "sim_clock", "recorder",
+                 "los_graph"):
+        assert processes[name]["cpu_seconds"] > 0, name
+        assert processes[name]["run_cpu_seconds"] >= 0, name
+    assert result["run_wall_seconds"] > 0
