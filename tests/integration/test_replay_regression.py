@@ -54,7 +54,11 @@ def test_replayed_detections_reproduce_the_recorded_estimates_and_commands(scena
     probe.node.create_subscription(TwistStamped, "/" + topics.COMMAND.name,
                                    lambda m: commands.__setitem__(command_from_twist(m)[0],
                                                                   command_from_twist(m)[1:]), qos)
-    observer = start_node("observer", ["--params-file", str(params_file), "-p", "use_sim_time:=true"])
+    # The replay runs faster than real time on a shared machine: a detection a few samples late
+    # must still be fused with its sample, not fused around or predicted through (the recorded
+    # run had no such gap), so the fusion timeout and the coasting wait are long here.
+    observer = start_node("observer", ["--params-file", str(params_file), "-p", "use_sim_time:=true",
+                                       "-p", "fusion_timeout:=5.0", "-p", "coast_after:=30.0"])
     sensor_topics = ["/" + topics.detections_topic(s.name) for s in scenario.sensors]
     # The probe's subscriptions must match before the player starts publishing estimates' inputs.
     probe.wait_for(lambda: all(probe.node.count_publishers(t) >= 1 for t in
