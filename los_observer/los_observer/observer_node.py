@@ -62,7 +62,7 @@ PARAMETERS = [
     Param("fusion_timeout", 0.0, "fuse with the sensors at hand this long [s] after a sample's first "
           "detection; 0 = one sample time", min=0.0),
     Param("coast_after", 0.0, "with no detection of a sample this long [s] after its stamp, predict through it "
-          "without updates; 0 = fusion_timeout + one sample time", min=0.0),
+          "without updates; 0 = fusion_timeout + one sample time, at least 1 s", min=0.0),
     Param("max_coast", 1.0, "stop sending commands after coasting this long [s] without any detection; "
           "they resume with the next detections", min=0.0),
     Param("max_future", 5.0, "reject detections stamped more than this [s] ahead of the observer's clock",
@@ -109,7 +109,9 @@ class ObserverNode(Node):
         self.counters = {"samples_fused": 0, "fused_with_missing_sensor": 0, "rejected_detections": 0,
                          "law_saturated": 0, "fusion_fallbacks": 0, "commands_sent": 0, "coasted_samples": 0,
                          "commands_withheld": 0, "future_detections": 0, "time_resets": 0}
-        self.coast_after_ns = int(round((p["coast_after"] or (timeout + ts)) * NS_PER_S))
+        # By default at least 1 s: a loaded machine can hold detections back for a few samples at a
+        # high clock rate, and a short wait would predict through samples whose detections are coming.
+        self.coast_after_ns = int(round((p["coast_after"] or max(timeout + ts, 1.0)) * NS_PER_S))
         self.max_coast_ns = int(round(p["max_coast"] * NS_PER_S))
         self.max_future_ns = int(round(p["max_future"] * NS_PER_S))
         self.coasting_since_ns: int | None = None
