@@ -38,15 +38,21 @@ def qos(spec: topics.QosSpec) -> QoSProfile:
     return QoSProfile(depth=spec.depth)   # reliable, volatile: the spec of every topic used here
 
 
-def diagnostics_of(probe, node_name: str) -> list[dict[str, str]]:
+class DiagnosticsLog(list):
+    """The statuses received so far (a list of dicts), with the subscription that fills it."""
+    subscription = None
+
+
+def diagnostics_of(probe, node_name: str) -> DiagnosticsLog:
     """Every DiagnosticStatus named ``node_name`` that the probe receives, as a dict (+ 'stamp')."""
-    seen: list[dict[str, str]] = []
+    seen = DiagnosticsLog()
 
     def on_message(msg: DiagnosticArray) -> None:
         for status in msg.status:
             if status.name.lstrip("/") == node_name:
                 seen.append({**{kv.key: kv.value for kv in status.values}, "stamp": time_to_ns(msg.header.stamp)})
-    probe.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS.name, on_message, qos(topics.DIAGNOSTICS_QOS))
+    seen.subscription = probe.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS.name, on_message,
+                                                       qos(topics.DIAGNOSTICS_QOS))
     return seen
 
 
@@ -251,10 +257,16 @@ class Feeder:
         for pub, msg in (msgs[::-1] if robot_first else msgs):
             pub.publish(msg)
 
-    def connect(self, diagnostics: list, detections: list[list], timeout: float = 10.0) -> None:
+    def connect(self, diagnostics: list[DiagnosticsLog], detections: list[list], timeout: float = 10.0) -> None:
         """The clock at the origin until every sensor's diagnostics come, then the pair of the
-        origin until every sensor reports it (copies are rejected as duplicate or late)."""
+        origin until every sensor reports it (copies are rejected as duplicate or late).
+
+        A sensor publishes its diagnostics once per second of ROS time, so with the clock held at
+        the origin it publishes them once: the probe's diagnostics readers must have matched every
+        sensor before that first clock goes out (CI once lost that single message)."""
         origin = ORIGIN_K * TS_NS
+        self.probe.wait_for(lambda: all(d.subscription.get_publisher_count() >= len(diagnostics)
+                                        for d in diagnostics), timeout, "the sensors' diagnostics publishers")
         republish_until(self.probe, lambda: self.clock.publish(clock_message(origin)),
                         lambda: all(any(d["stamp"] >= origin for d in ds) for ds in diagnostics), timeout,
                         "the sensors' diagnostics at the origin")
