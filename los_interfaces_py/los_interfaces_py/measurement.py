@@ -63,11 +63,12 @@ def state_range_bearing_jacobian(state: ArrayLike, sensor_position: ArrayLike,
     sx, sy = np.asarray(sensor_position, dtype=float)[:2]
     dx, dy = state[X] - sx, state[Y] - sy
     rng = max(math.hypot(dx, dy), min_range)
+    rng2 = rng * rng   # not rng**2: a float power raises OverflowError beyond 1e154 m, a product gives inf
     jac = np.zeros((MEASUREMENT_DIM, STATE_DIM))
     jac[RANGE, X] = dx / rng
     jac[RANGE, Y] = dy / rng
-    jac[BEARING, X] = -dy / rng**2
-    jac[BEARING, Y] = dx / rng**2
+    jac[BEARING, X] = -dy / rng2
+    jac[BEARING, Y] = dx / rng2
     return jac
 
 

@@ -30,7 +30,8 @@ from los_interfaces_py.bag.playback import (PlaybackClock, PlaybackError, output
                                             select_topics)
 from los_interfaces_py.conversions import clock_message
 from los_interfaces_py.recorder_node import message_class
-from los_interfaces_py.ros_params import EXIT_INVALID_PARAMETER, Param, ParameterError, declare_parameters
+from los_interfaces_py.ros_params import (EXIT_INVALID_PARAMETER, Param, ParameterError, declare_parameters,
+                                          init_rclpy)
 
 PARAMETERS = [
     Param("bag", "", "the bag folder to play", check=lambda v: None if v else "must name a bag folder"),
@@ -178,7 +179,8 @@ def _spin_until(executor: SingleThreadedExecutor, done: threading.Event) -> None
 
 def main(args: list[str] | None = None, parameter_overrides: list | None = None) -> int:
     """Jazzy main(): the executor spins in a thread (parameter services), playback in this one."""
-    rclpy.init(args=args)
+    if not init_rclpy(args, "player"):
+        return EXIT_INVALID_PARAMETER
     node = None
     status = 0
     executor = SingleThreadedExecutor()

@@ -3,6 +3,7 @@ and the Jazzy ``main()`` pattern. (rclpy is imported here, never in a package's 
 from __future__ import annotations
 
 import math
+import re
 import sys
 from dataclasses import dataclass
 from typing import Any, Callable, Sequence
@@ -11,9 +12,12 @@ import rclpy
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
+from rclpy.clock import JumpHandle, JumpThreshold
+from rclpy.duration import Duration
 from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
                               ParameterUninitializedException)
 from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -141,19 +145,47 @@ def diagnostics_message(name: str, level: bytes, message: str, values: dict[str,
     return array
 
 
+def on_backward_time_jump(node: Node, callback: Callable[[int], None]) -> JumpHandle:
+    """Call ``callback(delta_ns)`` (delta < 0) after every backward jump of the node clock's
+    time (a sim clock restarted, a bag looping). Keep the returned handle referenced: the jump
+    callback is dropped when it is garbage collected. Switching to sim time is not a jump."""
+    threshold = JumpThreshold(min_forward=None, min_backward=Duration(nanoseconds=-1), on_clock_change=False)
+
+    def post_jump(jump) -> None:
+        if jump.delta.nanoseconds < 0:
+            callback(jump.delta.nanoseconds)
+    return node.get_clock().create_jump_callback(threshold, post_callback=post_jump)
+
+
+def init_rclpy(args: list[str] | None, prog: str) -> bool:
+    """``rclpy.init(args=args)``; False, after one line on stderr naming the problem, when rcl
+    rejects the command line (a malformed ``--params-file`` or ``--ros-args``). rcl itself has
+    then already logged ``[ERROR] [...] [rcl]: Failed to parse global arguments``."""
+    try:
+        rclpy.init(args=args)
+    except _rclpy.RCLError as error:
+        text = re.sub(r"\s*,?\s+at /\S+:\d+", "", " ".join(str(error).split()))  # no rcl C source locations
+        print(f"{prog}: invalid arguments: {text}", file=sys.stderr)
+        return False
+    return True
+
+
 def run_node(node_factory: Callable[[], Node], args: list[str] | None = None) -> int:
     """The Jazzy main(): init, build the node, spin until Ctrl-C or shutdown, clean up.
 
-    An invalid parameter ends the process with one line on stderr and exit status 2.
+    An invalid parameter, or a command line rcl rejects, ends the process with one line on
+    stderr and exit status 2.
     """
-    rclpy.init(args=args)
+    prog = sys.argv[0].rsplit('/', 1)[-1]
+    if not init_rclpy(args, prog):
+        return EXIT_INVALID_PARAMETER
     node = None
     status = 0
     try:
         node = node_factory()
         rclpy.spin(node)
     except ParameterError as error:
-        print(f"{sys.argv[0].rsplit('/', 1)[-1]}: invalid parameter {error}", file=sys.stderr)
+        print(f"{prog}: invalid parameter {error}", file=sys.stderr)
         status = EXIT_INVALID_PARAMETER
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

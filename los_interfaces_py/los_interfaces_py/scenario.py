@@ -371,6 +371,9 @@ def validate(scenario: Scenario) -> None:
         raise ScenarioError(
             f"robot.speed: |v_R| = {abs(scenario.robot.speed)} must exceed the target speed "
             f"v_T = {v_target} (Assumption 3.1)")
+    if not math.isfinite(scenario.duration / scenario.sample_time):
+        raise ScenarioError(f"duration: {scenario.duration} s is too many sample times of "
+                            f"{scenario.sample_time} s to count")
     for i, sensor in enumerate(scenario.sensors):
         product = sensor.rate * scenario.sample_time
         period = 1.0 / product if product > 0.0 else math.inf
@@ -429,6 +432,16 @@ def list_bundled() -> list[str]:
     return names
 
 
+def _yaml_problem(error: yaml.YAMLError) -> str:
+    """A YAML parse error on one line: ``while parsing ... at line 2, column 14: expected ...``."""
+    parts = []
+    for text, mark in ((getattr(error, "context", None), getattr(error, "context_mark", None)),
+                       (getattr(error, "problem", None), getattr(error, "problem_mark", None))):
+        if text:
+            parts.append(f"{text} at line {mark.line + 1}, column {mark.column + 1}" if mark else text)
+    return ": ".join(parts) if parts else " ".join(str(error).split())
+
+
 def load(name_or_path: str | Path) -> Scenario:
     """Load a scenario from a YAML file path or by bundled name (``6.2a``)."""
     path = Path(name_or_path)
@@ -437,7 +450,7 @@ def load(name_or_path: str | Path) -> Scenario:
     try:
         raw = yaml.safe_load(path.read_text())
     except yaml.YAMLError as error:
-        raise ScenarioError(f"scenario {path}: not valid YAML: {error}") from None
+        raise ScenarioError(f"scenario {path}: not valid YAML: {_yaml_problem(error)}") from None
     except (OSError, UnicodeDecodeError) as error:
         raise ScenarioError(f"scenario {path}: cannot be read: {error}") from None
     return from_mapping(raw, str(path))

@@ -14,8 +14,6 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry
-from rclpy.clock import JumpThreshold
-from rclpy.duration import Duration
 from rclpy.node import Node
 from sensor_msgs.msg import PointCloud2
 
@@ -25,7 +23,7 @@ from los_interfaces_py.conversions import (NS_PER_S, ROBOT_ID, TARGET_ID, Conver
 from los_interfaces_py.measurement import measurement_problem
 from los_interfaces_py.scenario import DEFAULT_INNOVATION_GATE
 from los_interfaces_py.ros_params import (Param, ParameterError, declare_parameters, diagnostics_message,
-                                           point_problem, qos_profile, run_node)
+                                           on_backward_time_jump, point_problem, qos_profile, run_node)
 from los_observer.core.fusion import FusionError
 from los_observer.core.observer import Observer, ObserverConfig
 from los_observer.core.sample_assembly import Sample, SampleAssembler
@@ -133,10 +131,9 @@ class ObserverNode(Node):
             self.create_subscription(PointCloud2, f"{name}/detections",
                                      lambda msg, i=i: self.on_detections(i, msg), qos)
         self.create_timer(ts / 4.0, self.on_timer)
-        # A backward jump of ROS time (sim clock restarted, a bag looping) resets at once: the
-        # sim-time timers would not fire again before time passes where it was.
-        threshold = JumpThreshold(min_forward=None, min_backward=Duration(nanoseconds=-1), on_clock_change=True)
-        self._jump_handle = self.get_clock().create_jump_callback(threshold, post_callback=self._on_time_jump)
+        # A backward jump of ROS time (sim clock restarted, a bag looping) resets at once, before
+        # the next detections of the new timeline are taken for late ones.
+        self._jump_handle = on_backward_time_jump(self, self._on_time_jump)
         self.create_timer(p["diagnostics_period"], self.publish_diagnostics)
         self.get_logger().info(f"observer: {n} sensors {names}, n = {p['delay_steps']}, "
                                f"predictor {'on' if p['predictor'] else 'off'}, k = {p['correction_gain']}")
@@ -170,9 +167,9 @@ class ObserverNode(Node):
         for sample in self.assembler.add(sensor, stamp, objects, self.now_ns()):
             self.fuse(sample)
 
-    def _on_time_jump(self, jump) -> None:
-        if jump.delta.nanoseconds < 0 and self.assembler.last_released_ns is not None:
-            self.reset(f"ROS time jumped back by {-jump.delta.nanoseconds / NS_PER_S:.3f} s")
+    def _on_time_jump(self, delta_ns: int) -> None:
+        if self.assembler.last_released_ns is not None:
+            self.reset(f"ROS time jumped back by {-delta_ns / NS_PER_S:.3f} s")
 
     def on_timer(self) -> None:
         now = self.now_ns()

@@ -22,6 +22,7 @@ from los_interfaces_py.ros_params import (
     ParameterError,
     declare_parameters,
     diagnostics_message,
+    on_backward_time_jump,
     qos_profile,
     run_node,
 )
@@ -121,9 +122,11 @@ class CommandLinkNode(Node):
         self._check_timer = None
         self._detect_timer = None
         self._summary_logged = False
+        self._time_resets = 0
 
         self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS.name, qos_profile(DIAGNOSTICS_QOS))
         self._diag_timer = self.create_timer(p["diagnostics_period"], self._publish_diagnostics)
+        self._jump_handle = on_backward_time_jump(self, self._on_time_jump)
         if p["message_type"]:
             self._connect(p["message_type"], import_message_type(p["message_type"]))
         else:
@@ -169,6 +172,16 @@ class CommandLinkNode(Node):
                                           throttle_duration_sec=5.0)
         self._release(now)     # a zero delay goes straight through
 
+    def _on_time_jump(self, delta_ns: int) -> None:
+        """ROS time went back (a sim clock restarted, a bag looping): the waiting messages'
+        release times belong to the old timeline, so they are dropped and the draws start again."""
+        if not self._line.received:
+            return
+        self._time_resets += 1
+        dropped = self._line.flush(self._params["seed"])
+        self.get_logger().warning(f"ROS time jumped back by {-delta_ns / 1e9:.3f} s: link reset, {dropped} waiting "
+                                  "messages dropped")
+
     def _on_check(self) -> None:
         self._release(self.get_clock().now().nanoseconds)
 
@@ -187,7 +200,8 @@ class CommandLinkNode(Node):
             "drop_probability": f"{self._params['drop_probability']:.6g}",
             "received": str(self._line.received), "released": str(self._line.released),
             "dropped": str(self._line.dropped), "overflowed": str(self._line.overflowed),
-            "pending": str(self._line.pending),
+            "pending": str(self._line.pending), "flushed": str(self._line.flushed),
+            "time_resets": str(self._time_resets),
             "applied_delay_count": str(stats.count), "applied_delay_mean_ms": _ms(stats.mean_ns),
             "applied_delay_min_ms": _ms(stats.min_ns), "applied_delay_max_ms": _ms(stats.max_ns),
             "applied_delay_last_ms": _ms(stats.last_ns),
@@ -202,7 +216,8 @@ class CommandLinkNode(Node):
         else:
             level, message = DiagnosticStatus.OK, "delaying"
         self._diag_pub.publish(diagnostics_message(self.get_name(), level, message, self._values(),
-                                                   self.get_clock().now().nanoseconds))
+                                                   self.get_clock().now().nanoseconds,
+                                                   self.get_fully_qualified_name()))
 
     def summary(self) -> str:
         """One line: what the link did (also logged at shutdown)."""

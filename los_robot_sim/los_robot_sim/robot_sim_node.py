@@ -24,6 +24,7 @@ from los_interfaces_py.ros_params import (
     Param,
     declare_parameters,
     diagnostics_message,
+    on_backward_time_jump,
     point_problem,
     qos_profile,
     run_node,
@@ -93,8 +94,9 @@ class RobotSimNode(Node):
         super().__init__(ROBOT_NODE, **kwargs)
         p = declare_parameters(self, PARAMETERS)
         self._speed = p["speed"]
-        kinematics = RobotKinematics(tuple(p["start"]), p["speed"], p["initial_heading"],
-                                     p["max_turn_rate"] or None)
+        self._make_kinematics = lambda: RobotKinematics(tuple(p["start"]), p["speed"], p["initial_heading"],
+                                                        p["max_turn_rate"] or None)
+        kinematics = self._make_kinematics()
         max_speed = p["max_speed"] or abs(p["speed"]) * (1.0 + 1e-9)
         self._schedule = CommandSchedule(p["max_pending"], max_speed,
                                          seconds_to_ns(p["max_command_age"]) if p["max_command_age"] else None,
@@ -107,8 +109,7 @@ class RobotSimNode(Node):
         self._was_stopped = False
         self._speed_mismatch = 0
         self._published = 0
-        self._clock_jumps_back = 0
-        self._last_now: int | None = None
+        self._time_resets = 0
         self._skip_reported = False
 
         qos = qos_profile(DATA_QOS)
@@ -118,6 +119,7 @@ class RobotSimNode(Node):
         period = p["check_period"] or p["sample_time"] / 4.0
         self._tick_timer = self.create_timer(period, self._on_timer)
         self._diag_timer = self.create_timer(p["diagnostics_period"], self._publish_diagnostics)
+        self._jump_handle = on_backward_time_jump(self, self._on_time_jump)
         origin_text = "the first tick" if origin is None else f"{p['time_origin']:.6g} s"
         self.get_logger().info(f"robot at {p['start']} m, v_R {p['speed']:.6g} m/s, T_s {p['sample_time']:.6g} s, "
                                f"time origin {origin_text}")
@@ -138,13 +140,18 @@ class RobotSimNode(Node):
             self.get_logger().warning(f"rejected command ({self._schedule.rejected} so far): {receipt.reason}",
                                       throttle_duration_sec=1.0)
 
+    def _on_time_jump(self, delta_ns: int) -> None:
+        """ROS time went back (a sim clock restarted, a bag looping): a new run from the start."""
+        if self._robot.next_index is None:
+            return                      # not started yet: nothing to reset
+        self._time_resets += 1
+        dropped = self._robot.restart(self._make_kinematics())
+        self._was_stopped = False
+        self.get_logger().warning(f"ROS time jumped back by {-delta_ns / 1e9:.3f} s: robot reset to its start "
+                                  f"state, {dropped} pending commands dropped")
+
     def _on_timer(self) -> None:
         now = self.get_clock().now().nanoseconds
-        if self._last_now is not None and now < self._last_now:
-            self._clock_jumps_back += 1
-            self.get_logger().warning(f"ROS time jumped back from {self._last_now} to {now} ns; ticks already "
-                                      "processed are not repeated", throttle_duration_sec=5.0)
-        self._last_now = now
         for tick in self._robot.advance(now):
             if self._robot.stopped != self._was_stopped:
                 self._was_stopped = self._robot.stopped
@@ -174,7 +181,7 @@ class RobotSimNode(Node):
             "last_command_age_ms": _ms(s.last_age_ns), "max_command_age_ms": _ms(s.max_age_ns),
             "last_rejection": s.last_rejection or "",
             "ticks_published": str(self._published), "skipped_ticks": str(self._robot.skipped_ticks),
-            "clock_jumps_back": str(self._clock_jumps_back),
+            "time_resets": str(self._time_resets), "commands_flushed": str(s.flushed),
             "stopped": str(self._robot.stopped).lower(), "command_timeouts": str(self._robot.timeouts),
             **{f"rejected: {kind}": str(n) for kind, n in sorted(s.rejections.items())},
             "x": f"{state.x:.6f}", "y": f"{state.y:.6f}", "heading": f"{state.heading:.6f}",
@@ -191,7 +198,8 @@ class RobotSimNode(Node):
         else:
             level, message = DiagnosticStatus.OK, "moving"
         self._diag_pub.publish(diagnostics_message(self.get_name(), level, message, self._values(),
-                                                   self.get_clock().now().nanoseconds))
+                                                   self.get_clock().now().nanoseconds,
+                                                   self.get_fully_qualified_name()))
 
 
 def main(args: list[str] | None = None) -> int:

@@ -12,7 +12,9 @@ later draws stay aligned with the offline simulator. Waits are measured on the t
 not on this node's clock: under load /clock runs ahead of the queued truths, and a clock-based
 wait would give up on robot truths that are merely queued. Malformed, off-grid, late,
 duplicate and future (more than pair_horizon ahead of the node clock) truths are rejected,
-logged and counted.
+logged and counted. When ROS time jumps back (a sim clock restarted, a bag looping) the node
+starts over: buffered truths are dropped (``flushed``), the noise generator is seeded again (a
+restarted run draws what the first one drew) and the grid is resolved again (``time_resets``).
 """
 from __future__ import annotations
 
@@ -28,7 +30,7 @@ from los_interfaces_py.conversions import (MAP_FRAME, ROBOT_ID, TARGET_ID, Conve
                                            detections_cloud, state_from_odometry)
 from los_interfaces_py.measurement import X, Y
 from los_interfaces_py.ros_params import (Param, ParameterError, declare_parameters, diagnostics_message,
-                                           point_problem, qos_profile, run_node)
+                                           on_backward_time_jump, point_problem, qos_profile, run_node)
 from los_target_sim.core.sampling import (ROBOT, TARGET, SampleGrid, TruthPairer, period_steps, resolve_origin,
                                           sample_period_ns, seconds_to_ns)
 from los_target_sim.core.sensor import RangeBearingSensor
@@ -88,8 +90,9 @@ class RangeSensorNode(Node):
         self.pairer = TruthPairer(horizon_ns=self.horizon_ns,
                                   robot_wait_ns=seconds_to_ns(robot_wait) if p["target_only"] else None)
         seed = int(p["seed"]) if p["run_seed"] < 0 else [int(p["run_seed"]), int(p["seed"])]
-        self.sensor = RangeBearingSensor(self.get_name(), p["position"], p["sigma_range"], p["sigma_bearing"],
-                                         self.period_steps, seed)
+        self._make_sensor = lambda: RangeBearingSensor(self.get_name(), p["position"], p["sigma_range"],
+                                                       p["sigma_bearing"], self.period_steps, seed)
+        self.sensor = self._make_sensor()
         self.grid: SampleGrid | None = None
         if self.time_origin >= 0.0:
             self.grid = SampleGrid.create(self.sample_time, self.time_origin, 0)
@@ -98,6 +101,7 @@ class RangeSensorNode(Node):
         self.before_origin = 0
         self.published = 0
         self.last_stamp: int | None = None
+        self.time_resets = 0
         self._reported_problems = 0
 
         qos = qos_profile(topics.DATA_QOS)
@@ -107,6 +111,7 @@ class RangeSensorNode(Node):
         self.create_subscription(Odometry, topics.TARGET_TRUTH.name, lambda m: self._on_truth(TARGET, m), qos)
         self.create_subscription(Odometry, topics.ROBOT_TRUTH.name, lambda m: self._on_truth(ROBOT, m), qos)
         self.diag_timer = self.create_timer(1.0, self._publish_diagnostics)
+        self._jump_handle = on_backward_time_jump(self, self._on_time_jump)
         self.get_logger().info(
             f"sensor at {list(self.sensor.position)}, sigma {self.sensor.sigma_range} m / "
             f"{self.sensor.sigma_bearing} rad, every {self.period_steps} sample(s) of {self.sample_time} s, "
@@ -126,6 +131,18 @@ class RangeSensorNode(Node):
                 self.sample_time), now))
             self.get_logger().info(f"scenario time 0 at ROS time {self.grid.origin_ns / 1e9:.9f} s")
         return self.grid
+
+    def _on_time_jump(self, delta_ns: int) -> None:
+        if self.pairer.newest is None and self.last_stamp is None:
+            return                      # nothing seen yet: nothing to reset
+        self.time_resets += 1
+        flushed = self.pairer.restart()
+        self.sensor = self._make_sensor()
+        self.last_stamp = None
+        if self.time_origin < 0.0:
+            self.grid = None
+        self.get_logger().warning(f"ROS time jumped back by {-delta_ns / 1e9:.3f} s: sensor reset ({flushed} "
+                                  "buffered stamps dropped, noise seeded again)")
 
     # ------------------------------------------------------------------ input
     def _reject(self, reason: str, source: str, detail: str) -> None:
@@ -189,11 +206,12 @@ class RangeSensorNode(Node):
             "paired": str(pairing["paired"]), "target_only": str(pairing["target_only"]),
             "unmatched_target": str(pairing["unmatched_target"]), "unmatched_robot": str(pairing["unmatched_robot"]),
             "pending": str(pairing["pending"]), "overflow": str(pairing["overflow"]),
+            "flushed": str(pairing["flushed"]), "time_resets": str(self.time_resets),
             "before_origin": str(self.before_origin),
             **{f"rejected_{reason}": str(count) for reason, count in rejected.items()},
         }
         problems = (sum(rejected.values()) + pairing["target_only"] + pairing["unmatched_target"]
-                    + pairing["unmatched_robot"] + pairing["overflow"])
+                    + pairing["unmatched_robot"] + pairing["overflow"] + self.time_resets)
         new_problems, self._reported_problems = problems - self._reported_problems, problems
         self.diag_pub.publish(diagnostics_message(
             self.get_name(), DiagnosticStatus.WARN if new_problems else DiagnosticStatus.OK,

@@ -4,7 +4,9 @@ A timer of period sample_time / 4 on the node clock (use_sim_time honoured) publ
 each call, every grid index k not yet published with t_k <= now, stamped t_k, with the motion
 model's state at the scenario time of t_k (see ``core/sampling.py``); so no sample is skipped
 when the clock jumps. Samples before time_origin are not published. Under use_sim_time, ROS
-time 0 means that no /clock message has arrived yet, and nothing is published.
+time 0 means that no /clock message has arrived yet, and nothing is published. When ROS time
+jumps back (a sim clock restarted, a bag looping) the node starts over: the grid is resolved
+again and the samples from time_origin on are published anew (``time_resets``, a warning).
 """
 from __future__ import annotations
 
@@ -23,6 +25,7 @@ from los_interfaces_py.ros_params import (
     ParameterError,
     declare_parameters,
     diagnostics_message,
+    on_backward_time_jump,
     qos_profile,
     run_node,
 )
@@ -117,12 +120,14 @@ class TargetSimNode(Node):
         self.skipped = 0
         self.model_errors = 0
         self.clock_backwards = 0
+        self.time_resets = 0
 
         self.truth_pub = self.create_publisher(Odometry, topics.TARGET_TRUTH.name, qos_profile(topics.DATA_QOS))
         self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name,
                                               qos_profile(topics.DIAGNOSTICS_QOS))
         self.timer = self.create_timer(self.sample_time / 4.0, self._on_timer)
         self.diag_timer = self.create_timer(1.0, self._publish_diagnostics)
+        self._jump_handle = on_backward_time_jump(self, self._on_time_jump)
         self.get_logger().info(f"{self.motion_type} target, T_s = {self.sample_time} s, "
                                f"time_origin = {self.time_origin} s")
 
@@ -141,7 +146,7 @@ class TargetSimNode(Node):
             self.grid = SampleGrid.create(self.sample_time, self.time_origin, now)
             self.next_index = self.grid.first_index
             backlog = len(self.grid.due(self.next_index, now))
-            if backlog > self.max_catch_up:
+            if backlog > self.max_catch_up and not self.time_resets:   # after a reset: skipped, counted
                 raise ParameterError(
                     f"time_origin: {self.time_origin} s leaves {backlog} samples due at ROS time "
                     f"{now / 1e9:.3f} s (more than max_catch_up = {self.max_catch_up}); on wall time use a "
@@ -164,6 +169,14 @@ class TargetSimNode(Node):
         if len(due):
             self.next_index = due.stop
 
+    def _on_time_jump(self, delta_ns: int) -> None:
+        if self.grid is None:
+            return
+        self.time_resets += 1
+        self.grid, self.last_stamp = None, None
+        self.get_logger().warning(f"ROS time jumped back by {-delta_ns / 1e9:.3f} s: target reset, publishing "
+                                  "again from scenario time 0")
+
     def _publish_sample(self, index: int) -> None:
         stamp = self.grid.stamp(index)
         try:
@@ -185,9 +198,9 @@ class TargetSimNode(Node):
             "published": str(self.published),
             "last_stamp": "none" if self.last_stamp is None else f"{self.last_stamp / 1e9:.9f}",
             "skipped": str(self.skipped), "model_errors": str(self.model_errors),
-            "clock_backwards": str(self.clock_backwards),
+            "clock_backwards": str(self.clock_backwards), "time_resets": str(self.time_resets),
         }
-        problems = self.skipped + self.model_errors + self.clock_backwards
+        problems = self.skipped + self.model_errors + self.clock_backwards + self.time_resets
         self.diag_pub.publish(diagnostics_message(
             self.get_name(), DiagnosticStatus.WARN if problems else DiagnosticStatus.OK,
             f"{self.published} samples" + (f", {problems} problems" if problems else ""),

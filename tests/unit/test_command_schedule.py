@@ -209,3 +209,20 @@ def test_the_robot_stops_without_commands_and_resumes_on_the_next():
     schedule.receive(4 * S + S // 10, 1.5707963267948966, 2.0, 4 * S)
     robot.advance(5 * S)
     assert not robot.stopped and robot.state.y > 0.0 and robot.timeouts == 1
+
+
+def test_restart_puts_the_robot_back_at_its_start_and_drops_pending_commands():
+    """Time went back (a sim clock restarted): the robot starts again from the start state at
+    the origin, the commands of the old timeline are gone, the counters are kept."""
+    r = robot(speed=2.0)
+    r.schedule.receive(0, 0.5, 2.0, received_ns=0)
+    r.schedule.receive(50 * T, 1.0, 2.0, received_ns=T)   # still pending at the jump
+    moved = r.advance(10 * T)
+    assert moved[-1].state.x != 1.0 and r.schedule.current is not None
+    assert r.restart(RobotKinematics((1.0, -1.0), 2.0)) == 1
+    assert r.schedule.pending == 0 and r.schedule.current is None and r.schedule.flushed == 1
+    assert r.schedule.received == 2                       # counters kept
+    ticks = r.advance(2 * T)                              # the new run: ticks from the origin again
+    assert [t.index for t in ticks] == [0, 1, 2]
+    assert all((t.state.x, t.state.y, t.state.speed) == (1.0, -1.0, 0.0) for t in ticks)
+    assert not r.stopped

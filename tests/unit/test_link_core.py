@@ -151,3 +151,15 @@ def test_full_queue_refuses_and_counts():
 def test_invalid_configuration_is_refused(kwargs):
     with pytest.raises(ValueError):
         DelayLine(**kwargs)
+
+
+def test_flush_drops_what_waits_and_reseeded_draws_repeat():
+    """Time went back: the waiting payloads are dropped (counted) and, seeded again, the link
+    drops and delays the new run's payloads exactly as it did the first run's."""
+    line = DelayLine(0.5, jitter_s=0.2, drop_probability=0.3, seed=4)
+    first = [line.push(i, i * 100 * MS) for i in range(20)]
+    waiting = line.pending
+    assert waiting > 0
+    assert line.flush(seed=4) == waiting and line.pending == 0 and line.flushed == waiting
+    again = [line.push(i, i * 100 * MS) for i in range(20)]
+    assert again == first and line.received == 40

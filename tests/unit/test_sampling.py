@@ -218,3 +218,20 @@ def test_stored_positions_are_copies():
 def test_sampling_is_pure():
     code = "import sys, los_target_sim.core.sampling; assert 'rclpy' not in sys.modules, 'sampling imported rclpy'"
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_restart_forgets_the_timeline_keeps_the_counts():
+    """After time went back, the stamps of the new run are taken again, not as late ones."""
+    p = pairer()
+    for k in range(3):
+        p.add(TARGET, k * TS, [k, 0.0])
+        p.add(ROBOT, k * TS, [0.0, k])
+    p.add(TARGET, 3 * TS, [3.0, 0.0])                  # waiting for its robot truth
+    assert stamps(p.pop_ready()) == [0, TS, 2 * TS]
+    assert p.add(TARGET, TS, [9.0, 9.0]) == "late"
+    assert p.restart() == 1
+    assert p.pending == 0 and p.last_released is None and p.newest is None
+    assert p.add(TARGET, 0, [0.0, 0.0]) is None and p.add(ROBOT, 0, [0.0, 0.0]) is None
+    assert stamps(p.pop_ready()) == [0]
+    s = p.summary()
+    assert (s["paired"], s["late"], s["flushed"]) == (4, 1, 1)

@@ -4,15 +4,31 @@ Detections of N sensors arrive separately. A sample (one stamp) is ready when ev
 due at that stamp has reported, or when ``timeout_ns`` has passed since its first detection
 arrived; it is then fused with the sensors it has (counted as a step with a missing sensor).
 Samples are released strictly in stamp order; a detection for a stamp at or before the last
-released one is rejected and counted.
+released one is rejected and counted. A [range, bearing] that no filter may take (not two
+numbers, non-finite, negative range, bearing outside (-pi, pi]) is dropped from its report and
+counted, so nothing but valid measurements ever leaves a sample.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Sequence
+from typing import Any, Mapping, Sequence
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
+
+from los_interfaces_py.measurement import measurement_problem
+
+
+def usable_measurement(measurement: Any) -> tuple[NDArray[np.float64] | None, str | None]:
+    """(measurement as a float [range, bearing] array, None), or (None, why it is unusable)."""
+    try:
+        z = np.asarray(measurement, dtype=float).reshape(-1)
+    except (TypeError, ValueError, OverflowError):
+        return None, "not a [range, bearing] pair"
+    if z.shape != (2,):
+        return None, "not a [range, bearing] pair"
+    problem = measurement_problem(float(z[0]), float(z[1]))
+    return (None, problem) if problem else (z, None)
 
 
 @dataclass
@@ -53,6 +69,8 @@ class SampleAssembler:
         self.rejected_off_grid = 0
         self.duplicates = 0
         self.released_incomplete = 0
+        self.rejected_measurements = 0
+        self.rejection_reasons: dict[str, int] = {}
 
     def step_index(self, stamp_ns: int) -> int:
         """Scenario step k of a stamp (origin: the time_origin, or the first stamp seen)."""
@@ -64,9 +82,12 @@ class SampleAssembler:
         k = self.step_index(stamp_ns)
         return frozenset(i for i, p in enumerate(self.period_steps) if k % p == 0)
 
-    def add(self, sensor: int, stamp_ns: int, objects: dict[int, NDArray[np.float64]],
+    def add(self, sensor: int, stamp_ns: int, objects: Mapping[int, ArrayLike],
             arrival_ns: int) -> list[Sample]:
-        """Take one sensor's detections of one stamp; returns the samples now ready, in order."""
+        """Take one sensor's detections of one stamp; returns the samples now ready, in order.
+
+        Unusable measurements are dropped (``rejected_measurements``, ``rejection_reasons``);
+        the report still counts as the sensor's for this stamp."""
         if not 0 <= sensor < len(self.period_steps):
             raise ValueError(f"unknown sensor index {sensor}")
         if self.last_released_ns is not None and stamp_ns <= self.last_released_ns:
@@ -81,7 +102,15 @@ class SampleAssembler:
         if sensor in sample.reports:
             self.duplicates += 1
             return []
-        sample.reports[sensor] = objects
+        usable = {}
+        for object_id, measurement in objects.items():
+            z, problem = usable_measurement(measurement)
+            if z is None:
+                self.rejected_measurements += 1
+                self.rejection_reasons[problem] = self.rejection_reasons.get(problem, 0) + 1
+            else:
+                usable[object_id] = z
+        sample.reports[sensor] = usable
         return self.release(arrival_ns)
 
     def silent_stamps(self, now_ns: int, silence_ns: int) -> list[int]:

@@ -77,6 +77,7 @@ class CommandSchedule:
         self.early = 0
         self.superseded = 0
         self.rejected = 0
+        self.flushed = 0        # pending commands dropped by clear()
         self.last_age_ns: int | None = None
         self.max_age_ns: int | None = None
         self.last_rejection: str | None = None
@@ -121,6 +122,16 @@ class CommandSchedule:
             self.early += 1
             return Receipt(EARLY)
         return Receipt(ON_TIME)
+
+    def clear(self) -> int:
+        """Drop the pending commands and the one in effect (time went back: a new timeline);
+        the counters are kept. Returns how many pending commands were dropped."""
+        dropped = len(self._pending)
+        self.flushed += dropped
+        self._pending = []
+        self.current = None
+        self.last_valid_received_ns = None
+        return dropped
 
     def take_effect(self, tick_ns: int) -> AppliedCommand | None:
         """The command that newly takes effect at tick ``tick_ns`` (None: keep the current one).
@@ -192,6 +203,14 @@ class ScheduledRobot:
     @property
     def state(self) -> RobotState:
         return self.kinematics.state
+
+    def restart(self, kinematics: RobotKinematics) -> int:
+        """Start again from ``kinematics`` (its start state) at the next ``advance``, with the
+        schedule cleared (time went back: a new timeline). Returns the pending commands dropped."""
+        self.kinematics = kinematics
+        self.next_index = self.first_index = None
+        self.stopped = False
+        return self.schedule.clear()
 
     def _timed_out(self, tick_ns: int) -> bool:
         last = self.schedule.last_valid_received_ns

@@ -66,6 +66,7 @@ class DelayLine:
         self.dropped = 0        # by the drop draw
         self.overflowed = 0     # refused because max_pending payloads were already waiting
         self.released = 0
+        self.flushed = 0        # waiting payloads dropped by flush()
         self._delay_sum = 0
         self._delay_min: int | None = None
         self._delay_max: int | None = None
@@ -97,6 +98,17 @@ class DelayLine:
         heapq.heappush(self._queue, (release_ns, self._sequence, arrival_ns, payload))
         self._sequence += 1
         return release_ns
+
+    def flush(self, seed: int | None = None) -> int:
+        """Drop every waiting payload (time went back: their release times belong to the old
+        timeline), counted in ``flushed``, and with ``seed`` start the drop and jitter draws
+        again from it. Returns how many were dropped."""
+        dropped = len(self._queue)
+        self.flushed += dropped
+        self._queue.clear()
+        if seed is not None:
+            self._rng = np.random.default_rng(seed)
+        return dropped
 
     def pop_due(self, now_ns: int) -> list[Released]:
         """Every payload with release time <= ``now_ns``, in release order."""

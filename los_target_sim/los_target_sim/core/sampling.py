@@ -224,6 +224,15 @@ class TruthPairer:
             self._last_released = stamp
         return released
 
+    def restart(self) -> int:
+        """Forget the buffer and the stamps seen (time went back: a new timeline); the counters
+        are kept. Returns how many buffered stamps were dropped (counted as ``flushed``)."""
+        dropped = len(self._pending)
+        self.counts["flushed"] += dropped
+        self._pending.clear()
+        self._last_released = self._newest = None
+        return dropped
+
     def _count_unmatched(self, entry: _Entry) -> None:
         if entry.target is not None:
             self.counts["unmatched_target"] += 1
@@ -232,5 +241,6 @@ class TruthPairer:
 
     def summary(self) -> dict[str, Any]:
         """Counters and the buffer size, for diagnostics."""
-        keys = ("paired", "target_only", "unmatched_target", "unmatched_robot", "late", "duplicate", "overflow")
+        keys = ("paired", "target_only", "unmatched_target", "unmatched_robot", "late", "duplicate", "overflow",
+                "flushed")
         return {**{k: int(self.counts[k]) for k in keys}, "pending": self.pending}
