@@ -41,10 +41,13 @@ class Param:
     max: float | None = None
     choices: tuple[str, ...] | None = None
     check: Callable[[Any], str | None] | None = None  # returns a problem, or None when fine
+    array_of: type | None = None   # the element type of an empty default list (float; else strings)
 
     @property
     def ros_type(self) -> int:
         value = self.default
+        if isinstance(value, (list, tuple)) and not value and self.array_of is float:
+            return ParameterType.PARAMETER_DOUBLE_ARRAY
         if isinstance(value, bool):
             return ParameterType.PARAMETER_BOOL
         if isinstance(value, int):
@@ -105,8 +108,8 @@ def declare_parameters(node: Node, params: Sequence[Param]) -> dict[str, Any]:
         empty_array = isinstance(param.default, (list, tuple)) and not param.default
         try:
             # rclpy would take an empty list for a byte array: declare the type instead.
-            node.declare_parameter(param.name, Parameter.Type.STRING_ARRAY if empty_array else param.default,
-                                   param.descriptor())
+            empty_type = Parameter.Type.DOUBLE_ARRAY if param.array_of is float else Parameter.Type.STRING_ARRAY
+            node.declare_parameter(param.name, empty_type if empty_array else param.default, param.descriptor())
             try:
                 value = node.get_parameter(param.name).value
             except ParameterUninitializedException:

@@ -5,6 +5,7 @@
     los_graph 6.4 --jitter 0.25 --drop 0.2
     los_graph 6.4 --no-record            # no bag
     los_graph 6.2a --groups 4            # four independent groups /g1 ... /g4, one sim_clock
+    los_graph 6.4 --silence sensor_2:5:10 --kill-observer-at 20   # fault injection
 
 Like ``ros2 launch``, it starts the recorder, target_sim, one range_sensor per sensor,
 observer, command_link and robot_sim as separate processes with a generated parameter file,
@@ -26,6 +27,12 @@ monitor per group; the result (result.json, the table) is per group, and the exi
 only when every group captured. The bag holds every group's topics; the report from the bag
 (report.json, report.png) is made for one group only. result.json also gives the CPU time of
 every process (from /proc/<pid>/stat), in all and while the clock ran.
+
+Fault injection: ``--silence SENSOR:START:END`` (repeatable) makes that sensor publish nothing
+in [START, END) s of scenario time (its ``silent_intervals`` parameter); ``--kill-observer-at
+T`` kills every observer with SIGKILL once sim time reaches T and starts it again at once (a
+fresh process, which re-initialises from the detections). result.json's ``faults`` says what
+was injected and when.
 """
 from __future__ import annotations
 
@@ -72,10 +79,38 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--no-record", action="store_true", help="do not record a bag of the run")
     parser.add_argument("--compression", choices=("zstd", "none"), default="zstd", help="bag chunk compression")
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
+    parser.add_argument("--silence", type=silence_spec, action="append", default=[], metavar="SENSOR:START:END",
+                        help="fault injection: the sensor publishes nothing in [START, END) s of scenario time "
+                             "(repeatable)")
+    parser.add_argument("--kill-observer-at", type=nonnegative_seconds, default=None, metavar="T",
+                        help="fault injection: SIGKILL the observer at sim time T [s] and start it again")
     parser.add_argument("--groups", type=int, default=1,
                         help="K independent groups of the scenario's nodes, in namespaces /g1 ... /gK (default 1: "
                              "one group, in the root namespace)")
     return parser
+
+
+def silence_spec(text: str) -> tuple[str, float, float]:
+    """``SENSOR:START:END`` of --silence, as (sensor, start, end)."""
+    parts = text.split(":")
+    try:
+        name, start, end = parts[0], float(parts[1]), float(parts[2])
+    except (IndexError, ValueError):
+        raise argparse.ArgumentTypeError(f"expected SENSOR:START:END (seconds), got {text!r}") from None
+    if len(parts) != 3 or not name or not (math.isfinite(start) and math.isfinite(end) and 0.0 <= start < end):
+        raise argparse.ArgumentTypeError(f"expected SENSOR:START:END with 0 <= START < END, got {text!r}")
+    return name, start, end
+
+
+def nonnegative_seconds(text: str) -> float:
+    """A finite time >= 0 [s] (--kill-observer-at)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected seconds, got {text!r}") from None
+    if not (math.isfinite(value) and value >= 0.0):
+        raise argparse.ArgumentTypeError(f"expected finite seconds >= 0, got {text!r}")
+    return value
 
 
 def group_namespaces(groups: int) -> list[str]:
@@ -115,6 +150,7 @@ class Graph:
     def __init__(self, run_dir: Path, env: dict[str, str]) -> None:
         self.run_dir, self.env = run_dir, env
         self.processes: list[tuple[str, subprocess.Popen, object]] = []
+        self.commands: dict[str, list[str]] = {}
         self.stopped: set[str] = set()
 
     def start(self, name: str, executable: str, ros_args: list[str], namespace: str = "") -> None:
@@ -123,9 +159,23 @@ class Graph:
         log = open(self.run_dir / f"{label.replace('/', '_')}.log", "w")  # noqa: SIM115 (closed in stop())
         exe = _executable(executable)
         where = ["-r", f"__ns:={namespace}"] if namespace else []
-        proc = subprocess.Popen([exe, "--ros-args", "-r", f"__node:={name}", *where, *ros_args], env=self.env,
-                                stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+        self.commands[label] = [exe, "--ros-args", "-r", f"__node:={name}", *where, *ros_args]
+        proc = subprocess.Popen(self.commands[label], env=self.env, stdout=log, stderr=subprocess.STDOUT,
+                                start_new_session=True)
         self.processes.append((label, proc, log))
+
+    def kill_and_restart(self, label: str, why: str) -> None:
+        """SIGKILL one process (no clean-up runs in it) and start the same command again, logging
+        to the same file. Fast DDS may leave that process's /dev/shm/fastrtps_* segments behind."""
+        i = next(i for i, (name, _, _) in enumerate(self.processes) if name == label)
+        _, proc, log = self.processes[i]
+        proc.kill()
+        proc.wait()
+        log.write(f"\n--- los_graph: {label} killed with SIGKILL ({why}); started again ---\n")
+        log.flush()
+        new = subprocess.Popen(self.commands[label], env=self.env, stdout=log, stderr=subprocess.STDOUT,
+                               start_new_session=True)
+        self.processes[i] = (label, new, log)
 
     def cpu_seconds(self) -> dict[str, float | None]:
         """CPU time [s] used so far by each process (None for one that has exited)."""
@@ -187,6 +237,11 @@ def _apply_overrides(scenario: scenarios.Scenario, args: argparse.Namespace) -> 
 
 def run(args: argparse.Namespace) -> int:
     scenario = _apply_overrides(scenarios.load(args.scenario), args)
+    unknown = sorted({sensor for sensor, _, _ in args.silence} - {s.name for s in scenario.sensors})
+    if unknown:
+        print(f"los_graph: error: --silence: no sensor {', '.join(unknown)} in scenario {scenario.name} "
+              f"(sensors: {', '.join(s.name for s in scenario.sensors)})", file=sys.stderr)
+        return EXIT_INVALID
     time_limit = args.time_limit or scenario.duration
     stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ")
     run_dir = args.run_dir or Path("runs") / f"graph_{scenario.name}_{stamp}"
@@ -195,6 +250,8 @@ def run(args: argparse.Namespace) -> int:
     namespaces = group_namespaces(args.groups)
     group_params = node_params.node_parameters(scenario, time_origin=0.0)
     group_params[node_params.LINK_NODE].update(jitter=args.jitter, drop_probability=args.drop, seed=args.link_seed)
+    for sensor, start, end in args.silence:
+        group_params[sensor].setdefault("silent_intervals", []).extend([start, end])
     # A parameter file's node key is matched against the fully qualified node name.
     # Copies: shared objects would become YAML aliases, which rcl's parser refuses.
     params = {f"{ns}/{node}" if ns else node: copy.deepcopy(values)
@@ -232,6 +289,7 @@ def run(args: argparse.Namespace) -> int:
         executor.add_node(node)
     status = EXIT_GRAPH_FAILED
     failure = ""
+    faults: dict = {"silence": [list(spec) for spec in args.silence]} if args.silence else {}
     wall_start = time.monotonic()
     cpu_at_clock_start: dict[str, float | None] = {}
     cpu_at_end: dict[str, float | None] = {}
@@ -294,6 +352,7 @@ def run(args: argparse.Namespace) -> int:
                   f"rate x{args.rate:g}, ROS_DOMAIN_ID={env.get('ROS_DOMAIN_ID', '0')}, run folder {run_dir}",
                   flush=True)
             last_report = 0.0
+            observer_killed_at = None
             # sim_clock holds the time at 0 until it has matched every /clock subscription itself.
             clock_deadline = time.monotonic() + args.connect_timeout
             while not all(m.capture.captured for m in monitors) and monitor.sim_time < time_limit:
@@ -301,6 +360,16 @@ def run(args: argparse.Namespace) -> int:
                     failure = "; ".join(graph.failed())
                     break
                 executor.spin_once(timeout_sec=0.05)
+                if (args.kill_observer_at is not None and observer_killed_at is None
+                        and monitor.sim_time >= args.kill_observer_at):
+                    observer_killed_at = monitor.sim_time
+                    for label in graph.labels():
+                        if label.rsplit("/", 1)[-1] == node_params.OBSERVER_NODE:
+                            graph.kill_and_restart(label, f"--kill-observer-at {args.kill_observer_at:g}")
+                    faults["observer_killed_at"] = observer_killed_at
+                    if not args.quiet:
+                        print(f"  sim t = {observer_killed_at:7.2f} s   observer killed with SIGKILL and started "
+                              "again", flush=True)
                 if not cpu_at_clock_start and monitor.sim_time > 0.0:
                     cpu_at_clock_start, run_wall[0] = sample_cpu(), time.monotonic()
                 if not cpu_at_clock_start and time.monotonic() > clock_deadline:
@@ -342,6 +411,8 @@ def run(args: argparse.Namespace) -> int:
         else:
             result = summarise(scenario, monitor, wall_seconds, failure, args)
         result.update(cpu_usage(pids, cpu_at_clock_start, cpu_at_end, run_wall))
+        if faults or args.kill_observer_at is not None:
+            result["faults"] = {**faults, "kill_observer_at": args.kill_observer_at}
         executor.shutdown()
         for node in monitors:
             node.destroy_node()
@@ -380,6 +451,8 @@ def cpu_usage(pids: dict[str, int], at_start: dict[str, float | None], at_end: d
     for name, total in at_end.items():
         start = at_start.get(name)
         during = total - start if total is not None and start is not None else None
+        if during is not None and during < 0:
+            during = None          # a process started again (--kill-observer-at): its CPU began anew
         processes[name] = {"pid": pids.get(name, os.getpid()), "cpu_seconds": total, "run_cpu_seconds": during,
                            "run_cpu_share": during / run_seconds if during is not None and run_seconds > 0 else None}
     return {"run_wall_seconds": run_seconds if math.isfinite(run_seconds) else None, "processes": processes}
@@ -443,7 +516,9 @@ def summarise(scenario, monitor, wall_seconds: float, failure: str, args) -> dic
         "miss_distance": capture.miss_distance if math.isfinite(capture.miss_distance) else None,
         "los_deviation_rms": capture.los_deviation_rms, "los_deviation_max": capture.los_deviation_max,
         "target_rmse": monitor.rmse(), "samples": len(monitor.target_truth), "wall_seconds": wall_seconds,
-        "link": link, "robot": robot, "observer": observer, "failure": failure or None,
+        "link": link, "robot": robot, "observer": observer,
+        "sensors": {s.name: monitor.diagnostics.get(s.name, {}) for s in scenario.sensors},
+        "failure": failure or None,
     }
 
 

@@ -33,7 +33,7 @@ from los_interfaces_py.ros_params import (Param, ParameterError, declare_paramet
                                            on_backward_time_jump, point_problem, qos_profile, run_node)
 from los_target_sim.core.sampling import (ROBOT, TARGET, SampleGrid, TruthPairer, period_steps, resolve_origin,
                                           sample_period_ns, seconds_to_ns)
-from los_target_sim.core.sensor import RangeBearingSensor
+from los_target_sim.core.sensor import RangeBearingSensor, is_silent, silent_intervals
 
 REJECTIONS = ("malformed", "wrong_frame", "off_grid", "future", "late", "duplicate")
 
@@ -43,6 +43,14 @@ def _sample_time_problem(value: float) -> str | None:
         sample_period_ns(value)
     except ValueError as error:
         return str(error).replace("sample_time ", "")
+    return None
+
+
+def _intervals_problem(value: list[float]) -> str | None:
+    try:
+        silent_intervals(value)
+    except ValueError as error:
+        return str(error)
     return None
 
 
@@ -63,6 +71,9 @@ PARAMETERS = (
           "before its target is reported alone (0: 2 sample_time)", min=0.0),
     Param("target_only", True, "report the target alone when the robot truth does not come within robot_wait "
           "(false: drop the stamp, counted as unmatched)"),
+    Param("silent_intervals", [], "fault injection: scenario-time intervals [start0, end0, start1, end1, ...] "
+          "[s], each [start, end), in which the sensor publishes nothing (its draws are still made, counted as "
+          "silenced); empty: never silent", array_of=float, check=_intervals_problem),
     Param("pair_horizon", 0.0, "an unpaired truth this much [s of ROS time] older than the newest truth is "
           "dropped, and a truth this much ahead of the node clock is rejected (0: the larger of 10 sample_time "
           "and 2 robot_wait); must exceed robot_wait", min=0.0),
@@ -93,6 +104,8 @@ class RangeSensorNode(Node):
         self._make_sensor = lambda: RangeBearingSensor(self.get_name(), p["position"], p["sigma_range"],
                                                        p["sigma_bearing"], self.period_steps, seed)
         self.sensor = self._make_sensor()
+        self.silent = silent_intervals(p["silent_intervals"])
+        self.silenced = 0
         self.grid: SampleGrid | None = None
         if self.time_origin >= 0.0:
             self.grid = SampleGrid.create(self.sample_time, self.time_origin, 0)
@@ -115,7 +128,8 @@ class RangeSensorNode(Node):
         self.get_logger().info(
             f"sensor at {list(self.sensor.position)}, sigma {self.sensor.sigma_range} m / "
             f"{self.sensor.sigma_bearing} rad, every {self.period_steps} sample(s) of {self.sample_time} s, "
-            f"seed {seed}, detections on {self.detections_pub.topic_name}")
+            f"seed {seed}, detections on {self.detections_pub.topic_name}"
+            + (f"; silent (fault injection) in {self.silent} s of scenario time" if self.silent else ""))
 
     # ------------------------------------------------------------------ time
     def _now_ns(self) -> int:
@@ -191,6 +205,9 @@ class RangeSensorNode(Node):
             detections = [Detection(TARGET_ID, float(target[0]), float(target[1]))]
             if pair.robot is not None:
                 detections.append(Detection(ROBOT_ID, float(robot[0]), float(robot[1])))
+            if self.silent and is_silent(self.silent, (pair.stamp_ns - self.grid.origin_ns) / 1e9):
+                self.silenced += 1      # an injected outage: drawn, not sent
+                continue
             self.detections_pub.publish(detections_cloud(pair.stamp_ns, self.sensor.position, detections))
             self.published += 1
             self.last_stamp = pair.stamp_ns
@@ -207,6 +224,7 @@ class RangeSensorNode(Node):
             "unmatched_target": str(pairing["unmatched_target"]), "unmatched_robot": str(pairing["unmatched_robot"]),
             "pending": str(pairing["pending"]), "overflow": str(pairing["overflow"]),
             "flushed": str(pairing["flushed"]), "time_resets": str(self.time_resets),
+            "silenced": str(self.silenced),
             "before_origin": str(self.before_origin),
             **{f"rejected_{reason}": str(count) for reason, count in rejected.items()},
         }

@@ -349,3 +349,41 @@ def test_the_graph_captures_through_a_lossy_jittery_link(tmp_path, domain_id):
     assert int(result["robot"]["commands_superseded"]) + int(result["robot"]["commands_late"]) >= 0
     assert int(result["link"]["received"]) == int(result["link"]["released"]) + int(result["link"]["dropped"]) \
         + int(result["link"].get("pending", 0))
+
+
+def run_graph(tmp_path, domain_id, *options: str) -> tuple[dict, str]:
+    """los_graph 6.4 at x4 with fault options; (result.json, what it printed)."""
+    run_dir = tmp_path / "run"
+    out = subprocess.run([find_executable("los_graph"), "6.4", "--rate", "4", "--no-record", "--quiet",
+                          "--run-dir", str(run_dir), *options], env=ros_env(domain_id),
+                         capture_output=True, text=True, timeout=240)
+    print(out.stdout)
+    assert (run_dir / "result.json").exists(), out.stdout + out.stderr
+    return json.loads((run_dir / "result.json").read_text()), out.stdout + out.stderr
+
+
+def test_the_graph_captures_with_one_sensor_silent_for_5_s(tmp_path, domain_id):
+    """Case 1 on the whole graph: sensor_2 publishes nothing for 5 s of scenario time (10
+    samples of 6.4); the observer fuses sensor_1 alone for them, says so, and the robot captures."""
+    result, output = run_graph(tmp_path, domain_id, "--silence", "sensor_2:5:10")
+    assert result["captured"], output
+    silenced = int(result["sensors"]["sensor_2"]["silenced"])
+    assert silenced == 10 and result["sensors"]["sensor_1"]["silenced"] == "0"
+    # Every silenced sample was fused without sensor_2, and nothing was coasted.
+    assert int(result["observer"]["fused_with_missing_sensor"]) >= silenced
+    assert result["observer"]["coasted_samples"] == "0"
+    assert result["faults"]["silence"] == [["sensor_2", 5.0, 10.0]]
+
+
+def test_the_observer_killed_with_sigkill_mid_run_restarts_and_the_robot_still_captures(tmp_path, domain_id):
+    """Case 10: at t = 15 s the launcher kills the observer with SIGKILL and starts a new one;
+    it re-initialises from the detections and guides the robot to capture."""
+    result, output = run_graph(tmp_path, domain_id, "--kill-observer-at", "15")
+    assert result["captured"], output
+    assert result["faults"]["observer_killed_at"] >= 15.0
+    assert result["capture_time"] > result["faults"]["observer_killed_at"]
+    # The counters are the new observer's: it fused and commanded after the restart.
+    assert int(result["observer"]["samples_fused"]) > 0 and int(result["observer"]["commands_sent"]) > 0
+    assert result["observer"]["time_resets"] == "0"
+    log = (tmp_path / "run" / "observer.log").read_text()
+    assert log.count("killed with SIGKILL") == 1

@@ -8,7 +8,7 @@ from hypothesis import strategies as st
 
 from los_interfaces_py.measurement import position_from_range_bearing, range_bearing, wrap_angle
 from los_interfaces_py.scenario import SensorSpec
-from los_target_sim.core.sensor import RangeBearingSensor
+from los_target_sim.core.sensor import RangeBearingSensor, is_silent, silent_intervals
 
 PI = math.pi
 N_DRAWS = 20000
@@ -196,3 +196,15 @@ def test_invalid_period_raises(period_steps):
     """period_steps must be >= 1."""
     with pytest.raises(ValueError):
         RangeBearingSensor("s", (0.0, 0.0), 1.0, 0.1, period_steps=period_steps)
+
+
+def test_silent_intervals_are_ordered_half_open_pairs_and_bad_ones_are_named():
+    intervals = silent_intervals([20.0, 25.0, 5.0, 10.0])
+    assert intervals == [(5.0, 10.0), (20.0, 25.0)]
+    assert [is_silent(intervals, t) for t in (4.99, 5.0, 9.99, 10.0, 22.0, 25.0)] == [False, True, True, False,
+                                                                                        True, False]
+    assert silent_intervals([]) == [] and not is_silent([], 1.0)
+    for flat, words in (([1.0], "even count"), ([3.0, 2.0], "start < end"), ([-1.0, 2.0], "0 <= start"),
+                        ([0.0, float("nan")], "finite")):
+        with pytest.raises(ValueError, match=words):
+            silent_intervals(flat)

@@ -353,6 +353,8 @@ def reindex(path: str | Path) -> RecoveryReport:
     folder = Path(path)
     if folder.is_file():
         folder = folder.parent
+    if not folder.exists():
+        raise BagError(f"bag {folder}: no such folder")
     sources = sorted(folder.glob("*.mcap")) if folder.is_dir() else []
     if not sources:
         raise BagError(f"bag {folder}: no .mcap file to recover")

@@ -60,3 +60,21 @@ class RangeBearingSensor:
         if rng < 0.0:
             rng, bearing = -rng, bearing + math.pi
         return np.array([rng, wrap_angle(bearing)])
+
+
+def silent_intervals(flat: Sequence[float]) -> list[tuple[float, float]]:
+    """``[start0, end0, start1, end1, ...]`` (scenario seconds) as ordered ``(start, end)``
+    pairs, each half-open ``[start, end)``; raises ValueError naming what is wrong."""
+    values = [float(v) for v in flat]
+    if len(values) % 2:
+        raise ValueError(f"expected [start0, end0, start1, end1, ...] (an even count), got {list(flat)!r}")
+    pairs = list(zip(values[0::2], values[1::2]))
+    for start, end in pairs:
+        if not (math.isfinite(start) and math.isfinite(end) and 0.0 <= start < end):
+            raise ValueError(f"each interval needs finite 0 <= start < end, got [{start!r}, {end!r}]")
+    return sorted(pairs)
+
+
+def is_silent(intervals: Sequence[tuple[float, float]], scenario_time: float) -> bool:
+    """True when ``scenario_time`` lies in one of the half-open ``intervals``."""
+    return any(start <= scenario_time < end for start, end in intervals)
