@@ -372,16 +372,25 @@ def format_report(result: Mapping[str, Any]) -> str:
              row("rejected messages", rejected)]
     for reason in result.get("rejection_reasons", []):
         lines.append(row("", reason))
+    lines += diagnostics_rows(result, row)
+    return "\n".join(lines)
+
+
+def diagnostics_rows(result: Mapping[str, Any], row) -> list[str]:
+    """The rows of the link's, robot's and observer's last diagnostics that both tables show
+    (this one and ``los_graph``'s): delays and drops, command timing, fusion problems."""
+    lines = []
     for key in sorted(result["link"]):
         if "delay" in key or "drop" in key:
             lines.append(row(f"link {key}", result["link"][key]))
     for key in sorted(result["robot"]):
-        if any(word in key for word in ("late", "early", "age", "applied")):
+        if any(word in key for word in ("late", "early", "age", "applied", "timeouts")):
             lines.append(row(f"robot {key}", result["robot"][key]))
-    for key in ("fused_with_missing_sensor", "law_saturated", "rejected_detections"):
+    for key in ("fused_with_missing_sensor", "coasted_samples", "law_saturated", "rejected_detections",
+                "time_resets"):
         if key in result["observer"]:
             lines.append(row(f"observer {key}", result["observer"][key]))
-    return "\n".join(lines)
+    return lines
 
 
 def report_from_bag(bag_path: str | Path,

@@ -52,6 +52,7 @@ from pathlib import Path
 from los_interfaces_py import params as node_params
 from los_interfaces_py import run_info, topics
 from los_interfaces_py import scenario as scenarios
+from los_observer.bag_report import diagnostics_rows
 
 EXIT_CAPTURED, EXIT_NOT_CAPTURED, EXIT_INVALID, EXIT_GRAPH_FAILED = 0, 1, 2, 3
 RECORDER_NODE = "recorder"
@@ -564,15 +565,16 @@ def format_result(result: dict) -> str:
              row("miss distance", "-" if miss is None else f"{miss:.3f} m"),
              row("LOS deviation", f"rms {result['los_deviation_rms']:.3f} m, max {result['los_deviation_max']:.3f} m"),
              row("target position RMSE", ", ".join(f"{k} {v:.3f} m" for k, v in result["target_rmse"].items()))]
-    for key in sorted(result["link"]):
-        if "delay" in key or "drop" in key:
-            lines.append(row(f"link {key}", result["link"][key]))
-    for key in sorted(result["robot"]):
-        if any(word in key for word in ("late", "early", "age", "applied")):
-            lines.append(row(f"robot {key}", result["robot"][key]))
-    for key in ("fused_with_missing_sensor", "law_saturated", "rejected_detections"):
-        if key in result["observer"]:
-            lines.append(row(f"observer {key}", result["observer"][key]))
+    lines += diagnostics_rows(result, row)
+    for name, values in result.get("sensors", {}).items():
+        if values.get("silenced", "0") != "0":
+            lines.append(row(f"{name} silenced", values["silenced"]))
+    faults = result.get("faults")
+    if faults:
+        injected = [f"{sensor} silent {start:g}-{end:g} s" for sensor, start, end in faults.get("silence", [])]
+        if faults.get("observer_killed_at") is not None:
+            injected.append(f"observer killed and restarted at t = {faults['observer_killed_at']:.2f} s")
+        lines.append(row("faults injected", "; ".join(injected) or "none"))
     return "\n".join(lines)
 
 
