@@ -34,16 +34,9 @@ from los_interfaces_py.ros_params import (Param, ParameterError, declare_paramet
 from los_target_sim.core.sampling import (ROBOT, TARGET, SampleGrid, TruthPairer, period_steps, resolve_origin,
                                           sample_period_ns, seconds_to_ns)
 from los_target_sim.core.sensor import RangeBearingSensor, is_silent, silent_intervals
+from los_target_sim.grid_params import GRID_PARAMETERS
 
 REJECTIONS = ("malformed", "wrong_frame", "off_grid", "future", "late", "duplicate")
-
-
-def _sample_time_problem(value: float) -> str | None:
-    try:
-        sample_period_ns(value)
-    except ValueError as error:
-        return str(error).replace("sample_time ", "")
-    return None
 
 
 def _intervals_problem(value: list[float]) -> str | None:
@@ -55,10 +48,7 @@ def _intervals_problem(value: list[float]) -> str | None:
 
 
 PARAMETERS = (
-    Param("sample_time", 0.1, "sample time T_s [s]; stamps lie on t_k = k T_s of ROS time", min=0.0,
-          check=_sample_time_problem),
-    Param("time_origin", 0.0, "ROS time [s] of scenario time 0; negative: the first grid point at or after "
-          "this node's start"),
+    *GRID_PARAMETERS,
     Param("position", [0.0, 0.0], "sensor position [x, y] in map [m]", check=point_problem),
     Param("sigma_range", 0.0, "range noise standard deviation [m]", min=0.0),
     Param("sigma_bearing", 0.0, "bearing noise standard deviation [rad]", min=0.0),

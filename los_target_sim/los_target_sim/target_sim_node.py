@@ -35,7 +35,8 @@ from rclpy.node import Node
 
 from los_interfaces_py import topics
 from los_target_sim.core.motion import TargetMotion, make_motion
-from los_target_sim.core.sampling import SampleGrid, sample_period_ns
+from los_target_sim.core.sampling import SampleGrid
+from los_target_sim.grid_params import GRID_PARAMETERS
 
 _MOTION_DESCRIPTIONS = {
     "centre": "circle: centre [x, y] [m]",
@@ -53,19 +54,8 @@ _MOTION_DESCRIPTIONS = {
 }
 
 
-def _sample_time_problem(value: float) -> str | None:
-    try:
-        sample_period_ns(value)
-    except ValueError as error:
-        return str(error).replace("sample_time ", "")
-    return None
-
-
 PARAMETERS = (
-    Param("sample_time", 0.1, "sample time T_s [s]; stamps lie on t_k = k T_s of ROS time", min=0.0,
-          check=_sample_time_problem),
-    Param("time_origin", 0.0, "ROS time [s] of scenario time 0; negative: the first grid point at or after "
-          "this node's start"),
+    *GRID_PARAMETERS,
     Param("motion_type", "straight", "target motion model", choices=tuple(MOTION_FIELDS)),
     Param("speed", 1.0, "target speed v_T [m/s] (> 0)", min=0.0),
     *(Param(name, default, _MOTION_DESCRIPTIONS.get(name, f"target motion parameter {name}"))
