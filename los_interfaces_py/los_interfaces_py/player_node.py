@@ -29,9 +29,8 @@ from los_interfaces_py.bag import store
 from los_interfaces_py.bag.playback import (PlaybackClock, PlaybackError, output_topic, parse_remaps,
                                             select_topics)
 from los_interfaces_py.conversions import clock_message
-from los_interfaces_py.recorder_node import message_class
 from los_interfaces_py.ros_params import (EXIT_INVALID_PARAMETER, Param, ParameterError, declare_parameters,
-                                          init_rclpy)
+                                          import_message_type, init_rclpy)
 
 PARAMETERS = [
     Param("bag", "", "the bag folder to play", check=lambda v: None if v else "must name a bag folder"),
@@ -90,9 +89,9 @@ class PlayerNode(Node):
         for topic in self.topics:
             spec = by_name[topic]
             try:
-                cls = message_class(spec.msgtype)
-            except (ImportError, AttributeError, ValueError) as error:
-                raise ParameterError(f"topics: {topic}: type {spec.msgtype} is not importable: {error}") from None
+                cls = import_message_type(spec.msgtype)
+            except ValueError as error:
+                raise ParameterError(f"topics: {topic}: type {spec.msgtype}: {error}") from None
             self.publishers_by_topic[topic] = self.create_publisher(
                 cls, output_topic(topic, remaps), recorded_qos(spec, p["qos_depth"]))
         self.clock_pub = self.create_publisher(Clock, "/clock", 10) if p["clock"] else None

@@ -16,7 +16,6 @@ recovers what was flushed.
 """
 from __future__ import annotations
 
-import importlib
 import os
 import re
 from datetime import datetime
@@ -28,7 +27,7 @@ from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, Q
                                 QosTime)
 
 from los_interfaces_py.bag.store import COMPRESSIONS, BagError, BagWriter, MessageDefinitions
-from los_interfaces_py.ros_params import Param, ParameterError, declare_parameters, run_node
+from los_interfaces_py.ros_params import Param, ParameterError, declare_parameters, import_message_type, run_node
 
 HIDDEN = re.compile(r"(^|/)_")
 
@@ -83,12 +82,6 @@ def subscription_qos(offered: list[QoSProfile], depth: int) -> QoSProfile:
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
                       reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL if transient else DurabilityPolicy.VOLATILE)
-
-
-def message_class(msgtype: str):
-    """The Python class of ``pkg/msg/Type``."""
-    package, kind, name = msgtype.split("/")
-    return getattr(importlib.import_module(f"{package}.{kind}"), name)
 
 
 def _read_pairs(pairs: list[str], files: bool) -> dict[str, str]:
@@ -158,10 +151,10 @@ class RecorderNode(Node):
             offered = [info.qos_profile for info in publishers]
             hashes = {str(info.topic_type_hash) for info in publishers}
             try:
-                cls = message_class(msgtype)
+                cls = import_message_type(msgtype)
                 self.writer.add_topic(topic, msgtype, [qos_to_rosbags(q) for q in offered],
                                       type_hash=hashes.pop() if len(hashes) == 1 else None)
-            except (ImportError, AttributeError, ValueError, BagError) as error:
+            except (ValueError, BagError) as error:
                 self._skip(topic, str(error))
                 continue
             self.subscriptions_by_topic[topic] = self.create_subscription(

@@ -2,6 +2,7 @@
 and the Jazzy ``main()`` pattern. (rclpy is imported here, never in a package's core.)"""
 from __future__ import annotations
 
+import importlib
 import math
 import re
 import sys
@@ -21,6 +22,7 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.type_support import check_is_valid_msg_type
 
 from los_interfaces_py.topics import QosSpec
 
@@ -126,6 +128,23 @@ def declare_parameters(node: Node, params: Sequence[Param]) -> dict[str, Any]:
             raise ParameterError(f"{param.name}: {problem}")
         values[param.name] = value
     return values
+
+
+_MESSAGE_TYPE_NAME = re.compile(r"^([A-Za-z][A-Za-z0-9_]*)/msg/([A-Za-z][A-Za-z0-9_]*)$")
+
+
+def import_message_type(type_name: str) -> Any:
+    """``"pkg/msg/Type"`` -> the message class ``pkg.msg.Type``; ValueError if it is not one."""
+    match = _MESSAGE_TYPE_NAME.match(type_name)
+    if not match:
+        raise ValueError(f"must look like pkg/msg/Type, got {type_name!r}")
+    package, name = match.groups()
+    try:
+        cls = getattr(importlib.import_module(f"{package}.msg"), name)
+        check_is_valid_msg_type(cls())
+    except Exception as error:  # noqa: BLE001  (ImportError, AttributeError, the type support's RuntimeError)
+        raise ValueError(f"cannot use message type {type_name!r}: {type(error).__name__}: {error}") from None
+    return cls
 
 
 def qos_profile(spec: QosSpec) -> QoSProfile:

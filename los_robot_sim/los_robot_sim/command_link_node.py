@@ -9,9 +9,7 @@ input topic from the graph, waiting until a publisher appears). The logic is
 """
 from __future__ import annotations
 
-import importlib
 import math
-import re
 import sys
 from typing import Any
 
@@ -22,6 +20,7 @@ from los_interfaces_py.ros_params import (
     ParameterError,
     declare_parameters,
     diagnostics_message,
+    import_message_type,
     on_backward_time_jump,
     qos_profile,
     run_node,
@@ -35,26 +34,10 @@ from los_interfaces_py.topics import (
 )
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.type_support import check_is_valid_msg_type
 
 from los_robot_sim.core.link import DelayLine
 
 TYPE_DETECTION_PERIOD = 0.1   # [s, steady clock] how often the graph is polled for the input type
-_TYPE_NAME = re.compile(r"^([A-Za-z][A-Za-z0-9_]*)/msg/([A-Za-z][A-Za-z0-9_]*)$")
-
-
-def import_message_type(type_name: str) -> Any:
-    """``"pkg/msg/Type"`` -> the message class ``pkg.msg.Type``; ValueError if it is not one."""
-    match = _TYPE_NAME.match(type_name)
-    if not match:
-        raise ValueError(f"must look like pkg/msg/Type, got {type_name!r}")
-    package, name = match.groups()
-    try:
-        cls = getattr(importlib.import_module(f"{package}.msg"), name)
-        check_is_valid_msg_type(cls())
-    except Exception as error:  # noqa: BLE001  (ImportError, AttributeError, the type support's RuntimeError)
-        raise ValueError(f"cannot use message type {type_name!r}: {type(error).__name__}: {error}") from None
-    return cls
 
 
 def _message_type_problem(value: str) -> str | None:
