@@ -161,6 +161,18 @@ def test_reindex_recovers_every_complete_chunk_of_a_cut_file(tmp_path_factory, c
     assert {t.name: t.type_hash for t in info.topics}["/cmd"] == TYPESTORE.hash_rihs01("geometry_msgs/msg/TwistStamped")
 
 
+@pytest.mark.parametrize("compression", ["zstd", "none"])
+def test_reindex_keeps_the_chunk_compression(tmp_path, compression):
+    writer, written = write_bag(tmp_path / "full", n=40, flush_every=4, compression=compression)
+    writer.close()
+    data = (tmp_path / "full" / "full.mcap").read_bytes()
+    (tmp_path / "killed").mkdir()
+    (tmp_path / "killed" / "killed.mcap").write_bytes(data[:len(data) // 2])
+    report = store.reindex(tmp_path / "killed")
+    assert report.messages > 0
+    assert store.info(tmp_path / "killed").compression.startswith(compression)
+
+
 def test_reindex_and_info_give_clear_errors(tmp_path):
     (tmp_path / "empty").mkdir()
     with pytest.raises(store.BagError, match="no .mcap file"):

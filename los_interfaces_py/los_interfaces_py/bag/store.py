@@ -344,10 +344,10 @@ def reindex(path: str | Path) -> RecoveryReport:
     Every complete record of the .mcap (schemas, channels, messages of each complete chunk) is
     written into a new, finished bag in the same folder (metadata.yaml and an indexed .mcap);
     the original file is kept beside it as ``<name>.mcap.damaged``. Custom data is lost (it is
-    written only at close).
+    written only at close). Chunks compressed with zstd stay compressed with zstd.
     """
     from mcap.exceptions import McapError
-    from mcap.records import Channel, Message, Schema
+    from mcap.records import Channel, Chunk, Message, Schema
     from mcap.stream_reader import StreamReader
 
     folder = Path(path)
@@ -381,12 +381,23 @@ def reindex(path: str | Path) -> RecoveryReport:
         stopped_at = f"{type(error).__name__}: {error}"
     if not channels:
         raise BagError(f"bag {folder}: nothing recoverable in {source.name} ({stopped_at})")
+    compression = "none"
+    try:
+        with open(source, "rb") as stream:   # the first chunk tells how the recorder compressed
+            for record in StreamReader(stream, emit_chunks=True).records:
+                if isinstance(record, Chunk):
+                    compression = "zstd" if record.compression == "zstd" else "none"
+                    break
+    except Exception:  # noqa: BLE001 (the cut was found above; this pass only reads a label)
+        pass
 
     scratch = folder.with_name(folder.name + ".reindex-tmp")
     if scratch.exists():
         raise BagError(f"bag {folder}: {scratch} exists (a previous reindex was interrupted); remove it")
     definitions = MessageDefinitions()
     writer = Writer(scratch, version=9, storage_plugin=StoragePlugin.MCAP)
+    if compression == "zstd":
+        writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
     writer.open()
     connections = {}
     counts: dict[str, int] = {}
