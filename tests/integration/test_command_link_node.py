@@ -5,37 +5,19 @@ from __future__ import annotations
 import time
 
 import pytest
-from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import TwistStamped
-from los_interfaces_py.conversions import clock_message, command_twist, time_to_ns
-from los_interfaces_py.topics import CLOCK_QOS, DATA_QOS, DIAGNOSTICS_QOS
+from los_interfaces_py.conversions import clock_message, command_twist
+from los_interfaces_py.topics import CLOCK_QOS, DATA_QOS
 from los_interfaces_py.ros_params import qos_profile
 from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 from support import assert_parameter_error
+from ros_support import Diagnostics
 
 T_NS = 100_000_000
 MS_NS = 1_000_000
 NODE = "command_link"
-
-
-class Diagnostics:
-    """The latest /diagnostics key/values of one status name, as the probe hears them."""
-
-    def __init__(self, probe, name: str):
-        self.name, self.values, self.count, self.stamp_ns = name, {}, 0, -1
-        probe.node.create_subscription(DiagnosticArray, "/diagnostics", self._on, qos_profile(DIAGNOSTICS_QOS))
-
-    def _on(self, msg: DiagnosticArray) -> None:
-        for status in msg.status:
-            if status.name == self.name:
-                self.values = {kv.key: kv.value for kv in status.values}
-                self.count += 1
-                self.stamp_ns = time_to_ns(msg.header.stamp)
-
-    def get(self, key: str, default: str = "") -> str:
-        return self.values.get(key, default)
 
 
 class Link:

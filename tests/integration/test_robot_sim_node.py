@@ -8,36 +8,19 @@ import math
 import time
 
 import pytest
-from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import TwistStamped
 from los_interfaces_py.conversions import clock_message, command_twist, time_to_ns
-from los_interfaces_py.topics import CLOCK_QOS, DATA_QOS, DIAGNOSTICS_QOS
+from los_interfaces_py.topics import CLOCK_QOS, DATA_QOS
 from los_interfaces_py.ros_params import qos_profile
 from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
 from support import assert_parameter_error
+from ros_support import Diagnostics
 
 TS = 0.1
 TS_NS = 100_000_000
 MS_NS = 1_000_000
 NODE = "robot_sim"
-
-
-class Diagnostics:
-    """The latest /diagnostics key/values of one status name, as the probe hears them."""
-
-    def __init__(self, probe, name: str):
-        self.name, self.values, self.count = name, {}, 0
-        probe.node.create_subscription(DiagnosticArray, "/diagnostics", self._on, qos_profile(DIAGNOSTICS_QOS))
-
-    def _on(self, msg: DiagnosticArray) -> None:
-        for status in msg.status:
-            if status.name == self.name:
-                self.values = {kv.key: kv.value for kv in status.values}
-                self.count += 1
-
-    def get(self, key: str, default: str = "") -> str:
-        return self.values.get(key, default)
 
 
 class RobotEnds:
