@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import operator
+import sys
 from dataclasses import dataclass
 from typing import Iterable
 
@@ -43,10 +44,7 @@ def _stamp_ns(stamp_ns: int) -> int:
     try:
         stamp = operator.index(stamp_ns)
     except TypeError:
-        try:
-            value = float(stamp_ns)
-        except (TypeError, ValueError, OverflowError):
-            raise ConversionError(f"stamp must be an integer number of ns, got {stamp_ns!r}") from None
+        value = _as_float("stamp", stamp_ns)
         if not (math.isfinite(value) and value.is_integer()):
             raise ConversionError(f"stamp must be an integer number of ns, got {stamp_ns!r}")
         stamp = int(value)
@@ -81,11 +79,13 @@ def time_to_ns(stamp: Time) -> int:
 
 
 def seconds_to_ns(seconds: float) -> int:
-    """Seconds (finite, |seconds| * 1e9 representable) to integer nanoseconds."""
-    try:
-        value = float(seconds)
-    except (TypeError, ValueError, OverflowError):
-        raise ConversionError(f"not a time in seconds: {seconds!r}") from None
+    """Seconds (finite, |seconds| * 1e9 within float range) to integer nanoseconds; whole
+    seconds given as an int convert exactly."""
+    if isinstance(seconds, int) and not isinstance(seconds, bool):
+        if abs(seconds) * NS_PER_S > sys.float_info.max:
+            raise ConversionError(f"time {seconds!r} s out of range")
+        return seconds * NS_PER_S
+    value = _as_float("time in seconds", seconds)
     if not math.isfinite(value):
         raise ConversionError(f"non-finite time {seconds!r}")
     if not math.isfinite(value * NS_PER_S):
@@ -98,11 +98,18 @@ def clock_message(stamp_ns: int) -> Clock:
 
 
 # --------------------------------------------------------------------------- values
-def _finite_float(name: str, value: float) -> float:
+def _as_float(name: str, value: float) -> float:
+    """float(value) of a number (a string is not one), else ConversionError."""
+    if isinstance(value, (str, bytes, bytearray)):
+        raise ConversionError(f"{name} must be a number, got {value!r}")
     try:
-        value = float(value)
+        return float(value)
     except (TypeError, ValueError, OverflowError):
         raise ConversionError(f"{name} must be a number, got {value!r}") from None
+
+
+def _finite_float(name: str, value: float) -> float:
+    value = _as_float(name, value)
     if not math.isfinite(value):
         raise ConversionError(f"non-finite {name} {value!r}")
     return value
@@ -210,7 +217,8 @@ def detections_cloud(stamp_ns: int, sensor_position: ArrayLike, detections: Iter
     """
     try:
         detections = list(detections)
-        values = [(operator.index(d.object_id), float(d.range), float(d.bearing)) for d in detections]
+        values = [(operator.index(d.object_id), _as_float("range", d.range), _as_float("bearing", d.bearing))
+                  for d in detections]
     except (AttributeError, TypeError, ValueError, OverflowError) as error:
         raise ConversionError(f"detections must be Detection(int id, float range, float bearing): {error}") from None
     try:

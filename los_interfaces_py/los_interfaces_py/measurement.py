@@ -28,13 +28,15 @@ def wrap_angle(angle: ArrayLike) -> NDArray[np.float64] | float:
     return float(wrapped) if np.ndim(wrapped) == 0 else wrapped
 
 
-def measurement_problem(rng: float, bearing: float) -> str | None:
-    """Why a [range, bearing] detection is unusable (non-finite, negative range, bearing
-    outside (-pi, pi]), or None when it is fine."""
+def measurement_problem(rng: float, bearing: float, max_range: float = math.inf) -> str | None:
+    """Why a [range, bearing] detection is unusable (non-finite, negative range, a range above
+    ``max_range``, bearing outside (-pi, pi]), or None when it is fine."""
     if not (math.isfinite(rng) and math.isfinite(bearing)):
         return "not finite"
     if rng < 0.0:
         return "negative range"
+    if rng > max_range:
+        return "range above max_range"
     if not -math.pi < bearing <= math.pi:
         return "bearing outside (-pi, pi]"
     return None
@@ -63,7 +65,9 @@ def state_range_bearing_jacobian(state: ArrayLike, sensor_position: ArrayLike,
     sx, sy = np.asarray(sensor_position, dtype=float)[:2]
     dx, dy = state[X] - sx, state[Y] - sy
     rng = max(math.hypot(dx, dy), min_range)
-    rng2 = rng * rng   # not rng**2: a float power raises OverflowError beyond 1e154 m, a product gives inf
+    # rng**2 as before (the recorded bags replay bit for bit; rng * rng differs in the last bit for
+    # about 1 value in 1000), but a float power raises OverflowError beyond ~1.3e154 m.
+    rng2 = rng**2 if rng < 1e150 else math.inf
     jac = np.zeros((MEASUREMENT_DIM, STATE_DIM))
     jac[RANGE, X] = dx / rng
     jac[RANGE, Y] = dy / rng

@@ -18,15 +18,15 @@ from rclpy.node import Node
 from sensor_msgs.msg import PointCloud2
 
 from los_interfaces_py import topics
-from los_interfaces_py.conversions import (NS_PER_S, ROBOT_ID, TARGET_ID, ConversionError, command_twist,
-                                           detections_from_cloud, odometry)
-from los_interfaces_py.measurement import measurement_problem
+from los_interfaces_py.conversions import (MAP_FRAME, NS_PER_S, ROBOT_ID, TARGET_ID, ConversionError,
+                                           command_twist, detections_from_cloud, odometry)
 from los_interfaces_py.scenario import DEFAULT_INNOVATION_GATE
 from los_interfaces_py.ros_params import (Param, ParameterError, declare_parameters, diagnostics_message,
                                            on_backward_time_jump, point_problem, qos_profile, run_node)
 from los_observer.core.fusion import FusionError
 from los_observer.core.observer import Observer, ObserverConfig
-from los_observer.core.sample_assembly import Sample, SampleAssembler
+from los_observer.core.sample_assembly import (REPEATED_OBJECT, UNKNOWN_OBJECT, Sample, SampleAssembler,
+                                              select_measurements)
 from los_observer.core.tracker import SensorModel
 
 
@@ -63,6 +63,8 @@ PARAMETERS = [
           "without updates; 0 = fusion_timeout + one sample time, at least 1 s", min=0.0),
     Param("max_coast", 1.0, "stop sending commands after coasting this long [s] without any detection; "
           "they resume with the next detections", min=0.0),
+    Param("max_range", 1.0e6, "reject detections with a range above this [m]: a huge but finite range "
+          "would make the EKF's state non-finite", min=0.0),
     Param("max_future", 5.0, "reject detections stamped more than this [s] ahead of the observer's clock",
           min=0.0),
     Param("diagnostics_period", 1.0, "diagnostics period [s of ROS time]", min=0.01),
@@ -106,12 +108,15 @@ class ObserverNode(Node):
                                          int(round(timeout * NS_PER_S)))
         self.counters = {"samples_fused": 0, "fused_with_missing_sensor": 0, "rejected_detections": 0,
                          "law_saturated": 0, "fusion_fallbacks": 0, "commands_sent": 0, "coasted_samples": 0,
-                         "commands_withheld": 0, "future_detections": 0, "time_resets": 0}
+                         "commands_withheld": 0, "future_detections": 0, "time_resets": 0,
+                         "wrong_frame_detections": 0, "unknown_objects": 0, "repeated_objects": 0,
+                         "output_errors": 0}
         # By default at least 1 s: a loaded machine can hold detections back for a few samples at a
         # high clock rate, and a short wait would predict through samples whose detections are coming.
         self.coast_after_ns = int(round((p["coast_after"] or max(timeout + ts, 1.0)) * NS_PER_S))
         self.max_coast_ns = int(round(p["max_coast"] * NS_PER_S))
         self.max_future_ns = int(round(p["max_future"] * NS_PER_S))
+        self.max_range = float(p["max_range"])
         self.coasting_since_ns: int | None = None
         self.last_missing: list[str] = []
         self._observer_args = (self.config, periods, origin, timeout)
@@ -154,15 +159,21 @@ class ObserverNode(Node):
                                       f"{(stamp - self.now_ns()) / NS_PER_S:.3f} s ahead of the clock",
                                       throttle_duration_sec=5.0)
             return
-        objects = {}
-        for d in detections:
-            problem = measurement_problem(d.range, d.bearing)
-            if problem is None:
-                objects[d.object_id] = np.array([d.range, d.bearing])
+        if msg.header.frame_id != MAP_FRAME:
+            self.counters["wrong_frame_detections"] += 1
+            self.get_logger().warning(f"rejected detections from {self.names[sensor]} in frame "
+                                      f"{msg.header.frame_id!r}, expected {MAP_FRAME!r}", throttle_duration_sec=5.0)
+            return
+        objects, left_out = select_measurements(detections, (TARGET_ID, ROBOT_ID), self.max_range)
+        for d in left_out:
+            if d.reason == UNKNOWN_OBJECT:
+                self.counters["unknown_objects"] += 1    # another object: not tracked here
+            elif d.reason == REPEATED_OBJECT:
+                self.counters["repeated_objects"] += 1   # the last valid one of the message is used
             else:   # never reaches a filter
                 self.counters["rejected_detections"] += 1
-                self.rejection_reasons[problem] = self.rejection_reasons.get(problem, 0) + 1
-                self.get_logger().warning(f"rejected a detection from {self.names[sensor]}: {problem} "
+                self.rejection_reasons[d.reason] = self.rejection_reasons.get(d.reason, 0) + 1
+                self.get_logger().warning(f"rejected a detection from {self.names[sensor]}: {d.reason} "
                                           f"(range {d.range!r}, bearing {d.bearing!r})", throttle_duration_sec=5.0)
         for sample in self.assembler.add(sensor, stamp, objects, self.now_ns()):
             self.fuse(sample)
@@ -178,15 +189,17 @@ class ObserverNode(Node):
         for stamp in self.assembler.silent_stamps(now, self.coast_after_ns):
             self.coast(stamp)
 
-    def reset(self, why: str) -> None:
-        """Start over: new filters, new sample grouping (a restarted sim clock, a looping bag)."""
+    def reset(self, why: str, counter: str | None = "time_resets") -> None:
+        """Start over: new filters, new sample grouping (a restarted sim clock, a looping bag, an
+        estimate gone non-finite); ``counter`` counts it."""
         config, periods, origin, timeout = self._observer_args
         self.observer = Observer(config, with_centralised=False)
         self.assembler = SampleAssembler(periods, self.sample_time_ns,
                                          None if origin < 0 else int(round(origin * NS_PER_S)),
                                          int(round(timeout * NS_PER_S)))
         self.coasting_since_ns = None
-        self.counters["time_resets"] += 1
+        if counter:
+            self.counters[counter] += 1
         self.get_logger().warning(f"{why}: observer reset, tracks start again from the next detections")
 
     def coast(self, stamp: int) -> None:
@@ -221,7 +234,13 @@ class ObserverNode(Node):
             self.get_logger().error(f"t = {t:.3f} s: step rejected: {error}")
             return
         self.counters["samples_fused"] += 1
-        stamp = sample.stamp_ns
+        try:
+            self.publish_step(step, sample.stamp_ns, origin)
+        except ConversionError as error:    # a non-finite estimate or a stamp out of range
+            self.reset(f"t = {t:.3f} s: estimate not publishable ({error})", "output_errors")
+
+    def publish_step(self, step, stamp: int, origin: int) -> None:
+        """The estimates, the prediction and the command of one fused sample."""
         if step.target is not None:
             est = step.target
             self.pub_target.publish(odometry(est.fused.state, est.fused.covariance, stamp, "target"))
@@ -249,6 +268,7 @@ class ObserverNode(Node):
         values.update({f"trace_P_{key}": v for key, v in self.last_traces.items()})
         values.update({f"rejected: {reason}": count for reason, count in self.rejection_reasons.items()})
         values["gated_measurements"] = self.observer.target_tracker.gated + self.observer.robot_tracker.gated
+        values["rejected_measurements"] = self.assembler.rejected_measurements
         values.update({"late_detections": self.assembler.rejected_late, "off_grid_detections":
                        self.assembler.rejected_off_grid, "duplicate_detections": self.assembler.duplicates})
         values["missing_sensors"] = ",".join(self.last_missing)

@@ -169,14 +169,15 @@ def rig(start_node, probe, tmp_path):
 def test_detections_with_nan_inf_negative_range_or_bad_bearing_never_reach_a_filter(rig):
     rig.run(range(4))
     bad = [Detection(0, math.nan, 0.5), Detection(0, 10.0, math.inf), Detection(0, -3.0, 0.5),
-           Detection(0, 10.0, 4.0)]
+           Detection(0, 10.0, 4.0), Detection(0, 1e160, 0.5)]   # the last: finite, but it would poison the EKF
     good_robot = rig.detections(4, 0)[1]
     rig.send(4, overrides={0: bad + [good_robot]})
     rig.probe.wait_for(lambda: 4 * TS_NS in rig.fused, 10, "the fused estimate of step 4")
     assert rig.error(4) < 0.5 and np.all(np.isfinite(rig.fused[4 * TS_NS][1]))
-    diag = rig.wait_diagnostics(lambda d: int(d.get("rejected_detections", 0)) >= 4, "the rejections counted")
+    diag = rig.wait_diagnostics(lambda d: int(d.get("rejected_detections", 0)) >= 5, "the rejections counted")
     assert diag["rejected: not finite"] == "2" and diag["rejected: negative range"] == "1"
-    assert diag["rejected: bearing outside (-pi, pi]"] == "1"
+    assert diag["rejected: bearing outside (-pi, pi]"] == "1" and diag["rejected: range above max_range"] == "1"
+    assert diag["output_errors"] == "0" and diag["time_resets"] == "0"
 
 
 def test_a_50_sigma_outlier_is_gated_counted_and_does_not_pull_the_estimate(start_node, probe, tmp_path):

@@ -9,15 +9,15 @@ from hypothesis import strategies as st
 from sensor_msgs.msg import PointCloud2
 
 from los_interfaces_py import topics
-from los_interfaces_py.conversions import (ROBOT_ID, TARGET_ID, ConversionError, Detection, command_from_twist,
-                                           command_twist, detections_cloud, detections_from_cloud, ns_to_time,
-                                           odometry, seconds_to_ns, state_from_odometry, time_to_ns)
+from los_interfaces_py.conversions import (MAX_STAMP_NS, ROBOT_ID, TARGET_ID, ConversionError, Detection,
+                                           command_from_twist, command_twist, detections_cloud, detections_from_cloud,
+                                           ns_to_time, odometry, seconds_to_ns, state_from_odometry, time_to_ns)
 
 finite = st.floats(-1e6, 1e6, allow_nan=False)
 
 
 @settings(max_examples=100, deadline=None)
-@given(st.lists(finite, min_size=4, max_size=4), st.integers(0, 2**62))
+@given(st.lists(finite, min_size=4, max_size=4), st.integers(0, MAX_STAMP_NS))
 def test_odometry_round_trip(state, stamp):
     cov = np.diag([1.0, 2.0, 3.0, 4.0])
     cov[0, 2] = cov[2, 0] = 0.5
@@ -37,7 +37,7 @@ def test_odometry_yaw_defaults_to_the_velocity_and_can_be_given():
 
 @settings(max_examples=100, deadline=None)
 @given(st.lists(st.tuples(st.sampled_from([TARGET_ID, ROBOT_ID]), st.floats(0, 1e5), st.floats(-math.pi, math.pi)),
-                max_size=5), st.integers(0, 2**62))
+                max_size=5), st.integers(0, MAX_STAMP_NS))
 def test_detections_round_trip_in_float64(dets, stamp):
     detections = [Detection(*d) for d in dets]
     got_stamp, sensor, got = detections_from_cloud(detections_cloud(stamp, (3.0, -4.0), detections))

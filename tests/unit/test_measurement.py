@@ -226,3 +226,6 @@ def test_measurement_problem_names_each_kind_of_bad_detection():
     assert measurement_problem(-0.1, 0.0) == "negative range"
     assert measurement_problem(1.0, -math.pi) == "bearing outside (-pi, pi]"
     assert measurement_problem(1.0, 3.5) == "bearing outside (-pi, pi]"
+    assert measurement_problem(1e160, 0.5) is None                      # no bound by default
+    assert measurement_problem(1e160, 0.5, max_range=1e6) == "range above max_range"
+    assert measurement_problem(1e6, 0.5, max_range=1e6) is None

@@ -10,6 +10,7 @@ counted, so nothing but valid measurements ever leaves a sample.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any, Mapping, Sequence
 
@@ -29,6 +30,43 @@ def usable_measurement(measurement: Any) -> tuple[NDArray[np.float64] | None, st
         return None, "not a [range, bearing] pair"
     problem = measurement_problem(float(z[0]), float(z[1]))
     return (None, problem) if problem else (z, None)
+
+
+UNKNOWN_OBJECT = "unknown object"
+REPEATED_OBJECT = "repeated object"
+
+
+@dataclass(frozen=True)
+class Rejected:
+    """One detection left out of a report, and why."""
+    object_id: int
+    range: float
+    bearing: float
+    reason: str
+
+
+def select_measurements(detections: Sequence[Any], tracked: Sequence[int], max_range: float = math.inf
+                        ) -> tuple[dict[int, NDArray[np.float64]], list[Rejected]]:
+    """The report of one detections message: {object id: [range, bearing]} of the ``tracked``
+    objects, and every detection left out (another object, an unusable measurement, an object
+    repeated in the message: its last valid detection is kept). ``detections`` have
+    ``object_id``, ``range`` and ``bearing`` (``conversions.Detection``)."""
+    objects: dict[int, NDArray[np.float64]] = {}
+    rejected: list[Rejected] = []
+    for detection in detections:
+        object_id, rng, bearing = detection.object_id, detection.range, detection.bearing
+        if object_id not in tracked:
+            rejected.append(Rejected(object_id, rng, bearing, UNKNOWN_OBJECT))
+            continue
+        problem = measurement_problem(rng, bearing, max_range)
+        if problem is not None:
+            rejected.append(Rejected(object_id, rng, bearing, problem))
+            continue
+        if object_id in objects:
+            rejected.append(Rejected(object_id, float(objects[object_id][0]), float(objects[object_id][1]),
+                                     REPEATED_OBJECT))
+        objects[object_id] = np.array([rng, bearing], dtype=float)
+    return objects, rejected
 
 
 @dataclass
@@ -76,7 +114,9 @@ class SampleAssembler:
         """Scenario step k of a stamp (origin: the time_origin, or the first stamp seen)."""
         if self.origin_ns is None:
             self.origin_ns = stamp_ns
-        return int(round((stamp_ns - self.origin_ns) / self.sample_time_ns))
+        # round half to even of the exact quotient, in integers (no float overflow for any stamp)
+        q, r = divmod(stamp_ns - self.origin_ns, self.sample_time_ns)
+        return int(q) + (1 if 2 * r > self.sample_time_ns or (2 * r == self.sample_time_ns and q % 2) else 0)
 
     def due_sensors(self, stamp_ns: int) -> frozenset[int]:
         k = self.step_index(stamp_ns)
