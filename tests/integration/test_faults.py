@@ -104,7 +104,10 @@ class ObserverRig:
 
     def send(self, k, sensors=(0, 1), clock_k=None, overrides=None):
         """Tick /clock to t_k and publish the sensors' detections of step k."""
-        self.clock.publish(clock_message((k if clock_k is None else clock_k) * TS_NS))
+        stamp = (k if clock_k is None else clock_k) * TS_NS
+        # Remembered, so that a later nudge never takes the clock back (the observer would reset).
+        LastStamp.value = max(LastStamp.value, stamp) if stamp // TS_NS == LastStamp.value // TS_NS else stamp
+        self.clock.publish(clock_message(LastStamp.value))
         for i in sensors:
             dets = (overrides or {}).get(i) or self.detections(k, i)
             self.clouds[i].publish(detections_cloud(k * TS_NS, SCENARIO.sensors[i].position, dets))
