@@ -50,7 +50,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from los_interfaces_py import params as node_params
-from los_interfaces_py import run_info, topics
+from los_interfaces_py import run_info, shm_cleanup, topics
 from los_interfaces_py import scenario as scenarios
 from los_observer.bag_report import diagnostics_rows
 
@@ -167,12 +167,14 @@ class Graph:
 
     def kill_and_restart(self, label: str, why: str) -> None:
         """SIGKILL one process (no clean-up runs in it) and start the same command again, logging
-        to the same file. Fast DDS may leave that process's /dev/shm/fastrtps_* segments behind."""
+        to the same file; the Fast DDS shared-memory files it leaves in /dev/shm are removed."""
         i = next(i for i, (name, _, _) in enumerate(self.processes) if name == label)
         _, proc, log = self.processes[i]
         proc.kill()
         proc.wait()
-        log.write(f"\n--- los_graph: {label} killed with SIGKILL ({why}); started again ---\n")
+        stale = shm_cleanup.remove_stale_segments()   # what the killed process could not remove
+        log.write(f"\n--- los_graph: {label} killed with SIGKILL ({why}; {len(stale)} stale shared-memory "
+                  "segments removed); started again ---\n")
         log.flush()
         new = subprocess.Popen(self.commands[label], env=self.env, stdout=log, stderr=subprocess.STDOUT,
                                start_new_session=True)
@@ -268,6 +270,10 @@ def run(args: argparse.Namespace) -> int:
     env["PYTHONUNBUFFERED"] = "1"
     os.environ.update({k: env[k] for k in ("ROS_AUTOMATIC_DISCOVERY_RANGE",)})
     common = ["--params-file", str(params_file), "-p", "use_sim_time:=true"]
+    stale = shm_cleanup.remove_stale_segments()
+    if stale:
+        print(f"los_graph: removed {len(stale)} Fast DDS shared-memory segments of dead processes from /dev/shm "
+              "(left by processes killed earlier; they slow a graph down)", file=sys.stderr)
     graph = Graph(run_dir, env)
     participants = graph_participants(scenario, len(namespaces), record)
     if env["ROS_AUTOMATIC_DISCOVERY_RANGE"].upper() == "LOCALHOST" and participants > LOCALHOST_PARTICIPANTS:

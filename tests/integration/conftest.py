@@ -16,8 +16,19 @@ from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from support import find_executable, ros_env
 
+from los_interfaces_py import shm_cleanup
+
 # Domain ids per test file range: 20-99 here; tests/test_* smoke tests use 10-19.
 _domain_ids = itertools.count(int(os.environ.get("LOS_TEST_DOMAIN_BASE", "20")))
+
+
+@pytest.fixture(autouse=True)
+def no_stale_shared_memory():
+    """Each test ends with the Fast DDS shared-memory files of dead processes removed (a node
+    killed with SIGKILL leaves them; hundreds of them made later graphs miss their ticks)."""
+    shm_cleanup.remove_stale_segments()
+    yield
+    shm_cleanup.remove_stale_segments()
 
 
 @pytest.fixture

@@ -77,15 +77,17 @@ class ObserverRig:
         self.fused: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self.commands: dict[int, float] = {}
         self.diagnostics: list[dict[str, str]] = []
-        probe.node.create_subscription(Odometry, "observer/target", self._on_fused, qos)
-        probe.node.create_subscription(TwistStamped, "observer/cmd", lambda m: self.commands.__setitem__(
+        fused = probe.node.create_subscription(Odometry, "observer/target", self._on_fused, qos)
+        commands = probe.node.create_subscription(TwistStamped, "observer/cmd", lambda m: self.commands.__setitem__(
             m.header.stamp.sec * NS_PER_S + m.header.stamp.nanosec, m.twist.angular.z), qos)
-        probe.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, qos)
+        diagnostics = probe.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, qos)
         self.clock = probe.node.create_publisher(Clock, "/clock", 10)
         self.clouds = [probe.node.create_publisher(PointCloud2, f"{s.name}/detections", qos)
                        for s in SCENARIO.sensors]
         probe.wait_for(lambda: all(p.get_subscription_count() >= 1 for p in self.clouds)
-                       and self.clock.get_subscription_count() >= 1, 20, "the observer's subscriptions")
+                       and self.clock.get_subscription_count() >= 1
+                       and all(sub.get_publisher_count() >= 1 for sub in (fused, commands, diagnostics)),
+                       20, "the observer's subscriptions and publishers")
 
     def _on_fused(self, msg):
         stamp, state, covariance = state_from_odometry(msg)
@@ -275,13 +277,16 @@ class RobotRig:
         qos = QoSProfile(depth=100)
         self.truth: dict[int, np.ndarray] = {}
         self.diagnostics: list[dict[str, str]] = []
-        probe.node.create_subscription(Odometry, "robot/truth", lambda m: self.truth.__setitem__(
+        truth = probe.node.create_subscription(Odometry, "robot/truth", lambda m: self.truth.__setitem__(
             *state_from_odometry(m)[:2]), qos)
-        probe.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, qos)
+        diagnostics = probe.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, qos)
         self.clock = probe.node.create_publisher(Clock, "/clock", 10)
         self.cmd = probe.node.create_publisher(TwistStamped, "robot/cmd", qos)
-        probe.wait_for(lambda: self.cmd.get_subscription_count() >= 1 and self.clock.get_subscription_count() >= 1,
-                       20, "the robot's subscriptions")
+        # Both ways: the robot publishes each tick once, so the probe's readers must have matched
+        # its writers before the first /clock (CI once lost the truth of the first ticks).
+        probe.wait_for(lambda: self.cmd.get_subscription_count() >= 1 and self.clock.get_subscription_count() >= 1
+                       and truth.get_publisher_count() >= 1 and diagnostics.get_publisher_count() >= 1,
+                       20, "the robot's subscriptions and publishers")
 
     def _on_diagnostics(self, msg):
         for status in msg.status:
