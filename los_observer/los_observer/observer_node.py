@@ -23,6 +23,7 @@ from los_interfaces_py.conversions import (MAP_FRAME, NS_PER_S, ROBOT_ID, TARGET
 from los_interfaces_py.scenario import DEFAULT_INNOVATION_GATE
 from los_interfaces_py.ros_params import (Param, ParameterError, declare_parameters, diagnostics_message,
                                            on_backward_time_jump, point_problem, qos_profile, run_node)
+from los_observer.core.coasting import Coasting
 from los_observer.core.fusion import FusionError
 from los_observer.core.observer import Observer, ObserverConfig
 from los_observer.core.sample_assembly import (REPEATED_OBJECT, UNKNOWN_OBJECT, Sample, SampleAssembler,
@@ -98,14 +99,16 @@ class ObserverNode(Node):
                                      p["predictor"], p["correction_gain"], p["target_accel_std"],
                                      p["robot_accel_std"], p["initial_velocity_std"], sensors,
                                      p["innovation_gate"])
-        self.observer = Observer(self.config, with_centralised=False)
         self.names = names
         self.sample_time_ns = int(round(ts * NS_PER_S))
         origin = p["time_origin"]
         timeout = p["fusion_timeout"] or ts
-        self.assembler = SampleAssembler(periods, self.sample_time_ns,
-                                         None if origin < 0 else int(round(origin * NS_PER_S)),
-                                         int(round(timeout * NS_PER_S)))
+        origin_ns = None if origin < 0 else int(round(origin * NS_PER_S))
+        timeout_ns = int(round(timeout * NS_PER_S))
+        # New filters and sample grouping, at start and at every reset.
+        self._new_observer = lambda: Observer(self.config, with_centralised=False)
+        self._new_assembler = lambda: SampleAssembler(periods, self.sample_time_ns, origin_ns, timeout_ns)
+        self.observer, self.assembler = self._new_observer(), self._new_assembler()
         self.counters = {"samples_fused": 0, "fused_with_missing_sensor": 0, "rejected_detections": 0,
                          "law_saturated": 0, "fusion_fallbacks": 0, "commands_sent": 0, "coasted_samples": 0,
                          "commands_withheld": 0, "future_detections": 0, "time_resets": 0,
@@ -114,12 +117,10 @@ class ObserverNode(Node):
         # By default at least 1 s: a loaded machine can hold detections back for a few samples at a
         # high clock rate, and a short wait would predict through samples whose detections are coming.
         self.coast_after_ns = int(round((p["coast_after"] or max(timeout + ts, 1.0)) * NS_PER_S))
-        self.max_coast_ns = int(round(p["max_coast"] * NS_PER_S))
+        self.coasting = Coasting(int(round(p["max_coast"] * NS_PER_S)))
         self.max_future_ns = int(round(p["max_future"] * NS_PER_S))
         self.max_range = float(p["max_range"])
-        self.coasting_since_ns: int | None = None
         self.last_missing: list[str] = []
-        self._observer_args = (self.config, periods, origin, timeout)
         self.rejection_reasons: dict[str, int] = {}
         self.last_weights = np.full(n, np.nan)
         self.last_traces: dict[str, float] = {}
@@ -192,34 +193,29 @@ class ObserverNode(Node):
     def reset(self, why: str, counter: str | None = "time_resets") -> None:
         """Start over: new filters, new sample grouping (a restarted sim clock, a looping bag, an
         estimate gone non-finite); ``counter`` counts it."""
-        config, periods, origin, timeout = self._observer_args
-        self.observer = Observer(config, with_centralised=False)
-        self.assembler = SampleAssembler(periods, self.sample_time_ns,
-                                         None if origin < 0 else int(round(origin * NS_PER_S)),
-                                         int(round(timeout * NS_PER_S)))
-        self.coasting_since_ns = None
+        self.observer, self.assembler = self._new_observer(), self._new_assembler()
+        self.coasting = Coasting(self.coasting.max_coast_ns)
         if counter:
             self.counters[counter] += 1
         self.get_logger().warning(f"{why}: observer reset, tracks start again from the next detections")
 
     def coast(self, stamp: int) -> None:
         """A sample no sensor reported: predict without updates; commands stop after max_coast."""
-        if self.coasting_since_ns is None:
-            self.coasting_since_ns = stamp
+        started, allow = self.coasting.silent_sample(stamp)
+        if started:
             self.get_logger().warning(f"no detections since t = {(stamp - self.assembler.origin_ns) / NS_PER_S:.3f} "
                                       "s: predicting without updates")
-        allow = stamp - self.coasting_since_ns < self.max_coast_ns
         self.counters["coasted_samples"] += 1
         if not allow:
             self.counters["commands_withheld"] += 1
         self.fuse(Sample(stamp, stamp, frozenset()), allow_command=allow)
+
     def fuse(self, sample: Sample, allow_command: bool = True) -> None:
         origin = self.assembler.origin_ns
         t = (sample.stamp_ns - origin) / NS_PER_S
-        if sample.reports and self.coasting_since_ns is not None:
-            self.get_logger().info(f"t = {t:.3f} s: detections again after "
-                                   f"{(sample.stamp_ns - self.coasting_since_ns) / NS_PER_S:.3f} s")
-            self.coasting_since_ns = None
+        lasted = self.coasting.detections(sample.stamp_ns) if sample.reports else None
+        if lasted is not None:
+            self.get_logger().info(f"t = {t:.3f} s: detections again after {lasted / NS_PER_S:.3f} s")
         if sample.missing and sample.reports:
             self.counters["fused_with_missing_sensor"] += 1
             self.last_missing = [self.names[i] for i in sample.missing]
@@ -272,16 +268,16 @@ class ObserverNode(Node):
         values.update({"late_detections": self.assembler.rejected_late, "off_grid_detections":
                        self.assembler.rejected_off_grid, "duplicate_detections": self.assembler.duplicates})
         values["missing_sensors"] = ",".join(self.last_missing)
-        values["coasting"] = str(self.coasting_since_ns is not None).lower()
-        if self.coasting_since_ns is not None:
-            silent = (self.now_ns() - self.coasting_since_ns) / NS_PER_S
-            state = f"coasting: no detections for {silent:.1f} s" + (
-                ", commands withheld" if silent * NS_PER_S >= self.max_coast_ns else "")
+        values["coasting"] = str(self.coasting.active).lower()
+        if self.coasting.active:
+            now = self.now_ns()
+            state = f"coasting: no detections for {(now - self.coasting.since_ns) / NS_PER_S:.1f} s" + (
+                ", commands withheld" if self.coasting.withholding(now) else "")
         elif self.last_missing:
             state = f"fusing without {', '.join(self.last_missing)}"
         else:
             state = "fusing" if self.counters["samples_fused"] else "waiting for detections"
-        warn = self.last_missing or self.coasting_since_ns is not None or self.counters["law_saturated"]
+        warn = self.last_missing or self.coasting.active or self.counters["law_saturated"]
         self.pub_diag.publish(diagnostics_message(
             self.get_name(), DiagnosticStatus.WARN if warn else DiagnosticStatus.OK, state, values, self.now_ns(),
             self.get_fully_qualified_name()))
