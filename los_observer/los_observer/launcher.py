@@ -359,7 +359,6 @@ def run(args: argparse.Namespace) -> int:
                   f"rate x{args.rate:g}, ROS_DOMAIN_ID={env.get('ROS_DOMAIN_ID', '0')}, run folder {run_dir}",
                   flush=True)
             last_report = 0.0
-            observer_killed_at = None
             # sim_clock holds the time at 0 until it has matched every /clock subscription itself.
             clock_deadline = time.monotonic() + args.connect_timeout
             while not all(m.capture.captured for m in monitors) and monitor.sim_time < time_limit:
@@ -367,16 +366,15 @@ def run(args: argparse.Namespace) -> int:
                     failure = "; ".join(graph.failed())
                     break
                 executor.spin_once(timeout_sec=0.05)
-                if (args.kill_observer_at is not None and observer_killed_at is None
+                if (args.kill_observer_at is not None and "observer_killed_at" not in faults
                         and monitor.sim_time >= args.kill_observer_at):
-                    observer_killed_at = monitor.sim_time
+                    faults["observer_killed_at"] = monitor.sim_time
                     for label in graph.labels():
                         if label.rsplit("/", 1)[-1] == node_params.OBSERVER_NODE:
                             graph.kill_and_restart(label, f"--kill-observer-at {args.kill_observer_at:g}")
-                    faults["observer_killed_at"] = observer_killed_at
                     if not args.quiet:
-                        print(f"  sim t = {observer_killed_at:7.2f} s   observer killed with SIGKILL and started "
-                              "again", flush=True)
+                        print(f"  sim t = {faults['observer_killed_at']:7.2f} s   observer killed with SIGKILL and "
+                              "started again", flush=True)
                 if not cpu_at_clock_start and monitor.sim_time > 0.0:
                     cpu_at_clock_start, run_wall[0] = sample_cpu(), time.monotonic()
                 if not cpu_at_clock_start and time.monotonic() > clock_deadline:

@@ -84,6 +84,16 @@ def wire(msg):
     return deserialize_message(serialize_message(msg), type(msg))
 
 
+def build(builder, arguments, *args, **kwargs):
+    """``builder(*args, **kwargs)`` and its copy after the wire, or None when it raised
+    ConversionError; ``arguments`` are the drawn (value, valid) pairs: a builder must accept
+    values that are all valid."""
+    msg = attempt(builder, *args, **kwargs)
+    if all(valid for _, valid in arguments):
+        assert msg is not None
+    return None if msg is None else (msg, wire(msg))
+
+
 def bits(values) -> bytes:
     """The float64 bit patterns (so -0.0 != 0.0 and NaN payloads count)."""
     return np.asarray(values, dtype=np.float64).tobytes()
@@ -167,13 +177,11 @@ covariance_arguments = maybe(st.one_of(st.none(), hnp.arrays(np.float64, (4, 4),
 def test_odometry_of_any_arguments(arguments):
     """Property: odometry() gives a message that the wire keeps and state_from_odometry reads back
     bit-exactly, or raises ConversionError; it always succeeds when every argument is valid."""
-    (state, s_ok), (cov, c_ok), (stamp, t_ok), (child, ch_ok), (frame, f_ok), (yaw, y_ok) = arguments
-    msg = attempt(cv.odometry, state, cov, stamp, child, frame_id=frame, yaw=yaw)
-    if all((s_ok, c_ok, t_ok, ch_ok, f_ok, y_ok)):
-        assert msg is not None
-    if msg is None:
+    (state, _), (cov, _), (stamp, _), (child, _), (frame, _), (yaw, _) = arguments
+    built = build(cv.odometry, arguments, state, cov, stamp, child, frame_id=frame, yaw=yaw)
+    if built is None:
         return
-    received = wire(msg)
+    msg, received = built
     assert received == msg
     got_stamp, got_state, got_cov = cv.state_from_odometry(received)
     assert got_stamp == int(stamp)
@@ -219,13 +227,11 @@ def test_detections_cloud_of_any_arguments(arguments):
     """Property: detections_cloud() gives a cloud that the wire keeps and detections_from_cloud
     reads back bit-exactly (NaN range/bearing included), or raises ConversionError; it always
     succeeds for valid arguments."""
-    (stamp, t_ok), (sensor, s_ok), (detections, d_ok), (frame, f_ok) = arguments
-    msg = attempt(cv.detections_cloud, stamp, sensor, detections, frame_id=frame)
-    if all((t_ok, s_ok, d_ok, f_ok)):
-        assert msg is not None
-    if msg is None:
+    (stamp, _), (sensor, _), (detections, _), (frame, _) = arguments
+    built = build(cv.detections_cloud, arguments, stamp, sensor, detections, frame_id=frame)
+    if built is None:
         return
-    received = wire(msg)
+    msg, received = built
     assert bytes(received.data) == bytes(msg.data) and received.fields == msg.fields
     got_stamp, got_sensor, got = cv.detections_from_cloud(received)
     assert got_stamp == int(stamp) and received.header.frame_id == frame
@@ -246,13 +252,11 @@ def test_command_twist_of_any_arguments(arguments):
     """Property: command_twist() gives a message the wire keeps, or raises ConversionError; the
     reader gives the heading bit-exactly and a finite speed, or ConversionError (a speed so near
     the float limit that its projection back overflows)."""
-    (stamp, t_ok), (heading, h_ok), (speed, v_ok), (frame, f_ok) = arguments
-    msg = attempt(cv.command_twist, stamp, heading, speed, frame_id=frame)
-    if all((t_ok, h_ok, v_ok, f_ok)):
-        assert msg is not None
-    if msg is None:
+    (stamp, _), (heading, _), (speed, _), (frame, _) = arguments
+    built = build(cv.command_twist, arguments, stamp, heading, speed, frame_id=frame)
+    if built is None:
         return
-    received = wire(msg)
+    msg, received = built
     assert received == msg
     back = attempt(cv.command_from_twist, received)
     if back is None:
