@@ -22,6 +22,26 @@ def ros_env(domain_id: int) -> dict[str, str]:
     return env
 
 
+#: Tolerances for a graph run that the machine stalled (not timing-exact): the capture still
+#: comes, within this much of the offline one [s] (measured: a 0.3 s wall stall of the observer
+#: at x5 moved 6.4's capture by 6.7 s), and the target RMSE within this fraction.
+STALLED_CAPTURE_TOLERANCE, STALLED_RMSE_TOLERANCE = 10.0, 0.2
+
+
+def timing_exact(run: dict) -> bool:
+    """Whether a graph run's (or group's) diagnostics say every command acted at its stamp's
+    tick and every sample was fused with every sensor: then it must equal the offline run."""
+    return run["robot"]["commands_late"] == "0" and run["observer"]["fused_with_missing_sensor"] == "0"
+
+
+def stall_description(run: dict) -> str:
+    """One line on why a run was not timing-exact, from its robot's and observer's diagnostics."""
+    robot = run["robot"]
+    return (f"not timing-exact: {robot['commands_late']} commands late (max {robot.get('max_command_lateness_ms')} "
+            f"ms after their stamp, last stamped {robot.get('last_late_command_stamp')} s), "
+            f"{run['observer']['fused_with_missing_sensor']} samples fused with a missing sensor")
+
+
 def assert_parameter_error(node, exe: str, name: str, within: float = 10.0) -> None:
     """A node process (tests/integration NodeProcess) exits by itself with status 2 and one
     stderr line naming parameter ``name``."""

@@ -13,7 +13,7 @@ import rclpy
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
-from rclpy.clock import JumpHandle, JumpThreshold
+from rclpy.clock import Clock, ClockType, JumpHandle, JumpThreshold
 from rclpy.duration import Duration
 from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
                               ParameterUninitializedException)
@@ -177,6 +177,47 @@ def on_backward_time_jump(node: Node, callback: Callable[[int], None]) -> JumpHa
         if jump.delta.nanoseconds < 0:
             callback(jump.delta.nanoseconds)
     return node.get_clock().create_jump_callback(threshold, post_callback=post_jump)
+
+
+#: Topics a match report leaves out: the clock (sim_clock waits for its own subscribers) and
+#: the infrastructure every node has.
+UNREPORTED_TOPICS = ("/clock", "/diagnostics", "/parameter_events", "/rosout")
+MATCH_REPORT_SUFFIX = ": matching"   # a match report's status name: "<node>: matching"
+MATCH_REPORT_PERIOD = 0.2          # [s, steady clock]
+
+
+def match_report_values(node: Node) -> dict[str, str]:
+    """For every data publisher and subscription of ``node``: how many readers (writers) of
+    its topic it has matched itself, as ``pub <topic>`` / ``sub <topic>`` -> count. The graph
+    shows an endpoint as soon as discovery announced it; delivery needs the match on both
+    sides, which only the endpoints themselves know."""
+    values = {}
+    for pub in node.publishers:
+        if pub.topic_name not in UNREPORTED_TOPICS:
+            values[f"pub {pub.topic_name}"] = str(pub.get_subscription_count())
+    for sub in node.subscriptions:
+        if sub.topic_name not in UNREPORTED_TOPICS:
+            values[f"sub {sub.topic_name}"] = str(sub.get_publisher_count())
+    return values
+
+
+def report_matching_while_held(node: Node, diagnostics_pub) -> None:
+    """While the node's ROS time is 0 (use_sim_time, before sim_clock advances), publish a
+    match report (``match_report_values``, status name "<node>: matching", so that readers of
+    the node's own status never see it) on ``diagnostics_pub`` every 0.2 s of steady time,
+    so that a launcher can start the clock only when every data path is matched at both ends
+    (a sample published before that is lost). Stops for good at the first non-zero time."""
+    steady = Clock(clock_type=ClockType.STEADY_TIME)
+
+    def report() -> None:
+        if node.get_clock().now().nanoseconds != 0:
+            timer.cancel()
+            node.destroy_timer(timer)
+            return
+        diagnostics_pub.publish(diagnostics_message(node.get_name() + MATCH_REPORT_SUFFIX, DiagnosticStatus.OK,
+                                                    "waiting for the clock; endpoints matched",
+                                                    match_report_values(node), 0, node.get_fully_qualified_name()))
+    timer = node.create_timer(MATCH_REPORT_PERIOD, report, clock=steady)
 
 
 def init_rclpy(args: list[str] | None, prog: str) -> bool:

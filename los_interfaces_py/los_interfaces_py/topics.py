@@ -72,7 +72,8 @@ ROBOT_COMMAND = TopicSpec(
     "(Fast DDS may pad an odd-length payload with up to 3 zero bytes)")
 CLOCK = TopicSpec(
     "/clock", "rosgraph_msgs/msg/Clock", CLOCK_QOS, "clock", "every node with use_sim_time",
-    "simulated time, advancing at rate_factor x wall time")
+    "simulated time, one step per message at rate_factor x wall time; never jumps (a busy machine slows "
+    "it, counted as slipped steps)")
 DIAGNOSTICS = TopicSpec(
     "/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", DIAGNOSTICS_QOS, "every node", "launcher",
     "one DiagnosticStatus per node; values are key/value strings (fusion weights, tr P, missing sensors, "

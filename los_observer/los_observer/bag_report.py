@@ -384,7 +384,7 @@ def diagnostics_rows(result: Mapping[str, Any], row) -> list[str]:
         if "delay" in key or "drop" in key:
             lines.append(row(f"link {key}", result["link"][key]))
     for key in sorted(result["robot"]):
-        if any(word in key for word in ("late", "early", "age", "applied", "timeouts")):
+        if any(word in key for word in ("late", "early", "age", "applied", "superseded", "timeouts")):
             lines.append(row(f"robot {key}", result["robot"][key]))
     for key in ("fused_with_missing_sensor", "coasted_samples", "law_saturated", "rejected_detections",
                 "time_resets"):

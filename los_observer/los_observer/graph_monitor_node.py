@@ -22,7 +22,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import TwistStamped
 from los_interfaces_py.conversions import NS_PER_S, ConversionError, state_from_odometry
 from los_interfaces_py.measurement import X, Y
-from los_interfaces_py.ros_params import qos_profile
+from los_interfaces_py.ros_params import MATCH_REPORT_SUFFIX, qos_profile
 from los_interfaces_py.scenario import Scenario
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
@@ -49,6 +49,7 @@ class GraphMonitorNode(Node):
         self.fused: dict[int, object] = {}
         self.local: dict[str, dict[int, object]] = {name: {} for name in self.sensor_names}
         self.diagnostics: dict[str, dict[str, str]] = {}
+        self.match_reports: dict[str, dict[str, str]] = {}   # node -> its endpoints' matched counts
         self.diagnostics_stamp: dict[str, int] = {}
         self.rejected = 0
         self._fed_until = -1
@@ -97,7 +98,11 @@ class GraphMonitorNode(Node):
             if self.group and not self._in_group(status):
                 continue
             name = status.name.lstrip("/")
-            self.diagnostics[name] = {kv.key: kv.value for kv in status.values}
+            values = {kv.key: kv.value for kv in status.values}
+            if name.endswith(MATCH_REPORT_SUFFIX):
+                self.match_reports[name.removesuffix(MATCH_REPORT_SUFFIX)] = values
+                continue
+            self.diagnostics[name] = values
             self.diagnostics_stamp[name] = stamp
 
     def _in_group(self, status) -> bool:
@@ -137,6 +142,24 @@ class GraphMonitorNode(Node):
                 continue
             if not any(info.node_name == recorder for info in self.get_subscriptions_info_by_topic(topic)):
                 missing.append(f"{topic}: not recorded yet")
+        return missing
+
+    def endpoints_matched(self, nodes: list[str]) -> list[str]:
+        """What is not matched yet at both ends, from the named nodes' match reports
+        (``ros_params.report_matching_while_held``): every data publisher must have matched as
+        many readers as this monitor sees in the graph, every subscription as many writers."""
+        missing = []
+        for node in nodes:
+            report = self.match_reports.get(node)
+            if report is None:
+                missing.append(f"{node}: no match report yet")
+                continue
+            for key, value in report.items():
+                kind, _, topic = key.partition(" ")
+                seen = self.count_subscribers(topic) if kind == "pub" else self.count_publishers(topic)
+                if int(value) < seen:
+                    missing.append(f"{node} {topic}: matched {value}/{seen} "
+                                   + ("readers" if kind == "pub" else "writers"))
         return missing
 
     def graph_ready(self, extra_clock_subscribers: int = 0, clock_subscribers: int | None = None) -> list[str]:

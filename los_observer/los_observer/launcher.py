@@ -8,9 +8,12 @@
     los_graph 6.4 --silence sensor_2:5:10 --kill-observer-at 20   # fault injection
 
 Like ``ros2 launch``, it starts the recorder, target_sim, one range_sensor per sensor,
-observer, command_link and robot_sim as separate processes with a generated parameter file,
-waits until every data path is connected (and the recorder subscribed to every topic), then
-starts sim_clock. It shows progress (sim time, robot-target distance), stops every process
+observer, command_link, robot_sim and sim_clock as separate processes with a generated
+parameter file. sim_clock holds the time at 0 while the launcher waits until every data path
+is connected (and the recorder subscribed to every topic) and every node reports that each of
+its publishers and subscriptions has matched all its peers in the graph
+(``ros_params.report_matching_while_held``); then the launcher opens the clock's start gate
+(one more /clock subscription that sim_clock waits for). It shows progress (sim time, robot-target distance), stops every process
 with SIGINT when the robot captures the target or the time limit passes, and prints the
 result. The run folder gets the bag (``bag/``, every topic, on sim time, with the scenario in
 its custom_data), result.json, the report from the bag (``report.json``, ``report.png``),
@@ -283,7 +286,9 @@ def run(args: argparse.Namespace) -> int:
 
     import rclpy  # after the environment is set
     from rclpy.executors import SingleThreadedExecutor
+    from rosgraph_msgs.msg import Clock as ClockMsg
 
+    from los_interfaces_py.ros_params import qos_profile
     from los_observer.graph_monitor_node import GraphMonitorNode
 
     rclpy.init()
@@ -327,13 +332,27 @@ def run(args: argparse.Namespace) -> int:
         # Sim seconds the links need after the observers stopped: their delay + one /clock step.
         drain_seconds = group_params[node_params.LINK_NODE]["delay"] + args.jitter + scenario.sample_time / 4.0
 
+        # sim_clock starts with the nodes (discovering a new participant can take a few seconds)
+        # and holds the time at 0 until the launcher opens the start gate below. Four /clock
+        # ticks per sample: every node's sample timer (T_s / 4) sees each grid point.
+        clock_wait = clock_total + extra_clock + 1   # + the recorder's raw /clock subscription + the gate
+        graph.start(node_params.CLOCK_NODE, "sim_clock",
+                    ["-p", f"rate_factor:={args.rate}", "-p", f"step:={scenario.sample_time / 4.0}",
+                     "-p", f"wait_for_subscribers:={clock_wait}",
+                     "-p", f"end_time:={time_limit + 5.0 + drain_seconds}"])
+        matched_nodes = [node_params.TARGET_NODE, *(s.name for s in scenario.sensors), node_params.OBSERVER_NODE,
+                         node_params.LINK_NODE, node_params.ROBOT_NODE]
+
         def not_ready() -> list[str]:
             if grouped:
                 missing = [item for m in monitors for item in m.graph_ready(clock_subscribers=clock_total)]
                 missing = list(dict.fromkeys(missing))   # the /clock line once, not once per group
             else:
                 missing = monitor.graph_ready(extra_clock)
-            return missing or (monitor.recorder_ready(RECORDER_NODE) if record else [])
+            missing = missing or (monitor.recorder_ready(RECORDER_NODE) if record else [])
+            # The graph shows an endpoint before its peers have matched it: a sample sent then is
+            # lost (seen: an observer that never got the first two samples of a run).
+            return missing or [item for m in monitors for item in m.endpoints_matched(matched_nodes)]
 
         missing = not_ready()
         while missing and not graph.failed():
@@ -345,15 +364,9 @@ def run(args: argparse.Namespace) -> int:
         if graph.failed():
             failure = "; ".join(graph.failed())
         if not failure:
-            settle = time.monotonic() + 0.5  # let each writer match its readers after discovery
-            while time.monotonic() < settle:
-                executor.spin_once(timeout_sec=0.05)
-            # Four /clock ticks per sample: every node's sample timer (T_s / 4) sees each grid point.
-            graph.start(node_params.CLOCK_NODE, "sim_clock",
-                        ["-p", f"rate_factor:={args.rate}", "-p", f"step:={scenario.sample_time / 4.0}",
-                         # + the recorder's raw /clock subscription, made once sim_clock appears
-                         "-p", f"wait_for_subscribers:={clock_total + extra_clock}",
-                         "-p", f"end_time:={time_limit + 5.0 + drain_seconds}"])
+            # The start gate: sim_clock, long discovered, matches this one subscription in
+            # milliseconds and starts the time.
+            monitor.create_subscription(ClockMsg, topics.CLOCK.name, lambda _: None, qos_profile(topics.CLOCK_QOS))
             groups_text = f", {len(namespaces)} groups" if grouped else ""
             print(f"los_graph: scenario {scenario.name}{groups_text}, {len(graph.processes)} processes, "
                   f"rate x{args.rate:g}, ROS_DOMAIN_ID={env.get('ROS_DOMAIN_ID', '0')}, run folder {run_dir}",
@@ -379,7 +392,7 @@ def run(args: argparse.Namespace) -> int:
                     cpu_at_clock_start, run_wall[0] = sample_cpu(), time.monotonic()
                 if not cpu_at_clock_start and time.monotonic() > clock_deadline:
                     failure = (f"sim_clock did not start within {args.connect_timeout:g} s: it waits until it has "
-                               f"matched {clock_total + extra_clock} /clock subscriptions (the launcher sees "
+                               f"matched {clock_wait} /clock subscriptions (the launcher's start gate included; it sees "
                                f"{monitor.count_subscribers(topics.CLOCK.name)})")
                     break
                 if not args.quiet and time.monotonic() - last_report > 2.0 and monitor.target_truth:
@@ -522,6 +535,8 @@ def summarise(scenario, monitor, wall_seconds: float, failure: str, args) -> dic
         "los_deviation_rms": capture.los_deviation_rms, "los_deviation_max": capture.los_deviation_max,
         "target_rmse": monitor.rmse(), "samples": len(monitor.target_truth), "wall_seconds": wall_seconds,
         "link": link, "robot": robot, "observer": observer,
+        # The clock's own diagnostics are on the root /diagnostics: a group's monitor has none.
+        "clock": monitor.diagnostics.get(node_params.CLOCK_NODE, {}),
         "sensors": {s.name: monitor.diagnostics.get(s.name, {}) for s in scenario.sensors},
         "failure": failure or None,
     }
@@ -569,6 +584,11 @@ def format_result(result: dict) -> str:
              row("miss distance", "-" if miss is None else f"{miss:.3f} m"),
              row("LOS deviation", f"rms {result['los_deviation_rms']:.3f} m, max {result['los_deviation_max']:.3f} m"),
              row("target position RMSE", ", ".join(f"{k} {v:.3f} m" for k, v in result["target_rmse"].items()))]
+    clock = result.get("clock") or {}
+    if "achieved_rate_factor" in clock:
+        slipped = int(clock.get("slipped_steps", "0"))
+        lines.append(row("clock achieved rate", f"x{float(clock['achieved_rate_factor']):.2f}"
+                         + (f", {slipped} /clock steps slipped (the machine was too busy)" if slipped else "")))
     lines += diagnostics_rows(result, row)
     for name, values in result.get("sensors", {}).items():
         if values.get("silenced", "0") != "0":

@@ -22,7 +22,8 @@ from los_interfaces_py.conversions import (MAP_FRAME, NS_PER_S, ROBOT_ID, TARGET
                                            command_twist, detections_from_cloud, odometry)
 from los_interfaces_py.scenario import DEFAULT_INNOVATION_GATE
 from los_interfaces_py.ros_params import (Param, ParameterError, declare_parameters, diagnostics_message,
-                                           on_backward_time_jump, point_problem, qos_profile, run_node)
+                                           on_backward_time_jump, point_problem, qos_profile,
+                                           report_matching_while_held, run_node)
 from los_observer.core.coasting import Coasting
 from los_observer.core.fusion import FusionError
 from los_observer.core.observer import Observer, ObserverConfig
@@ -140,6 +141,7 @@ class ObserverNode(Node):
         # A backward jump of ROS time (sim clock restarted, a bag looping) resets at once, before
         # the next detections of the new timeline are taken for late ones.
         self._jump_handle = on_backward_time_jump(self, self._on_time_jump)
+        report_matching_while_held(self, self.pub_diag)
         self.create_timer(p["diagnostics_period"], self.publish_diagnostics)
         self.get_logger().info(f"observer: {n} sensors {names}, n = {p['delay_steps']}, "
                                f"predictor {'on' if p['predictor'] else 'off'}, k = {p['correction_gain']}")

@@ -22,6 +22,7 @@ from los_interfaces_py.ros_params import (
     diagnostics_message,
     import_message_type,
     on_backward_time_jump,
+    report_matching_while_held,
     qos_profile,
     run_node,
 )
@@ -110,6 +111,7 @@ class CommandLinkNode(Node):
         self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS.name, qos_profile(DIAGNOSTICS_QOS))
         self._diag_timer = self.create_timer(p["diagnostics_period"], self._publish_diagnostics)
         self._jump_handle = on_backward_time_jump(self, self._on_time_jump)
+        report_matching_while_held(self, self._diag_pub)
         if p["message_type"]:
             self._connect(p["message_type"], import_message_type(p["message_type"]))
         else:

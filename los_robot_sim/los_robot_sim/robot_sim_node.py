@@ -25,6 +25,7 @@ from los_interfaces_py.ros_params import (
     declare_parameters,
     diagnostics_message,
     on_backward_time_jump,
+    report_matching_while_held,
     point_problem,
     qos_profile,
     run_node,
@@ -120,6 +121,7 @@ class RobotSimNode(Node):
         self._tick_timer = self.create_timer(period, self._on_timer)
         self._diag_timer = self.create_timer(p["diagnostics_period"], self._publish_diagnostics)
         self._jump_handle = on_backward_time_jump(self, self._on_time_jump)
+        report_matching_while_held(self, self._diag_pub)
         origin_text = "the first tick" if origin is None else f"{p['time_origin']:.6g} s"
         self.get_logger().info(f"robot at {p['start']} m, v_R {p['speed']:.6g} m/s, T_s {p['sample_time']:.6g} s, "
                                f"time origin {origin_text}")
@@ -179,6 +181,8 @@ class RobotSimNode(Node):
             "commands_superseded": str(s.superseded), "commands_rejected": str(s.rejected),
             "commands_pending": str(s.pending), "speed_mismatch": str(self._speed_mismatch),
             "last_command_age_ms": _ms(s.last_age_ns), "max_command_age_ms": _ms(s.max_age_ns),
+            "max_command_lateness_ms": _ms(s.max_lateness_ns),
+            "last_late_command_stamp": "none" if s.last_late_stamp_ns is None else f"{s.last_late_stamp_ns / 1e9:.3f}",
             "last_rejection": s.last_rejection or "",
             "ticks_published": str(self._published), "skipped_ticks": str(self._robot.skipped_ticks),
             "time_resets": str(self._time_resets), "commands_flushed": str(s.flushed),

@@ -30,7 +30,8 @@ from los_interfaces_py.conversions import (MAP_FRAME, ROBOT_ID, TARGET_ID, Conve
                                            detections_cloud, state_from_odometry)
 from los_interfaces_py.measurement import X, Y
 from los_interfaces_py.ros_params import (Param, ParameterError, declare_parameters, diagnostics_message,
-                                           on_backward_time_jump, point_problem, qos_profile, run_node)
+                                           on_backward_time_jump, point_problem, qos_profile,
+                                           report_matching_while_held, run_node)
 from los_target_sim.core.sampling import (ROBOT, TARGET, SampleGrid, TruthPairer, period_steps, resolve_origin,
                                           sample_period_ns, seconds_to_ns)
 from los_target_sim.core.sensor import RangeBearingSensor, is_silent, silent_intervals
@@ -115,6 +116,7 @@ class RangeSensorNode(Node):
         self.create_subscription(Odometry, topics.ROBOT_TRUTH.name, lambda m: self._on_truth(ROBOT, m), qos)
         self.diag_timer = self.create_timer(1.0, self._publish_diagnostics)
         self._jump_handle = on_backward_time_jump(self, self._on_time_jump)
+        report_matching_while_held(self, self.diag_pub)
         self.get_logger().info(
             f"sensor at {list(self.sensor.position)}, sigma {self.sensor.sigma_range} m / "
             f"{self.sensor.sigma_bearing} rad, every {self.period_steps} sample(s) of {self.sample_time} s, "

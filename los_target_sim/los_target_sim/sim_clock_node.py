@@ -1,10 +1,15 @@
 """``sim_clock``: the one source of /clock. It runs on wall time (never use_sim_time) and
 advances simulated time by ``step`` every ``step / rate_factor`` wall seconds.
 
-The simulated time after a wall time w since the start is start_time + floor(w rate_factor /
-step) step: when the process falls behind, one message advances several steps (counted as
-``coalesced_steps``) so that the rate factor holds on average; every published time is on the
-grid start_time + n step. With ``wait_for_subscribers`` = N it publishes start_time until N
+Every message advances the time by one step, on the grid start_time + n step. When the
+process falls behind (its timer fired late: the machine was busy), the time does not jump:
+the steps it could not publish on schedule are counted in ``slipped_steps`` and the achieved
+rate factor falls below ``rate_factor``. A jump would hand every node several samples at once
+and make the commands computed from them late (measured: a 6.4 graph at x3 whose clock
+jumped from 0 to 1 s at its start got two commands late and captured 0.9 s later). With
+``catch_up`` true the clock keeps the rate on average instead: the time after a wall time w
+is start_time + floor(w rate_factor / step) step, and one message advances several steps
+(counted in ``coalesced_steps``). With ``wait_for_subscribers`` = N it publishes start_time until N
 subscriptions to /clock exist, then starts. At ``end_time`` (> 0) it stops advancing and keeps
 publishing end_time once per wall second.
 """
@@ -44,6 +49,8 @@ PARAMETERS = (
     Param("wait_for_subscribers", 0, "hold the time at start_time until at least this many subscriptions to "
           "/clock exist (0: start at once)", min=0),
     Param("end_time", 0.0, "stop advancing at this simulated time [s] (0: run forever)", min=0.0),
+    Param("catch_up", False, "when behind schedule, jump several steps to keep the rate factor on average "
+          "(false: one step per message, the rate falls instead)"),
 )
 
 
@@ -64,11 +71,13 @@ class SimClockNode(Node):
             raise ParameterError(f"end_time: must be > start_time = {p['start_time']!r} (or 0: run forever), "
                                  f"got {p['end_time']!r}")
         self.wait_for_subscribers = int(p["wait_for_subscribers"])
+        self.catch_up = bool(p["catch_up"])
 
         self.sim_ns = self.start_ns
         self.running_since: float | None = None   # wall (monotonic) time when time started advancing
         self.published = 0
         self.coalesced_steps = 0
+        self.slipped_steps = 0
         self.finished = False
         self._last_end_publish = 0.0
         self._last_diag_sim_ns = self.start_ns
@@ -81,7 +90,7 @@ class SimClockNode(Node):
         self.timer = self.create_timer(period, self._on_timer, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(
             f"/clock from {p['start_time']} s, step {p['step']} s every {period:.6f} wall s "
-            f"(rate x{self.rate_factor:g})"
+            f"(rate x{self.rate_factor:g}{', catching up' if self.catch_up else ''})"
             + (f", waiting for {self.wait_for_subscribers} subscribers" if self.wait_for_subscribers else "")
             + (f", until {p['end_time']} s" if self.end_ns is not None else ""))
 
@@ -105,8 +114,13 @@ class SimClockNode(Node):
                 self._last_end_publish = wall
             self._maybe_diagnostics(wall)
             return
-        steps = int((wall - self.running_since) * self.rate_factor * NS_PER_S // self.step_ns)
-        target = self.start_ns + steps * self.step_ns
+        scheduled = self.start_ns + int((wall - self.running_since) * self.rate_factor * NS_PER_S
+                                        // self.step_ns) * self.step_ns
+        if self.catch_up:
+            target = scheduled
+        else:
+            target = min(scheduled, self.sim_ns + self.step_ns)
+            self.slipped_steps = max(self.slipped_steps, (scheduled - target) // self.step_ns)
         if self.end_ns is not None and target >= self.end_ns:
             target, self.finished = self.end_ns, True
             self._last_end_publish = wall
@@ -138,7 +152,8 @@ class SimClockNode(Node):
             "sim_time": f"{self.sim_ns / NS_PER_S:.6f}", "state": state,
             "rate_factor": f"{self.rate_factor:g}", "achieved_rate_factor": f"{self.achieved_rate(wall):.4f}",
             "step": f"{self.step_ns / NS_PER_S:g}", "messages": str(self.published),
-            "coalesced_steps": str(self.coalesced_steps),
+            "coalesced_steps": str(self.coalesced_steps), "slipped_steps": str(self.slipped_steps),
+            "catch_up": str(self.catch_up).lower(),
             "subscribers": str(self.count_subscribers(topics.CLOCK.name)),
         }
         self.diag_pub.publish(diagnostics_message(self.get_name(), DiagnosticStatus.OK,

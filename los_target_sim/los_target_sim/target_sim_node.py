@@ -26,6 +26,7 @@ from los_interfaces_py.ros_params import (
     declare_parameters,
     diagnostics_message,
     on_backward_time_jump,
+    report_matching_while_held,
     qos_profile,
     run_node,
 )
@@ -118,6 +119,7 @@ class TargetSimNode(Node):
         self.timer = self.create_timer(self.sample_time / 4.0, self._on_timer)
         self.diag_timer = self.create_timer(1.0, self._publish_diagnostics)
         self._jump_handle = on_backward_time_jump(self, self._on_time_jump)
+        report_matching_while_held(self, self.diag_pub)
         self.get_logger().info(f"{self.motion_type} target, T_s = {self.sample_time} s, "
                                f"time_origin = {self.time_origin} s")
 

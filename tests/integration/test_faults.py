@@ -355,7 +355,9 @@ def test_the_graph_captures_through_a_lossy_jittery_link(tmp_path, domain_id):
     print(out.stdout)
     assert out.returncode == 0 and result["captured"], out.stdout + out.stderr
     assert int(result["link"]["dropped"]) > 0
-    assert int(result["robot"]["commands_superseded"]) + int(result["robot"]["commands_late"]) >= 0
+    # The jitter (+-0.5 s on 0.5 s) spread the applied delays over most of [0, 1] s.
+    spread = float(result["link"]["applied_delay_max_ms"]) - float(result["link"]["applied_delay_min_ms"])
+    assert spread >= 500.0, result["link"]
     assert int(result["link"]["received"]) == int(result["link"]["released"]) + int(result["link"]["dropped"]) \
         + int(result["link"].get("pending", 0))
 

@@ -3,9 +3,10 @@ in its own namespace (/g1, /g2), with one sim_clock and one recorder.
 
 Stated expectations. Both groups run the same scenario with the same seeds, so each must
 capture like the offline simulator (6.4, n = 2 with the predictor: within one sample time,
-as in test_graph) and like the other group, when its run was timing-exact (no command late:
-14 node processes on 2 cores can hold a command past its tick, which the robot counts; then
-the capture must still come, within 5 s of the offline one). Every data topic of a group is published under
+as in test_graph) and like the other group, when its run was timing-exact (no command late,
+no sample fused with a missing sensor: 14 node processes on 2 cores can hold a command past
+its tick, which the robot counts; then the capture must still come, within 10 s of the
+offline one, support.STALLED_CAPTURE_TOLERANCE). Every data topic of a group is published under
 its namespace and none in the root namespace; each group's diagnostics (on /g<i>/diagnostics)
 reach its monitor, so the result has the robot's and the link's counters per group; the bag
 holds both groups' topics. The launcher's per-process CPU figures cover every process.
@@ -15,7 +16,14 @@ import subprocess
 
 import pytest
 from los_observer.offline import simulate
-from support import find_executable, ros_env
+from support import (
+    STALLED_CAPTURE_TOLERANCE,
+    STALLED_RMSE_TOLERANCE,
+    find_executable,
+    ros_env,
+    stall_description,
+    timing_exact,
+)
 
 from los_interfaces_py import scenario as scenarios
 from los_interfaces_py.bag import store
@@ -42,12 +50,13 @@ def test_two_groups_capture_each_in_its_namespace(tmp_path, domain_id):
     exact = {}
     for name, group in result["group_results"].items():
         assert group["captured"], name
-        exact[name] = group["robot"]["commands_late"] == "0"
-        print(f"{name}: capture {group['capture_time']:.2f} s (offline {offline.capture_time:.2f} s), "
-              f"{group['robot']['commands_late']} commands late" + ("" if exact[name] else ": not timing-exact"))
-        tolerance = scenario.sample_time + 1e-9 if exact[name] else 5.0
+        exact[name] = timing_exact(group)
+        print(f"{name}: capture {group['capture_time']:.2f} s (offline {offline.capture_time:.2f} s)"
+              + ("" if exact[name] else ", " + stall_description(group)))
+        tolerance = scenario.sample_time + 1e-9 if exact[name] else STALLED_CAPTURE_TOLERANCE
         assert abs(group["capture_time"] - offline.capture_time) <= tolerance, name
-        assert group["target_rmse"]["fused"] == pytest.approx(offline.target_rmse["fused"], rel=0.05), name
+        assert group["target_rmse"]["fused"] == pytest.approx(
+            offline.target_rmse["fused"], rel=0.05 if exact[name] else STALLED_RMSE_TOLERANCE), name
         # The group's own diagnostics reached its monitor: its robot and its link, not the other's.
         assert int(group["robot"]["commands_applied"]) > 0, name
         assert group["link"]["input_topic"] == f"/{name}/observer/cmd", name

@@ -4,6 +4,7 @@ Run with LOS_TEST_DOMAIN_BASE set to a free range of ROS domain ids (see conftes
 """
 from __future__ import annotations
 
+import signal
 import sys
 import time
 
@@ -101,7 +102,7 @@ def assert_clean_exit(node) -> None:
 
 # --------------------------------------------------------------------------- (a) sim_clock
 def test_sim_clock_runs_ten_times_faster_than_wall_time_monotonically(start_node, probe):
-    node = start_node("sim_clock", ["-p", "rate_factor:=10.0", "-p", "step:=0.01"])
+    node = start_node("sim_clock", ["-p", "rate_factor:=10.0", "-p", "step:=0.02"])
     diagnostics = diagnostics_of(probe, "sim_clock")
     received: list[tuple[float, int]] = []
     probe.node.create_subscription(Clock, topics.CLOCK.name,
@@ -112,16 +113,52 @@ def test_sim_clock_runs_ten_times_faster_than_wall_time_monotonically(start_node
     (wall0, sim0), (wall1, sim1) = received[0], received[-1]
     factor = (sim1 - sim0) / 1e9 / (wall1 - wall0)
     sims = [s for _, s in received]
-    steps = np.diff(sims) // (10 * MS)
-    print(f"\nsim_clock rate_factor 10, step 0.01: measured factor {factor:.3f} over {wall1 - wall0:.2f} wall s, "
+    steps = np.diff(sims) // (20 * MS)
+    print(f"\nsim_clock rate_factor 10, step 0.02: measured factor {factor:.3f} over {wall1 - wall0:.2f} wall s, "
           f"{len(sims)} messages, {int(np.sum(steps > 1))} advanced more than one step (max {int(steps.max())})")
     assert 5.0 < factor < 15.0
     assert all(b > a for a, b in zip(sims, sims[1:])), "/clock went backwards or repeated"
-    assert all(s % (10 * MS) == 0 for s in sims), "a /clock time off the step grid"
+    assert all(s % (20 * MS) == 0 for s in sims), "a /clock time off the step grid"
     probe.wait_for(lambda: any(float(d["sim_time"]) >= 10.0 for d in diagnostics), 5.0, "sim_clock diagnostics")
     reported = float(next(d for d in diagnostics if float(d["sim_time"]) >= 10.0)["achieved_rate_factor"])
     print(f"sim_clock diagnostics: achieved_rate_factor {reported}")
     assert 5.0 < reported < 15.0
+    assert diagnostics[-1]["coalesced_steps"] == "0" and diagnostics[-1]["catch_up"] == "false"
+    assert_clean_exit(node)
+
+
+@pytest.mark.parametrize("catch_up", [False, True])
+def test_sim_clock_after_a_stall_slips_one_step_or_catches_up(start_node, probe, catch_up):
+    """The process stopped for 0.5 s of wall time (SIGSTOP; 5 s of sim time at x10, 50 steps):
+    by default the next message is one step on and the 50 steps are counted as slipped; with
+    catch_up the time jumps to where the schedule is and the steps are counted as coalesced."""
+    node = start_node("sim_clock", ["-p", "rate_factor:=10.0", "-p", "step:=0.1", "-p", f"catch_up:={catch_up}"])
+    diagnostics = diagnostics_of(probe, "sim_clock")
+    received: list[tuple[float, int]] = []
+    probe.node.create_subscription(Clock, topics.CLOCK.name,
+                                   lambda m: received.append((time.monotonic(), time_to_ns(m.clock))),
+                                   qos(topics.CLOCK_QOS))
+    probe.wait_for(lambda: len(received) >= 5 and received[-1][1] > 0, 10.0, "/clock advancing")
+    node.proc.send_signal(signal.SIGSTOP)
+    stopped = time.monotonic()
+    try:
+        probe.wait_for(lambda: time.monotonic() - stopped >= 0.5, 5.0, "0.5 s with sim_clock stopped")
+        before = received[-1][1]
+    finally:
+        node.proc.send_signal(signal.SIGCONT)
+    probe.wait_for(lambda: received[-1][1] > before, 5.0, "/clock after the stop")
+    after = next(s for _, s in received if s > before)
+    jump = (after - before) // (100 * MS)
+    probe.wait_for(lambda: diagnostics and int(diagnostics[-1]["slipped_steps" if not catch_up
+                                                           else "coalesced_steps"]) >= 30,
+                   5.0, "the stall in sim_clock's diagnostics")
+    last = diagnostics[-1]
+    print(f"\ncatch_up {catch_up}: after a 0.5 s stop /clock advanced {jump} step(s); slipped "
+          f"{last['slipped_steps']}, coalesced {last['coalesced_steps']}, achieved x{last['achieved_rate_factor']}")
+    if catch_up:
+        assert jump >= 30 and last["slipped_steps"] == "0"
+    else:
+        assert jump == 1 and last["coalesced_steps"] == "0"
     assert_clean_exit(node)
 
 
@@ -160,6 +197,28 @@ def test_sim_clock_holds_at_end_time(start_node, probe):
 
 
 # --------------------------------------------------------------------------- (b) target_sim
+def test_target_sim_reports_its_matched_endpoints_while_the_clock_is_held(start_node, probe, tmp_path):
+    """Before the clock advances, every 0.2 s a "<node>: matching" status gives each data
+    endpoint's own matched count (what a launcher waits for); it stops once time runs."""
+    params_file = tmp_path / "params.yaml"
+    params_file.write_text(params.parameters_yaml({"target_sim": params.target_parameters(scenario.load("6.4"))}))
+    start_node("target_sim", ["--params-file", str(params_file), "-p", "use_sim_time:=true"])
+    reports = diagnostics_of(probe, "target_sim: matching")
+    probe.wait_for(lambda: reports and reports[-1].get("pub /target/truth") == "0", 10.0,
+                   "a match report with no reader of /target/truth")
+    assert set(reports[-1]) == {"pub /target/truth", "stamp"}      # /clock and /diagnostics left out
+    truths: list[Odometry] = []
+    probe.node.create_subscription(Odometry, topics.TARGET_TRUTH.name, truths.append, qos(topics.DATA_QOS))
+    probe.wait_for(lambda: reports[-1].get("pub /target/truth") == "1", 10.0, "the probe's reader matched")
+    clock_pub = probe.node.create_publisher(Clock, topics.CLOCK.name, qos(topics.CLOCK_QOS))
+    republish_until(probe, lambda: clock_pub.publish(clock_message(1_000 * MS)), lambda: truths, 10.0,
+                    "the first truth once the clock runs")
+    stopped_at = len(reports)
+    waited_from = time.monotonic()
+    probe.wait_for(lambda: time.monotonic() - waited_from >= 1.0, 5.0, "five report periods")
+    assert len(reports) <= stopped_at + 1, "match reports went on after the clock started"
+
+
 @pytest.mark.parametrize("name, origin", [("6.2a", 0.0), ("6.1cw", 0.3)])
 def test_target_truth_on_the_sample_grid_equals_the_motion_model(start_node, probe, tmp_path, name, origin):
     scn = scenario.load(name)

@@ -139,3 +139,19 @@ def test_latencies_match_commands_to_detections_by_stamp():
     assert lat["observer"] == pytest.approx([0.005] * 4)
     assert lat["link"] == pytest.approx([0.002] * 3)
     assert arrivals.unanswered(warmup=1) == 1                          # sample 3 got no robot/cmd
+
+
+def _run(late="0", missing="0", achieved="8.0"):
+    return {"robot": {"commands_late": late, "commands_applied": "49"},
+            "observer": {"fused_with_missing_sensor": missing, "samples_fused": "49"},
+            "clock": {"achieved_rate_factor": achieved, "slipped_steps": "0"}, "captured": True, "capture_time": 23.84}
+
+
+def test_rate_judge_needs_no_late_command_no_missing_sensor_and_the_clock_at_the_rate():
+    from los_observer.benchmarks.rate_bench import judge
+    assert judge(_run(), 0, 23.84, rate=8.0)[0]
+    assert not judge(_run(late="1"), 0, 23.84, rate=8.0)[0]
+    assert not judge(_run(missing="2"), 0, 23.84, rate=8.0)[0]
+    ok, counters = judge(_run(achieved="5.0"), 0, 23.84, rate=8.0)   # the clock slowed down: not x8
+    assert not ok and counters["failure"] == "clock ran at x5.00"
+    assert not judge(None, 1)[0]

@@ -30,13 +30,14 @@ def test_late_command_takes_effect_at_the_next_tick_and_is_counted():
     applied = s.take_effect(4 * T)
     assert applied.age_ns == T and (s.late, s.early) == (1, 0)
     assert (s.last_age_ns, s.max_age_ns) == (T, T)
+    assert (s.max_lateness_ns, s.last_late_stamp_ns) == (5_000_000, 3 * T)
 
 
 def test_on_time_command_is_neither_late_nor_early():
     s = CommandSchedule()
     assert s.receive(2 * T, 0.0, 1.0, received_ns=2 * T).status == ON_TIME
     assert s.take_effect(2 * T).age_ns == 0
-    assert (s.late, s.early) == (0, 0)
+    assert (s.late, s.early) == (0, 0) and s.max_lateness_ns is None and s.last_late_stamp_ns is None
 
 
 def test_off_grid_stamp_takes_effect_at_the_next_tick_with_its_age():

@@ -1,12 +1,15 @@
 """``los_bench_rate``: the real-time factor of the graph: the highest sim-clock rate at which
-scenario 6.4 (n = 2, predictor) runs with no late command and no sample fused without a sensor.
+scenario 6.4 (n = 2, predictor) runs with no late command and no sample fused without a sensor,
+the clock holding the rate.
 
     los_bench_rate                           # doubling from x4, then bisection to 10 %
     los_bench_rate --start 8 --max-rate 64 --repeats 2
 
 Each try is one ``los_graph 6.4 --rate R --no-record`` run (every node its own process); it
 passes when result.json says ``robot commands_late == 0`` and ``observer
-fused_with_missing_sensor == 0`` (and the run did not fail, and the robot applied commands).
+fused_with_missing_sensor == 0``, the clock's achieved rate factor is at least 95 % of the rate
+(sim_clock slows down rather than jump when the machine falls behind), the run did not fail
+and the robot applied commands.
 The table also shows superseded commands, robot command timeouts and whether the capture
 equals the offline simulator's: the test is necessary for an exact run, not sufficient. With ``--repeats k`` a rate passes
 only if all k runs pass. The search (benchmarks.stats.RateSearch) doubles the rate while it
@@ -43,15 +46,23 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def judge(result: dict | None, returncode: int, offline_capture: float | None = None) -> tuple[bool, dict]:
-    """Whether one run passed (no late command, no sample fused with a missing sensor, no
-    failure), and the counters shown for it (with whether it captured exactly when the offline
-    simulator does: the test is necessary for that, not sufficient)."""
+#: The clock must have run at least this fraction of the asked rate (it slows down rather than
+#: jump when the machine falls behind: a run at a rate the machine cannot hold is no pass).
+MIN_ACHIEVED_FRACTION = 0.95
+
+
+def judge(result: dict | None, returncode: int, offline_capture: float | None = None,
+          rate: float | None = None) -> tuple[bool, dict]:
+    """Whether one run passed (no late command, no sample fused with a missing sensor, the clock
+    at >= 95 % of ``rate``, no failure), and the counters shown for it (with whether it captured
+    exactly when the offline simulator does: the test is necessary for that, not sufficient)."""
     if result is None:
         return False, {"failure": f"no result (exit {returncode})"}
     robot, observer, link = result.get("robot", {}), result.get("observer", {}), result.get("link", {})
     late = int(robot.get("commands_late", -1))
     missing = int(observer.get("fused_with_missing_sensor", -1))
+    clock = result.get("clock") or {}
+    achieved = float(clock.get("achieved_rate_factor", "nan"))
     counters = {"late": late, "missing": missing, "early": robot.get("commands_early", "-"),
                 "applied": robot.get("commands_applied", "-"), "age": robot.get("max_command_age_ms", "-"),
                 "link_max": link.get("applied_delay_max_ms", "-"),
@@ -59,12 +70,16 @@ def judge(result: dict | None, returncode: int, offline_capture: float | None = 
                 "captured": f"{result['capture_time']:.2f} s" if result.get("captured") else "no",
                 "exact": (offline_capture is not None and bool(result.get("captured"))
                           and abs(result["capture_time"] - offline_capture) < 1e-6),
+                "achieved": achieved, "slipped": clock.get("slipped_steps", "-"),
                 "wall": result.get("wall_seconds", math.nan), "failure": result.get("failure")}
     # A run in which nothing reached the robot passes no test (it happened: no detection at all).
     moved = int(robot.get("commands_applied", 0)) > 0 and int(observer.get("samples_fused", 0)) > 0
     if not moved:
         counters["failure"] = counters["failure"] or "no command applied"
-    return late == 0 and missing == 0 and moved and not result.get("failure"), counters
+    held_rate = rate is None or achieved >= MIN_ACHIEVED_FRACTION * rate
+    if not held_rate:
+        counters["failure"] = counters["failure"] or f"clock ran at x{achieved:.2f}"
+    return late == 0 and missing == 0 and moved and held_rate and not result.get("failure"), counters
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -91,9 +106,10 @@ def main(argv: list[str] | None = None) -> int:
             run = common.run_graph([args.scenario, "--rate", f"{rate:g}", "--no-record", "--time-limit",
                                     f"{args.time_limit:g}"], env,
                                    work / f"x{rate:g}_{repeat}")
-            ok, c = judge(run.result, run.returncode, offline_capture)
+            ok, c = judge(run.result, run.returncode, offline_capture, rate)
             passed = passed and ok
-            rows.append([f"x{rate:g}", repeat + 1, "pass" if ok else "FAIL", c["late"], c["missing"],
+            rows.append([f"x{rate:g}", repeat + 1, "pass" if ok else "FAIL", common.fmt(c.get("achieved"), 2),
+                         c.get("slipped", "-"), c["late"], c["missing"],
                          c.get("early", "-"), c.get("applied", "-"), c.get("superseded", "-"), c.get("timeouts", "-"),
                          c.get("age", "-"), c.get("link_max", "-"), c.get("captured", "-"),
                          "yes" if c.get("exact") else "no", common.fmt(c.get("wall"), 1), c.get("failure") or ""])
@@ -106,7 +122,7 @@ def main(argv: list[str] | None = None) -> int:
         search.record(rate, passed)
     answer = search.answer
     table = common.markdown_table(
-        ["rate", "run", "verdict", "commands_late", "fused_with_missing_sensor", "commands_early", "commands_applied",
+        ["rate", "run", "verdict", "clock achieved", "slipped_steps", "commands_late", "fused_with_missing_sensor", "commands_early", "commands_applied",
          "commands_superseded", "command_timeouts", "max_command_age_ms", "link applied_delay_max_ms", "captured",
          "= offline", "wall [s]", "failure"], rows)
     exact_text = (f" Also exact (capture at the offline simulator's {offline_capture:.2f} s, no superseded command, "

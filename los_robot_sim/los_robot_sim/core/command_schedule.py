@@ -80,6 +80,8 @@ class CommandSchedule:
         self.flushed = 0        # pending commands dropped by clear()
         self.last_age_ns: int | None = None
         self.max_age_ns: int | None = None
+        self.max_lateness_ns: int | None = None    # received - stamp, over the late commands
+        self.last_late_stamp_ns: int | None = None
         self.last_rejection: str | None = None
         self._sequence = 0
 
@@ -117,6 +119,9 @@ class CommandSchedule:
         self._pending.append(command)
         if received_ns > stamp_ns:
             self.late += 1
+            lateness = int(received_ns) - int(stamp_ns)
+            self.max_lateness_ns = lateness if self.max_lateness_ns is None else max(self.max_lateness_ns, lateness)
+            self.last_late_stamp_ns = int(stamp_ns)
             return Receipt(LATE)
         if received_ns < stamp_ns:
             self.early += 1
