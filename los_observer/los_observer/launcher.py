@@ -588,7 +588,8 @@ def format_result(result: dict) -> str:
     if "achieved_rate_factor" in clock:
         slipped = int(clock.get("slipped_steps", "0"))
         lines.append(row("clock achieved rate", f"x{float(clock['achieved_rate_factor']):.2f}"
-                         + (f", {slipped} /clock steps slipped (the machine was too busy)" if slipped else "")))
+                         + (f", {slipped} /clock step{'s' if slipped > 1 else ''} slipped (the machine was busy)"
+                            if slipped else "")))
     lines += diagnostics_rows(result, row)
     for name, values in result.get("sensors", {}).items():
         if values.get("silenced", "0") != "0":

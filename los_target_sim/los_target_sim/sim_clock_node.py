@@ -105,7 +105,9 @@ class SimClockNode(Node):
                 self._publish(self.start_ns)          # hold at start_time
                 self._maybe_diagnostics(wall)
                 return
-            self.running_since = wall
+            # Half a period back: the timer's ticks fall mid-step, so their jitter never crosses
+            # a step boundary (which would count a slipped step on an idle machine).
+            self.running_since = wall - 0.5 * self.step_ns / NS_PER_S / self.rate_factor
             self.get_logger().info(f"starting: {subscribers} subscriber(s) on {topics.CLOCK.name}")
             self._publish(self.start_ns)
         if self.finished:
