@@ -12,8 +12,7 @@ observer, command_link, robot_sim and sim_clock as separate processes with a gen
 parameter file. sim_clock holds the time at 0 while the launcher waits until every data path
 is connected (and the recorder subscribed to every topic) and every node reports that each of
 its publishers and subscriptions has matched all its peers in the graph
-(``ros_params.report_matching_while_held``); then the launcher opens the clock's start gate
-(one more /clock subscription that sim_clock waits for). It shows progress (sim time, robot-target distance), stops every process
+(``ros_params.report_matching_while_held``); then it calls sim_clock's ``~/start`` service. It shows progress (sim time, robot-target distance), stops every process
 with SIGINT when the robot captures the target or the time limit passes, and prints the
 result. The run folder gets the bag (``bag/``, every topic, on sim time, with the scenario in
 its custom_data), result.json, the report from the bag (``report.json``, ``report.png``),
@@ -286,9 +285,7 @@ def run(args: argparse.Namespace) -> int:
 
     import rclpy  # after the environment is set
     from rclpy.executors import SingleThreadedExecutor
-    from rosgraph_msgs.msg import Clock as ClockMsg
 
-    from los_interfaces_py.ros_params import qos_profile
     from los_observer.graph_monitor_node import GraphMonitorNode
 
     rclpy.init()
@@ -333,12 +330,12 @@ def run(args: argparse.Namespace) -> int:
         drain_seconds = group_params[node_params.LINK_NODE]["delay"] + args.jitter + scenario.sample_time / 4.0
 
         # sim_clock starts with the nodes (discovering a new participant can take a few seconds)
-        # and holds the time at 0 until the launcher opens the start gate below. Four /clock
+        # and holds the time at 0 until the launcher calls its ~/start below. Four /clock
         # ticks per sample: every node's sample timer (T_s / 4) sees each grid point.
-        clock_wait = clock_total + extra_clock + 1   # + the recorder's raw /clock subscription + the gate
+        clock_wait = clock_total + extra_clock   # + the recorder's raw /clock subscription
         graph.start(node_params.CLOCK_NODE, "sim_clock",
                     ["-p", f"rate_factor:={args.rate}", "-p", f"step:={scenario.sample_time / 4.0}",
-                     "-p", f"wait_for_subscribers:={clock_wait}",
+                     "-p", f"wait_for_subscribers:={clock_wait}", "-p", "wait_for_start:=true",
                      "-p", f"end_time:={time_limit + 5.0 + drain_seconds}"])
         matched_nodes = [node_params.TARGET_NODE, *(s.name for s in scenario.sensors), node_params.OBSERVER_NODE,
                          node_params.LINK_NODE, node_params.ROBOT_NODE]
@@ -364,9 +361,8 @@ def run(args: argparse.Namespace) -> int:
         if graph.failed():
             failure = "; ".join(graph.failed())
         if not failure:
-            # The start gate: sim_clock, long discovered, matches this one subscription in
-            # milliseconds and starts the time.
-            monitor.create_subscription(ClockMsg, topics.CLOCK.name, lambda _: None, qos_profile(topics.CLOCK_QOS))
+            failure = start_clock(monitor, executor, deadline)
+        if not failure:
             groups_text = f", {len(namespaces)} groups" if grouped else ""
             print(f"los_graph: scenario {scenario.name}{groups_text}, {len(graph.processes)} processes, "
                   f"rate x{args.rate:g}, ROS_DOMAIN_ID={env.get('ROS_DOMAIN_ID', '0')}, run folder {run_dir}",
@@ -392,7 +388,7 @@ def run(args: argparse.Namespace) -> int:
                     cpu_at_clock_start, run_wall[0] = sample_cpu(), time.monotonic()
                 if not cpu_at_clock_start and time.monotonic() > clock_deadline:
                     failure = (f"sim_clock did not start within {args.connect_timeout:g} s: it waits until it has "
-                               f"matched {clock_wait} /clock subscriptions (the launcher's start gate included; it sees "
+                               f"matched {clock_wait} /clock subscriptions (the launcher sees "
                                f"{monitor.count_subscribers(topics.CLOCK.name)})")
                     break
                 if not args.quiet and time.monotonic() - last_report > 2.0 and monitor.target_truth:
@@ -442,6 +438,23 @@ def run(args: argparse.Namespace) -> int:
     if failure:
         print(f"los_graph: error: {failure} (logs in {run_dir})", file=sys.stderr)
     return status
+
+
+def start_clock(node, executor, deadline: float) -> str:
+    """Call sim_clock's ~/start (std_srvs/Trigger) from ``node``; "" when it answered, else why not."""
+    from std_srvs.srv import Trigger
+
+    client = node.create_client(Trigger, f"/{node_params.CLOCK_NODE}/start")
+    while not client.service_is_ready():
+        if time.monotonic() > deadline:
+            return f"sim_clock's /{node_params.CLOCK_NODE}/start service did not appear"
+        executor.spin_once(timeout_sec=0.05)
+    future = client.call_async(Trigger.Request())
+    while not future.done():
+        if time.monotonic() > deadline:
+            return f"sim_clock did not answer /{node_params.CLOCK_NODE}/start"
+        executor.spin_once(timeout_sec=0.05)
+    return ""
 
 
 def drain_links(graph: Graph, executor, monitors: list, drain_seconds: float, rate: float) -> None:

@@ -10,7 +10,8 @@ jumped from 0 to 1 s at its start got two commands late and captured 0.9 s later
 ``catch_up`` true the clock keeps the rate on average instead: the time after a wall time w
 is start_time + floor(w rate_factor / step) step, and one message advances several steps
 (counted in ``coalesced_steps``). With ``wait_for_subscribers`` = N it publishes start_time until N
-subscriptions to /clock exist, then starts. At ``end_time`` (> 0) it stops advancing and keeps
+subscriptions to /clock exist, and with ``wait_for_start`` also until its ``~/start`` service
+(std_srvs/Trigger) is called; then it starts. At ``end_time`` (> 0) it stops advancing and keeps
 publishing end_time once per wall second.
 """
 from __future__ import annotations
@@ -30,6 +31,7 @@ from los_interfaces_py.ros_params import (
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
+from std_srvs.srv import Trigger
 
 from los_interfaces_py import topics
 
@@ -48,6 +50,8 @@ PARAMETERS = (
     Param("start_time", 0.0, "simulated time of the first /clock message [s]", min=0.0),
     Param("wait_for_subscribers", 0, "hold the time at start_time until at least this many subscriptions to "
           "/clock exist (0: start at once)", min=0),
+    Param("wait_for_start", False, "also hold the time at start_time until the ~/start service (std_srvs/Trigger) "
+          "is called, e.g. by a launcher once every data path is matched"),
     Param("end_time", 0.0, "stop advancing at this simulated time [s] (0: run forever)", min=0.0),
     Param("catch_up", False, "when behind schedule, jump several steps to keep the rate factor on average "
           "(false: one step per message, the rate falls instead)"),
@@ -72,6 +76,7 @@ class SimClockNode(Node):
                                  f"got {p['end_time']!r}")
         self.wait_for_subscribers = int(p["wait_for_subscribers"])
         self.catch_up = bool(p["catch_up"])
+        self.start_requested = not p["wait_for_start"]
 
         self.sim_ns = self.start_ns
         self.running_since: float | None = None   # wall (monotonic) time when time started advancing
@@ -86,12 +91,15 @@ class SimClockNode(Node):
         self.clock_pub = self.create_publisher(ClockMsg, topics.CLOCK.name, qos_profile(topics.CLOCK_QOS))
         self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name,
                                               qos_profile(topics.DIAGNOSTICS_QOS))
+        if not self.start_requested:
+            self.create_service(Trigger, "~/start", self._on_start)
         period = self.step_ns / NS_PER_S / self.rate_factor
         self.timer = self.create_timer(period, self._on_timer, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(
             f"/clock from {p['start_time']} s, step {p['step']} s every {period:.6f} wall s "
             f"(rate x{self.rate_factor:g}{', catching up' if self.catch_up else ''})"
             + (f", waiting for {self.wait_for_subscribers} subscribers" if self.wait_for_subscribers else "")
+            + ("" if self.start_requested else ", waiting for ~/start")
             + (f", until {p['end_time']} s" if self.end_ns is not None else ""))
 
     # ------------------------------------------------------------------ timer
@@ -101,7 +109,7 @@ class SimClockNode(Node):
             # The graph's count, and the publisher's own matched count (a subscription can be in the
             # graph a moment before this publisher matches it; messages sent before are lost).
             subscribers = min(self.count_subscribers(topics.CLOCK.name), self.clock_pub.get_subscription_count())
-            if subscribers < self.wait_for_subscribers:
+            if subscribers < self.wait_for_subscribers or not self.start_requested:
                 self._publish(self.start_ns)          # hold at start_time
                 self._maybe_diagnostics(wall)
                 return
@@ -133,6 +141,13 @@ class SimClockNode(Node):
             self.sim_ns = target
             self._publish(target)
         self._maybe_diagnostics(wall)
+
+    def _on_start(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        self.start_requested = True
+        response.success = True
+        response.message = ("already running" if self.running_since is not None else
+                            f"starting once {self.wait_for_subscribers} /clock subscriptions are matched")
+        return response
 
     def _publish(self, stamp_ns: int) -> None:
         self.clock_pub.publish(clock_message(stamp_ns))

@@ -27,6 +27,7 @@ from nav_msgs.msg import Odometry
 from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import PointCloud2
+from std_srvs.srv import Trigger
 from support import assert_parameter_error
 
 from los_interfaces_py import params, scenario, topics
@@ -181,6 +182,25 @@ def test_sim_clock_waits_for_subscribers_then_starts(start_node, probe):
     print(f"\nsim_clock held 5.0 s for {held} messages; advanced {started - second_subscribed:.3f} s after the "
           f"second subscription")
     assert started > second_subscribed
+    assert_clean_exit(node)
+
+
+def test_sim_clock_waits_for_its_start_service(start_node, probe):
+    """With wait_for_start the time stays at start_time, whatever subscribes to /clock, until
+    ~/start is called (what los_graph does once every data path is matched)."""
+    node = start_node("sim_clock", ["-p", "rate_factor:=10.0", "-p", "step:=0.01", "-p", "wait_for_start:=true"])
+    received: list[tuple[float, int]] = []
+    probe.node.create_subscription(Clock, topics.CLOCK.name,
+                                   lambda m: received.append((time.monotonic(), time_to_ns(m.clock))),
+                                   qos(topics.CLOCK_QOS))
+    probe.wait_for(lambda: received and received[-1][0] - received[0][0] >= 1.0, 10.0, "1 wall second of /clock")
+    assert {s for _, s in received} == {0}, "the clock ran before ~/start"
+    client = probe.node.create_client(Trigger, "/sim_clock/start")
+    probe.wait_for(client.service_is_ready, 10.0, "the ~/start service")
+    future = client.call_async(Trigger.Request())
+    probe.wait_for(future.done, 10.0, "the ~/start answer")
+    assert future.result().success
+    probe.wait_for(lambda: received[-1][1] > 0, 10.0, "/clock to advance after ~/start")
     assert_clean_exit(node)
 
 
