@@ -21,11 +21,11 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'los_offline_sim = los_observer.offline_cli:main',
-            'observer = los_observer.observer_node:main',
-            'los_graph = los_observer.launcher:main',
-            'los_bag_report = los_observer.bag_report:main',
-            'los_evaluate = los_observer.evaluate_cli:main',
+            'los_offline_sim = los_observer.simulation.cli:main',
+            'observer = los_observer.observer.node:main',
+            'los_graph = los_observer.bringup.launcher:main',
+            'los_bag_report = los_observer.evaluation.bag_report:main',
+            'los_evaluate = los_observer.evaluation.cli:main',
             'los_bench_observer = los_observer.benchmarks.observer_bench:main',
             'los_bench_latency = los_observer.benchmarks.latency_bench:main',
             'los_bench_rate = los_observer.benchmarks.rate_bench:main',

@@ -108,15 +108,27 @@ def test_colcon_build_gives_ros2_run_layout(tmp_path):
     assert heard.stdout.split() == ["3", "target"], heard.stdout + heard.stderr
 
 
+PURE = {  # package: the folders (below the package's module) that hold pure code
+    "los_target_sim": ["core"], "los_robot_sim": ["core"],
+    "los_observer": ["observer/core", "simulation", "evaluation/metrics.py", "evaluation/capture.py",
+                     "evaluation/estimation.py"],
+}
+
+
 def test_cores_do_not_import_rclpy():
     code = ("import sys\n"
             "import los_interfaces_py.scenario, los_interfaces_py.measurement\n"
-            "import los_target_sim.core, los_robot_sim.core, los_observer.core, los_observer.offline\n"
+            "import los_target_sim.core, los_robot_sim.core, los_observer.observer.core\n"
+            "import los_observer.simulation.offline, los_observer.simulation.batch\n"
+            "import los_observer.evaluation.estimation, los_observer.evaluation.capture\n"
             "assert 'rclpy' not in sys.modules, 'a core imported rclpy'\n")
     subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT / "tests")
-    for package in PACKAGES[1:]:
-        for source in (ROOT / package / package / "core").rglob("*.py"):
-            assert not re.search(r"^\s*(import|from)\s+rclpy", source.read_text(), re.M), f"{source} imports rclpy"
+    for package, places in PURE.items():
+        for place in places:
+            path = ROOT / package / package / place
+            for source in ([path] if path.suffix == ".py" else path.rglob("*.py")):
+                assert not re.search(r"^\s*(import|from)\s+rclpy", source.read_text(), re.M), \
+                    f"{source} imports rclpy"
 
 
 def test_ros_2_from_pypi_starts_a_node_on_localhost():

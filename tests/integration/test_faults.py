@@ -26,7 +26,7 @@ from los_interfaces_py.scenario import RECOMMENDED_INNOVATION_GATE
 from los_interfaces_py.conversions import (NS_PER_S, Detection, clock_message, command_twist, detections_cloud,
                                            state_from_odometry)
 from los_interfaces_py.measurement import range_bearing
-from los_observer.offline import simulate
+from los_observer.simulation.offline import simulate
 
 SCENARIO = scenarios.load("6.4")
 TS_NS = int(round(SCENARIO.sample_time * NS_PER_S))

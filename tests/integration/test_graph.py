@@ -20,7 +20,7 @@ import json
 import subprocess
 
 import pytest
-from los_observer.offline import simulate
+from los_observer.simulation.offline import simulate
 from support import (
     STALLED_CAPTURE_TOLERANCE,
     STALLED_RMSE_TOLERANCE,

@@ -13,7 +13,7 @@ from los_interfaces_py.conversions import (
     detections_cloud,
     state_from_odometry,
 )
-from los_observer.offline import simulate
+from los_observer.simulation.offline import simulate
 from los_target_sim.core.sensor import RangeBearingSensor
 from nav_msgs.msg import Odometry
 from rclpy.qos import QoSProfile

@@ -27,8 +27,8 @@ from los_interfaces_py import scenario as scenarios
 from los_interfaces_py.conversions import (NS_PER_S, ROBOT_ID, TARGET_ID, Detection, clock_message, command_twist,
                                            detections_cloud, ns_to_time, odometry, seconds_to_ns)
 from los_interfaces_py.measurement import X, Y, range_bearing
-from los_observer import bag_report
-from los_observer.offline import SimulationResult, simulate
+from los_observer.evaluation import bag_report
+from los_observer.simulation.offline import SimulationResult, simulate
 from los_robot_sim.core.kinematics import RobotState
 from los_target_sim.core.motion import make_motion
 

@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 
 from los_interfaces_py import scenario as scenarios
-from los_observer.core import evaluation
-from los_observer.core.batch import simulate_batch
-from los_observer.evaluate_cli import consistent_6_3a
+from los_observer.evaluation import estimation as evaluation
+from los_observer.simulation.batch import simulate_batch
+from los_observer.evaluation.cli import consistent_6_3a
 
 RUNS = 100
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from los_interfaces_py import scenario as scenarios
-from los_observer.offline import simulate
+from los_observer.simulation.offline import simulate
 
 MONTE_CARLO_RUNS = 20
 

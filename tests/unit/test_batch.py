@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 from los_interfaces_py import scenario as scenarios
-from los_observer.core.batch import effect_steps, simulate_batch
-from los_observer.offline import simulate
+from los_observer.simulation.batch import effect_steps, simulate_batch
+from los_observer.simulation.offline import simulate
 
 FIELDS = ["robot_true", "target_local", "target_local_cov", "target_fused", "target_fused_cov",
           "target_centralised", "target_centralised_cov", "robot_local", "robot_fused", "robot_centralised",

@@ -1,5 +1,5 @@
-"""los_observer.core.coasting: when the observer coasts, when it withholds commands, when it stops."""
-from los_observer.core.coasting import Coasting
+"""los_observer.observer.core.coasting: when the observer coasts, when it withholds commands, when it stops."""
+from los_observer.observer.core.coasting import Coasting
 
 TS = 100_000_000
 

@@ -11,14 +11,14 @@ from scipy.stats import chi2
 
 from los_interfaces_py import scenario as scenarios
 from los_interfaces_py.measurement import range_bearing, state_range_bearing_jacobian
-from los_observer.core.batch import BatchHistory, BatchResult
-from los_observer.core.evaluation import (estimation_metrics, evaluate_estimation, evaluate_guidance,
+from los_observer.simulation.batch import BatchHistory, BatchResult
+from los_observer.evaluation.estimation import (estimation_metrics, evaluate_estimation, evaluate_guidance,
                                           initial_information, measurement_information, nees, nees_interval,
                                           nees_time_average_interval, pcrb, pcrb_information, pcrb_information_linear,
                                           pcrb_information_recursion, report_schedule, scenario_pcrb)
-from los_observer.core.local_ekf import initial_state_from_detection
-from los_observer.core.ncv import process_noise, transition_matrix
-from los_observer.evaluation_plots import (plot_delay_sweep, plot_nees, plot_position_rmse,
+from los_observer.observer.core.local_ekf import initial_state_from_detection
+from los_observer.observer.core.ncv import process_noise, transition_matrix
+from los_observer.evaluation.plots import (plot_delay_sweep, plot_nees, plot_position_rmse,
                                            predictor_stops_helping)
 
 H_POS_X = np.array([[1.0, 0.0, 0.0, 0.0]])

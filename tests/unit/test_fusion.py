@@ -4,9 +4,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from los_observer.core.fusion import (FusionError, fuse, propagate_cross_covariance, scalar_weights, trace_matrix,
+from los_observer.observer.core.fusion import (FusionError, fuse, propagate_cross_covariance, scalar_weights, trace_matrix,
                                       two_sensor_weights)
-from los_observer.core.ncv import process_noise, transition_matrix
+from los_observer.observer.core.ncv import process_noise, transition_matrix
 
 
 def joint_local_covariances(seed: int, n_sensors: int, dim: int = 4) -> np.ndarray:

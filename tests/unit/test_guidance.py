@@ -6,7 +6,7 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from los_observer.core.guidance import los_heading
+from los_observer.observer.core.guidance import los_heading
 
 
 def test_hand_value_positive_speed_law_12():

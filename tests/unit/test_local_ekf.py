@@ -3,8 +3,8 @@ import math
 
 import numpy as np
 
-from los_observer.core.centralised import CentralisedEKF
-from los_observer.core.local_ekf import LocalEKF, initial_state_from_detection
+from los_observer.observer.core.centralised import CentralisedEKF
+from los_observer.observer.core.local_ekf import LocalEKF, initial_state_from_detection
 
 
 def test_one_ekf_step_against_hand_computation():

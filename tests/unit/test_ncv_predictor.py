@@ -4,8 +4,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from los_observer.core.ncv import noise_gain, process_noise, transition_matrix
-from los_observer.core.predictor import predict_n_steps
+from los_observer.observer.core.ncv import noise_gain, process_noise, transition_matrix
+from los_observer.observer.core.predictor import predict_n_steps
 
 
 def test_transition_matrix_hand_values():

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from los_observer.core.sample_assembly import SampleAssembler
+from los_observer.observer.core.sample_assembly import SampleAssembler
 
 TS = 100_000_000  # 0.1 s in ns
 Z = {0: np.array([10.0, 0.1]), 1: np.array([5.0, 0.2])}
@@ -62,7 +62,7 @@ def test_origin_defaults_to_the_first_stamp_and_bad_arguments_raise():
 
 
 def test_silent_stamps_are_predicted_through_and_later_detections_for_them_are_late():
-    from los_observer.core.sample_assembly import SampleAssembler
+    from los_observer.observer.core.sample_assembly import SampleAssembler
     T = 100_000_000
     assembler = SampleAssembler([1, 1], T, origin_ns=0, timeout_ns=T)
     assert assembler.silent_stamps(10 * T, 2 * T) == []                 # nothing released yet: no track

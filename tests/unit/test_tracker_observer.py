@@ -5,10 +5,10 @@ import numpy as np
 import pytest
 
 from los_interfaces_py.measurement import range_bearing
-from los_observer.core.fusion import fuse
-from los_observer.core.ncv import noise_gain, transition_matrix
-from los_observer.core.observer import Observer, ObserverConfig
-from los_observer.core.tracker import FusionTracker, SensorModel
+from los_observer.observer.core.fusion import fuse
+from los_observer.observer.core.ncv import noise_gain, transition_matrix
+from los_observer.observer.core.observer import Observer, ObserverConfig
+from los_observer.observer.core.tracker import FusionTracker, SensorModel
 
 SENSORS = (SensorModel((0.0, 0.0), 1.0, 0.01), SensorModel((50.0, -20.0), 0.5, 0.02))
 

@@ -3,7 +3,7 @@
     los_bench_observer                       # N = 1, 2, 4, 8, 16; 300 timed steps after 50 warm-up
     los_bench_observer --sizes 2 4 --steps 1000 --scenario 6.4
 
-One step is ``Observer.step`` (los_observer.core.observer) as the observer node runs it per
+One step is ``Observer.step`` (los_observer.observer.core.observer) as the observer node runs it per
 sample: the target and the robot tracker (N local EKFs, the cross-covariance of every pair
 (34), the scalar-weighted fusion (35)-(37)) and the LOS command, without and with the
 centralised EKF (the node runs without it; the offline simulator with it). The configuration
@@ -28,8 +28,8 @@ from los_interfaces_py.measurement import range_bearing
 
 from los_interfaces_py import scenario as scenarios
 from los_observer.benchmarks import common, stats
-from los_observer.core.observer import Observer, ObserverConfig
-from los_observer.core.tracker import SensorModel
+from los_observer.observer.core.observer import Observer, ObserverConfig
+from los_observer.observer.core.tracker import SensorModel
 
 PROG = "los_bench_observer"
 

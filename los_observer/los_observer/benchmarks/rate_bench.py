@@ -95,7 +95,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     env = common.ros_environment(args.domain_id)
     work = Path(tempfile.mkdtemp(prefix="los_bench_rate_"))
-    from los_observer.offline import simulate
+    from los_observer.simulation.offline import simulate
 
     offline = simulate(scenarios.load(args.scenario))
     offline_capture = offline.capture_time if offline.captured else None

@@ -33,7 +33,7 @@ from pathlib import Path
 from los_interfaces_py import scenario as scenarios
 from los_observer.benchmarks import common, stats
 from los_observer.benchmarks.probe import LatencyProbe, start_relay, stop_process
-from los_observer.launcher import (
+from los_observer.bringup.launcher import (
     LAUNCHER_PROCESS,
     LOCALHOST_PARTICIPANTS,
     graph_participants,

@@ -54,7 +54,7 @@ from pathlib import Path
 from los_interfaces_py import params as node_params
 from los_interfaces_py import run_info, shm_cleanup, topics
 from los_interfaces_py import scenario as scenarios
-from los_observer.bag_report import diagnostics_rows
+from los_observer.evaluation.bag_report import diagnostics_rows
 
 EXIT_CAPTURED, EXIT_NOT_CAPTURED, EXIT_INVALID, EXIT_GRAPH_FAILED = 0, 1, 2, 3
 RECORDER_NODE = "recorder"
@@ -286,7 +286,7 @@ def run(args: argparse.Namespace) -> int:
     import rclpy  # after the environment is set
     from rclpy.executors import SingleThreadedExecutor
 
-    from los_observer.graph_monitor_node import GraphMonitorNode
+    from los_observer.bringup.graph_monitor_node import GraphMonitorNode
 
     rclpy.init()
     grouped = len(namespaces) > 1
@@ -522,7 +522,7 @@ def write_bag_report(run_dir: Path, scenario: scenarios.Scenario) -> dict:
     """The report from the recorded bag alone: report.json and report.png in the run folder."""
     from los_interfaces_py.bag import store
 
-    from los_observer import bag_report
+    from los_observer.evaluation import bag_report
 
     bag = run_dir / BAG_FOLDER
     try:

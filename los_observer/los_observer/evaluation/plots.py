@@ -1,4 +1,4 @@
-"""Figures of a Monte Carlo evaluation (``los_observer.core.evaluation``): position RMSE against
+"""Figures of a Monte Carlo evaluation (``los_observer.evaluation.estimation``): position RMSE against
 the PCRB, average NEES with its 95 % band, and the LOS deviation against the command delay.
 Each function saves one PNG and returns its path.
 """
@@ -14,7 +14,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
 import numpy as np  # noqa: E402
 
-from los_observer.core.evaluation import STATE_DOF, EstimationMetrics, nees_interval  # noqa: E402
+from los_observer.evaluation.estimation import STATE_DOF, EstimationMetrics, nees_interval  # noqa: E402
 
 COLOURS = {"fused": "tab:red", "centralised": "k"}
 LOCAL_COLOURS = ["tab:blue", "tab:green", "tab:purple", "tab:brown", "tab:olive", "tab:cyan"]

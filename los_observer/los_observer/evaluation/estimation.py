@@ -1,4 +1,4 @@
-"""Evaluation of batched Monte Carlo runs (``los_observer.core.batch.BatchResult``): estimation
+"""Evaluation of batched Monte Carlo runs (``los_observer.simulation.batch.BatchResult``): estimation
 accuracy against the posterior Cramer-Rao bound, filter consistency (NEES) and guidance.
 
 **PCRB.** For linear dynamics with additive Gaussian noise, X(k+1) = F X(k) + G w(k), the
@@ -48,9 +48,9 @@ from scipy.stats import chi2
 
 from los_interfaces_py.measurement import STATE_DIM, VX, VY, X, Y
 from los_interfaces_py.scenario import Scenario
-from los_observer.core.batch import BatchResult
-from los_observer.core.ncv import process_noise, transition_matrix
-from los_observer.core.observer import ObserverConfig
+from los_observer.simulation.batch import BatchResult
+from los_observer.observer.core.ncv import process_noise, transition_matrix
+from los_observer.observer.core.observer import ObserverConfig
 
 Array = NDArray[np.float64]
 POSITION = [X, Y]

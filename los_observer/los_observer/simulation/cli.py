@@ -15,7 +15,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from los_interfaces_py import scenario as scenarios
-from los_observer.offline import SimulationResult, simulate
+from los_observer.simulation.offline import SimulationResult, simulate
 
 
 def format_result(result: SimulationResult) -> str:
@@ -76,7 +76,7 @@ def main(argv: list[str] | None = None) -> int:
                       predictor=False if args.no_predictor else None)
     print(format_result(result))
     if not args.no_plot:
-        from los_observer.plotting import plot_trajectories  # matplotlib only when a plot is wanted
+        from los_observer.evaluation.run_plot import plot_trajectories  # matplotlib only when a plot is wanted
         path = args.plot or Path("runs") / f"offline_{scenario.name}.png"
         print(f"  trajectory plot               {plot_trajectories(scenario, result, path)}")
     if args.json:

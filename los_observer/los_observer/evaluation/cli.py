@@ -4,7 +4,7 @@
     los_evaluate --runs 1000 --out /tmp/eval
     los_evaluate --quick               # 50 runs per case, a smoke run
 
-It runs the batched simulator (``los_observer.core.batch``) and prints, as markdown, then
+It runs the batched simulator (``los_observer.simulation.batch``) and prints, as markdown, then
 writes ``evaluation.md``, ``evaluation.json`` and the PNG plots into the output folder:
 
 1. speed: a 1,000-run study of 6.3a batched, against looping the per-run core (timed on a
@@ -32,8 +32,8 @@ from typing import Any
 
 from los_interfaces_py import scenario as scenarios
 from los_observer.benchmarks.common import fmt, machine_line, markdown_table
-from los_observer.core import evaluation
-from los_observer.core.batch import BatchResult, simulate_batch
+from los_observer.evaluation import estimation as evaluation
+from los_observer.simulation.batch import BatchResult, simulate_batch
 
 DELAYS = (0, 1, 2, 5, 10)
 HISTORY_SECONDS = 60.0   # history kept per run (the runs themselves go on to the scenario's duration)
@@ -65,7 +65,7 @@ def run(scenario: scenarios.Scenario, runs: int, **kwargs: Any) -> BatchResult:
 
 def speed(runs: int = 1000, per_run_samples: int = 5) -> dict[str, float]:
     """Wall time of a ``runs``-run study of 6.3a: batched, and the per-run core looped."""
-    from los_observer.offline import simulate
+    from los_observer.simulation.offline import simulate
 
     scenario = scenarios.load("6.3a")
     start = time.perf_counter()
@@ -134,7 +134,7 @@ def guidance_table(rows: list[dict[str, Any]]) -> str:
 
 
 def predictor_verdict(rows: list[dict[str, Any]], scenario_name: str) -> str:
-    from los_observer.evaluation_plots import predictor_stops_helping
+    from los_observer.evaluation.plots import predictor_stops_helping
 
     sweep = [{"n": r["n"], "predictor": r["predictor"], "los_deviation_rms": r["los_deviation_rms"],
               "capture_rate": r["capture_rate"], "capture_time_mean": r["capture_time_mean"]}
@@ -163,7 +163,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.runs < 2 or args.speed_runs < 1:
         print("los_evaluate: error: --runs must be >= 2 and --speed-runs >= 1", file=sys.stderr)
         return 2
-    from los_observer import evaluation_plots
+    from los_observer.evaluation import plots as evaluation_plots
 
     args.out.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()

@@ -14,10 +14,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from los_interfaces_py.measurement import STATE_DIM, VX, VY
-from los_observer.core.centralised import CentralisedEKF
-from los_observer.core.fusion import FusedEstimate, FusionError, fuse, propagate_cross_covariance
-from los_observer.core.local_ekf import LocalEKF, initial_state_from_detection
-from los_observer.core.ncv import process_noise, transition_matrix
+from los_observer.observer.core.centralised import CentralisedEKF
+from los_observer.observer.core.fusion import FusedEstimate, FusionError, fuse, propagate_cross_covariance
+from los_observer.observer.core.local_ekf import LocalEKF, initial_state_from_detection
+from los_observer.observer.core.ncv import process_noise, transition_matrix
 
 
 @dataclass(frozen=True)

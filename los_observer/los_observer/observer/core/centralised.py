@@ -13,7 +13,7 @@ from scipy.linalg import block_diag
 
 from los_interfaces_py.measurement import (STATE_DIM, VX, VY, range_bearing_residual,
                                            state_range_bearing, state_range_bearing_jacobian)
-from los_observer.core.local_ekf import POSITION, NcvEKF, initial_state_from_detection, innovation_distance
+from los_observer.observer.core.local_ekf import POSITION, NcvEKF, initial_state_from_detection, innovation_distance
 
 
 class CentralisedEKF(NcvEKF):

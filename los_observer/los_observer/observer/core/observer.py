@@ -14,10 +14,10 @@ from numpy.typing import ArrayLike, NDArray
 
 from los_interfaces_py.measurement import VX, VY, X, Y
 from los_interfaces_py.scenario import Scenario
-from los_observer.core.guidance import GuidanceCommand, los_heading
-from los_observer.core.ncv import process_noise, transition_matrix
-from los_observer.core.predictor import predict_n_steps
-from los_observer.core.tracker import FusionTracker, SensorModel, TrackEstimate
+from los_observer.observer.core.guidance import GuidanceCommand, los_heading
+from los_observer.observer.core.ncv import process_noise, transition_matrix
+from los_observer.observer.core.predictor import predict_n_steps
+from los_observer.observer.core.tracker import FusionTracker, SensorModel, TrackEstimate
 
 
 @dataclass(frozen=True)

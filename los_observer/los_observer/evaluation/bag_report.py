@@ -10,7 +10,7 @@ rclpy, so the graph's own converters (``los_interfaces_py.conversions``) read th
 table is keyed by header stamp (ns), so the order in which the recorder got the messages
 does not matter. A message that cannot be read is counted as rejected, per topic.
 
-The numbers are the launcher's (``los_observer.launcher``, ``graph_monitor_node``): the
+The numbers are the launcher's (``los_observer.bringup.launcher``, ``graph_monitor_node``): the
 capture monitor is fed the true target and robot positions of every stamp that has both,
 in stamp order; the position RMSE runs over the samples up to the capture (all samples when
 there was none). Sample time t = (stamp - time_origin) / 1e9, time_origin being the run
@@ -46,11 +46,11 @@ from los_interfaces_py import topics
 from los_interfaces_py.conversions import (NS_PER_S, ConversionError, command_from_twist, seconds_to_ns,
                                            state_from_odometry)
 from los_interfaces_py.measurement import X, Y
-from los_observer.core.capture import CaptureMonitor, rmse_by_stamp
-from los_observer.core.metrics import line_distance
+from los_observer.evaluation.capture import CaptureMonitor, rmse_by_stamp
+from los_observer.evaluation.metrics import line_distance
 
 if TYPE_CHECKING:  # the offline simulator is imported only to plot its results
-    from los_observer.offline import SimulationResult
+    from los_observer.simulation.offline import SimulationResult
 
 PROG = "los_bag_report"
 REPORT_PNG = "report.png"
@@ -405,8 +405,8 @@ def plot_report(source: BagData | SimulationResult | str | Path, path: str | Pat
     """Write the report PNG (trajectory map | errors over time) of a BagData, a bag folder (read
     with ``scenario`` as in read_bag) or, given ``scenario``, an offline SimulationResult.
     Returns the path written."""
-    from los_observer import plotting  # matplotlib only when a plot is wanted
-    from los_observer.offline import SimulationResult
+    from los_observer.evaluation import run_plot as plotting  # matplotlib only when a plot is wanted
+    from los_observer.simulation.offline import SimulationResult
 
     if isinstance(source, SimulationResult):
         if scenario is None:

@@ -9,7 +9,7 @@ from typing import Mapping, Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
-from los_observer.core.metrics import closest_approach, line_distance, position_rmse
+from los_observer.evaluation.metrics import closest_approach, line_distance, position_rmse
 
 
 @dataclass

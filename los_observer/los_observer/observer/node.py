@@ -1,5 +1,5 @@
 """observer node: local EKFs, cross-covariance, scalar-weighted fusion, n-step predictor and
-the LOS law (``los_observer.core.observer.Observer``) on the sensors' detections.
+the LOS law (``los_observer.observer.core.observer.Observer``) on the sensors' detections.
 
 Subscribes ``<sensor>/detections`` of every sensor; publishes ``~/target``, ``~/robot``,
 ``~/<sensor>/target``, ``~/target_predicted`` (nav_msgs/Odometry) and ``~/cmd``
@@ -24,12 +24,12 @@ from los_interfaces_py.scenario import DEFAULT_INNOVATION_GATE
 from los_interfaces_py.ros_params import (Param, ParameterError, declare_parameters, diagnostics_message,
                                            on_backward_time_jump, point_problem, qos_profile,
                                            report_matching_while_held, run_node)
-from los_observer.core.coasting import Coasting
-from los_observer.core.fusion import FusionError
-from los_observer.core.observer import Observer, ObserverConfig
-from los_observer.core.sample_assembly import (REPEATED_OBJECT, UNKNOWN_OBJECT, Sample, SampleAssembler,
+from los_observer.observer.core.coasting import Coasting
+from los_observer.observer.core.fusion import FusionError
+from los_observer.observer.core.observer import Observer, ObserverConfig
+from los_observer.observer.core.sample_assembly import (REPEATED_OBJECT, UNKNOWN_OBJECT, Sample, SampleAssembler,
                                               select_measurements)
-from los_observer.core.tracker import SensorModel
+from los_observer.observer.core.tracker import SensorModel
 
 
 def _positive_list(values: list) -> str | None:

@@ -1,7 +1,7 @@
 """Monte Carlo runs of the offline simulator batched over runs: every array has a leading
 runs axis M, and one numpy operation advances all runs by one step.
 
-It computes what ``los_observer.offline.simulate`` computes, run by run, with the same seeds
+It computes what ``los_observer.simulation.offline.simulate`` computes, run by run, with the same seeds
 and in the same order (sensor noise, one-point starts, local EKFs (30)-(33) in filterpy's
 Joseph form, cross-covariances (34), scalar-weighted fusion (35)-(37), the centralised EKF,
 the n-step predictor (40)-(41), the robot predicted by its kinematics under the commands
@@ -26,9 +26,9 @@ from numpy.typing import NDArray
 
 from los_interfaces_py.measurement import STATE_DIM, VX, VY, X, Y, wrap_angle
 from los_interfaces_py.scenario import Scenario
-from los_observer.core.fusion import FusionError, fuse
-from los_observer.core.ncv import process_noise, transition_matrix
-from los_observer.core.observer import ObserverConfig
+from los_observer.observer.core.fusion import FusionError, fuse
+from los_observer.observer.core.ncv import process_noise, transition_matrix
+from los_observer.observer.core.observer import ObserverConfig
 from los_target_sim.core.motion import make_motion
 
 Array = NDArray[np.float64]

@@ -1,7 +1,7 @@
 """Figures of a run: trajectories like the paper's Figures 2-7, and estimation errors.
 
 The drawing works on plain arrays (state rows [x, vx, y, vy], one per sample), so the offline
-simulator (``plot_trajectories``) and the bag report (``los_observer.bag_report``) draw the
+simulator (``plot_trajectories``) and the bag report (``los_observer.evaluation.bag_report``) draw the
 same figure: ``draw_trajectory_axes`` and ``draw_error_axes`` fill one axes each, and
 ``plot_run`` puts both side by side in one PNG.
 """
@@ -20,7 +20,7 @@ from numpy.typing import ArrayLike, NDArray  # noqa: E402
 
 from los_interfaces_py.measurement import X, Y  # noqa: E402
 from los_interfaces_py.scenario import Scenario  # noqa: E402
-from los_observer.offline import SimulationResult  # noqa: E402
+from los_observer.simulation.offline import SimulationResult  # noqa: E402
 
 LOS_LINES = 8  # about this many observer-target lines of sight are drawn
 

@@ -17,7 +17,7 @@ from numpy.typing import ArrayLike, NDArray
 from los_interfaces_py.measurement import (MEASUREMENT_DIM, STATE_DIM, VX, VY, X, Y, polar_to_cartesian_covariance,
                                            position_from_range_bearing, range_bearing_residual, state_range_bearing,
                                            state_range_bearing_jacobian)
-from los_observer.core.ncv import process_noise, transition_matrix
+from los_observer.observer.core.ncv import process_noise, transition_matrix
 
 POSITION = [X, Y]
 VELOCITY = [VX, VY]

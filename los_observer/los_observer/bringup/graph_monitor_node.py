@@ -29,7 +29,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from los_interfaces_py import topics
-from los_observer.core.capture import CaptureMonitor, rmse_by_stamp
+from los_observer.evaluation.capture import CaptureMonitor, rmse_by_stamp
 
 
 class GraphMonitorNode(Node):

@@ -1,0 +1,1 @@
+"""Bring-up of the ROS 2 graph: the ``los_graph`` launcher and its graph monitor node."""

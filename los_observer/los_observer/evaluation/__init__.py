@@ -1,0 +1,2 @@
+"""Evaluation: run metrics (capture, LOS deviation, RMSE), estimation quality against the
+PCRB and NEES, the ``los_evaluate`` and ``los_bag_report`` tools and their plots."""
