@@ -33,7 +33,8 @@ from los_interfaces_py import conversions as cv
 from los_interfaces_py import scenario as sc
 from los_interfaces_py.conversions import MAX_STAMP_NS, NS_PER_S, ConversionError, Detection
 from los_interfaces_py.measurement import measurement_problem
-from los_observer.observer.core.observer import Observer, ObserverConfig
+from los_observer.observer.core.config import ObserverConfig
+from los_observer.observer.core.observer import Observer
 from los_observer.observer.core.sample_assembly import (REPEATED_OBJECT, UNKNOWN_OBJECT, SampleAssembler, select_measurements,
                                               usable_measurement)
 

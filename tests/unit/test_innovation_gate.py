@@ -7,7 +7,8 @@ from los_interfaces_py.measurement import range_bearing
 from los_interfaces_py.scenario import RECOMMENDED_INNOVATION_GATE as DEFAULT_INNOVATION_GATE
 from los_observer.observer.core.centralised import CentralisedEKF
 from los_observer.observer.core.local_ekf import LocalEKF, innovation_distance
-from los_observer.observer.core.tracker import FusionTracker, SensorModel
+from los_observer.observer.core.config import SensorModel
+from los_observer.observer.core.tracker import FusionTracker
 
 SENSOR = (0.0, 0.0)
 SIGMA_R, SIGMA_B = 1.0, 0.01

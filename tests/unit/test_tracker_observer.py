@@ -7,8 +7,10 @@ import pytest
 from los_interfaces_py.measurement import range_bearing
 from los_observer.observer.core.fusion import fuse
 from los_observer.observer.core.ncv import noise_gain, transition_matrix
-from los_observer.observer.core.observer import Observer, ObserverConfig
-from los_observer.observer.core.tracker import FusionTracker, SensorModel
+from los_observer.observer.core.config import ObserverConfig
+from los_observer.observer.core.observer import Observer
+from los_observer.observer.core.config import SensorModel
+from los_observer.observer.core.tracker import FusionTracker
 
 SENSORS = (SensorModel((0.0, 0.0), 1.0, 0.01), SensorModel((50.0, -20.0), 0.5, 0.02))
 

@@ -28,8 +28,9 @@ from los_interfaces_py.measurement import range_bearing
 
 from los_interfaces_py import scenario as scenarios
 from los_observer.benchmarks import common, stats
-from los_observer.observer.core.observer import Observer, ObserverConfig
-from los_observer.observer.core.tracker import SensorModel
+from los_observer.observer.core.config import ObserverConfig
+from los_observer.observer.core.observer import Observer
+from los_observer.observer.core.config import SensorModel
 
 PROG = "los_bench_observer"
 

@@ -50,7 +50,7 @@ from los_interfaces_py.measurement import STATE_DIM, VX, VY, X, Y
 from los_interfaces_py.scenario import Scenario
 from los_observer.simulation.batch import BatchResult
 from los_observer.observer.core.ncv import process_noise, transition_matrix
-from los_observer.observer.core.observer import ObserverConfig
+from los_observer.observer.core.config import ObserverConfig
 
 Array = NDArray[np.float64]
 POSITION = [X, Y]

@@ -26,10 +26,11 @@ from los_interfaces_py.ros_params import (Param, ParameterError, declare_paramet
                                            report_matching_while_held, run_node)
 from los_observer.observer.core.coasting import Coasting
 from los_observer.observer.core.fusion import FusionError
-from los_observer.observer.core.observer import Observer, ObserverConfig
+from los_observer.observer.core.config import ObserverConfig
+from los_observer.observer.core.observer import Observer
 from los_observer.observer.core.sample_assembly import (REPEATED_OBJECT, UNKNOWN_OBJECT, Sample, SampleAssembler,
                                               select_measurements)
-from los_observer.observer.core.tracker import SensorModel
+from los_observer.observer.core.config import SensorModel
 
 
 def _positive_list(values: list) -> str | None:

@@ -28,7 +28,7 @@ from los_interfaces_py.measurement import STATE_DIM, VX, VY, X, Y, wrap_angle
 from los_interfaces_py.scenario import Scenario
 from los_observer.observer.core.fusion import FusionError, fuse
 from los_observer.observer.core.ncv import process_noise, transition_matrix
-from los_observer.observer.core.observer import ObserverConfig
+from los_observer.observer.core.config import ObserverConfig
 from los_target_sim.core.motion import make_motion
 
 Array = NDArray[np.float64]

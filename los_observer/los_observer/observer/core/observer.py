@@ -13,41 +13,11 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from los_interfaces_py.measurement import VX, VY, X, Y
-from los_interfaces_py.scenario import Scenario
 from los_observer.observer.core.guidance import GuidanceCommand, los_heading
 from los_observer.observer.core.ncv import process_noise, transition_matrix
 from los_observer.observer.core.predictor import predict_n_steps
-from los_observer.observer.core.tracker import FusionTracker, SensorModel, TrackEstimate
-
-
-@dataclass(frozen=True)
-class ObserverConfig:
-    observer_position: tuple[float, float]
-    robot_speed: float
-    sample_time: float
-    delay_steps: int
-    predictor: bool
-    correction_gain: float
-    target_accel_std: float
-    robot_accel_std: float
-    initial_velocity_std: float
-    sensors: tuple[SensorModel, ...]
-    innovation_gate: float = 0.0   # chi-square threshold on each sensor's innovation; 0 = no gate
-
-    @classmethod
-    def from_scenario(cls, scenario: Scenario) -> "ObserverConfig":
-        """The observer's view of a scenario; filter noise is floored for noise-free sensors."""
-        est = scenario.estimation
-        sensors = tuple(SensorModel(s.position, max(s.sigma_range, est.min_sigma_range),
-                                    max(s.sigma_bearing, est.min_sigma_bearing)) for s in scenario.sensors)
-        return cls(scenario.observer, scenario.robot.speed, scenario.sample_time, scenario.delay.steps,
-                   scenario.delay.predictor, scenario.guidance.correction_gain, scenario.target.process_noise_std,
-                   scenario.robot.process_noise_std, est.initial_velocity_std, sensors, est.innovation_gate)
-
-    @property
-    def prediction_steps(self) -> int:
-        """n of the predictor: the delay when the predictor is on, else 0."""
-        return self.delay_steps if self.predictor else 0
+from los_observer.observer.core.config import ObserverConfig
+from los_observer.observer.core.tracker import FusionTracker, TrackEstimate
 
 
 @dataclass(frozen=True)

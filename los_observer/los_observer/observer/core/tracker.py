@@ -15,17 +15,10 @@ from numpy.typing import ArrayLike, NDArray
 
 from los_interfaces_py.measurement import STATE_DIM, VX, VY
 from los_observer.observer.core.centralised import CentralisedEKF
+from los_observer.observer.core.config import SensorModel
 from los_observer.observer.core.fusion import FusedEstimate, FusionError, fuse, propagate_cross_covariance
 from los_observer.observer.core.local_ekf import LocalEKF, initial_state_from_detection
 from los_observer.observer.core.ncv import process_noise, transition_matrix
-
-
-@dataclass(frozen=True)
-class SensorModel:
-    """What the observer assumes about one sensor: where it is and its noise std."""
-    position: tuple[float, float]
-    sigma_range: float    # [m]
-    sigma_bearing: float  # [rad]
 
 
 @dataclass(frozen=True)
