@@ -43,62 +43,100 @@ def measurement_problem(rng: float, bearing: float, max_range: float = math.inf)
 
 
 def range_bearing(position: ArrayLike, sensor_position: ArrayLike) -> NDArray[np.float64]:
-    """Noise-free [range, bearing] of a point ``position`` (x, y) seen from ``sensor_position``."""
-    dx, dy = np.asarray(position, dtype=float)[:2] - np.asarray(sensor_position, dtype=float)[:2]
-    return np.array([math.hypot(dx, dy), math.atan2(dy, dx)])
+    """Noise-free [range, bearing] (..., 2) of points (..., 2) = (x, y) seen from sensor
+    positions (..., 2); leading axes broadcast."""
+    points = np.asarray(position, dtype=float)[..., :2]
+    sensor = np.asarray(sensor_position, dtype=float)[..., :2]
+    dx, dy = points[..., 0] - sensor[..., 0], points[..., 1] - sensor[..., 1]
+    return np.stack([np.hypot(dx, dy), np.arctan2(dy, dx)], axis=-1)
 
 
-def state_range_bearing(state: ArrayLike, sensor_position: ArrayLike) -> NDArray[np.float64]:
-    """h(X): [range, bearing] column vector (2x1) of state X = [x, vx, y, vy] from a sensor."""
-    state = np.asarray(state, dtype=float).reshape(-1)
-    return range_bearing((state[X], state[Y]), sensor_position).reshape(MEASUREMENT_DIM, 1)
+MIN_RANGE = 1e-6  # [m] below this range the bearing Jacobian is clamped (at the sensor itself)
 
 
-def state_range_bearing_jacobian(state: ArrayLike, sensor_position: ArrayLike,
-                                 min_range: float = 1e-6) -> NDArray[np.float64]:
-    """Jacobian dh/dX (2x4) of :func:`state_range_bearing` at ``state``.
+def range_bearing_h(states: ArrayLike, sensor_positions: ArrayLike) -> NDArray[np.float64]:
+    """h(X): [range, bearing] (..., 2) of states (..., 4) = [x, vx, y, vy] seen from sensor
+    positions (..., 2); leading axes broadcast (runs, sensors)."""
+    states = np.asarray(states, dtype=float)
+    sensor_positions = np.asarray(sensor_positions, dtype=float)
+    dx = states[..., X] - sensor_positions[..., 0]
+    dy = states[..., Y] - sensor_positions[..., 1]
+    return np.stack([np.hypot(dx, dy), np.arctan2(dy, dx)], axis=-1)
+
+
+def range_bearing_jacobian(states: ArrayLike, sensor_positions: ArrayLike,
+                           min_range: float = MIN_RANGE) -> NDArray[np.float64]:
+    """dh/dX (..., 2, 4) of :func:`range_bearing_h` at ``states`` (..., 4).
 
     At the sensor itself (range below ``min_range``) the bearing is undefined; the range
-    is clamped there so that the Jacobian stays finite.
+    is clamped there so that the Jacobian stays finite (and it stays finite for ranges far
+    beyond any physical scene: the squared range overflows to inf, not to an error).
     """
-    state = np.asarray(state, dtype=float).reshape(-1)
-    sx, sy = np.asarray(sensor_position, dtype=float)[:2]
-    dx, dy = state[X] - sx, state[Y] - sy
-    rng = max(math.hypot(dx, dy), min_range)
-    # rng**2 as before (the recorded bags replay bit for bit; rng * rng differs in the last bit for
-    # about 1 value in 1000), but a float power raises OverflowError beyond ~1.3e154 m.
-    rng2 = rng**2 if rng < 1e150 else math.inf
-    jac = np.zeros((MEASUREMENT_DIM, STATE_DIM))
-    jac[RANGE, X] = dx / rng
-    jac[RANGE, Y] = dy / rng
-    jac[BEARING, X] = -dy / rng2
-    jac[BEARING, Y] = dx / rng2
+    states = np.asarray(states, dtype=float)
+    sensor_positions = np.asarray(sensor_positions, dtype=float)
+    dx = states[..., X] - sensor_positions[..., 0]
+    dy = states[..., Y] - sensor_positions[..., 1]
+    rng = np.maximum(np.hypot(dx, dy), min_range)
+    with np.errstate(over="ignore"):
+        rng2 = rng**2
+    jac = np.zeros(dx.shape + (MEASUREMENT_DIM, STATE_DIM))
+    jac[..., RANGE, X] = dx / rng
+    jac[..., RANGE, Y] = dy / rng
+    jac[..., BEARING, X] = -dy / rng2
+    jac[..., BEARING, Y] = dx / rng2
     return jac
 
 
+def state_range_bearing(state: ArrayLike, sensor_position: ArrayLike) -> NDArray[np.float64]:
+    """h(X) of one state as a 2x1 column vector (filterpy's convention)."""
+    state = np.asarray(state, dtype=float).reshape(-1)
+    return range_bearing_h(state, np.asarray(sensor_position, dtype=float)[:2]).reshape(MEASUREMENT_DIM, 1)
+
+
+def state_range_bearing_jacobian(state: ArrayLike, sensor_position: ArrayLike,
+                                 min_range: float = MIN_RANGE) -> NDArray[np.float64]:
+    """dh/dX (2x4) of one state: :func:`range_bearing_jacobian` without leading axes."""
+    state = np.asarray(state, dtype=float).reshape(-1)
+    return range_bearing_jacobian(state, np.asarray(sensor_position, dtype=float)[:2], min_range)
+
+
 def range_bearing_residual(measured: ArrayLike, predicted: ArrayLike) -> NDArray[np.float64]:
-    """z - h(x) for stacked [range, bearing, range, bearing, ...] column vectors.
+    """z - h(x) for stacked [range, bearing, range, bearing, ...] vectors: the last axis, or a
+    column vector (d, 1) as filterpy passes it.
 
     Every bearing entry (odd index) is wrapped to (-pi, pi] so that a target seen at
     bearing +179 deg and predicted at -179 deg gives a residual of -2 deg, not +358 deg.
     """
     residual = np.asarray(measured, dtype=float) - np.asarray(predicted, dtype=float)
-    flat = residual.reshape(-1)
-    flat[BEARING::MEASUREMENT_DIM] = wrap_angle(flat[BEARING::MEASUREMENT_DIM])
-    return flat.reshape(residual.shape)
+    column = residual.ndim == 2 and residual.shape[1] == 1
+    flat = residual[:, 0] if column else residual
+    flat[..., BEARING::MEASUREMENT_DIM] = wrap_angle(flat[..., BEARING::MEASUREMENT_DIM])
+    return residual
+
+
+def _measurements(measurement: ArrayLike) -> NDArray[np.float64]:
+    """[range, bearing] along the last axis; a (2, 1) column (filterpy's layout) is one row."""
+    z = np.asarray(measurement, dtype=float)
+    return z[:, 0] if z.shape == (MEASUREMENT_DIM, 1) else z
 
 
 def position_from_range_bearing(measurement: ArrayLike, sensor_position: ArrayLike) -> NDArray[np.float64]:
-    """Invert a [range, bearing] measurement to an (x, y) position."""
-    rng, bearing = np.asarray(measurement, dtype=float).reshape(-1)[:2]
-    sx, sy = np.asarray(sensor_position, dtype=float)[:2]
-    return np.array([sx + rng * math.cos(bearing), sy + rng * math.sin(bearing)])
+    """Invert [range, bearing] measurements (..., 2) to (x, y) positions (..., 2)."""
+    z = _measurements(measurement)
+    sensor = np.asarray(sensor_position, dtype=float)[..., :2]
+    rng, bearing = z[..., RANGE], z[..., BEARING]
+    return np.stack([sensor[..., 0] + rng * np.cos(bearing), sensor[..., 1] + rng * np.sin(bearing)], axis=-1)
 
 
-def polar_to_cartesian_covariance(measurement: ArrayLike, sigma_range: float,
-                                  sigma_bearing: float) -> NDArray[np.float64]:
-    """Linearised 2x2 covariance of the (x, y) position obtained from a noisy [range, bearing]."""
-    rng, bearing = np.asarray(measurement, dtype=float).reshape(-1)[:2]
-    c, s = math.cos(bearing), math.sin(bearing)
-    jac = np.array([[c, -rng * s], [s, rng * c]])
-    return jac @ np.diag([sigma_range**2, sigma_bearing**2]) @ jac.T
+def polar_to_cartesian_covariance(measurement: ArrayLike, sigma_range: ArrayLike,
+                                  sigma_bearing: ArrayLike) -> NDArray[np.float64]:
+    """Linearised (..., 2, 2) covariance of the (x, y) positions obtained from noisy
+    [range, bearing] measurements (..., 2)."""
+    z = _measurements(measurement)
+    rng, bearing = z[..., RANGE], z[..., BEARING]
+    c, s = np.cos(bearing), np.sin(bearing)
+    jac = np.stack([np.stack([c, -rng * s], axis=-1), np.stack([s, rng * c], axis=-1)], axis=-2)
+    noise = np.zeros(np.shape(rng) + (2, 2))
+    noise[..., 0, 0] = np.asarray(sigma_range, dtype=float)**2
+    noise[..., 1, 1] = np.asarray(sigma_bearing, dtype=float)**2
+    return jac @ noise @ np.swapaxes(jac, -1, -2)

@@ -1,10 +1,14 @@
-"""The batched Monte Carlo simulator equals the per-run offline simulator on the same seeds.
+"""The batched Monte Carlo simulator (the one core, M runs at once) equals, run by run and on
+the same seeds, the independent per-run reference on filterpy (tests/reference: the observer
+as written before the core was unified), and the offline simulator of one run.
 
 Tolerance 1e-9 absolute, or relative for values above 1 (np.allclose with rtol = atol = 1e-9),
 on every recorded array and on the capture numbers. One exception, stated: in 6.2b the robot
 starts on sensor_1 (a range-0 detection; the bearing Jacobian is clamped at 1e6 1/m), so the
 robot's centralised estimate, a reference that guidance does not use, amplifies rounding
-differences to about 1e-7 relative there; it is compared at 1e-6.
+differences between two implementations (here numpy's batched linear algebra and filterpy's)
+to about 1e-4 relative; against the reference it is compared at 1e-3, and between the batched
+and the one-run simulator (the same code) at 1e-6.
 """
 import dataclasses
 
@@ -14,15 +18,23 @@ import pytest
 from los_interfaces_py import scenario as scenarios
 from los_observer.simulation.batch import effect_steps, simulate_batch
 from los_observer.simulation.offline import simulate
+from reference.offline import simulate as reference_simulate
 
 FIELDS = ["robot_true", "target_local", "target_local_cov", "target_fused", "target_fused_cov",
           "target_centralised", "target_centralised_cov", "robot_local", "robot_fused", "robot_centralised",
-          "commanded_heading", "los_deviation", "distance", "saturated"]
+          "commanded_heading", "los_deviation", "distance", "saturated", "target_weights", "applied_heading"]
 
 
-def assert_equal_to_per_run(batch, scenario, seeds, rtol=1e-9, overrides=None, **kwargs):
+def assert_equal_to_per_run(batch, scenario, seeds, rtol=1e-9, overrides=None, reference_overrides=None,
+                            **kwargs):
+    """Each run of ``batch`` against the filterpy reference and against the one-run simulator."""
+    for simulator, tolerances in ((reference_simulate, reference_overrides or overrides), (simulate, overrides)):
+        _assert_runs_equal(batch, scenario, seeds, simulator, rtol, tolerances, **kwargs)
+
+
+def _assert_runs_equal(batch, scenario, seeds, simulator, rtol, overrides, **kwargs):
     for m, seed in enumerate(seeds):
-        single = simulate(scenario, run_seed=seed, **kwargs)
+        single = simulator(scenario, run_seed=seed, **kwargs)
         steps = len(single.history.t)
         assert batch.history.active[m].sum() == steps and batch.history.active[m, :steps].all()
         for name in FIELDS:
@@ -47,7 +59,7 @@ def test_batch_equals_the_per_run_simulator_with_the_robot_starting_on_a_sensor(
     scenario = scenarios.load("6.2b")
     seeds = [0, 3]
     assert_equal_to_per_run(simulate_batch(scenario, seeds), scenario, seeds,
-                            overrides={"robot_centralised": 1e-6})
+                            overrides={"robot_centralised": 1e-6}, reference_overrides={"robot_centralised": 1e-3})
 
 
 @pytest.mark.parametrize("delay_steps, predictor", [(1, False), (5, True), (5, False)])

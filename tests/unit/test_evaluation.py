@@ -16,7 +16,7 @@ from los_observer.evaluation.estimation import (estimation_metrics, evaluate_est
                                           initial_information, measurement_information, nees, nees_interval,
                                           nees_time_average_interval, pcrb, pcrb_information, pcrb_information_linear,
                                           pcrb_information_recursion, report_schedule, scenario_pcrb)
-from los_observer.observer.core.local_ekf import initial_state_from_detection
+from los_observer.observer.core.ekf import one_point_start as initial_state_from_detection
 from los_observer.observer.core.ncv import process_noise, transition_matrix
 from los_observer.evaluation.plots import (plot_delay_sweep, plot_nees, plot_position_rmse,
                                            predictor_stops_helping)
@@ -259,6 +259,7 @@ def synthetic_result(with_centralised: bool = True) -> BatchResult:
         robot_local=robot_local, robot_local_cov=local_cov, robot_fused=estimates(robot_true, 1.0),
         robot_fused_cov=cov, robot_centralised=estimates(robot_true, 0.5) if with_centralised else nan,
         robot_centralised_cov=cov if with_centralised else np.full_like(cov, np.nan),
+        target_weights=np.full((runs, steps, 2), 0.5), applied_heading=np.zeros((runs, steps)),
         commanded_heading=np.zeros((runs, steps)), saturated=np.array([[False, True, False], [False] * 3]),
         los_deviation=np.zeros((runs, steps)), distance=np.ones((runs, steps)))
     return BatchResult(scenario=scenario, run_seeds=(0, 1), sensor_names=("sensor_1", "sensor_2"),

@@ -598,7 +598,7 @@ def test_released_samples_never_raise_more_than_value_error_in_the_observer(batc
     for sample in samples:
         try:
             with np.errstate(all="ignore"):
-                step = observer.step(sample.stamp_ns / NS_PER_S, sample.measurements(cv.TARGET_ID),
+                step = observer.step_one(sample.stamp_ns / NS_PER_S, sample.measurements(cv.TARGET_ID),
                                      sample.measurements(cv.ROBOT_ID))
         except ValueError:
             continue

@@ -6,7 +6,7 @@ import pytest
 from los_interfaces_py.measurement import range_bearing
 from los_interfaces_py.scenario import RECOMMENDED_INNOVATION_GATE as DEFAULT_INNOVATION_GATE
 from los_observer.observer.core.centralised import CentralisedEKF
-from los_observer.observer.core.local_ekf import LocalEKF, innovation_distance
+from los_observer.observer.core.ekf import LocalEKF, innovation_distance
 from los_observer.observer.core.config import SensorModel
 from los_observer.observer.core.tracker import FusionTracker
 
@@ -24,8 +24,10 @@ def test_innovation_distance_by_hand():
     x = np.array([3.0, 0.0, 4.0, 0.0])
     jacobian = np.array([[0.6, 0.0, 0.8, 0.0], [-0.16, 0.0, 0.12, 0.0]])
     # P = 0 leaves S = R = diag(1, 0.01): a 2 m range error alone gives 4
-    assert innovation_distance([7.0, np.arctan2(4, 3)], x, np.zeros((4, 4)), jacobian, np.diag([1.0, 0.01]),
-                               SENSOR) == pytest.approx(4.0)
+    assert innovation_distance(x, np.zeros((4, 4)), np.array([7.0, np.arctan2(4, 3)]), np.array(SENSOR),
+                               np.diag([1.0, 0.01])) == pytest.approx(4.0)
+    from los_interfaces_py.measurement import range_bearing_jacobian
+    np.testing.assert_allclose(range_bearing_jacobian(x, np.array(SENSOR)), jacobian)
 
 
 def test_a_50_sigma_outlier_is_rejected_and_the_filter_stays_as_predicted():
@@ -59,8 +61,8 @@ def test_the_fused_track_ignores_an_outlier_of_one_sensor():
              for i, s in enumerate(sensors)}
         if k == 20:
             z[1] = z[1] + [50 * SIGMA_R, 0.0]       # sensor_2 reports a 50-sigma outlier
-        estimate = gated.step(k * 0.1, z)
-        outlier_taken = plain.step(k * 0.1, z)
+        estimate = gated.step_one(k * 0.1, z)
+        outlier_taken = plain.step_one(k * 0.1, z)
     error = np.hypot(*(estimate.fused.state[[0, 2]] - position))
     pulled = np.hypot(*(outlier_taken.fused.state[[0, 2]] - position))
     assert gated.gated == 1 and gated.centralised.gated == 1
@@ -68,9 +70,14 @@ def test_the_fused_track_ignores_an_outlier_of_one_sensor():
 
 
 def test_the_centralised_filter_drops_only_the_gated_sensor():
-    ekf = CentralisedEKF([(0.0, 0.0), (50.0, -20.0)], [1.0, 1.0], [0.01, 0.01], 0.1,
+    ekf = CentralisedEKF(np.array([(0.0, 0.0), (50.0, -20.0)]), np.array([[1.0, 0.01], [1.0, 0.01]]), 0.1,
                          innovation_gate=DEFAULT_INNOVATION_GATE)
-    ekf.initialise([100.0, 0.0, 50.0, 0.0], np.diag([1.0, 1.0, 1.0, 1.0]))
+    ekf.x, ekf.p = np.array([[100.0, 0.0, 50.0, 0.0]]), np.diag([1.0, 1.0, 1.0, 1.0])[None]
     good = range_bearing((100.0, 50.0), (0.0, 0.0))
     bad = range_bearing((100.0, 50.0), (50.0, -20.0)) + [80.0, 0.0]
-    assert ekf.update({0: good, 1: bad}) == [1] and ekf.gated == 1
+    only_good = CentralisedEKF(ekf.positions, ekf.sigmas, 0.1)
+    only_good.x, only_good.p = ekf.x.copy(), ekf.p.copy()
+    ekf.update(np.array([[good, bad]]), np.array([True, True]))
+    only_good.update(np.array([[good, bad]]), np.array([True, False]))
+    assert ekf.gated.tolist() == [1]        # sensor 1 was gated: the update is sensor 0's alone
+    np.testing.assert_array_equal(ekf.x, only_good.x)

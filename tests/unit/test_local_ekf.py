@@ -1,10 +1,11 @@
-"""Local EKF (30)-(33) on filterpy, and the centralised EKF."""
+"""The core's EKF (30)-(33) (``ekf``: one filter, ``LocalEKF``), and the centralised EKF."""
 import math
 
 import numpy as np
 
 from los_observer.observer.core.centralised import CentralisedEKF
-from los_observer.observer.core.local_ekf import LocalEKF, initial_state_from_detection
+from los_observer.observer.core.ekf import LocalEKF
+from los_observer.observer.core.ekf import one_point_start as initial_state_from_detection
 
 
 def test_one_ekf_step_against_hand_computation():
@@ -39,7 +40,7 @@ def test_bearing_residual_is_wrapped_across_pi():
 
 
 def test_flat_and_column_measurements_give_the_same_update():
-    """filterpy broadcasts a 1-D z silently; the wrapper always passes a column."""
+    """A measurement given flat or as filterpy's column is the same measurement."""
     results = []
     for z in (np.array([12.0, 0.05]), np.array([[12.0], [0.05]])):
         ekf = LocalEKF((0.0, 0.0), 1.0, 0.1, 0.1)
@@ -47,7 +48,7 @@ def test_flat_and_column_measurements_give_the_same_update():
         ekf.predict(1.0)
         ekf.update(z)
         results.append(ekf.state)
-        assert ekf.filter.x.shape == (4, 1)
+        assert ekf.state.shape == (4,)
     np.testing.assert_array_equal(results[0], results[1])
 
 
@@ -70,7 +71,7 @@ def test_initial_state_from_detection():
 def test_centralised_with_one_sensor_equals_its_local_ekf():
     rng = np.random.default_rng(7)
     local = LocalEKF((5.0, -3.0), 2.0, 0.02, 0.3)
-    central = CentralisedEKF([(5.0, -3.0)], [2.0], [0.02], 0.3)
+    central = CentralisedEKF(np.array([(5.0, -3.0)]), np.array([[2.0, 0.02]]), 0.3)
     truth = np.array([100.0, 2.0, 50.0, -1.0])
     for k in range(30):
         position = truth[[0, 2]] + k * 0.1 * truth[[1, 3]]
@@ -78,20 +79,21 @@ def test_centralised_with_one_sensor_equals_its_local_ekf():
         z = np.array([math.hypot(*d) + 2.0 * rng.standard_normal(), math.atan2(d[1], d[0]) + 0.02 * rng.standard_normal()])
         if k == 0:
             local.initialise(*initial_state_from_detection(z, (5.0, -3.0), 2.0, 0.02, 10.0))
-            central.initialise_from_detections({0: z}, 10.0)
+            central.start(z[None, None], np.array([True]), 10.0)
         else:
             local.predict(0.1)
             local.update(z)
             central.predict(0.1)
-            central.update({0: z})
-    np.testing.assert_allclose(central.state, local.state, rtol=1e-9, atol=1e-9)
-    np.testing.assert_allclose(central.covariance, local.covariance, rtol=1e-9, atol=1e-12)
+            central.update(z[None, None], np.array([True]))
+    np.testing.assert_allclose(central.x[0], local.state, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(central.p[0], local.covariance, rtol=1e-9, atol=1e-12)
 
 
 def test_centralised_update_with_no_measurement_is_a_no_op():
-    central = CentralisedEKF([(0.0, 0.0), (10.0, 0.0)], [1.0, 1.0], [0.01, 0.01], 0.1)
-    central.initialise_from_detections({0: [50.0, 0.5], 1: [45.0, 0.6]}, 10.0)
-    before = central.state
-    central.update({})
-    np.testing.assert_array_equal(central.state, before)
-    assert central.covariance[0, 0] < 4.0  # two sensors' information combined at start
+    central = CentralisedEKF(np.array([(0.0, 0.0), (10.0, 0.0)]), np.array([[1.0, 0.01], [1.0, 0.01]]), 0.1)
+    both = np.array([True, True])
+    central.start(np.array([[[50.0, 0.5], [45.0, 0.6]]]), both, 10.0)
+    before = central.x.copy()
+    central.update(np.zeros((1, 2, 2)), np.array([False, False]))
+    np.testing.assert_array_equal(central.x, before)
+    assert central.p[0, 0, 0] < 4.0  # two sensors' information combined at start

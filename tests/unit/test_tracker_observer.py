@@ -28,26 +28,26 @@ def run_tracker(seed, steps=40, dt=0.1, sensors=SENSORS, skip=None):
     for k in range(steps):
         position = x0 + v * k * dt
         measurements = {i: measure(rng, s, position) for i, s in enumerate(sensors) if not (skip and skip(k, i))}
-        estimate = tracker.step(k * dt, measurements)
+        estimate = tracker.step_one(k * dt, measurements)
     truth = np.array([*(x0 + v * (steps - 1) * dt)[:1], v[0], (x0 + v * (steps - 1) * dt)[1], v[1]])
     return tracker, estimate, truth
 
 
 def test_filters_started_together_share_the_velocity_prior():
     tracker = FusionTracker(SENSORS, 0.1, initial_velocity_std=5.0)
-    tracker.step(0.0, {0: [100.0, 0.5], 1: [60.0, 1.0]})
-    np.testing.assert_allclose(tracker.cross[0, 1], np.diag([0.0, 25.0, 0.0, 25.0]))
-    np.testing.assert_allclose(tracker.cross[1, 0], tracker.cross[0, 1].T)
+    tracker.step_one(0.0, {0: [100.0, 0.5], 1: [60.0, 1.0]})
+    np.testing.assert_allclose(tracker.cross[0, 0, 1], np.diag([0.0, 25.0, 0.0, 25.0]))
+    np.testing.assert_allclose(tracker.cross[0, 1, 0], tracker.cross[0, 0, 1].T)
 
 
 def test_fused_estimate_is_equations_36_37_of_the_local_ones():
     tracker, estimate, _ = run_tracker(seed=3)
-    blocks = np.array([[tracker.filters[0].covariance, tracker.cross[0, 1]],
-                       [tracker.cross[1, 0], tracker.filters[1].covariance]])
-    expected = fuse(np.array([f.state for f in tracker.filters]), blocks)
+    blocks = np.array([[tracker.p[0, 0], tracker.cross[0, 0, 1]],
+                       [tracker.cross[0, 1, 0], tracker.p[0, 1]]])
+    expected = fuse(tracker.x[0], blocks)
     np.testing.assert_allclose(estimate.fused.state, expected.state)
     np.testing.assert_allclose(estimate.fused.covariance, expected.covariance)
-    assert np.trace(estimate.fused.covariance) <= min(np.trace(f.covariance) for f in tracker.filters)
+    assert np.trace(estimate.fused.covariance) <= min(np.trace(p) for p in tracker.p[0])
 
 
 def test_tracker_converges_on_a_constant_velocity_target():
@@ -71,9 +71,9 @@ def test_cross_covariance_recursion_matches_the_empirical_cross_covariance():
         for k in range(steps):
             if k:
                 truth = f @ truth + g @ (accel_std * rng.standard_normal(2))
-            estimate = tracker.step(k * dt, {i: measure(rng, s, truth[[0, 2]]) for i, s in enumerate(sensors)})
+            estimate = tracker.step_one(k * dt, {i: measure(rng, s, truth[[0, 2]]) for i, s in enumerate(sensors)})
         errors.append(estimate.local_states - truth)
-        predicted = tracker.cross[0, 1]
+        predicted = tracker.cross[0, 0, 1]
     errors = np.array(errors)  # (runs, 2 sensors, 4)
     empirical = np.einsum("ra,rb->ab", errors[:, 0], errors[:, 1]) / len(errors)
     assert np.trace(predicted) > 0.3  # the correlation is large enough to test
@@ -85,22 +85,23 @@ def test_cross_covariance_recursion_matches_the_empirical_cross_covariance():
 def test_silent_sensor_propagates_without_update():
     tracker, estimate, _ = run_tracker(seed=5, steps=10, skip=lambda k, i: i == 1 and k == 9)
     assert list(estimate.reported) == [True, False]
-    np.testing.assert_array_equal(tracker.filters[1].update_factor, np.eye(4))
+    np.testing.assert_array_equal(tracker.factors[0, 1], np.eye(4))
+    assert not np.allclose(tracker.factors[0, 0], np.eye(4))  # sensor_1 did update
 
 
 def test_late_sensor_starts_its_filter_when_it_first_reports():
     tracker, estimate, _ = run_tracker(seed=6, steps=10, skip=lambda k, i: i == 1 and k < 5)
-    assert all(f.initialised for f in tracker.filters)
+    assert tracker.started.all()
     assert np.all(np.isfinite(estimate.fused.state))
 
 
 def test_tracker_rejects_unknown_sensor_and_backward_time():
     tracker = FusionTracker(SENSORS, 0.1, 5.0)
     with pytest.raises(ValueError, match="unknown sensor"):
-        tracker.step(0.0, {2: [10.0, 0.0]})
-    tracker.step(1.0, {0: [10.0, 0.0]})
+        tracker.step_one(0.0, {2: [10.0, 0.0]})
+    tracker.step_one(1.0, {0: [10.0, 0.0]})
     with pytest.raises(ValueError, match="backwards"):
-        tracker.step(0.5, {0: [10.0, 0.0]})
+        tracker.step_one(0.5, {0: [10.0, 0.0]})
 
 
 def make_observer(delay_steps=2, predictor=True):

@@ -83,7 +83,7 @@ def time_steps(config: ObserverConfig, samples, warmup: int, with_centralised: b
     try:
         for k, (t, z_t, z_r) in enumerate(samples):
             start = time.perf_counter()
-            observer.step(t, z_t, z_r)
+            observer.step_one(t, z_t, z_r)
             elapsed = time.perf_counter() - start
             if k >= warmup:
                 times.append(elapsed)

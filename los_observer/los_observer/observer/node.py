@@ -226,7 +226,7 @@ class ObserverNode(Node):
         elif sample.reports:
             self.last_missing = []
         try:
-            step = self.observer.step(t, sample.measurements(TARGET_ID), sample.measurements(ROBOT_ID),
+            step = self.observer.step_one(t, sample.measurements(TARGET_ID), sample.measurements(ROBOT_ID),
                                       command=allow_command)
         except (FusionError, ValueError) as error:
             self.counters["rejected_detections"] += 1
@@ -249,7 +249,7 @@ class ObserverNode(Node):
             self.last_weights = est.fused.weights
             self.last_traces = {name: float(np.trace(est.local_covariances[i])) for i, name in enumerate(self.names)}
             self.last_traces["fused"] = float(np.trace(est.fused.covariance))
-            self.counters["fusion_fallbacks"] = self.observer.target_tracker.fusion_failures
+            self.counters["fusion_fallbacks"] = int(self.observer.target_tracker.fusion_failures[0])
         if step.robot is not None:
             self.pub_robot.publish(odometry(step.robot.fused.state, step.robot.fused.covariance, stamp, "robot"))
         command = step.command
@@ -266,7 +266,7 @@ class ObserverNode(Node):
         values.update({f"weight_{name}": float(w) for name, w in zip(self.names, self.last_weights)})
         values.update({f"trace_P_{key}": v for key, v in self.last_traces.items()})
         values.update({f"rejected: {reason}": count for reason, count in self.rejection_reasons.items()})
-        values["gated_measurements"] = self.observer.target_tracker.gated + self.observer.robot_tracker.gated
+        values["gated_measurements"] = int(self.observer.target_tracker.gated[0] + self.observer.robot_tracker.gated[0])
         values["rejected_measurements"] = self.assembler.rejected_measurements
         values.update({"late_detections": self.assembler.rejected_late, "off_grid_detections":
                        self.assembler.rejected_off_grid, "duplicate_detections": self.assembler.duplicates})

@@ -14,7 +14,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from los_interfaces_py.measurement import wrap_angle
 
@@ -46,6 +46,28 @@ def _check_sample_time(sample_time: float) -> None:
         raise ValueError(f"sample_time must be finite and > 0, got {sample_time!r}")
 
 
+def turn_limited_heading(current: ArrayLike, commanded: ArrayLike, max_turn_rate: float | None,
+                         sample_time: float, has_command: ArrayLike = True) -> NDArray[np.float64]:
+    """The heading the robot takes on a command (any shape): the commanded one, or with a
+    turn-rate limit at most max_turn_rate * T_s away from the current heading once it moves
+    (the first command turns at once)."""
+    commanded = np.asarray(commanded, dtype=float)
+    heading = commanded
+    if max_turn_rate is not None:
+        max_turn = max_turn_rate * sample_time
+        limited = np.asarray(current, dtype=float) + np.clip(wrap_angle(commanded - np.asarray(current)),
+                                                               -max_turn, max_turn)
+        heading = np.where(has_command, limited, commanded)
+    return np.asarray(wrap_angle(heading), dtype=float)
+
+
+def advance(position: ArrayLike, heading: ArrayLike, speed: ArrayLike, sample_time: float) -> NDArray[np.float64]:
+    """(27): positions (..., 2) one sample step on, at signed speeds (...) along headings (...)."""
+    position = np.asarray(position, dtype=float)
+    step = np.asarray(speed, dtype=float) * sample_time
+    return position + np.stack([step * np.cos(heading), step * np.sin(heading)], axis=-1)
+
+
 class RobotKinematics:
     """Integrates (27) one sample step at a time."""
 
@@ -67,12 +89,8 @@ class RobotKinematics:
         if not math.isfinite(commanded_heading):
             raise ValueError(f"commanded heading must be finite, got {commanded_heading!r}")
         _check_sample_time(sample_time)
-        heading = commanded_heading
-        if self.max_turn_rate is not None and self.has_command:
-            turn = wrap_angle(commanded_heading - self.state.heading)
-            max_turn = self.max_turn_rate * sample_time
-            heading = self.state.heading + float(np.clip(turn, -max_turn, max_turn))
-        heading = wrap_angle(heading)
+        heading = float(turn_limited_heading(self.state.heading, commanded_heading, self.max_turn_rate,
+                                             sample_time, self.has_command))
         self.has_command = True
         self.state = RobotState(self.state.x, self.state.y, heading, self.commanded_speed)
         return heading
@@ -88,6 +106,6 @@ class RobotKinematics:
         _check_sample_time(sample_time)
         s = self.state
         if self.has_command:
-            self.state = RobotState(s.x + s.speed * math.cos(s.heading) * sample_time,
-                                    s.y + s.speed * math.sin(s.heading) * sample_time, s.heading, s.speed)
+            x, y = advance((s.x, s.y), s.heading, s.speed, sample_time)
+            self.state = RobotState(float(x), float(y), s.heading, s.speed)
         return self.state

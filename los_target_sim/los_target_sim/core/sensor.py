@@ -17,6 +17,26 @@ from los_interfaces_py.measurement import range_bearing, wrap_angle
 from los_interfaces_py.scenario import SensorSpec
 
 
+def sensor_seed(spec_seed: int, run_seed: int | None) -> int | list[int]:
+    """The seed of a sensor's generator: its own seed, or [run seed, own seed] in a Monte
+    Carlo run, so that the draws differ per run and stay independent between sensors."""
+    return spec_seed if run_seed is None else [int(run_seed), int(spec_seed)]
+
+
+def noisy_range_bearing(true_range_bearing: ArrayLike, noise: ArrayLike, sigma_range: float,
+                        sigma_bearing: float) -> NDArray[np.float64]:
+    """Noisy [range, bearing] (..., 2) from true ones (..., 2) and standard normals (..., 2):
+    range >= 0, bearing in (-pi, pi]. A draw that would make the range negative is reflected
+    through the sensor (range |r|, bearing + pi): the same point, as a radar would report it."""
+    truth, draw = np.asarray(true_range_bearing, dtype=float), np.asarray(noise, dtype=float)
+    rng = truth[..., 0] + sigma_range * draw[..., 0]
+    bearing = truth[..., 1] + sigma_bearing * draw[..., 1]
+    negative = rng < 0.0
+    rng = np.where(negative, -rng, rng)
+    bearing = np.where(negative, bearing + math.pi, bearing)
+    return np.stack([rng, np.asarray(wrap_angle(bearing), dtype=float).reshape(np.shape(rng))], axis=-1)
+
+
 class RangeBearingSensor:
     """Noisy [range, bearing] of any point, reported every ``period_steps`` sample steps."""
 
@@ -35,8 +55,8 @@ class RangeBearingSensor:
     @classmethod
     def from_spec(cls, spec: SensorSpec, period_steps: int, run_seed: int | None = None) -> "RangeBearingSensor":
         """Build from a scenario's sensor; ``run_seed`` makes the draws differ per Monte Carlo run."""
-        seed = spec.seed if run_seed is None else [int(run_seed), spec.seed]
-        return cls(spec.name, spec.position, spec.sigma_range, spec.sigma_bearing, period_steps, seed)
+        return cls(spec.name, spec.position, spec.sigma_range, spec.sigma_bearing, period_steps,
+                   sensor_seed(spec.seed, run_seed))
 
     @property
     def noise_covariance(self) -> NDArray[np.float64]:
@@ -48,18 +68,9 @@ class RangeBearingSensor:
         return step % self.period_steps == 0
 
     def measure(self, position: ArrayLike) -> NDArray[np.float64]:
-        """A noisy [range, bearing] of ``position``: range >= 0, bearing in (-pi, pi].
-
-        A noise draw that would make the range negative is reflected through the sensor
-        (range |r|, bearing + pi): the same point, as a radar would report it.
-        """
-        true_range, true_bearing = range_bearing(position, self.position)
-        noise = self._rng.standard_normal(2)
-        rng = true_range + self.sigma_range * noise[0]
-        bearing = true_bearing + self.sigma_bearing * noise[1]
-        if rng < 0.0:
-            rng, bearing = -rng, bearing + math.pi
-        return np.array([rng, wrap_angle(bearing)])
+        """A noisy [range, bearing] of ``position`` (``noisy_range_bearing``)."""
+        return noisy_range_bearing(range_bearing(position, self.position), self._rng.standard_normal(2),
+                                   self.sigma_range, self.sigma_bearing)
 
 
 def silent_intervals(flat: Sequence[float]) -> list[tuple[float, float]]:

@@ -1,13 +1,26 @@
-"""Pure core of los_observer (numpy, scipy, filterpy; no rclpy): every model, filter and law."""
-from los_observer.observer.core.fusion import (FusedEstimate, FusionError, fuse, propagate_cross_covariance, scalar_weights,
-                                      trace_matrix, two_sensor_weights)
+"""Pure core of the observer (numpy, scipy; no rclpy): every model, filter and law, written
+once over a leading runs axis (the node runs one run, the Monte Carlo many).
+
+- ``ncv``: the nearly-constant-velocity model (29)
+- ``ekf``: the EKF's time and measurement updates (30)-(33), the one-point start
+- ``fusion``: the cross-covariance (34) and the scalar-weighted fusion (35)-(37)
+- ``centralised``: the centralised EKF over the stacked measurements (the reference)
+- ``tracker``: one object's N local EKFs, their cross-covariances, the fusion
+- ``predictor``: the n-step predictor (40)-(41)
+- ``guidance``: the LOS law (12)/(26)
+- ``commander``: the predictor and the law together, the robot predicted under sent commands (42)
+- ``observer``: target and robot trackers and the commander (38)-(43)
+- ``config``, ``sample_assembly``, ``coasting``: the node's view of its setting and input
+"""
+from los_observer.observer.core.config import ObserverConfig, SensorModel
+from los_observer.observer.core.fusion import (FusedEstimate, FusionError, fuse, propagate_cross_covariance,
+                                               scalar_weights, trace_matrix, two_sensor_weights)
 from los_observer.observer.core.guidance import GuidanceCommand, los_heading
-from los_observer.observer.core.local_ekf import LocalEKF
 from los_observer.observer.core.ncv import noise_gain, process_noise, transition_matrix
+from los_observer.observer.core.observer import Observer
 from los_observer.observer.core.predictor import predict_n_steps
-from los_observer.observer.core.config import SensorModel
 from los_observer.observer.core.tracker import FusionTracker, TrackEstimate
 
-__all__ = ["FusedEstimate", "FusionError", "fuse", "propagate_cross_covariance", "scalar_weights", "trace_matrix",
-           "two_sensor_weights", "GuidanceCommand", "los_heading", "LocalEKF", "noise_gain", "process_noise",
-           "transition_matrix", "predict_n_steps", "FusionTracker", "SensorModel", "TrackEstimate"]
+__all__ = ["ObserverConfig", "SensorModel", "FusedEstimate", "FusionError", "fuse", "propagate_cross_covariance",
+           "scalar_weights", "trace_matrix", "two_sensor_weights", "GuidanceCommand", "los_heading", "noise_gain",
+           "process_noise", "transition_matrix", "Observer", "predict_n_steps", "FusionTracker", "TrackEstimate"]

@@ -1,75 +1,72 @@
-"""Centralised EKF: one filter that stacks every sensor's measurement at each step.
+"""Centralised EKF: one filter over the stacked measurements of every sensor at each step,
+for M runs at once (one run in the node).
 
-It uses all raw measurements, so it is the optimal reference that the scalar-weighted
-fusion of local filters is measured against.
+It uses all raw measurements, so it is the optimal reference that the fusion of local
+filters is measured against.
 """
 from __future__ import annotations
 
-from typing import Mapping, Sequence
-
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
-from scipy.linalg import block_diag
+from numpy.typing import NDArray
 
-from los_interfaces_py.measurement import (STATE_DIM, VX, VY, range_bearing_residual,
-                                           state_range_bearing, state_range_bearing_jacobian)
-from los_observer.observer.core.local_ekf import POSITION, NcvEKF, initial_state_from_detection, innovation_distance
+from los_interfaces_py.measurement import STATE_DIM
+from los_observer.observer.core import ekf
+from los_observer.observer.core.ncv import process_noise, transition_matrix
+
+Array = NDArray[np.float64]
 
 
-class CentralisedEKF(NcvEKF):
-    """EKF over the stacked measurements of sensors with known positions and noise."""
+class CentralisedEKF:
+    """EKF over the stacked measurements of sensors with known positions (N, 2), noise std
+    ``sigmas`` (N, 2) = [sigma_range, sigma_bearing], for ``runs`` runs."""
 
-    def __init__(self, sensor_positions: Sequence[Sequence[float]], sigmas_range: Sequence[float],
-                 sigmas_bearing: Sequence[float], accel_std: float, innovation_gate: float = 0.0) -> None:
-        super().__init__(accel_std)
-        self.innovation_gate = float(innovation_gate)
-        self.gated = 0
-        self.sensor_positions = [np.asarray(p, dtype=float)[:2] for p in sensor_positions]
-        self.noise = [np.diag([r**2, b**2]) for r, b in zip(sigmas_range, sigmas_bearing)]
+    def __init__(self, positions: Array, sigmas: Array, accel_std: float, runs: int = 1,
+                 innovation_gate: float = 0.0) -> None:
+        self.positions, self.sigmas = np.asarray(positions, dtype=float), np.asarray(sigmas, dtype=float)
+        self.noise = np.stack([np.diag(s**2) for s in self.sigmas])            # (N, 2, 2)
+        self.accel_std, self.gate = float(accel_std), float(innovation_gate)
+        self.x = np.full((runs, STATE_DIM), np.nan)
+        self.p = np.full((runs, STATE_DIM, STATE_DIM), np.nan)
+        self.gated = np.zeros(runs, dtype=np.int64)
+        self.initialised = False
 
-    def initialise_from_detections(self, measurements: Mapping[int, ArrayLike], velocity_std: float) -> None:
-        """Start from the information-weighted mean of each sensor's one-point start
-        (``initial_state_from_detection``); with one sensor, the same start as its local EKF."""
-        information = np.zeros((2, 2))
-        weighted = np.zeros(2)
-        for i, z in measurements.items():
-            sigma_r, sigma_b = np.sqrt(np.diag(self.noise[i]))
-            state_i, covariance_i = initial_state_from_detection(z, self.sensor_positions[i], sigma_r, sigma_b,
-                                                                 velocity_std)
-            cov_inv = np.linalg.inv(covariance_i[np.ix_(POSITION, POSITION)])
-            information += cov_inv
-            weighted += cov_inv @ state_i[POSITION]
-        state = np.zeros(STATE_DIM)
-        covariance = np.zeros((STATE_DIM, STATE_DIM))
-        covariance[np.ix_(POSITION, POSITION)] = np.linalg.inv(information)
-        state[POSITION] = covariance[np.ix_(POSITION, POSITION)] @ weighted
-        covariance[VX, VX] = covariance[VY, VY] = velocity_std**2
-        self.initialise(state, covariance)
+    def start(self, z: Array, reported: NDArray[np.bool_], velocity_std: float) -> None:
+        """Start from the information-weighted mean of the reporting sensors' one-point
+        starts; with one sensor, the same start as its local EKF."""
+        starts = [ekf.one_point_start(z[:, i], self.positions[i], *self.sigmas[i], velocity_std)
+                  for i in np.flatnonzero(reported)]
+        self.x, self.p = ekf.information_weighted_start(starts, velocity_std)
+        self.initialised = True
 
-    def update(self, measurements: Mapping[int, ArrayLike]) -> list[int]:
-        """One update with the stacked z = [z_i; z_j; ...] of the sensors that reported and
-        passed the chi-square gate (each against the prediction); returns the gated ones."""
-        gated = []
-        if self.innovation_gate > 0.0:
-            for i in sorted(measurements):
-                p = self.sensor_positions[i]
-                if innovation_distance(measurements[i], self.filter.x, self.filter.P,
-                                       state_range_bearing_jacobian(self.filter.x, p), self.noise[i],
-                                       p) > self.innovation_gate:
-                    gated.append(i)
-            self.gated += len(gated)
-        order = sorted(i for i in measurements if i not in gated)
-        if not order:
-            return gated
-        z = np.concatenate([np.asarray(measurements[i], dtype=float).reshape(-1) for i in order])
-        positions = [self.sensor_positions[i] for i in order]
+    def predict(self, dt: float) -> None:
+        self.x, self.p = ekf.predict(self.x, self.p, transition_matrix(dt), process_noise(dt, self.accel_std))
 
-        def stacked_h(x: NDArray[np.float64]) -> NDArray[np.float64]:
-            return np.vstack([state_range_bearing(x, p) for p in positions])
+    def update(self, z: Array, reported: NDArray[np.bool_]) -> None:
+        """One stacked update per run over the reporting sensors that pass the chi-square gate
+        (each against the prediction); runs are grouped by which sensors passed (nearly
+        always all of them)."""
+        order = np.flatnonzero(reported)
+        if not len(order):
+            return
+        runs = z.shape[0]
+        accept = np.ones((runs, len(order)), dtype=bool)
+        if self.gate > 0.0:
+            for a, i in enumerate(order):
+                distance = ekf.innovation_distance(self.x, self.p, z[:, i], self.positions[i], self.noise[i])
+                accept[:, a] = distance <= self.gate
+            self.gated += np.sum(~accept, axis=1)
+        for pattern in np.unique(accept, axis=0):
+            members = np.flatnonzero(np.all(accept == pattern, axis=1))
+            sensors = order[pattern]
+            if not len(sensors):
+                continue
+            r = np.zeros((2 * len(sensors), 2 * len(sensors)))
+            for a, i in enumerate(sensors):
+                r[2 * a:2 * a + 2, 2 * a:2 * a + 2] = self.noise[i]
+            self.x[members], self.p[members], _ = ekf.update(
+                self.x[members], self.p[members], z[members][:, sensors].reshape(len(members), -1),
+                self.positions[sensors], r)
 
-        def stacked_jacobian(x: NDArray[np.float64]) -> NDArray[np.float64]:
-            return np.vstack([state_range_bearing_jacobian(x, p) for p in positions])
-
-        self.filter.update(z.reshape(-1, 1), stacked_jacobian, stacked_h,
-                           R=block_diag(*[self.noise[i] for i in order]), residual=range_bearing_residual)
-        return gated
+    def keep(self, mask: NDArray[np.bool_]) -> None:
+        """Drop the runs where ``mask`` is False."""
+        self.x, self.p, self.gated = self.x[mask], self.p[mask], self.gated[mask]

@@ -21,7 +21,7 @@ class FusionError(ValueError):
 
 def propagate_cross_covariance(cross_covariance: ArrayLike, transition: ArrayLike, process_noise: ArrayLike,
                                update_i: ArrayLike, update_j: ArrayLike) -> NDArray[np.float64]:
-    """Equation (34): P_ij(k|k) from P_ij(k-1|k-1).
+    """Equation (34): P_ij(k|k) from P_ij(k-1|k-1), over any leading axes (runs).
 
     ``update_i`` is I - K_i H_i of filter i at this step (the identity when sensor i had no
     measurement). For i == j this is not P_ii: the local filter's own covariance also
@@ -29,31 +29,46 @@ def propagate_cross_covariance(cross_covariance: ArrayLike, transition: ArrayLik
     """
     transition = np.asarray(transition, dtype=float)
     predicted = transition @ np.asarray(cross_covariance, dtype=float) @ transition.T + np.asarray(process_noise)
-    return np.asarray(update_i) @ predicted @ np.asarray(update_j).T
+    return np.asarray(update_i) @ predicted @ np.swapaxes(np.asarray(update_j), -1, -2)
 
 
 def trace_matrix(covariance_blocks: ArrayLike) -> NDArray[np.float64]:
-    """Sigma_ij = tr P_ij from an (N, N, n, n) array of covariance blocks."""
+    """Sigma_ij = tr P_ij (..., N, N) from (..., N, N, n, n) covariance blocks."""
     blocks = np.asarray(covariance_blocks, dtype=float)
-    return np.trace(blocks, axis1=2, axis2=3)
+    return np.trace(blocks, axis1=-2, axis2=-1)
+
+
+def scalar_weights_batch(sigma: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """lambda = Sigma^-1 e / (e^T Sigma^-1 e) for trace matrices (M, N, N): (weights (M, N),
+    usable (M,)). A singular Sigma (two identical, fully correlated estimates) takes the
+    minimum-norm solution, which still minimises lambda^T Sigma lambda subject to
+    sum(lambda) = 1; a run whose Sigma is not finite or gives no weights is not usable."""
+    sigma = np.asarray(sigma, dtype=float)
+    runs, n = sigma.shape[0], sigma.shape[-1]
+    ones = np.ones(n)
+    solved = np.full((runs, n), np.nan)
+    finite = np.all(np.isfinite(sigma), axis=(1, 2))
+    regular = finite & (np.abs(np.linalg.det(np.where(finite[:, None, None], sigma, 0.0))) > 0.0)
+    if regular.any():
+        solved[regular] = np.linalg.solve(sigma[regular], np.broadcast_to(ones, (int(regular.sum()), n))[..., None])[..., 0]
+    for m in np.flatnonzero(finite & ~regular):
+        solved[m] = np.linalg.pinv(sigma[m]) @ ones
+    denominator = solved.sum(axis=1)
+    usable = finite & np.isfinite(denominator) & (np.abs(denominator) >= np.finfo(float).tiny)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        weights = solved / denominator[:, None]
+    return np.where(usable[:, None], weights, np.nan), usable
 
 
 def scalar_weights(sigma: ArrayLike) -> NDArray[np.float64]:
-    """lambda = Sigma^-1 e / (e^T Sigma^-1 e) for the N x N trace matrix Sigma."""
+    """lambda for one N x N trace matrix Sigma; raises FusionError when it gives no weights."""
     sigma = np.asarray(sigma, dtype=float)
     if sigma.ndim != 2 or sigma.shape[0] != sigma.shape[1] or not np.all(np.isfinite(sigma)):
         raise FusionError(f"trace matrix must be a finite square matrix, got {sigma!r}")
-    ones = np.ones(sigma.shape[0])
-    try:
-        solved = np.linalg.solve(sigma, ones)
-    except np.linalg.LinAlgError:
-        # Singular Sigma (e.g. two identical, fully correlated estimates): the minimum-norm
-        # solution still minimises lambda^T Sigma lambda subject to sum(lambda) = 1.
-        solved = np.linalg.pinv(sigma) @ ones
-    denominator = ones @ solved
-    if not np.isfinite(denominator) or abs(denominator) < np.finfo(float).tiny:
-        raise FusionError(f"trace matrix gives no weights: e^T Sigma^-1 e = {denominator!r}")
-    return solved / denominator
+    weights, usable = scalar_weights_batch(sigma[None])
+    if not usable[0]:
+        raise FusionError(f"trace matrix gives no weights: {sigma!r}")
+    return weights[0]
 
 
 def two_sensor_weights(p1: ArrayLike, p2: ArrayLike, p12: ArrayLike) -> tuple[float, float]:
@@ -72,17 +87,49 @@ class FusedEstimate:
     weights: NDArray[np.float64]     # lambda, shape (N,)
 
 
-def fuse(states: ArrayLike, covariance_blocks: ArrayLike) -> FusedEstimate:
-    """Equations (35)-(37) for N local estimates.
+@dataclass(frozen=True)
+class FusedBatch:
+    """The fusion of M runs; a run whose local estimates could not be fused (``failed``) takes
+    the local estimate of least tr P_ii (its weight 1)."""
+    state: NDArray[np.float64]       # (M, n)
+    covariance: NDArray[np.float64]  # (M, n, n)
+    weights: NDArray[np.float64]     # (M, N)
+    failed: NDArray[np.bool_]        # (M,)
 
-    ``states``: (N, n) local estimates X_i; ``covariance_blocks``: (N, N, n, n) with
-    block [i, j] = P_ij (P_ii the local covariances, P_ji = P_ij^T).
-    """
+
+def fuse_batch(states: ArrayLike, covariance_blocks: ArrayLike) -> FusedBatch:
+    """Equations (35)-(37) for M runs of N local estimates: ``states`` (M, N, n) and
+    ``covariance_blocks`` (M, N, N, n, n) with block [i, j] = P_ij (P_ii the local
+    covariances, P_ji = P_ij^T)."""
+    states = np.asarray(states, dtype=float)
+    blocks = np.asarray(covariance_blocks, dtype=float)
+    finite = np.all(np.isfinite(states), axis=(1, 2)) & np.all(np.isfinite(blocks), axis=(1, 2, 3, 4))
+    safe = np.where(finite[:, None, None, None, None], blocks, 0.0)
+    weights, usable = scalar_weights_batch(np.where(finite[:, None, None], trace_matrix(safe), np.nan))
+    usable &= finite
+    w = np.where(usable[:, None], weights, 0.0)
+    fused_state = np.einsum("ma,mab->mb", w, np.where(finite[:, None, None], states, 0.0))
+    cov = np.einsum("mi,mj,mijab->mab", w, w, safe)
+    fused_cov = 0.5 * (cov + np.swapaxes(cov, -1, -2))
+    failed = ~usable
+    if failed.any():
+        local_traces = np.trace(np.diagonal(blocks, axis1=1, axis2=2).transpose(0, 3, 1, 2), axis1=-2, axis2=-1)
+        best = np.argmin(np.where(np.isfinite(local_traces), local_traces, np.inf), axis=1)
+        for m in np.flatnonzero(failed):
+            fused_state[m], fused_cov[m] = states[m, best[m]], blocks[m, best[m], best[m]]
+            weights[m] = 0.0
+            weights[m, best[m]] = 1.0
+    return FusedBatch(fused_state, fused_cov, weights, failed)
+
+
+def fuse(states: ArrayLike, covariance_blocks: ArrayLike) -> FusedEstimate:
+    """Equations (35)-(37) for one run of N local estimates; raises FusionError when they
+    cannot be fused (not finite, or Sigma gives no weights)."""
     states = np.asarray(states, dtype=float)
     blocks = np.asarray(covariance_blocks, dtype=float)
     if not (np.all(np.isfinite(states)) and np.all(np.isfinite(blocks))):
         raise FusionError("local estimates or covariances are not finite")
-    weights = scalar_weights(trace_matrix(blocks))
-    fused_state = weights @ states
-    fused_covariance = np.einsum("i,j,ijab->ab", weights, weights, blocks)
-    return FusedEstimate(fused_state, 0.5 * (fused_covariance + fused_covariance.T), weights)
+    fused = fuse_batch(states[None], blocks[None])
+    if fused.failed[0]:
+        raise FusionError("the trace matrix gives no weights")
+    return FusedEstimate(fused.state[0], fused.covariance[0], fused.weights[0])

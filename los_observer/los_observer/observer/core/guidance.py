@@ -20,11 +20,16 @@ import math
 from dataclasses import dataclass
 from typing import Sequence
 
-from los_interfaces_py.measurement import wrap_angle
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from los_interfaces_py.measurement import VX, VY, X, Y, wrap_angle
 
 #: Below this observer-robot distance [m] the robot counts as at the observer (example 6.2b):
 #: its own LOS angle is undefined and the target's is used.
 AT_OBSERVER_RADIUS = 1e-6
+
+Array = NDArray[np.float64]
 
 
 @dataclass(frozen=True)
@@ -46,31 +51,71 @@ class GuidanceCommand:
         return self.robot_speed * math.cos(self.heading - self.sigma_robot)
 
 
-def los_heading(observer: Sequence[float], robot_position: Sequence[float], target_position: Sequence[float],
-                target_velocity: Sequence[float], robot_speed: float, correction_gain: float = 0.0) -> GuidanceCommand:
-    """The heading theta_R that the LOS law commands, from positions and the target's velocity."""
+@dataclass(frozen=True)
+class GuidanceBatch:
+    """The law's output for M runs: every field of ``GuidanceCommand`` as an (M,) array."""
+    heading: Array
+    robot_speed: float
+    sigma_target: Array
+    sigma_robot: Array
+    range_target: Array
+    range_robot: Array
+    target_speed: Array
+    target_heading: Array
+    sin_argument: Array
+    saturated: NDArray[np.bool_]
+    valid: NDArray[np.bool_]    # finite inputs and the target away from the observer
+
+    def run(self, m: int) -> GuidanceCommand:
+        return GuidanceCommand(float(self.heading[m]), self.robot_speed, float(self.sigma_target[m]),
+                               float(self.sigma_robot[m]), float(self.range_target[m]),
+                               float(self.range_robot[m]), float(self.target_speed[m]),
+                               float(self.target_heading[m]), float(self.sin_argument[m]),
+                               bool(self.saturated[m]))
+
+
+def los_heading_batch(observer: ArrayLike, robot_positions: ArrayLike, target_states: ArrayLike,
+                      robot_speed: float, correction_gain: float = 0.0) -> GuidanceBatch:
+    """The LOS law for M runs: robot positions (M, 2), target states (M, 4) = [x, vx, y, vy]."""
     if robot_speed == 0.0 or not math.isfinite(robot_speed):
         raise ValueError(f"robot speed must be finite and non-zero, got {robot_speed!r}")
+    observer = np.asarray(observer, dtype=float)[:2]
+    robot = np.asarray(robot_positions, dtype=float)
+    target = np.asarray(target_states, dtype=float)
+    tx, ty = target[:, X] - observer[0], target[:, Y] - observer[1]
+    rx, ry = robot[:, 0] - observer[0], robot[:, 1] - observer[1]
+    range_target, range_robot = np.hypot(tx, ty), np.hypot(rx, ry)
+    sigma_target = np.arctan2(ty, tx)
+    sigma_robot = np.where(range_robot > AT_OBSERVER_RADIUS, np.arctan2(ry, rx), sigma_target)
+    target_speed = np.hypot(target[:, VX], target[:, VY])
+    target_heading = np.arctan2(target[:, VY], target[:, VX])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        target_los_rate = target_speed * np.sin(target_heading - sigma_target) / range_target
+        los_offset = wrap_angle(sigma_target - sigma_robot)
+        argument = range_robot * (target_los_rate + correction_gain * los_offset) / robot_speed
+    clipped = np.clip(argument, -1.0, 1.0)
+    if robot_speed > 0.0:
+        heading = sigma_robot + np.arcsin(clipped)            # (12)
+    else:
+        heading = sigma_robot + math.pi - np.arcsin(clipped)  # (26)
+    valid = (np.all(np.isfinite(target), axis=1) & np.all(np.isfinite(robot), axis=1)
+             & (range_target > AT_OBSERVER_RADIUS) & bool(math.isfinite(correction_gain)))
+    return GuidanceBatch(np.asarray(wrap_angle(heading), dtype=float).reshape(-1), float(robot_speed),
+                         sigma_target, sigma_robot, range_target, range_robot, target_speed,
+                         target_heading, argument, np.abs(argument) > 1.0, valid)
+
+
+def los_heading(observer: Sequence[float], robot_position: Sequence[float], target_position: Sequence[float],
+                target_velocity: Sequence[float], robot_speed: float, correction_gain: float = 0.0) -> GuidanceCommand:
+    """The heading theta_R that the LOS law commands for one run, from positions and the
+    target's velocity; raises ValueError on inputs the law cannot use."""
     values = [*observer[:2], *robot_position[:2], *target_position[:2], *target_velocity[:2], correction_gain]
     if not all(math.isfinite(v) for v in values):
         raise ValueError("guidance inputs must be finite")
-    ox, oy = float(observer[0]), float(observer[1])
-    tx, ty = float(target_position[0]) - ox, float(target_position[1]) - oy
-    rx, ry = float(robot_position[0]) - ox, float(robot_position[1]) - oy
-    range_target, range_robot = math.hypot(tx, ty), math.hypot(rx, ry)
-    if range_target <= AT_OBSERVER_RADIUS:
+    target = np.array([[target_position[0], target_velocity[0], target_position[1], target_velocity[1]]],
+                      dtype=float)
+    batch = los_heading_batch(observer, np.asarray(robot_position, dtype=float)[None, :2], target, robot_speed,
+                              correction_gain)
+    if not batch.valid[0]:
         raise ValueError("the target is at the observer: the LOS is undefined")
-    sigma_target = math.atan2(ty, tx)
-    sigma_robot = math.atan2(ry, rx) if range_robot > AT_OBSERVER_RADIUS else sigma_target
-    target_speed = math.hypot(float(target_velocity[0]), float(target_velocity[1]))
-    target_heading = math.atan2(float(target_velocity[1]), float(target_velocity[0]))
-    target_los_rate = target_speed * math.sin(target_heading - sigma_target) / range_target
-    los_offset = wrap_angle(sigma_target - sigma_robot)
-    argument = range_robot * (target_los_rate + correction_gain * los_offset) / robot_speed
-    clipped = min(1.0, max(-1.0, argument))
-    if robot_speed > 0.0:
-        heading = sigma_robot + math.asin(clipped)            # (12)
-    else:
-        heading = sigma_robot + math.pi - math.asin(clipped)  # (26)
-    return GuidanceCommand(wrap_angle(heading), float(robot_speed), sigma_target, sigma_robot, range_target,
-                           range_robot, target_speed, target_heading, argument, abs(argument) > 1.0)
+    return batch.run(0)

@@ -1,35 +1,43 @@
 """The observer of the paper: tracks target and robot with fused estimates and commands the
 robot's heading with the LOS law, compensating a command delay of n samples with the
-n-step predictor (38)-(43). The ROS observer node and the offline simulator both run this.
+n-step predictor (38)-(43). The ROS observer node (one run, ``step_one``), the offline
+simulator and the batched Monte Carlo (M runs, ``step``) all run this.
 """
 from __future__ import annotations
 
-import math
-from collections import deque
 from dataclasses import dataclass
 from typing import Mapping
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from los_interfaces_py.measurement import VX, VY, X, Y
-from los_observer.observer.core.guidance import GuidanceCommand, los_heading
-from los_observer.observer.core.ncv import process_noise, transition_matrix
-from los_observer.observer.core.predictor import predict_n_steps
+from los_interfaces_py.measurement import X, Y
+from los_observer.observer.core.commander import CommandBatch, Commander
 from los_observer.observer.core.config import ObserverConfig
-from los_observer.observer.core.tracker import FusionTracker, TrackEstimate
+from los_observer.observer.core.guidance import GuidanceCommand
+from los_observer.observer.core.tracker import FusionTracker, TrackEstimate, TrackStep, measurement_arrays
+
+Array = NDArray[np.float64]
 
 
 @dataclass(frozen=True)
 class Command:
-    """A steering command: heading and signed speed, to take effect at ``stamp`` [s]."""
+    """One run's steering command: heading and signed speed, to take effect at ``stamp`` [s]."""
     stamp: float
     computed_at: float
     heading: float
     speed: float
     guidance: GuidanceCommand
-    target_state: NDArray[np.float64]  # target state the law used (predicted to ``stamp`` if on)
-    robot_state: NDArray[np.float64]   # robot state the law used (position predicted to ``stamp`` if on)
+    target_state: Array  # target state the law used (predicted to ``stamp`` if on)
+    robot_state: Array   # robot state the law used (position predicted to ``stamp`` if on)
+
+    @classmethod
+    def from_batch(cls, batch: CommandBatch, robot_state: ArrayLike, m: int = 0) -> "Command":
+        guidance = batch.guidance.run(m)
+        xr = np.array(robot_state, dtype=float)
+        xr[[X, Y]] = batch.robot_position[m]
+        return cls(batch.stamp, batch.computed_at, guidance.heading, guidance.robot_speed, guidance,
+                   batch.target_state[m], xr)
 
 
 @dataclass(frozen=True)
@@ -39,65 +47,75 @@ class ObserverStep:
     command: Command | None
 
 
-class Observer:
-    """Fusion trackers for target and robot, the n-step predictor and the LOS law."""
+@dataclass(frozen=True)
+class ObserverBatchStep:
+    target: TrackStep | None
+    robot: TrackStep | None
+    command: CommandBatch | None
 
-    def __init__(self, config: ObserverConfig, with_centralised: bool = True) -> None:
+
+class Observer:
+    """Fusion trackers for target and robot, the n-step predictor and the LOS law, for M
+    runs (``runs``; the node runs one)."""
+
+    def __init__(self, config: ObserverConfig, with_centralised: bool = True, runs: int = 1) -> None:
         self.config = config
         self.target_tracker = FusionTracker(config.sensors, config.target_accel_std, config.initial_velocity_std,
-                                            with_centralised, config.innovation_gate)
+                                            with_centralised, config.innovation_gate, runs)
         self.robot_tracker = FusionTracker(config.sensors, config.robot_accel_std, config.initial_velocity_std,
-                                           with_centralised, config.innovation_gate)
-        dt = config.sample_time
-        self._transition = transition_matrix(dt)
-        self._target_noise = process_noise(dt, config.target_accel_std)
-        self._issued: deque[tuple[float, float]] = deque()  # (stamp, heading) of sent commands
+                                           with_centralised, config.innovation_gate, runs)
+        self.commander = Commander(config)
 
-    def step(self, t: float, target_measurements: Mapping[int, ArrayLike],
-             robot_measurements: Mapping[int, ArrayLike], command: bool = True) -> ObserverStep:
-        """Fuse one sample (time t, {sensor index: [range, bearing]} per object) and command
-        (unless ``command`` is False). With no measurements the filters only predict."""
-        target = self.target_tracker.step(t, target_measurements)
-        robot = self.robot_tracker.step(t, robot_measurements)
+    def step(self, t: float, z_target: Array, z_robot: Array, reported_target: NDArray[np.bool_],
+             reported_robot: NDArray[np.bool_], command: bool = True) -> ObserverBatchStep:
+        """Fuse one sample of M runs (detections (M, N, 2) per object, which sensors reported)
+        and command (unless ``command`` is False). With no measurements the filters only
+        predict."""
+        target = self.target_tracker.step(t, z_target, reported_target)
+        robot = self.robot_tracker.step(t, z_robot, reported_robot)
         issued = None
         if command and target is not None and robot is not None:
-            issued = self.command(t, target.fused.state, target.fused.covariance, robot.fused.state)
-        return ObserverStep(target, robot, issued)
+            issued = self.commander.command(t, target.fused_state, target.fused_covariance, robot.fused_state)
+        return ObserverBatchStep(target, robot, issued)
 
-    def predict_target(self, target_state: ArrayLike, target_covariance: ArrayLike
-                       ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    def step_one(self, t: float, target_measurements: Mapping[int, ArrayLike],
+                 robot_measurements: Mapping[int, ArrayLike], command: bool = True) -> ObserverStep:
+        """One run's sample, {sensor index: [range, bearing]} per object: ``step`` with M = 1."""
+        n = self.target_tracker.n_sensors
+        z_target, reported_target = measurement_arrays(target_measurements, n)
+        z_robot, reported_robot = measurement_arrays(robot_measurements, n)
+        out = self.step(t, z_target, z_robot, reported_target, reported_robot, command)
+        issued = None
+        if out.command is not None:
+            if not out.command.guidance.valid[0]:
+                self.commander.issued.pop()
+                raise ValueError("guidance inputs must be finite, with the target away from the observer")
+            issued = Command.from_batch(out.command, out.robot.fused_state[0])
+        return ObserverStep(None if out.target is None else out.target.run(0),
+                            None if out.robot is None else out.robot.run(0), issued)
+
+    def predict_target(self, target_state: ArrayLike, target_covariance: ArrayLike) -> tuple[Array, Array]:
         """X_T(k+n|k), P_T(k+n|k) of the n-step Kalman predictor (40)-(41), n = prediction_steps."""
-        return predict_n_steps(target_state, target_covariance, self._transition, self._target_noise,
-                               self.config.prediction_steps)
+        return self.commander.predict_target(np.asarray(target_state, dtype=float),
+                                             np.asarray(target_covariance, dtype=float))
 
-    def predict_robot_position(self, t: float, robot_position: ArrayLike) -> NDArray[np.float64]:
-        """The robot's position at t + n T_s by its kinematics (27)/(42) under the commands
-        already sent: each heading holds from its stamp to the next one's. Before the first
-        command takes effect the robot stands still."""
-        position = np.asarray(robot_position, dtype=float)[:2].copy()
-        horizon_end = t + self.config.prediction_steps * self.config.sample_time
-        while self._issued and len(self._issued) > 1 and self._issued[1][0] <= t + 1e-9:
-            self._issued.popleft()  # superseded before t: no longer moves the robot
-        for i, (stamp, heading) in enumerate(self._issued):
-            begin = max(stamp, t)
-            end = self._issued[i + 1][0] if i + 1 < len(self._issued) else horizon_end
-            duration = min(end, horizon_end) - begin
-            if duration > 0.0:
-                position += self.config.robot_speed * duration * np.array([math.cos(heading), math.sin(heading)])
-        return position
+    def predict_robot_position(self, t: float, robot_position: ArrayLike) -> Array:
+        """One run's robot position at t + n T_s under the commands already sent (42)."""
+        return self.commander.predict_robot_position(t, np.asarray(robot_position, dtype=float)[None, :2])[0]
 
     def command(self, t: float, target_state: ArrayLike, target_covariance: ArrayLike,
                 robot_state: ArrayLike) -> Command:
-        """The law (38)-(39) on the given states at t; with the predictor on, on the states
-        predicted to t + n T_s, the instant the command takes effect (42)-(43)."""
-        xt, _ = self.predict_target(target_state, target_covariance)
+        """One run's command on the given states at t (predicted to t + n T_s when the
+        predictor is on); raises ValueError on states the law cannot use."""
         robot_state = np.asarray(robot_state, dtype=float)
-        robot_position = self.predict_robot_position(t, robot_state[[X, Y]])
-        guidance = los_heading(self.config.observer_position, robot_position, (xt[X], xt[Y]), (xt[VX], xt[VY]),
-                               self.config.robot_speed, self.config.correction_gain)
-        stamp = t + self.config.prediction_steps * self.config.sample_time
-        self._issued.append((stamp, guidance.heading))
-        xr = robot_state.copy()
-        xr[[X, Y]] = robot_position
-        return Command(stamp, t, guidance.heading, self.config.robot_speed, guidance, xt, xr)
+        batch = self.commander.command(t, np.asarray(target_state, dtype=float)[None],
+                                       np.asarray(target_covariance, dtype=float)[None], robot_state[None])
+        if not batch.guidance.valid[0]:
+            self.commander.issued.pop()
+            raise ValueError("guidance inputs must be finite, with the target away from the observer")
+        return Command.from_batch(batch, robot_state)
 
+    def keep(self, mask: NDArray[np.bool_]) -> None:
+        """Drop the runs where ``mask`` is False."""
+        for part in (self.target_tracker, self.robot_tracker, self.commander):
+            part.keep(mask)

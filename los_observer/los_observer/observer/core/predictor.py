@@ -2,6 +2,8 @@
 
     X(k+n|k) = F^n X(k|k)
     P(k+n|k) = F^n P(k|k) (F^n)^T + sum_{j=0}^{n-1} F^j G Q G^T (F^j)^T
+
+over any leading axes (runs): states (..., 4), covariances (..., 4, 4).
 """
 from __future__ import annotations
 
@@ -19,9 +21,9 @@ def predict_n_steps(state: ArrayLike, covariance: ArrayLike, transition: ArrayLi
     transition = np.asarray(transition, dtype=float)
     process_noise = np.asarray(process_noise, dtype=float)
     f_n = np.linalg.matrix_power(transition, n)
-    accumulated = np.zeros_like(covariance)
+    accumulated = np.zeros(transition.shape)
     f_j = np.eye(transition.shape[0])
     for _ in range(n):
         accumulated += f_j @ process_noise @ f_j.T
         f_j = transition @ f_j
-    return f_n @ state, f_n @ covariance @ f_n.T + accumulated
+    return state @ f_n.T, f_n @ covariance @ f_n.T + accumulated

@@ -1,9 +1,11 @@
-"""Tracking one object (target or robot) with N sensors: N local EKFs, the cross-covariance
-of every pair (34), the scalar-weighted fusion (35)-(37) and, as the reference, a
-centralised EKF over the stacked measurements.
+"""Tracking one object (target or robot) with N sensors, for M runs at once (the node runs
+one): N local EKFs (30)-(33), the cross-covariance of every pair (34), the fusion (35)-(37)
+and, as the reference, a centralised EKF over the stacked measurements.
 
-Time enters as an argument of ``step``; a step runs the time update of every initialised
-filter, the measurement update of each sensor that reported, and the fusion.
+Time enters as an argument of ``step``; a step runs the time update of every started
+filter, the measurement update of each sensor that reported (a measurement that fails the
+chi-square gate leaves its filter as predicted), and the fusion. Which sensors reported is
+the same in every run; the measurements differ.
 """
 from __future__ import annotations
 
@@ -14,96 +16,140 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from los_interfaces_py.measurement import STATE_DIM, VX, VY
+from los_observer.observer.core import ekf
 from los_observer.observer.core.centralised import CentralisedEKF
 from los_observer.observer.core.config import SensorModel
-from los_observer.observer.core.fusion import FusedEstimate, FusionError, fuse, propagate_cross_covariance
-from los_observer.observer.core.local_ekf import LocalEKF, initial_state_from_detection
+from los_observer.observer.core.fusion import FusedEstimate, fuse_batch, propagate_cross_covariance
 from los_observer.observer.core.ncv import process_noise, transition_matrix
+
+Array = NDArray[np.float64]
 
 
 @dataclass(frozen=True)
 class TrackEstimate:
-    """Everything one tracker step produced."""
+    """Everything one tracker step produced for one run."""
     t: float
     fused: FusedEstimate
-    local_states: NDArray[np.float64]       # (N, 4); NaN rows for filters not yet started
-    local_covariances: NDArray[np.float64]  # (N, 4, 4)
+    local_states: Array                     # (N, 4); NaN rows for filters not yet started
+    local_covariances: Array                # (N, 4, 4)
     reported: NDArray[np.bool_]             # (N,) which sensors updated at this step
-    centralised_state: NDArray[np.float64] | None
-    centralised_covariance: NDArray[np.float64] | None
+    centralised_state: Array | None
+    centralised_covariance: Array | None
     fusion_fallback: bool                   # fusion failed; the best local estimate was used
 
 
+@dataclass(frozen=True)
+class TrackStep:
+    """Everything one tracker step produced, for M runs."""
+    t: float
+    fused_state: Array                      # (M, 4)
+    fused_covariance: Array                 # (M, 4, 4)
+    weights: Array                          # (M, N)
+    fallback: NDArray[np.bool_]             # (M,)
+    local_states: Array                     # (M, N, 4); NaN for filters not yet started
+    local_covariances: Array                # (M, N, 4, 4)
+    reported: NDArray[np.bool_]             # (N,)
+    centralised_state: Array | None         # (M, 4), None without a started centralised EKF
+    centralised_covariance: Array | None
+
+    def run(self, m: int) -> TrackEstimate:
+        central = self.centralised_state
+        return TrackEstimate(self.t, FusedEstimate(self.fused_state[m], self.fused_covariance[m], self.weights[m]),
+                             self.local_states[m], self.local_covariances[m], self.reported,
+                             None if central is None else central[m],
+                             None if self.centralised_covariance is None else self.centralised_covariance[m],
+                             bool(self.fallback[m]))
+
+
 class FusionTracker:
-    """N local EKFs + cross-covariances + scalar-weighted fusion for one tracked object."""
+    """N local EKFs + cross-covariances + fusion for one tracked object, over M runs."""
 
     def __init__(self, sensors: Sequence[SensorModel], accel_std: float, initial_velocity_std: float,
-                 with_centralised: bool = True, innovation_gate: float = 0.0) -> None:
+                 with_centralised: bool = True, innovation_gate: float = 0.0, runs: int = 1) -> None:
         if not sensors:
             raise ValueError("a tracker needs at least one sensor")
         self.sensors = list(sensors)
-        self.accel_std = float(accel_std)
-        self.initial_velocity_std = float(initial_velocity_std)
-        self.filters = [LocalEKF(s.position, s.sigma_range, s.sigma_bearing, accel_std, innovation_gate)
-                        for s in sensors]
-        n = len(sensors)
-        self.cross = np.zeros((n, n, STATE_DIM, STATE_DIM))  # P_ij for i != j
-        self.centralised = (CentralisedEKF([s.position for s in sensors], [s.sigma_range for s in sensors],
-                                           [s.sigma_bearing for s in sensors], accel_std, innovation_gate)
+        n = len(self.sensors)
+        self.positions = np.array([s.position for s in self.sensors], dtype=float)          # (N, 2)
+        self.sigmas = np.array([[s.sigma_range, s.sigma_bearing] for s in self.sensors])  # (N, 2)
+        self.noise = np.stack([np.diag(s**2) for s in self.sigmas])                       # (N, 2, 2)
+        self.accel_std, self.initial_velocity_std = float(accel_std), float(initial_velocity_std)
+        self.gate = float(innovation_gate)
+        self.x = np.full((runs, n, STATE_DIM), np.nan)
+        self.p = np.full((runs, n, STATE_DIM, STATE_DIM), np.nan)
+        self.cross = np.zeros((runs, n, n, STATE_DIM, STATE_DIM))  # P_ij for i != j
+        self.factors = np.broadcast_to(np.eye(STATE_DIM), (runs, n, STATE_DIM, STATE_DIM)).copy()  # I - K_i H_i
+        self.started = np.zeros(n, dtype=bool)
+        self.centralised = (CentralisedEKF(self.positions, self.sigmas, accel_std, runs, innovation_gate)
                             if with_centralised else None)
         self.last_time: float | None = None
-        self.fusion_failures = 0
+        self.local_gated = np.zeros(runs, dtype=np.int64)
+        self.fusion_failures = np.zeros(runs, dtype=np.int64)
 
     @property
-    def gated(self) -> int:
-        """Measurements the local filters rejected at the chi-square gate so far."""
-        return sum(f.gated for f in self.filters)
+    def n_sensors(self) -> int:
+        return len(self.sensors)
 
     @property
     def initialised(self) -> bool:
-        return any(f.initialised for f in self.filters)
+        return bool(self.started.any())
 
-    def step(self, t: float, measurements: Mapping[int, ArrayLike]) -> TrackEstimate | None:
-        """Advance to time t [s] and take the [range, bearing] measurements {sensor index: z}.
+    @property
+    def gated(self) -> NDArray[np.int64]:
+        """Measurements the local filters rejected at the chi-square gate so far, per run."""
+        return self.local_gated
 
-        Returns None until a first measurement has started the track.
-        """
-        measurements = {int(i): np.asarray(z, dtype=float).reshape(-1) for i, z in measurements.items()}
-        unknown = [i for i in measurements if not 0 <= i < len(self.filters)]
-        if unknown:
-            raise ValueError(f"measurement from unknown sensor index {unknown[0]} (have {len(self.filters)})")
+    def step_one(self, t: float, measurements: Mapping[int, ArrayLike]) -> TrackEstimate | None:
+        """One run's step from {sensor index: [range, bearing]}: ``step`` with M = 1."""
+        z, reported = measurement_arrays(measurements, self.n_sensors)
+        estimate = self.step(t, z, reported)
+        return None if estimate is None else estimate.run(0)
+
+    def step(self, t: float, z: Array, reported: NDArray[np.bool_]) -> TrackStep | None:
+        """Advance to time t [s] with detections z (M, N, 2) [range, bearing] (rows of sensors
+        that did not report are ignored). Returns None until a first measurement has started
+        the track."""
+        reported = np.asarray(reported, dtype=bool)
         if self.last_time is not None:
             dt = float(t) - self.last_time
             if dt < 0.0:
                 raise ValueError(f"tracker time went backwards: {self.last_time} -> {t}")
-            self._time_and_measurement_update(dt, measurements)
-        self._start_filters(measurements)
-        if self.centralised is not None:
-            if not self.centralised.initialised and measurements:
-                self.centralised.initialise_from_detections(measurements, self.initial_velocity_std)
-            elif self.centralised.initialised and self.last_time is not None:
-                self.centralised.predict(float(t) - self.last_time)
-                self.centralised.update(measurements)
+            self._local_updates(dt, z, reported)
+        self._start_filters(z, reported)
+        self._centralised_step(t, z, reported)
         if not self.initialised:
             return None
         self.last_time = float(t)
-        reported = np.array([i in measurements for i in range(len(self.filters))])
         return self._estimate(float(t), reported)
 
-    def _time_and_measurement_update(self, dt: float, measurements: Mapping[int, NDArray[np.float64]]) -> None:
-        transition, noise = transition_matrix(dt), process_noise(dt, self.accel_std)
-        active = [i for i, f in enumerate(self.filters) if f.initialised]
-        for i in active:
-            self.filters[i].predict(dt)
-            if i in measurements:
-                self.filters[i].update(measurements[i])
+    def _local_updates(self, dt: float, z: Array, reported: NDArray[np.bool_]) -> None:
+        """Time update of every started filter, measurement update of each that reported, and
+        the cross-covariances (34) of every started pair."""
+        f, q = transition_matrix(dt), process_noise(dt, self.accel_std)
+        runs = z.shape[0]
+        active = np.flatnonzero(self.started)
+        self.x[:, active], self.p[:, active] = ekf.predict(self.x[:, active], self.p[:, active], f, q)
+        factors = np.broadcast_to(np.eye(STATE_DIM), (runs, self.n_sensors, STATE_DIM, STATE_DIM)).copy()
+        updated = np.flatnonzero(self.started & reported)
+        if len(updated):
+            x, p, zu = self.x[:, updated], self.p[:, updated], z[:, updated]
+            x_new, p_new, f_new = ekf.update(x, p, zu, self.positions[updated][:, None, :], self.noise[updated])
+            if self.gate > 0.0:
+                distance = ekf.innovation_distance(x, p, zu, self.positions[updated], self.noise[updated])
+                accept = distance <= self.gate
+                self.local_gated += np.sum(~accept, axis=1)
+                x_new = np.where(accept[..., None], x_new, x)
+                p_new = np.where(accept[..., None, None], p_new, p)
+                f_new = np.where(accept[..., None, None], f_new, factors[:, updated])
+            self.x[:, updated], self.p[:, updated], factors[:, updated] = x_new, p_new, f_new
         for a, i in enumerate(active):
             for j in active[a + 1:]:
-                self.cross[i, j] = propagate_cross_covariance(
-                    self.cross[i, j], transition, noise, self.filters[i].update_factor, self.filters[j].update_factor)
-                self.cross[j, i] = self.cross[i, j].T
+                self.cross[:, i, j] = propagate_cross_covariance(self.cross[:, i, j], f, q, factors[:, i],
+                                                                 factors[:, j])
+                self.cross[:, j, i] = np.swapaxes(self.cross[:, i, j], -1, -2)
+        self.factors = factors
 
-    def _start_filters(self, measurements: Mapping[int, NDArray[np.float64]]) -> list[int]:
+    def _start_filters(self, z: Array, reported: NDArray[np.bool_]) -> None:
         """Start the filters of sensors reporting for the first time.
 
         Filters started at the same step share the velocity prior (0 +- v0), so their
@@ -111,46 +157,61 @@ class FusionTracker:
         position errors come from independent sensor noise and are uncorrelated. A filter
         started later than others gets P_ij = 0 with them (an approximation).
         """
-        started = [i for i in sorted(measurements) if not self.filters[i].initialised]
-        for i in started:
-            sensor = self.sensors[i]
-            state, covariance = initial_state_from_detection(
-                measurements[i], sensor.position, sensor.sigma_range, sensor.sigma_bearing, self.initial_velocity_std)
-            self.filters[i].initialise(state, covariance)
+        starting = np.flatnonzero(reported & ~self.started)
+        for i in starting:
+            self.x[:, i], self.p[:, i] = ekf.one_point_start(z[:, i], self.positions[i], *self.sigmas[i],
+                                                             self.initial_velocity_std)
         shared_prior = np.zeros((STATE_DIM, STATE_DIM))
         shared_prior[VX, VX] = shared_prior[VY, VY] = self.initial_velocity_std**2
-        for i in started:
-            for j in range(len(self.filters)):
+        for i in starting:
+            for j in range(self.n_sensors):
                 if j != i:
-                    self.cross[i, j] = self.cross[j, i] = shared_prior if j in started else 0.0
-        return started
+                    value = shared_prior if j in starting else 0.0
+                    self.cross[:, i, j] = value
+                    self.cross[:, j, i] = value
+        self.started[starting] = True
 
-    def _estimate(self, t: float, reported: NDArray[np.bool_]) -> TrackEstimate:
-        n = len(self.filters)
-        states = np.full((n, STATE_DIM), np.nan)
-        covariances = np.full((n, STATE_DIM, STATE_DIM), np.nan)
-        active = [i for i, f in enumerate(self.filters) if f.initialised]
-        for i in active:
-            states[i], covariances[i] = self.filters[i].state, self.filters[i].covariance
-        blocks = self.cross[np.ix_(active, active)].copy()
-        for a, i in enumerate(active):
-            blocks[a, a] = covariances[i]
-        fallback = False
-        try:
-            local = fuse(states[active], blocks)
-            weights = np.zeros(n)
-            weights[active] = local.weights
-            fused = FusedEstimate(local.state, local.covariance, weights)
-        except FusionError:
-            fallback = True
-            self.fusion_failures += 1
-            best = min(active, key=lambda i: np.trace(covariances[i]))
-            weights = np.zeros(n)
-            weights[best] = 1.0
-            fused = FusedEstimate(states[best], covariances[best], weights)
+    def _centralised_step(self, t: float, z: Array, reported: NDArray[np.bool_]) -> None:
         central = self.centralised
-        return TrackEstimate(
-            t, fused, states, covariances, reported,
-            central.state if central is not None and central.initialised else None,
-            central.covariance if central is not None and central.initialised else None,
-            fallback)
+        if central is None:
+            return
+        if not central.initialised and reported.any():
+            central.start(z, reported, self.initial_velocity_std)
+        elif central.initialised and self.last_time is not None:
+            central.predict(float(t) - self.last_time)
+            central.update(z, reported)
+
+    def _estimate(self, t: float, reported: NDArray[np.bool_]) -> TrackStep:
+        active = np.flatnonzero(self.started)
+        blocks = self.cross[:, active][:, :, active].copy()
+        for a, i in enumerate(active):
+            blocks[:, a, a] = self.p[:, i]
+        fused = fuse_batch(self.x[:, active], blocks)
+        self.fusion_failures += fused.failed
+        weights = np.zeros((self.x.shape[0], self.n_sensors))
+        weights[:, active] = fused.weights
+        states = np.where(self.started[None, :, None], self.x, np.nan)
+        covariances = np.where(self.started[None, :, None, None], self.p, np.nan)
+        central = self.centralised if self.centralised is not None and self.centralised.initialised else None
+        return TrackStep(t, fused.state, fused.covariance, weights, fused.failed, states, covariances, reported,
+                         None if central is None else central.x.copy(),
+                         None if central is None else central.p.copy())
+
+    def keep(self, mask: NDArray[np.bool_]) -> None:
+        """Drop the runs where ``mask`` is False."""
+        self.x, self.p, self.cross, self.factors = self.x[mask], self.p[mask], self.cross[mask], self.factors[mask]
+        self.local_gated, self.fusion_failures = self.local_gated[mask], self.fusion_failures[mask]
+        if self.centralised is not None:
+            self.centralised.keep(mask)
+
+
+def measurement_arrays(measurements: Mapping[int, ArrayLike], n_sensors: int) -> tuple[Array, NDArray[np.bool_]]:
+    """{sensor index: [range, bearing]} of one run as (z (1, N, 2), reported (N,))."""
+    z = np.zeros((1, n_sensors, 2))
+    reported = np.zeros(n_sensors, dtype=bool)
+    for i, value in measurements.items():
+        if not 0 <= int(i) < n_sensors:
+            raise ValueError(f"measurement from unknown sensor index {i} (have {n_sensors})")
+        z[0, int(i)] = np.asarray(value, dtype=float).reshape(-1)[:2]
+        reported[int(i)] = True
+    return z, reported

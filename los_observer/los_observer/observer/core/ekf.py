@@ -1,0 +1,143 @@
+"""The extended Kalman filter of the range-bearing tracks, paper equations (30)-(33), as
+functions over leading axes (runs, sensors): one implementation for the ROS node (one run),
+the offline simulator and the batched Monte Carlo (M runs).
+
+States are [x, vx, y, vy] (..., 4), covariances (..., 4, 4). A stacked update takes s
+sensors at once: z (..., 2 s) = [range_1, bearing_1, range_2, ...], sensor positions
+(..., s, 2) and R (..., 2 s, 2 s). The covariance update is Joseph's form,
+(I - K H) P (I - K H)^T + K R K^T, which equals (33) for the optimal gain and stays
+symmetric positive definite in floating point; every bearing residual is wrapped to
+(-pi, pi]. filterpy's ExtendedKalmanFilter computes the same and is the independent
+reference this module is tested against (tests/reference).
+"""
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from los_interfaces_py.measurement import (STATE_DIM, VX, VY, X, Y, polar_to_cartesian_covariance,
+                                           position_from_range_bearing, range_bearing_h,
+                                           range_bearing_jacobian, range_bearing_residual)
+from los_observer.observer.core.ncv import process_noise, transition_matrix
+
+Array = NDArray[np.float64]
+POSITION = [X, Y]
+VELOCITY = [VX, VY]
+
+
+def predict(x: Array, p: Array, transition: Array, process_noise: Array) -> tuple[Array, Array]:
+    """Time update (30)-(31): x F^T and F P F^T + Q over any leading axes."""
+    return x @ transition.T, transition @ p @ transition.T + process_noise
+
+
+def stacked_h_and_jacobian(x: Array, sensor_positions: Array) -> tuple[Array, Array]:
+    """h (..., 2 s) and H (..., 2 s, 4) of states (..., 4) seen from (..., s, 2) sensors."""
+    hx = range_bearing_h(x[..., None, :], sensor_positions)
+    jac = range_bearing_jacobian(x[..., None, :], sensor_positions)
+    return hx.reshape(x.shape[:-1] + (-1,)), jac.reshape(x.shape[:-1] + (-1, STATE_DIM))
+
+
+def update(x: Array, p: Array, z: Array, sensor_positions: Array,
+           noise: Array) -> tuple[Array, Array, Array]:
+    """Measurement update (32)-(33) with stacked measurements; returns (x, P, I - K H).
+
+    I - K H is what the cross-covariance recursion (34) needs."""
+    hx, jac = stacked_h_and_jacobian(x, sensor_positions)
+    jac_t = np.swapaxes(jac, -1, -2)
+    pht = p @ jac_t
+    s = jac @ pht + noise
+    gain = pht @ np.linalg.inv(s)
+    residual = range_bearing_residual(z, hx)
+    x = x + (gain @ residual[..., None])[..., 0]
+    i_kh = np.eye(STATE_DIM) - gain @ jac
+    p = i_kh @ p @ np.swapaxes(i_kh, -1, -2) + gain @ noise @ np.swapaxes(gain, -1, -2)
+    return x, p, i_kh
+
+
+def innovation_distance(x: Array, p: Array, z: Array, sensor_position: Array, noise: Array) -> Array:
+    """y^T S^-1 y (...,) of one sensor's [range, bearing] (..., 2) against the prediction:
+    chi-square with 2 degrees of freedom for a consistent filter."""
+    hx = range_bearing_h(x, sensor_position)
+    jac = range_bearing_jacobian(x, sensor_position)
+    residual = range_bearing_residual(z, hx)
+    s = jac @ p @ np.swapaxes(jac, -1, -2) + noise
+    return np.einsum("...i,...i->...", residual, np.linalg.solve(s, residual[..., None])[..., 0])
+
+
+def one_point_start(z: Array, sensor_position: Array, sigma_range: float, sigma_bearing: float,
+                    velocity_std: float) -> tuple[Array, Array]:
+    """One-point start of tracks from detections z (..., 2): position from the detection,
+    velocity 0 +- velocity_std.
+
+    The position covariance is the linearised polar-to-Cartesian one plus sigma_range^2 I,
+    so that a detection at (or near) the sensor itself still gives a full-rank prior.
+    """
+    z = np.asarray(z, dtype=float)
+    lead = z.shape[:-1]
+    state = np.zeros(lead + (STATE_DIM,))
+    state[..., POSITION] = position_from_range_bearing(z, sensor_position)
+    cov = np.zeros(lead + (STATE_DIM, STATE_DIM))
+    position_cov = polar_to_cartesian_covariance(z, sigma_range, sigma_bearing)
+    cov[..., [[X], [Y]], POSITION] = position_cov + sigma_range**2 * np.eye(2)
+    cov[..., VX, VX] = cov[..., VY, VY] = velocity_std**2
+    return state, cov
+
+
+def information_weighted_start(starts: list[tuple[Array, Array]], velocity_std: float) -> tuple[Array, Array]:
+    """Combine several sensors' one-point starts (state, covariance) by the information of
+    their position blocks: the centralised filter's start."""
+    information = sum(np.linalg.inv(cov[..., [[X], [Y]], POSITION]) for _, cov in starts)
+    weighted = sum((np.linalg.inv(cov[..., [[X], [Y]], POSITION]) @ state[..., POSITION][..., None])[..., 0]
+                   for state, cov in starts)
+    lead = starts[0][0].shape[:-1]
+    state = np.zeros(lead + (STATE_DIM,))
+    cov = np.zeros(lead + (STATE_DIM, STATE_DIM))
+    position_cov = np.linalg.inv(information)
+    cov[..., [[X], [Y]], POSITION] = position_cov
+    state[..., POSITION] = (position_cov @ weighted[..., None])[..., 0]
+    cov[..., VX, VX] = cov[..., VY, VY] = velocity_std**2
+    return state, cov
+
+
+class LocalEKF:
+    """One sensor's EKF for one object and one run, on the functions above: the API for a
+    single filter (``FusionTracker`` runs N of them over M runs on the same functions).
+
+    After each step ``update_factor`` holds I - K H of that step (the identity when the
+    sensor had no measurement or the measurement failed the gate).
+    """
+
+    def __init__(self, sensor_position: tuple[float, float], sigma_range: float, sigma_bearing: float,
+                 accel_std: float, innovation_gate: float = 0.0) -> None:
+        self.sensor_position = np.array([float(sensor_position[0]), float(sensor_position[1])])
+        self.noise = np.diag([float(sigma_range)**2, float(sigma_bearing)**2])
+        self.accel_std, self.innovation_gate = float(accel_std), float(innovation_gate)
+        self.state = np.full(STATE_DIM, np.nan)
+        self.covariance = np.full((STATE_DIM, STATE_DIM), np.nan)
+        self.update_factor = np.eye(STATE_DIM)
+        self.gated = 0
+        self.initialised = False
+
+    def initialise(self, state: Array, covariance: Array) -> None:
+        self.state = np.asarray(state, dtype=float).reshape(STATE_DIM).copy()
+        self.covariance = np.asarray(covariance, dtype=float).copy()
+        self.update_factor = np.eye(STATE_DIM)
+        self.initialised = True
+
+    def predict(self, dt: float) -> None:
+        """Time update (30)-(31) over dt seconds on the NCV model."""
+        self.state, self.covariance = predict(self.state, self.covariance, transition_matrix(dt),
+                                              process_noise(dt, self.accel_std))
+        self.update_factor = np.eye(STATE_DIM)
+
+    def update(self, measurement: Array) -> bool:
+        """Measurement update (32)-(33) with z = [range, bearing] (flat or a column). Returns
+        False (and leaves the filter as predicted) when the innovation fails the gate."""
+        z = np.asarray(measurement, dtype=float).reshape(-1)[:2]
+        if self.innovation_gate > 0.0 and innovation_distance(
+                self.state, self.covariance, z, self.sensor_position, self.noise) > self.innovation_gate:
+            self.gated += 1
+            return False
+        self.state, self.covariance, self.update_factor = update(
+            self.state, self.covariance, z, self.sensor_position[None, :], self.noise)
+        return True
