@@ -3,7 +3,8 @@ played into a fresh observer process with use_sim_time, reproduce the observer's
 estimates and commands.
 
 Stated tolerance: 1e-9 m on positions, 1e-9 m/s on velocities, 1e-12 rad on commanded
-headings, at every recorded stamp; the same number of estimates and commands. The observer is
+headings and 1e-12 m/s on commanded speeds (read back from the command's velocity vector,
+whose last bit follows the heading's), at every recorded stamp; the same number of estimates and commands. The observer is
 deterministic given its inputs, so a difference means the filter, the fusion or the law
 changed (or a detection reached it later than its fusion timeout). This is how to check a
 change to the filter against recorded data: run this test, or do by hand what it does
@@ -24,7 +25,7 @@ from los_interfaces_py.ros_params import qos_profile
 from rclpy.serialization import deserialize_message
 
 REPO = Path(__file__).resolve().parents[2]
-POSITION_TOL, VELOCITY_TOL, HEADING_TOL = 1e-9, 1e-9, 1e-12
+POSITION_TOL, VELOCITY_TOL, HEADING_TOL, SPEED_TOL = 1e-9, 1e-9, 1e-12, 1e-12
 
 
 def recorded(bag: Path, topic: str, cls):
@@ -79,6 +80,7 @@ def test_replayed_detections_reproduce_the_recorded_estimates_and_commands(scena
     assert worst_position <= POSITION_TOL and worst_velocity <= VELOCITY_TOL, (worst_position, worst_velocity)
     assert commands.keys() == expected_commands.keys()
     worst_heading = max(abs(commands[k][0] - expected_commands[k][0]) for k in expected_commands)
-    assert worst_heading <= HEADING_TOL and all(commands[k][1] == expected_commands[k][1] for k in commands)
+    worst_speed = max(abs(commands[k][1] - expected_commands[k][1]) for k in expected_commands)
+    assert worst_heading <= HEADING_TOL and worst_speed <= SPEED_TOL, (worst_heading, worst_speed)
     print(f"{scenario_bag}: {len(targets)} estimates, {len(commands)} commands; worst differences: "
           f"position {worst_position:.3g} m, velocity {worst_velocity:.3g} m/s, heading {worst_heading:.3g} rad")
