@@ -16,9 +16,9 @@ estimator's RMSE / sqrt(PCRB) can fall below 1 (measured on 6.3a, 20 runs: the t
 velocity RMSE is about half its bound, whose random acceleration the true path lacks).
 
 **J(0).** Every filter starts at k = 0 from one detection, without a measurement update at
-k = 0 (``local_ekf.initial_state_from_detection``). J(0) is the information of that start,
+k = 0 (``ekf.one_point_start``). J(0) is the information of that start,
 taken at the true position: the information-weighted combination of the reporting sensors'
-one-point starts (what ``CentralisedEKF.initialise_from_detections`` uses), position block
+one-point starts (what ``CentralisedEKF.start`` uses), position block
 sum_i inv(polar_to_cartesian_covariance(z_i) + sigma_range_i^2 I), velocity block 1/v0^2 I.
 The detections of k = 0 are therefore not added again. The start inflates the polar
 covariance by sigma_range^2 I, so J(0) is below the raw measurement information, and the
@@ -46,16 +46,16 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.stats import chi2
 
-from los_interfaces_py.measurement import STATE_DIM, VX, VY, X, Y
+from los_interfaces_py.measurement import STATE_DIM, VX, VY, X, Y, range_bearing, range_bearing_jacobian
 from los_interfaces_py.scenario import Scenario
 from los_observer.simulation.batch import BatchResult
 from los_observer.observer.core.ncv import process_noise, transition_matrix
 from los_observer.observer.core.config import ObserverConfig
+from los_observer.observer.core.ekf import one_point_start
 
 Array = NDArray[np.float64]
 POSITION = [X, Y]
 VELOCITY = [VX, VY]
-MIN_RANGE = 1e-6  # the Jacobian's range clamp, as measurement.state_range_bearing_jacobian
 STATE_DOF, POSITION_DOF = STATE_DIM, 2
 TRACKS = ("target", "robot")
 
@@ -117,18 +117,16 @@ def pcrb_information_linear(transition: ArrayLike, process_cov: ArrayLike,
 
 def range_bearing_position_information(positions: ArrayLike, sensor_position: ArrayLike, sigma_range: float,
                                        sigma_bearing: float) -> Array:
-    """H^T R^-1 H restricted to (x, y) (..., 2, 2) of one range-bearing sensor, H the Jacobian
-    at ``positions`` (..., 2); the range is clamped at MIN_RANGE as in the filters' Jacobian.
-    Non-finite positions give zero information."""
+    """H^T R^-1 H restricted to (x, y) (..., 2, 2) of one range-bearing sensor, H the filters'
+    Jacobian (``range_bearing_jacobian``, range clamped at MIN_RANGE) at ``positions``
+    (..., 2). Non-finite positions give zero information."""
     p = np.asarray(positions, dtype=float)
-    d = p - np.asarray(sensor_position, dtype=float)[:2]
-    finite = np.all(np.isfinite(d), axis=-1)
-    d = np.where(finite[..., None], d, 0.0)
-    rng = np.maximum(np.hypot(d[..., 0], d[..., 1]), MIN_RANGE)
-    h_range = d / rng[..., None]                                          # d range / d(x, y)
-    h_bearing = np.stack([-d[..., 1], d[..., 0]], axis=-1) / rng[..., None] ** 2
-    info = (h_range[..., :, None] * h_range[..., None, :] / sigma_range**2
-            + h_bearing[..., :, None] * h_bearing[..., None, :] / sigma_bearing**2)
+    finite = np.all(np.isfinite(p), axis=-1)
+    states = np.zeros(p.shape[:-1] + (STATE_DIM,))
+    states[..., POSITION] = np.where(finite[..., None], p, np.asarray(sensor_position, dtype=float)[:2] + 1.0)
+    h = range_bearing_jacobian(states, np.asarray(sensor_position, dtype=float)[:2])[..., POSITION]
+    r_inv = np.diag([1.0 / sigma_range**2, 1.0 / sigma_bearing**2])
+    info = np.swapaxes(h, -1, -2) @ r_inv @ h
     return np.where(finite[..., None, None], info, 0.0)
 
 
@@ -152,12 +150,9 @@ def initial_information(true_state: ArrayLike, sensor_positions: ArrayLike, sigm
     pos = state[..., POSITION]
     block = np.zeros(pos.shape[:-1] + (2, 2))
     for i in np.flatnonzero(use):
-        d = pos - positions[i]
-        rng, bearing = np.hypot(d[..., 0], d[..., 1]), np.arctan2(d[..., 1], d[..., 0])
-        c, s = np.cos(bearing), np.sin(bearing)
-        jac = np.stack([np.stack([c, -rng * s], -1), np.stack([s, rng * c], -1)], -2)  # d(x, y)/d(r, b)
-        cov = jac @ np.diag(sig[i] ** 2) @ np.swapaxes(jac, -1, -2) + sig[i, 0] ** 2 * np.eye(2)
-        block = block + np.linalg.inv(cov)
+        z = range_bearing(pos, positions[i])
+        _, cov = one_point_start(z, positions[i], sig[i, 0], sig[i, 1], velocity_std)
+        block = block + np.linalg.inv(cov[..., [[X], [Y]], POSITION])
     out = _embed_position(block)
     out[..., VX, VX] = out[..., VY, VY] = 1.0 / velocity_std**2
     return out
