@@ -93,6 +93,66 @@ def time_steps(config: ObserverConfig, samples, warmup: int, with_centralised: b
     return times
 
 
+def _ekf_samples(steps: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """A start and ``steps`` noisy range-bearing measurements of a constant-velocity target."""
+    rng = np.random.default_rng(seed)
+    truth = np.array([100.0, 2.0, 50.0, -1.0])
+    z = []
+    for k in range(steps):
+        position = truth[[0, 2]] + 0.1 * k * truth[[1, 3]]
+        z.append(range_bearing(position, (0.0, 0.0)) + rng.standard_normal(2) * [1.0, 0.01])
+    return truth, np.array(z)
+
+
+def time_ekf_engines(steps: int, seed: int, runs: int = 1000) -> dict[str, float]:
+    """Seconds per EKF step (predict + range-bearing update, one filter) of filterpy's
+    ExtendedKalmanFilter, of the core's functions for one run (``ekf.LocalEKF``) and of the
+    core's functions over ``runs`` runs at once (per run), measured in this process."""
+    from filterpy.kalman import ExtendedKalmanFilter
+
+    from los_interfaces_py.measurement import (range_bearing_residual, state_range_bearing,
+                                               state_range_bearing_jacobian)
+    from los_observer.observer.core import ekf
+    from los_observer.observer.core.ncv import process_noise, transition_matrix
+    x0, z = _ekf_samples(steps, seed)
+    p0, r = np.diag([1.0, 4.0, 1.0, 4.0]), np.diag([1.0, 1e-4])
+    f, q, sensor = transition_matrix(0.1), process_noise(0.1, 0.5), np.zeros(2)
+    reference = ExtendedKalmanFilter(dim_x=4, dim_z=2)
+    reference.x, reference.P, reference.F, reference.Q, reference.R = x0.reshape(4, 1), p0.copy(), f, q, r
+    start = time.perf_counter()
+    for zk in z:
+        reference.predict()
+        reference.update(zk.reshape(2, 1), state_range_bearing_jacobian, state_range_bearing, args=(sensor,),
+                         hx_args=(sensor,), residual=range_bearing_residual)
+    filterpy_step = (time.perf_counter() - start) / steps
+    one = ekf.LocalEKF((0.0, 0.0), 1.0, 0.01, 0.5)
+    one.initialise(x0, p0)
+    start = time.perf_counter()
+    for zk in z:
+        one.predict(0.1)
+        one.update(zk)
+    core_step = (time.perf_counter() - start) / steps
+    x, p = np.tile(x0, (runs, 1)), np.tile(p0, (runs, 1, 1))
+    positions, batch_steps = np.zeros((runs, 1, 2)), max(steps // 20, 1)
+    start = time.perf_counter()
+    for zk in z[:batch_steps]:
+        x, p = ekf.predict(x, p, f, q)
+        x, p, _ = ekf.update(x, p, np.tile(zk, (runs, 1)), positions, r)
+    batched_step = (time.perf_counter() - start) / batch_steps / runs
+    return {"filterpy": filterpy_step, "core": core_step, "batched": batched_step, "runs": runs}
+
+
+def engine_table(steps: int, seed: int) -> str:
+    t = time_ekf_engines(steps, seed)
+    rows = [["filterpy ExtendedKalmanFilter, one run", f"{t['filterpy'] * 1e6:.1f}", "1.00"],
+            ["core (ekf.predict + ekf.update), one run", f"{t['core'] * 1e6:.1f}",
+             f"{t['core'] / t['filterpy']:.2f}"],
+            [f"core, {t['runs']} runs at once (per run)", f"{t['batched'] * 1e6:.2f}",
+             f"{t['batched'] / t['filterpy']:.3f}"]]
+    return ("One EKF step (predict + range-bearing update), same process:\n\n"
+            + common.markdown_table(["engine", "time per step [us]", "ratio to filterpy"], rows))
+
+
 def run(args: argparse.Namespace) -> list[dict]:
     scenario = scenarios.load(args.scenario)
     base = ObserverConfig.from_scenario(scenario)
@@ -137,7 +197,8 @@ def format_table(rows: list[dict], args: argparse.Namespace, argv) -> str:
              f"N sensors on a {args.radius:g} m circle around the target's start, {args.steps} timed steps after "
              f"{args.warmup} warm-up, measurements from default_rng({args.seed}).")
     return "\n".join([common.header(f"{PROG}: observer core time per fused step",
-                                    common.command_line(PROG, argv)), setup, "", table, "", growth])
+                                    common.command_line(PROG, argv)), setup, "", table, "", growth, "",
+                      engine_table(args.steps + args.warmup, args.seed)])
 
 
 def main(argv: list[str] | None = None) -> int:
