@@ -1,8 +1,4 @@
-"""Centralised EKF: one filter that stacks every sensor's measurement at each step.
-
-It uses all raw measurements, so it is the optimal reference that the scalar-weighted
-fusion of local filters is measured against.
-"""
+"""Reference: the centralised EKF of one run on filterpy, as it was."""
 from __future__ import annotations
 
 from typing import Mapping, Sequence

@@ -1,22 +1,10 @@
-"""Scalar-weighted optimal information fusion (Sun 2004), paper equations (34)-(37).
-
-Cross-covariance of the estimation errors of local filters i and j (34):
-    P_ij(k|k) = [I - K_i H_i] [F P_ij(k-1|k-1) F^T + G Q G^T] [I - K_j H_j]^T
-Weights in the linear-minimum-variance sense, for N sensors:
-    lambda = Sigma^-1 e / (e^T Sigma^-1 e),  Sigma_ij = tr P_ij,  e = [1, ..., 1]^T
-which for N = 2 is (35). Fused estimate (36) and covariance (37):
-    X_0 = sum_i lambda_i X_i,  P_0 = sum_ij lambda_i lambda_j P_ij
-"""
+"""Reference: the scalar-weighted fusion (34)-(37) of one run (FusedEstimate, FusionError shared)."""
 from __future__ import annotations
-
-from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-
-class FusionError(ValueError):
-    """The local covariances cannot be fused (not finite, or Sigma has no usable inverse)."""
+from los_observer.observer.core.fusion import FusedEstimate, FusionError
 
 
 def propagate_cross_covariance(cross_covariance: ArrayLike, transition: ArrayLike, process_noise: ArrayLike,
@@ -54,22 +42,6 @@ def scalar_weights(sigma: ArrayLike) -> NDArray[np.float64]:
     if not np.isfinite(denominator) or abs(denominator) < np.finfo(float).tiny:
         raise FusionError(f"trace matrix gives no weights: e^T Sigma^-1 e = {denominator!r}")
     return solved / denominator
-
-
-def two_sensor_weights(p1: ArrayLike, p2: ArrayLike, p12: ArrayLike) -> tuple[float, float]:
-    """Equation (35) written out for two sensors."""
-    t1, t2, t12 = np.trace(p1), np.trace(p2), np.trace(p12)
-    denominator = t1 + t2 - 2.0 * t12
-    if not np.isfinite(denominator) or denominator <= 0.0:
-        raise FusionError(f"tr P1 + tr P2 - 2 tr P12 must be > 0, got {denominator!r}")
-    return float((t2 - t12) / denominator), float((t1 - t12) / denominator)
-
-
-@dataclass(frozen=True)
-class FusedEstimate:
-    state: NDArray[np.float64]       # X_0, shape (n,)
-    covariance: NDArray[np.float64]  # P_0, shape (n, n)
-    weights: NDArray[np.float64]     # lambda, shape (N,)
 
 
 def fuse(states: ArrayLike, covariance_blocks: ArrayLike) -> FusedEstimate:

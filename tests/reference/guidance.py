@@ -1,19 +1,4 @@
-"""Line-of-sight (three-point) guidance law, paper equations (3)-(6), (12), (26).
-
-The law keeps the robot on the line observer-target by matching LOS rates,
-sigma_R' = sigma_T' (3). With the optional correction gain k it also steers back onto the
-line: sigma_R' = sigma_T' + k (sigma_T - sigma_R). From r_R sigma_R' = v_R sin(theta_R - sigma_R)
-and r_T sigma_T' = v_T sin(theta_T - sigma_T):
-
-    sin(theta_R - sigma_R) = r_R / v_R * (v_T sin(theta_T - sigma_T) / r_T + k (sigma_T - sigma_R))
-
-which on the LOS (sigma_R = sigma_T = sigma) with k = 0 is the paper's (6). The branch
-    theta_R = sigma_R + asin(a)        for v_R > 0   (12)
-    theta_R = sigma_R + pi - asin(a)   for v_R < 0   (26)
-makes the robot's radial speed v_R cos(theta_R - sigma_R) positive: it moves outward toward
-the target. |a| > 1 breaks Assumption 3.1 (the robot cannot keep up); a is then clipped to
-[-1, 1] and the command is flagged ``saturated``.
-"""
+"""Reference: the LOS law (12)/(26) of one run in scalar code (GuidanceCommand shared)."""
 from __future__ import annotations
 
 import math
@@ -21,30 +6,7 @@ from dataclasses import dataclass
 from typing import Sequence
 
 from los_interfaces_py.measurement import wrap_angle
-
-#: Below this observer-robot distance [m] the robot counts as at the observer (example 6.2b):
-#: its own LOS angle is undefined and the target's is used.
-AT_OBSERVER_RADIUS = 1e-6
-
-
-@dataclass(frozen=True)
-class GuidanceCommand:
-    heading: float          # theta_R [rad], in (-pi, pi]
-    robot_speed: float      # v_R [m/s], signed
-    sigma_target: float     # LOS angle of the target from the observer [rad]
-    sigma_robot: float      # LOS angle of the robot [rad] (= sigma_target at the observer)
-    range_target: float     # r_T [m]
-    range_robot: float      # r_R [m]
-    target_speed: float     # v_T [m/s]
-    target_heading: float   # theta_T [rad]
-    sin_argument: float     # a before clipping
-    saturated: bool         # |a| > 1: Assumption 3.1 violated, a was clipped
-
-    @property
-    def radial_speed(self) -> float:
-        """v_R cos(theta_R - sigma_R): the robot's speed outward along its LOS."""
-        return self.robot_speed * math.cos(self.heading - self.sigma_robot)
-
+from los_observer.observer.core.guidance import AT_OBSERVER_RADIUS, GuidanceCommand
 
 def los_heading(observer: Sequence[float], robot_position: Sequence[float], target_position: Sequence[float],
                 target_velocity: Sequence[float], robot_speed: float, correction_gain: float = 0.0) -> GuidanceCommand:

@@ -1,11 +1,4 @@
-"""Local EKF of one sensor for one tracked object, paper equations (30)-(33).
-
-Built on filterpy's ExtendedKalmanFilter with the nearly-constant-velocity model (29)
-and the range-bearing measurement of ``los_interfaces_py.measurement``; the bearing
-residual is wrapped to (-pi, pi]. filterpy updates the covariance in Joseph form,
-(I - K H) P (I - K H)^T + K R K^T, which equals (33) for the optimal gain and stays
-symmetric positive definite in floating point.
-"""
+"""Reference: the local EKF (30)-(33) on filterpy's ExtendedKalmanFilter, as it was."""
 from __future__ import annotations
 
 from typing import Sequence

@@ -1,7 +1,4 @@
-"""The observer of the paper: tracks target and robot with fused estimates and commands the
-robot's heading with the LOS law, compensating a command delay of n samples with the
-n-step predictor (38)-(43). The ROS observer node and the offline simulator both run this.
-"""
+"""Reference: the per-run observer (38)-(43) as it was, on the reference trackers (Command, ObserverStep shared)."""
 from __future__ import annotations
 
 import math
@@ -13,30 +10,12 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from los_interfaces_py.measurement import VX, VY, X, Y
+from los_observer.observer.core.observer import Command, ObserverStep
 from reference.guidance import GuidanceCommand, los_heading
 from los_observer.observer.core.ncv import process_noise, transition_matrix
 from reference.predictor import predict_n_steps
 from los_observer.observer.core.config import ObserverConfig
 from reference.tracker import FusionTracker, TrackEstimate
-
-
-@dataclass(frozen=True)
-class Command:
-    """A steering command: heading and signed speed, to take effect at ``stamp`` [s]."""
-    stamp: float
-    computed_at: float
-    heading: float
-    speed: float
-    guidance: GuidanceCommand
-    target_state: NDArray[np.float64]  # target state the law used (predicted to ``stamp`` if on)
-    robot_state: NDArray[np.float64]   # robot state the law used (position predicted to ``stamp`` if on)
-
-
-@dataclass(frozen=True)
-class ObserverStep:
-    target: TrackEstimate | None
-    robot: TrackEstimate | None
-    command: Command | None
 
 
 class Observer:

@@ -1,13 +1,4 @@
-"""Offline simulator: one scenario in one process, no ROS, with the same core as the graph.
-
-Per sample step k (t_k = k T_s): the target's true state from its motion model; each due
-sensor's noisy [range, bearing] of target and robot; the observer's local EKFs, fusion and
-LOS command (on the predicted states at t_{k+n} when the predictor is on); the command is
-queued and applied by the robot n steps later; the robot moves by (27); capture is checked
-on the segment between t_k and t_{k+1}.
-
-It is the reference that the ROS graph is checked against and the engine of Monte Carlo runs.
-"""
+"""Reference: the per-run offline simulator as it was (scalar loop; History, SimulationResult shared)."""
 from __future__ import annotations
 
 import math
@@ -19,6 +10,7 @@ from numpy.typing import NDArray
 
 from los_interfaces_py.measurement import X, Y
 from los_interfaces_py.scenario import Scenario
+from los_observer.simulation.offline import History, SimulationResult
 from los_observer.evaluation.capture import CaptureMonitor
 from los_observer.evaluation.metrics import line_distance, position_rmse
 from los_observer.observer.core.config import ObserverConfig
@@ -26,51 +18,6 @@ from reference.observer import Command, Observer
 from los_robot_sim.core.kinematics import RobotKinematics
 from los_target_sim.core.motion import make_motion
 from los_target_sim.core.sensor import RangeBearingSensor
-
-
-@dataclass
-class History:
-    """Per-step truth and estimates; arrays have one row per simulated step."""
-    t: NDArray[np.float64]
-    target_true: NDArray[np.float64]           # (K, 4) [x, vx, y, vy]
-    robot_true: NDArray[np.float64]            # (K, 4)
-    target_fused: NDArray[np.float64]          # (K, 4)
-    target_fused_cov: NDArray[np.float64]      # (K, 4, 4)
-    target_local: NDArray[np.float64]          # (K, N, 4)
-    target_local_cov: NDArray[np.float64]      # (K, N, 4, 4)
-    target_centralised: NDArray[np.float64]    # (K, 4)
-    target_centralised_cov: NDArray[np.float64]
-    target_weights: NDArray[np.float64]        # (K, N)
-    robot_fused: NDArray[np.float64]           # (K, 4)
-    robot_local: NDArray[np.float64]           # (K, N, 4)
-    robot_centralised: NDArray[np.float64]     # (K, 4)
-    commanded_heading: NDArray[np.float64]     # (K,) command computed at t_k (NaN: none)
-    applied_heading: NDArray[np.float64]       # (K,) heading the robot moved with (NaN: waiting)
-    saturated: NDArray[np.bool_]               # (K,) the law's arcsin argument was clipped
-    los_deviation: NDArray[np.float64]         # (K,) robot distance from the true line O-T [m]
-    distance: NDArray[np.float64]              # (K,) robot-target distance [m]
-
-
-@dataclass
-class SimulationResult:
-    scenario: str
-    sensor_names: list[str]
-    delay_steps: int
-    predictor: bool
-    run_seed: int | None
-    captured: bool
-    capture_time: float | None      # [s], interpolated within the capturing step
-    miss_distance: float            # closest robot-target approach over the run [m]
-    los_deviation_rms: float        # [m]
-    los_deviation_max: float        # [m]
-    saturated_steps: int
-    target_rmse: dict[str, float]   # position RMSE [m] of 'fused', 'centralised' and each sensor
-    robot_rmse: dict[str, float]
-    history: History = field(repr=False)
-
-    def summary(self) -> dict:
-        """The scalar results, JSON-friendly."""
-        return {k: v for k, v in self.__dict__.items() if k != "history"}
 
 
 def simulate(scenario: Scenario, run_seed: int | None = None, delay_steps: int | None = None,

@@ -1,8 +1,4 @@
-"""n-step-ahead Kalman predictor, paper equations (40)-(41):
-
-    X(k+n|k) = F^n X(k|k)
-    P(k+n|k) = F^n P(k|k) (F^n)^T + sum_{j=0}^{n-1} F^j G Q G^T (F^j)^T
-"""
+"""Reference: the n-step predictor (40)-(41) of one run."""
 from __future__ import annotations
 
 import numpy as np

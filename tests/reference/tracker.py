@@ -1,10 +1,4 @@
-"""Tracking one object (target or robot) with N sensors: N local EKFs, the cross-covariance
-of every pair (34), the scalar-weighted fusion (35)-(37) and, as the reference, a
-centralised EKF over the stacked measurements.
-
-Time enters as an argument of ``step``; a step runs the time update of every initialised
-filter, the measurement update of each sensor that reported, and the fusion.
-"""
+"""Reference: one object's tracker of one run on filterpy EKFs, as it was (TrackEstimate shared)."""
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -14,24 +8,12 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from los_interfaces_py.measurement import STATE_DIM, VX, VY
+from los_observer.observer.core.tracker import TrackEstimate
 from reference.centralised import CentralisedEKF
 from los_observer.observer.core.config import SensorModel
 from reference.fusion import FusedEstimate, FusionError, fuse, propagate_cross_covariance
 from reference.local_ekf import LocalEKF, initial_state_from_detection
 from los_observer.observer.core.ncv import process_noise, transition_matrix
-
-
-@dataclass(frozen=True)
-class TrackEstimate:
-    """Everything one tracker step produced."""
-    t: float
-    fused: FusedEstimate
-    local_states: NDArray[np.float64]       # (N, 4); NaN rows for filters not yet started
-    local_covariances: NDArray[np.float64]  # (N, 4, 4)
-    reported: NDArray[np.bool_]             # (N,) which sensors updated at this step
-    centralised_state: NDArray[np.float64] | None
-    centralised_covariance: NDArray[np.float64] | None
-    fusion_fallback: bool                   # fusion failed; the best local estimate was used
 
 
 class FusionTracker:
