@@ -26,7 +26,8 @@ from numpy.typing import NDArray
 
 from los_interfaces_py.measurement import STATE_DIM, X, Y, range_bearing
 from los_interfaces_py.scenario import Scenario
-from los_observer.evaluation.metrics import closest_approach_batch, line_distance_batch
+from los_observer.evaluation.capture import CaptureBatch
+from los_observer.evaluation.metrics import line_distance_batch
 from los_observer.observer.core.config import ObserverConfig
 from los_observer.observer.core.observer import Observer, ObserverBatchStep
 from los_robot_sim.core.kinematics import advance, turn_limited_heading
@@ -203,45 +204,13 @@ def _record(rows: dict, runs: _Runs, k: int, step: ObserverBatchStep, target_xy:
     rows["distance"][live, k] = np.linalg.norm(target_xy - runs.xy, axis=1)
 
 
-@dataclass
-class _Capture:
-    """The capture numbers of every run: the closest approach, the capture time and the LOS
-    deviation before the capture (as ``CaptureMonitor`` takes them from a stream)."""
-    captured: NDArray[np.bool_]
-    capture_time: Array
-    miss: Array
-    dev_sum_sq: Array
-    dev_max: Array
-    dev_count: Array
-
-    @classmethod
-    def empty(cls, runs: int) -> "_Capture":
-        return cls(np.zeros(runs, dtype=bool), np.full(runs, np.nan), np.full(runs, np.inf), np.zeros(runs),
-                   np.full(runs, -np.inf), np.zeros(runs))
-
-    def add_deviation(self, which: NDArray[np.int64], deviation: Array) -> None:
-        self.dev_sum_sq[which] += deviation**2
-        self.dev_max[which] = np.maximum(self.dev_max[which], deviation)
-        self.dev_count[which] += 1
-
-
-def _advance_and_capture(runs: _Runs, capture: _Capture, k: int, t: float, target_xy: Array,
-                         next_target_xy: Array) -> NDArray[np.bool_]:
+def _advance_and_capture(runs: _Runs, capture: CaptureBatch, t: float, next_target_xy: Array) -> NDArray[np.bool_]:
     """Move the robots one step and test capture on the segment to t_{k+1}; returns which of
     the running runs captured."""
-    scenario, live = runs.scenario, runs.live
-    observer = scenario.observer
-    if k == 0:
-        capture.add_deviation(live, line_distance_batch(observer, target_xy, runs.xy))
-    previous_xy = runs.xy
+    scenario = runs.scenario
     speed = np.where(runs.has_command, float(scenario.robot.speed), 0.0)
     runs.xy = advance(runs.xy, runs.heading, speed, scenario.sample_time)
-    closest, fraction = closest_approach_batch(target_xy - previous_xy, next_target_xy - runs.xy)
-    capture.miss[live] = np.minimum(capture.miss[live], closest)
-    now = closest <= scenario.capture_radius
-    capture.capture_time[live[now]] = t + fraction[now] * scenario.sample_time
-    capture.captured[live[now]] = True
-    capture.add_deviation(live[~now], line_distance_batch(observer, next_target_xy, runs.xy[~now]))
+    now, _ = capture.add(t + scenario.sample_time, next_target_xy, runs.xy, runs.live)
     return now
 
 
@@ -253,7 +222,7 @@ def _with_delay(scenario: Scenario, delay_steps: int | None, predictor: bool | N
         predictor=scenario.delay.predictor if predictor is None else bool(predictor)))
 
 
-def _step(runs: _Runs, rows: dict, capture: _Capture, k: int, jitter: float, motion) -> None:
+def _step(runs: _Runs, rows: dict, capture: CaptureBatch, k: int, jitter: float, motion) -> None:
     """One sample step of every running run."""
     scenario = runs.scenario
     t, ts, live = k * scenario.sample_time, scenario.sample_time, runs.live
@@ -274,7 +243,9 @@ def _step(runs: _Runs, rows: dict, capture: _Capture, k: int, jitter: float, mot
     _apply_due(runs, k)
     target_xy = target_true[[X, Y]]
     _record(rows, runs, k, step, target_xy)
-    now = _advance_and_capture(runs, capture, k, t, target_xy, motion.state(t + ts).as_state_vector()[[X, Y]])
+    if k == 0:
+        capture.add(t, target_xy, runs.xy, live)
+    now = _advance_and_capture(runs, capture, t, motion.state(t + ts).as_state_vector()[[X, Y]])
     if now.any():
         runs.keep(~now)
 
@@ -303,7 +274,7 @@ def simulate_batch(scenario: Scenario, run_seeds: Sequence[int | None], delay_st
     history_limit = None if history_steps is None else max(int(history_steps), 1)
     buffers = _HistoryBuffers(len(seeds), len(scenario.sensors),
                               capacity=min(scenario.steps, history_limit or scenario.steps, 256))
-    capture = _Capture.empty(len(seeds))
+    capture = CaptureBatch(scenario.observer, scenario.capture_radius, len(seeds))
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         for k in range(scenario.steps):
             if not len(runs.live):
@@ -318,15 +289,12 @@ def simulate_batch(scenario: Scenario, run_seeds: Sequence[int | None], delay_st
 
 
 def _result(scenario: Scenario, seeds: tuple[int | None, ...], buffers: "_HistoryBuffers",
-            capture: _Capture) -> BatchResult:
+            capture: CaptureBatch) -> BatchResult:
     history = BatchHistory(t=np.arange(buffers.used) * scenario.sample_time, **buffers.trimmed())
-    counted = capture.dev_count > 0
-    rms = np.full(len(seeds), np.nan)
-    rms[counted] = np.sqrt(capture.dev_sum_sq[counted] / capture.dev_count[counted])
     return BatchResult(scenario=scenario, run_seeds=seeds, sensor_names=tuple(s.name for s in scenario.sensors),
-                       captured=capture.captured, capture_time=capture.capture_time, miss_distance=capture.miss,
-                       los_deviation_rms=rms, los_deviation_max=np.where(counted, capture.dev_max, np.nan),
-                       history=history)
+                       captured=capture.captured, capture_time=capture.capture_time,
+                       miss_distance=capture.miss_distance, los_deviation_rms=capture.los_deviation_rms,
+                       los_deviation_max=capture.los_deviation_max, history=history)
 
 
 class _HistoryBuffers:
