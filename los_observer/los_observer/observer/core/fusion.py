@@ -1,4 +1,6 @@
-"""Scalar-weighted optimal information fusion (Sun 2004), paper equations (34)-(37).
+"""Optimal information fusion of N local estimates (Sun & Deng 2004), paper equations
+(34)-(37), over a leading runs axis: the paper's scalar-weighted rule and the two others of
+Sun & Deng, the diagonal-matrix-weighted and the matrix-weighted rule (``FUSION_RULES``).
 
 Cross-covariance of the estimation errors of local filters i and j (34):
     P_ij(k|k) = [I - K_i H_i] [F P_ij(k-1|k-1) F^T + G Q G^T] [I - K_j H_j]^T
@@ -6,6 +8,12 @@ Weights in the linear-minimum-variance sense, for N sensors:
     lambda = Sigma^-1 e / (e^T Sigma^-1 e),  Sigma_ij = tr P_ij,  e = [1, ..., 1]^T
 which for N = 2 is (35). Fused estimate (36) and covariance (37):
     X_0 = sum_i lambda_i X_i,  P_0 = sum_ij lambda_i lambda_j P_ij
+Diagonal-matrix-weighted: the scalar rule on each state component s on its own
+(Sigma^(s)_ij = P_ij(s, s)), A_i = diag(a_i^(1), ..., a_i^(n)), P_0 = sum_ij A_i P_ij A_j^T.
+Matrix-weighted, with Sigma = [P_ij] (nN x nN) and e = [I_n, ..., I_n]^T:
+    [A_1, ..., A_N] = (e^T Sigma^-1 e)^-1 e^T Sigma^-1,  X_0 = sum_i A_i X_i,  P_0 = (e^T Sigma^-1 e)^-1
+Each rule is linear minimum variance within its class of weights: tr P_0 of the matrix rule
+is at most that of the other two, and its P_0 <= P_ii in the Loewner order.
 """
 from __future__ import annotations
 
@@ -87,49 +95,111 @@ class FusedEstimate:
     weights: NDArray[np.float64]     # lambda, shape (N,)
 
 
+FUSION_RULES = ("scalar", "diagonal", "matrix")
+
+
 @dataclass(frozen=True)
 class FusedBatch:
     """The fusion of M runs; a run whose local estimates could not be fused (``failed``) takes
     the local estimate of least tr P_ii (its weight 1)."""
     state: NDArray[np.float64]       # (M, n)
     covariance: NDArray[np.float64]  # (M, n, n)
-    weights: NDArray[np.float64]     # (M, N)
+    weights: NDArray[np.float64]     # (M, N): lambda_i, or tr(A_i) / n of a matrix rule (they sum to 1)
     failed: NDArray[np.bool_]        # (M,)
 
 
-def fuse_batch(states: ArrayLike, covariance_blocks: ArrayLike) -> FusedBatch:
-    """Equations (35)-(37) for M runs of N local estimates: ``states`` (M, N, n) and
-    ``covariance_blocks`` (M, N, N, n, n) with block [i, j] = P_ij (P_ii the local
-    covariances, P_ji = P_ij^T)."""
-    states = np.asarray(states, dtype=float)
-    blocks = np.asarray(covariance_blocks, dtype=float)
-    finite = np.all(np.isfinite(states), axis=(1, 2)) & np.all(np.isfinite(blocks), axis=(1, 2, 3, 4))
+def _finite_runs(states: NDArray[np.float64], blocks: NDArray[np.float64]) -> NDArray[np.bool_]:
+    return np.all(np.isfinite(states), axis=(1, 2)) & np.all(np.isfinite(blocks), axis=(1, 2, 3, 4))
+
+
+def scalar_rule(states: NDArray[np.float64], blocks: NDArray[np.float64]) -> FusedBatch:
+    """(35)-(37): one weight per sensor from Sigma_ij = tr P_ij."""
+    finite = _finite_runs(states, blocks)
     safe = np.where(finite[:, None, None, None, None], blocks, 0.0)
     weights, usable = scalar_weights_batch(np.where(finite[:, None, None], trace_matrix(safe), np.nan))
     usable &= finite
     w = np.where(usable[:, None], weights, 0.0)
     fused_state = np.einsum("ma,mab->mb", w, np.where(finite[:, None, None], states, 0.0))
     cov = np.einsum("mi,mj,mijab->mab", w, w, safe)
-    fused_cov = 0.5 * (cov + np.swapaxes(cov, -1, -2))
-    failed = ~usable
-    if failed.any():
-        local_traces = np.trace(np.diagonal(blocks, axis1=1, axis2=2).transpose(0, 3, 1, 2), axis1=-2, axis2=-1)
-        best = np.argmin(np.where(np.isfinite(local_traces), local_traces, np.inf), axis=1)
-        for m in np.flatnonzero(failed):
-            fused_state[m], fused_cov[m] = states[m, best[m]], blocks[m, best[m], best[m]]
-            weights[m] = 0.0
-            weights[m, best[m]] = 1.0
-    return FusedBatch(fused_state, fused_cov, weights, failed)
+    return FusedBatch(fused_state, 0.5 * (cov + np.swapaxes(cov, -1, -2)), weights, ~usable)
 
 
-def fuse(states: ArrayLike, covariance_blocks: ArrayLike) -> FusedEstimate:
-    """Equations (35)-(37) for one run of N local estimates; raises FusionError when they
-    cannot be fused (not finite, or Sigma gives no weights)."""
+def diagonal_rule(states: NDArray[np.float64], blocks: NDArray[np.float64]) -> FusedBatch:
+    """The scalar rule per state component: A_i = diag(a_i^(s)), P_0 = sum_ij A_i P_ij A_j^T."""
+    runs, n_est, dim = states.shape
+    finite = _finite_runs(states, blocks)
+    safe = np.where(finite[:, None, None, None, None], blocks, 0.0)
+    per_component = np.diagonal(safe, axis1=-2, axis2=-1)                  # (M, N, N, n): P_ij(s, s)
+    sigma = np.moveaxis(per_component, -1, 1).reshape(runs * dim, n_est, n_est)
+    a, usable = scalar_weights_batch(np.where(np.repeat(finite, dim)[:, None, None], sigma, np.nan))
+    a = a.reshape(runs, dim, n_est)                                        # a[m, s, i] = a_i^(s)
+    usable = finite & np.all(usable.reshape(runs, dim), axis=1)
+    w = np.where(usable[:, None, None], a, 0.0)
+    fused_state = np.einsum("msi,mis->ms", w, np.where(finite[:, None, None], states, 0.0))
+    cov = np.einsum("mai,mijab,mbj->mab", w, safe, w)
+    weights = np.where(usable[:, None], np.mean(w, axis=1), np.nan)
+    return FusedBatch(fused_state, 0.5 * (cov + np.swapaxes(cov, -1, -2)), weights, ~usable)
+
+
+def matrix_rule(states: NDArray[np.float64], blocks: NDArray[np.float64]) -> FusedBatch:
+    """[A_1 .. A_N] = (e^T Sigma^-1 e)^-1 e^T Sigma^-1 with Sigma the block matrix [P_ij]."""
+    runs, n_est, dim = states.shape
+    finite = _finite_runs(states, blocks)
+    safe = np.where(finite[:, None, None, None, None], blocks, 0.0)
+    big = safe.transpose(0, 1, 3, 2, 4).reshape(runs, n_est * dim, n_est * dim)
+    e = np.tile(np.eye(dim), (n_est, 1))                                  # (nN, n)
+    sigma_inv_e = np.full((runs, n_est * dim, dim), np.nan)
+    try:
+        sigma_inv_e[finite] = np.linalg.solve(big[finite], np.broadcast_to(e, (int(finite.sum()),) + e.shape))
+    except np.linalg.LinAlgError:
+        for m in np.flatnonzero(finite):
+            sigma_inv_e[m] = np.linalg.pinv(big[m]) @ e
+    information = np.einsum("ka,mkb->mab", e, sigma_inv_e)                # e^T Sigma^-1 e
+    usable = finite & np.all(np.isfinite(information), axis=(1, 2))
+    usable &= np.abs(np.linalg.det(np.where(usable[:, None, None], information, np.eye(dim)))) > 0.0
+    cov = np.linalg.inv(np.where(usable[:, None, None], information, np.eye(dim)))
+    gains = cov @ np.swapaxes(np.where(usable[:, None, None], sigma_inv_e, 0.0), -1, -2)   # (M, n, nN)
+    fused_state = (gains @ np.where(finite[:, None, None], states, 0.0).reshape(runs, -1)[..., None])[..., 0]
+    weights = np.trace(gains.reshape(runs, dim, n_est, dim), axis1=1, axis2=3) / dim
+    return FusedBatch(fused_state, 0.5 * (cov + np.swapaxes(cov, -1, -2)),
+                      np.where(usable[:, None], weights, np.nan), ~usable)
+
+
+_RULES = {"scalar": scalar_rule, "diagonal": diagonal_rule, "matrix": matrix_rule}
+
+
+def fuse_batch(states: ArrayLike, covariance_blocks: ArrayLike, rule: str = "scalar") -> FusedBatch:
+    """Fuse M runs of N local estimates with ``rule`` (one of FUSION_RULES): ``states``
+    (M, N, n) and ``covariance_blocks`` (M, N, N, n, n) with block [i, j] = P_ij (P_ii the
+    local covariances, P_ji = P_ij^T). A run that cannot be fused takes the local estimate of
+    least tr P_ii (``failed``)."""
+    if rule not in _RULES:
+        raise ValueError(f"fusion rule must be one of {', '.join(FUSION_RULES)}, got {rule!r}")
+    states = np.asarray(states, dtype=float)
+    blocks = np.asarray(covariance_blocks, dtype=float)
+    fused = _RULES[rule](states, blocks)
+    if fused.failed.any():
+        _fall_back_to_best_local(fused, states, blocks)
+    return fused
+
+
+def _fall_back_to_best_local(fused: FusedBatch, states: NDArray[np.float64], blocks: NDArray[np.float64]) -> None:
+    local_traces = np.trace(np.diagonal(blocks, axis1=1, axis2=2).transpose(0, 3, 1, 2), axis1=-2, axis2=-1)
+    best = np.argmin(np.where(np.isfinite(local_traces), local_traces, np.inf), axis=1)
+    for m in np.flatnonzero(fused.failed):
+        fused.state[m], fused.covariance[m] = states[m, best[m]], blocks[m, best[m], best[m]]
+        fused.weights[m] = 0.0
+        fused.weights[m, best[m]] = 1.0
+
+
+def fuse(states: ArrayLike, covariance_blocks: ArrayLike, rule: str = "scalar") -> FusedEstimate:
+    """One run of N local estimates fused with ``rule`` (default the paper's (35)-(37));
+    raises FusionError when they cannot be fused (not finite, or Sigma gives no weights)."""
     states = np.asarray(states, dtype=float)
     blocks = np.asarray(covariance_blocks, dtype=float)
     if not (np.all(np.isfinite(states)) and np.all(np.isfinite(blocks))):
         raise FusionError("local estimates or covariances are not finite")
-    fused = fuse_batch(states[None], blocks[None])
+    fused = fuse_batch(states[None], blocks[None], rule)
     if fused.failed[0]:
-        raise FusionError("the trace matrix gives no weights")
+        raise FusionError(f"the {rule} rule gives no weights for these covariances")
     return FusedEstimate(fused.state[0], fused.covariance[0], fused.weights[0])

@@ -1,6 +1,6 @@
 """Tracking one object (target or robot) with N sensors, for M runs at once (the node runs
-one): N local EKFs (30)-(33), the cross-covariance of every pair (34), the fusion (35)-(37)
-and, as the reference, a centralised EKF over the stacked measurements.
+one): N local EKFs (30)-(33), the cross-covariance of every pair (34), the fusion (the
+paper's scalar rule (35)-(37) or another of ``fusion.FUSION_RULES``) and, as the reference, a centralised EKF over the stacked measurements.
 
 Time enters as an argument of ``step``; a step runs the time update of every started
 filter, the measurement update of each sensor that reported (a measurement that fails the
@@ -65,7 +65,8 @@ class FusionTracker:
     """N local EKFs + cross-covariances + fusion for one tracked object, over M runs."""
 
     def __init__(self, sensors: Sequence[SensorModel], accel_std: float, initial_velocity_std: float,
-                 with_centralised: bool = True, innovation_gate: float = 0.0, runs: int = 1) -> None:
+                 with_centralised: bool = True, innovation_gate: float = 0.0, runs: int = 1,
+                 fusion_rule: str = "scalar") -> None:
         if not sensors:
             raise ValueError("a tracker needs at least one sensor")
         self.sensors = list(sensors)
@@ -75,6 +76,7 @@ class FusionTracker:
         self.noise = np.stack([np.diag(s**2) for s in self.sigmas])                       # (N, 2, 2)
         self.accel_std, self.initial_velocity_std = float(accel_std), float(initial_velocity_std)
         self.gate = float(innovation_gate)
+        self.fusion_rule = fusion_rule
         self.x = np.full((runs, n, STATE_DIM), np.nan)
         self.p = np.full((runs, n, STATE_DIM, STATE_DIM), np.nan)
         self.cross = np.zeros((runs, n, n, STATE_DIM, STATE_DIM))  # P_ij for i != j
@@ -186,7 +188,7 @@ class FusionTracker:
         blocks = self.cross[:, active][:, :, active].copy()
         for a, i in enumerate(active):
             blocks[:, a, a] = self.p[:, i]
-        fused = fuse_batch(self.x[:, active], blocks)
+        fused = fuse_batch(self.x[:, active], blocks, self.fusion_rule)
         self.fusion_failures += fused.failed
         weights = np.zeros((self.x.shape[0], self.n_sensors))
         weights[:, active] = fused.weights
