@@ -49,15 +49,18 @@ class GraphMonitorNode(Node):
         self.fused: dict[int, object] = {}
         self.local: dict[str, dict[int, object]] = {name: {} for name in self.sensor_names}
         self.diagnostics: dict[str, dict[str, str]] = {}
-        self.match_reports: dict[str, dict[str, str]] = {}   # node -> its endpoints' matched counts
+        # node -> its endpoints' matched counts
+        self.match_reports: dict[str, dict[str, str]] = {}
         self.diagnostics_stamp: dict[str, int] = {}
         self.rejected = 0
         self._fed_until = -1
         self.latest_distance = math.nan
         qos = qos_profile(topics.DATA_QOS)
-        self.create_subscription(Odometry, topics.TARGET_TRUTH.name, lambda m: self._store(self.target_truth, m), qos)
-        self.create_subscription(Odometry, topics.ROBOT_TRUTH.name, lambda m: self._store(self.robot_truth, m), qos)
-        self.create_subscription(Odometry, topics.FUSED_TARGET.name, lambda m: self._store(self.fused, m), qos)
+        for topic, table in ((topics.TARGET_TRUTH.name, self.target_truth),
+                             (topics.ROBOT_TRUTH.name, self.robot_truth),
+                             (topics.FUSED_TARGET.name, self.fused)):
+            self.create_subscription(Odometry, topic,
+                                     lambda m, table=table: self._store(table, m), qos)
         for name in self.sensor_names:
             self.create_subscription(Odometry, topics.local_estimate_topic(name),
                                      lambda m, name=name: self._store(self.local[name], m), qos)
@@ -67,8 +70,10 @@ class GraphMonitorNode(Node):
         # launcher can stop the graph once the link holds nothing.
         self.commands_seen = 0
         self.robot_commands_seen = 0
-        self.create_subscription(TwistStamped, topics.COMMAND.name, self._count_command, qos, raw=True)
-        self.create_subscription(TwistStamped, topics.ROBOT_COMMAND.name, self._count_robot_command, qos, raw=True)
+        self.create_subscription(TwistStamped, topics.COMMAND.name, self._count_command, qos,
+                                 raw=True)
+        self.create_subscription(TwistStamped, topics.ROBOT_COMMAND.name,
+                                 self._count_robot_command, qos, raw=True)
 
     def _store(self, table: dict, msg: Odometry) -> None:
         try:
@@ -86,7 +91,8 @@ class GraphMonitorNode(Node):
         self.robot_commands_seen += 1
 
     def _feed_capture(self) -> None:
-        for stamp in sorted(s for s in self.target_truth.keys() & self.robot_truth.keys() if s > self._fed_until):
+        both = self.target_truth.keys() & self.robot_truth.keys()
+        for stamp in sorted(s for s in both if s > self._fed_until):
             target, robot = self.target_truth[stamp], self.robot_truth[stamp]
             self.capture.add((stamp - self.origin_ns) / NS_PER_S, target[[X, Y]], robot[[X, Y]])
             self.latest_distance = math.hypot(target[X] - robot[X], target[Y] - robot[Y])
@@ -107,7 +113,8 @@ class GraphMonitorNode(Node):
 
     def _in_group(self, status) -> bool:
         """False when the status names a node or topic outside this monitor's namespace."""
-        names = [status.hardware_id] + [kv.value for kv in status.values if kv.key == "input_topic"]
+        names = [status.hardware_id] + [kv.value for kv in status.values
+                                        if kv.key == "input_topic"]
         for name in names:
             if name.startswith("/") and not name.startswith(self.group + "/"):
                 return False
@@ -140,7 +147,8 @@ class GraphMonitorNode(Node):
         for topic, _ in self.get_topic_names_and_types():
             if "/_" in topic or not self.get_publishers_info_by_topic(topic):
                 continue
-            if not any(info.node_name == recorder for info in self.get_subscriptions_info_by_topic(topic)):
+            readers = self.get_subscriptions_info_by_topic(topic)
+            if not any(info.node_name == recorder for info in readers):
                 missing.append(f"{topic}: not recorded yet")
         return missing
 
@@ -156,18 +164,21 @@ class GraphMonitorNode(Node):
                 continue
             for key, value in report.items():
                 kind, _, topic = key.partition(" ")
-                seen = self.count_subscribers(topic) if kind == "pub" else self.count_publishers(topic)
+                count = self.count_subscribers if kind == "pub" else self.count_publishers
+                seen = count(topic)
                 if int(value) < seen:
                     missing.append(f"{node} {topic}: matched {value}/{seen} "
                                    + ("readers" if kind == "pub" else "writers"))
         return missing
 
-    def graph_ready(self, extra_clock_subscribers: int = 0, clock_subscribers: int | None = None) -> list[str]:
+    def graph_ready(self, extra_clock_subscribers: int = 0,
+                    clock_subscribers: int | None = None) -> list[str]:
         """What is not yet connected (empty when every data path has its both ends).
 
         Topics are counted in this monitor's namespace; /clock is global: by default it needs
         the subscriptions of one group (its nodes and this monitor) plus
-        ``extra_clock_subscribers``; ``clock_subscribers`` gives the whole graph's count instead."""
+        ``extra_clock_subscribers``; ``clock_subscribers`` gives the whole graph's count
+        instead."""
         n = len(self.sensor_names)
         if clock_subscribers is None:
             clock_subscribers = n + 5 + extra_clock_subscribers
@@ -189,6 +200,7 @@ class GraphMonitorNode(Node):
             have = count(topic)
             if have < wanted:
                 kind = "publishers" if count == self.count_publishers else "subscribers"
-                shown = topic if topic.startswith("/") or not self.group else f"{self.group}/{topic}"
+                relative = self.group and not topic.startswith("/")
+                shown = f"{self.group}/{topic}" if relative else topic
                 missing.append(f"{shown}: {have}/{wanted} {kind}")
         return missing
