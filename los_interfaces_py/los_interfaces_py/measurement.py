@@ -66,7 +66,8 @@ def range_bearing_h(states: ArrayLike, sensor_positions: ArrayLike) -> NDArray[n
 
 def range_bearing_jacobian(states: ArrayLike, sensor_positions: ArrayLike,
                            min_range: float = MIN_RANGE) -> NDArray[np.float64]:
-    """dh/dX (..., 2, 4) of :func:`range_bearing_h` at ``states`` (..., 4).
+    """dh/dX (..., 2, d) of :func:`range_bearing_h` at ``states`` (..., d), d >= 4 (the states
+begin [x, vx, y, vy]; further components, such as a turn rate, do not enter h).
 
     At the sensor itself (range below ``min_range``) the bearing is undefined; the range
     is clamped there so that the Jacobian stays finite (and it stays finite for ranges far
@@ -79,7 +80,7 @@ def range_bearing_jacobian(states: ArrayLike, sensor_positions: ArrayLike,
     rng = np.maximum(np.hypot(dx, dy), min_range)
     with np.errstate(over="ignore"):
         rng2 = rng**2
-    jac = np.zeros(dx.shape + (MEASUREMENT_DIM, STATE_DIM))
+    jac = np.zeros(dx.shape + (MEASUREMENT_DIM, states.shape[-1]))
     jac[..., RANGE, X] = dx / rng
     jac[..., RANGE, Y] = dy / rng
     jac[..., BEARING, X] = -dy / rng2

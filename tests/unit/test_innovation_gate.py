@@ -72,11 +72,11 @@ def test_the_fused_track_ignores_an_outlier_of_one_sensor():
 def test_the_centralised_filter_drops_only_the_gated_sensor():
     ekf = CentralisedEKF(np.array([(0.0, 0.0), (50.0, -20.0)]), np.array([[1.0, 0.01], [1.0, 0.01]]), 0.1,
                          innovation_gate=DEFAULT_INNOVATION_GATE)
-    ekf.x, ekf.p = np.array([[100.0, 0.0, 50.0, 0.0]]), np.diag([1.0, 1.0, 1.0, 1.0])[None]
+    ekf.set_state(np.array([[100.0, 0.0, 50.0, 0.0]]), np.diag([1.0, 1.0, 1.0, 1.0])[None])
     good = range_bearing((100.0, 50.0), (0.0, 0.0))
     bad = range_bearing((100.0, 50.0), (50.0, -20.0)) + [80.0, 0.0]
     only_good = CentralisedEKF(ekf.positions, ekf.sigmas, 0.1)
-    only_good.x, only_good.p = ekf.x.copy(), ekf.p.copy()
+    only_good.set_state(ekf.x.copy(), ekf.p.copy())
     ekf.update(np.array([[good, bad]]), np.array([True, True]))
     only_good.update(np.array([[good, bad]]), np.array([True, False]))
     assert ekf.gated.tolist() == [1]        # sensor 1 was gated: the update is sensor 0's alone

@@ -42,12 +42,13 @@ def test_filters_started_together_share_the_velocity_prior():
 
 def test_fused_estimate_is_equations_36_37_of_the_local_ones():
     tracker, estimate, _ = run_tracker(seed=3)
-    blocks = np.array([[tracker.p[0, 0], tracker.cross[0, 0, 1]],
-                       [tracker.cross[0, 1, 0], tracker.p[0, 1]]])
-    expected = fuse(tracker.x[0], blocks)
+    x, p = tracker.combined()
+    blocks = np.array([[p[0, 0], tracker.cross[0, 0, 1]],
+                       [tracker.cross[0, 1, 0], p[0, 1]]])
+    expected = fuse(x[0], blocks)
     np.testing.assert_allclose(estimate.fused.state, expected.state)
     np.testing.assert_allclose(estimate.fused.covariance, expected.covariance)
-    assert np.trace(estimate.fused.covariance) <= min(np.trace(p) for p in tracker.p[0])
+    assert np.trace(estimate.fused.covariance) <= min(np.trace(c) for c in p[0])
 
 
 def test_tracker_converges_on_a_constant_velocity_target():

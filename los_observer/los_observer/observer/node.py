@@ -255,7 +255,7 @@ class ObserverNode(Node):
         command = step.command
         if command is not None:
             effect_ns = origin + int(round(command.stamp * NS_PER_S))
-            _, predicted_cov = self.observer.predict_target(step.target.fused.state, step.target.fused.covariance)
+            predicted_cov = command.target_covariance
             self.pub_predicted.publish(odometry(command.target_state, predicted_cov, effect_ns, "target"))
             self.pub_cmd.publish(command_twist(effect_ns, command.heading, command.speed))
             self.counters["commands_sent"] += 1

@@ -1,5 +1,5 @@
-"""Centralised EKF: one filter over the stacked measurements of every sensor at each step,
-for M runs at once (one run in the node).
+"""Centralised filter: one IMM (one EKF with the paper's single NCV model) over the stacked
+measurements of every sensor at each step, for M runs at once (one run in the node).
 
 It uses all raw measurements, so it is the optimal reference that the fusion of local
 filters is measured against.
@@ -9,37 +9,60 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from los_interfaces_py.measurement import STATE_DIM
-from los_observer.observer.core import ekf
-from los_observer.observer.core.ncv import process_noise, transition_matrix
+from los_observer.observer.core import ekf, imm
+from los_observer.observer.core.imm import ModelSet, NcvModel
 
 Array = NDArray[np.float64]
 
 
 class CentralisedEKF:
-    """EKF over the stacked measurements of sensors with known positions (N, 2), noise std
-    ``sigmas`` (N, 2) = [sigma_range, sigma_bearing], for ``runs`` runs."""
+    """The filter over the stacked measurements of sensors with known positions (N, 2), noise
+    std ``sigmas`` (N, 2) = [sigma_range, sigma_bearing], for ``runs`` runs."""
 
     def __init__(self, positions: Array, sigmas: Array, accel_std: float, runs: int = 1,
-                 innovation_gate: float = 0.0) -> None:
+                 innovation_gate: float = 0.0, models: ModelSet | None = None) -> None:
         self.positions, self.sigmas = np.asarray(positions, dtype=float), np.asarray(sigmas, dtype=float)
         self.noise = np.stack([np.diag(s**2) for s in self.sigmas])            # (N, 2, 2)
-        self.accel_std, self.gate = float(accel_std), float(innovation_gate)
-        self.x = np.full((runs, STATE_DIM), np.nan)
-        self.p = np.full((runs, STATE_DIM, STATE_DIM), np.nan)
+        self.models = models if models is not None else ModelSet((NcvModel(float(accel_std)),))
+        r, d = self.models.r, self.models.dim
+        self.gate = float(innovation_gate)
+        self.xs = np.full((runs, r, d), np.nan)
+        self.ps = np.full((runs, r, d, d), np.nan)
+        self.mu = np.full((runs, r), np.nan)
         self.gated = np.zeros(runs, dtype=np.int64)
         self.initialised = False
+        self._last_dt: float | None = None
+
+    @property
+    def x(self) -> Array:
+        """The combined estimate (M, d)."""
+        return self.combined()[0]
+
+    @property
+    def p(self) -> Array:
+        return self.combined()[1]
+
+    def combined(self) -> tuple[Array, Array]:
+        return imm.combine(self.mu, self.xs, self.ps)
+
+    def set_state(self, x: Array, p: Array) -> None:
+        """Start every model of every run at (x (M, d), P (M, d, d))."""
+        self.xs = np.repeat(np.asarray(x, dtype=float)[:, None], self.models.r, axis=1)
+        self.ps = np.repeat(np.asarray(p, dtype=float)[:, None], self.models.r, axis=1)
+        self.mu = np.tile(np.asarray(self.models.initial, dtype=float), (self.xs.shape[0], 1))
+        self.initialised = True
 
     def start(self, z: Array, reported: NDArray[np.bool_], velocity_std: float) -> None:
         """Start from the information-weighted mean of the reporting sensors' one-point
         starts; with one sensor, the same start as its local EKF."""
         starts = [ekf.one_point_start(z[:, i], self.positions[i], *self.sigmas[i], velocity_std)
                   for i in np.flatnonzero(reported)]
-        self.x, self.p = ekf.information_weighted_start(starts, velocity_std)
-        self.initialised = True
+        self.set_state(*self.models.embed_start(*ekf.information_weighted_start(starts, velocity_std)))
 
     def predict(self, dt: float) -> None:
-        self.x, self.p = ekf.predict(self.x, self.p, transition_matrix(dt), process_noise(dt, self.accel_std))
+        c, x0, p0 = imm.mix(self.mu, self.models.markov(dt), self.xs, self.ps)
+        self.xs, self.ps, _, _ = self.models.predict(x0, p0, dt)
+        self.mu = c
 
     def update(self, z: Array, reported: NDArray[np.bool_]) -> None:
         """One stacked update per run over the reporting sensors that pass the chi-square gate
@@ -48,25 +71,29 @@ class CentralisedEKF:
         order = np.flatnonzero(reported)
         if not len(order):
             return
-        runs = z.shape[0]
-        accept = np.ones((runs, len(order)), dtype=bool)
+        accept = np.ones((z.shape[0], len(order)), dtype=bool)
         if self.gate > 0.0:
+            mean, cov = self.combined()
             for a, i in enumerate(order):
-                distance = ekf.innovation_distance(self.x, self.p, z[:, i], self.positions[i], self.noise[i])
+                distance = ekf.innovation_distance(mean, cov, z[:, i], self.positions[i], self.noise[i])
                 accept[:, a] = distance <= self.gate
             self.gated += np.sum(~accept, axis=1)
         for pattern in np.unique(accept, axis=0):
             members = np.flatnonzero(np.all(accept == pattern, axis=1))
-            sensors = order[pattern]
-            if not len(sensors):
-                continue
-            r = np.zeros((2 * len(sensors), 2 * len(sensors)))
-            for a, i in enumerate(sensors):
-                r[2 * a:2 * a + 2, 2 * a:2 * a + 2] = self.noise[i]
-            self.x[members], self.p[members], _ = ekf.update(
-                self.x[members], self.p[members], z[members][:, sensors].reshape(len(members), -1),
-                self.positions[sensors], r)
+            if pattern.any():
+                self._stacked_update(members, order[pattern], z)
+
+    def _stacked_update(self, members: NDArray[np.int64], sensors: NDArray[np.int64], z: Array) -> None:
+        r = np.zeros((2 * len(sensors), 2 * len(sensors)))
+        for a, i in enumerate(sensors):
+            r[2 * a:2 * a + 2, 2 * a:2 * a + 2] = self.noise[i]
+        stacked = z[members][:, sensors].reshape(len(members), 1, -1)
+        out = ekf.update_full(self.xs[members], self.ps[members], stacked, self.positions[sensors], r)
+        if self.models.r > 1:
+            nis = ekf.normalised_innovation(out.residual, out.s)
+            self.mu[members] = imm.mode_posterior(self.mu[members], imm.gaussian_log_likelihood(nis, out.s))
+        self.xs[members], self.ps[members] = out.x, out.p
 
     def keep(self, mask: NDArray[np.bool_]) -> None:
         """Drop the runs where ``mask`` is False."""
-        self.x, self.p, self.gated = self.x[mask], self.p[mask], self.gated[mask]
+        self.xs, self.ps, self.mu, self.gated = self.xs[mask], self.ps[mask], self.mu[mask], self.gated[mask]

@@ -15,8 +15,7 @@ from numpy.typing import NDArray
 from los_interfaces_py.measurement import X, Y
 from los_observer.observer.core.config import ObserverConfig
 from los_observer.observer.core.guidance import GuidanceBatch, los_heading_batch
-from los_observer.observer.core.ncv import process_noise, transition_matrix
-from los_observer.observer.core.predictor import predict_n_steps
+from los_observer.observer.core.imm import ModelSet, NcvModel
 
 Array = NDArray[np.float64]
 STAMP_TOLERANCE = 1e-9  # [s] a command stamped up to this after t counts as in force at t
@@ -36,11 +35,11 @@ class CommandBatch:
 class Commander:
     """The n-step predictor, the robot predicted under the commands already sent, the law."""
 
-    def __init__(self, config: ObserverConfig) -> None:
+    def __init__(self, config: ObserverConfig, target_models: ModelSet | None = None) -> None:
         self.config = config
         self.observer = np.asarray(config.observer_position, dtype=float)
-        dt = config.sample_time
-        self.transition, self.target_noise = transition_matrix(dt), process_noise(dt, config.target_accel_std)
+        self.target_models = (target_models if target_models is not None
+                              else ModelSet((NcvModel(config.target_accel_std),)))
         self.issued: deque[tuple[float, Array]] = deque()  # (stamp, heading per run) of sent commands
 
     @property
@@ -48,10 +47,14 @@ class Commander:
         """n T_s [s]: how far ahead the law looks (0 without the predictor)."""
         return self.config.prediction_steps * self.config.sample_time
 
-    def predict_target(self, state: Array, covariance: Array) -> tuple[Array, Array]:
-        """X_T(k+n|k), P_T(k+n|k) (40)-(41), n = prediction_steps."""
-        return predict_n_steps(state, covariance, self.transition, self.target_noise,
-                               self.config.prediction_steps)
+    def predict_target(self, state: Array, covariance: Array,
+                       mode_probabilities: Array | None = None) -> tuple[Array, Array]:
+        """X_T(k+n|k), P_T(k+n|k) (40)-(41), n = prediction_steps, through the target's motion
+        models (states and covariances in the models' d dimensions)."""
+        mu = (np.ones(state.shape[:-1] + (1,)) if mode_probabilities is None
+              else np.asarray(mode_probabilities, dtype=float))
+        return self.target_models.predict_n(state, covariance, mu, self.config.sample_time,
+                                            self.config.prediction_steps)
 
     def predict_robot_position(self, t: float, robot_position: Array) -> Array:
         """The robots' positions (M, 2) at t + n T_s by (27)/(42) under the commands already
@@ -72,10 +75,10 @@ class Commander:
         return position
 
     def command(self, t: float, target_state: Array, target_covariance: Array,
-                robot_state: Array) -> CommandBatch:
-        """The law at t on target states (M, 4) and robot states (M, 4), each predicted to
+                robot_state: Array, target_modes: Array | None = None) -> CommandBatch:
+        """The law at t on target states (M, d) and robot states (M, 4), each predicted to
         t + n T_s; the command is remembered as sent."""
-        xt, pt = self.predict_target(target_state, target_covariance)
+        xt, pt = self.predict_target(target_state, target_covariance, target_modes)
         robot_position = self.predict_robot_position(t, np.asarray(robot_state, dtype=float)[:, [X, Y]])
         guidance = los_heading_batch(self.observer, robot_position, xt, self.config.robot_speed,
                                      self.config.correction_gain)

@@ -12,6 +12,8 @@ reference this module is tested against (tests/reference).
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -31,27 +33,48 @@ def predict(x: Array, p: Array, transition: Array, process_noise: Array) -> tupl
 
 
 def stacked_h_and_jacobian(x: Array, sensor_positions: Array) -> tuple[Array, Array]:
-    """h (..., 2 s) and H (..., 2 s, 4) of states (..., 4) seen from (..., s, 2) sensors."""
+    """h (..., 2 s) and H (..., 2 s, d) of states (..., d) seen from (..., s, 2) sensors."""
     hx = range_bearing_h(x[..., None, :], sensor_positions)
     jac = range_bearing_jacobian(x[..., None, :], sensor_positions)
-    return hx.reshape(x.shape[:-1] + (-1,)), jac.reshape(x.shape[:-1] + (-1, STATE_DIM))
+    return hx.reshape(x.shape[:-1] + (-1,)), jac.reshape(x.shape[:-1] + (-1, x.shape[-1]))
 
 
-def update(x: Array, p: Array, z: Array, sensor_positions: Array,
-           noise: Array) -> tuple[Array, Array, Array]:
-    """Measurement update (32)-(33) with stacked measurements; returns (x, P, I - K H).
+@dataclass(frozen=True)
+class Update:
+    """One measurement update: the posterior, I - K H (what the cross-covariance recursion
+    (34) needs), and the innovation y with its covariance S (for gates, likelihoods and the
+    sensors' health)."""
+    x: Array
+    p: Array
+    factor: Array
+    residual: Array
+    s: Array
 
-    I - K H is what the cross-covariance recursion (34) needs."""
+
+def update_full(x: Array, p: Array, z: Array, sensor_positions: Array, noise: Array) -> Update:
+    """Measurement update (32)-(33) with stacked measurements, Joseph form."""
     hx, jac = stacked_h_and_jacobian(x, sensor_positions)
     jac_t = np.swapaxes(jac, -1, -2)
     pht = p @ jac_t
     s = jac @ pht + noise
     gain = pht @ np.linalg.inv(s)
     residual = range_bearing_residual(z, hx)
-    x = x + (gain @ residual[..., None])[..., 0]
-    i_kh = np.eye(STATE_DIM) - gain @ jac
-    p = i_kh @ p @ np.swapaxes(i_kh, -1, -2) + gain @ noise @ np.swapaxes(gain, -1, -2)
-    return x, p, i_kh
+    x_new = x + (gain @ residual[..., None])[..., 0]
+    i_kh = np.eye(x.shape[-1]) - gain @ jac
+    p_new = i_kh @ p @ np.swapaxes(i_kh, -1, -2) + gain @ noise @ np.swapaxes(gain, -1, -2)
+    return Update(x_new, p_new, i_kh, residual, s)
+
+
+def update(x: Array, p: Array, z: Array, sensor_positions: Array,
+           noise: Array) -> tuple[Array, Array, Array]:
+    """Measurement update (32)-(33) with stacked measurements; returns (x, P, I - K H)."""
+    out = update_full(x, p, z, sensor_positions, noise)
+    return out.x, out.p, out.factor
+
+
+def normalised_innovation(residual: Array, s: Array) -> Array:
+    """y^T S^-1 y (...,): chi-square with dim(y) degrees of freedom for a consistent filter."""
+    return np.einsum("...i,...i->...", residual, np.linalg.solve(s, residual[..., None])[..., 0])
 
 
 def innovation_distance(x: Array, p: Array, z: Array, sensor_position: Array, noise: Array) -> Array:
@@ -60,8 +83,7 @@ def innovation_distance(x: Array, p: Array, z: Array, sensor_position: Array, no
     hx = range_bearing_h(x, sensor_position)
     jac = range_bearing_jacobian(x, sensor_position)
     residual = range_bearing_residual(z, hx)
-    s = jac @ p @ np.swapaxes(jac, -1, -2) + noise
-    return np.einsum("...i,...i->...", residual, np.linalg.solve(s, residual[..., None])[..., 0])
+    return normalised_innovation(residual, jac @ p @ np.swapaxes(jac, -1, -2) + noise)
 
 
 def one_point_start(z: Array, sensor_position: Array, sigma_range: float, sigma_bearing: float,

@@ -28,8 +28,9 @@ class Command:
     heading: float
     speed: float
     guidance: GuidanceCommand
-    target_state: Array  # target state the law used (predicted to ``stamp`` if on)
+    target_state: Array  # target state [x, vx, y, vy] the law used (predicted to ``stamp`` if on)
     robot_state: Array   # robot state the law used (position predicted to ``stamp`` if on)
+    target_covariance: Array | None = None  # of ``target_state``: P(k+n|k) (41) with the predictor
 
     @classmethod
     def from_batch(cls, batch: CommandBatch, robot_state: ArrayLike, m: int = 0) -> "Command":
@@ -37,7 +38,7 @@ class Command:
         xr = np.array(robot_state, dtype=float)
         xr[[X, Y]] = batch.robot_position[m]
         return cls(batch.stamp, batch.computed_at, guidance.heading, guidance.robot_speed, guidance,
-                   batch.target_state[m], xr)
+                   batch.target_state[m, :4], xr, batch.target_covariance[m, :4, :4])
 
 
 @dataclass(frozen=True)
@@ -75,7 +76,8 @@ class Observer:
         robot = self.robot_tracker.step(t, z_robot, reported_robot)
         issued = None
         if command and target is not None and robot is not None:
-            issued = self.commander.command(t, target.fused_state, target.fused_covariance, robot.fused_state)
+            issued = self.commander.command(t, target.full_state, target.full_covariance, robot.fused_state,
+                                            target.mode_probabilities)
         return ObserverBatchStep(target, robot, issued)
 
     def step_one(self, t: float, target_measurements: Mapping[int, ArrayLike],
@@ -95,7 +97,8 @@ class Observer:
                             None if out.robot is None else out.robot.run(0), issued)
 
     def predict_target(self, target_state: ArrayLike, target_covariance: ArrayLike) -> tuple[Array, Array]:
-        """X_T(k+n|k), P_T(k+n|k) of the n-step Kalman predictor (40)-(41), n = prediction_steps."""
+        """X_T(k+n|k), P_T(k+n|k) of the n-step predictor (40)-(41), n = prediction_steps,
+        through the target's motion models (states in the models' dimensions)."""
         return self.commander.predict_target(np.asarray(target_state, dtype=float),
                                              np.asarray(target_covariance, dtype=float))
 

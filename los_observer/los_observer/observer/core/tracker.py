@@ -1,11 +1,19 @@
 """Tracking one object (target or robot) with N sensors, for M runs at once (the node runs
-one): N local EKFs (30)-(33), the cross-covariance of every pair (34), the fusion (the
-paper's scalar rule (35)-(37) or another of ``fusion.FUSION_RULES``) and, as the reference, a centralised EKF over the stacked measurements.
+one): N local filters, the cross-covariance of every pair (34), the fusion (the paper's
+scalar rule (35)-(37) or another of ``fusion.FUSION_RULES``) and, as the reference, a
+centralised filter over the stacked measurements.
 
-Time enters as an argument of ``step``; a step runs the time update of every started
-filter, the measurement update of each sensor that reported (a measurement that fails the
-chi-square gate leaves its filter as predicted), and the fusion. Which sensors reported is
-the same in every run; the measurements differ.
+Each filter is an IMM over the tracker's ``ModelSet`` (``imm``): with the paper's one NCV
+model it is the EKF (30)-(33) itself. Time enters as an argument of ``step``; a step runs
+the time update of every started filter, the measurement update of each sensor that
+reported (a measurement that fails the chi-square gate leaves its filter as predicted), and
+the fusion. Which sensors reported is the same in every run; the measurements differ.
+
+Cross-covariance under model mixing (an approximation, stated): each filter's step is taken
+as one linear step with the mode-weighted transition F_i = sum_j c_j F_j (predicted mode
+probabilities) and update factor L_i = sum_j mu_j (I - K_j H_j) (posterior ones), and the
+process noise shared by two filters as the mean of their mode-weighted Q. With one model this
+is (34) exactly.
 """
 from __future__ import annotations
 
@@ -16,11 +24,12 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from los_interfaces_py.measurement import STATE_DIM, VX, VY
-from los_observer.observer.core import ekf
+from los_observer.observer.core import ekf, imm
 from los_observer.observer.core.centralised import CentralisedEKF
 from los_observer.observer.core.config import SensorModel
-from los_observer.observer.core.fusion import FusedEstimate, fuse_batch, propagate_cross_covariance
-from los_observer.observer.core.ncv import process_noise, transition_matrix
+from los_observer.observer.core.ct import OMEGA
+from los_observer.observer.core.fusion import FusedEstimate, fuse_batch
+from los_observer.observer.core.imm import ModelSet, NcvModel
 
 Array = NDArray[np.float64]
 
@@ -40,7 +49,8 @@ class TrackEstimate:
 
 @dataclass(frozen=True)
 class TrackStep:
-    """Everything one tracker step produced, for M runs."""
+    """Everything one tracker step produced, for M runs; states [x, vx, y, vy] (the first four
+    of the tracker's d states; ``full_*`` hold all d, for the predictor)."""
     t: float
     fused_state: Array                      # (M, 4)
     fused_covariance: Array                 # (M, 4, 4)
@@ -51,39 +61,45 @@ class TrackStep:
     reported: NDArray[np.bool_]             # (N,)
     centralised_state: Array | None         # (M, 4), None without a started centralised EKF
     centralised_covariance: Array | None
+    full_state: Array                       # (M, d)
+    full_covariance: Array                  # (M, d, d)
+    mode_probabilities: Array               # (M, r) of the fused estimate
 
     def run(self, m: int) -> TrackEstimate:
         central = self.centralised_state
-        return TrackEstimate(self.t, FusedEstimate(self.fused_state[m], self.fused_covariance[m], self.weights[m]),
-                             self.local_states[m], self.local_covariances[m], self.reported,
+        fused = FusedEstimate(self.fused_state[m], self.fused_covariance[m], self.weights[m])
+        return TrackEstimate(self.t, fused, self.local_states[m], self.local_covariances[m], self.reported,
                              None if central is None else central[m],
                              None if self.centralised_covariance is None else self.centralised_covariance[m],
                              bool(self.fallback[m]))
 
 
 class FusionTracker:
-    """N local EKFs + cross-covariances + fusion for one tracked object, over M runs."""
+    """N local filters + cross-covariances + fusion for one tracked object, over M runs."""
 
     def __init__(self, sensors: Sequence[SensorModel], accel_std: float, initial_velocity_std: float,
                  with_centralised: bool = True, innovation_gate: float = 0.0, runs: int = 1,
-                 fusion_rule: str = "scalar") -> None:
+                 fusion_rule: str = "scalar", models: ModelSet | None = None) -> None:
         if not sensors:
             raise ValueError("a tracker needs at least one sensor")
         self.sensors = list(sensors)
         n = len(self.sensors)
+        self.models = models if models is not None else ModelSet((NcvModel(float(accel_std)),))
+        r, d = self.models.r, self.models.dim
         self.positions = np.array([s.position for s in self.sensors], dtype=float)          # (N, 2)
         self.sigmas = np.array([[s.sigma_range, s.sigma_bearing] for s in self.sensors])  # (N, 2)
         self.noise = np.stack([np.diag(s**2) for s in self.sigmas])                       # (N, 2, 2)
         self.accel_std, self.initial_velocity_std = float(accel_std), float(initial_velocity_std)
-        self.gate = float(innovation_gate)
-        self.fusion_rule = fusion_rule
-        self.x = np.full((runs, n, STATE_DIM), np.nan)
-        self.p = np.full((runs, n, STATE_DIM, STATE_DIM), np.nan)
-        self.cross = np.zeros((runs, n, n, STATE_DIM, STATE_DIM))  # P_ij for i != j
-        self.factors = np.broadcast_to(np.eye(STATE_DIM), (runs, n, STATE_DIM, STATE_DIM)).copy()  # I - K_i H_i
+        self.gate, self.fusion_rule = float(innovation_gate), fusion_rule
+        self.x = np.full((runs, n, r, d), np.nan)
+        self.p = np.full((runs, n, r, d, d), np.nan)
+        self.mu = np.full((runs, n, r), np.nan)
+        self.cross = np.zeros((runs, n, n, d, d))  # P_ij of the combined estimates, i != j
+        self.factors = np.broadcast_to(np.eye(d), (runs, n, d, d)).copy()  # L_i = I - K_i H_i of the last step
+        self.nis = np.full((runs, n), np.nan)       # y^T S^-1 y of each sensor's last measurement
         self.started = np.zeros(n, dtype=bool)
-        self.centralised = (CentralisedEKF(self.positions, self.sigmas, accel_std, runs, innovation_gate)
-                            if with_centralised else None)
+        self.centralised = (CentralisedEKF(self.positions, self.sigmas, accel_std, runs, innovation_gate,
+                                           self.models) if with_centralised else None)
         self.last_time: float | None = None
         self.local_gated = np.zeros(runs, dtype=np.int64)
         self.fusion_failures = np.zeros(runs, dtype=np.int64)
@@ -100,6 +116,10 @@ class FusionTracker:
     def gated(self) -> NDArray[np.int64]:
         """Measurements the local filters rejected at the chi-square gate so far, per run."""
         return self.local_gated
+
+    def combined(self) -> tuple[Array, Array]:
+        """Each local filter's combined estimate (M, N, d) and covariance (M, N, d, d)."""
+        return imm.combine(self.mu, self.x, self.p)
 
     def step_one(self, t: float, measurements: Mapping[int, ArrayLike]) -> TrackEstimate | None:
         """One run's step from {sensor index: [range, bearing]}: ``step`` with M = 1."""
@@ -127,44 +147,70 @@ class FusionTracker:
     def _local_updates(self, dt: float, z: Array, reported: NDArray[np.bool_]) -> None:
         """Time update of every started filter, measurement update of each that reported, and
         the cross-covariances (34) of every started pair."""
-        f, q = transition_matrix(dt), process_noise(dt, self.accel_std)
-        runs = z.shape[0]
         active = np.flatnonzero(self.started)
-        self.x[:, active], self.p[:, active] = ekf.predict(self.x[:, active], self.p[:, active], f, q)
-        factors = np.broadcast_to(np.eye(STATE_DIM), (runs, self.n_sensors, STATE_DIM, STATE_DIM)).copy()
-        updated = np.flatnonzero(self.started & reported)
+        c, x0, p0 = imm.mix(self.mu[:, active], self.models.markov(dt), self.x[:, active], self.p[:, active])
+        x, p, f, q = self.models.predict(x0, p0, dt)
+        mu, factors = c, np.broadcast_to(np.eye(self.models.dim), x.shape[:-2] + (x.shape[-1],) * 2).copy()
+        self.nis[:, active] = np.nan
+        updated = np.flatnonzero(reported[active])
         if len(updated):
-            x, p, zu = self.x[:, updated], self.p[:, updated], z[:, updated]
-            x_new, p_new, f_new = ekf.update(x, p, zu, self.positions[updated][:, None, :], self.noise[updated])
-            if self.gate > 0.0:
-                distance = ekf.innovation_distance(x, p, zu, self.positions[updated], self.noise[updated])
-                accept = distance <= self.gate
-                self.local_gated += np.sum(~accept, axis=1)
-                x_new = np.where(accept[..., None], x_new, x)
-                p_new = np.where(accept[..., None, None], p_new, p)
-                f_new = np.where(accept[..., None, None], f_new, factors[:, updated])
-            self.x[:, updated], self.p[:, updated], factors[:, updated] = x_new, p_new, f_new
+            x, p, mu, factors = self._measurement_updates(active, updated, z, x, p, mu, factors)
+        self.x[:, active], self.p[:, active], self.mu[:, active] = x, p, mu
+        self.factors[:, active] = factors
+        self._propagate_cross(active, imm.effective(c, f), imm.effective(c, q), factors)
+
+    def _measurement_updates(self, active, updated, z, x, p, c, factors):
+        """The update of the filters ``active[updated]``: each model's EKF, the gate on the
+        combined prediction, the mode probabilities from the models' likelihoods."""
+        sensors = active[updated]
+        xu, pu, cu = x[:, updated], p[:, updated], c[:, updated]
+        positions, noise = self.positions[sensors][:, None, None, :], self.noise[sensors][:, None]
+        out = ekf.update_full(xu, pu, z[:, sensors][:, :, None, :], positions, noise)
+        mean, cov = imm.combine(cu, xu, pu)
+        nis = ekf.innovation_distance(mean, cov, z[:, sensors], self.positions[sensors], self.noise[sensors])
+        self.nis[:, sensors] = nis
+        accept = nis <= self.gate if self.gate > 0.0 else np.ones(nis.shape, dtype=bool)
+        self.local_gated += np.sum(~accept, axis=1)
+        mu_post = cu if self.models.r == 1 else imm.mode_posterior(
+            cu, imm.gaussian_log_likelihood(ekf.normalised_innovation(out.residual, out.s), out.s))
+        x, p, c, factors = x.copy(), p.copy(), c.copy(), factors.copy()
+        x[:, updated] = np.where(accept[..., None, None], out.x, xu)
+        p[:, updated] = np.where(accept[..., None, None, None], out.p, pu)
+        c[:, updated] = np.where(accept[..., None], mu_post, cu)
+        factors[:, updated] = np.where(accept[..., None, None], imm.effective(mu_post, out.factor),
+                                       factors[:, updated])
+        return x, p, c, factors
+
+    def _propagate_cross(self, active: NDArray[np.int64], f: Array, q: Array, factors: Array) -> None:
+        """(34) for every started pair, with each filter's mode-weighted F_i, Q_i and L_i."""
         for a, i in enumerate(active):
-            for j in active[a + 1:]:
-                self.cross[:, i, j] = propagate_cross_covariance(self.cross[:, i, j], f, q, factors[:, i],
-                                                                 factors[:, j])
+            for b in range(a + 1, len(active)):
+                j = active[b]
+                shared_q = q[:, a] if self.models.r == 1 else 0.5 * (q[:, a] + q[:, b])
+                predicted = f[:, a] @ self.cross[:, i, j] @ np.swapaxes(f[:, b], -1, -2) + shared_q
+                self.cross[:, i, j] = factors[:, a] @ predicted @ np.swapaxes(factors[:, b], -1, -2)
                 self.cross[:, j, i] = np.swapaxes(self.cross[:, i, j], -1, -2)
-        self.factors = factors
 
     def _start_filters(self, z: Array, reported: NDArray[np.bool_]) -> None:
         """Start the filters of sensors reporting for the first time.
 
-        Filters started at the same step share the velocity prior (0 +- v0), so their
-        velocity errors are the same random variable: P_ij = diag(0, v0^2, 0, v0^2). The
-        position errors come from independent sensor noise and are uncorrelated. A filter
-        started later than others gets P_ij = 0 with them (an approximation).
+        Filters started at the same step share the velocity prior (0 +- v0) (and the turn-rate
+        prior), so their velocity errors are the same random variable: P_ij = diag(0, v0^2, 0,
+        v0^2). The position errors come from independent sensor noise and are uncorrelated. A
+        filter started later than others gets P_ij = 0 with them (an approximation).
         """
         starting = np.flatnonzero(reported & ~self.started)
+        r = self.models.r
         for i in starting:
-            self.x[:, i], self.p[:, i] = ekf.one_point_start(z[:, i], self.positions[i], *self.sigmas[i],
-                                                             self.initial_velocity_std)
-        shared_prior = np.zeros((STATE_DIM, STATE_DIM))
+            state, cov = self.models.embed_start(*ekf.one_point_start(
+                z[:, i], self.positions[i], *self.sigmas[i], self.initial_velocity_std))
+            self.x[:, i] = state[:, None, :]
+            self.p[:, i] = cov[:, None, :, :]
+            self.mu[:, i] = np.asarray(self.models.initial, dtype=float)[:r]
+        shared_prior = np.zeros((self.models.dim,) * 2)
         shared_prior[VX, VX] = shared_prior[VY, VY] = self.initial_velocity_std**2
+        if self.models.dim > STATE_DIM:
+            shared_prior[OMEGA, OMEGA] = self.models.initial_turn_rate_std**2
         for i in starting:
             for j in range(self.n_sensors):
                 if j != i:
@@ -185,23 +231,30 @@ class FusionTracker:
 
     def _estimate(self, t: float, reported: NDArray[np.bool_]) -> TrackStep:
         active = np.flatnonzero(self.started)
+        states, covariances = self.combined()
         blocks = self.cross[:, active][:, :, active].copy()
         for a, i in enumerate(active):
-            blocks[:, a, a] = self.p[:, i]
-        fused = fuse_batch(self.x[:, active], blocks, self.fusion_rule)
+            blocks[:, a, a] = covariances[:, i]
+        fused = fuse_batch(states[:, active], blocks, self.fusion_rule)
         self.fusion_failures += fused.failed
         weights = np.zeros((self.x.shape[0], self.n_sensors))
         weights[:, active] = fused.weights
-        states = np.where(self.started[None, :, None], self.x, np.nan)
-        covariances = np.where(self.started[None, :, None, None], self.p, np.nan)
+        mode = np.einsum("mi,mir->mr", np.clip(weights[:, active], 0.0, None), self.mu[:, active])
+        mode /= np.maximum(mode.sum(axis=1, keepdims=True), 1e-300)
+        states = np.where(self.started[None, :, None], states, np.nan)
+        covariances = np.where(self.started[None, :, None, None], covariances, np.nan)
         central = self.centralised if self.centralised is not None and self.centralised.initialised else None
-        return TrackStep(t, fused.state, fused.covariance, weights, fused.failed, states, covariances, reported,
-                         None if central is None else central.x.copy(),
-                         None if central is None else central.p.copy())
+        central_state = None if central is None else central.combined()
+        return TrackStep(t, fused.state[:, :STATE_DIM], fused.covariance[:, :STATE_DIM, :STATE_DIM], weights,
+                         fused.failed, states[..., :STATE_DIM], covariances[..., :STATE_DIM, :STATE_DIM], reported,
+                         None if central_state is None else central_state[0][:, :STATE_DIM],
+                         None if central_state is None else central_state[1][:, :STATE_DIM, :STATE_DIM],
+                         fused.state, fused.covariance, mode)
 
     def keep(self, mask: NDArray[np.bool_]) -> None:
         """Drop the runs where ``mask`` is False."""
-        self.x, self.p, self.cross, self.factors = self.x[mask], self.p[mask], self.cross[mask], self.factors[mask]
+        self.x, self.p, self.mu, self.cross = self.x[mask], self.p[mask], self.mu[mask], self.cross[mask]
+        self.factors, self.nis = self.factors[mask], self.nis[mask]
         self.local_gated, self.fusion_failures = self.local_gated[mask], self.fusion_failures[mask]
         if self.centralised is not None:
             self.centralised.keep(mask)
