@@ -44,10 +44,13 @@ ROBOT_TRUTH = TopicSpec(
     "the robot moves against it); twist = v_R (cos theta_R, sin theta_R), 0 while waiting")
 DETECTIONS = TopicSpec(
     "<sensor>/detections", "sensor_msgs/msg/PointCloud2", DATA_QOS, "range_sensor", "observer",
-    "one point per detected object; header.stamp = the sample time of the truth it measured; frame_id = map; "
-    "fields x, y, z (float32, the detected position in map [m], for RViz/Foxglove), range [m] and bearing "
-    "[rad, (-pi, pi], from +x of map, seen from the sensor] (float64, what the filters use), object_id "
-    "(uint32: 0 target, 1 robot), sensor_x, sensor_y (float64, the sensor's position [m])")
+    "one point per detected object; header.stamp = the sample time of the truth it measured; "
+    "frame_id = map; fields x, y, z (float32, the detected position in map [m], for "
+    "RViz/Foxglove), range [m] and bearing [rad, (-pi, pi], from +x of map, seen from the "
+    "sensor] (float64, what the filters use), object_id (uint32: 0 target, 1 robot), sensor_x, "
+    "sensor_y (float64, the sensor's position [m]). The observer reads any valid layout: these "
+    "fields in any order and at any offsets, among others, with padding, several rows, either "
+    "byte order; range, bearing, sensor_x/y FLOAT32 or FLOAT64, object_id any integer type")
 FUSED_TARGET = TopicSpec(
     "observer/target", "nav_msgs/msg/Odometry", DATA_QOS, "observer", "launcher, recorder",
     "fused target estimate X_0 (36) at the sample stamp; pose.covariance / twist.covariance: the x, y blocks "
@@ -63,9 +66,13 @@ PREDICTED_TARGET = TopicSpec(
     "the n-step prediction X(k+n|k), P(k+n|k) (40)-(41); header.stamp = t_k + n T_s")
 COMMAND = TopicSpec(
     "observer/cmd", "geometry_msgs/msg/TwistStamped", DATA_QOS, "observer", "command_link",
-    "steering command: header.stamp = the instant it must take effect (t_k + n T_s with the predictor, t_k "
-    "without); frame_id = map; twist.linear.x/y = v_R (cos theta_R, sin theta_R) [m/s] in map (world frame, "
-    "signed v_R); twist.angular.z = theta_R [rad]")
+    "steering command as a world-frame velocity setpoint (as MAVROS setpoint_velocity/cmd_vel): "
+    "header.stamp = the instant it must take effect (t_k + n T_s with the predictor, t_k "
+    "without); header.frame_id = map; twist.linear.x/y = v_R (cos theta_R, sin theta_R) [m/s] in "
+    "map (not body frame); twist.linear.z = 0; twist.angular = 0 [rad/s] (model (27) commands no "
+    "turn rate). The heading theta_R is the velocity's direction, turned by pi when v_R < 0 (the "
+    "robot, knowing its v_R, moves against its heading); a zero velocity, a frame other than map "
+    "or a non-zero linear.z or angular field is rejected")
 ROBOT_COMMAND = TopicSpec(
     "robot/cmd", "geometry_msgs/msg/TwistStamped", DATA_QOS, "command_link", "robot_sim",
     "observer/cmd after the link's injected delay: the same serialized CDR message, never deserialized "

@@ -129,7 +129,8 @@ class RobotSimNode(Node):
     def _on_command(self, msg: TwistStamped) -> None:
         now = self.get_clock().now().nanoseconds
         try:
-            stamp, heading, speed = command_from_twist(msg)
+            # the velocity setpoint's heading: its direction, turned by pi when v_R < 0
+            stamp, heading, speed = command_from_twist(msg, self._speed)
         except ConversionError as error:
             receipt = self._schedule.reject(str(error), "non-finite" if "non-finite" in str(error) else "unreadable")
         else:

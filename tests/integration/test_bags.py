@@ -1,6 +1,7 @@
 """The recorder and the player as real processes: what is published ends up in a rosbag2 bag
 that rosbags and the mcap reader open; SIGINT and SIGTERM finish it; after SIGKILL reindex
 recovers the flushed part; record -> replay -> record keeps every message's bytes and order."""
+import math
 import signal
 import subprocess
 import time
@@ -19,7 +20,8 @@ from sensor_msgs.msg import PointCloud2
 from support import find_executable, ros_env
 
 from los_interfaces_py.bag import store
-from los_interfaces_py.conversions import Detection, command_twist, detections_cloud, odometry
+from los_interfaces_py.conversions import (Detection, command_from_twist, command_twist,
+                                           detections_cloud, odometry)
 
 REPO = Path(__file__).resolve().parents[2]
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
@@ -99,7 +101,11 @@ def test_recorder_writes_every_message_with_types_qos_and_hashes_and_picks_up_la
             decoded.setdefault(connection.topic, []).append(reader.deserialize(raw, connection.msgtype))
     assert [m.pose.pose.position.x for m in decoded["/test/odom"]] == [float(i) for i in range(10)]
     assert [m.header.stamp.nanosec for m in decoded["/test/cloud"]] == [i * 10**8 for i in range(10)]
-    assert [round(m.twist.angular.z, 12) for m in decoded["/test/cmd"]] == [round(0.1 * i, 12) for i in range(7)]
+    # rosbags reads the command as any tool does: a world-frame velocity 8 m/s along the heading
+    velocities = [(m.twist.linear.x, m.twist.linear.y, m.twist.angular.z)
+                  for m in decoded["/test/cmd"]]
+    assert velocities == [(8.0 * math.cos(0.1 * i), 8.0 * math.sin(0.1 * i), 0.0)
+                          for i in range(7)]
 
     with open(bag / "bag.mcap", "rb") as stream:
         reader = make_reader(stream)
@@ -213,8 +219,11 @@ def test_player_clock_remap_loop_and_recorded_qos(tmp_path, start_node, probe):
     writer.close()
 
     headings, clocks = [], []
+
+    def heading_of(msg):
+        return command_from_twist(msg, 8.0)[1]
     probe.node.create_subscription(TwistStamped, "/replayed/cmd",
-                                   lambda m: headings.append(round(m.twist.angular.z, 9)),
+                                   lambda m: headings.append(round(heading_of(m), 9)),
                                    QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT))
     probe.node.create_subscription(Clock, "/clock", lambda m: clocks.append(m.clock.sec * 10**9 + m.clock.nanosec),
                                    100)

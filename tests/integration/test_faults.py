@@ -23,8 +23,8 @@ from support import find_executable, ros_env
 from los_interfaces_py import params
 from los_interfaces_py import scenario as scenarios
 from los_interfaces_py.scenario import RECOMMENDED_INNOVATION_GATE
-from los_interfaces_py.conversions import (NS_PER_S, Detection, clock_message, command_twist, detections_cloud,
-                                           state_from_odometry)
+from los_interfaces_py.conversions import (NS_PER_S, Detection, clock_message, command_from_twist,
+                                           command_twist, detections_cloud, state_from_odometry)
 from los_interfaces_py.measurement import range_bearing
 from los_observer.simulation.offline import simulate
 
@@ -79,7 +79,7 @@ class ObserverRig:
         self.diagnostics: list[dict[str, str]] = []
         fused = probe.node.create_subscription(Odometry, "observer/target", self._on_fused, qos)
         commands = probe.node.create_subscription(TwistStamped, "observer/cmd", lambda m: self.commands.__setitem__(
-            m.header.stamp.sec * NS_PER_S + m.header.stamp.nanosec, m.twist.angular.z), qos)
+            *command_from_twist(m, SCENARIO.robot.speed)[:2]), qos)
         diagnostics = probe.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, qos)
         self.clock = probe.node.create_publisher(Clock, "/clock", 10)
         self.clouds = [probe.node.create_publisher(PointCloud2, f"{s.name}/detections", qos)
@@ -329,19 +329,27 @@ def test_malformed_commands_are_rejected_and_counted(start_node, probe):
     robot.tick(24)                                            # t = 12 s
     now = 24 * TS_NS
     not_a_number = command_twist(now, 0.1, 8.0)
-    not_a_number.twist.angular.z = math.nan
+    not_a_number.twist.linear.x = math.nan
     robot.cmd.publish(not_a_number)
+    old_contract = command_twist(now, 0.1, 8.0)     # the heading in the rate field: refused
+    old_contract.twist.angular.z = 0.1
+    robot.cmd.publish(old_contract)
+    no_velocity = command_twist(now, 0.1, 8.0)      # a zero velocity has no heading
+    no_velocity.twist.linear.x = no_velocity.twist.linear.y = 0.0
+    robot.cmd.publish(no_velocity)
     for stamp, heading, speed in ((now, 0.1, 100.0), (now - 11 * NS_PER_S, 0.1, 8.0),
                                   (now + 100 * NS_PER_S, 0.1, 8.0)):
         robot.cmd.publish(command_twist(stamp, heading, speed))
     robot.cmd.publish(command_twist(now + TS_NS, 0.2, 8.0))  # a good one
-    robot.wait_diagnostics(lambda d: d.get("commands_received") == "5", "the five commands received")
+    robot.wait_diagnostics(lambda d: d.get("commands_received") == "7",
+                           "the seven commands received")
     robot.tick(25)
     robot.tick(26)
-    diag = robot.wait_diagnostics(lambda d: d.get("commands_rejected") == "4" and d.get("commands_applied") == "1",
-                                  "four rejections and the good command applied")
-    assert (diag["rejected: non-finite"], diag["rejected: over speed"], diag["rejected: stale stamp"],
-            diag["rejected: future stamp"]) == ("1", "1", "1", "1")
+    diag = robot.wait_diagnostics(lambda d: d.get("commands_rejected") == "6"
+                                  and d.get("commands_applied") == "1",
+                                  "six rejections and the good command applied")
+    kinds = ("non-finite", "unreadable", "over speed", "stale stamp", "future stamp")
+    assert [diag[f"rejected: {kind}"] for kind in kinds] == ["1", "2", "1", "1", "1"]
     assert diag["commands_applied"] == "1"
 
 

@@ -8,6 +8,7 @@ from geometry_msgs.msg import TwistStamped
 from los_interfaces_py.conversions import (
     NS_PER_S,
     Detection,
+    angle_between,
     clock_message,
     command_from_twist,
     detections_cloud,
@@ -57,7 +58,7 @@ def test_observer_node_matches_the_offline_observer(start_node, probe, tmp_path,
     qos = QoSProfile(depth=50)
     commands, fused = {}, {}
     probe.node.create_subscription(TwistStamped, "observer/cmd", lambda m: commands.setdefault(
-        *_command_entry(m)), qos)
+        *_command_entry(m, scenario.robot.speed)), qos)
     probe.node.create_subscription(Odometry, "observer/target", lambda m: fused.setdefault(
         *_odometry_entry(m)), qos)
     clock = probe.node.create_publisher(Clock, "/clock", 10)
@@ -79,12 +80,12 @@ def test_observer_node_matches_the_offline_observer(start_node, probe, tmp_path,
     for k in range(STEPS):
         np.testing.assert_allclose(fused[k * ts_ns], history.target_fused[k], rtol=0, atol=1e-9)
         heading, speed = commands[(k + n) * ts_ns]
-        assert math.isclose(heading, history.commanded_heading[k], abs_tol=1e-9)
+        assert angle_between(heading, history.commanded_heading[k]) <= 1e-9
         assert speed == pytest.approx(scenario.robot.speed)
 
 
-def _command_entry(msg):
-    stamp, heading, speed = command_from_twist(msg)
+def _command_entry(msg, robot_speed):
+    stamp, heading, speed = command_from_twist(msg, robot_speed)
     return stamp, (heading, speed)
 
 

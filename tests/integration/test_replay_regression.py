@@ -19,12 +19,17 @@ from nav_msgs.msg import Odometry
 from los_interfaces_py import params as node_params
 from los_interfaces_py import run_info, topics
 from los_interfaces_py.bag import store
-from los_interfaces_py.conversions import command_from_twist, state_from_odometry
+from los_interfaces_py.conversions import angle_between, command_from_twist, state_from_odometry
 from los_interfaces_py.ros_params import qos_profile
 from rclpy.serialization import deserialize_message
 
 REPO = Path(__file__).resolve().parents[2]
 POSITION_TOL, VELOCITY_TOL, HEADING_TOL = 1e-9, 1e-9, 1e-12
+
+
+def split(command):
+    """(stamp, (heading, speed)) of a command_from_twist result."""
+    return command[0], command[1:]
 
 
 def recorded(bag: Path, topic: str, cls):
@@ -43,8 +48,9 @@ def test_replayed_detections_reproduce_the_recorded_estimates_and_commands(scena
 
     expected_targets = {state_from_odometry(m)[0]: state_from_odometry(m)[1]
                         for m in recorded(bag, "/" + topics.FUSED_TARGET.name, Odometry)}
-    expected_commands = {command_from_twist(m)[0]: command_from_twist(m)[1:]
-                         for m in recorded(bag, "/" + topics.COMMAND.name, TwistStamped)}
+    speed = scenario.robot.speed   # the sign of v_R tells the heading from the commanded velocity
+    expected_commands = dict(split(command_from_twist(m, speed))
+                             for m in recorded(bag, "/" + topics.COMMAND.name, TwistStamped))
     assert expected_targets and expected_commands
 
     targets, commands = {}, {}
@@ -52,8 +58,8 @@ def test_replayed_detections_reproduce_the_recorded_estimates_and_commands(scena
     probe.node.create_subscription(Odometry, "/" + topics.FUSED_TARGET.name,
                                    lambda m: targets.__setitem__(*state_from_odometry(m)[:2]), qos)
     probe.node.create_subscription(TwistStamped, "/" + topics.COMMAND.name,
-                                   lambda m: commands.__setitem__(command_from_twist(m)[0],
-                                                                  command_from_twist(m)[1:]), qos)
+                                   lambda m: commands.__setitem__(
+                                       *split(command_from_twist(m, speed))), qos)
     # The replay runs faster than real time on a shared machine: a detection a few samples late
     # must still be fused with its sample, not fused around or predicted through (the recorded
     # run had no such gap), so the fusion timeout and the coasting wait are long here.
@@ -78,7 +84,8 @@ def test_replayed_detections_reproduce_the_recorded_estimates_and_commands(scena
     worst_velocity = max(math.hypot(*(targets[k][[1, 3]] - expected_targets[k][[1, 3]])) for k in expected_targets)
     assert worst_position <= POSITION_TOL and worst_velocity <= VELOCITY_TOL, (worst_position, worst_velocity)
     assert commands.keys() == expected_commands.keys()
-    worst_heading = max(abs(commands[k][0] - expected_commands[k][0]) for k in expected_commands)
+    worst_heading = max(angle_between(commands[k][0], expected_commands[k][0])
+                        for k in expected_commands)
     assert worst_heading <= HEADING_TOL and all(commands[k][1] == expected_commands[k][1] for k in commands)
     print(f"{scenario_bag}: {len(targets)} estimates, {len(commands)} commands; worst differences: "
           f"position {worst_position:.3g} m, velocity {worst_velocity:.3g} m/s, heading {worst_heading:.3g} rad")

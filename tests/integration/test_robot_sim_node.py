@@ -47,7 +47,7 @@ class RobotEnds:
 
 def nan_command(stamp_ns: int) -> TwistStamped:
     msg = command_twist(stamp_ns, 0.0, 1.0)
-    msg.twist.angular.z = math.nan
+    msg.twist.linear.y = math.nan
     return msg
 
 

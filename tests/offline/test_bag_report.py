@@ -43,8 +43,9 @@ def make_bag(path: Path, scenario: scenarios.Scenario, result: SimulationResult,
     """Write the offline run ``result`` as the graph would record it: truth (every sample and the
     one after the last step, which the capture check sees), fused and local estimates, commands,
     detections, /clock and a final /diagnostics. ``corrupt`` adds unreadable messages: garbage
-    bytes on /observer/target, a NaN Odometry on /observer/sensor_1/target and a TwistStamped on
-    /observer/target_predicted (an Odometry topic)."""
+    bytes on /observer/target, a NaN Odometry on /observer/sensor_1/target, a TwistStamped on
+    /observer/target_predicted (an Odometry topic) and a command with its heading in
+    twist.angular.z (the old command contract) on /robot/cmd."""
     h = result.history
     ts = get_typestore(Stores.ROS2_JAZZY)
     n_ns = seconds_to_ns(scenario.delay.steps * scenario.sample_time)
@@ -107,6 +108,9 @@ def make_bag(path: Path, scenario: scenarios.Scenario, result: SimulationResult,
                 broken.pose.pose.position.x = float("nan")
                 write("/observer/sensor_1/target", odom, stamp, broken, lag=5)
                 write("/observer/target_predicted", twist, stamp, command_twist(stamp, 0.0, 1.0), lag=5)  # wrong type
+                old_contract = command_twist(stamp, 0.5, scenario.robot.speed)
+                old_contract.twist.angular.z = 0.5     # the heading in a rate field, as bags had
+                write("/robot/cmd", twist, stamp, old_contract, lag=5)
         stamp = seconds_to_ns(t_end)
         diagnostics = DiagnosticArray()
         diagnostics.header.stamp = ns_to_time(stamp)
@@ -233,9 +237,12 @@ def test_unreadable_messages_are_counted_not_fatal(tmp_path, scenario, offline):
     bag = make_bag(tmp_path / "bag", scenario, offline, corrupt=True)
     result, text = bag_report.report_from_bag(bag)
     assert result["rejected"] == {"/observer/target": 1, "/observer/sensor_1/target": 1,
-                                  "/observer/target_predicted": 1}
+                                  "/observer/target_predicted": 1, "/robot/cmd": 1}
     reasons = " | ".join(result["rejection_reasons"])
     assert "not deserializable" in reasons and "non-finite" in reasons and "expected nav_msgs/msg/Odometry" in reasons
+    assert "/robot/cmd: command angular = (0.0, 0.0, 0.5)" in reasons
+    commands = int(np.sum(np.isfinite(offline.history.commanded_heading)))
+    assert result["commands"] == {"/observer/cmd": commands, "/robot/cmd": commands}  # good ones
     assert "/observer/target 1" in text
     assert_matches_offline(result, offline)  # the good messages still give the same numbers
     assert_valid_png(bag_report.plot_report(bag, tmp_path / "r.png"))

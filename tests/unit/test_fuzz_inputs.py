@@ -4,7 +4,10 @@
   arbitrary numbers (NaN, inf, huge, negative, subnormal), stamps (negative, > 2**63), wrong
   shapes and wrong types, returns a message that survives the wire unchanged (or arrays that
   are finite and in range), or raises ConversionError; finite in-range values round-trip
-  bit-exactly;
+  bit-exactly (a command's heading, carried as the direction of a velocity, to a few ulps);
+- the detections reader given clouds in any valid layout (field order, offsets, padding, extra
+  fields, point_step and row_step, rows, byte order, float32/float64 and any integer id type)
+  reads them exactly, and a layout with one defect is refused naming it;
 - the detection handling (detections cloud -> measurement_problem -> SampleAssembler): never
   anything but ConversionError, never a NaN/inf/invalid measurement in a released sample, and
   every rejection is counted;
@@ -15,9 +18,9 @@ Deterministic: every test is derandomized and keeps no example database.
 """
 import copy
 import math
-import struct
 
 import numpy as np
+import pytest
 import yaml
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import TwistStamped
@@ -28,6 +31,8 @@ from nav_msgs.msg import Odometry
 from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import PointCloud2, PointField
+from cloud_layouts import (FLOATING, INTEGER, READ, SIZES, cloud_is_readable, integer_range,
+                           pack_cloud, read_points)
 
 from los_interfaces_py import conversions as cv
 from los_interfaces_py import scenario as sc
@@ -61,8 +66,11 @@ any_arrays = hnp.arrays(np.float64, hnp.array_shapes(min_dims=0, max_dims=3, min
 ragged = st.lists(st.one_of(any_floats, st.lists(any_floats, max_size=3)), min_size=1, max_size=5)
 good_stamps = st.one_of(st.integers(0, MAX_STAMP_NS), st.sampled_from([0, 1, MAX_STAMP_NS]))
 any_stamps = st.one_of(good_stamps, any_ints, any_floats, junk)
-good_frames = st.text(st.characters(blacklist_characters="\x00"), max_size=12)
-any_frames = st.one_of(good_frames, st.text(max_size=4).map(lambda s: s + "\x00"), junk)
+#: what a ROS string carries over the wire: no NUL, no lone surrogate (not UTF-8)
+ros_characters = st.characters(blacklist_characters="\x00", blacklist_categories=("Cs",))
+good_frames = st.text(ros_characters, max_size=12)
+any_frames = st.one_of(good_frames, st.text(max_size=4).map(lambda s: s + "\x00"),  # NUL
+                       st.text(max_size=2).map(lambda s: s + "\ud800"), junk)   # a lone surrogate
 int32, uint32 = st.integers(-2**31, 2**31 - 1), st.integers(0, 2**32 - 1)
 
 
@@ -244,41 +252,68 @@ def test_detections_cloud_of_any_arguments(arguments):
 
 
 # --------------------------------------------------------------------------- 1. builders: commands
+#: How near the heading and the speed of a command come back (a few ulps of pi; the contract
+#: is HEADING_TOLERANCE = 1e-12).
+HEADING_ULPS, SPEED_REL = 2e-15, 1e-15
+SMALLEST_NORMAL = 2.2250738585072014e-308
+carried_speeds = st.one_of(st.floats(SMALLEST_NORMAL, 1e308), st.floats(-1e308, -SMALLEST_NORMAL),
+                           st.sampled_from([SMALLEST_NORMAL, -SMALLEST_NORMAL, 1e308, -1e308, 8.0,
+                                            -9.0]))
+
+
+def expected_heading(vx: float, vy: float, robot_speed: float) -> float:
+    """The contract: the velocity's direction, turned by pi for v_R < 0."""
+    return math.atan2(vy, vx) if robot_speed > 0 else math.atan2(-vy, -vx)
+
+
 @fuzz(300)
-@example(arguments=((0, True), (math.pi / 4, True), (DBL_MAX, True), ("map", True)))  # speed overflows on the way back
-@example(arguments=((0, True), (10**400, False), (1.0, True), ("map", True)))         # used to raise OverflowError
-@given(arguments=st.tuples(maybe(good_stamps, any_stamps), maybe(finite_floats, st.one_of(any_floats, junk)),
-                           maybe(finite_floats, st.one_of(any_floats, junk)), maybe(good_frames, any_frames)))
+# |v| overflows; used to raise OverflowError; no direction; too small to carry the heading
+@example(arguments=((0, True), (math.pi / 4, True), (DBL_MAX, False), ("map", True)))
+@example(arguments=((0, True), (10**400, False), (1.0, True), ("map", True)))
+@example(arguments=((0, True), (0.3, True), (0.0, False), ("map", True)))
+@example(arguments=((0, True), (0.3, True), (5e-324, False), ("map", True)))
+@given(arguments=st.tuples(maybe(good_stamps, any_stamps),
+                           maybe(finite_floats, st.one_of(any_floats, junk)),
+                           maybe(carried_speeds, st.one_of(any_floats, junk)),
+                           maybe(good_frames, any_frames)))
 def test_command_twist_of_any_arguments(arguments):
-    """Property: command_twist() gives a message the wire keeps, or raises ConversionError; the
-    reader gives the heading bit-exactly and a finite speed, or ConversionError (a speed so near
-    the float limit that its projection back overflows)."""
+    """Property: command_twist() gives a message the wire keeps, which command_from_twist reads
+    back (heading within a few ulps, speed to 1e-15), or raises ConversionError; it always
+    succeeds for a finite heading and a speed of normal magnitude up to 1e308."""
     (stamp, _), (heading, _), (speed, _), (frame, _) = arguments
     built = build(cv.command_twist, arguments, stamp, heading, speed, frame_id=frame)
     if built is None:
         return
     msg, received = built
     assert received == msg
-    back = attempt(cv.command_from_twist, received)
-    if back is None:
-        assert abs(float(speed)) > 1e308
-        return
-    got_stamp, got_heading, got_speed = back
-    assert got_stamp == int(stamp) and bits(got_heading) == bits(float(heading)) and math.isfinite(got_speed)
+    got_stamp, got_heading, got_speed = cv.command_from_twist(received, speed, frame_id=frame)
+    assert got_stamp == int(stamp) and -math.pi < got_heading <= math.pi
+    assert cv.angle_between(got_heading, float(heading)) <= HEADING_ULPS
+    assert math.isclose(got_speed, float(speed), rel_tol=SPEED_REL)
 
 
-@fuzz(200)
-@given(stamp=good_stamps, heading=finite_floats, speed=st.floats(-1e300, 1e300))
+@fuzz(300)
+@example(stamp=0, heading=math.pi, speed=-9.0)
+@example(stamp=0, heading=-math.pi, speed=8.0)
+@example(stamp=0, heading=1e300, speed=8.0)
+@given(stamp=good_stamps, heading=finite_floats, speed=carried_speeds)
 def test_command_round_trip(stamp, heading, speed):
-    """Property: stamp and heading come back exactly, the fields bit-exactly over the wire, the
-    signed speed to a few ulps (it is the projection of the velocity onto the heading)."""
+    """Property: the message is the world-frame velocity v_R (cos, sin) theta_R with every other
+    twist field 0, bit for bit over the wire; the reader, told the robot's v_R, gives the stamp
+    exactly, the heading (mod 2 pi, in (-pi, pi]) within a few ulps, the signed speed to
+    1e-15."""
     msg = cv.command_twist(stamp, heading, speed)
     received = wire(msg)
-    assert bits([received.twist.linear.x, received.twist.linear.y, received.twist.angular.z]) == \
-        bits([msg.twist.linear.x, msg.twist.linear.y, heading])
-    got_stamp, got_heading, got_speed = cv.command_from_twist(received)
-    assert got_stamp == stamp and bits(got_heading) == bits(heading)
-    assert math.isclose(got_speed, speed, rel_tol=1e-14, abs_tol=1e-320)
+    twist = received.twist
+    velocity = [speed * math.cos(heading), speed * math.sin(heading)]
+    assert bits([twist.linear.x, twist.linear.y]) == bits(velocity)
+    others = [twist.linear.z, twist.angular.x, twist.angular.y, twist.angular.z]
+    assert bits(others) == bits([0.0] * 4)
+    assert received.header.frame_id == "map"
+    got_stamp, got_heading, got_speed = cv.command_from_twist(received, speed)
+    assert got_stamp == stamp and -math.pi < got_heading <= math.pi
+    assert cv.angle_between(got_heading, heading) <= HEADING_ULPS
+    assert math.isclose(got_speed, speed, rel_tol=SPEED_REL)
 
 
 # --------------------------------------------------------------------------- 2. readers
@@ -310,24 +345,45 @@ def test_state_from_odometry_of_any_message(sec, nanosec, values, pose_cov, twis
         assert bits(cov[np.ix_([0, 2], [0, 2])]) == bits(pose_cov.reshape(6, 6)[:2, :2])
 
 
-@fuzz(300)
-@given(sec=int32, nanosec=uint32, heading=any_floats, vx=any_floats, vy=any_floats)
-def test_command_from_twist_of_any_message(sec, nanosec, heading, vx, vy):
-    """Property: any TwistStamped gives (stamp, heading, finite speed), or ConversionError exactly
-    when the stamp is before 0 or a number (or the projected speed) is not finite."""
+twist_values = st.one_of(st.just(0.0), st.just(-0.0), any_floats)
+
+
+@fuzz(400)
+@example(sec=0, nanosec=0, frame="map", linear=(1.0, 0.0, 0.0), angular=(0.0, 0.0, 0.4),
+         robot_speed=8.0)                                       # the heading in angular.z
+@example(sec=0, nanosec=0, frame="map", linear=(0.0,) * 3, angular=(0.0,) * 3, robot_speed=8.0)
+@example(sec=0, nanosec=0, frame="map", linear=(DBL_MAX, DBL_MAX, 0.0), angular=(0.0,) * 3,
+         robot_speed=-1.0)                                      # |v| overflows
+@example(sec=0, nanosec=0, frame="map", linear=(-5e-324, 0.0, 0.0), angular=(-0.0,) * 3,
+         robot_speed=-1.0)
+@given(sec=int32, nanosec=uint32, frame=st.sampled_from(["map", "map", "odom", "", "/map"]),
+       linear=st.tuples(twist_values, twist_values, twist_values),
+       angular=st.tuples(twist_values, twist_values, twist_values),
+       robot_speed=st.sampled_from([8.0, -9.0, 5e-324, -DBL_MAX]))
+def test_command_from_twist_of_any_message(sec, nanosec, frame, linear, angular, robot_speed):
+    """Property: any TwistStamped gives (stamp, heading in (-pi, pi], speed with the sign of
+    v_R), or ConversionError exactly when the stamp is before 0, the frame is not map, a
+    number is not finite, linear.z or an angular field is not 0, the velocity is 0 or its
+    length overflows."""
     msg = TwistStamped()
     msg.header.stamp = Time(sec=sec, nanosec=nanosec)
-    msg.twist.linear.x, msg.twist.linear.y, msg.twist.angular.z = vx, vy, heading
-    got = attempt(cv.command_from_twist, wire(msg))
-    finite = all(map(math.isfinite, (heading, vx, vy)))
-    valid = (sec * NS_PER_S + nanosec >= 0 and finite
-             and math.isfinite(vx * math.cos(heading) + vy * math.sin(heading)))
+    msg.header.frame_id = frame
+    (msg.twist.linear.x, msg.twist.linear.y, msg.twist.linear.z) = linear
+    (msg.twist.angular.x, msg.twist.angular.y, msg.twist.angular.z) = angular
+    got = attempt(cv.command_from_twist, wire(msg), robot_speed)
+    vx, vy, vz = linear
+    valid = (sec * NS_PER_S + nanosec >= 0 and frame == "map"
+             and all(map(math.isfinite, linear + angular)) and vz == 0.0 and not any(angular)
+             and (vx, vy) != (0.0, 0.0) and math.isfinite(math.hypot(vx, vy)))
     assert (got is not None) == valid
     if got is not None:
-        assert got[0] == sec * NS_PER_S + nanosec and bits(got[1]) == bits(heading) and math.isfinite(got[2])
+        stamp, heading, speed = got
+        assert stamp == sec * NS_PER_S + nanosec and -math.pi < heading <= math.pi
+        direction = expected_heading(vx, vy, robot_speed)
+        assert heading == (math.pi if direction == -math.pi else direction)
+        assert speed == math.copysign(math.hypot(vx, vy), robot_speed)
 
 
-EXPECTED_FIELDS = sorted((f.name, f.offset, f.datatype, f.count) for f in cv._POINT_FIELDS)
 point_fields = st.builds(PointField, name=st.sampled_from([f.name for f in cv._POINT_FIELDS]) | st.text(max_size=4),
                          offset=st.sampled_from([0, 4, 8, 16, 24, 32, 40, 48]) | uint32,
                          datatype=st.integers(0, 9), count=st.sampled_from([1, 1, 0, 2]))
@@ -360,8 +416,12 @@ def clouds(draw, stamps=good_stamps, mutate=True):
         msg.point_step = draw(st.sampled_from([56, 0, 55, 57, 112]) | uint32)
     if draw(st.booleans()):
         msg.width, msg.height = draw(st.integers(0, 6) | uint32), draw(st.sampled_from([1, 1, 0, 2]) | uint32)
+    if draw(st.booleans()):   # a row_step that fits the (changed) width and point_step, or any
+        fitting = min(msg.width * msg.point_step + draw(st.sampled_from([0, 0, 1, 8])), 2**32 - 1)
+        msg.row_step = draw(st.just(fitting) | uint32)
     data = bytes(msg.data)
-    edit = draw(st.sampled_from(["none", "truncate", "extend", "random", "random_same_length"]))
+    edit = draw(st.sampled_from(["none", "truncate", "extend", "random", "random_same_length",
+                                 "fit"]))
     if edit == "truncate":
         data = data[:draw(st.integers(0, max(len(data) - 1, 0)))]
     elif edit == "extend":
@@ -370,6 +430,9 @@ def clouds(draw, stamps=good_stamps, mutate=True):
         data = draw(st.binary(max_size=120))
     elif edit == "random_same_length":
         data = draw(st.binary(min_size=len(data), max_size=len(data)))  # NaN payloads, wild ids, anything
+    elif edit == "fit" and msg.row_step * msg.height <= 1000:  # as long as the layout says
+        size = msg.row_step * msg.height
+        data = (data + draw(st.binary(min_size=size, max_size=size)))[:size]
     msg.data = data
     msg.is_bigendian = draw(st.sampled_from([False, False, True]))
     if draw(st.booleans()):
@@ -377,35 +440,173 @@ def clouds(draw, stamps=good_stamps, mutate=True):
     return msg
 
 
-def cloud_is_readable(msg: PointCloud2) -> bool:
-    """The reader's contract, stated independently of its code."""
-    return (sorted((f.name, f.offset, f.datatype, f.count) for f in msg.fields) == EXPECTED_FIELDS
-            and msg.point_step == 56 and not msg.is_bigendian and len(msg.data) == msg.width * msg.height * 56
-            and msg.header.stamp.sec * NS_PER_S + msg.header.stamp.nanosec >= 0)
+def check_read(msg: PointCloud2, got) -> None:
+    """``got`` (a reader result) holds exactly what struct reads from the cloud's bytes."""
+    stamp, sensor, detections = got
+    assert stamp == msg.header.stamp.sec * NS_PER_S + msg.header.stamp.nanosec
+    points = read_points(msg)
+    assert len(detections) == len(points) == msg.width * msg.height
+    assert [d.object_id for d in detections] == [p["object_id"] for p in points]
+    assert all(type(d.object_id) is int and type(d.range) is float and type(d.bearing) is float
+               for d in detections)
+    assert bits([(d.range, d.bearing) for d in detections]) == \
+        bits([(p["range"], p["bearing"]) for p in points])
+    expected_sensor = [points[0]["sensor_x"], points[0]["sensor_y"]] if points else [math.nan] * 2
+    assert sensor.shape == (2,) and sensor.dtype == np.float64
+    assert bits(sensor) == bits(expected_sensor) or not points and np.all(np.isnan(sensor))
 
 
 @fuzz(400)
 @given(msg=clouds())
 def test_detections_from_cloud_of_any_cloud(msg):
-    """Property: any PointCloud2 (wrong fields, point_step, sizes, truncated or random data, big
-    endian, negative stamp, any frame) gives the points its bytes hold, or ConversionError
-    exactly when its layout or stamp is not that of a detections cloud."""
+    """Property: any PointCloud2 (wrong fields, point_step, row_step, sizes, truncated or random
+    data, big endian, negative stamp, any frame) gives the points its bytes hold, or
+    ConversionError exactly when it breaks the reader's contract
+    (cloud_layouts.cloud_is_readable)."""
     got = attempt(cv.detections_from_cloud, wire(msg))
     assert (got is not None) == cloud_is_readable(msg)
-    if got is None:
-        return
-    stamp, sensor, detections = got
-    assert stamp >= 0 and sensor.shape == (2,) and len(detections) == msg.width * msg.height
-    data = bytes(msg.data)
-    for i, d in enumerate(detections):
-        rng, bearing, object_id, sx, sy = struct.unpack_from("<ddI4xdd", data, 56 * i + 16)
-        assert d.object_id == object_id and bits([d.range, d.bearing]) == bits([rng, bearing])
-        if i == 0:
-            assert bits(sensor) == bits([sx, sy])
+    if got is not None:
+        check_read(msg, got)
+
+
+# ------------------------------------------------------------------------ 2. readers: any layout
+float_fields = st.sampled_from([PointField.FLOAT32, PointField.FLOAT64])
+integer_fields = st.sampled_from(list(INTEGER))
+#: names of fields the reader does not read: RViz's, PCL's "_" padding (repeated), anything
+extra_names = st.one_of(st.sampled_from(["x", "y", "z", "_", "_", "intensity", "rgb", "ring", "t",
+                                         "Range"]),
+                        st.text(ros_characters, max_size=6)
+                        .filter(lambda name: name not in READ))
+
+
+def exact_values(datatype: int):
+    """Values a field of ``datatype`` holds exactly (float32: float32 values, NaN and inf too)."""
+    if datatype == PointField.FLOAT64:
+        return any_floats
+    if datatype == PointField.FLOAT32:
+        return st.floats(width=32)
+    low, high = integer_range(datatype)
+    return st.integers(low, high)
+
+
+@st.composite
+def laid_out_clouds(draw):
+    """(cloud, its points) in a random valid layout: the read fields with random accepted
+    datatypes, extra fields (any datatype, count 0..3, repeated names), all in random order in
+    the field list and in memory, with random gaps, trailing padding, row padding, 0..3 rows,
+    either byte order; padding bytes random."""
+    specs = [(name, draw(integer_fields if name == "object_id" else float_fields), 1)
+             for name in READ]
+    extras = st.tuples(extra_names, st.sampled_from(sorted(SIZES)), st.integers(0, 3))
+    specs += draw(st.lists(extras, max_size=4))
+    placement = draw(st.permutations(range(len(specs))))
+    offsets, end = {}, 0
+    for index in placement:
+        end += draw(st.sampled_from([0, 0, 1, 3, 4, 7]))    # a gap (unaligned offsets too)
+        offsets[index] = end
+        end += SIZES[specs[index][1]] * specs[index][2]
+    point_step = end + draw(st.sampled_from([0, 0, 1, 5, 16]))
+    order = draw(st.permutations(range(len(specs))))
+    fields = [PointField(name=specs[i][0], offset=offsets[i], datatype=specs[i][1],
+                         count=specs[i][2]) for i in order]
+    height = draw(st.integers(0, 3))
+    width = draw(st.integers(0, 4)) if height else 0
+    # the read fields hold drawn values; the extra fields and the padding hold the random filler
+    points = [{name: draw(exact_values(datatype)) for name, datatype, _ in specs[:len(READ)]}
+              for _ in range(width * height)]
+    cloud = pack_cloud(fields, point_step, points, height=height,
+                       row_padding=draw(st.sampled_from([0, 0, 1, 8, 13])),
+                       big_endian=draw(st.booleans()),
+                       filler=draw(st.binary(min_size=1, max_size=3)),
+                       stamp_ns=draw(good_stamps), frame_id="map")
+    return cloud, points
+
+
+@fuzz(400)
+@given(cloud_and_points=laid_out_clouds())
+def test_detections_from_cloud_reads_any_valid_layout_exactly(cloud_and_points):
+    """Property: a cloud in any valid layout (any field order and offsets, extra and repeated
+    foreign fields, padding, point_step and row_step larger than needed, several rows, either
+    byte order, float32 or float64 values, any integer id type) is read exactly: the ids, and
+    range and bearing bit for bit (float32 widened), row by row."""
+    msg, points = cloud_and_points
+    assert cloud_is_readable(msg)
+    got = cv.detections_from_cloud(wire(msg))
+    check_read(msg, got)
+    _, sensor, detections = got
+    assert [d.object_id for d in detections] == [p["object_id"] for p in points]
+    assert bits([d.range for d in detections]) == bits([float(p["range"]) for p in points])
+    if points:
+        assert bits(sensor) == bits([float(points[0]["sensor_x"]), float(points[0]["sensor_y"])])
+
+
+@fuzz(300)
+@given(cloud_and_points=laid_out_clouds(), data=st.data())
+def test_detections_from_cloud_rejects_each_broken_layout_with_one_reason(cloud_and_points, data):
+    """Property: one defect in an otherwise valid layout gives a ConversionError naming it: a
+    read field missing, repeated, of count != 1, of a wrong datatype, overlapping another
+    read field or beyond point_step; a foreign field of unknown datatype; row_step too small;
+    data too short or too long."""
+    msg, _ = cloud_and_points
+    fields = list(msg.fields)
+    read = [i for i, f in enumerate(fields) if f.name in READ]
+    target = data.draw(st.sampled_from(read))
+    f = fields[target]
+    defect = data.draw(st.sampled_from(["missing", "repeated", "count", "datatype", "overlap",
+                                        "overrun", "unknown", "row_step", "short", "long"]))
+    if defect == "missing":
+        fields.pop(target)
+        reason = "lacks"
+    elif defect == "repeated":
+        fields.append(PointField(name=f.name, offset=f.offset, datatype=f.datatype, count=1))
+        reason = "more than once"
+    elif defect == "count":
+        count = data.draw(st.sampled_from([0, 2]))
+        fields[target] = PointField(name=f.name, offset=f.offset, datatype=f.datatype, count=count)
+        reason = "overruns" if f.offset + count * SIZES[f.datatype] > msg.point_step else "count"
+    elif defect == "datatype":
+        wrong = data.draw(st.sampled_from(INTEGER if f.name != "object_id" else FLOATING))
+        fields[target] = PointField(name=f.name, offset=f.offset, datatype=wrong, count=1)
+        reason = "overruns" if f.offset + SIZES[wrong] > msg.point_step else "datatype"
+    elif defect == "overlap":
+        other = fields[data.draw(st.sampled_from([i for i in read if i != target]))]
+        fields[target] = PointField(name=f.name, offset=other.offset, datatype=f.datatype, count=1)
+        reason = "overruns" if other.offset + SIZES[f.datatype] > msg.point_step else "overlap"
+    elif defect == "overrun":
+        fields[target] = PointField(name=f.name, offset=msg.point_step - SIZES[f.datatype] + 1,
+                                    datatype=f.datatype, count=1)
+        reason = "overruns"
+    elif defect == "unknown":
+        unknown = data.draw(st.sampled_from([0, 9, 200]))
+        fields.append(PointField(name="extra", offset=0, datatype=unknown, count=1))
+        reason = "unknown datatype"
+    elif defect == "row_step":
+        if msg.width == 0:
+            return
+        msg.row_step = msg.width * msg.point_step - 1
+        reason = "row_step"
+    elif defect == "short":
+        if not msg.data:
+            return
+        msg.data = bytes(msg.data)[:-1]
+        reason = "bytes"
+    else:
+        msg.data = bytes(msg.data) + b"\0"
+        reason = "bytes"
+    msg.fields = fields
+    assert not cloud_is_readable(msg)
+    with pytest.raises(ConversionError, match=reason):
+        cv.detections_from_cloud(wire(msg))
 
 
 FOREIGN = [None, 0, "odometry", b"\x00", [1.0, 2.0], Time(), Clock(), Odometry(), TwistStamped(), PointCloud2()]
-READERS = [cv.time_to_ns, cv.state_from_odometry, cv.detections_from_cloud, cv.command_from_twist]
+
+
+def read_command(msg):
+    return cv.command_from_twist(msg, 8.0)
+
+
+READERS = [cv.time_to_ns, cv.state_from_odometry, cv.detections_from_cloud, read_command]
 
 
 @fuzz(200)
@@ -416,14 +617,15 @@ def test_readers_of_foreign_objects_and_untyped_fields(reader, thing, field_valu
     in-process publisher set to a wrong Python type (rclpy does not check fields by default)
     raises only ConversionError."""
     attempt(reader, thing)
-    untyped = {cv.time_to_ns: Time(), cv.state_from_odometry: Odometry(), cv.command_from_twist: TwistStamped(),
+    untyped = {cv.time_to_ns: Time(), cv.state_from_odometry: Odometry(),
+               read_command: cv.command_twist(0, 0.1, 8.0),
                cv.detections_from_cloud: cv.detections_cloud(0, (0.0, 0.0), [Detection(0, 1.0, 0.0)])}[reader]
     if reader is cv.time_to_ns:
         untyped.sec = field_value
     elif reader is cv.state_from_odometry:
         untyped.pose.pose.position.x = field_value
-    elif reader is cv.command_from_twist:
-        untyped.twist.angular.z = field_value
+    elif reader is read_command:
+        untyped.twist.linear.x = field_value
     else:
         untyped.width = field_value
     attempt(reader, untyped)

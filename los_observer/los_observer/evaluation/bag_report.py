@@ -244,7 +244,7 @@ def _read_messages(reader, data: BagData, deserialize_message) -> None:
                 stamp, state, _ = state_from_odometry(msg)
                 states[topic][stamp] = state
             elif topic in data.commands:
-                command_from_twist(msg)
+                command_from_twist(msg, data.scenario.robot.speed)  # v_R's sign: the heading
                 data.commands[topic] += 1
             else:
                 stamp = int(msg.header.stamp.sec) * NS_PER_S + int(msg.header.stamp.nanosec)
