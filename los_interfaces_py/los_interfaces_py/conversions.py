@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import math
 import operator
-import sys
 from dataclasses import dataclass
 from typing import Iterable
 
@@ -22,12 +21,13 @@ from numpy.typing import ArrayLike, NDArray
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import PointCloud2, PointField
 
+from los_interfaces_py import timebase
 from los_interfaces_py.measurement import VX, VY, X, Y, position_from_range_bearing
+from los_interfaces_py.timebase import NS_PER_S
 
 MAP_FRAME = "map"
 TARGET_ID, ROBOT_ID = 0, 1
 OBJECT_NAMES = {TARGET_ID: "target", ROBOT_ID: "robot"}
-NS_PER_S = 1_000_000_000
 #: The latest stamp builtin_interfaces/Time holds (int32 sec); a later one would wrap on the wire.
 MAX_STAMP_NS = (2**31 - 1) * NS_PER_S + NS_PER_S - 1
 
@@ -79,18 +79,12 @@ def time_to_ns(stamp: Time) -> int:
 
 
 def seconds_to_ns(seconds: float) -> int:
-    """Seconds (finite, |seconds| * 1e9 within float range) to integer nanoseconds; whole
-    seconds given as an int convert exactly."""
-    if isinstance(seconds, int) and not isinstance(seconds, bool):
-        if abs(seconds) * NS_PER_S > sys.float_info.max:
-            raise ConversionError(f"time {seconds!r} s out of range")
-        return seconds * NS_PER_S
-    value = _as_float("time in seconds", seconds)
-    if not math.isfinite(value):
-        raise ConversionError(f"non-finite time {seconds!r}")
-    if not math.isfinite(value * NS_PER_S):
-        raise ConversionError(f"time {seconds!r} s out of range")
-    return int(round(value * NS_PER_S))
+    """``timebase.seconds_to_ns`` (an int exactly, else round half to even of seconds * 1e9),
+    raising ConversionError for what it refuses."""
+    try:
+        return timebase.seconds_to_ns(seconds)
+    except timebase.TimeBaseError as error:
+        raise ConversionError(str(error)) from None
 
 
 def clock_message(stamp_ns: int) -> Clock:

@@ -7,7 +7,27 @@ test checks that they match the scenario files.
 
 Every node interprets ``time_origin`` [s of ROS time] as scenario time t = 0 (the launcher
 starts /clock at 0 and passes 0.0); a negative value means "my first sample" (for runs by
-hand on wall time). All sample stamps lie on the grid t_k = k * sample_time of ROS time.
+hand on wall time). All sample stamps lie on the grid t_k = k * sample_time of ROS time
+(``los_interfaces_py.timebase``).
+
+Each sensor is one nested subtree, ``sensor_subtree``: the range_sensor node of that name
+gets it under its own name, and the observer gets every sensor's subtree next to the list
+``sensors``::
+
+    sensor_1:
+      ros__parameters:
+        sample_time: 0.1
+        time_origin: 0.0
+        sensor_1: {position: [0.0, 0.0], sigma_range: 0.0, sigma_bearing: 0.0, rate: 10.0, seed: 1}
+    observer:
+      ros__parameters:
+        ...
+        sensors: [sensor_1, sensor_2]
+        sensor_1: {position: [0.0, 0.0], sigma_range: 0.0, sigma_bearing: 0.0, rate: 10.0, seed: 1}
+        sensor_2: {...}
+
+(rcl reads a nested mapping as the parameters ``sensor_1.position``, ...; the keys are
+``ros_params.SENSOR_PARAMETERS``.)
 """
 from __future__ import annotations
 
@@ -17,7 +37,7 @@ from pathlib import Path
 
 import yaml
 
-from los_interfaces_py.scenario import Scenario
+from los_interfaces_py.scenario import Scenario, SensorSpec
 
 CLOCK_NODE = "sim_clock"
 TARGET_NODE = "target_sim"
@@ -53,11 +73,18 @@ def target_parameters(scenario: Scenario, time_origin: float = 0.0) -> dict[str,
     return params
 
 
+def sensor_subtree(sensor: SensorSpec) -> dict[str, Any]:
+    """One sensor's parameters, nested under its name in the range_sensor's and the
+    observer's parameters (``ros_params.SENSOR_PARAMETERS`` reads them back)."""
+    return {"position": [float(v) for v in sensor.position], "sigma_range": sensor.sigma_range,
+            "sigma_bearing": sensor.sigma_bearing, "rate": sensor.rate, "seed": sensor.seed}
+
+
 def sensor_parameters(scenario: Scenario, index: int, time_origin: float = 0.0) -> dict[str, Any]:
+    """The range_sensor node named after sensor ``index``: the grid and its own subtree."""
     sensor = scenario.sensors[index]
     return {"sample_time": scenario.sample_time, "time_origin": time_origin,
-            "position": [float(v) for v in sensor.position], "sigma_range": sensor.sigma_range,
-            "sigma_bearing": sensor.sigma_bearing, "rate": sensor.rate, "seed": sensor.seed}
+            sensor.name: sensor_subtree(sensor)}
 
 
 def observer_parameters(scenario: Scenario, time_origin: float = 0.0) -> dict[str, Any]:
@@ -73,11 +100,8 @@ def observer_parameters(scenario: Scenario, time_origin: float = 0.0) -> dict[st
         "initial_velocity_std": est.initial_velocity_std,
         "min_sigma_range": est.min_sigma_range, "min_sigma_bearing": est.min_sigma_bearing,
         "innovation_gate": est.innovation_gate,
-        "sensor_names": [s.name for s in scenario.sensors],
-        "sensor_positions": _flat(s.position for s in scenario.sensors),
-        "sensor_sigma_range": [s.sigma_range for s in scenario.sensors],
-        "sensor_sigma_bearing": [s.sigma_bearing for s in scenario.sensors],
-        "sensor_rates": [s.rate for s in scenario.sensors],
+        "sensors": [s.name for s in scenario.sensors],
+        **{s.name: sensor_subtree(s) for s in scenario.sensors},
     }
 
 

@@ -1,12 +1,35 @@
 """rclpy helpers shared by every node: parameters declared with descriptors and validated,
-and the Jazzy ``main()`` pattern. (rclpy is imported here, never in a package's core.)"""
+and the Jazzy ``main()`` pattern. (rclpy is imported here, never in a package's core.)
+
+Parameters. Each node lists its parameters as ``Param`` rows and declares them with
+``declare_parameters``, which reads and validates every one; an invalid value raises
+``ParameterError`` naming the parameter by its full name (``sensor_1.rate``), and
+``run_node`` turns that into one line on stderr and exit status 2.
+
+The read-only rule: a parameter is read-only (``ParameterDescriptor.read_only``: a
+``ros2 param set`` or any set_parameters call is refused with rclpy's reason "Trying to set a
+read-only parameter: <name>.") unless the node applies a new value when it is set, in an
+on-set-parameters callback, and says so with ``Param(read_only=False)``. Every node of this
+workspace reads its parameters once, at start, so every one of them is read-only; to change
+one, start the node again with the new value. (rclpy's own ``use_sim_time`` takes effect
+when set.)
+
+Per-sensor parameters are nested per sensor, as robot_localization's ``odom0``,
+``odom0_config`` and Nav2's ``observation_sources``: the sensor ``sensor_1`` is the subtree
+``sensor_1.position``, ``sensor_1.sigma_range``, ``sensor_1.sigma_bearing``,
+``sensor_1.rate`` and ``sensor_1.seed`` (``SENSOR_PARAMETERS``), declared, validated and
+turned into a pure ``scenario.SensorSpec`` by ``declare_sensor``. The observer lists its
+sensors in ``sensors`` and reads one subtree per name (``declare_sensors``); a range_sensor
+node reads the subtree named by its node name. ``params.sensor_subtree`` writes the same
+subtree from a scenario.
+"""
 from __future__ import annotations
 
 import importlib
 import math
 import re
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Callable, Sequence
 
 import rclpy
@@ -24,6 +47,8 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.type_support import check_is_valid_msg_type
 
+from los_interfaces_py import timebase
+from los_interfaces_py.scenario import SensorSpec
 from los_interfaces_py.topics import QosSpec
 
 EXIT_INVALID_PARAMETER = 2
@@ -44,6 +69,7 @@ class Param:
     choices: tuple[str, ...] | None = None
     check: Callable[[Any], str | None] | None = None  # returns a problem, or None when fine
     array_of: type | None = None   # the element type of an empty default list (float; else strings)
+    read_only: bool = True         # False only if the node applies a new value when it is set
 
     @property
     def ros_type(self) -> int:
@@ -68,7 +94,8 @@ class Param:
         text = self.description
         if self.choices:
             text += f" (one of: {', '.join(self.choices)})"
-        descriptor = ParameterDescriptor(name=self.name, type=self.ros_type, description=text)
+        descriptor = ParameterDescriptor(name=self.name, type=self.ros_type, description=text,
+                                         read_only=self.read_only)
         if self.min is not None or self.max is not None:
             low = -math.inf if self.min is None else self.min
             high = math.inf if self.max is None else self.max
@@ -128,6 +155,83 @@ def declare_parameters(node: Node, params: Sequence[Param]) -> dict[str, Any]:
             raise ParameterError(f"{param.name}: {problem}")
         values[param.name] = value
     return values
+
+
+#: The sample grid of every node that stamps or reads samples (``timebase``).
+SAMPLE_TIME = Param("sample_time", 0.1, "sample time T_s [s]; stamps lie on t_k = k T_s of ROS "
+                    "time (> 0, at least 1 ns)", min=0.0, check=timebase.sample_time_problem)
+TIME_ORIGIN = Param("time_origin", -1.0, "ROS time [s] of scenario time 0; negative: the node's "
+                    "own first sample (runs by hand, e.g. on wall time)",
+                    check=timebase.seconds_problem)
+GRID_PARAMETERS = (SAMPLE_TIME, TIME_ORIGIN)
+
+
+# --------------------------------------------------------------------------- sensors
+#: The parameters of one sensor, each under ``<sensor>.``; the observer and the range_sensor
+#: node read them alike. ``seed`` only matters to the range_sensor, which draws the noise.
+SENSOR_PARAMETERS = (
+    Param("position", [0.0, 0.0], "sensor position [x, y] in map [m]", check=point_problem),
+    Param("sigma_range", 0.0, "range noise standard deviation [m]", min=0.0),
+    Param("sigma_bearing", 0.0, "bearing noise standard deviation [rad]", min=0.0),
+    Param("rate", 0.0, "report rate [Hz]; 1/rate must be a whole number of sample times "
+          "(0: every sample)", min=0.0),
+    Param("seed", 0, "seed of the sensor's noise generator (the range_sensor's draws)", min=0),
+)
+#: A sensor name: a node name without namespace (it names the node, its topic and its subtree).
+SENSOR_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+
+
+def sensor_names_problem(names: list[str]) -> str | None:
+    """Param check of ``sensors``: at least one, each a node name, no repeats."""
+    if not names:
+        return "must name at least one sensor"
+    bad = [name for name in names if not SENSOR_NAME.match(name)]
+    if bad:
+        return (f"each name must be a node name (letters, digits and _, not starting with a "
+                f"digit), got {bad[0]!r}")
+    if len(set(names)) != len(names):
+        return f"names must be unique, got {names}"
+    return None
+
+
+SENSORS = Param("sensors", ["sensor_1", "sensor_2"], "the sensors, by node name: each one's "
+                "detections on <name>/detections, its parameters under <name>. (position, "
+                "sigma_range, sigma_bearing, rate, seed)", check=sensor_names_problem)
+
+
+def declare_sensor(node: Node, name: str, sample_time: float) -> SensorSpec:
+    """Declare and validate the sensor subtree ``<name>.*`` (``SENSOR_PARAMETERS``) and
+    return the sensor as a pure SensorSpec (a rate of 0 is one report per sample). Raises
+    ParameterError naming the full parameter (``sensor_1.rate``)."""
+    if node.has_parameter(name):   # <name> and <name>.* cannot both be in a parameters file
+        raise ParameterError(f"{name}: a sensor cannot be named after a parameter of "
+                             f"{node.get_name()}")
+    values = declare_parameters(node, [replace(p, name=f"{name}.{p.name}")
+                                       for p in SENSOR_PARAMETERS])
+    value = {p.name: values[f"{name}.{p.name}"] for p in SENSOR_PARAMETERS}
+    rate = value["rate"] or 1.0 / sample_time
+    try:
+        timebase.period_steps(rate, sample_time)
+    except timebase.TimeBaseError as error:
+        raise ParameterError(f"{name}.rate: {error}") from None
+    return SensorSpec(name, (float(value["position"][0]), float(value["position"][1])),
+                      float(value["sigma_range"]), float(value["sigma_bearing"]), float(rate),
+                      int(value["seed"]))
+
+
+def declare_sensors(node: Node, names: Sequence[str],
+                    sample_time: float) -> tuple[SensorSpec, ...]:
+    """The subtree of each sensor of ``names`` (the value of ``SENSORS``, declared first), by
+    ``declare_sensor``."""
+    return tuple(declare_sensor(node, name, sample_time) for name in names)
+
+
+def undeclared_overrides(node: Node) -> list[str]:
+    """The parameters given to ``node`` (-p, --params-file) that it does not declare: ROS
+    ignores them, so a misspelt or an old flat name would go unnoticed."""
+    given = getattr(node, "_parameter_overrides", {}) or {}
+    return sorted(name for name in given
+                  if not name.startswith("qos_overrides.") and not node.has_parameter(name))
 
 
 _MESSAGE_TYPE_NAME = re.compile(r"^([A-Za-z][A-Za-z0-9_]*)/msg/([A-Za-z][A-Za-z0-9_]*)$")
@@ -246,6 +350,8 @@ def run_node(node_factory: Callable[[], Node], args: list[str] | None = None) ->
     status = 0
     try:
         node = node_factory()
+        for name in undeclared_overrides(node):
+            node.get_logger().warning(f"parameter {name} is not a parameter of this node: ignored")
         rclpy.spin(node)
     except ParameterError as error:
         print(f"{prog}: invalid parameter {error}", file=sys.stderr)

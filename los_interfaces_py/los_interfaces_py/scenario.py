@@ -19,6 +19,8 @@ from typing import Any, Callable, Mapping
 
 import yaml
 
+from los_interfaces_py import timebase
+
 BUNDLED_PACKAGE = "los_interfaces_py"
 BUNDLED_FOLDER = "scenarios"
 DEFAULT_SCENARIO = "6.2a"
@@ -249,8 +251,8 @@ class Scenario:
         return int(math.floor(self.duration / self.sample_time + 1e-9))
 
     def sensor_period_steps(self, sensor: SensorSpec) -> int:
-        """A sensor reports every this many sample steps."""
-        return int(round(1.0 / (sensor.rate * self.sample_time)))
+        """A sensor reports every this many sample steps (``timebase.period_steps``)."""
+        return timebase.period_steps(sensor.rate, self.sample_time)
 
     @property
     def robot_initial_heading(self) -> float:
@@ -371,18 +373,19 @@ def validate(scenario: Scenario) -> None:
         raise ScenarioError(
             f"robot.speed: |v_R| = {abs(scenario.robot.speed)} must exceed the target speed "
             f"v_T = {v_target} (Assumption 3.1)")
+    problem = timebase.sample_time_problem(scenario.sample_time)
+    if problem:
+        raise ScenarioError(f"sample_time: {problem}")
     if not math.isfinite(scenario.duration / scenario.sample_time):
         raise ScenarioError(f"duration: {scenario.duration} s is too many sample times of "
                             f"{scenario.sample_time} s to count")
     for i, sensor in enumerate(scenario.sensors):
-        product = sensor.rate * scenario.sample_time
-        period = 1.0 / product if product > 0.0 else math.inf
-        if not period <= max(scenario.steps, 1):
+        if not timebase.sensor_period(sensor.rate, scenario.sample_time) <= max(scenario.steps, 1):
             raise ScenarioError(f"sensors[{i}].rate: {sensor.rate} Hz reports less than once within duration")
-        if period < 1.0 - 1e-9 or abs(period - round(period)) > 1e-6:
-            raise ScenarioError(
-                f"sensors[{i}].rate: the sensor period 1/rate = {1.0 / sensor.rate} s must be a whole "
-                f"multiple of sample_time = {scenario.sample_time} s")
+        try:
+            timebase.period_steps(sensor.rate, scenario.sample_time)
+        except timebase.TimeBaseError as error:
+            raise ScenarioError(f"sensors[{i}].rate: {error}") from None
     r_robot = math.dist(scenario.robot.start, scenario.observer)
     r_target = math.dist(scenario.target.motion.start_position, scenario.observer)
     if r_robot >= r_target:

@@ -17,8 +17,16 @@ observer:
     min_sigma_range: 0.01
     min_sigma_bearing: 0.0001
     innovation_gate: 0.0
-    sensor_names: [sensor_1, sensor_2]
-    sensor_positions: [-5.0, -5.0, 45.0, -25.0]
-    sensor_sigma_range: [0.0, 0.0]
-    sensor_sigma_bearing: [0.0, 0.0]
-    sensor_rates: [10.0, 10.0]
+    sensors: [sensor_1, sensor_2]
+    sensor_1:
+      position: [-5.0, -5.0]
+      sigma_range: 0.0
+      sigma_bearing: 0.0
+      rate: 10.0
+      seed: 1
+    sensor_2:
+      position: [45.0, -25.0]
+      sigma_range: 0.0
+      sigma_bearing: 0.0
+      rate: 10.0
+      seed: 2

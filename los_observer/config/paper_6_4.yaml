@@ -17,8 +17,16 @@ observer:
     min_sigma_range: 0.01
     min_sigma_bearing: 0.0001
     innovation_gate: 0.0
-    sensor_names: [sensor_1, sensor_2]
-    sensor_positions: [-10.0, -10.0, 40.0, -30.0]
-    sensor_sigma_range: [0.5, 0.3]
-    sensor_sigma_bearing: [0.002, 0.004]
-    sensor_rates: [2.0, 2.0]
+    sensors: [sensor_1, sensor_2]
+    sensor_1:
+      position: [-10.0, -10.0]
+      sigma_range: 0.5
+      sigma_bearing: 0.002
+      rate: 2.0
+      seed: 1
+    sensor_2:
+      position: [40.0, -30.0]
+      sigma_range: 0.3
+      sigma_bearing: 0.004
+      rate: 2.0
+      seed: 2

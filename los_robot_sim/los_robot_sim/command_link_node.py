@@ -26,6 +26,7 @@ from los_interfaces_py.ros_params import (
     qos_profile,
     run_node,
 )
+from los_interfaces_py.timebase import sample_time_problem
 from los_interfaces_py.topics import (
     COMMAND,
     DATA_QOS,
@@ -67,7 +68,8 @@ PARAMETERS = (
           check=_message_type_problem),
     Param("delay", 0.0, "fixed delay [s of ROS time]", min=0.0),
     Param("delay_steps", 0, "further delay in samples: total delay = delay + delay_steps * sample_time", min=0),
-    Param("sample_time", 0.1, "sample time T_s [s] for delay_steps", min=0.0, check=_positive),
+    Param("sample_time", 0.1, "sample time T_s [s] for delay_steps", min=0.0,
+          check=sample_time_problem),
     Param("jitter", 0.0, "uniform jitter [s]: each delay + U[-jitter, +jitter], clipped at >= 0", min=0.0),
     Param("drop_probability", 0.0, "probability that a message is dropped", min=0.0, max=1.0),
     Param("seed", 0, "seed of the drop and jitter draws (numpy default_rng)", min=0),

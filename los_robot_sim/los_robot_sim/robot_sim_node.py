@@ -17,10 +17,10 @@ from los_interfaces_py.conversions import (
     ConversionError,
     command_from_twist,
     odometry,
-    seconds_to_ns,
 )
 from los_interfaces_py.params import ROBOT_NODE
 from los_interfaces_py.ros_params import (
+    GRID_PARAMETERS,
     Param,
     declare_parameters,
     diagnostics_message,
@@ -30,6 +30,7 @@ from los_interfaces_py.ros_params import (
     qos_profile,
     run_node,
 )
+from los_interfaces_py.timebase import sample_period_ns, seconds_to_ns
 from los_interfaces_py.topics import (
     DATA_QOS,
     DIAGNOSTICS,
@@ -59,10 +60,7 @@ def _non_zero(value: float) -> str | None:
 
 
 PARAMETERS = (
-    Param("sample_time", 0.1, "sample time T_s [s]; ticks lie on t_k = k * T_s of ROS time", min=0.0,
-          check=_positive),
-    Param("time_origin", -1.0, "ROS time [s] of scenario t = 0 (first tick at or after it); negative: start at "
-          "the first tick after the node starts"),
+    *GRID_PARAMETERS,   # the first tick is the grid point at or after time_origin
     Param("start", [0.0, 0.0], "start position [x, y] in map [m]", check=point_problem),
     Param("speed", 1.0, "signed robot speed v_R [m/s] (non-zero; negative moves opposite to the heading)",
           check=_non_zero),
@@ -104,7 +102,8 @@ class RobotSimNode(Node):
                                          seconds_to_ns(p["max_command_lead"]) if p["max_command_lead"] else None)
         origin = seconds_to_ns(p["time_origin"]) if p["time_origin"] >= 0.0 else None
         self._command_timeout = p["command_timeout"]
-        self._robot = ScheduledRobot(kinematics, self._schedule, seconds_to_ns(p["sample_time"]), origin,
+        sample_ns = sample_period_ns(p["sample_time"])
+        self._robot = ScheduledRobot(kinematics, self._schedule, sample_ns, origin,
                                      seconds_to_ns(p["max_start_lag"]),
                                      seconds_to_ns(p["command_timeout"]) if p["command_timeout"] else None)
         self._was_stopped = False

@@ -17,17 +17,19 @@ sensor_1:
   ros__parameters:
     sample_time: 0.5
     time_origin: -1.0
-    position: [-10.0, -10.0]
-    sigma_range: 0.5
-    sigma_bearing: 0.002
-    rate: 2.0
-    seed: 1
+    sensor_1:
+      position: [-10.0, -10.0]
+      sigma_range: 0.5
+      sigma_bearing: 0.002
+      rate: 2.0
+      seed: 1
 sensor_2:
   ros__parameters:
     sample_time: 0.5
     time_origin: -1.0
-    position: [40.0, -30.0]
-    sigma_range: 0.3
-    sigma_bearing: 0.004
-    rate: 2.0
-    seed: 2
+    sensor_2:
+      position: [40.0, -30.0]
+      sigma_range: 0.3
+      sigma_bearing: 0.004
+      rate: 2.0
+      seed: 2

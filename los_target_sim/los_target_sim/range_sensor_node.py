@@ -1,6 +1,13 @@
 """``range_sensor``: a noisy range-bearing sensor at a fixed position. Run one per sensor
 (``--ros-args -r __node:=sensor_1``); detections go to its private ``~/detections``.
 
+The sensor is the parameter subtree named by the node's name, the one the observer reads for
+that sensor (``ros_params.SENSOR_PARAMETERS``): the node ``sensor_1`` reads
+``sensor_1.position``, ``sensor_1.sigma_range``, ``sensor_1.sigma_bearing``, ``sensor_1.rate``
+and ``sensor_1.seed``; started bare it is ``range_sensor`` and reads ``range_sensor.*``. How
+it pairs truths and injects faults (``robot_wait``, ``silent_intervals``, ...) are the node's
+own parameters, not the sensor's.
+
 It subscribes target/truth and robot/truth and reports at the grid stamps whose scenario step
 is a multiple of period_steps = 1 / (rate T_s). For each such stamp it waits for both truths
 of exactly that stamp (``core.sampling.TruthPairer``) and draws, in stamp order, the target's
@@ -29,13 +36,13 @@ from los_interfaces_py import topics
 from los_interfaces_py.conversions import (MAP_FRAME, ROBOT_ID, TARGET_ID, ConversionError, Detection,
                                            detections_cloud, state_from_odometry)
 from los_interfaces_py.measurement import X, Y
-from los_interfaces_py.ros_params import (Param, ParameterError, declare_parameters, diagnostics_message,
-                                           on_backward_time_jump, point_problem, qos_profile,
+from los_interfaces_py.ros_params import (GRID_PARAMETERS, Param, ParameterError,
+                                           declare_parameters, declare_sensor, diagnostics_message,
+                                           on_backward_time_jump, qos_profile,
                                            report_matching_while_held, run_node)
-from los_target_sim.core.sampling import (ROBOT, TARGET, SampleGrid, TruthPairer, period_steps, resolve_origin,
-                                          sample_period_ns, seconds_to_ns)
+from los_interfaces_py.timebase import SampleGrid, period_steps, seconds_to_ns
+from los_target_sim.core.sampling import ROBOT, TARGET, TruthPairer
 from los_target_sim.core.sensor import RangeBearingSensor, is_silent, silent_intervals
-from los_target_sim.grid_params import GRID_PARAMETERS
 
 REJECTIONS = ("malformed", "wrong_frame", "off_grid", "future", "late", "duplicate")
 
@@ -50,12 +57,6 @@ def _intervals_problem(value: list[float]) -> str | None:
 
 PARAMETERS = (
     *GRID_PARAMETERS,
-    Param("position", [0.0, 0.0], "sensor position [x, y] in map [m]", check=point_problem),
-    Param("sigma_range", 0.0, "range noise standard deviation [m]", min=0.0),
-    Param("sigma_bearing", 0.0, "bearing noise standard deviation [rad]", min=0.0),
-    Param("rate", 0.0, "report rate [Hz]; 1/rate must be a whole number of sample times (0: every sample)",
-          min=0.0),
-    Param("seed", 0, "seed of the sensor's noise generator", min=0),
     Param("run_seed", -1, "Monte Carlo run seed: >= 0 draws from the seed sequence [run_seed, seed], as the "
           "offline simulator does; -1: none", min=-1),
     Param("robot_wait", 0.0, "how far [s of ROS time, on the truth stamps] the truths may move past a stamp "
@@ -79,11 +80,8 @@ class RangeSensorNode(Node):
         p = declare_parameters(self, PARAMETERS)
         self.sample_time = float(p["sample_time"])
         self.time_origin = float(p["time_origin"])
-        rate = float(p["rate"]) or 1.0 / self.sample_time
-        try:
-            self.period_steps = period_steps(rate, self.sample_time)
-        except ValueError as error:
-            raise ParameterError(f"rate: {error}") from None
+        spec = declare_sensor(self, self.get_name(), self.sample_time)
+        self.period_steps = period_steps(spec.rate, self.sample_time)
         robot_wait = float(p["robot_wait"]) or 2.0 * self.sample_time
         horizon = float(p["pair_horizon"]) or max(10.0 * self.sample_time, 2.0 * robot_wait)
         if horizon <= robot_wait:
@@ -91,9 +89,8 @@ class RangeSensorNode(Node):
         self.horizon_ns = seconds_to_ns(horizon)
         self.pairer = TruthPairer(horizon_ns=self.horizon_ns,
                                   robot_wait_ns=seconds_to_ns(robot_wait) if p["target_only"] else None)
-        seed = int(p["seed"]) if p["run_seed"] < 0 else [int(p["run_seed"]), int(p["seed"])]
-        self._make_sensor = lambda: RangeBearingSensor(self.get_name(), p["position"], p["sigma_range"],
-                                                       p["sigma_bearing"], self.period_steps, seed)
+        run_seed = None if p["run_seed"] < 0 else int(p["run_seed"])
+        self._make_sensor = lambda: RangeBearingSensor.from_spec(spec, self.period_steps, run_seed)
         self.sensor = self._make_sensor()
         self.silent = silent_intervals(p["silent_intervals"])
         self.silenced = 0
@@ -120,7 +117,8 @@ class RangeSensorNode(Node):
         self.get_logger().info(
             f"sensor at {list(self.sensor.position)}, sigma {self.sensor.sigma_range} m / "
             f"{self.sensor.sigma_bearing} rad, every {self.period_steps} sample(s) of {self.sample_time} s, "
-            f"seed {seed}, detections on {self.detections_pub.topic_name}"
+            f"seed {spec.seed}" + ("" if run_seed is None else f" (run seed {run_seed})")
+            + f", detections on {self.detections_pub.topic_name}"
             + (f"; silent (fault injection) in {self.silent} s of scenario time" if self.silent else ""))
 
     # ------------------------------------------------------------------ time
@@ -133,8 +131,7 @@ class RangeSensorNode(Node):
     def _ensure_grid(self, now: int) -> SampleGrid | None:
         """The grid; with a negative time_origin it is fixed at the first valid node time."""
         if self.grid is None and self._clock_started(now):
-            self.grid = SampleGrid(self.sample_time, resolve_origin(self.time_origin, sample_period_ns(
-                self.sample_time), now))
+            self.grid = SampleGrid.create(self.sample_time, self.time_origin, now)
             self.get_logger().info(f"scenario time 0 at ROS time {self.grid.origin_ns / 1e9:.9f} s")
         return self.grid
 

@@ -34,8 +34,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from std_srvs.srv import Trigger
 
 from los_interfaces_py import topics
-
-NS_PER_S = 1_000_000_000
+from los_interfaces_py.timebase import NS_PER_S, sample_time_problem, seconds_to_ns
 
 
 def _positive(value: float) -> str | None:
@@ -45,8 +44,8 @@ def _positive(value: float) -> str | None:
 PARAMETERS = (
     Param("rate_factor", 1.0, "simulated seconds per wall second (1 = real time, 10 = ten times faster)",
           min=0.0, check=_positive),
-    Param("step", 0.005, "simulated seconds per /clock message [s]", min=0.0,
-          check=lambda v: _positive(v) or (None if round(v * NS_PER_S) >= 1 else "must be at least 1 ns")),
+    Param("step", 0.005, "simulated seconds per /clock message [s] (> 0, at least 1 ns)", min=0.0,
+          check=sample_time_problem),
     Param("start_time", 0.0, "simulated time of the first /clock message [s]", min=0.0),
     Param("wait_for_subscribers", 0, "hold the time at start_time until at least this many subscriptions to "
           "/clock exist (0: start at once)", min=0),
@@ -68,9 +67,9 @@ class SimClockNode(Node):
                                  "it cannot use simulated time")
         p = declare_parameters(self, PARAMETERS)
         self.rate_factor = float(p["rate_factor"])
-        self.step_ns = int(round(p["step"] * NS_PER_S))
-        self.start_ns = int(round(p["start_time"] * NS_PER_S))
-        self.end_ns = int(round(p["end_time"] * NS_PER_S)) if p["end_time"] > 0.0 else None
+        self.step_ns = seconds_to_ns(p["step"])
+        self.start_ns = seconds_to_ns(p["start_time"])
+        self.end_ns = seconds_to_ns(p["end_time"]) if p["end_time"] > 0.0 else None
         if self.end_ns is not None and self.end_ns <= self.start_ns:
             raise ParameterError(f"end_time: must be > start_time = {p['start_time']!r} (or 0: run forever), "
                                  f"got {p['end_time']!r}")

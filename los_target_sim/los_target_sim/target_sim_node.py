@@ -21,6 +21,7 @@ from los_interfaces_py.conversions import (
 )
 from los_interfaces_py.params import MOTION_PARAMETER_DEFAULTS
 from los_interfaces_py.ros_params import (
+    GRID_PARAMETERS,
     Param,
     ParameterError,
     declare_parameters,
@@ -35,9 +36,8 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 
 from los_interfaces_py import topics
+from los_interfaces_py.timebase import SampleGrid
 from los_target_sim.core.motion import TargetMotion, make_motion
-from los_target_sim.core.sampling import SampleGrid
-from los_target_sim.grid_params import GRID_PARAMETERS
 
 _MOTION_DESCRIPTIONS = {
     "centre": "circle: centre [x, y] [m]",

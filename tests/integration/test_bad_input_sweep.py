@@ -79,7 +79,7 @@ def test_every_entry_point_is_swept():
 # --------------------------------------------------------------------------- nodes: one invalid parameter each
 # (exe, -p override, parameter named): out of range, a wrong type, a value outside the choices.
 INVALID_PARAMETERS = [
-    ("range_sensor", "sigma_range:=-1.0", "sigma_range"),            # min 0
+    ("range_sensor", "range_sensor.sigma_range:=-1.0", "range_sensor.sigma_range"),  # min 0
     ("sim_clock", "rate_factor:=fast", "rate_factor"),               # a string for a double
     ("target_sim", "motion_type:=zigzag", "motion_type"),            # not one of the motion types
     ("observer", "delay_steps:=-1", "delay_steps"),                  # integer range [0, 1000]

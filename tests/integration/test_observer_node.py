@@ -94,5 +94,5 @@ def _odometry_entry(msg):
 
 
 def test_observer_rejects_an_invalid_parameter_with_one_line(start_node):
-    assert_parameter_error(start_node("observer", ["-p", "sensor_sigma_range:=[1.0]"]), "observer",
-                           "sensor_sigma_range", within=20.0)
+    assert_parameter_error(start_node("observer", ["-p", "sensor_2.position:=[1.0]"]), "observer",
+                           "sensor_2.position", within=20.0)

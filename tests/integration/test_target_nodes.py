@@ -296,7 +296,8 @@ def sensor_setup(tmp_path, names_rates: dict[str, float], **extra) -> tuple[scen
     node_params = {}
     for i, name in enumerate(names_rates):
         values = params.sensor_parameters(scn, i, time_origin=ORIGIN_K * scn.sample_time)
-        values.update(rate=names_rates[name], **extra)
+        values[name]["rate"] = names_rates[name]     # the sensor's own subtree
+        values.update(**extra)
         node_params[name] = values
     path = tmp_path / "sensors.yaml"
     path.write_text(params.parameters_yaml(node_params))
@@ -360,7 +361,10 @@ def detections_collector(probe, name: str) -> tuple[list[PointCloud2], object]:
 
 
 def reference_sensor(name: str, p: dict, period: int) -> RangeBearingSensor:
-    return RangeBearingSensor(name, p["position"], p["sigma_range"], p["sigma_bearing"], period, p["seed"])
+    """The draws of the range_sensor node ``name`` given parameters ``p`` (its subtree p[name])."""
+    s = p[name]
+    return RangeBearingSensor(name, s["position"], s["sigma_range"], s["sigma_bearing"], period,
+                              s["seed"])
 
 
 def test_sensors_report_the_seeded_draws_target_then_robot(start_node, probe, tmp_path):
@@ -388,7 +392,7 @@ def test_sensors_report_the_seeded_draws_target_then_robot(start_node, probe, tm
         for k, msg in zip(due, received):
             stamp, sensor_position, detections = detections_from_cloud(msg)
             assert stamp == k * TS_NS
-            np.testing.assert_array_equal(sensor_position, node_params[name]["position"])
+            np.testing.assert_array_equal(sensor_position, node_params[name][name]["position"])
             assert [d.object_id for d in detections] == [TARGET_ID, ROBOT_ID]
             target, robot = truth_states(scn, k)
             for detection, position in zip(detections, (target[[X, Y]], robot[[X, Y]])):
@@ -456,8 +460,9 @@ def test_sensor_reports_target_alone_and_counts_rejected_truths(start_node, prob
 
 # --------------------------------------------------------------------------- (d) invalid parameters
 @pytest.mark.parametrize("exe, args, name", [
-    ("range_sensor", ["-p", "rate:=3.0", "-p", "sample_time:=0.1"], "rate"),
-    ("range_sensor", ["-p", "sigma_range:=-1.0"], "sigma_range"),
+    ("range_sensor", ["-p", "range_sensor.rate:=3.0", "-p", "sample_time:=0.1"],
+     "range_sensor.rate"),
+    ("range_sensor", ["-p", "range_sensor.sigma_range:=-1.0"], "range_sensor.sigma_range"),
     ("target_sim", ["-p", "motion_type:=spiral"], "motion_type"),
     ("target_sim", ["-p", "motion_type:=circle", "-p", "radius:=-1.0"], "radius"),
     ("sim_clock", ["-p", "rate_factor:=0.0"], "rate_factor"),

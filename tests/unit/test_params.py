@@ -21,8 +21,9 @@ def test_node_parameters_carry_the_scenario_values():
     scenario = scenarios.load("6.4")
     p = params.node_parameters(scenario)
     assert set(p) == {"target_sim", "sensor_1", "sensor_2", "observer", "command_link", "robot_sim"}
-    assert p["observer"]["delay_steps"] == 2 and p["observer"]["sensor_names"] == ["sensor_1", "sensor_2"]
-    assert p["sensor_2"]["sigma_bearing"] == scenario.sensors[1].sigma_bearing
+    assert p["observer"]["delay_steps"] == 2
+    assert p["observer"]["sensors"] == ["sensor_1", "sensor_2"]
+    assert p["sensor_2"]["sensor_2"]["sigma_bearing"] == scenario.sensors[1].sigma_bearing
     assert p["target_sim"]["motion_type"] == "time_varying_heading"
     # n = 2: one sample on the wire, one the robot's sample-and-hold.
     assert p["command_link"]["delay"] == pytest.approx(scenario.sample_time)

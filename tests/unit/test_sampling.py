@@ -1,4 +1,5 @@
-"""core/sampling.py: the sample grid of the ROS graph and the pairing of truths by stamp."""
+"""The sample grid of the ROS graph (los_interfaces_py.timebase) and the pairing of truths by
+stamp (core/sampling.py)."""
 import subprocess
 import sys
 
@@ -7,8 +8,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from los_target_sim.core.sampling import (ROBOT, TARGET, SampleGrid, TruthPairer, period_steps, resolve_origin,
-                                          sample_period_ns)
+from los_interfaces_py.timebase import SampleGrid, period_steps, resolve_origin, sample_period_ns
+from los_target_sim.core.sampling import ROBOT, TARGET, TruthPairer
 
 MS = 1_000_000  # ns
 TS = 100 * MS   # 0.1 s

@@ -1,6 +1,11 @@
 """observer node: local EKFs, cross-covariance, scalar-weighted fusion, n-step predictor and
 the LOS law (``los_observer.observer.core.observer.Observer``) on the sensors' detections.
 
+Its sensors are ``sensors`` (node names) and, for each name, the subtree ``<name>.position``,
+``<name>.sigma_range``, ``<name>.sigma_bearing``, ``<name>.rate`` and ``<name>.seed`` that
+the range_sensor node of that name reads too (``ros_params.declare_sensors``); the filters'
+view of them is ``ObserverConfig.from_sensors``. Every parameter is read once and read-only.
+
 Subscribes ``<sensor>/detections`` of every sensor; publishes ``~/target``, ``~/robot``,
 ``~/<sensor>/target``, ``~/target_predicted`` (nav_msgs/Odometry) and ``~/cmd``
 (geometry_msgs/TwistStamped, stamped with the instant the command takes effect), and its
@@ -8,7 +13,7 @@ diagnostics on /diagnostics. See los_interfaces_py.topics for every field.
 """
 from __future__ import annotations
 
-import math
+from typing import Any
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -20,26 +25,24 @@ from sensor_msgs.msg import PointCloud2
 from los_interfaces_py import topics
 from los_interfaces_py.conversions import (MAP_FRAME, NS_PER_S, ROBOT_ID, TARGET_ID, ConversionError,
                                            command_twist, detections_from_cloud, odometry)
-from los_interfaces_py.scenario import DEFAULT_INNOVATION_GATE
-from los_interfaces_py.ros_params import (Param, ParameterError, declare_parameters, diagnostics_message,
-                                           on_backward_time_jump, point_problem, qos_profile,
-                                           report_matching_while_held, run_node)
+from los_interfaces_py.scenario import DEFAULT_INNOVATION_GATE, DelaySpec, EstimationSpec
+from los_interfaces_py.ros_params import (SAMPLE_TIME, SENSORS, TIME_ORIGIN, Param,
+                                           declare_parameters, declare_sensors,
+                                           diagnostics_message, on_backward_time_jump,
+                                           point_problem, qos_profile, report_matching_while_held,
+                                           run_node)
+from los_interfaces_py.timebase import sample_period_ns, seconds_to_ns
 from los_observer.observer.core.coasting import Coasting
 from los_observer.observer.core.fusion import FusionError
 from los_observer.observer.core.config import ObserverConfig
 from los_observer.observer.core.observer import Observer
 from los_observer.observer.core.sample_assembly import (REPEATED_OBJECT, UNKNOWN_OBJECT, Sample, SampleAssembler,
                                               select_measurements)
-from los_observer.observer.core.config import SensorModel
-
-
-def _positive_list(values: list) -> str | None:
-    return None if all(math.isfinite(v) and v >= 0 for v in values) else f"every entry must be >= 0, got {values}"
 
 
 PARAMETERS = [
-    Param("sample_time", 0.1, "sample time T_s [s]", min=1e-6),
-    Param("time_origin", -1.0, "ROS time [s] of scenario t = 0; negative: the first stamp seen"),
+    SAMPLE_TIME,
+    TIME_ORIGIN,   # negative: the first stamp seen
     Param("observer_position", [0.0, 0.0], "observer position [x, y] in map [m]", check=point_problem),
     Param("robot_speed", 8.0, "signed robot speed v_R [m/s] (negative: law (26))",
           check=lambda v: None if v != 0.0 else "must be non-zero"),
@@ -53,13 +56,7 @@ PARAMETERS = [
     Param("min_sigma_bearing", 1e-4, "floor on the filters' bearing std [rad]", min=1e-12),
     Param("innovation_gate", DEFAULT_INNOVATION_GATE, "reject a measurement whose innovation y^T S^-1 y "
           "(chi-square, 2 dof) exceeds this; 0 = no gate", min=0.0),
-    Param("sensor_names", ["sensor_1", "sensor_2"], "sensor node names; detections on <name>/detections",
-          check=lambda v: None if len(set(v)) == len(v) and all(v) else "names must be unique and non-empty"),
-    Param("sensor_positions", [0.0, 0.0, 0.0, 0.0], "sensor positions, flattened [x1, y1, x2, y2, ...] [m]"),
-    Param("sensor_sigma_range", [1.0, 1.0], "range std of each sensor [m]", check=_positive_list),
-    Param("sensor_sigma_bearing", [0.01, 0.01], "bearing std of each sensor [rad]", check=_positive_list),
-    Param("sensor_rates", [10.0, 10.0], "report rate of each sensor [Hz]",
-          check=lambda v: None if all(r > 0 for r in v) else "every rate must be > 0"),
+    SENSORS,       # then each sensor's subtree <name>.* (ros_params.SENSOR_PARAMETERS)
     Param("fusion_timeout", 0.0, "fuse with the sensors at hand this long [s] after a sample's first "
           "detection; 0 = one sample time", min=0.0),
     Param("coast_after", 0.0, "with no detection of a sample this long [s] after its stamp, predict through it "
@@ -74,39 +71,38 @@ PARAMETERS = [
 ]
 
 
+def declare_observer_parameters(node: Node) -> tuple[dict[str, Any], ObserverConfig]:
+    """Declare and validate the observer's parameters (``PARAMETERS``, then each sensor's
+    subtree) on ``node``: their values, and the filters' configuration built from them by
+    ``ObserverConfig.from_sensors``. Raises ParameterError naming the parameter."""
+    p = declare_parameters(node, PARAMETERS)
+    specs = declare_sensors(node, p["sensors"], p["sample_time"])
+    estimation = EstimationSpec(p["initial_velocity_std"], p["min_sigma_range"],
+                                p["min_sigma_bearing"], p["innovation_gate"])
+    config = ObserverConfig.from_sensors(
+        specs, estimation, observer_position=tuple(p["observer_position"]),
+        robot_speed=p["robot_speed"], sample_time=p["sample_time"],
+        delay=DelaySpec(p["delay_steps"], p["predictor"]), correction_gain=p["correction_gain"],
+        target_accel_std=p["target_accel_std"], robot_accel_std=p["robot_accel_std"])
+    return p, config
+
+
 class ObserverNode(Node):
     """Thin wrapper: detections -> SampleAssembler -> Observer.step -> estimates and commands."""
 
     def __init__(self) -> None:
         super().__init__("observer")
-        p = declare_parameters(self, PARAMETERS)
-        names = p["sensor_names"]
-        n = len(names)
-        for key, per_sensor in (("sensor_positions", 2), ("sensor_sigma_range", 1), ("sensor_sigma_bearing", 1),
-                                ("sensor_rates", 1)):
-            if len(p[key]) != per_sensor * n:
-                raise ParameterError(f"{key}: needs {per_sensor * n} values for {n} sensors, got {len(p[key])}")
+        p, self.config = declare_observer_parameters(self)
         ts = p["sample_time"]
-        periods = []
-        for i, rate in enumerate(p["sensor_rates"]):
-            period = 1.0 / (rate * ts)
-            if period < 1 - 1e-9 or abs(period - round(period)) > 1e-6:
-                raise ParameterError(f"sensor_rates: sensor {names[i]} period is not a whole number of samples")
-            periods.append(int(round(period)))
-        positions = np.asarray(p["sensor_positions"], dtype=float).reshape(n, 2)
-        sensors = tuple(SensorModel((float(x), float(y)), max(sr, p["min_sigma_range"]),
-                                    max(sb, p["min_sigma_bearing"]))
-                        for (x, y), sr, sb in zip(positions, p["sensor_sigma_range"], p["sensor_sigma_bearing"]))
-        self.config = ObserverConfig(tuple(p["observer_position"]), p["robot_speed"], ts, p["delay_steps"],
-                                     p["predictor"], p["correction_gain"], p["target_accel_std"],
-                                     p["robot_accel_std"], p["initial_velocity_std"], sensors,
-                                     p["innovation_gate"])
+        names = list(p["sensors"])
+        n = len(names)
+        periods = [s.period_steps for s in self.config.sensors]
         self.names = names
-        self.sample_time_ns = int(round(ts * NS_PER_S))
+        self.sample_time_ns = sample_period_ns(ts)
         origin = p["time_origin"]
         timeout = p["fusion_timeout"] or ts
-        origin_ns = None if origin < 0 else int(round(origin * NS_PER_S))
-        timeout_ns = int(round(timeout * NS_PER_S))
+        origin_ns = None if origin < 0 else seconds_to_ns(origin)
+        timeout_ns = seconds_to_ns(timeout)
         # New filters and sample grouping, at start and at every reset.
         self._new_observer = lambda: Observer(self.config, with_centralised=False)
         self._new_assembler = lambda: SampleAssembler(periods, self.sample_time_ns, origin_ns, timeout_ns)
@@ -118,9 +114,9 @@ class ObserverNode(Node):
                          "output_errors": 0}
         # By default at least 1 s: a loaded machine can hold detections back for a few samples at a
         # high clock rate, and a short wait would predict through samples whose detections are coming.
-        self.coast_after_ns = int(round((p["coast_after"] or max(timeout + ts, 1.0)) * NS_PER_S))
-        self.coasting = Coasting(int(round(p["max_coast"] * NS_PER_S)))
-        self.max_future_ns = int(round(p["max_future"] * NS_PER_S))
+        self.coast_after_ns = seconds_to_ns(p["coast_after"] or max(timeout + ts, 1.0))
+        self.coasting = Coasting(seconds_to_ns(p["max_coast"]))
+        self.max_future_ns = seconds_to_ns(p["max_future"])
         self.max_range = float(p["max_range"])
         self.last_missing: list[str] = []
         self.rejection_reasons: dict[str, int] = {}

@@ -22,9 +22,9 @@ import math
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
-from los_robot_sim.core.kinematics import RobotKinematics, RobotState
+from los_interfaces_py.timebase import NS_PER_S, index_at_or_after, ns_to_seconds
 
-NS_PER_S = 1_000_000_000
+from los_robot_sim.core.kinematics import RobotKinematics, RobotState
 
 ON_TIME, EARLY, LATE, REJECTED = "on_time", "early", "late", "rejected"
 
@@ -170,10 +170,6 @@ class Tick(NamedTuple):
     heading_set: float | None      # the heading actually set (turn-rate limited), if a command took effect
 
 
-def _ceil_div(a: int, b: int) -> int:
-    return -((-a) // b)
-
-
 class ScheduledRobot:
     """RobotKinematics driven by a CommandSchedule on the grid t_k = k T_s.
 
@@ -195,7 +191,7 @@ class ScheduledRobot:
         self.kinematics = kinematics
         self.schedule = schedule
         self.sample_time_ns = int(sample_time_ns)
-        self.sample_time = self.sample_time_ns / NS_PER_S
+        self.sample_time = ns_to_seconds(self.sample_time_ns)
         self.time_origin_ns = time_origin_ns
         self.max_start_lag_ns = max_start_lag_ns
         self.next_index: int | None = None
@@ -223,11 +219,11 @@ class ScheduledRobot:
                 and tick_ns - last > self.command_timeout_ns)
 
     def _start(self, now_ns: int) -> None:
-        now_index = _ceil_div(now_ns, self.sample_time_ns)
+        now_index = index_at_or_after(now_ns, self.sample_time_ns)
         if self.time_origin_ns is None:
             self.next_index = self.first_index = now_index
             return
-        first = _ceil_div(self.time_origin_ns, self.sample_time_ns)
+        first = index_at_or_after(self.time_origin_ns, self.sample_time_ns)
         lag = now_ns - first * self.sample_time_ns
         if self.max_start_lag_ns is not None and lag > self.max_start_lag_ns:
             self.skipped_ticks = now_index - first

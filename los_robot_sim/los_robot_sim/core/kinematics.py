@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from los_interfaces_py.measurement import wrap_angle
+from los_interfaces_py.timebase import check_sample_time
 
 
 @dataclass(frozen=True)
@@ -41,11 +42,6 @@ class RobotState:
         return np.array([self.x, vx, self.y, vy])
 
 
-def _check_sample_time(sample_time: float) -> None:
-    if not (math.isfinite(sample_time) and sample_time > 0.0):
-        raise ValueError(f"sample_time must be finite and > 0, got {sample_time!r}")
-
-
 class RobotKinematics:
     """Integrates (27) one sample step at a time."""
 
@@ -66,7 +62,7 @@ class RobotKinematics:
         """Take a heading command; returns the heading actually set (turn-rate limited)."""
         if not math.isfinite(commanded_heading):
             raise ValueError(f"commanded heading must be finite, got {commanded_heading!r}")
-        _check_sample_time(sample_time)
+        check_sample_time(sample_time)
         heading = commanded_heading
         if self.max_turn_rate is not None and self.has_command:
             turn = wrap_angle(commanded_heading - self.state.heading)
@@ -85,7 +81,7 @@ class RobotKinematics:
 
     def step(self, sample_time: float) -> RobotState:
         """Advance one sample step with the current heading; returns the new state."""
-        _check_sample_time(sample_time)
+        check_sample_time(sample_time)
         s = self.state
         if self.has_command:
             self.state = RobotState(s.x + s.speed * math.cos(s.heading) * sample_time,

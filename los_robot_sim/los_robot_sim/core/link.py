@@ -18,12 +18,7 @@ from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 import numpy as np
-
-NS_PER_S = 1_000_000_000
-
-
-def _seconds_to_ns(seconds: float) -> int:
-    return round(seconds * NS_PER_S)
+from los_interfaces_py.timebase import seconds_to_ns
 
 
 class Released(NamedTuple):
@@ -55,7 +50,7 @@ class DelayLine:
             raise ValueError(f"drop_probability must be in [0, 1], got {drop_probability!r}")
         if max_pending is not None and max_pending < 1:
             raise ValueError(f"max_pending must be >= 1 or None, got {max_pending!r}")
-        self.delay_ns = _seconds_to_ns(delay_s)
+        self.delay_ns = seconds_to_ns(delay_s)
         self.jitter_s = float(jitter_s)
         self.drop_probability = float(drop_probability)
         self.max_pending = max_pending
@@ -93,7 +88,7 @@ class DelayLine:
         if self.max_pending is not None and len(self._queue) >= self.max_pending:
             self.overflowed += 1
             return None
-        jitter_ns = _seconds_to_ns(self.jitter_s * (2.0 * jitter_draw - 1.0))
+        jitter_ns = seconds_to_ns(self.jitter_s * (2.0 * jitter_draw - 1.0))
         release_ns = arrival_ns + max(0, self.delay_ns + jitter_ns)
         heapq.heappush(self._queue, (release_ns, self._sequence, arrival_ns, payload))
         self._sequence += 1

@@ -1,19 +1,25 @@
 """What the observer knows of its setting: the observer's position, the robot's speed, the
 sample time and delay, the filters' noise and each sensor's model (``ObserverConfig``), built
-from a scenario by one pure function."""
+from the sensors' specs by one pure function (``ObserverConfig.from_sensors``), which the
+scenario (``from_scenario``) and the observer node's parameters both go through: the noise
+floors and the sensor period rule (``timebase.period_steps``) are applied there only."""
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Sequence
 
-from los_interfaces_py.scenario import Scenario
+from los_interfaces_py.scenario import DelaySpec, EstimationSpec, Scenario, SensorSpec
+from los_interfaces_py.timebase import period_steps
 
 
 @dataclass(frozen=True)
 class SensorModel:
-    """What the observer assumes about one sensor: where it is and its noise std."""
+    """What the observer assumes about one sensor: where it is, its noise std and how often it
+    reports."""
     position: tuple[float, float]
     sigma_range: float    # [m]
     sigma_bearing: float  # [rad]
+    period_steps: int = 1  # reports at the scenario steps that are multiples of this
 
 
 @dataclass(frozen=True)
@@ -31,14 +37,31 @@ class ObserverConfig:
     innovation_gate: float = 0.0   # chi-square threshold on each sensor's innovation; 0 = no gate
 
     @classmethod
+    def from_sensors(cls, sensors: Sequence[SensorSpec], estimation: EstimationSpec, *,
+                     observer_position: tuple[float, float], robot_speed: float,
+                     sample_time: float, delay: DelaySpec, correction_gain: float,
+                     target_accel_std: float, robot_accel_std: float) -> "ObserverConfig":
+        """The observer's view of its sensors: each one's noise floored by the estimation's
+        minimum (noise-free sensors), its period 1 / (rate T_s) in samples
+        (``timebase.period_steps``; TimeBaseError when it is not a whole number)."""
+        models = tuple(SensorModel((float(s.position[0]), float(s.position[1])),
+                                   max(s.sigma_range, estimation.min_sigma_range),
+                                   max(s.sigma_bearing, estimation.min_sigma_bearing),
+                                   period_steps(s.rate, sample_time)) for s in sensors)
+        return cls((float(observer_position[0]), float(observer_position[1])), robot_speed,
+                   sample_time, delay.steps, delay.predictor, correction_gain, target_accel_std,
+                   robot_accel_std, estimation.initial_velocity_std, models,
+                   estimation.innovation_gate)
+
+    @classmethod
     def from_scenario(cls, scenario: Scenario) -> "ObserverConfig":
-        """The observer's view of a scenario; filter noise is floored for noise-free sensors."""
-        est = scenario.estimation
-        sensors = tuple(SensorModel(s.position, max(s.sigma_range, est.min_sigma_range),
-                                    max(s.sigma_bearing, est.min_sigma_bearing)) for s in scenario.sensors)
-        return cls(scenario.observer, scenario.robot.speed, scenario.sample_time, scenario.delay.steps,
-                   scenario.delay.predictor, scenario.guidance.correction_gain, scenario.target.process_noise_std,
-                   scenario.robot.process_noise_std, est.initial_velocity_std, sensors, est.innovation_gate)
+        """The observer's view of a scenario (``from_sensors`` of its sensors)."""
+        return cls.from_sensors(
+            scenario.sensors, scenario.estimation, observer_position=scenario.observer,
+            robot_speed=scenario.robot.speed, sample_time=scenario.sample_time,
+            delay=scenario.delay, correction_gain=scenario.guidance.correction_gain,
+            target_accel_std=scenario.target.process_noise_std,
+            robot_accel_std=scenario.robot.process_noise_std)
 
     @property
     def prediction_steps(self) -> int:
