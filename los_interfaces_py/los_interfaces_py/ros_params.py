@@ -350,14 +350,20 @@ def run_node(node_factory: Callable[[], Node], args: list[str] | None = None) ->
     status = 0
     try:
         node = node_factory()
-        for name in undeclared_overrides(node):
-            node.get_logger().warning(f"parameter {name} is not a parameter of this node: ignored")
+        ignored = ", ".join(undeclared_overrides(node))
+        if ignored:
+            node.get_logger().warning(f"ignored, not parameters of this node: {ignored}")
         rclpy.spin(node)
     except ParameterError as error:
         print(f"{prog}: invalid parameter {error}", file=sys.stderr)
         status = EXIT_INVALID_PARAMETER
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except _rclpy.RCLError:
+        # SIGINT's handler shut the context down while the executor was making its wait set
+        # ("failed to initialize wait set: the given context is not valid", rclpy #1166).
+        if rclpy.ok():
+            raise
     finally:
         if node is not None:
             node.destroy_node()

@@ -101,7 +101,7 @@ def test_every_node_started_bare_publishes_on_its_defaults(bare, probe, tmp_path
     for exe, process in reversed(processes.items()):
         code, err = process.stop()
         assert code == 0 and "Traceback" not in err, (exe, err[-3000:])
-        assert "is not a parameter of this node" not in err, (exe, err)
+        assert "not parameters of this node" not in err, (exe, err)
     (bag,) = [path for path in tmp_path.iterdir() if path.name.startswith("rosbag2_")]
     counts = {t.name: t.count for t in store.info(bag).topics}
     assert counts.get("/" + topics.TARGET_TRUTH.name, 0) > 0, counts

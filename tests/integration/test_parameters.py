@@ -126,4 +126,4 @@ def test_ros2_param_set_on_a_running_node_is_refused_and_an_old_flat_name_is_war
     assert node.proc.poll() is None                     # still running: a refusal, no failure
     code, _, err = node.stop()
     assert code == 0, err
-    assert "parameter sigma_range is not a parameter of this node: ignored" in err, err
+    assert "ignored, not parameters of this node: sigma_range" in err, err
