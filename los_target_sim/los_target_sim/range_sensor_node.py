@@ -115,8 +115,8 @@ class RangeSensorNode(Node):
         self._jump_handle = on_backward_time_jump(self, self._on_time_jump)
         report_matching_while_held(self, self.diag_pub)
         self.get_logger().info(
-            f"sensor at {list(self.sensor.position)}, sigma {self.sensor.sigma_range} m / "
-            f"{self.sensor.sigma_bearing} rad, every {self.period_steps} sample(s) of {self.sample_time} s, "
+            f"sensor at {list(spec.position)}, sigma {spec.sigma_range} m / "
+            f"{spec.sigma_bearing} rad, every {self.period_steps} sample(s) of {self.sample_time} s, "
             f"seed {spec.seed}" + ("" if run_seed is None else f" (run seed {run_seed})")
             + f", detections on {self.detections_pub.topic_name}"
             + (f"; silent (fault injection) in {self.silent} s of scenario time" if self.silent else ""))
