@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from los_interfaces_py.measurement import wrap_angle
+from los_interfaces_py.timebase import check_sample_time
 
 
 @dataclass(frozen=True)
@@ -39,11 +40,6 @@ class RobotState:
         """[x, vx, y, vy], the paper's state order."""
         vx, vy = self.velocity
         return np.array([self.x, vx, self.y, vy])
-
-
-def _check_sample_time(sample_time: float) -> None:
-    if not (math.isfinite(sample_time) and sample_time > 0.0):
-        raise ValueError(f"sample_time must be finite and > 0, got {sample_time!r}")
 
 
 def turn_limited_heading(current: ArrayLike, commanded: ArrayLike, max_turn_rate: float | None,
@@ -88,7 +84,7 @@ class RobotKinematics:
         """Take a heading command; returns the heading actually set (turn-rate limited)."""
         if not math.isfinite(commanded_heading):
             raise ValueError(f"commanded heading must be finite, got {commanded_heading!r}")
-        _check_sample_time(sample_time)
+        check_sample_time(sample_time)
         heading = float(turn_limited_heading(self.state.heading, commanded_heading, self.max_turn_rate,
                                              sample_time, self.has_command))
         self.has_command = True
@@ -103,7 +99,7 @@ class RobotKinematics:
 
     def step(self, sample_time: float) -> RobotState:
         """Advance one sample step with the current heading; returns the new state."""
-        _check_sample_time(sample_time)
+        check_sample_time(sample_time)
         s = self.state
         if self.has_command:
             x, y = advance((s.x, s.y), s.heading, s.speed, sample_time)
