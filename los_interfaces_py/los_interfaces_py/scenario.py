@@ -30,8 +30,14 @@ DEFAULT_SCENARIO = "6.2a"
 #: with its noise floors (0.01 m, 1e-4 rad) and a one-sample command hold gated 6011
 #: measurements and missed. ``RECOMMENDED_INNOVATION_GATE`` rejects a 50-sigma outlier
 #: (y^T S^-1 y ~ 2500) and gated nothing in 50 runs each of 6.3a and 6.4 (noisy sensors).
-DEFAULT_INNOVATION_GATE = 0.0
-RECOMMENDED_INNOVATION_GATE = 100.0
+#: The chi-square gate is on by default at the GATE_PROBABILITY quantile of chi2(2): a
+#: consistent filter rejects 1 measurement in 10,000 of a sensor that is right.
+GATE_PROBABILITY = 0.9999
+DEFAULT_INNOVATION_GATE = 18.420680743952367   # scipy.stats.chi2.ppf(GATE_PROBABILITY, 2)
+RECOMMENDED_INNOVATION_GATE = 100.0            # a looser gate, for filters that are not consistent
+FUSION_RULES = ("scalar", "diagonal", "matrix")
+TARGET_MODELS = ("ncv", "imm")      # the paper's NCV model (29), or an IMM of NCV and coordinated turn
+ROBOT_MODELS = ("ncv", "commanded")  # NCV, or the robot's kinematics under the commands sent (known input)
 PROVENANCE_VALUES = ("paper", "chosen")
 
 
@@ -215,6 +221,12 @@ class EstimationSpec:
     min_sigma_range: float       # floor on the filter's range std (noise-free sensors) [m]
     min_sigma_bearing: float     # floor on the filter's bearing std [rad]
     innovation_gate: float = DEFAULT_INNOVATION_GATE  # chi-square gate on each [range, bearing] innovation; 0 = off
+    fusion: str = "matrix"                 # one of FUSION_RULES (the paper's is "scalar")
+    target_model: str = "imm"              # one of TARGET_MODELS (the paper's is "ncv")
+    robot_model: str = "commanded"         # one of ROBOT_MODELS (the paper's is "ncv")
+    turn_rate_std: float = 0.05            # the CT model's turn-rate random walk [rad/s^2]
+    mode_sojourn: float = 10.0             # mean time the IMM's target stays in one model [s]
+    initial_turn_rate_std: float = 0.1     # the turn-rate prior of a new track [rad/s]
 
 
 @dataclass(frozen=True)
@@ -330,6 +342,12 @@ def _scenario_from_mapping(raw: Any) -> Scenario:
         "min_sigma_range": (_positive, 0.01),
         "min_sigma_bearing": (_positive, 1e-4),
         "innovation_gate": (_non_negative, DEFAULT_INNOVATION_GATE),
+        "fusion": (_choice(*FUSION_RULES), "matrix"),
+        "target_model": (_choice(*TARGET_MODELS), "imm"),
+        "robot_model": (_choice(*ROBOT_MODELS), "commanded"),
+        "turn_rate_std": (_positive, 0.05),
+        "mode_sojourn": (_positive, 10.0),
+        "initial_turn_rate_std": (_positive, 0.1),
     }))
     guidance = GuidanceSpec(**_section("guidance", top["guidance"], {
         "source": (_choice("fused", "truth"), "fused"),

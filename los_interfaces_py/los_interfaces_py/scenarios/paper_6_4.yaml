@@ -34,7 +34,8 @@ sensors:
   sigma_range: 0.3
   sigma_bearing: 0.004
   seed: 2
-estimation: {initial_velocity_std: 10.0, min_sigma_range: 0.01, min_sigma_bearing: 0.0001}
+estimation: {initial_velocity_std: 10.0, min_sigma_range: 0.01, min_sigma_bearing: 0.0001,
+             innovation_gate: 0.0, fusion: scalar, target_model: ncv, robot_model: ncv}
 guidance: {source: fused, correction_gain: 0.5}
 delay: {steps: 2, predictor: true}
 # Where each value comes from: the paper (Section 6) or chosen here.
@@ -60,6 +61,10 @@ provenance:
   estimation.initial_velocity_std: chosen
   estimation.min_sigma_range: chosen
   estimation.min_sigma_bearing: chosen
+  estimation.innovation_gate: chosen
+  estimation.fusion: paper
+  estimation.target_model: paper
+  estimation.robot_model: paper
   guidance.source: paper
   guidance.correction_gain: chosen
   delay.steps: paper

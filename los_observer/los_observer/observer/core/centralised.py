@@ -10,7 +10,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from los_observer.observer.core import ekf, imm
-from los_observer.observer.core.imm import ModelSet, NcvModel
+from los_observer.observer.core.imm import KnownMotion, ModelSet, NcvModel
 
 Array = NDArray[np.float64]
 
@@ -59,9 +59,9 @@ class CentralisedEKF:
                   for i in np.flatnonzero(reported)]
         self.set_state(*self.models.embed_start(*ekf.information_weighted_start(starts, velocity_std)))
 
-    def predict(self, dt: float) -> None:
+    def predict(self, dt: float, known: KnownMotion | None = None) -> None:
         c, x0, p0 = imm.mix(self.mu, self.models.markov(dt), self.xs, self.ps)
-        self.xs, self.ps, _, _ = self.models.predict(x0, p0, dt)
+        self.xs, self.ps, _, _ = self.models.predict(x0, p0, dt, known)
         self.mu = c
 
     def update(self, z: Array, reported: NDArray[np.bool_]) -> None:

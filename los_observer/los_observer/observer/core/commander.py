@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 from los_interfaces_py.measurement import X, Y
 from los_observer.observer.core.config import ObserverConfig
 from los_observer.observer.core.guidance import GuidanceBatch, los_heading_batch
-from los_observer.observer.core.imm import ModelSet, NcvModel
+from los_observer.observer.core.imm import KnownMotion, ModelSet, NcvModel
 
 Array = NDArray[np.float64]
 STAMP_TOLERANCE = 1e-9  # [s] a command stamped up to this after t counts as in force at t
@@ -56,23 +56,31 @@ class Commander:
         return self.target_models.predict_n(state, covariance, mu, self.config.sample_time,
                                             self.config.prediction_steps)
 
-    def predict_robot_position(self, t: float, robot_position: Array) -> Array:
-        """The robots' positions (M, 2) at t + n T_s by (27)/(42) under the commands already
-        sent: each heading holds from its stamp to the next one's. Before the first command
-        takes effect the robot stands still."""
-        position = np.array(robot_position, dtype=float)
-        horizon_end = t + self.horizon
-        while len(self.issued) > 1 and self.issued[1][0] <= t + STAMP_TOLERANCE:
-            self.issued.popleft()  # superseded before t: no longer moves the robot
+    def motion_between(self, t0: float, t1: float) -> KnownMotion:
+        """The robots' displacement (M, 2) from t0 to t1 by (27)/(42) under the commands
+        already sent (each heading holds from its stamp to the next one's; the robot stands
+        still before the first takes effect) and the velocity in force at t1."""
+        while len(self.issued) > 1 and self.issued[1][0] <= t0 + STAMP_TOLERANCE:
+            self.issued.popleft()  # superseded before t0: no longer moves the robot
+        runs = len(self.issued[0][1]) if self.issued else None
+        displacement = np.zeros((runs or 1, 2))
+        velocity = np.zeros((runs or 1, 2))
         speed = self.config.robot_speed
         for i, (stamp, heading) in enumerate(self.issued):
-            begin = max(stamp, t)
-            end = self.issued[i + 1][0] if i + 1 < len(self.issued) else horizon_end
-            duration = min(end, horizon_end) - begin
+            begin = max(stamp, t0)
+            end = self.issued[i + 1][0] if i + 1 < len(self.issued) else t1
+            duration = min(end, t1) - begin
             if duration > 0.0:
-                position[:, 0] += speed * duration * np.cos(heading)
-                position[:, 1] += speed * duration * np.sin(heading)
-        return position
+                displacement[:, 0] += speed * duration * np.cos(heading)
+                displacement[:, 1] += speed * duration * np.sin(heading)
+            if stamp <= t1 + STAMP_TOLERANCE:
+                velocity = speed * np.stack([np.cos(heading), np.sin(heading)], axis=-1)
+        return KnownMotion(displacement, velocity)
+
+    def predict_robot_position(self, t: float, robot_position: Array) -> Array:
+        """The robots' positions (M, 2) at t + n T_s by (27)/(42) under the commands already
+        sent (``motion_between``)."""
+        return np.array(robot_position, dtype=float) + self.motion_between(t, t + self.horizon).displacement
 
     def command(self, t: float, target_state: Array, target_covariance: Array,
                 robot_state: Array, target_modes: Array | None = None) -> CommandBatch:

@@ -35,6 +35,12 @@ class ObserverConfig:
     initial_velocity_std: float
     sensors: tuple[SensorModel, ...]
     innovation_gate: float = 0.0   # chi-square threshold on each sensor's innovation; 0 = no gate
+    fusion: str = "scalar"          # the fusion rule (fusion.FUSION_RULES)
+    target_model: str = "ncv"       # "ncv" (29) or "imm" (NCV + coordinated turn)
+    robot_model: str = "ncv"        # "ncv" or "commanded" (the commands sent as known input)
+    turn_rate_std: float = 0.05     # [rad/s^2] the CT model's turn-rate random walk
+    mode_sojourn: float = 10.0      # [s] mean time in one IMM model
+    initial_turn_rate_std: float = 0.1  # [rad/s]
 
     @classmethod
     def from_sensors(cls, sensors: Sequence[SensorSpec], estimation: EstimationSpec, *,
@@ -51,7 +57,9 @@ class ObserverConfig:
         return cls((float(observer_position[0]), float(observer_position[1])), robot_speed,
                    sample_time, delay.steps, delay.predictor, correction_gain, target_accel_std,
                    robot_accel_std, estimation.initial_velocity_std, models,
-                   estimation.innovation_gate)
+                   estimation.innovation_gate, estimation.fusion, estimation.target_model,
+                   estimation.robot_model, estimation.turn_rate_std, estimation.mode_sojourn,
+                   estimation.initial_turn_rate_std)
 
     @classmethod
     def from_scenario(cls, scenario: Scenario) -> "ObserverConfig":

@@ -22,6 +22,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from los_interfaces_py.scenario import FUSION_RULES
+
 
 class FusionError(ValueError):
     """The local covariances cannot be fused (not finite, or Sigma has no usable inverse)."""
@@ -93,9 +95,6 @@ class FusedEstimate:
     state: NDArray[np.float64]       # X_0, shape (n,)
     covariance: NDArray[np.float64]  # P_0, shape (n, n)
     weights: NDArray[np.float64]     # lambda, shape (N,)
-
-
-FUSION_RULES = ("scalar", "diagonal", "matrix")
 
 
 @dataclass(frozen=True)

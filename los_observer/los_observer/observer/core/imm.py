@@ -57,6 +57,38 @@ class CtModel:
 
 
 @dataclass(frozen=True)
+class KnownMotion:
+    """What the observer knows of the robot's motion over a step: the displacement (M, 2) under
+    the commands it sent and the velocity (M, 2) in force at the step's end (0 before the
+    first command takes effect)."""
+    displacement: Array
+    velocity: Array
+
+
+@dataclass(frozen=True)
+class CommandedModel:
+    """The robot's kinematics (27) under the commands sent, a known input (42): position +=
+    the commanded displacement, velocity = the commanded one; the white acceleration q of
+    (29) stands for what the robot does other than commanded (slip, a late command)."""
+    accel_std: float
+    dim: int = 4
+
+    def predict(self, x: Array, p: Array, dt: float, known: KnownMotion | None = None
+                ) -> tuple[Array, Array, Array, Array]:
+        if known is None:
+            return NcvModel(self.accel_std).predict(x, p, dt)
+        a = np.diag([1.0, 0.0, 1.0, 0.0])
+        q = process_noise(dt, self.accel_std)
+        out = x @ a.T
+        displacement = known.displacement.reshape(known.displacement.shape[:1] + (1,) * (x.ndim - 2) + (2,))
+        velocity = known.velocity.reshape(displacement.shape)
+        out[..., 0] += displacement[..., 0]
+        out[..., 2] += displacement[..., 1]
+        out[..., 1], out[..., 3] = velocity[..., 0], velocity[..., 1]
+        return out, a @ p @ a.T + q, a, q
+
+
+@dataclass(frozen=True)
 class ModelSet:
     """r motion models of one state dimension, each held for ``sojourn[j]`` seconds on average
     (Markov switching, spread evenly over the other models), starting with ``initial``."""
@@ -92,10 +124,12 @@ class ModelSet:
         p[..., OMEGA, OMEGA] = self.initial_turn_rate_std**2
         return x, p
 
-    def predict(self, x: Array, p: Array, dt: float) -> tuple[Array, Array, Array, Array]:
-        """Each model's time update of its mixed estimate: x (..., r, d) -> (x, P, F, Q), F
-        and Q (..., r, d, d)."""
-        out = [model.predict(x[..., j, :], p[..., j, :, :], dt) for j, model in enumerate(self.models)]
+    def predict(self, x: Array, p: Array, dt: float, known: KnownMotion | None = None
+                ) -> tuple[Array, Array, Array, Array]:
+        """Each model's time update of its mixed estimate: x (M, ..., r, d) -> (x, P, F, Q), F
+        and Q (..., r, d, d); ``known`` is the known input of a ``CommandedModel``."""
+        out = [model.predict(x[..., j, :], p[..., j, :, :], dt, known) if isinstance(model, CommandedModel)
+               else model.predict(x[..., j, :], p[..., j, :, :], dt) for j, model in enumerate(self.models)]
         lead = x.shape[:-2]
         return (np.stack([o[0] for o in out], axis=-2), np.stack([o[1] for o in out], axis=-3),
                 np.stack([np.broadcast_to(o[2], lead + o[2].shape[-2:]) for o in out], axis=-3),
@@ -162,3 +196,20 @@ def effective(weights: Array, matrices: Array) -> Array:
     if matrices.shape[-3] == 1:
         return matrices[..., 0, :, :]
     return np.einsum("...j,...jab->...ab", weights, matrices)
+
+
+def target_models(config) -> ModelSet:
+    """The target's model set of an ``ObserverConfig``: the paper's NCV model, or the IMM of
+    NCV and coordinated turn (both with the target's white acceleration)."""
+    if config.target_model == "ncv":
+        return ModelSet((NcvModel(config.target_accel_std),))
+    sojourn = float(config.mode_sojourn)
+    return ModelSet((NcvModel(config.target_accel_std, CT_DIM), CtModel(config.target_accel_std, config.turn_rate_std)),
+                    (sojourn, sojourn), (0.5, 0.5), config.initial_turn_rate_std)
+
+
+def robot_models(config) -> ModelSet:
+    """The robot's model set: NCV, or its kinematics under the commands sent."""
+    if config.robot_model == "ncv":
+        return ModelSet((NcvModel(config.robot_accel_std),))
+    return ModelSet((CommandedModel(config.robot_accel_std),))

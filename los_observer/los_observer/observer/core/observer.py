@@ -15,6 +15,7 @@ from los_interfaces_py.measurement import X, Y
 from los_observer.observer.core.commander import CommandBatch, Commander
 from los_observer.observer.core.config import ObserverConfig
 from los_observer.observer.core.guidance import GuidanceCommand
+from los_observer.observer.core.imm import robot_models, target_models
 from los_observer.observer.core.tracker import FusionTracker, TrackEstimate, TrackStep, measurement_arrays
 
 Array = NDArray[np.float64]
@@ -61,11 +62,13 @@ class Observer:
 
     def __init__(self, config: ObserverConfig, with_centralised: bool = True, runs: int = 1) -> None:
         self.config = config
+        targets, robots = target_models(config), robot_models(config)
         self.target_tracker = FusionTracker(config.sensors, config.target_accel_std, config.initial_velocity_std,
-                                            with_centralised, config.innovation_gate, runs)
+                                            with_centralised, config.innovation_gate, runs, config.fusion, targets)
         self.robot_tracker = FusionTracker(config.sensors, config.robot_accel_std, config.initial_velocity_std,
-                                           with_centralised, config.innovation_gate, runs)
-        self.commander = Commander(config)
+                                           with_centralised, config.innovation_gate, runs, config.fusion, robots)
+        self.commander = Commander(config, targets)
+        self._known_input = config.robot_model == "commanded"
 
     def step(self, t: float, z_target: Array, z_robot: Array, reported_target: NDArray[np.bool_],
              reported_robot: NDArray[np.bool_], command: bool = True) -> ObserverBatchStep:
@@ -73,7 +76,9 @@ class Observer:
         and command (unless ``command`` is False). With no measurements the filters only
         predict."""
         target = self.target_tracker.step(t, z_target, reported_target)
-        robot = self.robot_tracker.step(t, z_robot, reported_robot)
+        last = self.robot_tracker.last_time
+        known = self.commander.motion_between(last, t) if self._known_input and last is not None else None
+        robot = self.robot_tracker.step(t, z_robot, reported_robot, known)
         issued = None
         if command and target is not None and robot is not None:
             issued = self.commander.command(t, target.full_state, target.full_covariance, robot.fused_state,

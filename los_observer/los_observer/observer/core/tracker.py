@@ -29,7 +29,7 @@ from los_observer.observer.core.centralised import CentralisedEKF
 from los_observer.observer.core.config import SensorModel
 from los_observer.observer.core.ct import OMEGA
 from los_observer.observer.core.fusion import FusedEstimate, fuse_batch
-from los_observer.observer.core.imm import ModelSet, NcvModel
+from los_observer.observer.core.imm import KnownMotion, ModelSet, NcvModel
 
 Array = NDArray[np.float64]
 
@@ -127,29 +127,31 @@ class FusionTracker:
         estimate = self.step(t, z, reported)
         return None if estimate is None else estimate.run(0)
 
-    def step(self, t: float, z: Array, reported: NDArray[np.bool_]) -> TrackStep | None:
+    def step(self, t: float, z: Array, reported: NDArray[np.bool_],
+             known: KnownMotion | None = None) -> TrackStep | None:
         """Advance to time t [s] with detections z (M, N, 2) [range, bearing] (rows of sensors
-        that did not report are ignored). Returns None until a first measurement has started
+        that did not report are ignored) and, for a model set with a known input, what is known
+        of the motion since the last step. Returns None until a first measurement has started
         the track."""
         reported = np.asarray(reported, dtype=bool)
         if self.last_time is not None:
             dt = float(t) - self.last_time
             if dt < 0.0:
                 raise ValueError(f"tracker time went backwards: {self.last_time} -> {t}")
-            self._local_updates(dt, z, reported)
+            self._local_updates(dt, z, reported, known)
         self._start_filters(z, reported)
-        self._centralised_step(t, z, reported)
+        self._centralised_step(t, z, reported, known)
         if not self.initialised:
             return None
         self.last_time = float(t)
         return self._estimate(float(t), reported)
 
-    def _local_updates(self, dt: float, z: Array, reported: NDArray[np.bool_]) -> None:
+    def _local_updates(self, dt: float, z: Array, reported: NDArray[np.bool_], known: KnownMotion | None) -> None:
         """Time update of every started filter, measurement update of each that reported, and
         the cross-covariances (34) of every started pair."""
         active = np.flatnonzero(self.started)
         c, x0, p0 = imm.mix(self.mu[:, active], self.models.markov(dt), self.x[:, active], self.p[:, active])
-        x, p, f, q = self.models.predict(x0, p0, dt)
+        x, p, f, q = self.models.predict(x0, p0, dt, known)
         mu, factors = c, np.broadcast_to(np.eye(self.models.dim), x.shape[:-2] + (x.shape[-1],) * 2).copy()
         self.nis[:, active] = np.nan
         updated = np.flatnonzero(reported[active])
@@ -219,14 +221,14 @@ class FusionTracker:
                     self.cross[:, j, i] = value
         self.started[starting] = True
 
-    def _centralised_step(self, t: float, z: Array, reported: NDArray[np.bool_]) -> None:
+    def _centralised_step(self, t: float, z: Array, reported: NDArray[np.bool_], known: KnownMotion | None) -> None:
         central = self.centralised
         if central is None:
             return
         if not central.initialised and reported.any():
             central.start(z, reported, self.initial_velocity_std)
         elif central.initialised and self.last_time is not None:
-            central.predict(float(t) - self.last_time)
+            central.predict(float(t) - self.last_time, known)
             central.update(z, reported)
 
     def _estimate(self, t: float, reported: NDArray[np.bool_]) -> TrackStep:
