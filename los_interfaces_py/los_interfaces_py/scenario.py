@@ -229,6 +229,13 @@ class EstimationSpec:
     initial_turn_rate_std: float = 0.1     # the turn-rate prior of a new track [rad/s]
 
 
+#: The estimator of a scenario file that does not choose one: consistent filters, then gated.
+DEFAULT_ESTIMATOR: dict[str, Any] = {
+    "fusion": "matrix", "target_model": "imm", "robot_model": "commanded",
+    "innovation_gate": DEFAULT_INNOVATION_GATE,
+}
+
+
 @dataclass(frozen=True)
 class GuidanceSpec:
     source: str             # "fused": estimates (38)-(39); "truth": ideal state feedback
@@ -278,6 +285,23 @@ class Scenario:
     def with_overrides(self, **changes: Any) -> "Scenario":
         """A copy with top-level fields replaced (nested specs via dataclasses.replace)."""
         return replace(self, **changes)
+
+    def with_estimation(self, **changes: Any) -> "Scenario":
+        """A copy with estimation settings replaced, checked as the loader checks them
+        (ScenarioError naming the key)."""
+        for key, choices in (("fusion", FUSION_RULES), ("target_model", TARGET_MODELS),
+                             ("robot_model", ROBOT_MODELS)):
+            if key in changes and changes[key] not in choices:
+                raise ScenarioError(f"estimation.{key}: expected one of {', '.join(choices)}, got {changes[key]!r}")
+        unknown = sorted(set(changes) - set(EstimationSpec.__dataclass_fields__))
+        if unknown:
+            raise ScenarioError(f"estimation.{unknown[0]}: unknown key")
+        return replace(self, estimation=replace(self.estimation, **changes))
+
+    def with_default_estimator(self) -> "Scenario":
+        """This scenario with the project's default estimator (``DEFAULT_ESTIMATOR``) in place
+        of its own: how the paper's scenarios are evaluated beyond the paper."""
+        return self.with_estimation(**DEFAULT_ESTIMATOR)
 
 
 # --------------------------------------------------------------------------- loading
