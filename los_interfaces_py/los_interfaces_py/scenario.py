@@ -227,6 +227,8 @@ class EstimationSpec:
     turn_rate_std: float = 0.05            # the CT model's turn-rate random walk [rad/s^2]
     mode_sojourn: float = 10.0             # mean time the IMM's target stays in one model [s]
     initial_turn_rate_std: float = 0.1     # the turn-rate prior of a new track [rad/s]
+    imm_accel_std: float | None = None     # the IMM models' white acceleration [m/s^2]; None: target's
+    commanded_accel_std: float = 0.3       # the commanded robot model's white acceleration [m/s^2]
 
 
 #: The estimator of a scenario file that does not choose one: consistent filters, then gated.
@@ -372,6 +374,8 @@ def _scenario_from_mapping(raw: Any) -> Scenario:
         "turn_rate_std": (_positive, 0.05),
         "mode_sojourn": (_positive, 10.0),
         "initial_turn_rate_std": (_positive, 0.1),
+        "imm_accel_std": (_optional_positive, None),
+        "commanded_accel_std": (_positive, 0.3),
     }))
     guidance = GuidanceSpec(**_section("guidance", top["guidance"], {
         "source": (_choice("fused", "truth"), "fused"),

@@ -41,6 +41,8 @@ class ObserverConfig:
     turn_rate_std: float = 0.05     # [rad/s^2] the CT model's turn-rate random walk
     mode_sojourn: float = 10.0      # [s] mean time in one IMM model
     initial_turn_rate_std: float = 0.1  # [rad/s]
+    imm_accel_std: float | None = None  # [m/s^2] the IMM models' white acceleration (None: target_accel_std)
+    commanded_accel_std: float = 0.3    # [m/s^2] the commanded robot model's white acceleration
 
     @classmethod
     def from_sensors(cls, sensors: Sequence[SensorSpec], estimation: EstimationSpec, *,
@@ -59,7 +61,8 @@ class ObserverConfig:
                    robot_accel_std, estimation.initial_velocity_std, models,
                    estimation.innovation_gate, estimation.fusion, estimation.target_model,
                    estimation.robot_model, estimation.turn_rate_std, estimation.mode_sojourn,
-                   estimation.initial_turn_rate_std)
+                   estimation.initial_turn_rate_std, estimation.imm_accel_std,
+                   estimation.commanded_accel_std)
 
     @classmethod
     def from_scenario(cls, scenario: Scenario) -> "ObserverConfig":

@@ -204,7 +204,8 @@ def target_models(config) -> ModelSet:
     if config.target_model == "ncv":
         return ModelSet((NcvModel(config.target_accel_std),))
     sojourn = float(config.mode_sojourn)
-    return ModelSet((NcvModel(config.target_accel_std, CT_DIM), CtModel(config.target_accel_std, config.turn_rate_std)),
+    accel = config.target_accel_std if config.imm_accel_std is None else config.imm_accel_std
+    return ModelSet((NcvModel(accel, CT_DIM), CtModel(accel, config.turn_rate_std)),
                     (sojourn, sojourn), (0.5, 0.5), config.initial_turn_rate_std)
 
 
@@ -212,4 +213,4 @@ def robot_models(config) -> ModelSet:
     """The robot's model set: NCV, or its kinematics under the commands sent."""
     if config.robot_model == "ncv":
         return ModelSet((NcvModel(config.robot_accel_std),))
-    return ModelSet((CommandedModel(config.robot_accel_std),))
+    return ModelSet((CommandedModel(config.commanded_accel_std),))
