@@ -87,6 +87,18 @@ def sensor_parameters(scenario: Scenario, index: int, time_origin: float = 0.0) 
             sensor.name: sensor_subtree(sensor)}
 
 
+#: The estimator's settings beyond the paper, as the observer node's parameters of the same names.
+ESTIMATOR_KEYS = ("fusion", "target_model", "robot_model", "turn_rate_std", "mode_sojourn",
+                  "initial_turn_rate_std", "imm_accel_std", "commanded_accel_std")
+
+
+def estimator_parameters(est: Any) -> dict[str, Any]:
+    """The estimator's settings of an EstimationSpec (``imm_accel_std`` None as 0: the target's)."""
+    values = {key: getattr(est, key) for key in ESTIMATOR_KEYS}
+    values["imm_accel_std"] = 0.0 if est.imm_accel_std is None else float(est.imm_accel_std)
+    return values
+
+
 def observer_parameters(scenario: Scenario, time_origin: float = 0.0) -> dict[str, Any]:
     est = scenario.estimation
     return {
@@ -100,6 +112,7 @@ def observer_parameters(scenario: Scenario, time_origin: float = 0.0) -> dict[st
         "initial_velocity_std": est.initial_velocity_std,
         "min_sigma_range": est.min_sigma_range, "min_sigma_bearing": est.min_sigma_bearing,
         "innovation_gate": est.innovation_gate,
+        **estimator_parameters(est),
         "sensors": [s.name for s in scenario.sensors],
         **{s.name: sensor_subtree(s) for s in scenario.sensors},
     }

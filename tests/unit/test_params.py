@@ -37,3 +37,14 @@ def test_waypoints_travel_flattened():
     raw["provenance"] = {}
     p = params.target_parameters(scenarios.from_mapping(raw))
     assert p["points"] == [160.0, 160.0, 100.0, 200.0, 0.0, 250.0]
+
+
+def test_observer_parameters_carry_the_estimator():
+    """The node runs the scenario's estimator: the paper's on the paper's files, the default
+    estimator's settings otherwise (a node that fell back to its own defaults would run another)."""
+    paper = params.observer_parameters(scenarios.load("6.4"))
+    assert (paper["fusion"], paper["target_model"], paper["robot_model"], paper["innovation_gate"]) == \
+        ("scalar", "ncv", "ncv", 0.0)
+    default = params.observer_parameters(scenarios.load("6.4").with_default_estimator())
+    assert (default["fusion"], default["target_model"], default["robot_model"]) == ("matrix", "imm", "commanded")
+    assert set(params.ESTIMATOR_KEYS) <= set(default)

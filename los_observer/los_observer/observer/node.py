@@ -25,7 +25,8 @@ from sensor_msgs.msg import PointCloud2
 from los_interfaces_py import topics
 from los_interfaces_py.conversions import (MAP_FRAME, NS_PER_S, ROBOT_ID, TARGET_ID, ConversionError,
                                            command_twist, detections_from_cloud, odometry)
-from los_interfaces_py.scenario import DEFAULT_INNOVATION_GATE, DelaySpec, EstimationSpec
+from los_interfaces_py.scenario import (DEFAULT_INNOVATION_GATE, FUSION_RULES, ROBOT_MODELS,
+                                       TARGET_MODELS, DelaySpec, EstimationSpec)
 from los_interfaces_py.ros_params import (SAMPLE_TIME, SENSORS, TIME_ORIGIN, Param,
                                            declare_parameters, declare_sensors,
                                            diagnostics_message, on_backward_time_jump,
@@ -56,6 +57,19 @@ PARAMETERS = [
     Param("min_sigma_bearing", 1e-4, "floor on the filters' bearing std [rad]", min=1e-12),
     Param("innovation_gate", DEFAULT_INNOVATION_GATE, "reject a measurement whose innovation y^T S^-1 y "
           "(chi-square, 2 dof) exceeds this; 0 = no gate", min=0.0),
+    Param("fusion", "matrix", "fusion rule of the local estimates (Sun & Deng 2004)",
+          choices=FUSION_RULES),
+    Param("target_model", "imm", "the target's motion model: ncv (29) or imm (NCV + coordinated turn)",
+          choices=TARGET_MODELS),
+    Param("robot_model", "commanded", "the robot's motion model: ncv, or commanded (the commands sent "
+          "as a known input to (27))", choices=ROBOT_MODELS),
+    Param("turn_rate_std", 0.05, "the CT model's turn-rate random walk [rad/s^2]", min=1e-9),
+    Param("mode_sojourn", 10.0, "mean time the target stays in one IMM model [s]", min=1e-6),
+    Param("initial_turn_rate_std", 0.1, "turn-rate prior of a new track [rad/s]", min=1e-9),
+    Param("imm_accel_std", 0.0, "white acceleration of the IMM models [m/s^2]; 0 = target_accel_std",
+          min=0.0),
+    Param("commanded_accel_std", 0.3, "white acceleration of the commanded robot model [m/s^2]",
+          min=1e-9),
     SENSORS,       # then each sensor's subtree <name>.* (ros_params.SENSOR_PARAMETERS)
     Param("fusion_timeout", 0.0, "fuse with the sensors at hand this long [s] after a sample's first "
           "detection; 0 = one sample time", min=0.0),
@@ -77,8 +91,10 @@ def declare_observer_parameters(node: Node) -> tuple[dict[str, Any], ObserverCon
     ``ObserverConfig.from_sensors``. Raises ParameterError naming the parameter."""
     p = declare_parameters(node, PARAMETERS)
     specs = declare_sensors(node, p["sensors"], p["sample_time"])
-    estimation = EstimationSpec(p["initial_velocity_std"], p["min_sigma_range"],
-                                p["min_sigma_bearing"], p["innovation_gate"])
+    estimation = EstimationSpec(
+        p["initial_velocity_std"], p["min_sigma_range"], p["min_sigma_bearing"], p["innovation_gate"],
+        p["fusion"], p["target_model"], p["robot_model"], p["turn_rate_std"], p["mode_sojourn"],
+        p["initial_turn_rate_std"], p["imm_accel_std"] or None, p["commanded_accel_std"])
     config = ObserverConfig.from_sensors(
         specs, estimation, observer_position=tuple(p["observer_position"]),
         robot_speed=p["robot_speed"], sample_time=p["sample_time"],

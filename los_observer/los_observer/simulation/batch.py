@@ -164,8 +164,10 @@ def _command(runs: _Runs, t: float, target_true: Array, robot_true: Array,
     batch = step.command
     if runs.scenario.guidance.source == "truth":
         m = len(runs.live)
-        batch = runs.observer.commander.command(t, np.broadcast_to(target_true, (m, STATE_DIM)),
-                                                np.zeros((m, STATE_DIM, STATE_DIM)), robot_true)
+        commander = runs.observer.commander
+        state, cov = commander.target_models.embed_start(np.broadcast_to(target_true, (m, STATE_DIM)),
+                                                         np.zeros((m, STATE_DIM, STATE_DIM)))
+        batch = commander.command(t, state, np.zeros_like(cov), robot_true)
     return None if batch is None else (batch.guidance.heading, batch.guidance.saturated)
 
 

@@ -1,8 +1,8 @@
 """The commander: from the fused estimates at t_k to the heading command, for M runs (the
 node runs one). With the predictor on (n = delay steps), the target is predicted by the
-n-step Kalman predictor (40)-(41) and the robot by its kinematics (27)/(42) under the
-commands already sent, both to t_k + n T_s, the instant the command takes effect; then the
-LOS law (12)/(26) on those states (38)-(39), (42)-(43).
+n-step Kalman predictor (40)-(41) through its motion models and the robot by its kinematics
+(27)/(42) under the commands already sent, both to t_k + n T_s, the instant the command
+takes effect; then the LOS law (12)/(26) on those states (38)-(39), (42)-(43).
 """
 from __future__ import annotations
 
@@ -51,10 +51,10 @@ class Commander:
                        mode_probabilities: Array | None = None) -> tuple[Array, Array]:
         """X_T(k+n|k), P_T(k+n|k) (40)-(41), n = prediction_steps, through the target's motion
         models (states and covariances in the models' d dimensions)."""
-        mu = (np.ones(state.shape[:-1] + (1,)) if mode_probabilities is None
-              else np.asarray(mode_probabilities, dtype=float))
-        return self.target_models.predict_n(state, covariance, mu, self.config.sample_time,
-                                            self.config.prediction_steps)
+        models = self.target_models
+        mu = (np.broadcast_to(np.asarray(models.initial, dtype=float), state.shape[:-1] + (models.r,))
+              if mode_probabilities is None else np.asarray(mode_probabilities, dtype=float))
+        return models.predict_n(state, covariance, mu, self.config.sample_time, self.config.prediction_steps)
 
     def motion_between(self, t0: float, t1: float) -> KnownMotion:
         """The robots' displacement (M, 2) from t0 to t1 by (27)/(42) under the commands
