@@ -89,7 +89,7 @@ def sensor_parameters(scenario: Scenario, index: int, time_origin: float = 0.0) 
 
 #: The estimator's settings beyond the paper, as the observer node's parameters of the same names.
 ESTIMATOR_KEYS = ("fusion", "target_model", "robot_model", "turn_rate_std", "mode_sojourn",
-                  "initial_turn_rate_std", "imm_accel_std", "commanded_accel_std")
+                  "initial_turn_rate_std", "imm_accel_std", "commanded_accel_std", "delay_compensation")
 
 
 def estimator_parameters(est: Any) -> dict[str, Any]:

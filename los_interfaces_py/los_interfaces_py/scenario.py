@@ -38,6 +38,7 @@ RECOMMENDED_INNOVATION_GATE = 100.0            # a looser gate, for filters that
 FUSION_RULES = ("scalar", "diagonal", "matrix")
 TARGET_MODELS = ("ncv", "imm")      # the paper's NCV model (29), or an IMM of NCV and coordinated turn
 ROBOT_MODELS = ("ncv", "commanded")  # NCV, or the robot's kinematics under the commands sent (known input)
+COMPENSATIONS = ("full", "adaptive")  # the target's n-step prediction (40)-(41) whole, or weighted
 PROVENANCE_VALUES = ("paper", "chosen")
 
 
@@ -229,6 +230,7 @@ class EstimationSpec:
     initial_turn_rate_std: float = 0.1     # the turn-rate prior of a new track [rad/s]
     imm_accel_std: float | None = None     # the IMM models' white acceleration [m/s^2]; None: target's
     commanded_accel_std: float = 0.3       # the commanded robot model's white acceleration [m/s^2]
+    delay_compensation: str = "full"       # one of COMPENSATIONS
 
 
 #: The estimator of a scenario file that does not choose one: consistent filters, then gated.
@@ -292,7 +294,7 @@ class Scenario:
         """A copy with estimation settings replaced, checked as the loader checks them
         (ScenarioError naming the key)."""
         for key, choices in (("fusion", FUSION_RULES), ("target_model", TARGET_MODELS),
-                             ("robot_model", ROBOT_MODELS)):
+                             ("robot_model", ROBOT_MODELS), ("delay_compensation", COMPENSATIONS)):
             if key in changes and changes[key] not in choices:
                 raise ScenarioError(f"estimation.{key}: expected one of {', '.join(choices)}, got {changes[key]!r}")
         unknown = sorted(set(changes) - set(EstimationSpec.__dataclass_fields__))
@@ -376,6 +378,7 @@ def _scenario_from_mapping(raw: Any) -> Scenario:
         "initial_turn_rate_std": (_positive, 0.1),
         "imm_accel_std": (_optional_positive, None),
         "commanded_accel_std": (_positive, 0.3),
+        "delay_compensation": (_choice(*COMPENSATIONS), "full"),
     }))
     guidance = GuidanceSpec(**_section("guidance", top["guidance"], {
         "source": (_choice("fused", "truth"), "fused"),

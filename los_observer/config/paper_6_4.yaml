@@ -25,6 +25,7 @@ observer:
     initial_turn_rate_std: 0.1
     imm_accel_std: 0.0
     commanded_accel_std: 0.3
+    delay_compensation: full
     sensors: [sensor_1, sensor_2]
     sensor_1:
       position: [-10.0, -10.0]

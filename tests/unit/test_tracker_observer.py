@@ -133,3 +133,14 @@ def test_target_prediction_is_the_n_step_predictor_and_off_without_predictor():
     np.testing.assert_allclose(x_on, [99.0, -1.0, 22.0, 2.0])  # F^2 at T_s = 0.5
     np.testing.assert_allclose(x_off, target)
     assert off.command(0.0, target, np.eye(4), np.zeros(4)).stamp == 0.0
+
+
+def test_adaptive_compensation_weighs_the_prediction_by_the_displacement_against_the_position_noise():
+    from los_observer.observer.core.commander import prediction_weight
+    state = np.array([[0.0, 1.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0]])
+    cov = np.array([np.diag([0.01, 0.1, 0.01, 0.1]), np.diag([100.0, 0.1, 100.0, 0.1])])
+    predicted = state + np.array([2.0, 0.0, 0.0, 0.0])           # 2 m ahead
+    w = prediction_weight(state, cov, predicted)
+    assert w[0] == pytest.approx(4.0 / 4.02)                         # well known: nearly whole
+    assert w[1] == pytest.approx(4.0 / 204.0)                        # 10 m uncertain: barely
+    assert prediction_weight(state, cov, state).tolist() == [0.0, 0.0]   # no motion, no prediction

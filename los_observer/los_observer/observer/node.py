@@ -25,7 +25,7 @@ from sensor_msgs.msg import PointCloud2
 from los_interfaces_py import topics
 from los_interfaces_py.conversions import (MAP_FRAME, NS_PER_S, ROBOT_ID, TARGET_ID, ConversionError,
                                            command_twist, detections_from_cloud, odometry)
-from los_interfaces_py.scenario import (DEFAULT_INNOVATION_GATE, FUSION_RULES, ROBOT_MODELS,
+from los_interfaces_py.scenario import (COMPENSATIONS, DEFAULT_INNOVATION_GATE, FUSION_RULES, ROBOT_MODELS,
                                        TARGET_MODELS, DelaySpec, EstimationSpec)
 from los_interfaces_py.ros_params import (SAMPLE_TIME, SENSORS, TIME_ORIGIN, Param,
                                            declare_parameters, declare_sensors,
@@ -70,6 +70,9 @@ PARAMETERS = [
           min=0.0),
     Param("commanded_accel_std", 0.3, "white acceleration of the commanded robot model [m/s^2]",
           min=1e-9),
+    Param("delay_compensation", "full", "full: the target's n-step prediction (40)-(41) as it is; "
+          "adaptive: weighted by how far the target moves against how well its position is known",
+          choices=COMPENSATIONS),
     SENSORS,       # then each sensor's subtree <name>.* (ros_params.SENSOR_PARAMETERS)
     Param("fusion_timeout", 0.0, "fuse with the sensors at hand this long [s] after a sample's first "
           "detection; 0 = one sample time", min=0.0),
@@ -94,7 +97,8 @@ def declare_observer_parameters(node: Node) -> tuple[dict[str, Any], ObserverCon
     estimation = EstimationSpec(
         p["initial_velocity_std"], p["min_sigma_range"], p["min_sigma_bearing"], p["innovation_gate"],
         p["fusion"], p["target_model"], p["robot_model"], p["turn_rate_std"], p["mode_sojourn"],
-        p["initial_turn_rate_std"], p["imm_accel_std"] or None, p["commanded_accel_std"])
+        p["initial_turn_rate_std"], p["imm_accel_std"] or None, p["commanded_accel_std"],
+        p["delay_compensation"])
     config = ObserverConfig.from_sensors(
         specs, estimation, observer_position=tuple(p["observer_position"]),
         robot_speed=p["robot_speed"], sample_time=p["sample_time"],

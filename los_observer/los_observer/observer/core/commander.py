@@ -2,7 +2,8 @@
 node runs one). With the predictor on (n = delay steps), the target is predicted by the
 n-step Kalman predictor (40)-(41) through its motion models and the robot by its kinematics
 (27)/(42) under the commands already sent, both to t_k + n T_s, the instant the command
-takes effect; then the LOS law (12)/(26) on those states (38)-(39), (42)-(43).
+takes effect; then the LOS law (12)/(26) on those states (38)-(39), (42)-(43). With ``delay_compensation:
+adaptive`` the target's prediction is taken in part (``prediction_weight``).
 """
 from __future__ import annotations
 
@@ -32,6 +33,21 @@ class CommandBatch:
     robot_position: Array   # (M, 2) the robot position the law used (predicted to ``stamp``)
 
 
+def prediction_weight(state: Array, covariance: Array, predicted: Array) -> Array:
+    """The adaptive compensation's weight (...,) of the target's n-step prediction:
+    w = |d|^2 / (|d|^2 + tr P_pos), d the predicted displacement over the horizon, P_pos the
+    current position covariance. A target that moves much farther than its position is known
+    is predicted whole (w -> 1, the paper's predictor); one that moves less than that is
+    barely extrapolated, since the prediction would add its noise for little gain. A
+    heuristic (a Wiener-like weight), measured against the full prediction in
+    docs/evaluation.md; the robot is always predicted under the commands sent (42)."""
+    d = predicted[..., [X, Y]] - state[..., [X, Y]]
+    squared = np.einsum("...i,...i->...", d, d)
+    spread = covariance[..., X, X] + covariance[..., Y, Y]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.nan_to_num(squared / (squared + spread), nan=0.0)
+
+
 class Commander:
     """The n-step predictor, the robot predicted under the commands already sent, the law."""
 
@@ -54,7 +70,12 @@ class Commander:
         models = self.target_models
         mu = (np.broadcast_to(np.asarray(models.initial, dtype=float), state.shape[:-1] + (models.r,))
               if mode_probabilities is None else np.asarray(mode_probabilities, dtype=float))
-        return models.predict_n(state, covariance, mu, self.config.sample_time, self.config.prediction_steps)
+        predicted, predicted_cov = models.predict_n(state, covariance, mu, self.config.sample_time,
+                                                    self.config.prediction_steps)
+        if self.config.delay_compensation == "adaptive" and self.config.prediction_steps > 0:
+            weight = prediction_weight(state, covariance, predicted)
+            predicted = state + weight[..., None] * (predicted - state)
+        return predicted, predicted_cov
 
     def motion_between(self, t0: float, t1: float) -> KnownMotion:
         """The robots' displacement (M, 2) from t0 to t1 by (27)/(42) under the commands

@@ -43,6 +43,7 @@ class ObserverConfig:
     initial_turn_rate_std: float = 0.1  # [rad/s]
     imm_accel_std: float | None = None  # [m/s^2] the IMM models' white acceleration (None: target_accel_std)
     commanded_accel_std: float = 0.3    # [m/s^2] the commanded robot model's white acceleration
+    delay_compensation: str = "full"    # "full" (40)-(41) or "adaptive" (``commander.prediction_weight``)
 
     @classmethod
     def from_sensors(cls, sensors: Sequence[SensorSpec], estimation: EstimationSpec, *,
@@ -62,7 +63,7 @@ class ObserverConfig:
                    estimation.innovation_gate, estimation.fusion, estimation.target_model,
                    estimation.robot_model, estimation.turn_rate_std, estimation.mode_sojourn,
                    estimation.initial_turn_rate_std, estimation.imm_accel_std,
-                   estimation.commanded_accel_std)
+                   estimation.commanded_accel_std, estimation.delay_compensation)
 
     @classmethod
     def from_scenario(cls, scenario: Scenario) -> "ObserverConfig":
