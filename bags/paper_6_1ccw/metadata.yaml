@@ -14,7 +14,8 @@ rosbag2_bagfile_information:
       - name: sensor_1\n  position:\n  - -5.0\n  - -5.0\n  sigma_range: 0.0\n  sigma_bearing:
       0.0\n  seed: 1\n- name: sensor_2\n  position:\n  - 45.0\n  - -25.0\n  sigma_range:
       0.0\n  sigma_bearing: 0.0\n  seed: 2\nestimation:\n  initial_velocity_std: 10.0\n\
-      \  min_sigma_range: 0.01\n  min_sigma_bearing: 0.0001\nguidance:\n  source:
+      \  min_sigma_range: 0.01\n  min_sigma_bearing: 0.0001\n  innovation_gate: 0.0\n\
+      \  fusion: scalar\n  target_model: ncv\n  robot_model: ncv\nguidance:\n  source:
       fused\n  correction_gain: 0.5\ndelay:\n  steps: 0\n  predictor: true\nprovenance:\n\
       \  name: chosen\n  description: chosen\n  sample_time: chosen\n  duration: chosen\n\
       \  capture_radius: chosen\n  observer.position: paper\n  target.motion.type:
@@ -22,19 +23,20 @@ rosbag2_bagfile_information:
       chosen\n  target.motion.clockwise: paper\n  target.motion.speed: chosen\n  target.process_noise_std:
       chosen\n  robot.start: paper\n  robot.speed: paper\n  robot.process_noise_std:
       chosen\n  sensors: chosen\n  estimation.initial_velocity_std: chosen\n  estimation.min_sigma_range:
-      chosen\n  estimation.min_sigma_bearing: chosen\n  guidance.source: paper\n \
-      \ guidance.correction_gain: chosen\n  delay.steps: paper\n  delay.predictor:
-      chosen\n"
+      chosen\n  estimation.min_sigma_bearing: chosen\n  estimation.innovation_gate:
+      chosen\n  estimation.fusion: paper\n  estimation.target_model: paper\n  estimation.robot_model:
+      paper\n  guidance.source: paper\n  guidance.correction_gain: chosen\n  delay.steps:
+      paper\n  delay.predictor: chosen\n"
   duration:
-    nanoseconds: 26900000000
+    nanoseconds: 26475000000
   files:
   - duration:
-      nanoseconds: 26900000000
-    message_count: 4482
+      nanoseconds: 26475000000
+    message_count: 4419
     path: bag.mcap
     starting_time:
       nanoseconds_since_epoch: 0
-  message_count: 4482
+  message_count: 4419
   relative_file_paths:
   - bag.mcap
   ros_distro: rosbags
@@ -42,7 +44,7 @@ rosbag2_bagfile_information:
     nanoseconds_since_epoch: 0
   storage_identifier: mcap
   topics_with_message_count:
-  - message_count: 1320
+  - message_count: 1267
     topic_metadata:
       name: /clock
       offered_qos_profiles:
@@ -65,10 +67,25 @@ rosbag2_bagfile_information:
       type: rosgraph_msgs/msg/Clock
       type_description_hash: 
         RIHS01_692f7a66e93a3c83e71765d033b60349ba68023a8c689a79e48078bcb5c58564
-  - message_count: 240
+  - message_count: 247
     topic_metadata:
       name: /diagnostics
       offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 9223372036
+        depth: 0
+        durability: volatile
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 9223372036
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 9223372036
+        reliability: reliable
       - avoid_ros_namespace_conventions: false
         deadline:
           nsec: 854775807
@@ -152,6 +169,21 @@ rosbag2_bagfile_information:
           nsec: 854775807
           sec: 9223372036
         reliability: reliable
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 9223372036
+        depth: 0
+        durability: volatile
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 9223372036
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 9223372036
+        reliability: reliable
       serialization_format: cdr
       type: rcl_interfaces/msg/ParameterEvent
       type_description_hash: 
@@ -179,6 +211,29 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/TwistStamped
       type_description_hash: 
         RIHS01_5f0fcd4f81d5d06ad9b4c4c63e3ea51b82d6ae4d0558f1d475229b1121db6f64
+  - message_count: 265
+    topic_metadata:
+      name: /robot/truth
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 9223372036
+        depth: 0
+        durability: volatile
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 9223372036
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 9223372036
+        reliability: reliable
+      serialization_format: cdr
+      type: nav_msgs/msg/Odometry
+      type_description_hash: 
+        RIHS01_3cc97dc7fb7502f8714462c526d369e35b603cfc34d946e3f2eda2766dfec6e0
   - message_count: 25
     topic_metadata:
       name: /rosout
@@ -228,13 +283,28 @@ rosbag2_bagfile_information:
           nsec: 854775807
           sec: 9223372036
         reliability: reliable
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 9223372036
+        depth: 0
+        durability: transient_local
+        history: unknown
+        lifespan:
+          nsec: 0
+          sec: 10
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 9223372036
+        reliability: reliable
       serialization_format: cdr
       type: rcl_interfaces/msg/Log
       type_description_hash: 
         RIHS01_e28ce254ca8abc06abf92773b74602cdbf116ed34fbaf294fb9f81da9f318eac
-  - message_count: 269
+  - message_count: 265
     topic_metadata:
-      name: /robot/truth
+      name: /target/truth
       offered_qos_profiles:
       - avoid_ros_namespace_conventions: false
         deadline:
@@ -393,30 +463,7 @@ rosbag2_bagfile_information:
       type: nav_msgs/msg/Odometry
       type_description_hash: 
         RIHS01_3cc97dc7fb7502f8714462c526d369e35b603cfc34d946e3f2eda2766dfec6e0
-  - message_count: 269
-    topic_metadata:
-      name: /sensor_1/detections
-      offered_qos_profiles:
-      - avoid_ros_namespace_conventions: false
-        deadline:
-          nsec: 854775807
-          sec: 9223372036
-        depth: 0
-        durability: volatile
-        history: unknown
-        lifespan:
-          nsec: 854775807
-          sec: 9223372036
-        liveliness: automatic
-        liveliness_lease_duration:
-          nsec: 854775807
-          sec: 9223372036
-        reliability: reliable
-      serialization_format: cdr
-      type: sensor_msgs/msg/PointCloud2
-      type_description_hash: 
-        RIHS01_9198cabf7da3796ae6fe19c4cb3bdd3525492988c70522628af5daa124bae2b5
-  - message_count: 269
+  - message_count: 265
     topic_metadata:
       name: /sensor_2/detections
       offered_qos_profiles:
@@ -439,9 +486,9 @@ rosbag2_bagfile_information:
       type: sensor_msgs/msg/PointCloud2
       type_description_hash: 
         RIHS01_9198cabf7da3796ae6fe19c4cb3bdd3525492988c70522628af5daa124bae2b5
-  - message_count: 270
+  - message_count: 265
     topic_metadata:
-      name: /target/truth
+      name: /sensor_1/detections
       offered_qos_profiles:
       - avoid_ros_namespace_conventions: false
         deadline:
@@ -459,7 +506,7 @@ rosbag2_bagfile_information:
           sec: 9223372036
         reliability: reliable
       serialization_format: cdr
-      type: nav_msgs/msg/Odometry
+      type: sensor_msgs/msg/PointCloud2
       type_description_hash: 
-        RIHS01_3cc97dc7fb7502f8714462c526d369e35b603cfc34d946e3f2eda2766dfec6e0
+        RIHS01_9198cabf7da3796ae6fe19c4cb3bdd3525492988c70522628af5daa124bae2b5
   version: 9
