@@ -8,6 +8,7 @@ bearing in radians in (-pi, pi], measured counter-clockwise from +x.
 from __future__ import annotations
 
 import math
+from typing import overload
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -18,6 +19,10 @@ STATE_DIM = 4
 X, VX, Y, VY = 0, 1, 2, 3
 
 
+@overload
+def wrap_angle(angle: float) -> float: ...
+@overload
+def wrap_angle(angle: ArrayLike) -> NDArray[np.float64] | float: ...
 def wrap_angle(angle: ArrayLike) -> NDArray[np.float64] | float:
     """Wrap angles to the half-open interval (-pi, pi]; angles already inside are returned unchanged."""
     angle = np.asarray(angle, dtype=float)

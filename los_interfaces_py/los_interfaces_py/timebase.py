@@ -25,6 +25,7 @@ import math
 import operator
 import sys
 from dataclasses import dataclass
+from typing import Any
 
 NS_PER_S = 1_000_000_000
 #: Tolerance on "a whole number of samples" for the sensor period 1 / (rate T_s).
@@ -38,7 +39,7 @@ class TimeBaseError(ValueError):
 
 
 # --------------------------------------------------------------------------- seconds <-> ns
-def _as_float(seconds: object) -> float:
+def _as_float(seconds: Any) -> float:  # anything: float() itself is the check
     if isinstance(seconds, (str, bytes, bytearray)):
         raise TimeBaseError(f"time in seconds must be a number, got {seconds!r}")
     try:

@@ -166,8 +166,9 @@ class RobotSimNode(Node):
                                                 yaw=tick.state.heading))
             self._published += 1
             if tick.applied is not None:
-                self.get_logger().debug(f"tick {tick.index}: heading {tick.heading_set:.6g} rad (command stamped "
-                                        f"{tick.applied.command.stamp_ns} ns, age {_ms(tick.applied.age_ns)} ms)")
+                self.get_logger().debug(
+                    f"tick {tick.k}: heading {tick.heading_set:.6g} rad (command stamped "
+                    f"{tick.applied.command.stamp_ns} ns, age {_ms(tick.applied.age_ns)} ms)")
         if self._robot.skipped_ticks and not self._skip_reported:
             self._skip_reported = True
             self.get_logger().warning(f"time_origin lies more than max_start_lag before now: started at tick "

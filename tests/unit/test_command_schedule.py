@@ -104,23 +104,24 @@ def robot(speed=2.0, origin=0, start=(1.0, -1.0), **kwargs):
 def test_ticks_lie_on_the_grid_from_the_origin():
     r = robot(origin=0)
     ticks = r.advance(250_000_000)                      # first call at 0.25 s: ticks 0, 1, 2
-    assert [(t.index, t.stamp_ns) for t in ticks] == [(0, 0), (1, T), (2, 2 * T)]
+    assert [(t.k, t.stamp_ns) for t in ticks] == [(0, 0), (1, T), (2, 2 * T)]
     assert r.advance(299_999_999) == []
     assert [t.stamp_ns for t in r.advance(3 * T)] == [3 * T]
-    assert [t.index for t in r.advance(7 * T + 1)] == [4, 5, 6, 7]   # a clock jump: every tick, in order
+    # a clock jump: every tick, in order
+    assert [t.k for t in r.advance(7 * T + 1)] == [4, 5, 6, 7]
 
 
 def test_off_grid_origin_starts_at_the_next_grid_index():
     r = robot(origin=50_000_000)
-    assert [t.index for t in r.advance(3 * T)] == [1, 2, 3] and r.first_index == 1
+    assert [t.k for t in r.advance(3 * T)] == [1, 2, 3] and r.first_index == 1
 
 
 def test_no_origin_starts_at_the_first_tick_at_or_after_the_first_call():
     r = robot(origin=None)
     assert r.advance(12 * S + 250_000_000) == []          # 12.25 s: the next tick is 12.3 s
-    assert [t.index for t in r.advance(12 * S + 3 * T)] == [123]
+    assert [t.k for t in r.advance(12 * S + 3 * T)] == [123]
     r2 = robot(origin=None)
-    assert [t.index for t in r2.advance(4 * T)] == [4]    # exactly on a tick: that tick
+    assert [t.k for t in r2.advance(4 * T)] == [4]    # exactly on a tick: that tick
 
 
 def test_origin_far_in_the_past_skips_to_now():
@@ -224,6 +225,6 @@ def test_restart_puts_the_robot_back_at_its_start_and_drops_pending_commands():
     assert r.schedule.pending == 0 and r.schedule.current is None and r.schedule.flushed == 1
     assert r.schedule.received == 2                       # counters kept
     ticks = r.advance(2 * T)                              # the new run: ticks from the origin again
-    assert [t.index for t in ticks] == [0, 1, 2]
+    assert [t.k for t in ticks] == [0, 1, 2]
     assert all((t.state.x, t.state.y, t.state.speed) == (1.0, -1.0, 0.0) for t in ticks)
     assert not r.stopped

@@ -188,7 +188,7 @@ def test_the_robot_core_uses_the_time_bases_grid_and_check():
     robot = ScheduledRobot(RobotKinematics((0.0, 0.0), 2.0), CommandSchedule(),
                            sample_period_ns(0.1), time_origin_ns=250_000_000)
     ticks = robot.advance(500_000_000)
-    assert [t.index for t in ticks] == [3, 4, 5]   # from the first grid point after the origin
+    assert [t.k for t in ticks] == [3, 4, 5]   # from the first grid point after the origin
     assert robot.sample_time == ns_to_seconds(100_000_000) == 0.1
     with pytest.raises(TimeBaseError, match="sample_time .*shorter than 1 ns"):
         RobotKinematics((0.0, 0.0), 2.0).step(1e-10)

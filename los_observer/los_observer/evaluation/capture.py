@@ -76,7 +76,7 @@ class CaptureMonitor:
     capture_radius: float
     los_deviations: list[float] = field(default_factory=list)
     distances: list[float] = field(default_factory=list)
-    _batch: CaptureBatch | None = None
+    _batch: CaptureBatch = field(init=False)
 
     def __post_init__(self) -> None:
         self._batch = CaptureBatch(self.observer, self.capture_radius, 1)
@@ -84,7 +84,6 @@ class CaptureMonitor:
     def add(self, t: float, target_position: ArrayLike, robot_position: ArrayLike) -> bool:
         """Take one sample; returns True once the robot has captured the target."""
         batch = self._batch
-        assert batch is not None
         if batch.last_t is not None and t <= batch.last_t:
             return self.captured
         if self.captured:

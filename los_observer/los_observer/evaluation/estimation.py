@@ -40,7 +40,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, overload
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -186,8 +186,9 @@ def pcrb_information(true_states: ArrayLike, sensor_positions: ArrayLike, sigmas
 def pcrb(true_states: ArrayLike, sensor_positions: ArrayLike, sigmas: ArrayLike, reports: ArrayLike,
          sample_time: float, accel_std: float, initial_info: ArrayLike) -> Array:
     """The bound covariance J^-1 (..., K, 4, 4) of ``pcrb_information`` (same arguments)."""
-    return _symmetric(np.linalg.inv(pcrb_information(true_states, sensor_positions, sigmas, reports, sample_time,
-                                                     accel_std, initial_info)))
+    information = pcrb_information(true_states, sensor_positions, sigmas, reports, sample_time,
+                                   accel_std, initial_info)
+    return _symmetric(np.asarray(np.linalg.inv(information), dtype=np.float64))   # no copy
 
 
 def report_schedule(scenario: Scenario, steps: int) -> NDArray[np.bool_]:
@@ -265,6 +266,10 @@ def nees_time_average_interval(dof: int, runs: int, steps: int, confidence: floa
 
 # ------------------------------------------------------------------------------------ metrics
 
+@overload
+def _rms(values: Array, mask: NDArray[np.bool_], axis: None = None) -> float: ...
+@overload
+def _rms(values: Array, mask: NDArray[np.bool_], axis: int) -> Array: ...
 def _rms(values: Array, mask: NDArray[np.bool_], axis: int | None = None) -> Array | float:
     """sqrt(mean of ``values`` over ``mask``) along axis; NaN where nothing is selected."""
     count = mask.sum(axis=axis)
@@ -274,6 +279,10 @@ def _rms(values: Array, mask: NDArray[np.bool_], axis: int | None = None) -> Arr
     return float(out) if axis is None else out
 
 
+@overload
+def _mean(values: Array, mask: NDArray[np.bool_], axis: None = None) -> float: ...
+@overload
+def _mean(values: Array, mask: NDArray[np.bool_], axis: int) -> Array: ...
 def _mean(values: Array, mask: NDArray[np.bool_], axis: int | None = None) -> Array | float:
     count = mask.sum(axis=axis)
     total = np.where(mask, values, 0.0).sum(axis=axis)
@@ -314,11 +323,13 @@ class EstimatorMetrics:
         return _ratio(self.velocity_rmse, self.pcrb_velocity)
 
     def summary(self, series: bool = False) -> dict[str, Any]:
-        out = {"position_rmse": self.position_rmse, "velocity_rmse": self.velocity_rmse, "nees": self.nees,
-               "nees_position": self.nees_position, "nees_in_interval": self.nees_in_interval,
-               "pcrb_position": self.pcrb_position, "pcrb_velocity": self.pcrb_velocity,
-               "rmse_to_pcrb": self.rmse_to_pcrb, "velocity_rmse_to_pcrb": self.velocity_rmse_to_pcrb,
-               "samples": self.samples}
+        out: dict[str, Any] = {
+            "position_rmse": self.position_rmse, "velocity_rmse": self.velocity_rmse,
+            "nees": self.nees, "nees_position": self.nees_position,
+            "nees_in_interval": self.nees_in_interval,
+            "pcrb_position": self.pcrb_position, "pcrb_velocity": self.pcrb_velocity,
+            "rmse_to_pcrb": self.rmse_to_pcrb, "velocity_rmse_to_pcrb": self.velocity_rmse_to_pcrb,
+            "samples": self.samples}
         if series:
             out.update(samples_t=self.samples_t, position_rmse_t=self.position_rmse_t,
                        velocity_rmse_t=self.velocity_rmse_t, nees_t=self.nees_t,

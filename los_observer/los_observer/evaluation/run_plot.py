@@ -31,7 +31,8 @@ def trajectory_title(scenario: Scenario, delay_steps: int, predictor: bool) -> s
     return f"Scenario {scenario.name}: v_R = {scenario.robot.speed:g} m/s{delay if delay_steps else ''}"
 
 
-def draw_trajectory_axes(ax: Axes, observer: ArrayLike, sensors: Sequence[tuple[str, ArrayLike]],
+def draw_trajectory_axes(ax: Axes, observer: ArrayLike,
+                         sensors: Sequence[tuple[str, tuple[float, float]]],
                          target_true: NDArray[np.float64], robot_true: NDArray[np.float64],
                          target_fused: NDArray[np.float64] | None = None,
                          capture: tuple[float, float, float] | None = None, title: str = "") -> None:
@@ -42,7 +43,7 @@ def draw_trajectory_axes(ax: Axes, observer: ArrayLike, sensors: Sequence[tuple[
     ax.plot(*observer, "ko", markersize=9, label="observer")
     for name, position in sensors:
         ax.plot(*position, "k^", markersize=7)
-        ax.annotate(name, tuple(position), textcoords="offset points", xytext=(5, -12), fontsize=8)
+        ax.annotate(name, position, textcoords="offset points", xytext=(5, -12), fontsize=8)
     ax.plot(target_true[:, X], target_true[:, Y], "-", color="tab:red", lw=2, label="target (true)")
     if target_fused is not None:
         ax.plot(target_fused[:, X], target_fused[:, Y], ".", color="tab:orange", ms=2,
@@ -121,7 +122,9 @@ def plot_run(scenario: Scenario, path: str | Path, t: ArrayLike, target_true: ND
 def plot_trajectories(scenario: Scenario, result: SimulationResult, path: str | Path) -> Path:
     """Observer, sensors, true target and robot paths, fused target estimate; saved as PNG."""
     h = result.history
-    capture = (h.robot_true[-1, X], h.robot_true[-1, Y], result.capture_time) if result.captured else None
+    capture_time = result.capture_time   # None exactly when the run did not capture
+    capture = ((h.robot_true[-1, X], h.robot_true[-1, Y], capture_time)
+               if result.captured and capture_time is not None else None)
     return plot_run(scenario, path, h.t, h.target_true, h.robot_true, h.target_fused,
                     {name: h.target_local[:, i] for i, name in enumerate(result.sensor_names)},
                     h.los_deviation, capture, h.target_centralised, result.delay_steps, result.predictor)

@@ -142,7 +142,8 @@ class _Runs:
                          speed * np.sin(self.heading)], axis=1)
 
 
-def _detections(runs: _Runs, k: int, target_true: Array, periods: list[int]) -> tuple[Array, Array, Array]:
+def _detections(runs: _Runs, k: int, target_true: Array,
+                periods: list[int]) -> tuple[Array, Array, NDArray[np.bool_]]:
     """(z_target, z_robot (M, N, 2), reported (N,)) of step k."""
     scenario, m = runs.scenario, len(runs.live)
     n = len(scenario.sensors)
@@ -292,7 +293,8 @@ def simulate_batch(scenario: Scenario, run_seeds: Sequence[int | None], delay_st
 
 def _result(scenario: Scenario, seeds: tuple[int | None, ...], buffers: "_HistoryBuffers",
             capture: CaptureBatch) -> BatchResult:
-    history = BatchHistory(t=np.arange(buffers.used) * scenario.sample_time, **buffers.trimmed())
+    t = np.asarray(np.arange(buffers.used) * scenario.sample_time, dtype=np.float64)   # no copy
+    history = BatchHistory(t=t, **buffers.trimmed())
     return BatchResult(scenario=scenario, run_seeds=seeds, sensor_names=tuple(s.name for s in scenario.sensors),
                        captured=capture.captured, capture_time=capture.capture_time,
                        miss_distance=capture.miss_distance, los_deviation_rms=capture.los_deviation_rms,

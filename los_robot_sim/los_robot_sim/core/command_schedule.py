@@ -163,7 +163,7 @@ class CommandSchedule:
 
 class Tick(NamedTuple):
     """One processed grid tick: the state x(k) reported at t_k and the command that took effect."""
-    index: int
+    k: int                         # the grid index: t_k = k T_s (not ``index``: tuple.index)
     stamp_ns: int
     state: RobotState
     applied: AppliedCommand | None
@@ -218,25 +218,27 @@ class ScheduledRobot:
         return (self.command_timeout_ns is not None and self.kinematics.has_command and last is not None
                 and tick_ns - last > self.command_timeout_ns)
 
-    def _start(self, now_ns: int) -> None:
+    def _start(self, now_ns: int) -> int:
+        """Set the first tick (see the class docstring); returns its index."""
         now_index = index_at_or_after(now_ns, self.sample_time_ns)
         if self.time_origin_ns is None:
             self.next_index = self.first_index = now_index
-            return
+            return now_index
         first = index_at_or_after(self.time_origin_ns, self.sample_time_ns)
         lag = now_ns - first * self.sample_time_ns
         if self.max_start_lag_ns is not None and lag > self.max_start_lag_ns:
             self.skipped_ticks = now_index - first
             first = now_index
         self.next_index = self.first_index = first
+        return first
 
     def advance(self, now_ns: int) -> list[Tick]:
         """Process every tick t_k <= ``now_ns`` not processed yet, in order."""
-        if self.next_index is None:
-            self._start(int(now_ns))
+        k = self.next_index
+        if k is None:
+            k = self._start(int(now_ns))
         ticks: list[Tick] = []
-        while self.next_index * self.sample_time_ns <= now_ns:
-            k = self.next_index
+        while k * self.sample_time_ns <= now_ns:
             t_k = k * self.sample_time_ns
             state = self.kinematics.state                      # x(k), reported at t_k
             applied = self.schedule.take_effect(t_k)
@@ -250,5 +252,5 @@ class ScheduledRobot:
                 self.timeouts += 1
             self.kinematics.step(self.sample_time)             # x(k+1)
             ticks.append(Tick(k, t_k, state, applied, heading))
-            self.next_index = k + 1
+            k = self.next_index = k + 1
         return ticks

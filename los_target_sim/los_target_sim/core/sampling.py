@@ -100,9 +100,12 @@ class TruthPairer:
     def pop_ready(self) -> list[TruthPair]:
         """The pairs that can be released now, in stamp order (see the class docstring)."""
         released: list[TruthPair] = []
+        newest = self._newest
+        if newest is None:  # nothing added since construction or restart(): nothing pending
+            return released
         for stamp in sorted(self._pending):
             entry = self._pending[stamp]
-            age = self._newest - stamp
+            age = newest - stamp
             if entry.target is not None and entry.robot is not None:
                 released.append(TruthPair(stamp, entry.target, entry.robot))
                 self.counts["paired"] += 1

@@ -55,7 +55,8 @@ class CentralisedEKF:
     def start(self, z: Array, reported: NDArray[np.bool_], velocity_std: float) -> None:
         """Start from the information-weighted mean of the reporting sensors' one-point
         starts; with one sensor, the same start as its local EKF."""
-        starts = [ekf.one_point_start(z[:, i], self.positions[i], *self.sigmas[i], velocity_std)
+        starts = [ekf.one_point_start(z[:, i], self.positions[i], self.sigmas[i, 0],
+                                      self.sigmas[i, 1], velocity_std)
                   for i in np.flatnonzero(reported)]
         self.set_state(*self.models.embed_start(*ekf.information_weighted_start(starts, velocity_std)))
 

@@ -20,10 +20,11 @@ class Coasting:
 
     def silent_sample(self, stamp_ns: int) -> tuple[bool, bool]:
         """A sample with no detection: (coasting starts with it, a command may be sent for it)."""
-        started = self.since_ns is None
-        if started:
-            self.since_ns = stamp_ns
-        return started, stamp_ns - self.since_ns < self.max_coast_ns
+        since_ns = self.since_ns
+        started = since_ns is None
+        if since_ns is None:
+            since_ns = self.since_ns = stamp_ns
+        return started, stamp_ns - since_ns < self.max_coast_ns
 
     def detections(self, stamp_ns: int) -> int | None:
         """A sample with detections ends coasting; how long it lasted [ns], or None if it did not coast."""

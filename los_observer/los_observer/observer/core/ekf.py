@@ -109,9 +109,11 @@ def information_weighted_start(starts: list[tuple[Array, Array]], velocity_std: 
     """Combine several sensors' one-point starts (state, covariance) by the information of
     their position blocks: the centralised filter's start."""
     information = sum(np.linalg.inv(cov[..., [[X], [Y]], POSITION]) for _, cov in starts)
-    weighted = sum((np.linalg.inv(cov[..., [[X], [Y]], POSITION]) @ state[..., POSITION][..., None])[..., 0]
-                   for state, cov in starts)
     lead = starts[0][0].shape[:-1]
+    # summed from a float zero array (an array to the type checker; 0.0 + x is 0 + x, bit for bit)
+    weighted = sum(((np.linalg.inv(cov[..., [[X], [Y]], POSITION])
+                     @ state[..., POSITION][..., None])[..., 0] for state, cov in starts),
+                   np.zeros(lead + (2,)))
     state = np.zeros(lead + (STATE_DIM,))
     cov = np.zeros(lead + (STATE_DIM, STATE_DIM))
     position_cov = np.linalg.inv(information)

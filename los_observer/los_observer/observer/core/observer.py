@@ -93,7 +93,7 @@ class Observer:
         z_robot, reported_robot = measurement_arrays(robot_measurements, n)
         out = self.step(t, z_target, z_robot, reported_target, reported_robot, command)
         issued = None
-        if out.command is not None:
+        if out.command is not None and out.robot is not None:   # a command comes with a robot step
             if not out.command.guidance.valid[0]:
                 self.commander.issued.pop()
                 raise ValueError("guidance inputs must be finite, with the target away from the observer")

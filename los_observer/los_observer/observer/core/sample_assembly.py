@@ -112,11 +112,15 @@ class SampleAssembler:
 
     def step_index(self, stamp_ns: int) -> int:
         """Scenario step k of a stamp (origin: the time_origin, or the first stamp seen)."""
+        # round half to even of the exact quotient, in integers (no float overflow for any stamp)
+        q, r = divmod(stamp_ns - self._origin(stamp_ns), self.sample_time_ns)
+        return int(q) + (1 if 2 * r > self.sample_time_ns or (2 * r == self.sample_time_ns and q % 2) else 0)
+
+    def _origin(self, stamp_ns: int) -> int:
+        """The origin [ns]: the time_origin, or else the first stamp seen (taken here)."""
         if self.origin_ns is None:
             self.origin_ns = stamp_ns
-        # round half to even of the exact quotient, in integers (no float overflow for any stamp)
-        q, r = divmod(stamp_ns - self.origin_ns, self.sample_time_ns)
-        return int(q) + (1 if 2 * r > self.sample_time_ns or (2 * r == self.sample_time_ns and q % 2) else 0)
+        return self.origin_ns
 
     def due_sensors(self, stamp_ns: int) -> frozenset[int]:
         k = self.step_index(stamp_ns)
@@ -133,7 +137,7 @@ class SampleAssembler:
         if self.last_released_ns is not None and stamp_ns <= self.last_released_ns:
             self.rejected_late += 1
             return []
-        if self.step_index(stamp_ns) * self.sample_time_ns + self.origin_ns != stamp_ns:
+        if self.step_index(stamp_ns) * self.sample_time_ns + self._origin(stamp_ns) != stamp_ns:
             self.rejected_off_grid += 1
             return []
         sample = self.pending.get(stamp_ns)
@@ -145,10 +149,10 @@ class SampleAssembler:
         usable = {}
         for object_id, measurement in objects.items():
             z, problem = usable_measurement(measurement)
-            if z is None:
+            if problem is not None:  # exactly when z is None
                 self.rejected_measurements += 1
                 self.rejection_reasons[problem] = self.rejection_reasons.get(problem, 0) + 1
-            else:
+            elif z is not None:
                 usable[object_id] = z
         sample.reports[sensor] = usable
         return self.release(arrival_ns)

@@ -205,7 +205,8 @@ class FusionTracker:
         r = self.models.r
         for i in starting:
             state, cov = self.models.embed_start(*ekf.one_point_start(
-                z[:, i], self.positions[i], *self.sigmas[i], self.initial_velocity_std))
+                z[:, i], self.positions[i], self.sigmas[i, 0], self.sigmas[i, 1],
+                self.initial_velocity_std))
             self.x[:, i] = state[:, None, :]
             self.p[:, i] = cov[:, None, :, :]
             self.mu[:, i] = np.asarray(self.models.initial, dtype=float)[:r]
