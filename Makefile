@@ -2,6 +2,7 @@
 #   make run    create .venv, install everything, run the main job: the ROS 2 graph of the
 #               default scenario, every node its own process, at RATE x real time
 #   make test   install (if needed) and run the whole test suite
+#   make lint   ruff over the tree (ruff.toml), mypy over the pure cores (mypy.ini)
 VENV      ?= .venv
 SCENARIO  ?= 6.2a
 RATE      ?= 2
@@ -15,7 +16,18 @@ SOURCES   := $(shell find $(PACKAGES) -type f -not -path '*/__pycache__/*' -not 
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
 .DEFAULT_GOAL := run
-.PHONY: run offline test install clean bags
+.PHONY: run offline test lint install clean bags
+
+# What mypy checks: the pure cores and the simulation (what they import is followed).
+MYPY_PATH  := los_interfaces_py:los_target_sim:los_robot_sim:los_observer
+MYPY_FILES := los_interfaces_py/los_interfaces_py/timebase.py \
+              los_interfaces_py/los_interfaces_py/measurement.py \
+              los_interfaces_py/los_interfaces_py/scenario.py \
+              los_target_sim/los_target_sim/core los_robot_sim/los_robot_sim/core \
+              los_observer/los_observer/observer/core los_observer/los_observer/simulation \
+              los_observer/los_observer/evaluation/metrics.py \
+              los_observer/los_observer/evaluation/capture.py \
+              los_observer/los_observer/evaluation/estimation.py
 
 offline: install
 	$(VENV)/bin/los_offline_sim $(SCENARIO)
@@ -25,6 +37,13 @@ run: install
 
 test: install
 	PATH="$(abspath $(VENV))/bin:$$PATH" $(VENV)/bin/pytest
+
+# Both checks always run (each reports in full); the target fails if either failed.
+lint: $(VENV)/.requirements-installed
+	@status=0; \
+	$(VENV)/bin/ruff check || status=1; \
+	MYPYPATH=$(MYPY_PATH) $(VENV)/bin/mypy --config-file mypy.ini $(MYPY_FILES) || status=1; \
+	exit $$status
 
 install: $(VENV)/.packages-installed
 
