@@ -46,6 +46,8 @@ def test_installed_packages_are_in_the_ament_index(monkeypatch):
     share = Path(get_package_share_directory("los_interfaces_py"))
     assert (share / "package.xml").is_file()
     assert len(list((share / "scenarios").glob("paper_*.yaml"))) == 7
+    hard = sorted(p.stem for p in (share / "scenarios").glob("hard_*.yaml"))
+    assert hard == ["hard_long_delay", "hard_unequal_sensors", "hard_zigzag"]
 
 
 def test_colcon_build_gives_ros2_run_layout(tmp_path):

@@ -5,8 +5,9 @@ sensors, estimation settings, guidance settings and the command delay. Every key
 checked: an unknown key, a missing required key or an invalid value raises
 :class:`ScenarioError` whose message names the dotted key (``sensors[1].sigma_range``).
 
-The paper's examples ship with the package (``list_bundled()``, ``load("6.2a")``). Each
-file has a ``provenance`` mapping that marks every value as ``paper`` (given in Feng et
+The paper's examples ship with the package (``list_bundled()``, ``load("6.2a")``), and so do
+the project's own hard cases, named by their file (``list_own()``, ``load("hard_zigzag")``).
+Each file has a ``provenance`` mapping that marks every value as ``paper`` (given in Feng et
 al. 2018, Section 6) or ``chosen`` (left open by the paper and chosen here).
 """
 from __future__ import annotations
@@ -24,6 +25,7 @@ from los_interfaces_py import timebase
 BUNDLED_PACKAGE = "los_interfaces_py"
 BUNDLED_FOLDER = "scenarios"
 DEFAULT_SCENARIO = "6.2a"
+OWN_PREFIX = "hard_"   # the project's own bundled cases: scenarios/hard_<name>.yaml
 #: The chi-square gate on each [range, bearing] innovation y^T S^-1 y (2 dof) is off by default
 #: (0). The NCV filters are too confident for a gate where the model does not follow the motion:
 #: at 18.4 (chi2(2) at 99.99 %) 6.4 captured in 27 of 50 runs; at 100 (about 10 sigma) 6.2a
@@ -462,12 +464,14 @@ def from_mapping(raw: Any, source: str = "<mapping>") -> Scenario:
 
 
 def bundled_path(name: str) -> Path:
-    """Path of a bundled scenario: ``6.2a`` -> .../scenarios/paper_6_2a.yaml."""
-    stem = "paper_" + name.replace(".", "_").replace("-", "_")
+    """Path of a bundled scenario: ``6.2a`` -> .../scenarios/paper_6_2a.yaml; one of the
+    project's own cases by its file's stem: ``hard_zigzag`` -> .../scenarios/hard_zigzag.yaml."""
+    own = name.startswith(OWN_PREFIX) and name.replace("_", "").isalnum()
+    stem = name if own else "paper_" + name.replace(".", "_").replace("-", "_")
     path = Path(str(resources.files(BUNDLED_PACKAGE).joinpath(BUNDLED_FOLDER, f"{stem}.yaml")))
     if not path.is_file():
         raise ScenarioError(f"scenario {name!r}: not a file and not a bundled scenario "
-                            f"(bundled: {', '.join(list_bundled())})")
+                            f"(bundled: {', '.join(list_bundled() + list_own())})")
     return path
 
 
@@ -479,6 +483,14 @@ def list_bundled() -> list[str]:
         if entry.name.startswith("paper_") and entry.name.endswith(".yaml"):
             names.append(entry.name[len("paper_"):-len(".yaml")].replace("_", ".", 1))
     return names
+
+
+def list_own() -> list[str]:
+    """Names of the project's own bundled cases (``scenarios/hard_*.yaml``, every value
+    ``chosen``), sorted: ['hard_long_delay', 'hard_unequal_sensors', 'hard_zigzag']."""
+    folder = resources.files(BUNDLED_PACKAGE).joinpath(BUNDLED_FOLDER)
+    return sorted(entry.name[:-len(".yaml")] for entry in folder.iterdir()
+                  if entry.name.startswith(OWN_PREFIX) and entry.name.endswith(".yaml"))
 
 
 def _yaml_problem(error: yaml.YAMLError) -> str:

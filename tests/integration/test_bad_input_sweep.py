@@ -28,8 +28,8 @@ EXIT_INVALID_PARAMETER = 2  # los_interfaces_py.ros_params.EXIT_INVALID_PARAMETE
 # Every console_scripts entry of los_*/setup.py; test_every_entry_point_is_swept keeps this honest.
 NODES = ["range_sensor", "sim_clock", "target_sim", "observer", "robot_sim", "command_link", "recorder", "player"]
 SCENARIO_CLIS = ["los_offline_sim", "los_graph", "los_bag_report", "los_bench_observer", "los_bench_latency",
-                 "los_bench_rate", "los_bench_scale"]
-OTHER_CLIS = ["los_bag", "los_evaluate"]
+                 "los_bench_rate", "los_bench_scale", "los_evaluate"]
+OTHER_CLIS = ["los_bag"]
 
 # rcl's own log line, printed before rclpy.init raises (a malformed --params-file).
 RCL_LOG_LINE = re.compile(r"^\[(DEBUG|INFO|WARN|ERROR|FATAL)\] \[\d+\.\d+\] \[rcl\]: ")
@@ -149,6 +149,8 @@ def scenario_args(exe: str, path: Path, out: Path) -> list[str]:
         return [str(path), "--no-record", "--quiet", "--run-dir", str(out)]
     if exe == "los_bag_report":
         return [str(BAG), "--scenario", str(path), "--out", str(out)]
+    if exe == "los_evaluate":
+        return [str(path), "--out", str(out)]
     return ["--scenario", str(path)]
 
 
@@ -174,6 +176,10 @@ INVALID_OPTIONS = [
     ("los_bag_report-unknown-scenario", "los_bag_report", [str(BAG), "--scenario", "9.9"], "'9.9'"),
     ("los_evaluate-runs", "los_evaluate", ["--runs", "0"], "--runs"),
     ("los_evaluate-runs-type", "los_evaluate", ["--runs", "many"], None),
+    ("los_evaluate-unknown-scenario", "los_evaluate", ["9.9"], "not a bundled scenario"),
+    ("los_evaluate-fusion", "los_evaluate", ["6.4", "--fusion", "best"], "--fusion"),
+    ("los_evaluate-estimator", "los_evaluate", ["6.4", "--estimator", "mine"], "--estimator"),
+    ("los_evaluate-delays", "los_evaluate", ["6.4", "--delays", "-1"], "--delays"),
     ("los_bench_observer-steps", "los_bench_observer", ["--steps", "0"], "--steps"),
     ("los_bench_latency-rate", "los_bench_latency", ["--rate", "-1"], "--rate"),
     ("los_bench_rate-repeats", "los_bench_rate", ["--repeats", "0"], "--repeats"),

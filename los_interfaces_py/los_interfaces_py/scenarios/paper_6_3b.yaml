@@ -32,8 +32,13 @@ sensors:
   sigma_range: 1.0
   sigma_bearing: 0.02
   seed: 2
+# The paper's estimator above (scalar, ncv, ncv, no gate); the next four keys tune only the
+# project's default estimator (with_default_estimator: IMM target, commanded robot), chosen
+# so that its fused and centralised NEES lie in the 95 % interval (docs/evaluation.md).
 estimation: {initial_velocity_std: 10.0, min_sigma_range: 0.01, min_sigma_bearing: 0.0001,
-             innovation_gate: 0.0, fusion: scalar, target_model: ncv, robot_model: ncv}
+             innovation_gate: 0.0, fusion: scalar, target_model: ncv, robot_model: ncv,
+             imm_accel_std: 0.03, turn_rate_std: 0.2, mode_sojourn: 20.0,
+             commanded_accel_std: 0.3}
 guidance: {source: fused, correction_gain: 0.5}
 delay: {steps: 0, predictor: true}
 # Where each value comes from: the paper (Section 6) or chosen here.
@@ -63,6 +68,10 @@ provenance:
   estimation.fusion: paper
   estimation.target_model: paper
   estimation.robot_model: paper
+  estimation.imm_accel_std: chosen
+  estimation.turn_rate_std: chosen
+  estimation.mode_sojourn: chosen
+  estimation.commanded_accel_std: chosen
   guidance.source: paper
   guidance.correction_gain: chosen
   delay.steps: paper

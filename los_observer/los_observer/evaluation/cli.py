@@ -1,22 +1,42 @@
 """``los_evaluate``: the Monte Carlo evaluation of estimation and guidance, against the limits.
 
-    los_evaluate                       # 200 runs per case, tables to stdout and runs/evaluation/
-    los_evaluate --runs 1000 --out /tmp/eval
-    los_evaluate --quick               # 50 runs per case, a smoke run
+    los_evaluate                                  # the paper report, 200 runs per case
+    los_evaluate 6.3a hard_zigzag my.yaml --estimator default --fusion matrix scalar
+    los_evaluate 6.4 --delays 1 2 3 5 10 --runs 100 --out /tmp/eval
+    los_evaluate --quick                          # 50 runs per case, a smoke run
 
-It runs the batched simulator (``los_observer.simulation.batch``) and prints, as markdown, then
-writes ``evaluation.md``, ``evaluation.json`` and the PNG plots into the output folder:
+It runs the batched simulator (``los_observer.simulation.batch``) on seeds 0 .. runs-1 and
+prints, as markdown, then writes ``evaluation.md`` (or ``--markdown PATH``: when that file
+holds the lines BEGIN_MARK and END_MARK, only the text between them is replaced),
+``evaluation.json`` and the PNG plots into ``--out``. Every table has above it the command that
+regenerates it, the date and the machine.
 
-1. speed: a 1,000-run study of 6.3a batched, against looping the per-run core (timed on a
-   few runs and scaled to 1,000);
-2. estimation, per track and estimator (each local EKF, the scalar-weighted fusion, the
-   centralised EKF): position and velocity RMSE, the average NEES with its 95 % interval,
-   sqrt(PCRB) along the true trajectory, and the ratios fused / centralised, fused / best
-   local, RMSE / sqrt(PCRB); for 6.3a as in its file, and for 6.3a with two sensors of equal
-   quality and the target's process noise matched to its manoeuvre (``consistent_6_3a``);
-3. guidance: capture rate, capture time, miss distance and LOS deviation without noise, with
-   noise, for a delay of n in {0, 1, 2, 5, 10} samples with the predictor on and off, and
-   with the link's jitter, on 6.4 and 6.3a; where the predictor stops helping.
+With scenarios (bundled names, ``los_offline_sim --list``, or YAML files), for each scenario
+and each ``--fusion`` rule:
+
+1. goals: fused / centralised and fused / best local position RMSE, the average NEES of the
+   fused and the centralised estimate (target 4 dof, robot position 2 dof) against the 95 %
+   interval, fused RMSE / sqrt(PCRB), capture rate and time;
+2. the LOS deviation with the predictor and without it at every ``--delays`` n > 0;
+3. estimation per track and estimator (each local filter, the fusion, the centralised one);
+4. guidance: no noise (the innovation gate off: noise-free sensors make the filters' noise
+   floors fail any gate where the model does not follow the motion), the scenario as filed,
+   each delay n with the predictor on and off, and the link's jitter (half the delay) at n = 2
+   and 5.
+
+Without scenarios, the paper report: a speed comparison (1,000 runs of 6.3a batched against
+the per-run core looped), estimation on 6.3a and on 6.3a with equal sensors and a matched
+process noise (``consistent_6_3a``), guidance on 6.4 and 6.3a.
+
+``--estimator`` chooses what estimates: ``file`` (the default) what each scenario file says
+(the paper's files pin the paper's estimator: scalar fusion, NCV models, no gate; a file that
+says nothing gets the project's default), ``paper`` the paper's estimator on every scenario,
+``default`` the project's default estimator (``Scenario.with_default_estimator``: matrix
+fusion, IMM target, commanded robot, the gate on) with each file's own tuning of it.
+``--fusion`` replaces the fusion rule of that estimator by each rule given, side by side.
+
+Exit status: 0 done, 2 invalid input (one line on stderr: an unknown scenario name, a bad
+file naming its key, a bad option).
 """
 from __future__ import annotations
 
@@ -24,36 +44,92 @@ import argparse
 import dataclasses
 import json
 import math
+import os
 import sys
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
-
+from typing import Any, NoReturn
 
 from los_interfaces_py import scenario as scenarios
-from los_observer.benchmarks.common import fmt, machine_line, markdown_table
+from los_observer.benchmarks.common import command_line, header, machine_line
 from los_observer.evaluation import estimation as evaluation
+from los_observer.evaluation import report
 from los_observer.simulation.batch import BatchResult, simulate_batch
 
-DELAYS = (0, 1, 2, 5, 10)
-HISTORY_SECONDS = 60.0   # history kept per run (the runs themselves go on to the scenario's duration)
-CONSISTENT_TARGET_Q = 0.3  # m/s^2: the white-acceleration std that matches 6.3a's manoeuvre (measured)
-SKIP_SECONDS = 2.0       # the one-point start transient left out of the overall estimation numbers
+PROG = "los_evaluate"
+DELAYS = (0, 1, 2, 3, 5, 10)
+JITTER_DELAYS = (2, 5)     # the delays also run with the link's jitter of half the delay
+HISTORY_SECONDS = 60.0     # history kept per run (the runs go on to the scenario's duration)
+CONSISTENT_TARGET_Q = 0.3  # m/s^2: the white-acceleration std that matches 6.3a's manoeuvre
+SKIP_SECONDS = 2.0         # the one-point start transient left out of the overall numbers
+NOISE_FREE_RUNS = 2        # noise-free runs are all alike
+ESTIMATORS = ("file", "paper", "default")
+#: The paper's estimator (Feng et al. 2018): scalar-weighted fusion, NCV models, no gate.
+PAPER_ESTIMATOR: dict[str, Any] = {"fusion": "scalar", "target_model": "ncv",
+                                   "robot_model": "ncv", "innovation_gate": 0.0}
+#: A markdown file that holds these two lines gets the generated text between them; the rest
+#: of the file (hand-written text around the tables) is kept.
+BEGIN_MARK = "<!-- los_evaluate: generated text begins; it is replaced when the command runs -->"
+END_MARK = "<!-- los_evaluate: generated text ends -->"
+PAPER_GUIDANCE = ("6.4", "6.3a")
+BOUND_NOTE = (
+    "sqrt PCRB: the posterior Cramer-Rao bound of the NCV model (29) with the scenario's "
+    "target.process_noise_std (robot: robot.process_noise_std), evaluated along the true path. "
+    "It is not a bound for the IMM or for the commanded robot model (which knows the robot's "
+    "velocity), and every bundled noisy scenario's target turns, so the true motion leaves "
+    "the NCV model: the ratio compares with that reference, it is not a limit.")
+DOMINANCE_NOTE = (
+    f"fused / best local: the goal is < 1, and <= {report.FUSED_TO_BEST_LOCAL_GOAL} where no "
+    f"single sensor dominates; a sensor dominates when the bound of all sensors together is "
+    f"above {report.DOMINANCE_BOUND_RATIO} of the best single sensor's own bound (column "
+    f"'bound all / best sensor'): then no fusion can gain 15 %.")
 
+
+class EvaluationInputError(ValueError):
+    """An option of ``los_evaluate`` is invalid; the message names it."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> NoReturn:
+        """argparse's own errors on one line (no usage block), exit status 2."""
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+# ------------------------------------------------------------------------------ scenarios
 
 def consistent_6_3a() -> scenarios.Scenario:
     """6.3a with two sensors of equal quality (sigma_range 1 m, sigma_bearing 0.01 rad) and the
-    target filter's process noise q = 0.3 m/s^2, which matches the target's turning (its file's
-    q = 0.2 makes every filter over-confident: average NEES about 7 for 4 degrees of freedom)."""
+    target filter's process noise q = 0.3 m/s^2, which matches the target's turning (its
+    file's q = 0.2 makes every NCV filter over-confident: average NEES about 7 for 4 dof)."""
     base = scenarios.load("6.3a")
-    sensors = tuple(dataclasses.replace(s, sigma_range=1.0, sigma_bearing=0.01) for s in base.sensors)
-    return dataclasses.replace(base, name="6.3a-equal", sensors=sensors,
-                               target=dataclasses.replace(base.target, process_noise_std=CONSISTENT_TARGET_Q))
+    sensors = tuple(dataclasses.replace(s, sigma_range=1.0, sigma_bearing=0.01)
+                    for s in base.sensors)
+    target = dataclasses.replace(base.target, process_noise_std=CONSISTENT_TARGET_Q)
+    return dataclasses.replace(base, name="6.3a-equal", sensors=sensors, target=target)
 
 
 def noise_free(scenario: scenarios.Scenario) -> scenarios.Scenario:
-    sensors = tuple(dataclasses.replace(s, sigma_range=0.0, sigma_bearing=0.0) for s in scenario.sensors)
-    return dataclasses.replace(scenario, name=f"{scenario.name} no noise", sensors=sensors)
+    """The scenario with noise-free sensors and the innovation gate off (see the module doc)."""
+    sensors = tuple(dataclasses.replace(s, sigma_range=0.0, sigma_bearing=0.0)
+                    for s in scenario.sensors)
+    quiet = dataclasses.replace(scenario, name=f"{scenario.name} no noise", sensors=sensors)
+    return quiet.with_estimation(innovation_gate=0.0)
+
+
+def with_estimator(scenario: scenarios.Scenario, estimator: str) -> scenarios.Scenario:
+    """The scenario with the estimator ``--estimator`` names (``file``: its own)."""
+    if estimator == "paper":
+        return scenario.with_estimation(**PAPER_ESTIMATOR)
+    if estimator == "default":
+        return scenario.with_default_estimator()
+    return scenario
+
+
+def estimator_label(scenario: scenarios.Scenario) -> str:
+    e = scenario.estimation
+    gate = f"gate {e.innovation_gate:.2f}" if e.innovation_gate > 0 else "no gate"
+    return f"{e.fusion} fusion, {e.target_model} target, {e.robot_model} robot, {gate}"
 
 
 def run(scenario: scenarios.Scenario, runs: int, **kwargs: Any) -> BatchResult:
@@ -61,7 +137,7 @@ def run(scenario: scenarios.Scenario, runs: int, **kwargs: Any) -> BatchResult:
     return simulate_batch(scenario, list(range(runs)), history_steps=history, **kwargs)
 
 
-# ------------------------------------------------------------------------------------ speed
+# ----------------------------------------------------------------------------------- speed
 
 def speed(runs: int = 1000, per_run_samples: int = 5) -> dict[str, float]:
     """Wall time of a ``runs``-run study of 6.3a: batched, and the per-run core looped."""
@@ -75,141 +151,279 @@ def speed(runs: int = 1000, per_run_samples: int = 5) -> dict[str, float]:
     for seed in range(per_run_samples):
         simulate(scenario, run_seed=seed)
     per_run = (time.perf_counter() - start) / per_run_samples
-    return {"runs": runs, "batched_s": batched, "per_run_s": per_run, "looped_s": per_run * runs,
-            "speed_up": per_run * runs / batched, "per_run_samples": per_run_samples}
+    return {"runs": runs, "batched_s": batched, "per_run_s": per_run,
+            "looped_s": per_run * runs, "speed_up": per_run * runs / batched,
+            "per_run_samples": per_run_samples}
 
 
-# ------------------------------------------------------------------------------- estimation
+# ------------------------------------------------------------------------------ the cases
 
-def estimation_table(metrics: evaluation.EstimationMetrics) -> str:
-    low, high = metrics.intervals.get("per_step_all_runs_4dof", (None, None))
+@dataclass
+class Settings:
+    """What one evaluation runs, resolved from the command line."""
+    runs: int
+    speed_runs: int
+    delays: tuple[int, ...]
+    rules: tuple[str | None, ...]          # None: the estimator's own rule
+    estimator: str
+    out: Path
+    markdown: Path
+    plots: bool
+    command: str
+    scenarios: list[scenarios.Scenario] = field(default_factory=list)
+
+
+@dataclass
+class Report:
+    """The markdown sections and the JSON of one evaluation, filled as the cases run."""
+    sections: list[str] = field(default_factory=list)
+    data: dict[str, Any] = field(default_factory=dict)
+
+    def image_links(self, settings: Settings, *names: str) -> str:
+        if not settings.plots:
+            return ""
+        folder = Path(os.path.relpath(settings.out, settings.markdown.parent))
+        return "\n\n" + " ".join(f"![{Path(n).stem}]({(folder / n).as_posix()})" for n in names)
+
+
+def _stem(name: str) -> str:
+    return "".join(c if c.isalnum() or c in "-_" else "_" for c in name)
+
+
+def case_scenario(scenario: scenarios.Scenario, settings: Settings,
+                  rule: str | None) -> scenarios.Scenario:
+    chosen = with_estimator(scenario, settings.estimator)
+    return chosen if rule is None else chosen.with_estimation(fusion=rule)
+
+
+def estimation_case(scenario: scenarios.Scenario, settings: Settings
+                    ) -> tuple[dict[str, Any], BatchResult, evaluation.EstimationMetrics]:
+    """The estimation summary of one scenario with its estimator: ``summary()`` with the
+    bound ratio of each track and the capture numbers of the same runs."""
+    result = run(scenario, settings.runs)
+    skip = int(round(SKIP_SECONDS / scenario.sample_time))
+    metrics = evaluation.estimation_metrics(result, skip_steps=skip)
+    case = metrics.summary()
+    names = list(result.sensor_names)
+    for track in ("target", "robot"):
+        case[track]["bound_ratio"] = report.bound_ratio(case[track], names)
+    case["capture"] = evaluation.evaluate_guidance(result)
+    case["estimator"] = estimator_label(scenario)
+    return case, result, metrics
+
+
+def estimation_section(scenario: scenarios.Scenario, rule: str, settings: Settings,
+                       out: Report) -> tuple[dict[str, Any], BatchResult]:
+    """Run one estimation case, plot it, add its section; returns its summary and result."""
+    case, result, metrics = estimation_case(scenario, settings)
+    stem = f"{_stem(scenario.name)}_{rule}"
+    title = f"{scenario.name}, {rule} fusion, {settings.runs} runs"
+    if settings.plots:
+        from los_observer.evaluation import plots
+
+        plots.plot_position_rmse(metrics, settings.out / f"rmse_{stem}.png", title=title)
+        plots.plot_nees(metrics, settings.out / f"nees_{stem}.png", title=title)
+    out.sections.append(
+        header(f"Estimation, {scenario.name}, {rule} fusion ({settings.runs} runs, overall "
+               f"numbers from t = {SKIP_SECONDS:g} s)", settings.command)
+        + f"\nEstimator: {case['estimator']}.\n\n{report.estimation_table(case)}"
+        + out.image_links(settings, f"rmse_{stem}.png", f"nees_{stem}.png"))
+    return case, result
+
+
+def guidance_rows(scenario: scenarios.Scenario, rule: str, settings: Settings,
+                  as_filed: BatchResult | None = None) -> list[dict[str, Any]]:
+    """The guidance cases of one scenario and rule: no noise, as filed (``as_filed``: runs
+    already made of it), each delay with the predictor on and off, the link's jitter."""
     rows = []
-    for track_name, track in metrics.tracks.items():
-        for name, e in track.estimators.items():
-            rows.append([track_name, name, fmt(e.position_rmse), fmt(e.velocity_rmse), fmt(e.pcrb_position),
-                         fmt(e.rmse_to_pcrb, 2), fmt(e.nees, 2), fmt(e.nees_position, 2)])
-    table = markdown_table(["track", "estimator", "pos RMSE [m]", "vel RMSE [m/s]", "sqrt PCRB pos [m]",
-                            "RMSE / sqrt PCRB", "avg NEES (4 dof)", "avg NEES pos (2 dof)"], rows)
-    ratios = "; ".join(f"{t}: fused / centralised {fmt(tr.fused_to_centralised, 3)}, fused / best local "
-                       f"({tr.best_local}) {fmt(tr.fused_to_best_local, 3)}" for t, tr in metrics.tracks.items())
-    interval = (f"95 % interval of the average NEES over {metrics.runs} runs: 4 dof [{fmt(low, 2)}, {fmt(high, 2)}]"
-                if low is not None else "")
-    return f"{table}\n\nRatios (position RMSE): {ratios}. {interval}"
 
+    def add(label: str, result: BatchResult, jitter: float = 0.0) -> None:
+        delay = result.scenario.delay
+        rows.append({"scenario": scenario.name, "fusion": rule, "case": label, "n": delay.steps,
+                     "predictor": delay.predictor, "jitter": jitter,
+                     **evaluation.evaluate_guidance(result)})
 
-# --------------------------------------------------------------------------------- guidance
-
-def guidance_rows(scenario: scenarios.Scenario, runs: int) -> list[dict[str, Any]]:
-    """The guidance cases of one scenario: no noise, noise, the delay sweep, jitter."""
-    rows = []
-
-    def add(label: str, result: BatchResult, **extra: Any) -> None:
-        summary = evaluation.evaluate_guidance(result)
-        rows.append({"scenario": scenario.name, "case": label, "n": result.scenario.delay.steps,
-                     "predictor": result.scenario.delay.predictor, **extra, **summary})
-
-    add("no noise", run(noise_free(scenario), runs), jitter=0.0)
-    add("noise (the file)", run(scenario, runs), jitter=0.0)
-    for n in DELAYS:
-        for predictor in (True, False):
-            if n == 0 and not predictor:
-                continue   # n = 0: nothing to compensate
-            add("delay", run(scenario, runs, delay_steps=n, predictor=predictor), jitter=0.0)
-    for n in (2, 5):
-        jitter = 0.5 * n * scenario.sample_time   # half the nominal delay
-        add("delay + link jitter", run(scenario, runs, delay_steps=n, predictor=True, jitter=jitter), jitter=jitter)
+    add("no noise (no gate)", run(noise_free(scenario), min(settings.runs, NOISE_FREE_RUNS)))
+    add("noise (the file)", run(scenario, settings.runs) if as_filed is None else as_filed)
+    for n in settings.delays:
+        for predictor in (True, False) if n > 0 else (True,):
+            add("delay", run(scenario, settings.runs, delay_steps=n, predictor=predictor))
+    for n in (n for n in JITTER_DELAYS if n in settings.delays):
+        jitter = 0.5 * n * scenario.sample_time
+        add("delay + link jitter",
+            run(scenario, settings.runs, delay_steps=n, predictor=True, jitter=jitter), jitter)
     return rows
 
 
-def guidance_table(rows: list[dict[str, Any]]) -> str:
-    body = []
-    for r in rows:
-        capture_time = (f"{fmt(r['capture_time_mean'], 2)} +- {fmt(r['capture_time_std'], 2)}"
-                        if r.get("capture_time_mean") is not None else "-")
-        body.append([r["scenario"], r["case"], r["n"], "on" if r["predictor"] else "off", fmt(r["jitter"], 2),
-                     fmt(r["capture_rate"], 3), capture_time, fmt(r["miss_distance_mean"], 3),
-                     fmt(r["los_deviation_rms"], 3), fmt(r["los_deviation_max"], 3)])
-    return markdown_table(["scenario", "case", "n", "predictor", "jitter [s]", "capture rate", "capture time [s]",
-                           "miss [m] (mean)", "LOS dev rms [m]", "LOS dev max [m]"], body)
-
-
-def predictor_verdict(rows: list[dict[str, Any]], scenario_name: str) -> str:
+def guidance_section(scenario: scenarios.Scenario, rule: str, settings: Settings, out: Report,
+                     as_filed: BatchResult | None = None) -> list[dict[str, Any]]:
+    """Run the guidance cases of one scenario and rule, plot the delay sweep, add a section."""
     from los_observer.evaluation.plots import predictor_stops_helping
 
-    sweep = [{"n": r["n"], "predictor": r["predictor"], "los_deviation_rms": r["los_deviation_rms"],
-              "capture_rate": r["capture_rate"], "capture_time_mean": r["capture_time_mean"]}
-             for r in rows if r["scenario"] == scenario_name and r["case"] == "delay"]
-    n = predictor_stops_helping(sweep)
-    if n is None:
-        return f"{scenario_name}: the predictor lowers the LOS deviation at every n > 0 tried."
-    return f"{scenario_name}: the predictor stops helping at n = {n} (its LOS deviation is no lower than without it)."
+    rows = guidance_rows(scenario, rule, settings, as_filed)
+    sweep = report.delay_sweep(rows, scenario.name, rule)
+    stem = f"delay_sweep_{_stem(scenario.name)}_{rule}"
+    if settings.plots and sweep:
+        from los_observer.evaluation import plots
+
+        plots.plot_delay_sweep(sweep, settings.out / f"{stem}.png",
+                               title=f"{scenario.name}, {rule} fusion, {settings.runs} runs")
+    verdict = report.predictor_verdict(sweep, f"{scenario.name} ({rule})",
+                                       predictor_stops_helping(sweep))
+    out.sections.append(
+        header(f"Guidance, {scenario.name}, {rule} fusion ({settings.runs} runs per case)",
+               settings.command)
+        + f"\n{report.guidance_table(rows)}\n\n{verdict}"
+        + (out.image_links(settings, f"{stem}.png") if sweep else ""))
+    return rows
 
 
-# ------------------------------------------------------------------------------------- main
+# --------------------------------------------------------------------------------- reports
+
+def scenario_report(settings: Settings, out: Report) -> None:
+    """Goals, LOS deviation, estimation and guidance of every scenario given, per rule."""
+    goals, guidance, estimation = [], [], {}
+    details = Report()
+    for base in settings.scenarios:
+        estimation[base.name] = {}
+        for rule in settings.rules:
+            scenario = case_scenario(base, settings, rule)
+            used = scenario.estimation.fusion
+            case, result = estimation_section(scenario, used, settings, details)
+            estimation[base.name][used] = case
+            goals.append(report.goal_row(base.name, used, case))
+            guidance += guidance_section(scenario, used, settings, details, as_filed=result)
+    los = report.los_rows(guidance)
+    out.data.update(estimation=estimation, guidance=guidance, goals=goals, los_deviation=los)
+    out.sections.append(header(f"Goals ({settings.runs} runs per case)", settings.command)
+                        + f"\n{report.goals_table(goals)}\n\n{BOUND_NOTE}\n\n{DOMINANCE_NOTE}")
+    out.sections.append(
+        header(f"LOS deviation with and without the predictor ({settings.runs} runs per case)",
+               settings.command) + f"\n{report.los_table(los)}")
+    out.sections += details.sections
+
+
+def speed_section(settings: Settings, out: Report) -> None:
+    timing = speed(settings.speed_runs)
+    out.data["speed"] = timing
+    out.sections.append(
+        header("Speed", settings.command)
+        + f"\n{timing['runs']} runs of 6.3a: batched {timing['batched_s']:.1f} s; the per-run "
+        f"core {timing['per_run_s']:.2f} s a run (mean of {timing['per_run_samples']}), "
+        f"{timing['looped_s']:.0f} s looped: x{timing['speed_up']:.0f}.")
+
+
+def paper_report(settings: Settings, out: Report) -> None:
+    """The report of the paper's scenarios (no scenario given): speed, estimation on 6.3a and
+    6.3a-equal, guidance on 6.4 and 6.3a."""
+    speed_section(settings, out)
+    estimation: dict[str, Any] = {}
+    for base in (scenarios.load("6.3a"), consistent_6_3a()):
+        estimation[base.name] = {}
+        for rule in settings.rules:
+            scenario = case_scenario(base, settings, rule)
+            case, _ = estimation_section(scenario, scenario.estimation.fusion, settings, out)
+            estimation[base.name][scenario.estimation.fusion] = case
+    guidance = []
+    for name in PAPER_GUIDANCE:
+        for rule in settings.rules:
+            scenario = case_scenario(scenarios.load(name), settings, rule)
+            guidance += guidance_section(scenario, scenario.estimation.fusion, settings, out)
+    out.data.update(estimation=estimation, guidance=guidance,
+                    los_deviation=report.los_rows(guidance))
+
+
+# ------------------------------------------------------------------------------------ main
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="los_evaluate", description=__doc__.split("\n")[0])
-    parser.add_argument("--runs", type=int, default=200, help="Monte Carlo runs per case (seeds 0 .. runs-1)")
-    parser.add_argument("--speed-runs", type=int, default=1000, help="runs of the speed comparison")
-    parser.add_argument("--out", type=Path, default=Path("runs") / "evaluation")
-    parser.add_argument("--quick", action="store_true", help="50 runs per case, 200 for the speed comparison")
+    parser = _Parser(prog=PROG, description=__doc__.split("\n")[0])
+    parser.add_argument("scenarios", nargs="*", metavar="SCENARIO",
+                        help="bundled scenario names or YAML files (none: the paper report)")
+    parser.add_argument("--runs", type=int, default=200, help="Monte Carlo runs per case")
+    parser.add_argument("--delays", type=int, nargs="+", default=list(DELAYS), metavar="N",
+                        help=f"the delays n [samples] of the predictor sweep (default "
+                             f"{' '.join(map(str, DELAYS))})")
+    parser.add_argument("--fusion", nargs="+", choices=scenarios.FUSION_RULES, default=None,
+                        help="fusion rules, reported side by side (default: the estimator's)")
+    parser.add_argument("--estimator", choices=ESTIMATORS, default="file",
+                        help="file: as each scenario file says (default); paper: the paper's; "
+                             "default: the project's default estimator")
+    parser.add_argument("--speed-runs", type=int, default=1000,
+                        help="runs of the speed comparison (paper report)")
+    parser.add_argument("--out", type=Path, default=Path("runs") / "evaluation",
+                        help="folder of evaluation.json and the plots")
+    parser.add_argument("--markdown", type=Path, default=None,
+                        help="where to write the markdown (default OUT/evaluation.md)")
+    parser.add_argument("--no-plots", action="store_true", help="write no PNG")
+    parser.add_argument("--quick", action="store_true",
+                        help="50 runs per case, 200 for the speed comparison")
     return parser
+
+
+def settings_from(args: argparse.Namespace, argv: list[str] | None) -> Settings:
+    """Check the options and load the scenarios (EvaluationInputError, ScenarioError)."""
+    if args.quick:
+        args.runs, args.speed_runs = 50, 200
+    if args.runs < 2 or args.speed_runs < 1:
+        raise EvaluationInputError("--runs must be >= 2 and --speed-runs >= 1")
+    if any(n < 0 for n in args.delays):
+        raise EvaluationInputError(f"--delays: every n must be >= 0, got {args.delays}")
+    for path, option in ((args.out, "--out"), (args.markdown, "--markdown")):
+        if path is not None and path.exists() and path.is_dir() != (option == "--out"):
+            kind = "a file" if option == "--out" else "a folder"
+            raise EvaluationInputError(f"{option}: {path} is {kind}")
+    rules = tuple(dict.fromkeys(args.fusion)) if args.fusion else (None,)
+    loaded = [scenarios.load(name) for name in args.scenarios]
+    names = [s.name for s in loaded]
+    unique = [s if names.count(s.name) == 1 else dataclasses.replace(s, name=f"{s.name}#{i + 1}")
+              for i, s in enumerate(loaded)]
+    return Settings(runs=args.runs, speed_runs=args.speed_runs,
+                    delays=tuple(dict.fromkeys(args.delays)), rules=rules,
+                    estimator=args.estimator, out=args.out,
+                    markdown=args.markdown or args.out / "evaluation.md",
+                    plots=not args.no_plots, command=command_line(PROG, argv), scenarios=unique)
+
+
+def splice(existing: str, generated: str) -> str:
+    """``generated`` in place of what stands between BEGIN_MARK and END_MARK of ``existing``;
+    ``generated`` alone when ``existing`` lacks the marks."""
+    begin, end = existing.find(BEGIN_MARK), existing.find(END_MARK)
+    if begin < 0 or end < begin:
+        return generated
+    return (existing[:begin + len(BEGIN_MARK)] + "\n\n" + generated + "\n"
+            + existing[end:])
+
+
+def write(settings: Settings, out: Report, started: float) -> None:
+    title = ("Monte Carlo evaluation: " + ", ".join(s.name for s in settings.scenarios)
+             if settings.scenarios else "Monte Carlo evaluation")
+    intro = (f"## {title}\n\n`{settings.command}` -- {machine_line()}\n\nEstimator: "
+             f"{settings.estimator} (--estimator); seeds 0 .. {settings.runs - 1}; took "
+             f"{time.perf_counter() - started:.0f} s.")
+    text = "\n\n".join([intro, *out.sections]) + "\n"
+    settings.markdown.parent.mkdir(parents=True, exist_ok=True)
+    existing = settings.markdown.read_text() if settings.markdown.is_file() else ""
+    settings.markdown.write_text(splice(existing, text))
+    data = {"command": settings.command, "machine": machine_line(), "runs": settings.runs,
+            "estimator": settings.estimator, "delays": list(settings.delays),
+            "fusion": [r for r in settings.rules if r is not None], **out.data}
+    (settings.out / "evaluation.json").write_text(json.dumps(evaluation.to_json(data), indent=2))
+    print(text)
+    print(f"{PROG}: wrote {settings.markdown} and {settings.out / 'evaluation.json'}")
 
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    if args.quick:
-        args.runs, args.speed_runs = 50, 200
-    if args.runs < 2 or args.speed_runs < 1:
-        print("los_evaluate: error: --runs must be >= 2 and --speed-runs >= 1", file=sys.stderr)
+    try:
+        settings = settings_from(args, argv)
+        settings.out.mkdir(parents=True, exist_ok=True)
+    except (EvaluationInputError, scenarios.ScenarioError, OSError) as error:
+        print(f"{PROG}: error: {error}", file=sys.stderr)
         return 2
-    from los_observer.evaluation import plots as evaluation_plots
-
-    args.out.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
-    sections = [f"## Monte Carlo evaluation\n\n`los_evaluate --runs {args.runs}` -- {machine_line()}"]
-    report: dict[str, Any] = {"runs": args.runs}
-
-    timing = speed(args.speed_runs)
-    report["speed"] = timing
-    sections.append(
-        f"### Speed\n\n{timing['runs']} runs of 6.3a: batched {timing['batched_s']:.1f} s; the per-run core "
-        f"{timing['per_run_s']:.2f} s a run (mean of {timing['per_run_samples']}), {timing['looped_s']:.0f} s looped: "
-        f"x{timing['speed_up']:.0f}.")
-
-    report["estimation"] = {}
-    for scenario in (scenarios.load("6.3a"), consistent_6_3a()):
-        result = run(scenario, args.runs)
-        skip = int(round(SKIP_SECONDS / scenario.sample_time))
-        metrics = evaluation.estimation_metrics(result, skip_steps=skip)
-        report["estimation"][scenario.name] = evaluation.to_json(metrics.summary())
-        stem = scenario.name.replace(".", "_")
-        evaluation_plots.plot_position_rmse(metrics, args.out / f"rmse_{stem}.png",
-                                            title=f"{scenario.name}, {args.runs} runs")
-        evaluation_plots.plot_nees(metrics, args.out / f"nees_{stem}.png", title=f"{scenario.name}, {args.runs} runs")
-        sections.append(f"### Estimation, {scenario.name} ({args.runs} runs, overall numbers from t = "
-                        f"{SKIP_SECONDS:g} s)\n\n{estimation_table(metrics)}\n\n![RMSE](rmse_{stem}.png) "
-                        f"![NEES](nees_{stem}.png)")
-
-    rows = guidance_rows(scenarios.load("6.4"), args.runs) + guidance_rows(scenarios.load("6.3a"), args.runs)
-    report["guidance"] = evaluation.to_json(rows)
-    verdicts = []
-    for name in ("6.4", "6.3a"):
-        sweep = [{"n": r["n"], "predictor": r["predictor"], "los_deviation_rms": r["los_deviation_rms"],
-                  "capture_rate": r["capture_rate"], "capture_time_mean": r["capture_time_mean"]}
-                 for r in rows if r["scenario"] == name and r["case"] == "delay"]
-        stem = name.replace(".", "_")
-        evaluation_plots.plot_delay_sweep(sweep, args.out / f"delay_sweep_{stem}.png",
-                                          title=f"{name}, {args.runs} runs")
-        verdicts.append(predictor_verdict(rows, name))
-    sections.append(f"### Guidance ({args.runs} runs per case)\n\n{guidance_table(rows)}\n\n" + " ".join(verdicts)
-                    + "\n\n![delay 6.4](delay_sweep_6_4.png) ![delay 6.3a](delay_sweep_6_3a.png)")
-    sections.append(f"(evaluation took {time.perf_counter() - started:.0f} s)")
-    text = "\n\n".join(sections) + "\n"
-    (args.out / "evaluation.md").write_text(text)
-    (args.out / "evaluation.json").write_text(json.dumps(evaluation.to_json(report), indent=2))
-    print(text)
-    print(f"los_evaluate: wrote {args.out / 'evaluation.md'} and its plots")
+    out = Report()
+    (scenario_report if settings.scenarios else paper_report)(settings, out)
+    write(settings, out, started)
     return 0
 
 

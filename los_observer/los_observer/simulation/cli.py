@@ -51,15 +51,16 @@ def build_parser() -> argparse.ArgumentParser:
                         help="PNG path (default runs/offline_<scenario>.png)")
     parser.add_argument("--no-plot", action="store_true", help="do not write a PNG")
     parser.add_argument("--json", type=Path, default=None, help="also write the scalar results as JSON")
-    parser.add_argument("--list", action="store_true", help="list the bundled scenarios and exit")
+    parser.add_argument("--list", action="store_true",
+                        help="list the bundled scenarios (the paper's, the hard cases), exit")
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     if args.list:
-        for name in scenarios.list_bundled():
-            print(f"{name:8} {scenarios.load(name).description}")
+        for name in scenarios.list_bundled() + scenarios.list_own():
+            print(f"{name:22} {scenarios.load(name).description}")
         return 0
     try:
         scenario = scenarios.load(args.scenario)

@@ -1,0 +1,219 @@
+"""The ``los_evaluate`` console entry point, run as a user runs it: scenarios by name and by
+file, several fusion rules side by side, the estimator choice, the paper report, and bad input
+(one line on stderr, exit status 2, nothing written). Few runs and short delay sweeps keep each
+case to seconds; the numbers themselves are checked in test_consistency and docs/evaluation.md.
+"""
+import json
+import re
+import subprocess
+from pathlib import Path
+
+import pytest
+import yaml
+from support import find_executable
+
+from los_interfaces_py import scenario as scenarios
+from los_observer.benchmarks.common import fmt
+from los_observer.evaluation import cli
+
+EXE = find_executable("los_evaluate")
+FAST = ["--runs", "2", "--delays", "0", "1"]
+
+
+@pytest.fixture(autouse=True)
+def _installed():
+    assert EXE, "los_evaluate is not on PATH: install the packages (make install)"
+
+
+def run(*args, cwd):
+    return subprocess.run([EXE, *map(str, args)], cwd=cwd, capture_output=True, text=True,
+                          timeout=300)
+
+
+def table(markdown: str, title: str) -> list[list[str]]:
+    """The body rows of the first markdown table after the heading that contains ``title``."""
+    lines = markdown[markdown.index(title):].splitlines()
+    start = next(i for i, line in enumerate(lines) if line.startswith("|"))
+    end = next((i for i in range(start, len(lines)) if not lines[i].startswith("|")), len(lines))
+    return [[cell.strip() for cell in line.strip("|").split("|")] for line in lines[start + 2:end]]
+
+
+def own_file(tmp_path: Path) -> Path:
+    """6.4 as a user's file of another name (estimation: the file's, the paper's)."""
+    raw = yaml.safe_load(scenarios.bundled_path("6.4").read_text())
+    raw["name"] = "my_6_4"
+    path = tmp_path / "my.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    return path
+
+
+@pytest.fixture(scope="module")
+def two_scenarios_two_rules(tmp_path_factory):
+    """6.4 by name and a user's file, matrix and scalar fusion, the default estimator."""
+    tmp = tmp_path_factory.mktemp("evaluate")
+    out = tmp / "out"
+    done = run("6.4", own_file(tmp), *FAST, "--fusion", "matrix", "scalar",
+               "--estimator", "default", "--out", out, "--no-plots", cwd=tmp)
+    assert done.returncode == 0, done.stderr
+    return (out / "evaluation.md").read_text(), json.loads((out / "evaluation.json").read_text())
+
+
+def test_scenarios_by_name_and_file_are_reported_per_rule(two_scenarios_two_rules):
+    markdown, data = two_scenarios_two_rules
+    assert data["estimator"] == "default" and data["fusion"] == ["matrix", "scalar"]
+    assert set(data["estimation"]) == {"6.4", "my_6_4"}
+    for name in ("6.4", "my_6_4"):
+        assert set(data["estimation"][name]) == {"matrix", "scalar"}
+        for rule in ("matrix", "scalar"):
+            assert f"### Estimation, {name}, {rule} fusion" in markdown
+            assert f"### Guidance, {name}, {rule} fusion" in markdown
+            label = data["estimation"][name][rule]["estimator"]
+            assert label.startswith(f"{rule} fusion, imm target, commanded robot, gate 18.42")
+    rows = table(markdown, "### Goals")
+    assert [(r[0], r[1]) for r in rows] == [("6.4", "matrix"), ("6.4", "scalar"),
+                                            ("my_6_4", "matrix"), ("my_6_4", "scalar")]
+
+
+def test_the_goals_table_shows_what_the_json_holds(two_scenarios_two_rules):
+    markdown, data = two_scenarios_two_rules
+    rows = table(markdown, "### Goals")
+    assert len(rows) == len(data["goals"]) == 4
+    for row, goal in zip(rows, data["goals"]):
+        case = data["estimation"][goal["scenario"]][goal["fusion"]]["target"]
+        assert goal["fused_to_centralised"] == case["fused_to_centralised"]
+        assert row[2].split()[0] == fmt(goal["fused_to_centralised"], 3)
+        assert row[3].split()[0] == fmt(goal["fused_to_best_local"], 3)
+        assert row[5] == f"{fmt(goal['target_nees_fused'], 2)} / " \
+                         f"{fmt(goal['target_nees_centralised'], 2)}"
+        assert row[6] == " / ".join(fmt(v, 2) for v in goal["nees_interval_4dof"])
+        ok = goal["goals"]["fused_to_centralised"]
+        assert row[2].endswith("yes" if ok else "**no**")
+
+
+def test_the_los_table_has_each_delay_with_and_without_the_predictor(two_scenarios_two_rules):
+    markdown, data = two_scenarios_two_rules
+    rows = table(markdown, "### LOS deviation")
+    assert [(r[0], r[1], r[2]) for r in rows] == [
+        (s, rule, "1") for s in ("6.4", "my_6_4") for rule in ("matrix", "scalar")]
+    for row, los in zip(rows, data["los_deviation"]):
+        assert row[3] == fmt(los["los_deviation_on"], 3)
+        assert row[4] == fmt(los["los_deviation_off"], 3)
+    delays = {(g["n"], g["predictor"]) for g in data["guidance"] if g["case"] == "delay"}
+    assert delays == {(0, True), (1, True), (1, False)}
+
+
+def test_each_table_has_the_command_and_the_machine_above_it(two_scenarios_two_rules):
+    markdown, _ = two_scenarios_two_rules
+    headings = re.findall(r"^### .*$", markdown, flags=re.M)
+    assert len(headings) == 2 + 2 * 2 * 2   # goals, LOS; estimation and guidance per case
+    for heading in headings:
+        after = markdown[markdown.index(heading):].split("\n")[2]
+        assert after.startswith("`.venv/bin/los_evaluate 6.4 ") and " UTC; " in after
+
+
+@pytest.mark.parametrize("estimator, label", [
+    ("file", "scalar fusion, ncv target, ncv robot, no gate"),
+    ("paper", "scalar fusion, ncv target, ncv robot, no gate"),
+    ("default", "matrix fusion, imm target, commanded robot, gate 18.42")])
+def test_the_estimator_option_chooses_the_estimator(estimator, label, tmp_path):
+    done = run("6.4", "--runs", "2", "--delays", "0", "--estimator", estimator,
+               "--out", tmp_path / "out", "--no-plots", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    data = json.loads((tmp_path / "out" / "evaluation.json").read_text())
+    (rule, case), = data["estimation"]["6.4"].items()
+    assert case["estimator"] == label and label.startswith(rule)
+
+
+def test_a_hard_case_as_filed_gets_the_default_estimator_and_paper_gets_the_papers(tmp_path):
+    for estimator, rule in (("file", "matrix"), ("paper", "scalar")):
+        out = tmp_path / estimator
+        done = run("hard_long_delay", "--runs", "2", "--delays", "0", "--estimator", estimator,
+                   "--out", out, "--no-plots", cwd=tmp_path)
+        assert done.returncode == 0, done.stderr
+        data = json.loads((out / "evaluation.json").read_text())
+        assert list(data["estimation"]["hard_long_delay"]) == [rule]
+
+
+def test_plots_are_linked_from_the_markdown_wherever_it_is_written(tmp_path):
+    out, markdown = tmp_path / "out", tmp_path / "docs" / "report.md"
+    done = run("6.4", "--runs", "2", "--delays", "0", "1", "--out", out, "--markdown", markdown,
+               cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    links = re.findall(r"!\[[^]]*\]\(([^)]+)\)", markdown.read_text())
+    assert len(links) == 3   # RMSE, NEES, delay sweep
+    for link in links:
+        png = (markdown.parent / link).read_bytes()
+        assert link.startswith("../out/") and png.startswith(b"\x89PNG") and len(png) > 10_000
+    assert not (out / "evaluation.md").exists()
+
+
+def test_the_generated_text_replaces_only_what_stands_between_the_marks(tmp_path):
+    markdown = tmp_path / "doc.md"
+    markdown.write_text(f"# Hand-written\n\nkept\n\n{cli.BEGIN_MARK}\nold tables\n{cli.END_MARK}\n"
+                        "\nkept too\n")
+    done = run("6.4", "--runs", "2", "--delays", "0", "--out", tmp_path / "out", "--markdown",
+               markdown, "--no-plots", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    text = markdown.read_text()
+    assert text.startswith("# Hand-written\n\nkept\n\n") and text.endswith("\nkept too\n")
+    assert "old tables" not in text and "### Goals" in text
+    assert cli.splice("no marks", "new") == "new"
+
+
+def test_without_scenarios_the_paper_report(tmp_path):
+    done = run("--runs", "2", "--speed-runs", "2", "--delays", "0", "--out", tmp_path / "out",
+               "--no-plots", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    markdown = (tmp_path / "out" / "evaluation.md").read_text()
+    for title in ("### Speed", "### Estimation, 6.3a, scalar fusion",
+                  "### Estimation, 6.3a-equal, scalar fusion", "### Guidance, 6.4, scalar fusion",
+                  "### Guidance, 6.3a, scalar fusion"):
+        assert title in markdown
+    assert "### Goals" not in markdown
+    data = json.loads((tmp_path / "out" / "evaluation.json").read_text())
+    assert data["speed"]["runs"] == 2
+    assert set(data["estimation"]) == {"6.3a", "6.3a-equal"}
+
+
+BAD_INPUT = [  # (id, args, what the one line names)
+    ("unknown-name", ["9.9"], "not a file and not a bundled scenario"),
+    ("unknown-option", ["6.4", "--no-such-option"], "unrecognized arguments"),
+    ("fusion", ["6.4", "--fusion", "matrix", "best"], "argument --fusion: invalid choice"),
+    ("estimator", ["6.4", "--estimator", "mine"], "argument --estimator: invalid choice"),
+    ("delays-negative", ["6.4", "--delays", "-1"], "--delays"),
+    ("delays-type", ["6.4", "--delays", "two"], "argument --delays"),
+    ("runs", ["6.4", "--runs", "1"], "--runs"),
+    ("runs-type", ["6.4", "--runs", "many"], "argument --runs"),
+]
+
+
+@pytest.mark.parametrize("args, names", [row[1:] for row in BAD_INPUT],
+                         ids=[row[0] for row in BAD_INPUT])
+def test_bad_input_exits_2_with_one_line(args, names, tmp_path):
+    done = run(*args, "--out", tmp_path / "out", cwd=tmp_path)
+    lines = done.stderr.strip().splitlines()
+    assert done.returncode == 2 and len(lines) == 1, done.stderr
+    assert lines[0].startswith("los_evaluate: error: ") and names in lines[0], lines[0]
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_bad_scenario_file_exits_2_naming_the_file_and_key(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(scenarios.bundled_path("6.4").read_text().replace("sample_time: 0.5",
+                                                                      "sample_time: -0.5"))
+    done = run("6.4", bad, "--out", tmp_path / "out", cwd=tmp_path)
+    lines = done.stderr.strip().splitlines()
+    assert done.returncode == 2 and len(lines) == 1, done.stderr
+    assert f"scenario {bad}" in lines[0] and "sample_time" in lines[0]
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("option, make", [("--out", "file"), ("--markdown", "folder")])
+def test_an_output_path_of_the_wrong_kind_exits_2(option, make, tmp_path):
+    path = tmp_path / "taken"
+    path.mkdir() if make == "folder" else path.write_text("x")
+    args = [option, path] + (["--out", tmp_path / "out"] if option == "--markdown" else [])
+    done = run("6.4", *args, cwd=tmp_path)
+    lines = done.stderr.strip().splitlines()
+    assert done.returncode == 2 and len(lines) == 1 and option in lines[0], done.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["taken"]
