@@ -20,11 +20,11 @@ observer:
     fusion: scalar
     target_model: ncv
     robot_model: ncv
-    turn_rate_std: 0.05
+    turn_rate_std: 0.07
     mode_sojourn: 10.0
     initial_turn_rate_std: 0.1
-    imm_accel_std: 0.0
-    commanded_accel_std: 0.3
+    imm_accel_std: 0.017
+    commanded_accel_std: 0.01
     delay_compensation: full
     sensors: [sensor_1, sensor_2]
     sensor_1:
