@@ -50,3 +50,7 @@ def assert_parameter_error(node, exe: str, name: str, within: float = 10.0) -> N
     lines = [line for line in err.splitlines() if line.strip()]
     assert code == 2, (out, err)
     assert len(lines) == 1 and lines[0].startswith(f"{exe}: invalid parameter {name}:"), err
+
+#: Example 6.4 with four sensors, the target farther out and the default estimator (its health
+#: monitor on): the scenario of the corrupted-sensor checks.
+REDUNDANT_SCENARIO = Path(__file__).resolve().parent / "data" / "redundant_sensors.yaml"

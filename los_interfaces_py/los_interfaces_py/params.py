@@ -37,7 +37,7 @@ from pathlib import Path
 
 import yaml
 
-from los_interfaces_py.scenario import Scenario, SensorSpec
+from los_interfaces_py.scenario import EstimationSpec, Scenario, SensorSpec
 
 CLOCK_NODE = "sim_clock"
 TARGET_NODE = "target_sim"
@@ -100,9 +100,22 @@ def observer_parameters(scenario: Scenario, time_origin: float = 0.0) -> dict[st
         "initial_velocity_std": est.initial_velocity_std,
         "min_sigma_range": est.min_sigma_range, "min_sigma_bearing": est.min_sigma_bearing,
         "innovation_gate": est.innovation_gate,
+        **estimator_parameters(est),
         "sensors": [s.name for s in scenario.sensors],
         **{s.name: sensor_subtree(s) for s in scenario.sensors},
     }
+
+
+def estimator_parameters(est: EstimationSpec) -> dict[str, Any]:
+    """The observer's estimator parameters (its ``ESTIMATOR_PARAMETERS``): the rule, the motion
+    models and their noise, the sensors' health monitor; imm_accel_std None is 0.0."""
+    return {"fusion": est.fusion, "target_model": est.target_model, "robot_model": est.robot_model,
+            "turn_rate_std": est.turn_rate_std, "mode_sojourn": est.mode_sojourn,
+            "initial_turn_rate_std": est.initial_turn_rate_std,
+            "imm_accel_std": 0.0 if est.imm_accel_std is None else est.imm_accel_std,
+            "commanded_accel_std": est.commanded_accel_std, "health_window": est.health_window,
+            "health_probability": est.health_probability,
+            "health_recovery_probability": est.health_recovery_probability}
 
 
 def link_parameters(scenario: Scenario) -> dict[str, Any]:

@@ -35,6 +35,14 @@ DEFAULT_SCENARIO = "6.2a"
 GATE_PROBABILITY = 0.9999
 DEFAULT_INNOVATION_GATE = 18.420680743952367   # scipy.stats.chi2.ppf(GATE_PROBABILITY, 2)
 RECOMMENDED_INNOVATION_GATE = 100.0            # a looser gate, for filters that are not consistent
+#: The sensors' health monitor (observer/core/health.py) is on by default: a sensor is left out
+#: of the fusion when the mean normalised innovation of its last HEALTH_WINDOW reports exceeds
+#: the chi2(2 W) / W quantile at HEALTH_PROBABILITY, and taken back at or below the quantile at
+#: HEALTH_RECOVERY_PROBABILITY. A window of 0 turns it off (the paper's scenario files).
+HEALTH_WINDOW = 20
+HEALTH_PROBABILITY = 0.9999
+HEALTH_RECOVERY_PROBABILITY = 0.99
+MAX_HEALTH_WINDOW = 1000
 FUSION_RULES = ("scalar", "diagonal", "matrix")
 TARGET_MODELS = ("ncv", "imm")      # the paper's NCV model (29), or an IMM of NCV and coordinated turn
 ROBOT_MODELS = ("ncv", "commanded")  # NCV, or the robot's kinematics under the commands sent (known input)
@@ -83,6 +91,28 @@ def _int_non_negative(key: str, value: Any) -> int:
     if isinstance(value, bool) or not isinstance(value, int) or value < 0:
         raise ScenarioError(f"{key}: expected an integer >= 0, got {value!r}")
     return int(value)
+
+
+def _health_window(key: str, value: Any) -> int:
+    value = _int_non_negative(key, value)
+    if value > MAX_HEALTH_WINDOW:
+        raise ScenarioError(f"{key}: at most {MAX_HEALTH_WINDOW} reports, got {value!r}")
+    return value
+
+
+def _open_probability(key: str, value: Any) -> float:
+    value = _float(key, value)
+    if not 0.0 < value < 1.0:
+        raise ScenarioError(f"{key}: must be in (0, 1), got {value!r}")
+    return value
+
+
+def _check_health(estimation: "EstimationSpec") -> None:
+    """The recovery quantile must lie below the exclusion one (the hysteresis)."""
+    if not estimation.health_recovery_probability < estimation.health_probability:
+        raise ScenarioError(f"estimation.health_recovery_probability: must be below "
+                            f"health_probability = {estimation.health_probability!r}, got "
+                            f"{estimation.health_recovery_probability!r}")
 
 
 def _bool(key: str, value: Any) -> bool:
@@ -229,12 +259,15 @@ class EstimationSpec:
     initial_turn_rate_std: float = 0.1     # the turn-rate prior of a new track [rad/s]
     imm_accel_std: float | None = None     # the IMM models' white acceleration [m/s^2]; None: target's
     commanded_accel_std: float = 0.3       # the commanded robot model's white acceleration [m/s^2]
+    health_window: int = HEALTH_WINDOW     # reports per health window; 0 = no health monitor
+    health_probability: float = HEALTH_PROBABILITY            # left out above this quantile
+    health_recovery_probability: float = HEALTH_RECOVERY_PROBABILITY   # back at or below this
 
 
 #: The estimator of a scenario file that does not choose one: consistent filters, then gated.
 DEFAULT_ESTIMATOR: dict[str, Any] = {
     "fusion": "matrix", "target_model": "imm", "robot_model": "commanded",
-    "innovation_gate": DEFAULT_INNOVATION_GATE,
+    "innovation_gate": DEFAULT_INNOVATION_GATE, "health_window": HEALTH_WINDOW,
 }
 
 
@@ -298,7 +331,14 @@ class Scenario:
         unknown = sorted(set(changes) - set(EstimationSpec.__dataclass_fields__))
         if unknown:
             raise ScenarioError(f"estimation.{unknown[0]}: unknown key")
-        return replace(self, estimation=replace(self.estimation, **changes))
+        estimation = replace(self.estimation, **changes)
+        for key, check in (("health_window", _health_window),
+                           ("health_probability", _open_probability),
+                           ("health_recovery_probability", _open_probability)):
+            if key in changes:
+                check(f"estimation.{key}", changes[key])
+        _check_health(estimation)
+        return replace(self, estimation=estimation)
 
     def with_default_estimator(self) -> "Scenario":
         """This scenario with the project's default estimator (``DEFAULT_ESTIMATOR``) in place
@@ -376,7 +416,11 @@ def _scenario_from_mapping(raw: Any) -> Scenario:
         "initial_turn_rate_std": (_positive, 0.1),
         "imm_accel_std": (_optional_positive, None),
         "commanded_accel_std": (_positive, 0.3),
+        "health_window": (_health_window, HEALTH_WINDOW),
+        "health_probability": (_open_probability, HEALTH_PROBABILITY),
+        "health_recovery_probability": (_open_probability, HEALTH_RECOVERY_PROBABILITY),
     }))
+    _check_health(estimation)
     guidance = GuidanceSpec(**_section("guidance", top["guidance"], {
         "source": (_choice("fused", "truth"), "fused"),
         "correction_gain": (_non_negative, 0.0),

@@ -17,6 +17,17 @@ observer:
     min_sigma_range: 0.01
     min_sigma_bearing: 0.0001
     innovation_gate: 0.0
+    fusion: scalar
+    target_model: ncv
+    robot_model: ncv
+    turn_rate_std: 0.05
+    mode_sojourn: 10.0
+    initial_turn_rate_std: 0.1
+    imm_accel_std: 0.0
+    commanded_accel_std: 0.3
+    health_window: 0
+    health_probability: 0.9999
+    health_recovery_probability: 0.99
     sensors: [sensor_1, sensor_2]
     sensor_1:
       position: [-10.0, -10.0]

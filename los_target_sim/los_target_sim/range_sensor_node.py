@@ -5,8 +5,10 @@ The sensor is the parameter subtree named by the node's name, the one the observ
 that sensor (``ros_params.SENSOR_PARAMETERS``): the node ``sensor_1`` reads
 ``sensor_1.position``, ``sensor_1.sigma_range``, ``sensor_1.sigma_bearing``, ``sensor_1.rate``
 and ``sensor_1.seed``; started bare it is ``range_sensor`` and reads ``range_sensor.*``. How
-it pairs truths and injects faults (``robot_wait``, ``silent_intervals``, ...) are the node's
-own parameters, not the sensor's.
+it pairs truths and injects faults (``robot_wait``, ``silent_intervals``, ``corrupt_intervals``
+and ``corruption``, ...) are the node's own parameters, not the sensor's. A corruption
+(``core.corruption.Corruptor``, the offline simulator's too) replaces the detections of the
+stamps in its intervals by plausible wrong values after the clean draws are made.
 
 It subscribes target/truth and robot/truth and reports at the grid stamps whose scenario step
 is a multiple of period_steps = 1 / (rate T_s). For each such stamp it waits for both truths
@@ -27,6 +29,8 @@ from __future__ import annotations
 
 from collections import Counter
 
+import numpy as np
+
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
@@ -42,7 +46,9 @@ from los_interfaces_py.ros_params import (GRID_PARAMETERS, Param, ParameterError
                                            report_matching_while_held, run_node)
 from los_interfaces_py.timebase import SampleGrid, period_steps, seconds_to_ns
 from los_target_sim.core.sampling import ROBOT, TARGET, TruthPairer
-from los_target_sim.core.sensor import RangeBearingSensor, is_silent, silent_intervals
+from los_target_sim.core.corruption import (CORRUPTION_KINDS, CorruptionError, CorruptionSpec,
+                                             Corruptor)
+from los_target_sim.core.sensor import RangeBearingSensor, is_silent, sensor_seed, silent_intervals
 
 REJECTIONS = ("malformed", "wrong_frame", "off_grid", "future", "late", "duplicate")
 
@@ -53,6 +59,10 @@ def _intervals_problem(value: list[float]) -> str | None:
     except ValueError as error:
         return str(error)
     return None
+
+
+def _offset_problem(value: list[float]) -> str | None:
+    return None if len(value) == 2 else f"must be [dr, db], two numbers, got {value!r}"
 
 
 PARAMETERS = (
@@ -66,6 +76,20 @@ PARAMETERS = (
     Param("silent_intervals", [], "fault injection: scenario-time intervals [start0, end0, start1, end1, ...] "
           "[s], each [start, end), in which the sensor publishes nothing (its draws are still made, counted as "
           "silenced); empty: never silent", array_of=float, check=_intervals_problem),
+    Param("corrupt_intervals", [], "fault injection: scenario-time intervals [start0, end0, ...] "
+          "[s], each [start, end), in which the sensor's detections are replaced by plausible "
+          "wrong values of kind corruption (its clean draws are still made, counted as "
+          "corrupted); empty: never", array_of=float, check=_intervals_problem),
+    Param("corruption", "random", "what corrupt_intervals publish: offset (corrupt_offset added "
+          "to [range, bearing]), random (range uniform in [0, corrupt_max_range), any bearing) or "
+          "stale (the clean detections of corrupt_stale_delay before)", choices=CORRUPTION_KINDS),
+    Param("corrupt_offset", [10.0, 0.05], "corruption offset: [dr [m], db [rad]] added to each "
+          "detection", check=_offset_problem),
+    Param("corrupt_max_range", 500.0, "corruption random: the ranges' upper limit [m]", min=1e-9),
+    Param("corrupt_stale_delay", 5.0, "corruption stale: how old the replayed detections are [s]",
+          min=1e-9),
+    Param("corrupt_seed", 0, "corruption random: the draws' own seed (with the sensor's seed and "
+          "run_seed)", min=0),
     Param("pair_horizon", 0.0, "an unpaired truth this much [s of ROS time] older than the newest truth is "
           "dropped, and a truth this much ahead of the node clock is rejected (0: the larger of 10 sample_time "
           "and 2 robot_wait); must exceed robot_wait", min=0.0),
@@ -93,7 +117,10 @@ class RangeSensorNode(Node):
         self._make_sensor = lambda: RangeBearingSensor.from_spec(spec, self.period_steps, run_seed)
         self.sensor = self._make_sensor()
         self.silent = silent_intervals(p["silent_intervals"])
+        self._make_corruptor = self._corruptor_factory(p, spec.seed, run_seed)
+        self.corruptor = self._make_corruptor()
         self.silenced = 0
+        self.corrupted = 0               # reports corrupted before the last time reset
         self.grid: SampleGrid | None = None
         if self.time_origin >= 0.0:
             self.grid = SampleGrid.create(self.sample_time, self.time_origin, 0)
@@ -119,7 +146,29 @@ class RangeSensorNode(Node):
             f"{spec.sigma_bearing} rad, every {self.period_steps} sample(s) of {self.sample_time} s, "
             f"seed {spec.seed}" + ("" if run_seed is None else f" (run seed {run_seed})")
             + f", detections on {self.detections_pub.topic_name}"
-            + (f"; silent (fault injection) in {self.silent} s of scenario time" if self.silent else ""))
+            + (f"; silent (fault injection) in {self.silent} s of scenario time"
+               if self.silent else "")
+            + self._corruption_note(p))
+
+    def _corruption_note(self, p: dict) -> str:
+        if self.corruptor is None:
+            return ""
+        return (f"; corrupted ({p['corruption']}, fault injection) in "
+                f"{silent_intervals(p['corrupt_intervals'])} s of scenario time")
+
+    def _corruptor_factory(self, p: dict, seed: int, run_seed: int | None):
+        """A function making this sensor's Corruptor (None without corrupt_intervals); raises
+        ParameterError naming the parameter."""
+        intervals = silent_intervals(p["corrupt_intervals"])
+        if not intervals:
+            return lambda: None
+        try:
+            spec = CorruptionSpec(tuple(intervals), p["corruption"], tuple(p["corrupt_offset"]),
+                                  p["corrupt_max_range"], p["corrupt_stale_delay"],
+                                  p["corrupt_seed"])
+        except CorruptionError as error:
+            raise ParameterError(str(error)) from None
+        return lambda: Corruptor(spec, self.sample_time, [sensor_seed(seed, run_seed)])
 
     # ------------------------------------------------------------------ time
     def _now_ns(self) -> int:
@@ -141,6 +190,9 @@ class RangeSensorNode(Node):
         self.time_resets += 1
         flushed = self.pairer.restart()
         self.sensor = self._make_sensor()
+        if self.corruptor is not None:
+            self.corrupted += self.corruptor.corrupted
+            self.corruptor = self._make_corruptor()
         self.last_stamp = None
         if self.time_origin < 0.0:
             self.grid = None
@@ -191,6 +243,9 @@ class RangeSensorNode(Node):
             target = self.sensor.measure(pair.target)
             # The robot's draw is made even without its truth, so the stream stays aligned.
             robot = self.sensor.measure(pair.robot if pair.robot is not None else self.sensor.position + [1.0, 0.0])
+            if self.corruptor is not None:    # an injected fault: plausible wrong values
+                step = self.grid.scenario_step(self.grid.index(pair.stamp_ns))
+                target, robot = self.corruptor.apply(step, np.array([[target, robot]]))[0]
             detections = [Detection(TARGET_ID, float(target[0]), float(target[1]))]
             if pair.robot is not None:
                 detections.append(Detection(ROBOT_ID, float(robot[0]), float(robot[1])))
@@ -214,6 +269,7 @@ class RangeSensorNode(Node):
             "pending": str(pairing["pending"]), "overflow": str(pairing["overflow"]),
             "flushed": str(pairing["flushed"]), "time_resets": str(self.time_resets),
             "silenced": str(self.silenced),
+            "corrupted": str(self.corrupted + (self.corruptor.corrupted if self.corruptor else 0)),
             "before_origin": str(self.before_origin),
             **{f"rejected_{reason}": str(count) for reason, count in rejected.items()},
         }

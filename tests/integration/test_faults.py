@@ -18,7 +18,8 @@ from nav_msgs.msg import Odometry
 from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import PointCloud2
-from support import find_executable, ros_env
+from support import (REDUNDANT_SCENARIO, STALLED_CAPTURE_TOLERANCE, STALLED_RMSE_TOLERANCE,
+                     find_executable, ros_env)
 
 from los_interfaces_py import params
 from los_interfaces_py import scenario as scenarios
@@ -27,6 +28,7 @@ from los_interfaces_py.conversions import (NS_PER_S, Detection, clock_message, c
                                            command_twist, detections_cloud, state_from_odometry)
 from los_interfaces_py.measurement import range_bearing
 from los_observer.simulation.offline import simulate
+from los_target_sim.core.corruption import CorruptionSpec
 
 SCENARIO = scenarios.load("6.4")
 TS_NS = int(round(SCENARIO.sample_time * NS_PER_S))
@@ -406,3 +408,53 @@ def test_the_observer_killed_with_sigkill_mid_run_restarts_and_the_robot_still_c
     assert result["observer"]["time_resets"] == "0"
     log = (tmp_path / "run" / "observer.log").read_text()
     assert log.count("killed with SIGKILL") == 1
+
+
+def test_the_graph_leaves_a_corrupted_sensor_out_names_it_and_takes_it_back(tmp_path, domain_id):
+    """Issue 11, item 4: sensor_2 of four (the redundant scenario, default estimator) publishes
+    random plausible detections (ranges within 500 m, any bearing) for 20 s. The observer leaves
+    it out of the fusion and says why, takes it back once consistent, and the run stays within
+    10 % of the clean run's fused RMSE and 0.5 s of its capture (the offline simulator's clean
+    run, which a timing-exact graph run equals)."""
+    scenario = scenarios.load(REDUNDANT_SCENARIO)
+    clean = simulate(scenario, with_centralised=False)
+    offline = simulate(scenario, with_centralised=False,
+                       corruptions={"sensor_2": CorruptionSpec(((5.0, 25.0),), "random")})
+    run_dir = tmp_path / "run"
+    out = subprocess.run([find_executable("los_graph"), str(REDUNDANT_SCENARIO), "--rate", "4",
+                          "--no-record", "--quiet", "--run-dir", str(run_dir),
+                          "--corrupt", "sensor_2:5:25"],
+                         env=ros_env(domain_id), capture_output=True, text=True, timeout=300)
+    print(out.stdout)
+    result = json.loads((run_dir / "result.json").read_text())
+    assert out.returncode == 0 and result["captured"], out.stdout + out.stderr
+    assert result["faults"]["corrupt"] == [["sensor_2", 5.0, 25.0, "random"]]
+    names = ("sensor_1", "sensor_2", "sensor_3", "sensor_4")
+    assert [result["sensors"][s]["corrupted"] for s in names] == ["0", "40", "0", "0"]
+    observer = result["observer"]
+    assert int(observer["health_exclusions_sensor_2"]) >= 1
+    assert int(observer["health_recoveries_sensor_2"]) >= 1
+    assert "inconsistent" in observer["health_last_reason_sensor_2"]
+    assert observer["health_sensor_2"] == "ok"          # back in by the end of the run
+    assert [observer[f"health_exclusions_{s}"] for s in names if s != "sensor_2"] == ["0"] * 3
+    assert "observer health sensor_2" in out.stdout
+    log = (run_dir / "observer.log").read_text()
+    assert "t = 5.000 s: sensor_2 left out of the target fusion" in log
+    assert "t = 34.500 s: sensor_2 consistent again, back in the target fusion" in log
+    fused, reference = result["target_rmse"]["fused"], clean.target_rmse["fused"]
+    print(f"graph: fused RMSE {fused:.4f} m, capture {result['capture_time']:.2f} s; offline "
+          f"corrupted {offline.target_rmse['fused']:.4f} m, {offline.capture_time:.2f} s; clean "
+          f"{reference:.4f} m, {clean.capture_time:.2f} s")
+    exact = (result["robot"].get("commands_late") == "0"
+             and observer["fused_with_missing_sensor"] == "0"
+             and observer["coasted_samples"] == "0")
+    if exact:
+        assert abs(result["capture_time"] - clean.capture_time) <= 0.5
+        assert fused <= 1.10 * reference
+        # As in test_graph: the graph's RMSE also takes the sample stamped at the capture.
+        assert fused == pytest.approx(offline.target_rmse["fused"], rel=0.05)
+    else:
+        print("not timing-exact (late commands, missing sensors or coasted samples): the "
+              "stalled tolerances")
+        assert abs(result["capture_time"] - clean.capture_time) <= STALLED_CAPTURE_TOLERANCE
+        assert fused <= 1.10 * reference * (1.0 + STALLED_RMSE_TOLERANCE)

@@ -14,6 +14,7 @@ import rclpy
 from rcl_interfaces.srv import SetParameters
 from rclpy.context import Context
 from rclpy.parameter import Parameter
+from support import REDUNDANT_SCENARIO
 
 from los_interfaces_py import params, ros_params, scenario as scenarios
 from los_interfaces_py.ros_params import (GRID_PARAMETERS, SENSOR_PARAMETERS, ParameterError,
@@ -49,7 +50,7 @@ def nodes(domain_id, tmp_path):
         rclpy.try_shutdown(context=context)
 
 
-@pytest.mark.parametrize("name", scenarios.list_bundled())
+@pytest.mark.parametrize("name", [*scenarios.list_bundled(), str(REDUNDANT_SCENARIO)])
 def test_the_observer_and_each_range_sensor_read_the_scenarios_sensors(nodes, name):
     """scenario -> node_parameters -> params file -> declared parameters gives back the scenario's
     SensorSpecs, the same in the observer and in the sensor's own node, and the observer's
@@ -58,7 +59,7 @@ def test_the_observer_and_each_range_sensor_read_the_scenarios_sensors(nodes, na
     all_params = params.node_parameters(scenario)
     observer = nodes(all_params, params.OBSERVER_NODE)
     p, config = declare_observer_parameters(observer)
-    assert config == ObserverConfig.from_scenario(scenario)
+    assert config == ObserverConfig.from_scenario(scenario)   # the estimator and its monitor too
     assert p["sensors"] == [s.name for s in scenario.sensors]
     for spec in scenario.sensors:
         sensor_node = nodes(all_params, spec.name)
@@ -81,6 +82,10 @@ def test_a_rate_of_zero_is_one_report_per_sample(nodes):
     ({"sensors": ["sensor_1", "sensor_1"]}, "sensors: names must be unique"),
     ({"sensors": ["sensor 1"]}, "sensors: each name must be a node name"),
     ({"sensors": ["max_range"]}, "max_range: a sensor cannot be named after a parameter of "),
+    ({"fusion": "best"}, "fusion: must be one of scalar, diagonal, matrix"),
+    ({"health_probability": 1.0}, "health_probability: must be in (0, 1)"),
+    ({"health_probability": 0.99, "health_recovery_probability": 0.999},
+     "health_recovery_probability: must be below health_probability"),
 ])
 def test_an_invalid_sensor_parameter_is_named_in_full(nodes, observer_params, message):
     values = params.observer_parameters(scenarios.load("6.2a"))

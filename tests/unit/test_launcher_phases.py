@@ -454,3 +454,55 @@ def test_a_missing_executable_fails_the_start_with_one_reason(scenario_6_4, tmp_
     started = session.start_processes(fake_session(plan, FakeClock(0.0), [], graph))
     assert started == "executable no_such_los_executable not found (is the workspace installed?)"
     assert graph.processes == [] and not list(tmp_path.iterdir())
+
+
+# --------------------------------------------------------------------------- --corrupt
+def test_corrupt_sets_the_sensors_corruption_parameters_and_the_fault_record(scenario_6_4):
+    plan = make_plan(scenario_6_4, "--corrupt", "sensor_2:5:25", "--corrupt", "sensor_2:30:31",
+                     "--corrupt", "sensor_1:2:3:stale")
+    params = plan.parameters
+    assert params["sensor_2"]["corrupt_intervals"] == [5.0, 25.0, 30.0, 31.0]
+    assert params["sensor_2"]["corruption"] == "random"          # the default kind
+    sensor_1 = params["sensor_1"]
+    assert (sensor_1["corrupt_intervals"], sensor_1["corruption"]) == ([2.0, 3.0], "stale")
+    assert plan.faults.initial_record() == {"corrupt": [["sensor_2", 5.0, 25.0, "random"],
+                                                        ["sensor_2", 30.0, 31.0, "random"],
+                                                        ["sensor_1", 2.0, 3.0, "stale"]]}
+    assert "corrupt_intervals" not in make_plan(scenario_6_4).parameters["sensor_2"]
+
+
+@pytest.mark.parametrize("spec, message", [
+    ("sensor_2:5", "expected SENSOR:START:END[:KIND]"), ("sensor_2:5:4", "0 <= START < END"),
+    ("sensor_2:5:6:jam", "KIND must be one of offset, random, stale"),
+])
+def test_a_bad_corrupt_option_is_one_argparse_line(spec, message, capsys):
+    with pytest.raises(SystemExit) as stop:
+        launcher.build_parser().parse_args(["6.4", "--corrupt", spec])
+    lines = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
+    assert stop.value.code == 2 and len(lines) == 1 and message in lines[0], lines
+
+
+def test_corrupting_an_unknown_sensor_or_one_sensor_two_ways_is_an_option_error(scenario_6_4):
+    unknown = launcher.build_parser().parse_args(["6.4", "--corrupt", "sensor_9:1:2"])
+    assert launcher.check_options(unknown, scenario_6_4) == (
+        "--corrupt: no sensor sensor_9 in scenario 6.4 (sensors: sensor_1, sensor_2)")
+    mixed = launcher.build_parser().parse_args(["6.4", "--corrupt", "sensor_1:1:2:offset",
+                                                "--corrupt", "sensor_1:3:4"])
+    assert launcher.check_options(mixed, scenario_6_4) == (
+        "--corrupt: one kind per sensor, sensor_1 was given offset, random")
+
+
+def test_the_table_names_the_corruption_and_the_sensor_left_out(scenario_6_4):
+    plan = make_plan(scenario_6_4, "--corrupt", "sensor_2:5:25:offset")
+    reason = "left out (target: inconsistent: mean NIS 512.0 over 1 report > 18.42)"
+    seen = observation(sensor_2={"corrupted": "40"},
+                       observer={"health_sensor_1": "ok", "health_exclusions_sensor_1": "0",
+                                 "health_sensor_2": reason, "health_exclusions_sensor_2": "2",
+                                 "health_recoveries_sensor_2": "1"})
+    record = RunRecord(faults=plan.faults.initial_record(), supervised=True, observations=[seen])
+    table = format_result(assemble_result(plan, record))
+    assert "  sensor_2 corrupted                  40" in table
+    assert (f"  observer health sensor_2            {reason}; left out 2x, taken back 1x"
+            in table)
+    assert "health sensor_1" not in table
+    assert "faults injected                     sensor_2 corrupted (offset) 5-25 s" in table

@@ -484,3 +484,38 @@ def test_junk_sensor_rate_raises_only_scenario_error(rate):
         from_mapping(raw)
     except ScenarioError as error:
         assert "sensors[0].rate" in str(error)
+
+
+# --------------------------------------------------------------------------- sensor health keys
+def test_the_health_monitor_is_on_by_default_and_off_in_every_paper_file():
+    """A file that chooses no estimator gets the monitor (20 reports, p = 0.9999, back at 0.99);
+    the paper's files pin it off, so their bags replay unchanged."""
+    raw = raw_of("6.4")
+    del raw["estimation"]
+    raw["provenance"] = {}
+    default = from_mapping(raw).estimation
+    chosen = (default.health_window, default.health_probability,
+              default.health_recovery_probability)
+    assert chosen == (sc.HEALTH_WINDOW, sc.HEALTH_PROBABILITY, sc.HEALTH_RECOVERY_PROBABILITY)
+    assert chosen == (20, 0.9999, 0.99)
+    assert all(load(name).estimation.health_window == 0 for name in list_bundled())
+    assert load("6.4").with_default_estimator().estimation.health_window == sc.HEALTH_WINDOW
+
+
+@pytest.mark.parametrize("key, value, message", [
+    ("health_window", -1, "expected an integer >= 0"),
+    ("health_window", 2.5, "expected an integer"),
+    ("health_window", 1001, "at most 1000 reports"),
+    ("health_probability", 1.0, "must be in (0, 1)"),
+    ("health_recovery_probability", 0.0, "must be in (0, 1)"),
+    ("health_recovery_probability", 0.99999, "must be below health_probability"),
+])
+def test_invalid_health_settings_name_the_key(key, value, message):
+    raw = raw_of("6.4")
+    raw["estimation"][key] = value
+    with pytest.raises(ScenarioError) as error:
+        from_mapping(raw)
+    assert_names_key(error, f"estimation.{key}")
+    assert message in str(error.value)
+    with pytest.raises(ScenarioError, match=re.escape(f"estimation.{key}")):
+        load("6.4").with_estimation(**{key: value})

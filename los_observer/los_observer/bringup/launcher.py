@@ -6,6 +6,7 @@
     los_graph 6.4 --no-record            # no bag
     los_graph 6.2a --groups 4            # four independent groups /g1 ... /g4, one sim_clock
     los_graph 6.4 --silence sensor_2:5:10 --kill-observer-at 20   # fault injection
+    los_graph 6.4 --corrupt sensor_2:5:25:offset   # plausible wrong detections for 20 s
 
 Like ``ros2 launch``, it starts the recorder, target_sim, one range_sensor per sensor,
 observer, command_link, robot_sim and sim_clock as separate processes with a generated
@@ -33,7 +34,10 @@ only when every group captured. The bag holds every group's topics; the report f
 every process (from /proc/<pid>/stat), in all and while the clock ran.
 
 Fault injection: ``--silence SENSOR:START:END`` (repeatable) makes that sensor publish nothing
-in [START, END) s of scenario time (its ``silent_intervals`` parameter); ``--kill-observer-at
+in [START, END) s of scenario time (its ``silent_intervals`` parameter); ``--corrupt
+SENSOR:START:END[:KIND]`` (repeatable) replaces its detections there by plausible wrong values
+(``corrupt_intervals`` and ``corruption``: offset, random (the default) or stale; one kind per
+sensor); ``--kill-observer-at
 T`` kills every observer with SIGKILL once sim time reaches T and starts it again at once (a
 fresh process, which re-initialises from the detections). result.json's ``faults`` says what
 was injected and when.
@@ -57,6 +61,7 @@ from typing import NoReturn
 
 from los_interfaces_py import scenario as scenarios
 from los_observer.bringup import session as phases
+from los_target_sim.core.corruption import CORRUPTION_KINDS
 # Some names are imported for los_graph's users (benchmarks.scale_bench) and not used here.
 from los_observer.bringup.plan import (  # noqa: F401
     LOCALHOST_PARTICIPANTS,
@@ -160,6 +165,22 @@ def silence_spec(text: str) -> tuple[str, float, float]:
     return name, start, end
 
 
+def corrupt_spec(text: str) -> tuple[str, float, float, str]:
+    """``SENSOR:START:END[:KIND]`` of --corrupt, as (sensor, start, end, kind); KIND one of
+    CORRUPTION_KINDS, random by default."""
+    parts = text.split(":")
+    kind = parts.pop() if len(parts) == 4 else "random"
+    if kind not in CORRUPTION_KINDS:
+        raise argparse.ArgumentTypeError(
+            f"KIND must be one of {', '.join(CORRUPTION_KINDS)}, got {kind!r} in {text!r}")
+    try:
+        name, start, end = silence_spec(":".join(parts))
+    except argparse.ArgumentTypeError:
+        raise argparse.ArgumentTypeError(
+            f"expected SENSOR:START:END[:KIND] with 0 <= START < END, got {text!r}") from None
+    return name, start, end, kind
+
+
 def build_parser() -> argparse.ArgumentParser:
     """los_graph's options; each one's type checks its value (an error is one line)."""
     parser = OneLineArgumentParser(prog="los_graph", description=__doc__.split("\n")[0])
@@ -184,6 +205,10 @@ def build_parser() -> argparse.ArgumentParser:
     add("--silence", type=silence_spec, action="append", default=[], metavar="SENSOR:START:END",
         help="fault injection: the sensor publishes nothing in [START, END) s of scenario time "
              "(repeatable)")
+    add("--corrupt", type=corrupt_spec, action="append", default=[],
+        metavar="SENSOR:START:END[:KIND]",
+        help="fault injection: the sensor's detections in [START, END) s are plausible wrong "
+             f"values of KIND ({', '.join(CORRUPTION_KINDS)}; default random) (repeatable)")
     add("--kill-observer-at", type=nonnegative_seconds, default=None, metavar="T",
         help="fault injection: SIGKILL the observer at sim time T [s] and start it again")
     add("--groups", type=group_count, default=1,
@@ -194,12 +219,21 @@ def build_parser() -> argparse.ArgumentParser:
 
 def check_options(args: argparse.Namespace, scenario: scenarios.Scenario) -> str:
     """What is wrong with the options given this scenario ("" when nothing is): every
-    --silence must name one of its sensors."""
+    --silence and --corrupt must name one of its sensors, --corrupt one kind per sensor."""
     names = [s.name for s in scenario.sensors]
-    unknown = sorted({sensor for sensor, _, _ in args.silence} - set(names))
-    if unknown:
-        return (f"--silence: no sensor {', '.join(unknown)} in scenario {scenario.name} "
-                f"(sensors: {', '.join(names)})")
+    for option, named in (("--silence", {spec[0] for spec in args.silence}),
+                          ("--corrupt", {spec[0] for spec in args.corrupt})):
+        unknown = sorted(named - set(names))
+        if unknown:
+            return (f"{option}: no sensor {', '.join(unknown)} in scenario {scenario.name} "
+                    f"(sensors: {', '.join(names)})")
+    kinds: dict[str, set[str]] = {}
+    for sensor, _, _, kind in args.corrupt:
+        kinds.setdefault(sensor, set()).add(kind)
+    mixed = sorted(sensor for sensor, found in kinds.items() if len(found) > 1)
+    if mixed:
+        given = ", ".join(sorted(kinds[mixed[0]]))
+        return f"--corrupt: one kind per sensor, {mixed[0]} was given {given}"
     return ""
 
 

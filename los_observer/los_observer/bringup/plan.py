@@ -57,14 +57,20 @@ class NodeLaunch:
 
 @dataclass(frozen=True)
 class FaultPlan:
-    """The faults to inject: sensor silences (as node parameters) and the observer kill."""
+    """The faults to inject: sensor silences and corruptions (as node parameters) and the
+    observer kill."""
 
     silence: tuple[tuple[str, float, float], ...] = ()
     kill_observer_at: float | None = None
+    corrupt: tuple[tuple[str, float, float, str], ...] = ()
 
     def initial_record(self) -> dict:
-        """result["faults"] before the run: the silences (the kill is added when it happens)."""
-        return {"silence": [list(spec) for spec in self.silence]} if self.silence else {}
+        """result["faults"] before the run: the silences and corruptions (the kill is added
+        when it happens)."""
+        record = {"silence": [list(spec) for spec in self.silence]} if self.silence else {}
+        if self.corrupt:
+            record["corrupt"] = [list(spec) for spec in self.corrupt]
+        return record
 
 
 @dataclass(frozen=True)
@@ -180,12 +186,16 @@ def default_run_dir(scenario: scenarios.Scenario, now: datetime) -> Path:
 
 
 def group_parameters(scenario: scenarios.Scenario, args: argparse.Namespace) -> dict[str, dict]:
-    """The parameters of one group's nodes, with the link options and the sensor silences."""
+    """The parameters of one group's nodes, with the link options and the sensor silences and
+    corruptions."""
     values = node_params.node_parameters(scenario, time_origin=0.0)
     values[node_params.LINK_NODE].update(jitter=args.jitter, drop_probability=args.drop,
                                          seed=args.link_seed)
     for sensor, start, end in args.silence:
         values[sensor].setdefault("silent_intervals", []).extend([start, end])
+    for sensor, start, end, kind in args.corrupt:
+        values[sensor].setdefault("corrupt_intervals", []).extend([start, end])
+        values[sensor]["corruption"] = kind
     return values
 
 
@@ -295,7 +305,8 @@ def plan_launch(args: argparse.Namespace, scenario: scenarios.Scenario, *,
         run_dir=run_dir, namespaces=tuple(namespaces), record=record,
         compression=args.compression, parameters=parameters,
         nodes=(*recorder, *group_launches(scenario, namespaces, common), clock),
-        faults=FaultPlan(tuple(args.silence), args.kill_observer_at),
+        faults=FaultPlan(tuple(args.silence), args.kill_observer_at,
+                         tuple(args.corrupt)),
         clock_subscribers=clock_subscribers, recorder_clock_subscribers=recorder_clock,
         clock_wait=clock_wait, drain_seconds=drain,
         run_settings=run_settings(args, scenario, run_dir), env=env,

@@ -243,8 +243,10 @@ def format_result(result: dict) -> str:
     lines += clock_rows(result.get("clock") or {})
     lines += diagnostics_rows(result, _row)
     for name, values in result.get("sensors", {}).items():
-        if values.get("silenced", "0") != "0":
-            lines.append(_row(f"{name} silenced", values["silenced"]))
+        for key in ("silenced", "corrupted"):
+            if values.get(key, "0") != "0":
+                lines.append(_row(f"{name} {key}", values[key]))
+    lines += health_rows(result.get("observer", {}))
     lines += fault_rows(result.get("faults"))
     return "\n".join(lines)
 
@@ -259,12 +261,28 @@ def clock_rows(clock: dict) -> list[str]:
     return [_row("clock achieved rate", f"x{float(clock['achieved_rate_factor']):.2f}" + note)]
 
 
+def health_rows(observer: dict) -> list[str]:
+    """The observer's sensor health (``health_<sensor>``, ``health_exclusions_<sensor>``): a row
+    per sensor that was ever left out, with its state and how often it was left out."""
+    lines = []
+    for key in sorted(observer):
+        if key.startswith("health_exclusions_") and observer[key] != "0":
+            name = key[len("health_exclusions_"):]
+            state = observer.get(f"health_{name}", "?")
+            back = observer.get(f"health_recoveries_{name}", "0")
+            lines.append(_row(f"observer health {name}",
+                              f"{state}; left out {observer[key]}x, taken back {back}x"))
+    return lines
+
+
 def fault_rows(faults: dict | None) -> list[str]:
     """The faults injected (result["faults"]), on one row."""
     if not faults:
         return []
     injected = [f"{sensor} silent {start:g}-{end:g} s"
                 for sensor, start, end in faults.get("silence", [])]
+    injected += [f"{sensor} corrupted ({kind}) {start:g}-{end:g} s"
+                 for sensor, start, end, kind in faults.get("corrupt", [])]
     if faults.get("observer_killed_at") is not None:
         injected.append(
             f"observer killed and restarted at t = {faults['observer_killed_at']:.2f} s")

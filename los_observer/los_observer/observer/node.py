@@ -13,6 +13,7 @@ diagnostics on /diagnostics. See los_interfaces_py.topics for every field.
 """
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -25,8 +26,9 @@ from sensor_msgs.msg import PointCloud2
 from los_interfaces_py import topics
 from los_interfaces_py.conversions import (MAP_FRAME, NS_PER_S, ROBOT_ID, TARGET_ID, ConversionError,
                                            command_twist, detections_from_cloud, odometry)
+from los_interfaces_py import scenario as scenarios
 from los_interfaces_py.scenario import DEFAULT_INNOVATION_GATE, DelaySpec, EstimationSpec
-from los_interfaces_py.ros_params import (SAMPLE_TIME, SENSORS, TIME_ORIGIN, Param,
+from los_interfaces_py.ros_params import (SAMPLE_TIME, SENSORS, TIME_ORIGIN, Param, ParameterError,
                                            declare_parameters, declare_sensors,
                                            diagnostics_message, on_backward_time_jump,
                                            point_problem, qos_profile, report_matching_while_held,
@@ -38,6 +40,46 @@ from los_observer.observer.core.config import ObserverConfig
 from los_observer.observer.core.observer import Observer
 from los_observer.observer.core.sample_assembly import (REPEATED_OBJECT, UNKNOWN_OBJECT, Sample, SampleAssembler,
                                               select_measurements)
+
+
+def _positive(value: float) -> str | None:
+    return None if value > 0.0 else f"must be > 0, got {value!r}"
+
+
+def _open_probability(value: float) -> str | None:
+    return None if 0.0 < value < 1.0 else f"must be in (0, 1), got {value!r}"
+
+
+#: The estimator (scenario ``estimation.*``); the defaults are those of a scenario file that
+#: chooses none (``scenario.EstimationSpec``).
+ESTIMATOR_PARAMETERS = [
+    Param("fusion", "matrix", "the fusion rule of the local estimates",
+          choices=scenarios.FUSION_RULES),
+    Param("target_model", "imm", "the target's motion model: ncv (29) or imm (NCV and "
+          "coordinated turn)", choices=scenarios.TARGET_MODELS),
+    Param("robot_model", "commanded", "the robot's motion model: ncv, or commanded (the "
+          "commands sent as a known input)", choices=scenarios.ROBOT_MODELS),
+    Param("turn_rate_std", 0.05, "the coordinated-turn model's turn-rate random walk [rad/s^2]",
+          check=_positive),
+    Param("mode_sojourn", 10.0, "mean time the IMM's target stays in one model [s]",
+          check=_positive),
+    Param("initial_turn_rate_std", 0.1, "the turn-rate prior of a new track [rad/s]",
+          check=_positive),
+    Param("imm_accel_std", 0.0, "the IMM models' white acceleration [m/s^2]; 0 = "
+          "target_accel_std", min=0.0),
+    Param("commanded_accel_std", 0.3, "the commanded robot model's white acceleration [m/s^2]",
+          check=_positive),
+    Param("health_window", scenarios.HEALTH_WINDOW, "sensor health: reports per window of "
+          "normalised innovations; 0 = no health monitor (every sensor always fused)", min=0,
+          max=scenarios.MAX_HEALTH_WINDOW),
+    Param("health_probability", scenarios.HEALTH_PROBABILITY, "sensor health: a sensor is left "
+          "out of the fusion when its window's mean exceeds the chi2(2 W) / W quantile at this "
+          "probability", check=_open_probability),
+    Param("health_recovery_probability", scenarios.HEALTH_RECOVERY_PROBABILITY, "sensor "
+          "health: a sensor left out is taken back when its last W innovations against the "
+          "fusion average at most the quantile at this probability (below health_probability)",
+          check=_open_probability),
+]
 
 
 PARAMETERS = [
@@ -56,6 +98,7 @@ PARAMETERS = [
     Param("min_sigma_bearing", 1e-4, "floor on the filters' bearing std [rad]", min=1e-12),
     Param("innovation_gate", DEFAULT_INNOVATION_GATE, "reject a measurement whose innovation y^T S^-1 y "
           "(chi-square, 2 dof) exceeds this; 0 = no gate", min=0.0),
+    *ESTIMATOR_PARAMETERS,
     SENSORS,       # then each sensor's subtree <name>.* (ros_params.SENSOR_PARAMETERS)
     Param("fusion_timeout", 0.0, "fuse with the sensors at hand this long [s] after a sample's first "
           "detection; 0 = one sample time", min=0.0),
@@ -77,8 +120,15 @@ def declare_observer_parameters(node: Node) -> tuple[dict[str, Any], ObserverCon
     ``ObserverConfig.from_sensors``. Raises ParameterError naming the parameter."""
     p = declare_parameters(node, PARAMETERS)
     specs = declare_sensors(node, p["sensors"], p["sample_time"])
+    if not p["health_recovery_probability"] < p["health_probability"]:
+        raise ParameterError(f"health_recovery_probability: must be below health_probability "
+                             f"= {p['health_probability']!r}, got "
+                             f"{p['health_recovery_probability']!r}")
     estimation = EstimationSpec(p["initial_velocity_std"], p["min_sigma_range"],
-                                p["min_sigma_bearing"], p["innovation_gate"])
+                                p["min_sigma_bearing"], p["innovation_gate"],
+                                **{q.name: p[q.name] for q in ESTIMATOR_PARAMETERS})
+    if not estimation.imm_accel_std:
+        estimation = replace(estimation, imm_accel_std=None)
     config = ObserverConfig.from_sensors(
         specs, estimation, observer_position=tuple(p["observer_position"]),
         robot_speed=p["robot_speed"], sample_time=p["sample_time"],
@@ -122,6 +172,12 @@ class ObserverNode(Node):
         self.rejection_reasons: dict[str, int] = {}
         self.last_weights = np.full(n, np.nan)
         self.last_traces: dict[str, float] = {}
+        # The sensors' health (observer/core/health.py): who is in each track's fusion, counted
+        # here so that the counts survive a reset.
+        self.health_in: dict[str, np.ndarray] = {}
+        self.health_exclusions = dict.fromkeys(names, 0)
+        self.health_recoveries = dict.fromkeys(names, 0)
+        self.health_reasons: dict[tuple[str, str], str] = {}   # (sensor, track): the last reason
 
         qos = qos_profile(topics.DATA_QOS)
         self.pub_target = self.create_publisher(Odometry, "~/target", qos)
@@ -194,6 +250,7 @@ class ObserverNode(Node):
         estimate gone non-finite); ``counter`` counts it."""
         self.observer, self.assembler = self._new_observer(), self._new_assembler()
         self.coasting = Coasting(self.coasting.max_coast_ns)
+        self.health_in = {}
         if counter:
             self.counters[counter] += 1
         self.get_logger().warning(f"{why}: observer reset, tracks start again from the next detections")
@@ -229,10 +286,57 @@ class ObserverNode(Node):
             self.get_logger().error(f"t = {t:.3f} s: step rejected: {error}")
             return
         self.counters["samples_fused"] += 1
+        self.note_health(t)
         try:
             self.publish_step(step, sample.stamp_ns, origin)
         except ConversionError as error:    # a non-finite estimate or a stamp out of range
             self.reset(f"t = {t:.3f} s: estimate not publishable ({error})", "output_errors")
+
+    def trackers(self):
+        return (("target", self.observer.target_tracker), ("robot", self.observer.robot_tracker))
+
+    def note_health(self, t: float) -> None:
+        """Log and count each sensor that a track's health monitor left out or took back."""
+        for track, tracker in self.trackers():
+            if tracker.health is None:
+                continue
+            now = tracker.health.healthy[0].copy()
+            before = self.health_in.get(track, np.ones_like(now))
+            for i in np.flatnonzero(before & ~now):
+                name, reason = self.names[i], tracker.health.reason(0, i).text
+                self.health_exclusions[name] += 1
+                self.health_reasons[name, track] = f"{reason} (t = {t:.2f} s)"
+                self.get_logger().warning(f"t = {t:.3f} s: {name} left out of the {track} fusion: "
+                                          f"{reason}")
+            for i in np.flatnonzero(~before & now):
+                self.health_recoveries[self.names[i]] += 1
+                self.get_logger().info(f"t = {t:.3f} s: {self.names[i]} consistent again, back in "
+                                       f"the {track} fusion")
+            self.health_in[track] = now
+
+    def health_values(self) -> tuple[dict[str, Any], list[str]]:
+        """The sensors' health for the diagnostics (``health_<sensor>``: ok, or left out with the
+        reason; counts of exclusions and recoveries) and the sensors left out now."""
+        config = self.config
+        if not config.health.enabled:
+            return {"health_monitor": "off"}, []
+        values: dict[str, Any] = {"health_monitor": (
+            f"on, {config.health_window} reports, p = {config.health_probability:g} (back at "
+            f"{config.health_recovery_probability:g})")}
+        left_out = []
+        for i, name in enumerate(self.names):
+            out = [f"{track}: {self.health_reasons[name, track]}"
+                   for track, healthy in self.health_in.items() if not healthy[i]]
+            if out:
+                left_out.append(name)
+            values[f"health_{name}"] = "left out (" + "; ".join(out) + ")" if out else "ok"
+            values[f"health_exclusions_{name}"] = self.health_exclusions[name]
+            values[f"health_recoveries_{name}"] = self.health_recoveries[name]
+            last = [f"{track}: {text}" for (sensor, track), text in self.health_reasons.items()
+                    if sensor == name]
+            values[f"health_last_reason_{name}"] = "; ".join(last) or "none"
+        values["sensors_left_out"] = ",".join(left_out)
+        return values, left_out
 
     def publish_step(self, step, stamp: int, origin: int) -> None:
         """The estimates, the prediction and the command of one fused sample."""
@@ -267,6 +371,8 @@ class ObserverNode(Node):
         values.update({"late_detections": self.assembler.rejected_late, "off_grid_detections":
                        self.assembler.rejected_off_grid, "duplicate_detections": self.assembler.duplicates})
         values["missing_sensors"] = ",".join(self.last_missing)
+        health, left_out = self.health_values()
+        values.update(health)
         values["coasting"] = str(self.coasting.active).lower()
         if self.coasting.active:
             now = self.now_ns()
@@ -274,9 +380,13 @@ class ObserverNode(Node):
                 ", commands withheld" if self.coasting.withholding(now) else "")
         elif self.last_missing:
             state = f"fusing without {', '.join(self.last_missing)}"
+        elif left_out:
+            state = "fusing without " + ", ".join(f"{name} ({health['health_' + name]})"
+                                                  for name in left_out)
         else:
             state = "fusing" if self.counters["samples_fused"] else "waiting for detections"
-        warn = self.last_missing or self.coasting.active or self.counters["law_saturated"]
+        warn = (self.last_missing or left_out or self.coasting.active
+                or self.counters["law_saturated"])
         self.pub_diag.publish(diagnostics_message(
             self.get_name(), DiagnosticStatus.WARN if warn else DiagnosticStatus.OK, state, values, self.now_ns(),
             self.get_fully_qualified_name()))

@@ -13,13 +13,15 @@ run; what differs per run is the noise, and through it the estimates, the comman
 robot's path.
 
 A run stops at its capture: ``BatchHistory.active[m, k]`` says whether run m recorded step
-k. Beyond the paper, ``jitter`` adds the command link's uniform jitter (``effect_steps``).
+k. Beyond the paper, ``jitter`` adds the command link's uniform jitter (``effect_steps``), and
+``corruptions`` replaces sensors' detections in intervals by plausible wrong values (the
+range_sensor node's ``Corruptor``).
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from typing import Sequence
+from typing import Mapping, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -31,6 +33,7 @@ from los_observer.evaluation.metrics import line_distance_batch
 from los_observer.observer.core.config import ObserverConfig
 from los_observer.observer.core.observer import Observer, ObserverBatchStep
 from los_robot_sim.core.kinematics import advance, turn_limited_heading
+from los_target_sim.core.corruption import CorruptionError, CorruptionSpec, Corruptor
 from los_target_sim.core.motion import make_motion
 from los_target_sim.core.sensor import noisy_range_bearing, sensor_seed
 
@@ -57,6 +60,8 @@ class BatchHistory:
     robot_centralised: Array         # (M, K, 4)
     robot_centralised_cov: Array     # (M, K, 4, 4)
     target_weights: Array            # (M, K, N) the fusion weights of the target track
+    target_in_fusion: Array          # (M, K, N) 1: the health monitor kept the sensor in
+    robot_in_fusion: Array           # (M, K, N)
     commanded_heading: Array         # (M, K) NaN before the first command
     applied_heading: Array           # (M, K) the heading the robot moved with (NaN: waiting)
     saturated: NDArray[np.bool_]     # (M, K) the law clipped its argument (Assumption 3.1)
@@ -112,7 +117,7 @@ class _Runs:
     """What the still-running runs carry from step to step; ``keep`` drops finished runs."""
 
     def __init__(self, scenario: Scenario, seeds: tuple[int | None, ...], with_centralised: bool,
-                 link_seed: int) -> None:
+                 link_seed: int, corruptions: Mapping[str, CorruptionSpec] | None = None) -> None:
         runs = len(seeds)
         self.scenario = scenario
         self.live = np.arange(runs)                          # original indices of the running runs
@@ -125,12 +130,15 @@ class _Runs:
         self.applied_from = np.full(runs, -1)                # step at which the command in force was computed
         self.pending: list[list] = []                         # [effect step per run, computed at, heading per run]
         self.periods = [scenario.sensor_period_steps(s) for s in scenario.sensors]
+        self.corruptors = _corruptors(scenario, seeds, corruptions or {})
 
     def keep(self, mask: NDArray[np.bool_]) -> None:
         self.live = self.live[mask]
         self.xy, self.heading = self.xy[mask], self.heading[mask]
         self.has_command, self.applied_from = self.has_command[mask], self.applied_from[mask]
         self.noise = [draws[mask] for draws in self.noise]
+        for corruptor in self.corruptors.values():
+            corruptor.keep(mask)
         self.jitter_rng = [g for g, kept in zip(self.jitter_rng, mask) if kept]
         self.pending = [[effect[mask], at, heading[mask]] for effect, at, heading in self.pending]
         self.observer.keep(mask)
@@ -155,7 +163,27 @@ def _detections(runs: _Runs, k: int, target_true: Array, periods: list[int]) -> 
             z_target[:, i] = noisy_range_bearing(truth, draw[:, 0], spec.sigma_range, spec.sigma_bearing)
             z_robot[:, i] = noisy_range_bearing(range_bearing(runs.xy, spec.position), draw[:, 1],
                                                 spec.sigma_range, spec.sigma_bearing)
+            if i in runs.corruptors:
+                clean = np.stack([z_target[:, i], z_robot[:, i]], axis=1)
+                published = runs.corruptors[i].apply(k, clean)
+                z_target[:, i], z_robot[:, i] = published[:, 0], published[:, 1]
     return z_target, z_robot, reported
+
+
+def _corruptors(scenario: Scenario, seeds: tuple[int | None, ...],
+                corruptions: Mapping[str, CorruptionSpec]) -> dict[int, Corruptor]:
+    """Sensor index -> its Corruptor, seeded per run as the range_sensor node seeds it."""
+    names = [s.name for s in scenario.sensors]
+    unknown = sorted(set(corruptions) - set(names))
+    if unknown:
+        raise CorruptionError(f"corruptions: no sensor {unknown[0]!r} in scenario {scenario.name} "
+                              f"(sensors: {', '.join(names)})")
+    corruptors = {}
+    for name, spec in corruptions.items():
+        i = names.index(name)
+        run_seeds = [sensor_seed(scenario.sensors[i].seed, s) for s in seeds]
+        corruptors[i] = Corruptor(spec, scenario.sample_time, run_seeds)
+    return corruptors
 
 
 def _command(runs: _Runs, t: float, target_true: Array, robot_true: Array,
@@ -199,6 +227,9 @@ def _record(rows: dict, runs: _Runs, k: int, step: ObserverBatchStep, target_xy:
             rows[f"{name}_centralised_cov"][live, k] = estimate.centralised_covariance
     if step.target is not None:
         rows["target_weights"][live, k] = step.target.weights
+    for name, estimate in (("target", step.target), ("robot", step.robot)):
+        if estimate is not None and estimate.in_fusion is not None:
+            rows[f"{name}_in_fusion"][live, k] = estimate.in_fusion
     rows["applied_heading"][live, k] = np.where(runs.has_command, runs.heading, np.nan)
     rows["los_deviation"][live, k] = line_distance_batch(runs.scenario.observer, target_xy, runs.xy)
     rows["distance"][live, k] = np.linalg.norm(target_xy - runs.xy, axis=1)
@@ -252,7 +283,8 @@ def _step(runs: _Runs, rows: dict, capture: CaptureBatch, k: int, jitter: float,
 
 def simulate_batch(scenario: Scenario, run_seeds: Sequence[int | None], delay_steps: int | None = None,
                    predictor: bool | None = None, with_centralised: bool = True, jitter: float = 0.0,
-                   link_seed: int = 0, history_steps: int | None = None) -> BatchResult:
+                   link_seed: int = 0, history_steps: int | None = None,
+                   corruptions: Mapping[str, CorruptionSpec] | None = None) -> BatchResult:
     """The offline simulation for every seed of ``run_seeds`` at once.
 
     ``history_steps`` limits the recorded history to the first steps (default: all); the runs
@@ -264,12 +296,15 @@ def simulate_batch(scenario: Scenario, run_seeds: Sequence[int | None], delay_st
     delay (``effect_steps``), drawn per run from default_rng([run seed, link_seed]); 0 gives
     the paper's delay of exactly n steps. Runs that have captured drop out of the arrays (the
     work per step follows the runs still going).
+
+    ``corruptions`` (sensor name -> ``CorruptionSpec``) replaces those sensors' detections in
+    the spec's intervals as the range_sensor node does (``Corruptor``, seeded per run alike).
     """
     scenario = _with_delay(scenario, delay_steps, predictor)
     if jitter < 0 or not math.isfinite(jitter):
         raise ValueError(f"jitter must be finite and >= 0, got {jitter!r}")
     seeds = tuple(run_seeds)
-    runs = _Runs(scenario, seeds, with_centralised, link_seed)
+    runs = _Runs(scenario, seeds, with_centralised, link_seed, corruptions)
     motion = make_motion(scenario.target.motion)
     history_limit = None if history_steps is None else max(int(history_steps), 1)
     buffers = _HistoryBuffers(len(seeds), len(scenario.sensors),
@@ -307,6 +342,8 @@ class _HistoryBuffers:
             "active": ((), False, True), "target_true": (vec, np.nan, False),
             "commanded_heading": ((), np.nan, True), "saturated": ((), False, True),
             "applied_heading": ((), np.nan, True), "target_weights": ((n_sensors,), np.nan, True),
+            "target_in_fusion": ((n_sensors,), np.nan, True),
+            "robot_in_fusion": ((n_sensors,), np.nan, True),
             "los_deviation": ((), np.nan, True), "distance": ((), np.nan, True)}
         for name in ("robot_true", "target_fused", "target_centralised", "robot_fused", "robot_centralised"):
             self.trailing[name] = (vec, np.nan, True)

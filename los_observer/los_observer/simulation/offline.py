@@ -11,6 +11,7 @@ It is the reference that the ROS graph is checked against.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Mapping
 
 import numpy as np
 from numpy.typing import NDArray
@@ -18,6 +19,7 @@ from numpy.typing import NDArray
 from los_interfaces_py.scenario import Scenario
 from los_observer.evaluation.metrics import position_rmse
 from los_observer.simulation.batch import BatchResult, simulate_batch
+from los_target_sim.core.corruption import CorruptionSpec
 
 
 @dataclass
@@ -41,6 +43,8 @@ class History:
     saturated: NDArray[np.bool_]               # (K,) the law's arcsin argument was clipped
     los_deviation: NDArray[np.float64]         # (K,) robot distance from the true line O-T [m]
     distance: NDArray[np.float64]              # (K,) robot-target distance [m]
+    target_in_fusion: NDArray[np.float64] | None = None   # (K, N) 1: the health monitor kept it in
+    robot_in_fusion: NDArray[np.float64] | None = None    # (K, N)
 
 
 @dataclass
@@ -66,10 +70,13 @@ class SimulationResult:
 
 
 def simulate(scenario: Scenario, run_seed: int | None = None, delay_steps: int | None = None,
-             predictor: bool | None = None, with_centralised: bool = True) -> SimulationResult:
-    """Run one scenario; ``run_seed`` varies the sensor noise per Monte Carlo run, and
-    ``delay_steps``/``predictor`` override the scenario's delay settings."""
-    batch = simulate_batch(scenario, [run_seed], delay_steps, predictor, with_centralised)
+             predictor: bool | None = None, with_centralised: bool = True,
+             corruptions: Mapping[str, CorruptionSpec] | None = None) -> SimulationResult:
+    """Run one scenario; ``run_seed`` varies the sensor noise per Monte Carlo run,
+    ``delay_steps``/``predictor`` override the scenario's delay settings, and ``corruptions``
+    corrupts sensors' detections (``simulate_batch``)."""
+    batch = simulate_batch(scenario, [run_seed], delay_steps, predictor, with_centralised,
+                           corruptions=corruptions)
     return run_result(batch, 0, with_centralised)
 
 

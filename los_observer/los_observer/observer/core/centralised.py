@@ -64,20 +64,23 @@ class CentralisedEKF:
         self.xs, self.ps, _, _ = self.models.predict(x0, p0, dt, known)
         self.mu = c
 
-    def update(self, z: Array, reported: NDArray[np.bool_]) -> None:
-        """One stacked update per run over the reporting sensors that pass the chi-square gate
-        (each against the prediction); runs are grouped by which sensors passed (nearly
-        always all of them)."""
+    def update(self, z: Array, reported: NDArray[np.bool_],
+               usable: NDArray[np.bool_] | None = None) -> None:
+        """One stacked update per run over the reporting sensors that are ``usable`` (M, N)
+        (default all; the health monitor's verdict) and pass the chi-square gate (each against
+        the prediction); runs are grouped by which sensors passed (nearly always all of them)."""
         order = np.flatnonzero(reported)
         if not len(order):
             return
-        accept = np.ones((z.shape[0], len(order)), dtype=bool)
+        usable = (np.ones((z.shape[0], len(order)), dtype=bool) if usable is None
+                  else np.asarray(usable, dtype=bool)[:, order])
+        accept = usable.copy()
         if self.gate > 0.0:
             mean, cov = self.combined()
             for a, i in enumerate(order):
                 distance = ekf.innovation_distance(mean, cov, z[:, i], self.positions[i], self.noise[i])
-                accept[:, a] = distance <= self.gate
-            self.gated += np.sum(~accept, axis=1)
+                accept[:, a] &= distance <= self.gate
+            self.gated += np.sum(usable & ~accept, axis=1)
         for pattern in np.unique(accept, axis=0):
             members = np.flatnonzero(np.all(accept == pattern, axis=1))
             if pattern.any():

@@ -10,6 +10,7 @@ from typing import Sequence
 
 from los_interfaces_py.scenario import DelaySpec, EstimationSpec, Scenario, SensorSpec
 from los_interfaces_py.timebase import period_steps
+from los_observer.observer.core.health import HealthSettings
 
 
 @dataclass(frozen=True)
@@ -43,6 +44,9 @@ class ObserverConfig:
     initial_turn_rate_std: float = 0.1  # [rad/s]
     imm_accel_std: float | None = None  # [m/s^2] the IMM models' white acceleration (None: target_accel_std)
     commanded_accel_std: float = 0.3    # [m/s^2] the commanded robot model's white acceleration
+    health_window: int = 0              # reports per sensor health window; 0 = no health monitor
+    health_probability: float = 0.9999  # left out above the chi2(2W)/W quantile at this
+    health_recovery_probability: float = 0.99   # ... and taken back at or below this one's
 
     @classmethod
     def from_sensors(cls, sensors: Sequence[SensorSpec], estimation: EstimationSpec, *,
@@ -62,7 +66,8 @@ class ObserverConfig:
                    estimation.innovation_gate, estimation.fusion, estimation.target_model,
                    estimation.robot_model, estimation.turn_rate_std, estimation.mode_sojourn,
                    estimation.initial_turn_rate_std, estimation.imm_accel_std,
-                   estimation.commanded_accel_std)
+                   estimation.commanded_accel_std, estimation.health_window,
+                   estimation.health_probability, estimation.health_recovery_probability)
 
     @classmethod
     def from_scenario(cls, scenario: Scenario) -> "ObserverConfig":
@@ -73,6 +78,12 @@ class ObserverConfig:
             delay=scenario.delay, correction_gain=scenario.guidance.correction_gain,
             target_accel_std=scenario.target.process_noise_std,
             robot_accel_std=scenario.robot.process_noise_std)
+
+    @property
+    def health(self) -> HealthSettings:
+        """The sensors' health monitor (``health``; off with a window of 0)."""
+        return HealthSettings(self.health_window, self.health_probability,
+                              self.health_recovery_probability)
 
     @property
     def prediction_steps(self) -> int:

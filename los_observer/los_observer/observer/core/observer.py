@@ -63,10 +63,12 @@ class Observer:
     def __init__(self, config: ObserverConfig, with_centralised: bool = True, runs: int = 1) -> None:
         self.config = config
         targets, robots = target_models(config), robot_models(config)
-        self.target_tracker = FusionTracker(config.sensors, config.target_accel_std, config.initial_velocity_std,
-                                            with_centralised, config.innovation_gate, runs, config.fusion, targets)
-        self.robot_tracker = FusionTracker(config.sensors, config.robot_accel_std, config.initial_velocity_std,
-                                           with_centralised, config.innovation_gate, runs, config.fusion, robots)
+        shared = dict(with_centralised=with_centralised, innovation_gate=config.innovation_gate,
+                      runs=runs, fusion_rule=config.fusion, health=config.health)
+        self.target_tracker = FusionTracker(config.sensors, config.target_accel_std,
+                                            config.initial_velocity_std, models=targets, **shared)
+        self.robot_tracker = FusionTracker(config.sensors, config.robot_accel_std,
+                                           config.initial_velocity_std, models=robots, **shared)
         self.commander = Commander(config, targets)
         self._known_input = config.robot_model == "commanded"
 

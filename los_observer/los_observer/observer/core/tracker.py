@@ -9,6 +9,13 @@ the time update of every started filter, the measurement update of each sensor t
 reported (a measurement that fails the chi-square gate leaves its filter as predicted), and
 the fusion. Which sensors reported is the same in every run; the measurements differ.
 
+With a health monitor (``health.HealthSettings``, on when its window is > 0) each reporting
+sensor's normalised innovations, against its own filter and against the fused prediction of
+the other sensors in (``reference_nis``), decide per run which sensors are in
+(``in_fusion``): a sensor left out is not updated (its filter predicts, so its measurements
+cannot pull it) and not fused, until it is consistent again. Runs may differ in who is in;
+the fusion groups the runs by that pattern.
+
 Cross-covariance under model mixing (an approximation, stated): each filter's step is taken
 as one linear step with the mode-weighted transition F_i = sum_j c_j F_j (predicted mode
 probabilities) and update factor L_i = sum_j mu_j (I - K_j H_j) (posterior ones), and the
@@ -29,6 +36,7 @@ from los_observer.observer.core.centralised import CentralisedEKF
 from los_observer.observer.core.config import SensorModel
 from los_observer.observer.core.ct import OMEGA
 from los_observer.observer.core.fusion import FusedEstimate, fuse_batch
+from los_observer.observer.core.health import HealthMonitor, HealthSettings
 from los_observer.observer.core.imm import KnownMotion, ModelSet, NcvModel
 
 Array = NDArray[np.float64]
@@ -45,6 +53,7 @@ class TrackEstimate:
     centralised_state: Array | None
     centralised_covariance: Array | None
     fusion_fallback: bool                   # fusion failed; the best local estimate was used
+    in_fusion: NDArray[np.bool_] | None = None  # (N,) the sensors the health monitor kept in
 
 
 @dataclass(frozen=True)
@@ -64,6 +73,7 @@ class TrackStep:
     full_state: Array                       # (M, d)
     full_covariance: Array                  # (M, d, d)
     mode_probabilities: Array               # (M, r) of the fused estimate
+    in_fusion: NDArray[np.bool_] | None = None   # (M, N) the sensors in each run's fusion
 
     def run(self, m: int) -> TrackEstimate:
         central = self.centralised_state
@@ -71,7 +81,8 @@ class TrackStep:
         return TrackEstimate(self.t, fused, self.local_states[m], self.local_covariances[m], self.reported,
                              None if central is None else central[m],
                              None if self.centralised_covariance is None else self.centralised_covariance[m],
-                             bool(self.fallback[m]))
+                             bool(self.fallback[m]),
+                             None if self.in_fusion is None else self.in_fusion[m])
 
 
 class FusionTracker:
@@ -79,7 +90,8 @@ class FusionTracker:
 
     def __init__(self, sensors: Sequence[SensorModel], accel_std: float, initial_velocity_std: float,
                  with_centralised: bool = True, innovation_gate: float = 0.0, runs: int = 1,
-                 fusion_rule: str = "scalar", models: ModelSet | None = None) -> None:
+                 fusion_rule: str = "scalar", models: ModelSet | None = None,
+                 health: HealthSettings | None = None) -> None:
         if not sensors:
             raise ValueError("a tracker needs at least one sensor")
         self.sensors = list(sensors)
@@ -97,6 +109,10 @@ class FusionTracker:
         self.cross = np.zeros((runs, n, n, d, d))  # P_ij of the combined estimates, i != j
         self.factors = np.broadcast_to(np.eye(d), (runs, n, d, d)).copy()  # L_i = I - K_i H_i of the last step
         self.nis = np.full((runs, n), np.nan)       # y^T S^-1 y of each sensor's last measurement
+        # ... and against the fused prediction of the other sensors in (NaN without a monitor)
+        self.reference_nis = np.full((runs, n), np.nan)
+        monitored = health is not None and health.enabled
+        self.health = HealthMonitor(n, runs, health) if monitored else None
         self.started = np.zeros(n, dtype=bool)
         self.centralised = (CentralisedEKF(self.positions, self.sigmas, accel_std, runs, innovation_gate,
                                            self.models) if with_centralised else None)
@@ -116,6 +132,13 @@ class FusionTracker:
     def gated(self) -> NDArray[np.int64]:
         """Measurements the local filters rejected at the chi-square gate so far, per run."""
         return self.local_gated
+
+    @property
+    def in_fusion(self) -> NDArray[np.bool_]:
+        """(M, N): the sensors each run fuses (all without a health monitor)."""
+        if self.health is None:
+            return np.ones(self.nis.shape, dtype=bool)
+        return self.health.healthy
 
     def combined(self) -> tuple[Array, Array]:
         """Each local filter's combined estimate (M, N, d) and covariance (M, N, d, d)."""
@@ -138,7 +161,7 @@ class FusionTracker:
             dt = float(t) - self.last_time
             if dt < 0.0:
                 raise ValueError(f"tracker time went backwards: {self.last_time} -> {t}")
-            self._local_updates(dt, z, reported, known)
+            self._local_updates(float(t), dt, z, reported, known)
         self._start_filters(z, reported)
         self._centralised_step(t, z, reported, known)
         if not self.initialised:
@@ -146,33 +169,41 @@ class FusionTracker:
         self.last_time = float(t)
         return self._estimate(float(t), reported)
 
-    def _local_updates(self, dt: float, z: Array, reported: NDArray[np.bool_], known: KnownMotion | None) -> None:
-        """Time update of every started filter, measurement update of each that reported, and
-        the cross-covariances (34) of every started pair."""
+    def _local_updates(self, t: float, dt: float, z: Array, reported: NDArray[np.bool_],
+                       known: KnownMotion | None) -> None:
+        """Time update of every started filter, the health check of the sensors that reported,
+        measurement update of each that reported and is in, and the cross-covariances (34) of
+        every started pair."""
         active = np.flatnonzero(self.started)
         c, x0, p0 = imm.mix(self.mu[:, active], self.models.markov(dt), self.x[:, active], self.p[:, active])
         x, p, f, q = self.models.predict(x0, p0, dt, known)
         mu, factors = c, np.broadcast_to(np.eye(self.models.dim), x.shape[:-2] + (x.shape[-1],) * 2).copy()
         self.nis[:, active] = np.nan
+        self.reference_nis[:, active] = np.nan
         updated = np.flatnonzero(reported[active])
+        restart = np.zeros((x.shape[0], len(updated)), dtype=bool)
         if len(updated):
-            x, p, mu, factors = self._measurement_updates(active, updated, z, x, p, mu, factors)
+            usable, restart = self._check_health(t, dt, known, active, updated, z, (x, p, c))
+            x, p, mu, factors = self._measurement_updates(active, updated, z, x, p, mu, factors,
+                                                          usable & ~restart)
         self.x[:, active], self.p[:, active], self.mu[:, active] = x, p, mu
         self.factors[:, active] = factors
         self._propagate_cross(active, imm.effective(c, f), imm.effective(c, q), factors)
+        for u in np.flatnonzero(restart.any(axis=0)):
+            self._restart_filter(active[updated[u]], z, restart[:, u])
 
-    def _measurement_updates(self, active, updated, z, x, p, c, factors):
-        """The update of the filters ``active[updated]``: each model's EKF, the gate on the
-        combined prediction, the mode probabilities from the models' likelihoods."""
+    def _measurement_updates(self, active, updated, z, x, p, c, factors, usable):
+        """The update of the filters ``active[updated]`` that are ``usable`` (M, U) (in the
+        fusion): each model's EKF, the gate on the combined prediction, the mode
+        probabilities from the models' likelihoods."""
         sensors = active[updated]
         xu, pu, cu = x[:, updated], p[:, updated], c[:, updated]
         positions, noise = self.positions[sensors][:, None, None, :], self.noise[sensors][:, None]
         out = ekf.update_full(xu, pu, z[:, sensors][:, :, None, :], positions, noise)
-        mean, cov = imm.combine(cu, xu, pu)
-        nis = ekf.innovation_distance(mean, cov, z[:, sensors], self.positions[sensors], self.noise[sensors])
-        self.nis[:, sensors] = nis
-        accept = nis <= self.gate if self.gate > 0.0 else np.ones(nis.shape, dtype=bool)
-        self.local_gated += np.sum(~accept, axis=1)
+        nis = self.nis[:, sensors]
+        passed = nis <= self.gate if self.gate > 0.0 else np.ones(nis.shape, dtype=bool)
+        self.local_gated += np.sum(usable & ~passed, axis=1)
+        accept = passed & usable
         mu_post = cu if self.models.r == 1 else imm.mode_posterior(
             cu, imm.gaussian_log_likelihood(ekf.normalised_innovation(out.residual, out.s), out.s))
         x, p, c, factors = x.copy(), p.copy(), c.copy(), factors.copy()
@@ -182,6 +213,67 @@ class FusionTracker:
         factors[:, updated] = np.where(accept[..., None, None], imm.effective(mu_post, out.factor),
                                        factors[:, updated])
         return x, p, c, factors
+
+    def _check_health(self, t, dt, known, active, updated, z, predicted):
+        """Each reporting sensor's normalised innovation against its own prediction (``nis``,
+        for the gate too) and, with a monitor, against the fused prediction of the other
+        sensors in (``reference_nis``); the monitor's verdict. Returns two (M, U): which of the
+        filters ``active[updated]`` are in, and which were taken back at this step (their
+        filters, not updated while out, start again from this measurement)."""
+        x, p, c = predicted
+        sensors = active[updated]
+        mean, cov = imm.combine(c[:, updated], x[:, updated], p[:, updated])
+        self.nis[:, sensors] = ekf.innovation_distance(
+            mean, cov, z[:, sensors], self.positions[sensors], self.noise[sensors])
+        if self.health is None:
+            everyone = np.ones((x.shape[0], len(updated)), dtype=bool)
+            return everyone, ~everyone
+        was_in = self.health.healthy[:, sensors].copy()
+        posterior = self.combined()      # of the last step: the updates of this one come after
+        size = np.zeros(self.nis.shape, dtype=np.int64)
+        for a in updated:
+            others = self.health.healthy[:, active] & (np.arange(len(active)) != a)[None, :]
+            size[:, active[a]] = np.sum(others, axis=1)
+            reference = self._predict_fused(active, others, posterior, dt, known)
+            self._reference_nis(active[a], z, reference)
+        reporting = np.isin(np.arange(self.n_sensors), sensors)
+        self.health.observe(t, reporting, self.nis, self.reference_nis, size, self.started)
+        now_in = self.health.healthy[:, sensors]
+        return now_in, now_in & ~was_in
+
+    def _restart_filter(self, i: int, z: Array, runs: NDArray[np.bool_]) -> None:
+        """Start filter i again from its measurement in ``runs`` (M,): after it was left out,
+        its prediction has drifted for as long; its errors are then independent of the
+        others' (P_ij = 0)."""
+        state, cov = self._one_point_start(z, i)
+        self.x[runs, i] = state[runs, None, :]
+        self.p[runs, i] = cov[runs, None, :, :]
+        self.mu[runs, i] = np.asarray(self.models.initial, dtype=float)[:self.models.r]
+        self.cross[runs, i] = 0.0
+        self.cross[runs, :, i] = 0.0
+        self.factors[runs, i] = np.eye(self.models.dim)
+
+    def _one_point_start(self, z: Array, i: int) -> tuple[Array, Array]:
+        """Filter i's start (M, d), (M, d, d) from its measurements z (M, N, 2)."""
+        return self.models.embed_start(*ekf.one_point_start(
+            z[:, i], self.positions[i], *self.sigmas[i], self.initial_velocity_std))
+
+    def _predict_fused(self, active, chosen, posterior, dt, known):
+        """The fusion of the last step's estimates of the filters ``active`` where ``chosen``
+        (M, A), predicted over dt through the model set: (state (M, d), covariance (M, d, d)),
+        NaN for runs that chose none."""
+        state, cov, weights, _ = self._fuse(active, *posterior, chosen)
+        mode = _mode(weights[:, active], self.mu[:, active])
+        r = self.models.r
+        xs, ps, _, _ = self.models.predict(np.repeat(state[:, None], r, axis=1),
+                                           np.repeat(cov[:, None], r, axis=1), dt, known)
+        return imm.combine(mode @ self.models.markov(dt), xs, ps)
+
+    def _reference_nis(self, i: int, z: Array, reference: tuple[Array, Array]) -> None:
+        """``reference_nis`` of sensor i: its measurement against the reference (M, d)."""
+        with np.errstate(invalid="ignore"):
+            self.reference_nis[:, i] = ekf.innovation_distance(
+                *reference, z[:, i], self.positions[i], self.noise[i])
 
     def _propagate_cross(self, active: NDArray[np.int64], f: Array, q: Array, factors: Array) -> None:
         """(34) for every started pair, with each filter's mode-weighted F_i, Q_i and L_i."""
@@ -204,8 +296,7 @@ class FusionTracker:
         starting = np.flatnonzero(reported & ~self.started)
         r = self.models.r
         for i in starting:
-            state, cov = self.models.embed_start(*ekf.one_point_start(
-                z[:, i], self.positions[i], *self.sigmas[i], self.initial_velocity_std))
+            state, cov = self._one_point_start(z, i)
             self.x[:, i] = state[:, None, :]
             self.p[:, i] = cov[:, None, :, :]
             self.mu[:, i] = np.asarray(self.models.initial, dtype=float)[:r]
@@ -229,37 +320,85 @@ class FusionTracker:
             central.start(z, reported, self.initial_velocity_std)
         elif central.initialised and self.last_time is not None:
             central.predict(float(t) - self.last_time, known)
-            central.update(z, reported)
+            central.update(z, reported, None if self.health is None else self.health.healthy)
+
+    def _fuse(self, active: NDArray[np.int64], states: Array, covariances: Array,
+              chosen: NDArray[np.bool_]):
+        """The fusion of each run's filters ``active`` where ``chosen`` (M, A), runs grouped by
+        that pattern: (state (M, d), covariance (M, d, d), weights (M, N), failed (M,)); NaN
+        state and covariance for a run that chose none."""
+        runs, d = states.shape[0], states.shape[-1]
+        state, cov = np.full((runs, d), np.nan), np.full((runs, d, d), np.nan)
+        weights, failed = np.zeros((runs, self.n_sensors)), np.zeros(runs, dtype=bool)
+        for pattern, members in _patterns(chosen):
+            picked = np.flatnonzero(pattern)
+            if not len(picked):
+                continue
+            blocks = _blocks(covariances[members][:, active], self.cross[members], picked, active)
+            fused = fuse_batch(states[members][:, active[picked]], blocks, self.fusion_rule)
+            state[members], cov[members] = fused.state, fused.covariance
+            failed[members] = fused.failed
+            rows = weights[members]
+            rows[:, active[picked]] = fused.weights
+            weights[members] = rows
+        return state, cov, weights, failed
 
     def _estimate(self, t: float, reported: NDArray[np.bool_]) -> TrackStep:
         active = np.flatnonzero(self.started)
         states, covariances = self.combined()
-        blocks = self.cross[:, active][:, :, active].copy()
-        for a, i in enumerate(active):
-            blocks[:, a, a] = covariances[:, i]
-        fused = fuse_batch(states[:, active], blocks, self.fusion_rule)
-        self.fusion_failures += fused.failed
-        weights = np.zeros((self.x.shape[0], self.n_sensors))
-        weights[:, active] = fused.weights
-        mode = np.einsum("mi,mir->mr", np.clip(weights[:, active], 0.0, None), self.mu[:, active])
-        mode /= np.maximum(mode.sum(axis=1, keepdims=True), 1e-300)
+        fused_state, fused_cov, weights, failed = self._fuse(active, states, covariances,
+                                                             self.in_fusion[:, active])
+        self.fusion_failures += failed
+        mode = _mode(weights[:, active], self.mu[:, active])
         states = np.where(self.started[None, :, None], states, np.nan)
         covariances = np.where(self.started[None, :, None, None], covariances, np.nan)
         central = self.centralised if self.centralised is not None and self.centralised.initialised else None
         central_state = None if central is None else central.combined()
-        return TrackStep(t, fused.state[:, :STATE_DIM], fused.covariance[:, :STATE_DIM, :STATE_DIM], weights,
-                         fused.failed, states[..., :STATE_DIM], covariances[..., :STATE_DIM, :STATE_DIM], reported,
+        return TrackStep(t, fused_state[:, :STATE_DIM], fused_cov[:, :STATE_DIM, :STATE_DIM],
+                         weights, failed, states[..., :STATE_DIM],
+                         covariances[..., :STATE_DIM, :STATE_DIM], reported,
                          None if central_state is None else central_state[0][:, :STATE_DIM],
                          None if central_state is None else central_state[1][:, :STATE_DIM, :STATE_DIM],
-                         fused.state, fused.covariance, mode)
+                         fused_state, fused_cov, mode, self.in_fusion.copy())
 
     def keep(self, mask: NDArray[np.bool_]) -> None:
         """Drop the runs where ``mask`` is False."""
         self.x, self.p, self.mu, self.cross = self.x[mask], self.p[mask], self.mu[mask], self.cross[mask]
         self.factors, self.nis = self.factors[mask], self.nis[mask]
+        self.reference_nis = self.reference_nis[mask]
         self.local_gated, self.fusion_failures = self.local_gated[mask], self.fusion_failures[mask]
+        if self.health is not None:
+            self.health.keep(mask)
         if self.centralised is not None:
             self.centralised.keep(mask)
+
+
+def _patterns(mask: NDArray[np.bool_]):
+    """(pattern, members) for each distinct row of ``mask`` (M, K): members indexes the runs
+    with that row (``slice(None)`` when every run has it, the usual case)."""
+    unique = np.unique(mask, axis=0)
+    if len(unique) == 1:
+        yield unique[0], slice(None)
+        return
+    for pattern in unique:
+        yield pattern, np.flatnonzero(np.all(mask == pattern, axis=1))
+
+
+def _mode(weights: Array, mu: Array) -> Array:
+    """The mode probabilities (M, r) of a fusion: the filters' (M, A, r) by their weights."""
+    mode = np.einsum("mi,mir->mr", np.clip(weights, 0.0, None), mu)
+    return mode / np.maximum(mode.sum(axis=1, keepdims=True), 1e-300)
+
+
+def _blocks(covariances: Array, cross: Array, chosen: NDArray[np.int64],
+            index: NDArray[np.int64]) -> Array:
+    """The block matrix (M, S, S, d, d) of the filters ``chosen`` among ``index``: P_ii from
+    ``covariances`` (M, len(index), d, d), P_ij from ``cross`` (M, N, N, d, d)."""
+    sensors = index[chosen]
+    blocks = cross[:, sensors][:, :, sensors].copy()
+    for a, c in enumerate(chosen):
+        blocks[:, a, a] = covariances[:, c]
+    return blocks
 
 
 def measurement_arrays(measurements: Mapping[int, ArrayLike], n_sensors: int) -> tuple[Array, NDArray[np.bool_]]:
