@@ -16,14 +16,22 @@ from los_interfaces_py import scenario as scenarios
 
 SCENARIO_KEY = "los_scenario"   # YAML text of the scenario as run
 RUN_KEY = "los_run"             # JSON: rate factor, link settings, run folder, ...
+#: The estimator of a bag whose scenario names none: bags recorded before the estimator could
+#: be chosen (its keys came with the default estimator) ran the paper's, with the gate off. A
+#: bag recorded since names every estimation key (``scenario_text``).
+RECORDED_BEFORE_ESTIMATORS = {"innovation_gate": 0.0, "fusion": "scalar", "target_model": "ncv",
+                              "robot_model": "ncv", "health_window": 0}
 
 
 def scenario_text(name_or_path: str | Path, delay_steps: int | None = None, predictor: bool | None = None) -> str:
-    """The YAML text of a scenario file (bundled name or path) with the run's delay overrides."""
+    """The YAML text of a scenario file (bundled name or path) with the run's delay overrides,
+    and every estimation key (the file's or the default) so that the bag names its estimator."""
     path = Path(name_or_path)
     if not path.is_file():
         path = scenarios.bundled_path(str(name_or_path))
     raw = yaml.safe_load(path.read_text())
+    estimation = scenarios.load(path).estimation
+    raw["estimation"] = {key: getattr(estimation, key) for key in estimation.__dataclass_fields__}
     provenance = raw.setdefault("provenance", {})
     for key, value in (("steps", delay_steps), ("predictor", predictor)):
         if value is not None and raw["delay"].get(key) != value:
@@ -43,6 +51,9 @@ def scenario_from_custom_data(custom_data: Mapping[str, str] | None, source: str
         raw = yaml.safe_load(custom_data[SCENARIO_KEY])
     except yaml.YAMLError as error:
         raise scenarios.ScenarioError(f"{source}: custom_data {SCENARIO_KEY} is not valid YAML: {error}") from None
+    estimation = raw.get("estimation") if isinstance(raw, dict) else None
+    if isinstance(estimation, dict) and "fusion" not in estimation:
+        raw["estimation"] = {**RECORDED_BEFORE_ESTIMATORS, **estimation}
     return scenarios.from_mapping(raw, f"{source} custom_data {SCENARIO_KEY}")
 
 

@@ -61,7 +61,8 @@ from typing import NoReturn
 
 from los_interfaces_py import scenario as scenarios
 from los_observer.bringup import session as phases
-from los_target_sim.core.corruption import CORRUPTION_KINDS
+from los_target_sim.core.corruption import (CORRUPTION_KINDS, CorruptionError, corruption_specs,
+                                             parse_corruption)
 # Some names are imported for los_graph's users (benchmarks.scale_bench) and not used here.
 from los_observer.bringup.plan import (  # noqa: F401
     LOCALHOST_PARTICIPANTS,
@@ -167,18 +168,11 @@ def silence_spec(text: str) -> tuple[str, float, float]:
 
 def corrupt_spec(text: str) -> tuple[str, float, float, str]:
     """``SENSOR:START:END[:KIND]`` of --corrupt, as (sensor, start, end, kind); KIND one of
-    CORRUPTION_KINDS, random by default."""
-    parts = text.split(":")
-    kind = parts.pop() if len(parts) == 4 else "random"
-    if kind not in CORRUPTION_KINDS:
-        raise argparse.ArgumentTypeError(
-            f"KIND must be one of {', '.join(CORRUPTION_KINDS)}, got {kind!r} in {text!r}")
+    CORRUPTION_KINDS, random by default (``corruption.parse_corruption``)."""
     try:
-        name, start, end = silence_spec(":".join(parts))
-    except argparse.ArgumentTypeError:
-        raise argparse.ArgumentTypeError(
-            f"expected SENSOR:START:END[:KIND] with 0 <= START < END, got {text!r}") from None
-    return name, start, end, kind
+        return parse_corruption(text)
+    except CorruptionError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -227,13 +221,10 @@ def check_options(args: argparse.Namespace, scenario: scenarios.Scenario) -> str
         if unknown:
             return (f"{option}: no sensor {', '.join(unknown)} in scenario {scenario.name} "
                     f"(sensors: {', '.join(names)})")
-    kinds: dict[str, set[str]] = {}
-    for sensor, _, _, kind in args.corrupt:
-        kinds.setdefault(sensor, set()).add(kind)
-    mixed = sorted(sensor for sensor, found in kinds.items() if len(found) > 1)
-    if mixed:
-        given = ", ".join(sorted(kinds[mixed[0]]))
-        return f"--corrupt: one kind per sensor, {mixed[0]} was given {given}"
+    try:
+        corruption_specs(args.corrupt)
+    except CorruptionError as error:
+        return f"--corrupt: {error}"
     return ""
 
 

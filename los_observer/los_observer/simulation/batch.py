@@ -60,13 +60,13 @@ class BatchHistory:
     robot_centralised: Array         # (M, K, 4)
     robot_centralised_cov: Array     # (M, K, 4, 4)
     target_weights: Array            # (M, K, N) the fusion weights of the target track
-    target_in_fusion: Array          # (M, K, N) 1: the health monitor kept the sensor in
-    robot_in_fusion: Array           # (M, K, N)
     commanded_heading: Array         # (M, K) NaN before the first command
     applied_heading: Array           # (M, K) the heading the robot moved with (NaN: waiting)
     saturated: NDArray[np.bool_]     # (M, K) the law clipped its argument (Assumption 3.1)
     los_deviation: Array             # (M, K) distance of the robot from the line observer-target
     distance: Array                  # (M, K) robot-target distance
+    target_in_fusion: Array | None = None   # (M, K, N) 1: the health monitor kept the sensor in
+    robot_in_fusion: Array | None = None    # (M, K, N)
 
 
 @dataclass(frozen=True)

@@ -3,6 +3,7 @@
     los_offline_sim 6.2a                       # a bundled paper scenario by name
     los_offline_sim my_scenario.yaml --seed 3  # any scenario file, one Monte Carlo seed
     los_offline_sim 6.4 --no-predictor         # the same delay without compensation
+    los_offline_sim 6.4 --corrupt sensor_2:5:20:offset   # plausible wrong detections for 15 s
 
 Exit status: 0 captured, 1 not captured within the scenario's duration, 2 invalid input.
 """
@@ -14,8 +15,11 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
+
 from los_interfaces_py import scenario as scenarios
 from los_observer.simulation.offline import SimulationResult, simulate
+from los_target_sim.core.corruption import CorruptionError, corruption_specs, parse_corruption
 
 
 def format_result(result: SimulationResult) -> str:
@@ -35,7 +39,28 @@ def format_result(result: SimulationResult) -> str:
              "  position RMSE [m]              " + "  ".join(f"{name:>12}" for name in result.target_rmse),
              row("  target", "  ".join(f"{v:12.3f}" for v in result.target_rmse.values())),
              row("  robot", "  ".join(f"{v:12.3f}" for v in result.robot_rmse.values()))]
-    return "\n".join(lines)
+    left_out = left_out_rows(result)
+    return "\n".join(lines + [row(label, value) for label, value in left_out])
+
+
+def left_out_rows(result: SimulationResult) -> list[tuple[str, str]]:
+    """(label, value) per sensor the health monitor left out of a track's fusion: the steps
+    [first, last] of each stretch out."""
+    rows = []
+    h = result.history
+    for track in ("target", "robot"):
+        in_fusion = getattr(h, f"{track}_in_fusion")
+        if in_fusion is None:
+            continue
+        for i, name in enumerate(result.sensor_names):
+            out = np.flatnonzero(in_fusion[:, i] == 0)
+            if not len(out):
+                continue
+            breaks = np.flatnonzero(np.diff(out) > 1)
+            starts, ends = np.r_[out[0], out[breaks + 1]], np.r_[out[breaks], out[-1]]
+            spans = ", ".join(f"{h.t[a]:.2f}-{h.t[b]:.2f} s" for a, b in zip(starts, ends))
+            rows.append((f"{name} left out ({track})", spans))
+    return rows
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -52,7 +77,18 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--no-plot", action="store_true", help="do not write a PNG")
     parser.add_argument("--json", type=Path, default=None, help="also write the scalar results as JSON")
     parser.add_argument("--list", action="store_true", help="list the bundled scenarios and exit")
+    parser.add_argument("--corrupt", type=_corrupt, action="append", default=[],
+                        metavar="SENSOR:START:END[:KIND]",
+                        help="the sensor's detections in [START, END) s are plausible wrong values "
+                             "(KIND offset, random or stale; as los_graph --corrupt) (repeatable)")
     return parser
+
+
+def _corrupt(text: str) -> tuple[str, float, float, str]:
+    try:
+        return parse_corruption(text)
+    except CorruptionError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -69,11 +105,16 @@ def main(argv: list[str] | None = None) -> int:
                 raise scenarios.ScenarioError("--correction-gain: must be >= 0")
         if args.delay_steps is not None and args.delay_steps < 0:
             raise scenarios.ScenarioError("--delay-steps: must be >= 0")
-    except scenarios.ScenarioError as error:
-        print(f"los_offline_sim: error: {error}", file=sys.stderr)
+        corruptions = corruption_specs(args.corrupt)
+        unknown = sorted(set(corruptions) - {s.name for s in scenario.sensors})
+        if unknown:
+            raise CorruptionError(f"no sensor {unknown[0]} in scenario {scenario.name}")
+    except (scenarios.ScenarioError, CorruptionError) as error:
+        prefix = "--corrupt: " if isinstance(error, CorruptionError) else ""
+        print(f"los_offline_sim: error: {prefix}{error}", file=sys.stderr)
         return 2
     result = simulate(scenario, run_seed=args.seed, delay_steps=args.delay_steps,
-                      predictor=False if args.no_predictor else None)
+                      predictor=False if args.no_predictor else None, corruptions=corruptions)
     print(format_result(result))
     if not args.no_plot:
         from los_observer.evaluation.run_plot import plot_trajectories  # matplotlib only when a plot is wanted

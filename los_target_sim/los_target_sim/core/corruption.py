@@ -117,3 +117,37 @@ class Corruptor:
         """Drop the runs where ``mask`` is False."""
         self.seeds = [seed for seed, kept in zip(self.seeds, mask) if kept]
         self.history = {step: values[mask] for step, values in self.history.items()}
+
+
+def parse_corruption(text: str) -> tuple[str, float, float, str]:
+    """``SENSOR:START:END[:KIND]`` (the command lines' --corrupt) as (sensor, start, end, kind),
+    KIND random by default; raises CorruptionError saying what is wrong."""
+    parts = text.split(":")
+    kind = parts.pop() if len(parts) == 4 else "random"
+    if kind not in CORRUPTION_KINDS:
+        raise CorruptionError(f"KIND must be one of {', '.join(CORRUPTION_KINDS)}, got {kind!r} "
+                              f"in {text!r}")
+    try:
+        name, start, end = parts[0], float(parts[1]), float(parts[2])
+    except (IndexError, ValueError):
+        name, start, end = "", math.nan, math.nan
+    if len(parts) != 3 or not name or not (math.isfinite(start) and math.isfinite(end)
+                                           and 0.0 <= start < end):
+        raise CorruptionError(f"expected SENSOR:START:END[:KIND] with 0 <= START < END, "
+                              f"got {text!r}")
+    return name, start, end, kind
+
+
+def corruption_specs(corruptions: Sequence[tuple[str, float, float, str]]) -> dict[str, CorruptionSpec]:
+    """Sensor name -> CorruptionSpec of parsed corruptions (every interval of a sensor in one
+    spec, one kind per sensor: CorruptionError otherwise)."""
+    intervals: dict[str, list[tuple[float, float]]] = {}
+    kinds: dict[str, set[str]] = {}
+    for sensor, start, end, kind in corruptions:
+        intervals.setdefault(sensor, []).append((start, end))
+        kinds.setdefault(sensor, set()).add(kind)
+    for sensor, found in kinds.items():
+        if len(found) > 1:
+            raise CorruptionError(f"one kind per sensor, {sensor} was given {', '.join(sorted(found))}")
+    return {sensor: CorruptionSpec(tuple(sorted(spans)), next(iter(kinds[sensor])))
+            for sensor, spans in intervals.items()}
