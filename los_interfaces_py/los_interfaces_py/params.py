@@ -37,7 +37,7 @@ from pathlib import Path
 
 import yaml
 
-from los_interfaces_py.scenario import Scenario, SensorSpec
+from los_interfaces_py.scenario import EstimationSpec, Scenario, SensorSpec
 
 CLOCK_NODE = "sim_clock"
 TARGET_NODE = "target_sim"
@@ -89,7 +89,8 @@ def sensor_parameters(scenario: Scenario, index: int, time_origin: float = 0.0) 
 
 #: The estimator's settings beyond the paper, as the observer node's parameters of the same names.
 ESTIMATOR_KEYS = ("fusion", "target_model", "robot_model", "turn_rate_std", "mode_sojourn",
-                  "initial_turn_rate_std", "imm_accel_std", "commanded_accel_std", "delay_compensation")
+                  "initial_turn_rate_std", "imm_accel_std", "commanded_accel_std", "delay_compensation",
+                  "health_window", "health_probability", "health_recovery_probability")
 
 
 def estimator_parameters(est: Any) -> dict[str, Any]:

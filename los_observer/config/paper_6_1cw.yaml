@@ -26,6 +26,9 @@ observer:
     imm_accel_std: 0.0
     commanded_accel_std: 0.3
     delay_compensation: full
+    health_window: 0
+    health_probability: 0.9999
+    health_recovery_probability: 0.99
     sensors: [sensor_1, sensor_2]
     sensor_1:
       position: [-5.0, -5.0]
