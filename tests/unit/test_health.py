@@ -253,3 +253,13 @@ def test_without_the_monitor_the_bias_pulls_the_fusion():
     pulled = np.hypot(*(plain[-1][1].fused_state[0, [0, 2]] - plain[-1][0]))
     kept = np.hypot(*(monitored[-1][1].fused_state[0, [0, 2]] - monitored[-1][0]))
     assert pulled > 1.0 and kept < 0.5 * pulled
+
+
+def test_two_sensors_that_disagree_are_reported_not_left_out():
+    monitor = HealthMonitor(2, 1, SETTINGS)
+    for _ in range(5):
+        feed(monitor, [2.0, 2.0], [60.0, 60.0], size=[1, 1])
+    assert monitor.healthy.all() and monitor.disagreeing().tolist() == [[True, True]]
+    for _ in range(W):
+        feed(monitor, [2.0, 2.0], [2.0, 2.0], size=[1, 1])
+    assert not monitor.disagreeing().any()

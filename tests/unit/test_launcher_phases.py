@@ -498,11 +498,13 @@ def test_the_table_names_the_corruption_and_the_sensor_left_out(scenario_6_4):
     seen = observation(sensor_2={"corrupted": "40"},
                        observer={"health_sensor_1": "ok", "health_exclusions_sensor_1": "0",
                                  "health_sensor_2": reason, "health_exclusions_sensor_2": "2",
-                                 "health_recoveries_sensor_2": "1"})
+                                 "health_recoveries_sensor_2": "1",
+                                 "sensors_disagreeing": "target: sensor_1, sensor_2"})
     record = RunRecord(faults=plan.faults.initial_record(), supervised=True, observations=[seen])
     table = format_result(assemble_result(plan, record))
     assert "  sensor_2 corrupted                  40" in table
     assert (f"  observer health sensor_2            {reason}; left out 2x, taken back 1x"
             in table)
     assert "health sensor_1" not in table
+    assert "  observer sensors disagreeing        target: sensor_1, sensor_2" in table
     assert "faults injected                     sensor_2 corrupted (offset) 5-25 s" in table

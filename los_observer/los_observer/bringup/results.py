@@ -263,7 +263,8 @@ def clock_rows(clock: dict) -> list[str]:
 
 def health_rows(observer: dict) -> list[str]:
     """The observer's sensor health (``health_<sensor>``, ``health_exclusions_<sensor>``): a row
-    per sensor that was ever left out, with its state and how often it was left out."""
+    per sensor that was ever left out, with its state and how often it was left out, and the
+    sensors that disagree at the end (``sensors_disagreeing``)."""
     lines = []
     for key in sorted(observer):
         if key.startswith("health_exclusions_") and observer[key] != "0":
@@ -272,6 +273,8 @@ def health_rows(observer: dict) -> list[str]:
             back = observer.get(f"health_recoveries_{name}", "0")
             lines.append(_row(f"observer health {name}",
                               f"{state}; left out {observer[key]}x, taken back {back}x"))
+    if observer.get("sensors_disagreeing"):
+        lines.append(_row("observer sensors disagreeing", observer["sensors_disagreeing"]))
     return lines
 
 

@@ -336,7 +336,20 @@ class ObserverNode(Node):
                     if sensor == name]
             values[f"health_last_reason_{name}"] = "; ".join(last) or "none"
         values["sensors_left_out"] = ",".join(left_out)
+        values["sensors_disagreeing"] = self.disagreeing()
         return values, left_out
+
+    def disagreeing(self) -> str:
+        """The sensors in whose innovations against the fusion of the others fail (with two
+        sensors the monitor cannot tell which is wrong), per track, e.g. ``target: sensor_1,
+        sensor_2``; empty when none."""
+        parts = []
+        for track, tracker in self.trackers():
+            if tracker.health is not None:
+                names = [self.names[i] for i in np.flatnonzero(tracker.health.disagreeing()[0])]
+                if names:
+                    parts.append(f"{track}: {', '.join(names)}")
+        return "; ".join(parts)
 
     def publish_step(self, step, stamp: int, origin: int) -> None:
         """The estimates, the prediction and the command of one fused sample."""
@@ -385,8 +398,10 @@ class ObserverNode(Node):
                                                   for name in left_out)
         else:
             state = "fusing" if self.counters["samples_fused"] else "waiting for detections"
+        if health.get("sensors_disagreeing") and state == "fusing":
+            state = f"fusing, sensors disagree ({health['sensors_disagreeing']})"
         warn = (self.last_missing or left_out or self.coasting.active
-                or self.counters["law_saturated"])
+                or self.counters["law_saturated"] or health.get("sensors_disagreeing"))
         self.pub_diag.publish(diagnostics_message(
             self.get_name(), DiagnosticStatus.WARN if warn else DiagnosticStatus.OK, state, values, self.now_ns(),
             self.get_fully_qualified_name()))

@@ -6,6 +6,7 @@ once over a leading runs axis (the node runs one run, the Monte Carlo many).
 - ``fusion``: the cross-covariance (34) and the scalar-weighted fusion (35)-(37)
 - ``centralised``: the centralised EKF over the stacked measurements (the reference)
 - ``tracker``: one object's N local EKFs, their cross-covariances, the fusion
+- ``health``: each sensor's consistency from its normalised innovations; who is fused
 - ``predictor``: the n-step predictor (40)-(41)
 - ``guidance``: the LOS law (12)/(26)
 - ``commander``: the predictor and the law together, the robot predicted under sent commands (42)

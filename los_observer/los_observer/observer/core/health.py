@@ -225,6 +225,14 @@ class HealthMonitor:
         for m in np.flatnonzero(back.any(axis=1)):   # the others' references now hold it
             self.reference.clear(_run_mask(self.healthy.shape, m) & self.healthy & ~back)
 
+    def disagreeing(self) -> NDArray[np.bool_]:
+        """(M, N): sensors in whose reference window fails, whatever the reference's size: with
+        two sensors left a disagreement that says that one is wrong, not which (reported, no
+        one left out)."""
+        mean, count = self.reference.mean_count()
+        with np.errstate(invalid="ignore"):
+            return self.healthy & (mean > self.exclude_above[count])
+
     def reason(self, m: int, i: int) -> Reason | None:
         """Why sensor i of run m was last left out (None: never)."""
         if not self.reason_test[m, i]:
