@@ -95,9 +95,10 @@ def test_invalid_settings_name_the_setting(changes, named):
 
 def test_the_batched_simulator_corrupts_through_the_corruptor_and_the_monitor_leaves_it_out():
     """6.4 with the default estimator, sensor_2 spoofed in [5, 20) s: the monitor leaves it out
-    of both tracks at its first corrupted report; without the monitor (the gate alone) the fused
-    target estimate goes metres off (measured 27 m: once its filter's covariance has grown, the
-    gate lets random detections through) and the capture comes 1.6 s later."""
+    of both tracks at its first corrupted report, the fused target error stays within twice the
+    clean run's and the capture within 0.5 s. (With the default estimator's noise chosen for
+    6.4, the gate alone also holds here: measured worst fused error 0.65 m gate only, 0.68 m
+    with the monitor, 0.60 m clean; the monitor's own test is the synthetic bias.)"""
     scenario = scenarios.load("6.4").with_default_estimator()
     corrupt = {"sensor_2": CorruptionSpec(((5.0, 20.0),), "random")}
     clean = simulate_batch(scenario, [None], with_centralised=False)
@@ -117,11 +118,8 @@ def test_the_batched_simulator_corrupts_through_the_corruptor_and_the_monitor_le
             np.hypot(*(result.history.target_fused[0] - result.history.target_true)[:, [0, 2]].T)
         )
 
-    assert worst_error(spoofed) < 2.0 * worst_error(clean) and worst_error(gate_only) > 5.0
-    assert (
-        abs(spoofed.capture_time[0] - clean.capture_time[0])
-        < 0.5
-        < gate_only.capture_time[0] - clean.capture_time[0]
-    )
+    assert worst_error(spoofed) < 2.0 * worst_error(clean)
+    assert abs(spoofed.capture_time[0] - clean.capture_time[0]) < 0.5
+    assert gate_only.captured[0]
     with pytest.raises(CorruptionError, match="no sensor 'sensor_9'"):
         simulate_batch(scenario, [None], corruptions={"sensor_9": corrupt["sensor_2"]})

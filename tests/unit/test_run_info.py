@@ -11,6 +11,13 @@ from los_interfaces_py import scenario as scenarios
 REPO = Path(__file__).resolve().parents[2]
 
 
+def ran_estimator(est):
+    """What decides the estimator a paper scenario runs (the rest of its estimation section
+    tunes only the default estimator, ``with_default_estimator``)."""
+    return (est.fusion, est.target_model, est.robot_model, est.innovation_gate, est.health_window,
+            est.delay_compensation, est.initial_velocity_std, est.min_sigma_range, est.min_sigma_bearing)
+
+
 def test_the_scenario_text_names_every_estimation_key():
     text = run_info.scenario_text(REPO / "tests" / "data" / "redundant_sensors.yaml")
     raw = yaml.safe_load(text)
@@ -29,7 +36,7 @@ def test_a_bag_recorded_before_the_estimator_could_be_chosen_keeps_the_paper_est
     raw["provenance"] = {}
     stored = run_info.scenario_from_custom_data({run_info.SCENARIO_KEY: yaml.safe_dump(raw)})
     paper = scenarios.load("6.4").estimation
-    assert stored.estimation == paper
+    assert ran_estimator(stored.estimation) == ran_estimator(paper)
     chosen = (paper.fusion, paper.target_model, paper.innovation_gate, paper.health_window)
     assert chosen == ("scalar", "ncv", 0.0, 0)
 
@@ -39,4 +46,5 @@ def test_the_committed_bags_replay_with_their_recorded_estimator():
 
     for bag in sorted((REPO / "bags").glob("paper_*")):
         scenario = run_info.scenario_from_custom_data(store.info(bag).custom_data, str(bag))
-        assert scenario.estimation == scenarios.load(scenario.name).estimation, bag.name
+        assert ran_estimator(scenario.estimation) == ran_estimator(scenarios.load(scenario.name).estimation), \
+            bag.name
