@@ -16,9 +16,10 @@ from los_interfaces_py import scenario as scenarios
 
 SCENARIO_KEY = "los_scenario"   # YAML text of the scenario as run
 RUN_KEY = "los_run"             # JSON: rate factor, link settings, run folder, ...
-#: The estimator of a bag whose scenario names none: bags recorded before the estimator could
-#: be chosen (its keys came with the default estimator) ran the paper's, with the gate off. A
-#: bag recorded since names every estimation key (``scenario_text``).
+#: What a bag ran when its scenario does not name an estimation key: bags recorded before a key
+#: existed (the keys came with the default estimator) ran the paper's estimator, gate and health
+#: monitor off; each key the stored scenario leaves out takes that value. A bag recorded since
+#: names every estimation key (``scenario_text``).
 RECORDED_BEFORE_ESTIMATORS = {"innovation_gate": 0.0, "fusion": "scalar", "target_model": "ncv",
                               "robot_model": "ncv", "health_window": 0}
 
@@ -52,7 +53,7 @@ def scenario_from_custom_data(custom_data: Mapping[str, str] | None, source: str
     except yaml.YAMLError as error:
         raise scenarios.ScenarioError(f"{source}: custom_data {SCENARIO_KEY} is not valid YAML: {error}") from None
     estimation = raw.get("estimation") if isinstance(raw, dict) else None
-    if isinstance(estimation, dict) and "fusion" not in estimation:
+    if isinstance(estimation, dict):
         raw["estimation"] = {**RECORDED_BEFORE_ESTIMATORS, **estimation}
     return scenarios.from_mapping(raw, f"{source} custom_data {SCENARIO_KEY}")
 
