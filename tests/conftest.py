@@ -1,5 +1,6 @@
 """Workspace-wide test settings: DDS discovery never leaves the local host; hypothesis is
 derandomized."""
+
 import os
 import sys
 from pathlib import Path

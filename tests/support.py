@@ -1,4 +1,5 @@
 """Small helpers shared by the test files."""
+
 from __future__ import annotations
 
 import os
@@ -31,15 +32,20 @@ STALLED_CAPTURE_TOLERANCE, STALLED_RMSE_TOLERANCE = 10.0, 0.2
 def timing_exact(run: dict) -> bool:
     """Whether a graph run's (or group's) diagnostics say every command acted at its stamp's
     tick and every sample was fused with every sensor: then it must equal the offline run."""
-    return run["robot"]["commands_late"] == "0" and run["observer"]["fused_with_missing_sensor"] == "0"
+    return (
+        run["robot"]["commands_late"] == "0"
+        and run["observer"]["fused_with_missing_sensor"] == "0"
+    )
 
 
 def stall_description(run: dict) -> str:
     """One line on why a run was not timing-exact, from its robot's and observer's diagnostics."""
     robot = run["robot"]
-    return (f"not timing-exact: {robot['commands_late']} commands late (max {robot.get('max_command_lateness_ms')} "
-            f"ms after their stamp, last stamped {robot.get('last_late_command_stamp')} s), "
-            f"{run['observer']['fused_with_missing_sensor']} samples fused with a missing sensor")
+    return (
+        f"not timing-exact: {robot['commands_late']} commands late (max {robot.get('max_command_lateness_ms')} "
+        f"ms after their stamp, last stamped {robot.get('last_late_command_stamp')} s), "
+        f"{run['observer']['fused_with_missing_sensor']} samples fused with a missing sensor"
+    )
 
 
 def assert_parameter_error(node, exe: str, name: str, within: float = 10.0) -> None:
@@ -50,6 +56,7 @@ def assert_parameter_error(node, exe: str, name: str, within: float = 10.0) -> N
     lines = [line for line in err.splitlines() if line.strip()]
     assert code == 2, (out, err)
     assert len(lines) == 1 and lines[0].startswith(f"{exe}: invalid parameter {name}:"), err
+
 
 #: Example 6.4 with four sensors, the target farther out and the default estimator (its health
 #: monitor on): the scenario of the corrupted-sensor checks.

@@ -1,5 +1,6 @@
 """The four ament_python packages: their layout, the colcon build, the ament index, and the
 rule that every core is pure (no rclpy)."""
+
 import configparser
 import os
 import re
@@ -14,10 +15,12 @@ from support import find_executable
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ["los_interfaces_py", "los_target_sim", "los_robot_sim", "los_observer"]
-EXECUTABLES = {"los_interfaces_py": ["recorder", "player", "los_bag"],
-               "los_observer": ["los_offline_sim", "observer", "los_graph", "los_bag_report"],
-               "los_target_sim": ["sim_clock", "target_sim", "range_sensor"],
-               "los_robot_sim": ["command_link", "robot_sim"]}
+EXECUTABLES = {
+    "los_interfaces_py": ["recorder", "player", "los_bag"],
+    "los_observer": ["los_offline_sim", "observer", "los_graph", "los_bag_report"],
+    "los_target_sim": ["sim_clock", "target_sim", "range_sensor"],
+    "los_robot_sim": ["command_link", "robot_sim"],
+}
 
 
 @pytest.mark.parametrize("name", PACKAGES)
@@ -39,10 +42,13 @@ def test_package_is_a_proper_ament_python_package(name):
 def test_installed_packages_are_in_the_ament_index(monkeypatch):
     """`make install` is a regular install: the index markers land under the venv's share/."""
     from ament_index_python.packages import get_package_share_directory, get_packages_with_prefixes
+
     monkeypatch.setenv("AMENT_PREFIX_PATH", os.environ.get("AMENT_PREFIX_PATH", sys.prefix))
     found = get_packages_with_prefixes()
     for name in PACKAGES:
-        assert name in found, f"{name} missing from the ament index under {os.environ['AMENT_PREFIX_PATH']}"
+        assert name in found, (
+            f"{name} missing from the ament index under {os.environ['AMENT_PREFIX_PATH']}"
+        )
     share = Path(get_package_share_directory("los_interfaces_py"))
     assert (share / "package.xml").is_file()
     assert len(list((share / "scenarios").glob("paper_*.yaml"))) == 7
@@ -55,55 +61,108 @@ def test_colcon_build_gives_ros2_run_layout(tmp_path):
     the package's prefix from the ament index, then lib/<pkg>/<exe>."""
     colcon = find_executable("colcon")
     assert colcon, "colcon is not installed (requirements.txt)"
-    out = subprocess.run([colcon, "--log-base", str(tmp_path / "log"), "build", "--base-paths",
-                          *[str(ROOT / p) for p in PACKAGES], "--build-base", str(tmp_path / "build"),
-                          "--install-base", str(tmp_path / "install")],
-                         cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    out = subprocess.run(
+        [
+            colcon,
+            "--log-base",
+            str(tmp_path / "log"),
+            "build",
+            "--base-paths",
+            *[str(ROOT / p) for p in PACKAGES],
+            "--build-base",
+            str(tmp_path / "build"),
+            "--install-base",
+            str(tmp_path / "install"),
+        ],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-2000:]
     install = tmp_path / "install"
     env = dict(os.environ)
     env["AMENT_PREFIX_PATH"] = os.pathsep.join(str(install / p) for p in PACKAGES)
     env["PYTHONPATH"] = os.pathsep.join(
-        str(install / p / "lib" / f"python{sys.version_info.major}.{sys.version_info.minor}" / "site-packages")
-        for p in PACKAGES)
-    lookup = ("import sys; from ament_index_python.packages import get_package_prefix; "
-              "print(get_package_prefix(sys.argv[1]))")
+        str(
+            install
+            / p
+            / "lib"
+            / f"python{sys.version_info.major}.{sys.version_info.minor}"
+            / "site-packages"
+        )
+        for p in PACKAGES
+    )
+    lookup = (
+        "import sys; from ament_index_python.packages import get_package_prefix; "
+        "print(get_package_prefix(sys.argv[1]))"
+    )
     for package, executables in EXECUTABLES.items():
-        prefix = subprocess.run([sys.executable, "-c", lookup, package], env=env, capture_output=True, text=True,
-                                check=True).stdout.strip()
+        prefix = subprocess.run(
+            [sys.executable, "-c", lookup, package],
+            env=env,
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.strip()
         assert Path(prefix) == install / package
         for exe in executables:
             path = Path(prefix) / "lib" / package / exe
             assert path.is_file() and os.access(path, os.X_OK), path
-    run = subprocess.run([str(install / "los_observer" / "lib" / "los_observer" / "los_offline_sim"), "--list"],
-                         env=env, cwd=tmp_path, capture_output=True, text=True, timeout=60)
+    run = subprocess.run(
+        [str(install / "los_observer" / "lib" / "los_observer" / "los_offline_sim"), "--list"],
+        env=env,
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert run.returncode == 0, run.stderr
     assert "6.2a" in run.stdout
     # The code runs from the colcon install, not from the source tree or the venv.
-    where = subprocess.run([sys.executable, "-c", "import los_observer; print(los_observer.__file__)"],
-                           env=env, cwd=tmp_path, capture_output=True, text=True, check=True).stdout
+    where = subprocess.run(
+        [sys.executable, "-c", "import los_observer; print(los_observer.__file__)"],
+        env=env,
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
     assert where.startswith(str(install))
     # Start one node from the colcon install, as `ros2 run los_target_sim target_sim` would, and see it publish.
     config = install / "los_target_sim" / "share" / "los_target_sim" / "config" / "paper_6_2a.yaml"
     assert config.is_file()
     env.update(ROS_DOMAIN_ID="12", ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    listen = ("import rclpy, sys\n"
-              "from nav_msgs.msg import Odometry\n"
-              "rclpy.init(domain_id=12)\n"
-              "node = rclpy.create_node('listener')\n"
-              "got = []\n"
-              "node.create_subscription(Odometry, 'target/truth', got.append, 10)\n"
-              "import time\n"
-              "deadline = time.monotonic() + 30\n"
-              "while len(got) < 3 and time.monotonic() < deadline:\n"
-              "    rclpy.spin_once(node, timeout_sec=0.1)\n"
-              "print(len(got), got[-1].child_frame_id if got else '')\n"
-              "rclpy.try_shutdown()\n")
-    node = subprocess.Popen([str(install / "los_target_sim" / "lib" / "los_target_sim" / "target_sim"),
-                             "--ros-args", "--params-file", str(config)], env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    listen = (
+        "import rclpy, sys\n"
+        "from nav_msgs.msg import Odometry\n"
+        "rclpy.init(domain_id=12)\n"
+        "node = rclpy.create_node('listener')\n"
+        "got = []\n"
+        "node.create_subscription(Odometry, 'target/truth', got.append, 10)\n"
+        "import time\n"
+        "deadline = time.monotonic() + 30\n"
+        "while len(got) < 3 and time.monotonic() < deadline:\n"
+        "    rclpy.spin_once(node, timeout_sec=0.1)\n"
+        "print(len(got), got[-1].child_frame_id if got else '')\n"
+        "rclpy.try_shutdown()\n"
+    )
+    node = subprocess.Popen(
+        [
+            str(install / "los_target_sim" / "lib" / "los_target_sim" / "target_sim"),
+            "--ros-args",
+            "--params-file",
+            str(config),
+        ],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     try:
-        heard = subprocess.run([sys.executable, "-c", listen], env=env, capture_output=True, text=True, timeout=60)
+        heard = subprocess.run(
+            [sys.executable, "-c", listen], env=env, capture_output=True, text=True, timeout=60
+        )
     finally:
         node.send_signal(signal.SIGINT)
         node.communicate(timeout=20)
@@ -111,37 +170,50 @@ def test_colcon_build_gives_ros2_run_layout(tmp_path):
 
 
 PURE = {  # package: the folders (below the package's module) that hold pure code
-    "los_target_sim": ["core"], "los_robot_sim": ["core"],
-    "los_observer": ["observer/core", "simulation", "evaluation/metrics.py", "evaluation/capture.py",
-                     "evaluation/estimation.py"],
+    "los_target_sim": ["core"],
+    "los_robot_sim": ["core"],
+    "los_observer": [
+        "observer/core",
+        "simulation",
+        "evaluation/metrics.py",
+        "evaluation/capture.py",
+        "evaluation/estimation.py",
+    ],
 }
 
 
 def test_cores_do_not_import_rclpy():
-    code = ("import sys\n"
-            "import los_interfaces_py.scenario, los_interfaces_py.measurement\n"
-            "import los_target_sim.core, los_robot_sim.core, los_observer.observer.core\n"
-            "import los_observer.simulation.offline, los_observer.simulation.batch\n"
-            "import los_observer.evaluation.estimation, los_observer.evaluation.capture\n"
-            "assert 'rclpy' not in sys.modules, 'a core imported rclpy'\n")
+    code = (
+        "import sys\n"
+        "import los_interfaces_py.scenario, los_interfaces_py.measurement\n"
+        "import los_target_sim.core, los_robot_sim.core, los_observer.observer.core\n"
+        "import los_observer.simulation.offline, los_observer.simulation.batch\n"
+        "import los_observer.evaluation.estimation, los_observer.evaluation.capture\n"
+        "assert 'rclpy' not in sys.modules, 'a core imported rclpy'\n"
+    )
     subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT / "tests")
     for package, places in PURE.items():
         for place in places:
             path = ROOT / package / package / place
-            for source in ([path] if path.suffix == ".py" else path.rglob("*.py")):
-                assert not re.search(r"^\s*(import|from)\s+rclpy", source.read_text(), re.M), \
+            for source in [path] if path.suffix == ".py" else path.rglob("*.py"):
+                assert not re.search(r"^\s*(import|from)\s+rclpy", source.read_text(), re.M), (
                     f"{source} imports rclpy"
+                )
 
 
 def test_ros_2_from_pypi_starts_a_node_on_localhost():
     """The ROS wheels work here: a real rclpy node on Fast DDS, discovery on the local host."""
-    code = ("import rclpy\n"
-            "rclpy.init(domain_id=71)\n"
-            "node = rclpy.create_node('workspace_smoke_test')\n"
-            "print(node.get_fully_qualified_name(), rclpy.get_rmw_implementation_identifier())\n"
-            "node.destroy_node()\n"
-            "rclpy.try_shutdown()\n")
+    code = (
+        "import rclpy\n"
+        "rclpy.init(domain_id=71)\n"
+        "node = rclpy.create_node('workspace_smoke_test')\n"
+        "print(node.get_fully_qualified_name(), rclpy.get_rmw_implementation_identifier())\n"
+        "node.destroy_node()\n"
+        "rclpy.try_shutdown()\n"
+    )
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=60)
+    out = subprocess.run(
+        [sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=60
+    )
     assert out.returncode == 0, out.stderr
     assert "/workspace_smoke_test rmw_fastrtps_cpp" in out.stdout

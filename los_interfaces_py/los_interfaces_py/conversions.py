@@ -6,13 +6,14 @@ cannot read, and every message builder raises it for values no message can carry
 outside builtin_interfaces/Time, a non-finite state, a frame id that is not a string), never
 another exception.
 """
+
 from __future__ import annotations
 
 import functools
 import math
 import operator
+from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import Iterable
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -52,7 +53,9 @@ def _stamp_ns(stamp_ns: int) -> int:
     if stamp < 0:
         raise ConversionError(f"negative stamp {stamp} ns")
     if stamp > MAX_STAMP_NS:
-        raise ConversionError(f"stamp {stamp} ns is beyond builtin_interfaces/Time (int32 seconds)")
+        raise ConversionError(
+            f"stamp {stamp} ns is beyond builtin_interfaces/Time (int32 seconds)"
+        )
     return stamp
 
 
@@ -61,7 +64,7 @@ def _frame(name: str, frame_id: str) -> str:
         raise ConversionError(f"{name} must be a string without NUL, got {frame_id!r}")
     try:
         frame_id.encode("utf-8")
-    except UnicodeEncodeError:   # a lone surrogate: no ROS string (UTF-8 on the wire) holds it
+    except UnicodeEncodeError:  # a lone surrogate: no ROS string (UTF-8 on the wire) holds it
         raise ConversionError(f"{name} must be valid Unicode text, got {frame_id!r}") from None
     return frame_id
 
@@ -130,8 +133,14 @@ def _finite_array(name: str, values: ArrayLike, shape: tuple[int, ...]) -> NDArr
 
 
 # --------------------------------------------------------------------------- odometry
-def odometry(state: ArrayLike, covariance: ArrayLike | None, stamp_ns: int, child_frame_id: str,
-             frame_id: str = MAP_FRAME, yaw: float | None = None) -> Odometry:
+def odometry(
+    state: ArrayLike,
+    covariance: ArrayLike | None,
+    stamp_ns: int,
+    child_frame_id: str,
+    frame_id: str = MAP_FRAME,
+    yaw: float | None = None,
+) -> Odometry:
     """Odometry of a state [x, vx, y, vy] with optional 4x4 covariance.
 
     Orientation is ``yaw`` (the robot passes its heading theta_R, which points against its
@@ -150,7 +159,10 @@ def odometry(state: ArrayLike, covariance: ArrayLike | None, stamp_ns: int, chil
         yaw = math.atan2(state[VY], state[VX]) if (state[VX] or state[VY]) else 0.0
     else:
         yaw = _finite_float("yaw", yaw)
-    msg.pose.pose.orientation.z, msg.pose.pose.orientation.w = math.sin(yaw / 2.0), math.cos(yaw / 2.0)
+    msg.pose.pose.orientation.z, msg.pose.pose.orientation.w = (
+        math.sin(yaw / 2.0),
+        math.cos(yaw / 2.0),
+    )
     msg.twist.twist.linear.x, msg.twist.twist.linear.y = float(state[VX]), float(state[VY])
     if covariance is not None:
         cov = _finite_array("covariance", covariance, (4, 4))
@@ -183,31 +195,39 @@ def state_from_odometry(msg: Odometry) -> tuple[int, NDArray[np.float64], NDArra
 
 
 # --------------------------------------------------------------------------- detections
-DETECTION_DTYPE = np.dtype({
-    "names": ["x", "y", "z", "range", "bearing", "object_id", "sensor_x", "sensor_y"],
-    "formats": ["<f4", "<f4", "<f4", "<f8", "<f8", "<u4", "<f8", "<f8"],
-    "offsets": [0, 4, 8, 16, 24, 32, 40, 48],
-    "itemsize": 56,
-})
-_POINT_FIELDS = [PointField(name="x", offset=0, datatype=PointField.FLOAT32, count=1),
-                 PointField(name="y", offset=4, datatype=PointField.FLOAT32, count=1),
-                 PointField(name="z", offset=8, datatype=PointField.FLOAT32, count=1),
-                 PointField(name="range", offset=16, datatype=PointField.FLOAT64, count=1),
-                 PointField(name="bearing", offset=24, datatype=PointField.FLOAT64, count=1),
-                 PointField(name="object_id", offset=32, datatype=PointField.UINT32, count=1),
-                 PointField(name="sensor_x", offset=40, datatype=PointField.FLOAT64, count=1),
-                 PointField(name="sensor_y", offset=48, datatype=PointField.FLOAT64, count=1)]
+DETECTION_DTYPE = np.dtype(
+    {
+        "names": ["x", "y", "z", "range", "bearing", "object_id", "sensor_x", "sensor_y"],
+        "formats": ["<f4", "<f4", "<f4", "<f8", "<f8", "<u4", "<f8", "<f8"],
+        "offsets": [0, 4, 8, 16, 24, 32, 40, 48],
+        "itemsize": 56,
+    }
+)
+_POINT_FIELDS = [
+    PointField(name="x", offset=0, datatype=PointField.FLOAT32, count=1),
+    PointField(name="y", offset=4, datatype=PointField.FLOAT32, count=1),
+    PointField(name="z", offset=8, datatype=PointField.FLOAT32, count=1),
+    PointField(name="range", offset=16, datatype=PointField.FLOAT64, count=1),
+    PointField(name="bearing", offset=24, datatype=PointField.FLOAT64, count=1),
+    PointField(name="object_id", offset=32, datatype=PointField.UINT32, count=1),
+    PointField(name="sensor_x", offset=40, datatype=PointField.FLOAT64, count=1),
+    PointField(name="sensor_y", offset=48, datatype=PointField.FLOAT64, count=1),
+]
 
 
 @dataclass(frozen=True)
 class Detection:
-    object_id: int         # TARGET_ID or ROBOT_ID
-    range: float           # [m]
-    bearing: float         # [rad]
+    object_id: int  # TARGET_ID or ROBOT_ID
+    range: float  # [m]
+    bearing: float  # [rad]
 
 
-def detections_cloud(stamp_ns: int, sensor_position: ArrayLike, detections: Iterable[Detection],
-                     frame_id: str = MAP_FRAME) -> PointCloud2:
+def detections_cloud(
+    stamp_ns: int,
+    sensor_position: ArrayLike,
+    detections: Iterable[Detection],
+    frame_id: str = MAP_FRAME,
+) -> PointCloud2:
     """A PointCloud2 with one point per detection (the layout of ``DETECTION_DTYPE``).
 
     Range and bearing are carried as given, NaN included (a faulty sensor); the reader checks
@@ -216,10 +236,18 @@ def detections_cloud(stamp_ns: int, sensor_position: ArrayLike, detections: Iter
     """
     try:
         detections = list(detections)
-        values = [(operator.index(d.object_id), _as_float("range", d.range), _as_float("bearing", d.bearing))
-                  for d in detections]
+        values = [
+            (
+                operator.index(d.object_id),
+                _as_float("range", d.range),
+                _as_float("bearing", d.bearing),
+            )
+            for d in detections
+        ]
     except (AttributeError, TypeError, ValueError, OverflowError) as error:
-        raise ConversionError(f"detections must be Detection(int id, float range, float bearing): {error}") from None
+        raise ConversionError(
+            f"detections must be Detection(int id, float range, float bearing): {error}"
+        ) from None
     try:
         sensor = np.asarray(sensor_position, dtype=float).reshape(-1)[:2]
     except (TypeError, ValueError, OverflowError):
@@ -234,7 +262,11 @@ def detections_cloud(stamp_ns: int, sensor_position: ArrayLike, detections: Iter
         # one beyond float32 gets inf
         with np.errstate(over="ignore", invalid="ignore"):
             finite = math.isfinite(rng) and math.isfinite(bearing)
-            x, y = position_from_range_bearing((rng, bearing), sensor) if finite else (math.nan, math.nan)
+            x, y = (
+                position_from_range_bearing((rng, bearing), sensor)
+                if finite
+                else (math.nan, math.nan)
+            )
             points[i] = (x, y, 0.0, rng, bearing, object_id, sensor[0], sensor[1])
     msg = PointCloud2()
     msg.header.stamp = ns_to_time(stamp_ns)
@@ -250,16 +282,36 @@ def detections_cloud(stamp_ns: int, sensor_position: ArrayLike, detections: Iter
 
 
 #: numpy type of each PointField datatype (sensor_msgs/PointField, Jazzy: 1..8).
-_POINT_TYPES = {PointField.INT8: "i1", PointField.UINT8: "u1", PointField.INT16: "i2",
-                PointField.UINT16: "u2", PointField.INT32: "i4", PointField.UINT32: "u4",
-                PointField.FLOAT32: "f4", PointField.FLOAT64: "f8"}
+_POINT_TYPES = {
+    PointField.INT8: "i1",
+    PointField.UINT8: "u1",
+    PointField.INT16: "i2",
+    PointField.UINT16: "u2",
+    PointField.INT32: "i4",
+    PointField.UINT32: "u4",
+    PointField.FLOAT32: "f4",
+    PointField.FLOAT64: "f8",
+}
 _POINT_SIZES = {datatype: np.dtype(code).itemsize for datatype, code in _POINT_TYPES.items()}
 _FLOATING = frozenset({PointField.FLOAT32, PointField.FLOAT64})
-_INTEGER = frozenset({PointField.INT8, PointField.UINT8, PointField.INT16, PointField.UINT16,
-                      PointField.INT32, PointField.UINT32})
+_INTEGER = frozenset(
+    {
+        PointField.INT8,
+        PointField.UINT8,
+        PointField.INT16,
+        PointField.UINT16,
+        PointField.INT32,
+        PointField.UINT32,
+    }
+)
 #: The fields detections_from_cloud reads, with the datatypes it accepts for each (count 1).
-READ_FIELDS = {"range": _FLOATING, "bearing": _FLOATING, "object_id": _INTEGER,
-               "sensor_x": _FLOATING, "sensor_y": _FLOATING}
+READ_FIELDS = {
+    "range": _FLOATING,
+    "bearing": _FLOATING,
+    "object_id": _INTEGER,
+    "sensor_x": _FLOATING,
+    "sensor_y": _FLOATING,
+}
 
 
 def _cloud_int(name: str, value: int) -> int:
@@ -286,8 +338,10 @@ def _cloud_fields(fields, point_step: int) -> dict[str, tuple[int, int]]:
             raise ConversionError(f"cloud field {name!r} has an unknown datatype {datatype!r}")
         size = _POINT_SIZES[datatype]
         if offset + size * count > point_step:
-            raise ConversionError(f"cloud field {name!r} (offset {offset}, {count} x {size} "
-                                  f"bytes) overruns point_step {point_step}")
+            raise ConversionError(
+                f"cloud field {name!r} (offset {offset}, {count} x {size} "
+                f"bytes) overruns point_step {point_step}"
+            )
         if name not in READ_FIELDS:
             continue
         if name in read:
@@ -296,14 +350,17 @@ def _cloud_fields(fields, point_step: int) -> dict[str, tuple[int, int]]:
             raise ConversionError(f"cloud field {name!r} has count {count}, expected 1")
         if datatype not in READ_FIELDS[name]:
             kind = "a floating" if READ_FIELDS[name] is _FLOATING else "an integer"
-            raise ConversionError(f"cloud field {name!r} has datatype {datatype}, expected {kind} "
-                                  "type")
+            raise ConversionError(
+                f"cloud field {name!r} has datatype {datatype}, expected {kind} type"
+            )
         read[name] = (offset, datatype)
     missing = [name for name in READ_FIELDS if name not in read]
     if missing:
         raise ConversionError(f"detections cloud lacks the field(s) {', '.join(missing)}")
-    spans = sorted((offset, offset + _POINT_SIZES[datatype], name)
-                   for name, (offset, datatype) in read.items())
+    spans = sorted(
+        (offset, offset + _POINT_SIZES[datatype], name)
+        for name, (offset, datatype) in read.items()
+    )
     for (_, end, first), (start, _, second) in zip(spans, spans[1:]):
         if start < end:
             raise ConversionError(f"cloud fields {first!r} and {second!r} overlap")
@@ -311,12 +368,18 @@ def _cloud_fields(fields, point_step: int) -> dict[str, tuple[int, int]]:
 
 
 @functools.lru_cache(maxsize=64)
-def _point_dtype(read: tuple[tuple[str, int, int], ...], point_step: int,
-                 big_endian: bool) -> np.dtype:
+def _point_dtype(
+    read: tuple[tuple[str, int, int], ...], point_step: int, big_endian: bool
+) -> np.dtype:
     order = ">" if big_endian else "<"
-    return np.dtype({"names": [name for name, _, _ in read],
-                     "formats": [order + _POINT_TYPES[datatype] for _, _, datatype in read],
-                     "offsets": [offset for _, offset, _ in read], "itemsize": point_step})
+    return np.dtype(
+        {
+            "names": [name for name, _, _ in read],
+            "formats": [order + _POINT_TYPES[datatype] for _, _, datatype in read],
+            "offsets": [offset for _, offset, _ in read],
+            "itemsize": point_step,
+        }
+    )
 
 
 def detections_from_cloud(msg: PointCloud2) -> tuple[int, NDArray[np.float64], list[Detection]]:
@@ -346,18 +409,25 @@ def detections_from_cloud(msg: PointCloud2) -> tuple[int, NDArray[np.float64], l
     except (AttributeError, TypeError, ValueError, OverflowError) as error:
         raise ConversionError(f"not a readable detections cloud: {error}") from None
     if row_step < width * point_step:
-        raise ConversionError(f"cloud row_step {row_step} is less than width {width} x point_step "
-                              f"{point_step}")
+        raise ConversionError(
+            f"cloud row_step {row_step} is less than width {width} x point_step {point_step}"
+        )
     if len(data) != row_step * height:
-        raise ConversionError(f"detections cloud holds {len(data)} bytes, expected row_step "
-                              f"{row_step} x height {height} = {row_step * height}")
+        raise ConversionError(
+            f"detections cloud holds {len(data)} bytes, expected row_step "
+            f"{row_step} x height {height} = {row_step * height}"
+        )
     if width * height == 0:
         return stamp, np.full(2, np.nan), []
     layout = tuple(sorted((name, offset, datatype) for name, (offset, datatype) in read.items()))
     try:
-        rows = np.ndarray((height, width), dtype=_point_dtype(layout, point_step, big_endian),
-                          buffer=data, strides=(row_step, point_step))
-    except (TypeError, ValueError) as error:   # a point_step numpy cannot take as an itemsize
+        rows = np.ndarray(
+            (height, width),
+            dtype=_point_dtype(layout, point_step, big_endian),
+            buffer=data,
+            strides=(row_step, point_step),
+        )
+    except (TypeError, ValueError) as error:  # a point_step numpy cannot take as an itemsize
         raise ConversionError(f"not a readable detections cloud: {error}") from None
     points = rows.reshape(-1)
     sensor = np.array([points["sensor_x"][0], points["sensor_y"][0]], dtype=np.float64)
@@ -404,8 +474,9 @@ def _robot_speed(robot_speed: float) -> float:
     return speed
 
 
-def command_twist(stamp_ns: int, heading: float, speed: float,
-                  frame_id: str = MAP_FRAME) -> TwistStamped:
+def command_twist(
+    stamp_ns: int, heading: float, speed: float, frame_id: str = MAP_FRAME
+) -> TwistStamped:
     """Steering command as a world-frame velocity setpoint (geometry_msgs/TwistStamped as
     MAVROS ``setpoint_velocity/cmd_vel`` reads it): twist.linear.x/y = v_R (cos theta_R,
     sin theta_R) [m/s] in ``frame_id``, every other twist field 0 (model (27) takes no rate).
@@ -421,15 +492,19 @@ def command_twist(stamp_ns: int, heading: float, speed: float,
     msg.twist.linear.x = speed * math.cos(heading)
     msg.twist.linear.y = speed * math.sin(heading)
     back, back_speed = _command_from_velocity(msg.twist.linear.x, msg.twist.linear.y, speed)
-    if (angle_between(back, heading) > HEADING_TOLERANCE
-            or abs(back_speed - speed) > SPEED_TOLERANCE * abs(speed)):
-        raise ConversionError(f"speed {speed!r} m/s is too close to 0 for a float velocity to "
-                              f"carry the heading {heading!r} rad")
+    if angle_between(back, heading) > HEADING_TOLERANCE or abs(
+        back_speed - speed
+    ) > SPEED_TOLERANCE * abs(speed):
+        raise ConversionError(
+            f"speed {speed!r} m/s is too close to 0 for a float velocity to "
+            f"carry the heading {heading!r} rad"
+        )
     return msg
 
 
-def command_from_twist(msg: TwistStamped, robot_speed: float,
-                       frame_id: str = MAP_FRAME) -> tuple[int, float, float]:
+def command_from_twist(
+    msg: TwistStamped, robot_speed: float, frame_id: str = MAP_FRAME
+) -> tuple[int, float, float]:
     """(stamp_ns, heading theta_R in (-pi, pi], signed speed v_R) of a steering command.
 
     ``robot_speed`` is the robot's own signed v_R (only its sign is used): the heading is the
@@ -451,12 +526,15 @@ def command_from_twist(msg: TwistStamped, robot_speed: float,
     if frame != frame_id:
         raise ConversionError(f"command in frame {frame!r}, expected {frame_id!r}")
     if not all(map(math.isfinite, (vx, vy, vz, *rates))):
-        raise ConversionError(f"non-finite command: linear ({vx!r}, {vy!r}, {vz!r}), "
-                              f"angular {rates!r}")
+        raise ConversionError(
+            f"non-finite command: linear ({vx!r}, {vy!r}, {vz!r}), angular {rates!r}"
+        )
     if vz != 0.0:
         raise ConversionError(f"command linear.z = {vz!r}: the robot moves in the plane (x, y)")
     if any(rates):
-        raise ConversionError(f"command angular = {rates!r}: the robot takes no turn rate, only a "
-                              "velocity (angular must be 0)")
+        raise ConversionError(
+            f"command angular = {rates!r}: the robot takes no turn rate, only a "
+            "velocity (angular must be 0)"
+        )
     heading, speed = _command_from_velocity(vx, vy, robot_speed)
     return stamp, heading, speed

@@ -5,6 +5,7 @@ REP-103 ``map`` frame: x east, y north, angles counter-clockwise from +x).
 A measurement is z = [range, bearing]: range in metres from the sensor to the object,
 bearing in radians in (-pi, pi], measured counter-clockwise from +x.
 """
+
 from __future__ import annotations
 
 import math
@@ -69,14 +70,15 @@ def range_bearing_h(states: ArrayLike, sensor_positions: ArrayLike) -> NDArray[n
     return np.stack([np.hypot(dx, dy), np.arctan2(dy, dx)], axis=-1)
 
 
-def range_bearing_jacobian(states: ArrayLike, sensor_positions: ArrayLike,
-                           min_range: float = MIN_RANGE) -> NDArray[np.float64]:
+def range_bearing_jacobian(
+    states: ArrayLike, sensor_positions: ArrayLike, min_range: float = MIN_RANGE
+) -> NDArray[np.float64]:
     """dh/dX (..., 2, d) of :func:`range_bearing_h` at ``states`` (..., d), d >= 4 (the states
-begin [x, vx, y, vy]; further components, such as a turn rate, do not enter h).
+    begin [x, vx, y, vy]; further components, such as a turn rate, do not enter h).
 
-    At the sensor itself (range below ``min_range``) the bearing is undefined; the range
-    is clamped there so that the Jacobian stays finite (and it stays finite for ranges far
-    beyond any physical scene: the squared range overflows to inf, not to an error).
+        At the sensor itself (range below ``min_range``) the bearing is undefined; the range
+        is clamped there so that the Jacobian stays finite (and it stays finite for ranges far
+        beyond any physical scene: the squared range overflows to inf, not to an error).
     """
     states = np.asarray(states, dtype=float)
     sensor_positions = np.asarray(sensor_positions, dtype=float)
@@ -96,11 +98,14 @@ begin [x, vx, y, vy]; further components, such as a turn rate, do not enter h).
 def state_range_bearing(state: ArrayLike, sensor_position: ArrayLike) -> NDArray[np.float64]:
     """h(X) of one state as a 2x1 column vector (filterpy's convention)."""
     state = np.asarray(state, dtype=float).reshape(-1)
-    return range_bearing_h(state, np.asarray(sensor_position, dtype=float)[:2]).reshape(MEASUREMENT_DIM, 1)
+    return range_bearing_h(state, np.asarray(sensor_position, dtype=float)[:2]).reshape(
+        MEASUREMENT_DIM, 1
+    )
 
 
-def state_range_bearing_jacobian(state: ArrayLike, sensor_position: ArrayLike,
-                                 min_range: float = MIN_RANGE) -> NDArray[np.float64]:
+def state_range_bearing_jacobian(
+    state: ArrayLike, sensor_position: ArrayLike, min_range: float = MIN_RANGE
+) -> NDArray[np.float64]:
     """dh/dX (2x4) of one state: :func:`range_bearing_jacobian` without leading axes."""
     state = np.asarray(state, dtype=float).reshape(-1)
     return range_bearing_jacobian(state, np.asarray(sensor_position, dtype=float)[:2], min_range)
@@ -126,16 +131,21 @@ def _measurements(measurement: ArrayLike) -> NDArray[np.float64]:
     return z[:, 0] if z.shape == (MEASUREMENT_DIM, 1) else z
 
 
-def position_from_range_bearing(measurement: ArrayLike, sensor_position: ArrayLike) -> NDArray[np.float64]:
+def position_from_range_bearing(
+    measurement: ArrayLike, sensor_position: ArrayLike
+) -> NDArray[np.float64]:
     """Invert [range, bearing] measurements (..., 2) to (x, y) positions (..., 2)."""
     z = _measurements(measurement)
     sensor = np.asarray(sensor_position, dtype=float)[..., :2]
     rng, bearing = z[..., RANGE], z[..., BEARING]
-    return np.stack([sensor[..., 0] + rng * np.cos(bearing), sensor[..., 1] + rng * np.sin(bearing)], axis=-1)
+    return np.stack(
+        [sensor[..., 0] + rng * np.cos(bearing), sensor[..., 1] + rng * np.sin(bearing)], axis=-1
+    )
 
 
-def polar_to_cartesian_covariance(measurement: ArrayLike, sigma_range: ArrayLike,
-                                  sigma_bearing: ArrayLike) -> NDArray[np.float64]:
+def polar_to_cartesian_covariance(
+    measurement: ArrayLike, sigma_range: ArrayLike, sigma_bearing: ArrayLike
+) -> NDArray[np.float64]:
     """Linearised (..., 2, 2) covariance of the (x, y) positions obtained from noisy
     [range, bearing] measurements (..., 2)."""
     z = _measurements(measurement)
@@ -143,6 +153,6 @@ def polar_to_cartesian_covariance(measurement: ArrayLike, sigma_range: ArrayLike
     c, s = np.cos(bearing), np.sin(bearing)
     jac = np.stack([np.stack([c, -rng * s], axis=-1), np.stack([s, rng * c], axis=-1)], axis=-2)
     noise = np.zeros(np.shape(rng) + (2, 2))
-    noise[..., 0, 0] = np.asarray(sigma_range, dtype=float)**2
-    noise[..., 1, 1] = np.asarray(sigma_bearing, dtype=float)**2
+    noise[..., 0, 0] = np.asarray(sigma_range, dtype=float) ** 2
+    noise[..., 1, 1] = np.asarray(sigma_bearing, dtype=float) ** 2
     return jac @ noise @ np.swapaxes(jac, -1, -2)

@@ -29,15 +29,15 @@ gets it under its own name, and the observer gets every sensor's subtree next to
 (rcl reads a nested mapping as the parameters ``sensor_1.position``, ...; the keys are
 ``ros_params.SENSOR_PARAMETERS``.)
 """
+
 from __future__ import annotations
 
-from typing import Any
-
 from pathlib import Path
+from typing import Any
 
 import yaml
 
-from los_interfaces_py.scenario import EstimationSpec, Scenario, SensorSpec
+from los_interfaces_py.scenario import Scenario, SensorSpec
 
 CLOCK_NODE = "sim_clock"
 TARGET_NODE = "target_sim"
@@ -48,9 +48,17 @@ ROBOT_NODE = "robot_sim"
 #: Every target-motion parameter the target_sim node declares (the union over motion types);
 #: waypoint ``points`` travel flattened as [x0, y0, x1, y1, ...].
 MOTION_PARAMETER_DEFAULTS: dict[str, Any] = {
-    "centre": [0.0, 0.0], "radius": 10.0, "initial_phase": 0.0, "clockwise": False,
-    "start": [0.0, 0.0], "heading0": 0.0, "amplitude": 0.0, "angular_frequency": 0.0, "heading_rate": 0.0,
-    "heading": 0.0, "points": [0.0, 0.0, 1.0, 0.0],
+    "centre": [0.0, 0.0],
+    "radius": 10.0,
+    "initial_phase": 0.0,
+    "clockwise": False,
+    "start": [0.0, 0.0],
+    "heading0": 0.0,
+    "amplitude": 0.0,
+    "angular_frequency": 0.0,
+    "heading_rate": 0.0,
+    "heading": 0.0,
+    "points": [0.0, 0.0, 1.0, 0.0],
 }
 
 
@@ -60,8 +68,12 @@ def _flat(points) -> list[float]:
 
 def target_parameters(scenario: Scenario, time_origin: float = 0.0) -> dict[str, Any]:
     motion = scenario.target.motion
-    params: dict[str, Any] = {"sample_time": scenario.sample_time, "time_origin": time_origin,
-                              "motion_type": motion.type, "speed": motion.speed}
+    params: dict[str, Any] = {
+        "sample_time": scenario.sample_time,
+        "time_origin": time_origin,
+        "motion_type": motion.type,
+        "speed": motion.speed,
+    }
     for key, value in motion.params.items():
         if key == "speed":
             continue
@@ -76,21 +88,40 @@ def target_parameters(scenario: Scenario, time_origin: float = 0.0) -> dict[str,
 def sensor_subtree(sensor: SensorSpec) -> dict[str, Any]:
     """One sensor's parameters, nested under its name in the range_sensor's and the
     observer's parameters (``ros_params.SENSOR_PARAMETERS`` reads them back)."""
-    return {"position": [float(v) for v in sensor.position], "sigma_range": sensor.sigma_range,
-            "sigma_bearing": sensor.sigma_bearing, "rate": sensor.rate, "seed": sensor.seed}
+    return {
+        "position": [float(v) for v in sensor.position],
+        "sigma_range": sensor.sigma_range,
+        "sigma_bearing": sensor.sigma_bearing,
+        "rate": sensor.rate,
+        "seed": sensor.seed,
+    }
 
 
 def sensor_parameters(scenario: Scenario, index: int, time_origin: float = 0.0) -> dict[str, Any]:
     """The range_sensor node named after sensor ``index``: the grid and its own subtree."""
     sensor = scenario.sensors[index]
-    return {"sample_time": scenario.sample_time, "time_origin": time_origin,
-            sensor.name: sensor_subtree(sensor)}
+    return {
+        "sample_time": scenario.sample_time,
+        "time_origin": time_origin,
+        sensor.name: sensor_subtree(sensor),
+    }
 
 
 #: The estimator's settings beyond the paper, as the observer node's parameters of the same names.
-ESTIMATOR_KEYS = ("fusion", "target_model", "robot_model", "turn_rate_std", "mode_sojourn",
-                  "initial_turn_rate_std", "imm_accel_std", "commanded_accel_std", "delay_compensation",
-                  "health_window", "health_probability", "health_recovery_probability")
+ESTIMATOR_KEYS = (
+    "fusion",
+    "target_model",
+    "robot_model",
+    "turn_rate_std",
+    "mode_sojourn",
+    "initial_turn_rate_std",
+    "imm_accel_std",
+    "commanded_accel_std",
+    "delay_compensation",
+    "health_window",
+    "health_probability",
+    "health_recovery_probability",
+)
 
 
 def estimator_parameters(est: Any) -> dict[str, Any]:
@@ -103,15 +134,18 @@ def estimator_parameters(est: Any) -> dict[str, Any]:
 def observer_parameters(scenario: Scenario, time_origin: float = 0.0) -> dict[str, Any]:
     est = scenario.estimation
     return {
-        "sample_time": scenario.sample_time, "time_origin": time_origin,
+        "sample_time": scenario.sample_time,
+        "time_origin": time_origin,
         "observer_position": [float(v) for v in scenario.observer],
         "robot_speed": scenario.robot.speed,
-        "delay_steps": scenario.delay.steps, "predictor": scenario.delay.predictor,
+        "delay_steps": scenario.delay.steps,
+        "predictor": scenario.delay.predictor,
         "correction_gain": scenario.guidance.correction_gain,
         "target_accel_std": scenario.target.process_noise_std,
         "robot_accel_std": scenario.robot.process_noise_std,
         "initial_velocity_std": est.initial_velocity_std,
-        "min_sigma_range": est.min_sigma_range, "min_sigma_bearing": est.min_sigma_bearing,
+        "min_sigma_range": est.min_sigma_range,
+        "min_sigma_bearing": est.min_sigma_bearing,
         "innovation_gate": est.innovation_gate,
         **estimator_parameters(est),
         "sensors": [s.name for s in scenario.sensors],
@@ -123,18 +157,27 @@ def link_parameters(scenario: Scenario) -> dict[str, Any]:
     """The command link realises the scenario's delay of n samples: n - 1 of them on the wire,
     the last one being the robot's own sample-and-hold (a command computed from t_k data can
     take effect at t_k + T_s at the earliest)."""
-    return {"input_topic": "observer/cmd", "output_topic": "robot/cmd",
-            "message_type": "geometry_msgs/msg/TwistStamped",
-            "delay": max(scenario.delay.steps - 1, 0) * scenario.sample_time,
-            "jitter": 0.0, "drop_probability": 0.0, "seed": 0}
+    return {
+        "input_topic": "observer/cmd",
+        "output_topic": "robot/cmd",
+        "message_type": "geometry_msgs/msg/TwistStamped",
+        "delay": max(scenario.delay.steps - 1, 0) * scenario.sample_time,
+        "jitter": 0.0,
+        "drop_probability": 0.0,
+        "seed": 0,
+    }
 
 
 def robot_parameters(scenario: Scenario, time_origin: float = 0.0) -> dict[str, Any]:
     robot = scenario.robot
-    return {"sample_time": scenario.sample_time, "time_origin": time_origin,
-            "start": [float(v) for v in robot.start], "speed": robot.speed,
-            "initial_heading": scenario.robot_initial_heading,
-            "max_turn_rate": robot.max_turn_rate if robot.max_turn_rate is not None else 0.0}
+    return {
+        "sample_time": scenario.sample_time,
+        "time_origin": time_origin,
+        "start": [float(v) for v in robot.start],
+        "speed": robot.speed,
+        "initial_heading": scenario.robot_initial_heading,
+        "max_turn_rate": robot.max_turn_rate if robot.max_turn_rate is not None else 0.0,
+    }
 
 
 def node_parameters(scenario: Scenario, time_origin: float = 0.0) -> dict[str, dict[str, Any]]:
@@ -150,8 +193,12 @@ def node_parameters(scenario: Scenario, time_origin: float = 0.0) -> dict[str, d
 
 def parameters_yaml(params: dict[str, dict[str, Any]]) -> str:
     """The ``--params-file`` layout: {node: {ros__parameters: {...}}}."""
-    return yaml.safe_dump({node: {"ros__parameters": values} for node, values in params.items()},
-                          sort_keys=False, default_flow_style=None, width=110)
+    return yaml.safe_dump(
+        {node: {"ros__parameters": values} for node, values in params.items()},
+        sort_keys=False,
+        default_flow_style=None,
+        width=110,
+    )
 
 
 #: Which package's config/ folder holds the parameters of which nodes.
@@ -166,12 +213,16 @@ def config_files(scenario: Scenario) -> dict[str, str]:
     """package -> text of its config/paper_<scenario>.yaml for a bundled scenario."""
     params = node_parameters(scenario, time_origin=-1.0)
     names = {"sensors": [s.name for s in scenario.sensors]}
-    header = (f"# Generated from los_interfaces_py/scenarios for scenario {scenario.name} by\n"
-              f"#   python -m los_interfaces_py.params <workspace root>\n"
-              f"# Use with: ros2 run <pkg> <node> --ros-args --params-file <this file> [-p use_sim_time:=true]\n"
-              f"# time_origin -1: scenario time t = 0 is each node's first sample (wall or sim time).\n")
-    return {package: header + parameters_yaml({node: params[node] for node in nodes(names)})
-            for package, nodes in CONFIG_PACKAGES.items()}
+    header = (
+        f"# Generated from los_interfaces_py/scenarios for scenario {scenario.name} by\n"
+        f"#   python -m los_interfaces_py.params <workspace root>\n"
+        f"# Use with: ros2 run <pkg> <node> --ros-args --params-file <this file> [-p use_sim_time:=true]\n"
+        f"# time_origin -1: scenario time t = 0 is each node's first sample (wall or sim time).\n"
+    )
+    return {
+        package: header + parameters_yaml({node: params[node] for node in nodes(names)})
+        for package, nodes in CONFIG_PACKAGES.items()
+    }
 
 
 def config_file_name(scenario_name: str) -> str:

@@ -23,14 +23,16 @@ sensors in ``sensors`` and reads one subtree per name (``declare_sensors``); a r
 node reads the subtree named by its node name. ``params.sensor_subtree`` writes the same
 subtree from a scenario.
 """
+
 from __future__ import annotations
 
 import importlib
 import math
 import re
 import sys
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
-from typing import Any, Callable, Sequence
+from typing import Any
 
 import rclpy
 from builtin_interfaces.msg import Time
@@ -38,8 +40,11 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 from rclpy.clock import Clock, ClockType, JumpHandle, JumpThreshold
 from rclpy.duration import Duration
-from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
-                              ParameterUninitializedException)
+from rclpy.exceptions import (
+    InvalidParameterTypeException,
+    InvalidParameterValueException,
+    ParameterUninitializedException,
+)
 from rclpy.executors import ExternalShutdownException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
@@ -61,6 +66,7 @@ class ParameterError(ValueError):
 @dataclass(frozen=True)
 class Param:
     """One node parameter: its default fixes its type; optional range, choices or check."""
+
     name: str
     default: Any
     description: str
@@ -68,8 +74,8 @@ class Param:
     max: float | None = None
     choices: tuple[str, ...] | None = None
     check: Callable[[Any], str | None] | None = None  # returns a problem, or None when fine
-    array_of: type | None = None   # the element type of an empty default list (float; else strings)
-    read_only: bool = True         # False only if the node applies a new value when it is set
+    array_of: type | None = None  # the element type of an empty default list (float; else strings)
+    read_only: bool = True  # False only if the node applies a new value when it is set
 
     @property
     def ros_type(self) -> int:
@@ -94,17 +100,22 @@ class Param:
         text = self.description
         if self.choices:
             text += f" (one of: {', '.join(self.choices)})"
-        descriptor = ParameterDescriptor(name=self.name, type=self.ros_type, description=text,
-                                         read_only=self.read_only)
+        descriptor = ParameterDescriptor(
+            name=self.name, type=self.ros_type, description=text, read_only=self.read_only
+        )
         if self.min is not None or self.max is not None:
             low = -math.inf if self.min is None else self.min
             high = math.inf if self.max is None else self.max
             if self.ros_type == ParameterType.PARAMETER_INTEGER:
-                descriptor.integer_range = [IntegerRange(from_value=int(max(low, -2**62)),
-                                                         to_value=int(min(high, 2**62)), step=1)]
+                descriptor.integer_range = [
+                    IntegerRange(
+                        from_value=int(max(low, -(2**62))), to_value=int(min(high, 2**62)), step=1
+                    )
+                ]
             elif self.ros_type == ParameterType.PARAMETER_DOUBLE:
-                descriptor.floating_point_range = [FloatingPointRange(from_value=float(low), to_value=float(high),
-                                                                      step=0.0)]
+                descriptor.floating_point_range = [
+                    FloatingPointRange(from_value=float(low), to_value=float(high), step=0.0)
+                ]
         return descriptor
 
     def problem(self, value: Any) -> str | None:
@@ -137,16 +148,25 @@ def declare_parameters(node: Node, params: Sequence[Param]) -> dict[str, Any]:
         empty_array = isinstance(param.default, (list, tuple)) and not param.default
         try:
             # rclpy would take an empty list for a byte array: declare the type instead.
-            empty_type = Parameter.Type.DOUBLE_ARRAY if param.array_of is float else Parameter.Type.STRING_ARRAY
-            node.declare_parameter(param.name, empty_type if empty_array else param.default, param.descriptor())
+            empty_type = (
+                Parameter.Type.DOUBLE_ARRAY
+                if param.array_of is float
+                else Parameter.Type.STRING_ARRAY
+            )
+            node.declare_parameter(
+                param.name, empty_type if empty_array else param.default, param.descriptor()
+            )
             try:
                 value = node.get_parameter(param.name).value
             except ParameterUninitializedException:
                 if not empty_array:
                     raise
                 value = []
-        except (InvalidParameterTypeException, InvalidParameterValueException,
-                ParameterUninitializedException) as error:
+        except (
+            InvalidParameterTypeException,
+            InvalidParameterValueException,
+            ParameterUninitializedException,
+        ) as error:
             raise ParameterError(f"{param.name}: {error}") from None
         if isinstance(value, (list, tuple)) or type(value).__name__ == "array":
             value = list(value)
@@ -158,11 +178,20 @@ def declare_parameters(node: Node, params: Sequence[Param]) -> dict[str, Any]:
 
 
 #: The sample grid of every node that stamps or reads samples (``timebase``).
-SAMPLE_TIME = Param("sample_time", 0.1, "sample time T_s [s]; stamps lie on t_k = k T_s of ROS "
-                    "time (> 0, at least 1 ns)", min=0.0, check=timebase.sample_time_problem)
-TIME_ORIGIN = Param("time_origin", -1.0, "ROS time [s] of scenario time 0; negative: the node's "
-                    "own first sample (runs by hand, e.g. on wall time)",
-                    check=timebase.seconds_problem)
+SAMPLE_TIME = Param(
+    "sample_time",
+    0.1,
+    "sample time T_s [s]; stamps lie on t_k = k T_s of ROS time (> 0, at least 1 ns)",
+    min=0.0,
+    check=timebase.sample_time_problem,
+)
+TIME_ORIGIN = Param(
+    "time_origin",
+    -1.0,
+    "ROS time [s] of scenario time 0; negative: the node's "
+    "own first sample (runs by hand, e.g. on wall time)",
+    check=timebase.seconds_problem,
+)
 GRID_PARAMETERS = (SAMPLE_TIME, TIME_ORIGIN)
 
 
@@ -173,8 +202,12 @@ SENSOR_PARAMETERS = (
     Param("position", [0.0, 0.0], "sensor position [x, y] in map [m]", check=point_problem),
     Param("sigma_range", 0.0, "range noise standard deviation [m]", min=0.0),
     Param("sigma_bearing", 0.0, "bearing noise standard deviation [rad]", min=0.0),
-    Param("rate", 0.0, "report rate [Hz]; 1/rate must be a whole number of sample times "
-          "(0: every sample)", min=0.0),
+    Param(
+        "rate",
+        0.0,
+        "report rate [Hz]; 1/rate must be a whole number of sample times (0: every sample)",
+        min=0.0,
+    ),
     Param("seed", 0, "seed of the sensor's noise generator (the range_sensor's draws)", min=0),
 )
 #: A sensor name: a node name without namespace (it names the node, its topic and its subtree).
@@ -187,40 +220,55 @@ def sensor_names_problem(names: list[str]) -> str | None:
         return "must name at least one sensor"
     bad = [name for name in names if not SENSOR_NAME.match(name)]
     if bad:
-        return (f"each name must be a node name (letters, digits and _, not starting with a "
-                f"digit), got {bad[0]!r}")
+        return (
+            f"each name must be a node name (letters, digits and _, not starting with a "
+            f"digit), got {bad[0]!r}"
+        )
     if len(set(names)) != len(names):
         return f"names must be unique, got {names}"
     return None
 
 
-SENSORS = Param("sensors", ["sensor_1", "sensor_2"], "the sensors, by node name: each one's "
-                "detections on <name>/detections, its parameters under <name>. (position, "
-                "sigma_range, sigma_bearing, rate, seed)", check=sensor_names_problem)
+SENSORS = Param(
+    "sensors",
+    ["sensor_1", "sensor_2"],
+    "the sensors, by node name: each one's "
+    "detections on <name>/detections, its parameters under <name>. (position, "
+    "sigma_range, sigma_bearing, rate, seed)",
+    check=sensor_names_problem,
+)
 
 
 def declare_sensor(node: Node, name: str, sample_time: float) -> SensorSpec:
     """Declare and validate the sensor subtree ``<name>.*`` (``SENSOR_PARAMETERS``) and
     return the sensor as a pure SensorSpec (a rate of 0 is one report per sample). Raises
     ParameterError naming the full parameter (``sensor_1.rate``)."""
-    if node.has_parameter(name):   # <name> and <name>.* cannot both be in a parameters file
-        raise ParameterError(f"{name}: a sensor cannot be named after a parameter of "
-                             f"{node.get_name()}")
-    values = declare_parameters(node, [replace(p, name=f"{name}.{p.name}")
-                                       for p in SENSOR_PARAMETERS])
+    if node.has_parameter(name):  # <name> and <name>.* cannot both be in a parameters file
+        raise ParameterError(
+            f"{name}: a sensor cannot be named after a parameter of {node.get_name()}"
+        )
+    values = declare_parameters(
+        node, [replace(p, name=f"{name}.{p.name}") for p in SENSOR_PARAMETERS]
+    )
     value = {p.name: values[f"{name}.{p.name}"] for p in SENSOR_PARAMETERS}
     rate = value["rate"] or 1.0 / sample_time
     try:
         timebase.period_steps(rate, sample_time)
     except timebase.TimeBaseError as error:
         raise ParameterError(f"{name}.rate: {error}") from None
-    return SensorSpec(name, (float(value["position"][0]), float(value["position"][1])),
-                      float(value["sigma_range"]), float(value["sigma_bearing"]), float(rate),
-                      int(value["seed"]))
+    return SensorSpec(
+        name,
+        (float(value["position"][0]), float(value["position"][1])),
+        float(value["sigma_range"]),
+        float(value["sigma_bearing"]),
+        float(rate),
+        int(value["seed"]),
+    )
 
 
-def declare_sensors(node: Node, names: Sequence[str],
-                    sample_time: float) -> tuple[SensorSpec, ...]:
+def declare_sensors(
+    node: Node, names: Sequence[str], sample_time: float
+) -> tuple[SensorSpec, ...]:
     """The subtree of each sensor of ``names`` (the value of ``SENSORS``, declared first), by
     ``declare_sensor``."""
     return tuple(declare_sensor(node, name, sample_time) for name in names)
@@ -230,8 +278,11 @@ def undeclared_overrides(node: Node) -> list[str]:
     """The parameters given to ``node`` (-p, --params-file) that it does not declare: ROS
     ignores them, so a misspelt or an old flat name would go unnoticed."""
     given = getattr(node, "_parameter_overrides", {}) or {}
-    return sorted(name for name in given
-                  if not name.startswith("qos_overrides.") and not node.has_parameter(name))
+    return sorted(
+        name
+        for name in given
+        if not name.startswith("qos_overrides.") and not node.has_parameter(name)
+    )
 
 
 _MESSAGE_TYPE_NAME = re.compile(r"^([A-Za-z][A-Za-z0-9_]*)/msg/([A-Za-z][A-Za-z0-9_]*)$")
@@ -247,27 +298,51 @@ def import_message_type(type_name: str) -> Any:
         cls = getattr(importlib.import_module(f"{package}.msg"), name)
         check_is_valid_msg_type(cls())
     except Exception as error:  # noqa: BLE001  (ImportError, AttributeError, the type support's RuntimeError)
-        raise ValueError(f"cannot use message type {type_name!r}: {type(error).__name__}: {error}") from None
+        raise ValueError(
+            f"cannot use message type {type_name!r}: {type(error).__name__}: {error}"
+        ) from None
     return cls
 
 
 def qos_profile(spec: QosSpec) -> QoSProfile:
     """The rclpy profile of a ``topics.QosSpec``."""
     return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST, depth=spec.depth,
-        reliability=ReliabilityPolicy.BEST_EFFORT if spec.reliability == "best_effort" else ReliabilityPolicy.RELIABLE,
-        durability=(DurabilityPolicy.TRANSIENT_LOCAL if spec.durability == "transient_local"
-                    else DurabilityPolicy.VOLATILE))
+        history=HistoryPolicy.KEEP_LAST,
+        depth=spec.depth,
+        reliability=ReliabilityPolicy.BEST_EFFORT
+        if spec.reliability == "best_effort"
+        else ReliabilityPolicy.RELIABLE,
+        durability=(
+            DurabilityPolicy.TRANSIENT_LOCAL
+            if spec.durability == "transient_local"
+            else DurabilityPolicy.VOLATILE
+        ),
+    )
 
 
-def diagnostics_message(name: str, level: bytes, message: str, values: dict[str, object], stamp_ns: int,
-                        hardware_id: str = "") -> DiagnosticArray:
+def diagnostics_message(
+    name: str,
+    level: bytes,
+    message: str,
+    values: dict[str, object],
+    stamp_ns: int,
+    hardware_id: str = "",
+) -> DiagnosticArray:
     """A DiagnosticArray with one status of key/value strings (floats to 6 significant digits)."""
-    status = DiagnosticStatus(level=level, name=name, message=message, hardware_id=hardware_id,
-                              values=[KeyValue(key=str(k), value=f"{v:.6g}" if isinstance(v, float) else str(v))
-                                      for k, v in values.items()])
+    status = DiagnosticStatus(
+        level=level,
+        name=name,
+        message=message,
+        hardware_id=hardware_id,
+        values=[
+            KeyValue(key=str(k), value=f"{v:.6g}" if isinstance(v, float) else str(v))
+            for k, v in values.items()
+        ],
+    )
     array = DiagnosticArray(status=[status])
-    array.header.stamp = Time(sec=max(stamp_ns, 0) // 1_000_000_000, nanosec=max(stamp_ns, 0) % 1_000_000_000)
+    array.header.stamp = Time(
+        sec=max(stamp_ns, 0) // 1_000_000_000, nanosec=max(stamp_ns, 0) % 1_000_000_000
+    )
     return array
 
 
@@ -275,19 +350,22 @@ def on_backward_time_jump(node: Node, callback: Callable[[int], None]) -> JumpHa
     """Call ``callback(delta_ns)`` (delta < 0) after every backward jump of the node clock's
     time (a sim clock restarted, a bag looping). Keep the returned handle referenced: the jump
     callback is dropped when it is garbage collected. Switching to sim time is not a jump."""
-    threshold = JumpThreshold(min_forward=None, min_backward=Duration(nanoseconds=-1), on_clock_change=False)
+    threshold = JumpThreshold(
+        min_forward=None, min_backward=Duration(nanoseconds=-1), on_clock_change=False
+    )
 
     def post_jump(jump) -> None:
         if jump.delta.nanoseconds < 0:
             callback(jump.delta.nanoseconds)
+
     return node.get_clock().create_jump_callback(threshold, post_callback=post_jump)
 
 
 #: Topics a match report leaves out: the clock (sim_clock waits for its own subscribers) and
 #: the infrastructure every node has.
 UNREPORTED_TOPICS = ("/clock", "/diagnostics", "/parameter_events", "/rosout")
-MATCH_REPORT_SUFFIX = ": matching"   # a match report's status name: "<node>: matching"
-MATCH_REPORT_PERIOD = 0.2          # [s, steady clock]
+MATCH_REPORT_SUFFIX = ": matching"  # a match report's status name: "<node>: matching"
+MATCH_REPORT_PERIOD = 0.2  # [s, steady clock]
 
 
 def match_report_values(node: Node) -> dict[str, str]:
@@ -318,9 +396,17 @@ def report_matching_while_held(node: Node, diagnostics_pub) -> None:
             timer.cancel()
             node.destroy_timer(timer)
             return
-        diagnostics_pub.publish(diagnostics_message(node.get_name() + MATCH_REPORT_SUFFIX, DiagnosticStatus.OK,
-                                                    "waiting for the clock; endpoints matched",
-                                                    match_report_values(node), 0, node.get_fully_qualified_name()))
+        diagnostics_pub.publish(
+            diagnostics_message(
+                node.get_name() + MATCH_REPORT_SUFFIX,
+                DiagnosticStatus.OK,
+                "waiting for the clock; endpoints matched",
+                match_report_values(node),
+                0,
+                node.get_fully_qualified_name(),
+            )
+        )
+
     timer = node.create_timer(MATCH_REPORT_PERIOD, report, clock=steady)
 
 
@@ -331,7 +417,9 @@ def init_rclpy(args: list[str] | None, prog: str) -> bool:
     try:
         rclpy.init(args=args)
     except _rclpy.RCLError as error:
-        text = re.sub(r"\s*,?\s+at /\S+:\d+", "", " ".join(str(error).split()))  # no rcl C source locations
+        text = re.sub(
+            r"\s*,?\s+at /\S+:\d+", "", " ".join(str(error).split())
+        )  # no rcl C source locations
         print(f"{prog}: invalid arguments: {text}", file=sys.stderr)
         return False
     return True

@@ -4,27 +4,36 @@ A bag made by ``los_graph`` holds the scenario it ran (as YAML text, with the ru
 applied) and the run's settings (JSON), so that a report or a replay needs the bag alone.
 Pure: no rclpy.
 """
+
 from __future__ import annotations
 
 import json
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import yaml
 
 from los_interfaces_py import scenario as scenarios
 
-SCENARIO_KEY = "los_scenario"   # YAML text of the scenario as run
-RUN_KEY = "los_run"             # JSON: rate factor, link settings, run folder, ...
+SCENARIO_KEY = "los_scenario"  # YAML text of the scenario as run
+RUN_KEY = "los_run"  # JSON: rate factor, link settings, run folder, ...
 #: What a bag ran when its scenario does not name an estimation key: bags recorded before a key
 #: existed (the keys came with the default estimator) ran the paper's estimator, gate and health
 #: monitor off; each key the stored scenario leaves out takes that value. A bag recorded since
 #: names every estimation key (``scenario_text``).
-RECORDED_BEFORE_ESTIMATORS = {"innovation_gate": 0.0, "fusion": "scalar", "target_model": "ncv",
-                              "robot_model": "ncv", "health_window": 0}
+RECORDED_BEFORE_ESTIMATORS = {
+    "innovation_gate": 0.0,
+    "fusion": "scalar",
+    "target_model": "ncv",
+    "robot_model": "ncv",
+    "health_window": 0,
+}
 
 
-def scenario_text(name_or_path: str | Path, delay_steps: int | None = None, predictor: bool | None = None) -> str:
+def scenario_text(
+    name_or_path: str | Path, delay_steps: int | None = None, predictor: bool | None = None
+) -> str:
     """The YAML text of a scenario file (bundled name or path) with the run's delay overrides,
     and every estimation key (the file's or the default) so that the bag names its estimator."""
     path = Path(name_or_path)
@@ -43,15 +52,21 @@ def scenario_text(name_or_path: str | Path, delay_steps: int | None = None, pred
     return text
 
 
-def scenario_from_custom_data(custom_data: Mapping[str, str] | None, source: str = "bag") -> scenarios.Scenario:
+def scenario_from_custom_data(
+    custom_data: Mapping[str, str] | None, source: str = "bag"
+) -> scenarios.Scenario:
     """The scenario stored in a bag's custom_data. Raises ScenarioError if it is missing or invalid."""
     if not custom_data or SCENARIO_KEY not in custom_data:
-        raise scenarios.ScenarioError(f"{source}: no scenario in its custom_data (key {SCENARIO_KEY}); "
-                                      "give one with --scenario")
+        raise scenarios.ScenarioError(
+            f"{source}: no scenario in its custom_data (key {SCENARIO_KEY}); "
+            "give one with --scenario"
+        )
     try:
         raw = yaml.safe_load(custom_data[SCENARIO_KEY])
     except yaml.YAMLError as error:
-        raise scenarios.ScenarioError(f"{source}: custom_data {SCENARIO_KEY} is not valid YAML: {error}") from None
+        raise scenarios.ScenarioError(
+            f"{source}: custom_data {SCENARIO_KEY} is not valid YAML: {error}"
+        ) from None
     estimation = raw.get("estimation") if isinstance(raw, dict) else None
     if isinstance(estimation, dict):
         raw["estimation"] = {**RECORDED_BEFORE_ESTIMATORS, **estimation}

@@ -10,13 +10,15 @@ the project's own hard cases, named by their file (``list_own()``, ``load("hard_
 Each file has a ``provenance`` mapping that marks every value as ``paper`` (given in Feng et
 al. 2018, Section 6) or ``chosen`` (left open by the paper and chosen here).
 """
+
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
-from typing import Any, Callable, Mapping
+from typing import Any
 
 import yaml
 
@@ -25,7 +27,7 @@ from los_interfaces_py import timebase
 BUNDLED_PACKAGE = "los_interfaces_py"
 BUNDLED_FOLDER = "scenarios"
 DEFAULT_SCENARIO = "6.2a"
-OWN_PREFIX = "hard_"   # the project's own bundled cases: scenarios/hard_<name>.yaml
+OWN_PREFIX = "hard_"  # the project's own bundled cases: scenarios/hard_<name>.yaml
 #: The chi-square gate on each [range, bearing] innovation y^T S^-1 y (2 dof) is off by default
 #: (0). The NCV filters are too confident for a gate where the model does not follow the motion:
 #: at 18.4 (chi2(2) at 99.99 %) 6.4 captured in 27 of 50 runs; at 100 (about 10 sigma) 6.2a
@@ -35,8 +37,8 @@ OWN_PREFIX = "hard_"   # the project's own bundled cases: scenarios/hard_<name>.
 #: The chi-square gate is on by default at the GATE_PROBABILITY quantile of chi2(2): a
 #: consistent filter rejects 1 measurement in 10,000 of a sensor that is right.
 GATE_PROBABILITY = 0.9999
-DEFAULT_INNOVATION_GATE = 18.420680743952367   # scipy.stats.chi2.ppf(GATE_PROBABILITY, 2)
-RECOMMENDED_INNOVATION_GATE = 100.0            # a looser gate, for filters that are not consistent
+DEFAULT_INNOVATION_GATE = 18.420680743952367  # scipy.stats.chi2.ppf(GATE_PROBABILITY, 2)
+RECOMMENDED_INNOVATION_GATE = 100.0  # a looser gate, for filters that are not consistent
 #: The sensors' health monitor (observer/core/health.py) is on by default: a sensor is left out
 #: of the fusion when the mean normalised innovation of its last HEALTH_WINDOW reports exceeds
 #: the chi2(2 W) / W quantile at HEALTH_PROBABILITY, and taken back at or below the quantile at
@@ -46,8 +48,11 @@ HEALTH_PROBABILITY = 0.9999
 HEALTH_RECOVERY_PROBABILITY = 0.99
 MAX_HEALTH_WINDOW = 1000
 FUSION_RULES = ("scalar", "diagonal", "matrix")
-TARGET_MODELS = ("ncv", "imm")      # the paper's NCV model (29), or an IMM of NCV and coordinated turn
-ROBOT_MODELS = ("ncv", "commanded")  # NCV, or the robot's kinematics under the commands sent (known input)
+TARGET_MODELS = ("ncv", "imm")  # the paper's NCV model (29), or an IMM of NCV and coordinated turn
+ROBOT_MODELS = (
+    "ncv",
+    "commanded",
+)  # NCV, or the robot's kinematics under the commands sent (known input)
 COMPENSATIONS = ("full", "adaptive")  # the target's n-step prediction (40)-(41) whole, or weighted
 PROVENANCE_VALUES = ("paper", "chosen")
 
@@ -110,12 +115,14 @@ def _open_probability(key: str, value: Any) -> float:
     return value
 
 
-def _check_health(estimation: "EstimationSpec") -> None:
+def _check_health(estimation: EstimationSpec) -> None:
     """The recovery quantile must lie below the exclusion one (the hysteresis)."""
     if not estimation.health_recovery_probability < estimation.health_probability:
-        raise ScenarioError(f"estimation.health_recovery_probability: must be below "
-                            f"health_probability = {estimation.health_probability!r}, got "
-                            f"{estimation.health_recovery_probability!r}")
+        raise ScenarioError(
+            f"estimation.health_recovery_probability: must be below "
+            f"health_probability = {estimation.health_probability!r}, got "
+            f"{estimation.health_recovery_probability!r}"
+        )
 
 
 def _bool(key: str, value: Any) -> bool:
@@ -147,6 +154,7 @@ def _choice(*options: str) -> Callable[[str, Any], str]:
         if value not in options:
             raise ScenarioError(f"{key}: expected one of {', '.join(options)}, got {value!r}")
         return value
+
     return convert
 
 
@@ -159,7 +167,9 @@ def _section(key: str, raw: Any, fields: Mapping[str, tuple[Callable, Any]]) -> 
     prefix = f"{key}." if key else ""
     unknown = sorted(set(map(str, raw)) - set(fields))
     if unknown:
-        raise ScenarioError(f"{prefix}{unknown[0]}: unknown key (allowed: {', '.join(sorted(fields))})")
+        raise ScenarioError(
+            f"{prefix}{unknown[0]}: unknown key (allowed: {', '.join(sorted(fields))})"
+        )
     out = {}
     for name, (convert, default) in fields.items():
         if name in raw:
@@ -204,6 +214,7 @@ MOTION_FIELDS: dict[str, dict[str, tuple[Callable, Any]]] = {
 @dataclass(frozen=True)
 class MotionSpec:
     """A target motion model: ``type`` is a key of MOTION_FIELDS, ``params`` its values."""
+
     type: str
     params: Mapping[str, Any]
 
@@ -232,59 +243,66 @@ class TargetSpec:
 @dataclass(frozen=True)
 class RobotSpec:
     start: tuple[float, float]
-    speed: float                    # v_R [m/s], negative allowed (law (26))
-    initial_heading: float | None   # [rad]; None: along the initial LOS (law's own choice)
-    max_turn_rate: float | None     # [rad/s]; None: no limit (the paper's robot)
-    process_noise_std: float        # filter's white-acceleration std for the robot track
+    speed: float  # v_R [m/s], negative allowed (law (26))
+    initial_heading: float | None  # [rad]; None: along the initial LOS (law's own choice)
+    max_turn_rate: float | None  # [rad/s]; None: no limit (the paper's robot)
+    process_noise_std: float  # filter's white-acceleration std for the robot track
 
 
 @dataclass(frozen=True)
 class SensorSpec:
     name: str
     position: tuple[float, float]
-    sigma_range: float     # [m]
-    sigma_bearing: float   # [rad]
-    rate: float            # [Hz]; its period must be a whole number of sample times
+    sigma_range: float  # [m]
+    sigma_bearing: float  # [rad]
+    rate: float  # [Hz]; its period must be a whole number of sample times
     seed: int
 
 
 @dataclass(frozen=True)
 class EstimationSpec:
     initial_velocity_std: float  # prior std of each velocity component at track start [m/s]
-    min_sigma_range: float       # floor on the filter's range std (noise-free sensors) [m]
-    min_sigma_bearing: float     # floor on the filter's bearing std [rad]
-    innovation_gate: float = DEFAULT_INNOVATION_GATE  # chi-square gate on each [range, bearing] innovation; 0 = off
-    fusion: str = "matrix"                 # one of FUSION_RULES (the paper's is "scalar")
-    target_model: str = "imm"              # one of TARGET_MODELS (the paper's is "ncv")
-    robot_model: str = "commanded"         # one of ROBOT_MODELS (the paper's is "ncv")
-    turn_rate_std: float = 0.05            # the CT model's turn-rate random walk [rad/s^2]
-    mode_sojourn: float = 10.0             # mean time the IMM's target stays in one model [s]
-    initial_turn_rate_std: float = 0.1     # the turn-rate prior of a new track [rad/s]
-    imm_accel_std: float | None = None     # the IMM models' white acceleration [m/s^2]; None: target's
-    commanded_accel_std: float = 0.3       # the commanded robot model's white acceleration [m/s^2]
-    delay_compensation: str = "full"       # one of COMPENSATIONS
-    health_window: int = HEALTH_WINDOW     # reports per health window; 0 = no health monitor
-    health_probability: float = HEALTH_PROBABILITY            # left out above this quantile
-    health_recovery_probability: float = HEALTH_RECOVERY_PROBABILITY   # back at or below this
+    min_sigma_range: float  # floor on the filter's range std (noise-free sensors) [m]
+    min_sigma_bearing: float  # floor on the filter's bearing std [rad]
+    innovation_gate: float = (
+        DEFAULT_INNOVATION_GATE  # chi-square gate on each [range, bearing] innovation; 0 = off
+    )
+    fusion: str = "matrix"  # one of FUSION_RULES (the paper's is "scalar")
+    target_model: str = "imm"  # one of TARGET_MODELS (the paper's is "ncv")
+    robot_model: str = "commanded"  # one of ROBOT_MODELS (the paper's is "ncv")
+    turn_rate_std: float = 0.05  # the CT model's turn-rate random walk [rad/s^2]
+    mode_sojourn: float = 10.0  # mean time the IMM's target stays in one model [s]
+    initial_turn_rate_std: float = 0.1  # the turn-rate prior of a new track [rad/s]
+    imm_accel_std: float | None = (
+        None  # the IMM models' white acceleration [m/s^2]; None: target's
+    )
+    commanded_accel_std: float = 0.3  # the commanded robot model's white acceleration [m/s^2]
+    delay_compensation: str = "full"  # one of COMPENSATIONS
+    health_window: int = HEALTH_WINDOW  # reports per health window; 0 = no health monitor
+    health_probability: float = HEALTH_PROBABILITY  # left out above this quantile
+    health_recovery_probability: float = HEALTH_RECOVERY_PROBABILITY  # back at or below this
 
 
 #: The estimator of a scenario file that does not choose one: consistent filters, then gated.
 DEFAULT_ESTIMATOR: dict[str, Any] = {
-    "fusion": "matrix", "target_model": "imm", "robot_model": "commanded",
-    "innovation_gate": DEFAULT_INNOVATION_GATE, "health_window": HEALTH_WINDOW,
+    "fusion": "matrix",
+    "target_model": "imm",
+    "robot_model": "commanded",
+    "innovation_gate": DEFAULT_INNOVATION_GATE,
+    "health_window": HEALTH_WINDOW,
 }
 
 
 @dataclass(frozen=True)
 class GuidanceSpec:
-    source: str             # "fused": estimates (38)-(39); "truth": ideal state feedback
+    source: str  # "fused": estimates (38)-(39); "truth": ideal state feedback
     correction_gain: float  # k in sigma_R' = sigma_T' + k (sigma_T - sigma_R); 0 = paper
 
 
 @dataclass(frozen=True)
 class DelaySpec:
-    steps: int        # n: a command computed at t_k takes effect at t_{k+n}
-    predictor: bool   # evaluate the law at t_{k+n} with the n-step predictor (40)-(43)
+    steps: int  # n: a command computed at t_k takes effect at t_{k+n}
+    predictor: bool  # evaluate the law at t_{k+n} with the n-step predictor (40)-(43)
 
 
 @dataclass(frozen=True)
@@ -321,30 +339,38 @@ class Scenario:
         sigma0 = math.atan2(ty - self.observer[1], tx - self.observer[0])
         return sigma0 if self.robot.speed > 0 else sigma0 + math.pi
 
-    def with_overrides(self, **changes: Any) -> "Scenario":
+    def with_overrides(self, **changes: Any) -> Scenario:
         """A copy with top-level fields replaced (nested specs via dataclasses.replace)."""
         return replace(self, **changes)
 
-    def with_estimation(self, **changes: Any) -> "Scenario":
+    def with_estimation(self, **changes: Any) -> Scenario:
         """A copy with estimation settings replaced, checked as the loader checks them
         (ScenarioError naming the key)."""
-        for key, choices in (("fusion", FUSION_RULES), ("target_model", TARGET_MODELS),
-                             ("robot_model", ROBOT_MODELS), ("delay_compensation", COMPENSATIONS)):
+        for key, choices in (
+            ("fusion", FUSION_RULES),
+            ("target_model", TARGET_MODELS),
+            ("robot_model", ROBOT_MODELS),
+            ("delay_compensation", COMPENSATIONS),
+        ):
             if key in changes and changes[key] not in choices:
-                raise ScenarioError(f"estimation.{key}: expected one of {', '.join(choices)}, got {changes[key]!r}")
+                raise ScenarioError(
+                    f"estimation.{key}: expected one of {', '.join(choices)}, got {changes[key]!r}"
+                )
         unknown = sorted(set(changes) - set(EstimationSpec.__dataclass_fields__))
         if unknown:
             raise ScenarioError(f"estimation.{unknown[0]}: unknown key")
         estimation = replace(self.estimation, **changes)
-        for key, check in (("health_window", _health_window),
-                           ("health_probability", _open_probability),
-                           ("health_recovery_probability", _open_probability)):
+        for key, check in (
+            ("health_window", _health_window),
+            ("health_probability", _open_probability),
+            ("health_recovery_probability", _open_probability),
+        ):
             if key in changes:
                 check(f"estimation.{key}", changes[key])
         _check_health(estimation)
         return replace(self, estimation=estimation)
 
-    def with_default_estimator(self) -> "Scenario":
+    def with_default_estimator(self) -> Scenario:
         """This scenario with the project's default estimator (``DEFAULT_ESTIMATOR``) in place
         of its own: how the paper's scenarios are evaluated beyond the paper."""
         return self.with_estimation(**DEFAULT_ESTIMATOR)
@@ -352,42 +378,59 @@ class Scenario:
 
 # --------------------------------------------------------------------------- loading
 def _scenario_from_mapping(raw: Any) -> Scenario:
-    top = _section("", raw, {
-        "name": (_str, _REQUIRED),
-        "description": (_str, ""),
-        "sample_time": (_positive, _REQUIRED),
-        "duration": (_positive, _REQUIRED),
-        "capture_radius": (_positive, _REQUIRED),
-        "observer": (lambda k, v: v, _REQUIRED),
-        "target": (lambda k, v: v, _REQUIRED),
-        "robot": (lambda k, v: v, _REQUIRED),
-        "sensors": (lambda k, v: v, _REQUIRED),
-        "estimation": (lambda k, v: v, None),
-        "guidance": (lambda k, v: v, None),
-        "delay": (lambda k, v: v, None),
-        "provenance": (lambda k, v: v, None),
-    })
+    top = _section(
+        "",
+        raw,
+        {
+            "name": (_str, _REQUIRED),
+            "description": (_str, ""),
+            "sample_time": (_positive, _REQUIRED),
+            "duration": (_positive, _REQUIRED),
+            "capture_radius": (_positive, _REQUIRED),
+            "observer": (lambda k, v: v, _REQUIRED),
+            "target": (lambda k, v: v, _REQUIRED),
+            "robot": (lambda k, v: v, _REQUIRED),
+            "sensors": (lambda k, v: v, _REQUIRED),
+            "estimation": (lambda k, v: v, None),
+            "guidance": (lambda k, v: v, None),
+            "delay": (lambda k, v: v, None),
+            "provenance": (lambda k, v: v, None),
+        },
+    )
     observer = _section("observer", top["observer"], {"position": (_point, _REQUIRED)})
 
-    target_raw = _section("target", top["target"], {
-        "motion": (lambda k, v: v, _REQUIRED),
-        "process_noise_std": (_non_negative, 0.1),
-    })
+    target_raw = _section(
+        "target",
+        top["target"],
+        {
+            "motion": (lambda k, v: v, _REQUIRED),
+            "process_noise_std": (_non_negative, 0.1),
+        },
+    )
     motion_raw = target_raw["motion"]
     if not isinstance(motion_raw, Mapping) or "type" not in motion_raw:
-        raise ScenarioError(f"target.motion.type: required key is missing (one of {', '.join(MOTION_FIELDS)})")
+        raise ScenarioError(
+            f"target.motion.type: required key is missing (one of {', '.join(MOTION_FIELDS)})"
+        )
     motion_type = _choice(*MOTION_FIELDS)("target.motion.type", motion_raw["type"])
-    motion_params = _section("target.motion", {k: v for k, v in motion_raw.items() if k != "type"},
-                             MOTION_FIELDS[motion_type])
+    motion_params = _section(
+        "target.motion",
+        {k: v for k, v in motion_raw.items() if k != "type"},
+        MOTION_FIELDS[motion_type],
+    )
     target = TargetSpec(MotionSpec(motion_type, motion_params), target_raw["process_noise_std"])
 
-    robot_raw = _section("robot", top["robot"], {
-        "start": (_point, _REQUIRED),
-        "speed": (_float, _REQUIRED),
-        "initial_heading": (lambda k, v: None if v is None else _float(k, v), None),
-        "max_turn_rate": (_optional_positive, None),
-        "process_noise_std": (_non_negative, 0.5),
-    })
+    robot_raw = _section(
+        "robot",
+        top["robot"],
+        {
+            "start": (_point, _REQUIRED),
+            "speed": (_float, _REQUIRED),
+            "initial_heading": (lambda k, v: None if v is None else _float(k, v), None),
+            "max_turn_rate": (_optional_positive, None),
+            "process_noise_std": (_non_negative, 0.5),
+        },
+    )
     robot = RobotSpec(**robot_raw)
 
     sensors_raw = top["sensors"]
@@ -395,45 +438,67 @@ def _scenario_from_mapping(raw: Any) -> Scenario:
         raise ScenarioError("sensors: expected a non-empty list of sensors")
     sensors = []
     for i, sensor_raw in enumerate(sensors_raw):
-        values = _section(f"sensors[{i}]", sensor_raw, {
-            "name": (_str, f"sensor_{i + 1}"),
-            "position": (_point, _REQUIRED),
-            "sigma_range": (_non_negative, _REQUIRED),
-            "sigma_bearing": (_non_negative, _REQUIRED),
-            "rate": (_positive, None),
-            "seed": (_int_non_negative, i + 1),
-        })
+        values = _section(
+            f"sensors[{i}]",
+            sensor_raw,
+            {
+                "name": (_str, f"sensor_{i + 1}"),
+                "position": (_point, _REQUIRED),
+                "sigma_range": (_non_negative, _REQUIRED),
+                "sigma_bearing": (_non_negative, _REQUIRED),
+                "rate": (_positive, None),
+                "seed": (_int_non_negative, i + 1),
+            },
+        )
         if values["rate"] is None:
             values["rate"] = 1.0 / top["sample_time"]
         sensors.append(SensorSpec(**values))
 
-    estimation = EstimationSpec(**_section("estimation", top["estimation"], {
-        "initial_velocity_std": (_positive, 10.0),
-        "min_sigma_range": (_positive, 0.01),
-        "min_sigma_bearing": (_positive, 1e-4),
-        "innovation_gate": (_non_negative, DEFAULT_INNOVATION_GATE),
-        "fusion": (_choice(*FUSION_RULES), "matrix"),
-        "target_model": (_choice(*TARGET_MODELS), "imm"),
-        "robot_model": (_choice(*ROBOT_MODELS), "commanded"),
-        "turn_rate_std": (_positive, 0.05),
-        "mode_sojourn": (_positive, 10.0),
-        "initial_turn_rate_std": (_positive, 0.1),
-        "imm_accel_std": (_optional_positive, None),
-        "commanded_accel_std": (_positive, 0.3),
-        "delay_compensation": (_choice(*COMPENSATIONS), "full"),
-        "health_window": (_health_window, HEALTH_WINDOW),
-        "health_probability": (_open_probability, HEALTH_PROBABILITY),
-        "health_recovery_probability": (_open_probability, HEALTH_RECOVERY_PROBABILITY),
-    }))
+    estimation = EstimationSpec(
+        **_section(
+            "estimation",
+            top["estimation"],
+            {
+                "initial_velocity_std": (_positive, 10.0),
+                "min_sigma_range": (_positive, 0.01),
+                "min_sigma_bearing": (_positive, 1e-4),
+                "innovation_gate": (_non_negative, DEFAULT_INNOVATION_GATE),
+                "fusion": (_choice(*FUSION_RULES), "matrix"),
+                "target_model": (_choice(*TARGET_MODELS), "imm"),
+                "robot_model": (_choice(*ROBOT_MODELS), "commanded"),
+                "turn_rate_std": (_positive, 0.05),
+                "mode_sojourn": (_positive, 10.0),
+                "initial_turn_rate_std": (_positive, 0.1),
+                "imm_accel_std": (_optional_positive, None),
+                "commanded_accel_std": (_positive, 0.3),
+                "delay_compensation": (_choice(*COMPENSATIONS), "full"),
+                "health_window": (_health_window, HEALTH_WINDOW),
+                "health_probability": (_open_probability, HEALTH_PROBABILITY),
+                "health_recovery_probability": (_open_probability, HEALTH_RECOVERY_PROBABILITY),
+            },
+        )
+    )
     _check_health(estimation)
-    guidance = GuidanceSpec(**_section("guidance", top["guidance"], {
-        "source": (_choice("fused", "truth"), "fused"),
-        "correction_gain": (_non_negative, 0.0),
-    }))
-    delay = DelaySpec(**_section("delay", top["delay"], {
-        "steps": (_int_non_negative, 0),
-        "predictor": (_bool, True),
-    }))
+    guidance = GuidanceSpec(
+        **_section(
+            "guidance",
+            top["guidance"],
+            {
+                "source": (_choice("fused", "truth"), "fused"),
+                "correction_gain": (_non_negative, 0.0),
+            },
+        )
+    )
+    delay = DelaySpec(
+        **_section(
+            "delay",
+            top["delay"],
+            {
+                "steps": (_int_non_negative, 0),
+                "predictor": (_bool, True),
+            },
+        )
+    )
 
     provenance_raw = top["provenance"] or {}
     if not isinstance(provenance_raw, Mapping):
@@ -445,10 +510,20 @@ def _scenario_from_mapping(raw: Any) -> Scenario:
         provenance[str(key)] = origin
 
     scenario = Scenario(
-        name=top["name"], description=top["description"], sample_time=top["sample_time"],
-        duration=top["duration"], capture_radius=top["capture_radius"],
-        observer=observer["position"], target=target, robot=robot, sensors=tuple(sensors),
-        estimation=estimation, guidance=guidance, delay=delay, provenance=provenance)
+        name=top["name"],
+        description=top["description"],
+        sample_time=top["sample_time"],
+        duration=top["duration"],
+        capture_radius=top["capture_radius"],
+        observer=observer["position"],
+        target=target,
+        robot=robot,
+        sensors=tuple(sensors),
+        estimation=estimation,
+        guidance=guidance,
+        delay=delay,
+        provenance=provenance,
+    )
     validate(scenario)
     stray_marks = [key for key in provenance if key not in leaf_keys(raw)]
     if stray_marks:
@@ -467,16 +542,21 @@ def validate(scenario: Scenario) -> None:
     if abs(scenario.robot.speed) <= v_target:
         raise ScenarioError(
             f"robot.speed: |v_R| = {abs(scenario.robot.speed)} must exceed the target speed "
-            f"v_T = {v_target} (Assumption 3.1)")
+            f"v_T = {v_target} (Assumption 3.1)"
+        )
     problem = timebase.sample_time_problem(scenario.sample_time)
     if problem:
         raise ScenarioError(f"sample_time: {problem}")
     if not math.isfinite(scenario.duration / scenario.sample_time):
-        raise ScenarioError(f"duration: {scenario.duration} s is too many sample times of "
-                            f"{scenario.sample_time} s to count")
+        raise ScenarioError(
+            f"duration: {scenario.duration} s is too many sample times of "
+            f"{scenario.sample_time} s to count"
+        )
     for i, sensor in enumerate(scenario.sensors):
         if not timebase.sensor_period(sensor.rate, scenario.sample_time) <= max(scenario.steps, 1):
-            raise ScenarioError(f"sensors[{i}].rate: {sensor.rate} Hz reports less than once within duration")
+            raise ScenarioError(
+                f"sensors[{i}].rate: {sensor.rate} Hz reports less than once within duration"
+            )
         try:
             timebase.period_steps(sensor.rate, scenario.sample_time)
         except timebase.TimeBaseError as error:
@@ -486,7 +566,8 @@ def validate(scenario: Scenario) -> None:
     if r_robot >= r_target:
         raise ScenarioError(
             f"robot.start: the robot must start nearer the observer than the target "
-            f"(r_R = {r_robot:.3f} m >= r_T = {r_target:.3f} m)")
+            f"(r_R = {r_robot:.3f} m >= r_T = {r_target:.3f} m)"
+        )
 
 
 def leaf_keys(raw: Any, prefix: str = "") -> list[str]:
@@ -517,8 +598,10 @@ def bundled_path(name: str) -> Path:
     stem = name if own else "paper_" + name.replace(".", "_").replace("-", "_")
     path = Path(str(resources.files(BUNDLED_PACKAGE).joinpath(BUNDLED_FOLDER, f"{stem}.yaml")))
     if not path.is_file():
-        raise ScenarioError(f"scenario {name!r}: not a file and not a bundled scenario "
-                            f"(bundled: {', '.join(list_bundled() + list_own())})")
+        raise ScenarioError(
+            f"scenario {name!r}: not a file and not a bundled scenario "
+            f"(bundled: {', '.join(list_bundled() + list_own())})"
+        )
     return path
 
 
@@ -528,7 +611,7 @@ def list_bundled() -> list[str]:
     names = []
     for entry in sorted(folder.iterdir(), key=lambda e: e.name):
         if entry.name.startswith("paper_") and entry.name.endswith(".yaml"):
-            names.append(entry.name[len("paper_"):-len(".yaml")].replace("_", ".", 1))
+            names.append(entry.name[len("paper_") : -len(".yaml")].replace("_", ".", 1))
     return names
 
 
@@ -536,17 +619,24 @@ def list_own() -> list[str]:
     """Names of the project's own bundled cases (``scenarios/hard_*.yaml``, every value
     ``chosen``), sorted: ['hard_long_delay', 'hard_unequal_sensors', 'hard_zigzag']."""
     folder = resources.files(BUNDLED_PACKAGE).joinpath(BUNDLED_FOLDER)
-    return sorted(entry.name[:-len(".yaml")] for entry in folder.iterdir()
-                  if entry.name.startswith(OWN_PREFIX) and entry.name.endswith(".yaml"))
+    return sorted(
+        entry.name[: -len(".yaml")]
+        for entry in folder.iterdir()
+        if entry.name.startswith(OWN_PREFIX) and entry.name.endswith(".yaml")
+    )
 
 
 def _yaml_problem(error: yaml.YAMLError) -> str:
     """A YAML parse error on one line: ``while parsing ... at line 2, column 14: expected ...``."""
     parts = []
-    for text, mark in ((getattr(error, "context", None), getattr(error, "context_mark", None)),
-                       (getattr(error, "problem", None), getattr(error, "problem_mark", None))):
+    for text, mark in (
+        (getattr(error, "context", None), getattr(error, "context_mark", None)),
+        (getattr(error, "problem", None), getattr(error, "problem_mark", None)),
+    ):
         if text:
-            parts.append(f"{text} at line {mark.line + 1}, column {mark.column + 1}" if mark else text)
+            parts.append(
+                f"{text} at line {mark.line + 1}, column {mark.column + 1}" if mark else text
+            )
     return ": ".join(parts) if parts else " ".join(str(error).split())
 
 

@@ -10,6 +10,7 @@ here: with a few hundred such files left by earlier runs, a 6.4 graph at x5 got 
 file nobody holds any more belongs to dead processes only, and is removed (as eProsima's
 ``fastdds shm clean`` does). Pure Python, no rclpy.
 """
+
 from __future__ import annotations
 
 import fcntl
@@ -45,9 +46,12 @@ def stale_segments(shm_dir: Path = SHM_DIR) -> list[str]:
         names = {p.name for p in shm_dir.glob(f"{PREFIX}*")}
     except OSError:
         return []
-    segments = {n[:-len(LOCK_SUFFIX)] if n.endswith(LOCK_SUFFIX) else n for n in names}
-    return sorted(name for name in segments
-                  if f"{name}{LOCK_SUFFIX}" not in names or _lock_is_free(shm_dir / f"{name}{LOCK_SUFFIX}"))
+    segments = {n[: -len(LOCK_SUFFIX)] if n.endswith(LOCK_SUFFIX) else n for n in names}
+    return sorted(
+        name
+        for name in segments
+        if f"{name}{LOCK_SUFFIX}" not in names or _lock_is_free(shm_dir / f"{name}{LOCK_SUFFIX}")
+    )
 
 
 def remove_stale_segments(shm_dir: Path = SHM_DIR) -> list[str]:
@@ -57,12 +61,16 @@ def remove_stale_segments(shm_dir: Path = SHM_DIR) -> list[str]:
     before its lock is taken."""
     removed = []
     for name in stale_segments(shm_dir):
-        for path in (shm_dir / name, shm_dir / f"sem.{name}_mutex", shm_dir / f"{name}{LOCK_SUFFIX}"):
+        for path in (
+            shm_dir / name,
+            shm_dir / f"sem.{name}_mutex",
+            shm_dir / f"{name}{LOCK_SUFFIX}",
+        ):
             try:
                 path.unlink()
             except FileNotFoundError:
                 pass
             except OSError:
-                break       # not ours to remove (permissions): leave the rest, lock file last
+                break  # not ours to remove (permissions): leave the rest, lock file last
         removed.append(name)
     return removed

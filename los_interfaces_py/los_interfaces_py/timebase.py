@@ -19,6 +19,7 @@ scenario steps that are multiples of it.
 
 Every error is a :class:`TimeBaseError` (a ValueError) whose message says what is wrong.
 """
+
 from __future__ import annotations
 
 import math
@@ -86,10 +87,14 @@ def sample_time_problem(sample_time: float) -> str | None:
     """Why ``sample_time`` [s] cannot be a sample time (a finite number > 0, at least 1 ns
     once rounded to ns, its ns within the float range), or None. The message leaves the
     name out: callers prefix it."""
-    if isinstance(sample_time, bool) or not isinstance(sample_time, (int, float)) \
-            or not math.isfinite(sample_time) or sample_time <= 0.0:
+    if (
+        isinstance(sample_time, bool)
+        or not isinstance(sample_time, (int, float))
+        or not math.isfinite(sample_time)
+        or sample_time <= 0.0
+    ):
         return f"must be finite and > 0, got {sample_time!r}"
-    problem = seconds_problem(float(sample_time))   # its nanoseconds overflow a float
+    problem = seconds_problem(float(sample_time))  # its nanoseconds overflow a float
     if problem:
         return problem
     if seconds_to_ns(float(sample_time)) < 1:
@@ -127,14 +132,17 @@ def resolve_origin(time_origin: float, sample_ns: int, start_ns: int) -> int:
 @dataclass(frozen=True)
 class SampleGrid:
     """The grid t_k = k * sample_ns with the scenario's origin (see the module docstring)."""
-    sample_time: float   # [s]
-    origin_ns: int       # scenario time 0 [ns of ROS time]
+
+    sample_time: float  # [s]
+    origin_ns: int  # scenario time 0 [ns of ROS time]
 
     @classmethod
-    def create(cls, sample_time: float, time_origin: float, start_ns: int) -> "SampleGrid":
+    def create(cls, sample_time: float, time_origin: float, start_ns: int) -> SampleGrid:
         """The grid of a node that starts at ``start_ns`` (used only when time_origin < 0)."""
-        return cls(float(sample_time),
-                   resolve_origin(time_origin, sample_period_ns(sample_time), start_ns))
+        return cls(
+            float(sample_time),
+            resolve_origin(time_origin, sample_period_ns(sample_time), start_ns),
+        )
 
     @property
     def sample_ns(self) -> int:
@@ -191,13 +199,22 @@ def period_steps(rate: float, sample_time: float) -> int:
 
     Raises TimeBaseError when ``rate`` is not finite and > 0, or when 1 / (rate T_s) is not a
     whole number >= 1 (within PERIOD_TOLERANCE)."""
-    if isinstance(rate, bool) or not isinstance(rate, (int, float)) or not math.isfinite(rate) \
-            or rate <= 0.0:
+    if (
+        isinstance(rate, bool)
+        or not isinstance(rate, (int, float))
+        or not math.isfinite(rate)
+        or rate <= 0.0
+    ):
         raise TimeBaseError(f"must be finite and > 0, got {rate!r}")
     sample_time = check_sample_time(sample_time)
     period = sensor_period(rate, sample_time)
-    if not math.isfinite(period) or period < _PERIOD_FLOOR \
-            or abs(period - round(period)) > PERIOD_TOLERANCE:
-        raise TimeBaseError(f"the sensor period 1/rate = {1.0 / rate!r} s must be a whole "
-                            f"multiple (>= 1) of sample_time = {sample_time!r} s")
+    if (
+        not math.isfinite(period)
+        or period < _PERIOD_FLOOR
+        or abs(period - round(period)) > PERIOD_TOLERANCE
+    ):
+        raise TimeBaseError(
+            f"the sensor period 1/rate = {1.0 / rate!r} s must be a whole "
+            f"multiple (>= 1) of sample_time = {sample_time!r} s"
+        )
     return int(round(period))

@@ -4,6 +4,7 @@ what every field means. The README's topic table is generated from it (``markdow
 Names are relative, so a whole group can run in a namespace; ``/clock`` and ``/diagnostics``
 are global, as ROS tools expect.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -11,9 +12,9 @@ from dataclasses import dataclass
 
 @dataclass(frozen=True)
 class QosSpec:
-    reliability: str = "reliable"     # reliable | best_effort
-    durability: str = "volatile"      # volatile | transient_local
-    depth: int = 50                   # KEEP_LAST depth
+    reliability: str = "reliable"  # reliable | best_effort
+    durability: str = "volatile"  # volatile | transient_local
+    depth: int = 50  # KEEP_LAST depth
 
     def describe(self) -> str:
         return f"{self.reliability}, {self.durability}, keep last {self.depth}"
@@ -27,67 +28,133 @@ DIAGNOSTICS_QOS = QosSpec(depth=20)
 @dataclass(frozen=True)
 class TopicSpec:
     name: str
-    type_name: str          # e.g. "nav_msgs/msg/Odometry"
+    type_name: str  # e.g. "nav_msgs/msg/Odometry"
     qos: QosSpec
     publisher: str
     subscribers: str
-    fields: str             # field meanings, SI units, REP-103 frames
+    fields: str  # field meanings, SI units, REP-103 frames
 
 
 TARGET_TRUTH = TopicSpec(
-    "target/truth", "nav_msgs/msg/Odometry", DATA_QOS, "target_sim", "range_sensor (each), launcher",
+    "target/truth",
+    "nav_msgs/msg/Odometry",
+    DATA_QOS,
+    "target_sim",
+    "range_sensor (each), launcher",
     "header.stamp = sample time t_k; header.frame_id = map; child_frame_id = target; pose.pose.position.x/y [m]; "
-    "orientation = yaw theta_T; twist.twist.linear.x/y = world-frame velocity [m/s] (not body frame)")
+    "orientation = yaw theta_T; twist.twist.linear.x/y = world-frame velocity [m/s] (not body frame)",
+)
 ROBOT_TRUTH = TopicSpec(
-    "robot/truth", "nav_msgs/msg/Odometry", DATA_QOS, "robot_sim", "range_sensor (each), launcher",
+    "robot/truth",
+    "nav_msgs/msg/Odometry",
+    DATA_QOS,
+    "robot_sim",
+    "range_sensor (each), launcher",
     "as target/truth, child_frame_id = robot; orientation = yaw theta_R (the commanded heading; with v_R < 0 "
-    "the robot moves against it); twist = v_R (cos theta_R, sin theta_R), 0 while waiting")
+    "the robot moves against it); twist = v_R (cos theta_R, sin theta_R), 0 while waiting",
+)
 DETECTIONS = TopicSpec(
-    "<sensor>/detections", "sensor_msgs/msg/PointCloud2", DATA_QOS, "range_sensor", "observer",
+    "<sensor>/detections",
+    "sensor_msgs/msg/PointCloud2",
+    DATA_QOS,
+    "range_sensor",
+    "observer",
     "one point per detected object; header.stamp = the sample time of the truth it measured; "
     "frame_id = map; fields x, y, z (float32, the detected position in map [m], for "
     "RViz/Foxglove), range [m] and bearing [rad, (-pi, pi], from +x of map, seen from the "
     "sensor] (float64, what the filters use), object_id (uint32: 0 target, 1 robot), sensor_x, "
     "sensor_y (float64, the sensor's position [m]). The observer reads any valid layout: these "
     "fields in any order and at any offsets, among others, with padding, several rows, either "
-    "byte order; range, bearing, sensor_x/y FLOAT32 or FLOAT64, object_id any integer type")
+    "byte order; range, bearing, sensor_x/y FLOAT32 or FLOAT64, object_id any integer type",
+)
 FUSED_TARGET = TopicSpec(
-    "observer/target", "nav_msgs/msg/Odometry", DATA_QOS, "observer", "launcher, recorder",
+    "observer/target",
+    "nav_msgs/msg/Odometry",
+    DATA_QOS,
+    "observer",
+    "launcher, recorder",
     "fused target estimate X_0 (36) at the sample stamp; pose.covariance / twist.covariance: the x, y blocks "
-    "of P_0 (37) (row-major 6x6, x and y entries only)")
+    "of P_0 (37) (row-major 6x6, x and y entries only)",
+)
 FUSED_ROBOT = TopicSpec(
-    "observer/robot", "nav_msgs/msg/Odometry", DATA_QOS, "observer", "launcher, recorder",
-    "fused robot estimate, as observer/target")
+    "observer/robot",
+    "nav_msgs/msg/Odometry",
+    DATA_QOS,
+    "observer",
+    "launcher, recorder",
+    "fused robot estimate, as observer/target",
+)
 LOCAL_ESTIMATE = TopicSpec(
-    "observer/<sensor>/target", "nav_msgs/msg/Odometry", DATA_QOS, "observer", "launcher, recorder",
-    "the local EKF estimate of one sensor for the target, with its covariance P_i")
+    "observer/<sensor>/target",
+    "nav_msgs/msg/Odometry",
+    DATA_QOS,
+    "observer",
+    "launcher, recorder",
+    "the local EKF estimate of one sensor for the target, with its covariance P_i",
+)
 PREDICTED_TARGET = TopicSpec(
-    "observer/target_predicted", "nav_msgs/msg/Odometry", DATA_QOS, "observer", "launcher, recorder",
-    "the n-step prediction X(k+n|k), P(k+n|k) (40)-(41); header.stamp = t_k + n T_s")
+    "observer/target_predicted",
+    "nav_msgs/msg/Odometry",
+    DATA_QOS,
+    "observer",
+    "launcher, recorder",
+    "the n-step prediction X(k+n|k), P(k+n|k) (40)-(41); header.stamp = t_k + n T_s",
+)
 COMMAND = TopicSpec(
-    "observer/cmd", "geometry_msgs/msg/TwistStamped", DATA_QOS, "observer", "command_link",
+    "observer/cmd",
+    "geometry_msgs/msg/TwistStamped",
+    DATA_QOS,
+    "observer",
+    "command_link",
     "steering command as a world-frame velocity setpoint (as MAVROS setpoint_velocity/cmd_vel): "
     "header.stamp = the instant it must take effect (t_k + n T_s with the predictor, t_k "
     "without); header.frame_id = map; twist.linear.x/y = v_R (cos theta_R, sin theta_R) [m/s] in "
     "map (not body frame); twist.linear.z = 0; twist.angular = 0 [rad/s] (model (27) commands no "
     "turn rate). The heading theta_R is the velocity's direction, turned by pi when v_R < 0 (the "
     "robot, knowing its v_R, moves against its heading); a zero velocity, a frame other than map "
-    "or a non-zero linear.z or angular field is rejected")
+    "or a non-zero linear.z or angular field is rejected",
+)
 ROBOT_COMMAND = TopicSpec(
-    "robot/cmd", "geometry_msgs/msg/TwistStamped", DATA_QOS, "command_link", "robot_sim",
+    "robot/cmd",
+    "geometry_msgs/msg/TwistStamped",
+    DATA_QOS,
+    "command_link",
+    "robot_sim",
     "observer/cmd after the link's injected delay: the same serialized CDR message, never deserialized "
-    "(Fast DDS may pad an odd-length payload with up to 3 zero bytes)")
+    "(Fast DDS may pad an odd-length payload with up to 3 zero bytes)",
+)
 CLOCK = TopicSpec(
-    "/clock", "rosgraph_msgs/msg/Clock", CLOCK_QOS, "clock", "every node with use_sim_time",
+    "/clock",
+    "rosgraph_msgs/msg/Clock",
+    CLOCK_QOS,
+    "clock",
+    "every node with use_sim_time",
     "simulated time, one step per message at rate_factor x wall time; never jumps (a busy machine slows "
-    "it, counted as slipped steps)")
+    "it, counted as slipped steps)",
+)
 DIAGNOSTICS = TopicSpec(
-    "/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", DIAGNOSTICS_QOS, "every node", "launcher",
+    "/diagnostics",
+    "diagnostic_msgs/msg/DiagnosticArray",
+    DIAGNOSTICS_QOS,
+    "every node",
+    "launcher",
     "one DiagnosticStatus per node; values are key/value strings (fusion weights, tr P, missing sensors, "
-    "law saturation, link delays, late and early commands, command age)")
+    "law saturation, link delays, late and early commands, command age)",
+)
 
-TOPICS: tuple[TopicSpec, ...] = (TARGET_TRUTH, ROBOT_TRUTH, DETECTIONS, FUSED_TARGET, FUSED_ROBOT, LOCAL_ESTIMATE,
-                                 PREDICTED_TARGET, COMMAND, ROBOT_COMMAND, CLOCK, DIAGNOSTICS)
+TOPICS: tuple[TopicSpec, ...] = (
+    TARGET_TRUTH,
+    ROBOT_TRUTH,
+    DETECTIONS,
+    FUSED_TARGET,
+    FUSED_ROBOT,
+    LOCAL_ESTIMATE,
+    PREDICTED_TARGET,
+    COMMAND,
+    ROBOT_COMMAND,
+    CLOCK,
+    DIAGNOSTICS,
+)
 
 
 def detections_topic(sensor_name: str) -> str:
@@ -100,8 +167,13 @@ def local_estimate_topic(sensor_name: str) -> str:
 
 def markdown_table() -> str:
     """The topic table as markdown, for the README."""
-    lines = ["| topic | type | QoS | publisher | subscribers | fields |", "|---|---|---|---|---|---|"]
+    lines = [
+        "| topic | type | QoS | publisher | subscribers | fields |",
+        "|---|---|---|---|---|---|",
+    ]
     for t in TOPICS:
-        lines.append(f"| `{t.name}` | `{t.type_name}` | {t.qos.describe()} | {t.publisher} | {t.subscribers} | "
-                     f"{t.fields} |")
+        lines.append(
+            f"| `{t.name}` | `{t.type_name}` | {t.qos.describe()} | {t.publisher} | {t.subscribers} | "
+            f"{t.fields} |"
+        )
     return "\n".join(lines)

@@ -7,6 +7,7 @@ deserializes, so it works for any message type (``message_type``; "" detects the
 input topic from the graph, waiting until a publisher appears). The logic is
 ``los_robot_sim.core.link.DelayLine``; this node only moves bytes and reads the clock.
 """
+
 from __future__ import annotations
 
 import math
@@ -14,6 +15,9 @@ import sys
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+
 from los_interfaces_py.params import LINK_NODE
 from los_interfaces_py.ros_params import (
     Param,
@@ -22,8 +26,8 @@ from los_interfaces_py.ros_params import (
     diagnostics_message,
     import_message_type,
     on_backward_time_jump,
-    report_matching_while_held,
     qos_profile,
+    report_matching_while_held,
     run_node,
 )
 from los_interfaces_py.timebase import sample_time_problem
@@ -34,12 +38,9 @@ from los_interfaces_py.topics import (
     DIAGNOSTICS_QOS,
     ROBOT_COMMAND,
 )
-from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
-
 from los_robot_sim.core.link import DelayLine
 
-TYPE_DETECTION_PERIOD = 0.1   # [s, steady clock] how often the graph is polled for the input type
+TYPE_DETECTION_PERIOD = 0.1  # [s, steady clock] how often the graph is polled for the input type
 
 
 def _message_type_problem(value: str) -> str | None:
@@ -62,20 +63,55 @@ def _topic_problem(value: str) -> str | None:
 
 PARAMETERS = (
     Param("input_topic", COMMAND.name, "topic whose messages are delayed", check=_topic_problem),
-    Param("output_topic", ROBOT_COMMAND.name, "topic the delayed messages are republished on", check=_topic_problem),
-    Param("message_type", COMMAND.type_name,
-          "message type of both topics, pkg/msg/Type; empty: detect it from the graph (waits for the input topic)",
-          check=_message_type_problem),
+    Param(
+        "output_topic",
+        ROBOT_COMMAND.name,
+        "topic the delayed messages are republished on",
+        check=_topic_problem,
+    ),
+    Param(
+        "message_type",
+        COMMAND.type_name,
+        "message type of both topics, pkg/msg/Type; empty: detect it from the graph (waits for the input topic)",
+        check=_message_type_problem,
+    ),
     Param("delay", 0.0, "fixed delay [s of ROS time]", min=0.0),
-    Param("delay_steps", 0, "further delay in samples: total delay = delay + delay_steps * sample_time", min=0),
-    Param("sample_time", 0.1, "sample time T_s [s] for delay_steps", min=0.0,
-          check=sample_time_problem),
-    Param("jitter", 0.0, "uniform jitter [s]: each delay + U[-jitter, +jitter], clipped at >= 0", min=0.0),
+    Param(
+        "delay_steps",
+        0,
+        "further delay in samples: total delay = delay + delay_steps * sample_time",
+        min=0,
+    ),
+    Param(
+        "sample_time",
+        0.1,
+        "sample time T_s [s] for delay_steps",
+        min=0.0,
+        check=sample_time_problem,
+    ),
+    Param(
+        "jitter",
+        0.0,
+        "uniform jitter [s]: each delay + U[-jitter, +jitter], clipped at >= 0",
+        min=0.0,
+    ),
     Param("drop_probability", 0.0, "probability that a message is dropped", min=0.0, max=1.0),
     Param("seed", 0, "seed of the drop and jitter draws (numpy default_rng)", min=0),
-    Param("check_period", 0.002, "how often due messages are released [s of ROS time]", min=0.0, check=_positive),
+    Param(
+        "check_period",
+        0.002,
+        "how often due messages are released [s of ROS time]",
+        min=0.0,
+        check=_positive,
+    ),
     Param("max_pending", 10000, "most messages held at once; more are refused and counted", min=1),
-    Param("diagnostics_period", 1.0, "period of the /diagnostics status [s of ROS time]", min=0.0, check=_positive),
+    Param(
+        "diagnostics_period",
+        1.0,
+        "period of the /diagnostics status [s of ROS time]",
+        min=0.0,
+        check=_positive,
+    ),
 )
 
 
@@ -98,9 +134,13 @@ class CommandLinkNode(Node):
         except RuntimeError as error:
             raise ParameterError(f"output_topic: {str(error).split(', at ')[0]}") from None
         if self._input == self._output:
-            raise ParameterError(f"output_topic: must differ from input_topic, both resolve to {self._input}")
+            raise ParameterError(
+                f"output_topic: must differ from input_topic, both resolve to {self._input}"
+            )
         self._delay_s = p["delay"] + p["delay_steps"] * p["sample_time"]
-        self._line = DelayLine(self._delay_s, p["jitter"], p["drop_probability"], p["seed"], p["max_pending"])
+        self._line = DelayLine(
+            self._delay_s, p["jitter"], p["drop_probability"], p["seed"], p["max_pending"]
+        )
         self._params = p
         self._type_name: str | None = None
         self._pub = None
@@ -110,35 +150,47 @@ class CommandLinkNode(Node):
         self._summary_logged = False
         self._time_resets = 0
 
-        self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS.name, qos_profile(DIAGNOSTICS_QOS))
+        self._diag_pub = self.create_publisher(
+            DiagnosticArray, DIAGNOSTICS.name, qos_profile(DIAGNOSTICS_QOS)
+        )
         self._diag_timer = self.create_timer(p["diagnostics_period"], self._publish_diagnostics)
         self._jump_handle = on_backward_time_jump(self, self._on_time_jump)
         report_matching_while_held(self, self._diag_pub)
         if p["message_type"]:
             self._connect(p["message_type"], import_message_type(p["message_type"]))
         else:
-            self.get_logger().info(f"waiting for a publisher on {self._input} to learn its message type")
-            self._detect_timer = self.create_timer(TYPE_DETECTION_PERIOD, self._detect_type,
-                                                   clock=Clock(clock_type=ClockType.STEADY_TIME))
+            self.get_logger().info(
+                f"waiting for a publisher on {self._input} to learn its message type"
+            )
+            self._detect_timer = self.create_timer(
+                TYPE_DETECTION_PERIOD,
+                self._detect_type,
+                clock=Clock(clock_type=ClockType.STEADY_TIME),
+            )
 
     # ------------------------------------------------------------------ setup
     def _connect(self, type_name: str, msg_type: Any) -> None:
         qos = qos_profile(DATA_QOS)
         self._type_name = type_name
         self._pub = self.create_publisher(msg_type, self._output, qos)
-        self._sub = self.create_subscription(msg_type, self._input, self._on_message, qos, raw=True)
+        self._sub = self.create_subscription(
+            msg_type, self._input, self._on_message, qos, raw=True
+        )
         self._check_timer = self.create_timer(self._params["check_period"], self._on_check)
         self.get_logger().info(
             f"{self._input} -> {self._output} ({type_name}): delay {self._delay_s:.6g} s, jitter "
             f"{self._params['jitter']:.6g} s, drop probability {self._params['drop_probability']:.6g}, "
-            f"seed {self._params['seed']}")
+            f"seed {self._params['seed']}"
+        )
 
     def _detect_type(self) -> None:
         types = dict(self.get_topic_names_and_types()).get(self._input)
         if not types:
             return
         if len(types) > 1:
-            self.get_logger().warning(f"{self._input} carries several types {types}; using {types[0]}")
+            self.get_logger().warning(
+                f"{self._input} carries several types {types}; using {types[0]}"
+            )
         try:
             msg_type = import_message_type(types[0])
         except ValueError as error:
@@ -152,12 +204,16 @@ class CommandLinkNode(Node):
     def _on_message(self, data: bytes) -> None:
         now = self.get_clock().now().nanoseconds
         if self._line.push(data, now) is None:
-            self.get_logger().debug(f"dropped message {self._line.received} ({self._line.dropped} dropped, "
-                                    f"{self._line.overflowed} refused: queue full)")
+            self.get_logger().debug(
+                f"dropped message {self._line.received} ({self._line.dropped} dropped, "
+                f"{self._line.overflowed} refused: queue full)"
+            )
             if self._line.overflowed:
-                self.get_logger().warning(f"{self._line.overflowed} messages refused: {self._line.pending} pending",
-                                          throttle_duration_sec=5.0)
-        self._release(now)     # a zero delay goes straight through
+                self.get_logger().warning(
+                    f"{self._line.overflowed} messages refused: {self._line.pending} pending",
+                    throttle_duration_sec=5.0,
+                )
+        self._release(now)  # a zero delay goes straight through
 
     def _on_time_jump(self, delta_ns: int) -> None:
         """ROS time went back (a sim clock restarted, a bag looping): the waiting messages'
@@ -166,8 +222,10 @@ class CommandLinkNode(Node):
             return
         self._time_resets += 1
         dropped = self._line.flush(self._params["seed"])
-        self.get_logger().warning(f"ROS time jumped back by {-delta_ns / 1e9:.3f} s: link reset, {dropped} waiting "
-                                  "messages dropped")
+        self.get_logger().warning(
+            f"ROS time jumped back by {-delta_ns / 1e9:.3f} s: link reset, {dropped} waiting "
+            "messages dropped"
+        )
 
     def _on_check(self) -> None:
         self._release(self.get_clock().now().nanoseconds)
@@ -180,17 +238,23 @@ class CommandLinkNode(Node):
     def _values(self) -> dict[str, str]:
         stats = self._line.stats()
         return {
-            "input_topic": self._input, "output_topic": self._output,
+            "input_topic": self._input,
+            "output_topic": self._output,
             "message_type": self._type_name or "(waiting for the input topic)",
             "configured_delay_ms": f"{self._delay_s * 1e3:.3f}",
             "jitter_ms": f"{self._params['jitter'] * 1e3:.3f}",
             "drop_probability": f"{self._params['drop_probability']:.6g}",
-            "received": str(self._line.received), "released": str(self._line.released),
-            "dropped": str(self._line.dropped), "overflowed": str(self._line.overflowed),
-            "pending": str(self._line.pending), "flushed": str(self._line.flushed),
+            "received": str(self._line.received),
+            "released": str(self._line.released),
+            "dropped": str(self._line.dropped),
+            "overflowed": str(self._line.overflowed),
+            "pending": str(self._line.pending),
+            "flushed": str(self._line.flushed),
             "time_resets": str(self._time_resets),
-            "applied_delay_count": str(stats.count), "applied_delay_mean_ms": _ms(stats.mean_ns),
-            "applied_delay_min_ms": _ms(stats.min_ns), "applied_delay_max_ms": _ms(stats.max_ns),
+            "applied_delay_count": str(stats.count),
+            "applied_delay_mean_ms": _ms(stats.mean_ns),
+            "applied_delay_min_ms": _ms(stats.min_ns),
+            "applied_delay_max_ms": _ms(stats.max_ns),
             "applied_delay_last_ms": _ms(stats.last_ns),
             "max_release_lateness_ms": _ms(self._line.max_release_lateness_ns),
         }
@@ -202,17 +266,26 @@ class CommandLinkNode(Node):
             level, message = DiagnosticStatus.WARN, "queue full: messages refused"
         else:
             level, message = DiagnosticStatus.OK, "delaying"
-        self._diag_pub.publish(diagnostics_message(self.get_name(), level, message, self._values(),
-                                                   self.get_clock().now().nanoseconds,
-                                                   self.get_fully_qualified_name()))
+        self._diag_pub.publish(
+            diagnostics_message(
+                self.get_name(),
+                level,
+                message,
+                self._values(),
+                self.get_clock().now().nanoseconds,
+                self.get_fully_qualified_name(),
+            )
+        )
 
     def summary(self) -> str:
         """One line: what the link did (also logged at shutdown)."""
         v = self._values()
-        return (f"link {v['input_topic']} -> {v['output_topic']}: received {v['received']}, released "
-                f"{v['released']}, dropped {v['dropped']}, refused {v['overflowed']}, pending {v['pending']}; "
-                f"applied delay [ms] mean {v['applied_delay_mean_ms']} min {v['applied_delay_min_ms']} max "
-                f"{v['applied_delay_max_ms']} (configured {v['configured_delay_ms']}, jitter {v['jitter_ms']})")
+        return (
+            f"link {v['input_topic']} -> {v['output_topic']}: received {v['received']}, released "
+            f"{v['released']}, dropped {v['dropped']}, refused {v['overflowed']}, pending {v['pending']}; "
+            f"applied delay [ms] mean {v['applied_delay_mean_ms']} min {v['applied_delay_min_ms']} max "
+            f"{v['applied_delay_max_ms']} (configured {v['configured_delay_ms']}, jitter {v['jitter_ms']})"
+        )
 
     def destroy_node(self) -> None:
         summary, first = self.summary(), not self._summary_logged

@@ -14,11 +14,18 @@ subscriptions to /clock exist, and with ``wait_for_start`` also until its ``~/st
 (std_srvs/Trigger) is called; then it starts. At ``end_time`` (> 0) it stops advancing and keeps
 publishing end_time once per wall second.
 """
+
 from __future__ import annotations
 
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock as ClockMsg
+from std_srvs.srv import Trigger
+
+from los_interfaces_py import topics
 from los_interfaces_py.conversions import clock_message
 from los_interfaces_py.ros_params import (
     Param,
@@ -28,12 +35,6 @@ from los_interfaces_py.ros_params import (
     qos_profile,
     run_node,
 )
-from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
-from rosgraph_msgs.msg import Clock as ClockMsg
-from std_srvs.srv import Trigger
-
-from los_interfaces_py import topics
 from los_interfaces_py.timebase import NS_PER_S, sample_time_problem, seconds_to_ns
 
 
@@ -42,18 +43,41 @@ def _positive(value: float) -> str | None:
 
 
 PARAMETERS = (
-    Param("rate_factor", 1.0, "simulated seconds per wall second (1 = real time, 10 = ten times faster)",
-          min=0.0, check=_positive),
-    Param("step", 0.005, "simulated seconds per /clock message [s] (> 0, at least 1 ns)", min=0.0,
-          check=sample_time_problem),
+    Param(
+        "rate_factor",
+        1.0,
+        "simulated seconds per wall second (1 = real time, 10 = ten times faster)",
+        min=0.0,
+        check=_positive,
+    ),
+    Param(
+        "step",
+        0.005,
+        "simulated seconds per /clock message [s] (> 0, at least 1 ns)",
+        min=0.0,
+        check=sample_time_problem,
+    ),
     Param("start_time", 0.0, "simulated time of the first /clock message [s]", min=0.0),
-    Param("wait_for_subscribers", 0, "hold the time at start_time until at least this many subscriptions to "
-          "/clock exist (0: start at once)", min=0),
-    Param("wait_for_start", False, "also hold the time at start_time until the ~/start service (std_srvs/Trigger) "
-          "is called, e.g. by a launcher once every data path is matched"),
+    Param(
+        "wait_for_subscribers",
+        0,
+        "hold the time at start_time until at least this many subscriptions to "
+        "/clock exist (0: start at once)",
+        min=0,
+    ),
+    Param(
+        "wait_for_start",
+        False,
+        "also hold the time at start_time until the ~/start service (std_srvs/Trigger) "
+        "is called, e.g. by a launcher once every data path is matched",
+    ),
     Param("end_time", 0.0, "stop advancing at this simulated time [s] (0: run forever)", min=0.0),
-    Param("catch_up", False, "when behind schedule, jump several steps to keep the rate factor on average "
-          "(false: one step per message, the rate falls instead)"),
+    Param(
+        "catch_up",
+        False,
+        "when behind schedule, jump several steps to keep the rate factor on average "
+        "(false: one step per message, the rate falls instead)",
+    ),
 )
 
 
@@ -63,22 +87,28 @@ class SimClockNode(Node):
     def __init__(self) -> None:
         super().__init__("sim_clock")
         if self.get_parameter("use_sim_time").value:
-            raise ParameterError("use_sim_time: sim_clock is the source of /clock and runs on wall time; "
-                                 "it cannot use simulated time")
+            raise ParameterError(
+                "use_sim_time: sim_clock is the source of /clock and runs on wall time; "
+                "it cannot use simulated time"
+            )
         p = declare_parameters(self, PARAMETERS)
         self.rate_factor = float(p["rate_factor"])
         self.step_ns = seconds_to_ns(p["step"])
         self.start_ns = seconds_to_ns(p["start_time"])
         self.end_ns = seconds_to_ns(p["end_time"]) if p["end_time"] > 0.0 else None
         if self.end_ns is not None and self.end_ns <= self.start_ns:
-            raise ParameterError(f"end_time: must be > start_time = {p['start_time']!r} (or 0: run forever), "
-                                 f"got {p['end_time']!r}")
+            raise ParameterError(
+                f"end_time: must be > start_time = {p['start_time']!r} (or 0: run forever), "
+                f"got {p['end_time']!r}"
+            )
         self.wait_for_subscribers = int(p["wait_for_subscribers"])
         self.catch_up = bool(p["catch_up"])
         self.start_requested = not p["wait_for_start"]
 
         self.sim_ns = self.start_ns
-        self.running_since: float | None = None   # wall (monotonic) time when time started advancing
+        self.running_since: float | None = (
+            None  # wall (monotonic) time when time started advancing
+        )
         self.published = 0
         self.coalesced_steps = 0
         self.slipped_steps = 0
@@ -87,19 +117,29 @@ class SimClockNode(Node):
         self._last_diag_sim_ns = self.start_ns
         self._last_diag_wall = time.monotonic()
 
-        self.clock_pub = self.create_publisher(ClockMsg, topics.CLOCK.name, qos_profile(topics.CLOCK_QOS))
-        self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name,
-                                              qos_profile(topics.DIAGNOSTICS_QOS))
+        self.clock_pub = self.create_publisher(
+            ClockMsg, topics.CLOCK.name, qos_profile(topics.CLOCK_QOS)
+        )
+        self.diag_pub = self.create_publisher(
+            DiagnosticArray, topics.DIAGNOSTICS.name, qos_profile(topics.DIAGNOSTICS_QOS)
+        )
         if not self.start_requested:
             self.create_service(Trigger, "~/start", self._on_start)
         period = self.step_ns / NS_PER_S / self.rate_factor
-        self.timer = self.create_timer(period, self._on_timer, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.timer = self.create_timer(
+            period, self._on_timer, clock=Clock(clock_type=ClockType.STEADY_TIME)
+        )
         self.get_logger().info(
             f"/clock from {p['start_time']} s, step {p['step']} s every {period:.6f} wall s "
             f"(rate x{self.rate_factor:g}{', catching up' if self.catch_up else ''})"
-            + (f", waiting for {self.wait_for_subscribers} subscribers" if self.wait_for_subscribers else "")
+            + (
+                f", waiting for {self.wait_for_subscribers} subscribers"
+                if self.wait_for_subscribers
+                else ""
+            )
             + ("" if self.start_requested else ", waiting for ~/start")
-            + (f", until {p['end_time']} s" if self.end_ns is not None else ""))
+            + (f", until {p['end_time']} s" if self.end_ns is not None else "")
+        )
 
     # ------------------------------------------------------------------ timer
     def _on_timer(self) -> None:
@@ -107,9 +147,11 @@ class SimClockNode(Node):
         if self.running_since is None:
             # The graph's count, and the publisher's own matched count (a subscription can be in the
             # graph a moment before this publisher matches it; messages sent before are lost).
-            subscribers = min(self.count_subscribers(topics.CLOCK.name), self.clock_pub.get_subscription_count())
+            subscribers = min(
+                self.count_subscribers(topics.CLOCK.name), self.clock_pub.get_subscription_count()
+            )
             if subscribers < self.wait_for_subscribers or not self.start_requested:
-                self._publish(self.start_ns)          # hold at start_time
+                self._publish(self.start_ns)  # hold at start_time
                 self._maybe_diagnostics(wall)
                 return
             # Half a period back: the timer's ticks fall mid-step, so their jitter never crosses
@@ -123,8 +165,11 @@ class SimClockNode(Node):
                 self._last_end_publish = wall
             self._maybe_diagnostics(wall)
             return
-        scheduled = self.start_ns + int((wall - self.running_since) * self.rate_factor * NS_PER_S
-                                        // self.step_ns) * self.step_ns
+        scheduled = (
+            self.start_ns
+            + int((wall - self.running_since) * self.rate_factor * NS_PER_S // self.step_ns)
+            * self.step_ns
+        )
         if self.catch_up:
             target = scheduled
         else:
@@ -144,8 +189,11 @@ class SimClockNode(Node):
     def _on_start(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         self.start_requested = True
         response.success = True
-        response.message = ("already running" if self.running_since is not None else
-                            f"starting once {self.wait_for_subscribers} /clock subscriptions are matched")
+        response.message = (
+            "already running"
+            if self.running_since is not None
+            else f"starting once {self.wait_for_subscribers} /clock subscriptions are matched"
+        )
         return response
 
     def _publish(self, stamp_ns: int) -> None:
@@ -163,18 +211,35 @@ class SimClockNode(Node):
         if self.sim_ns - self._last_diag_sim_ns < NS_PER_S and wall - self._last_diag_wall < 1.0:
             return
         self._last_diag_sim_ns, self._last_diag_wall = self.sim_ns, wall
-        state = "finished" if self.finished else "running" if self.running_since is not None else "waiting"
+        state = (
+            "finished"
+            if self.finished
+            else "running"
+            if self.running_since is not None
+            else "waiting"
+        )
         values = {
-            "sim_time": f"{self.sim_ns / NS_PER_S:.6f}", "state": state,
-            "rate_factor": f"{self.rate_factor:g}", "achieved_rate_factor": f"{self.achieved_rate(wall):.4f}",
-            "step": f"{self.step_ns / NS_PER_S:g}", "messages": str(self.published),
-            "coalesced_steps": str(self.coalesced_steps), "slipped_steps": str(self.slipped_steps),
+            "sim_time": f"{self.sim_ns / NS_PER_S:.6f}",
+            "state": state,
+            "rate_factor": f"{self.rate_factor:g}",
+            "achieved_rate_factor": f"{self.achieved_rate(wall):.4f}",
+            "step": f"{self.step_ns / NS_PER_S:g}",
+            "messages": str(self.published),
+            "coalesced_steps": str(self.coalesced_steps),
+            "slipped_steps": str(self.slipped_steps),
             "catch_up": str(self.catch_up).lower(),
             "subscribers": str(self.count_subscribers(topics.CLOCK.name)),
         }
-        self.diag_pub.publish(diagnostics_message(self.get_name(), DiagnosticStatus.OK,
-                                                  f"{state} at {self.sim_ns / NS_PER_S:.3f} s", values, self.sim_ns,
-                                                  self.get_fully_qualified_name()))
+        self.diag_pub.publish(
+            diagnostics_message(
+                self.get_name(),
+                DiagnosticStatus.OK,
+                f"{state} at {self.sim_ns / NS_PER_S:.3f} s",
+                values,
+                self.sim_ns,
+                self.get_fully_qualified_name(),
+            )
+        )
 
 
 def main(args: list[str] | None = None) -> int:

@@ -8,11 +8,16 @@ time 0 means that no /clock message has arrived yet, and nothing is published. W
 jumps back (a sim clock restarted, a bag looping) the node starts over: the grid is resolved
 again and the samples from time_origin on are published anew (``time_resets``, a warning).
 """
+
 from __future__ import annotations
 
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+
+from los_interfaces_py import topics
 from los_interfaces_py.conversions import (
     OBJECT_NAMES,
     TARGET_ID,
@@ -27,15 +32,11 @@ from los_interfaces_py.ros_params import (
     declare_parameters,
     diagnostics_message,
     on_backward_time_jump,
-    report_matching_while_held,
     qos_profile,
+    report_matching_while_held,
     run_node,
 )
 from los_interfaces_py.scenario import MOTION_FIELDS, MotionSpec, ScenarioError
-from nav_msgs.msg import Odometry
-from rclpy.node import Node
-
-from los_interfaces_py import topics
 from los_interfaces_py.timebase import SampleGrid
 from los_target_sim.core.motion import TargetMotion, make_motion
 
@@ -46,7 +47,7 @@ _MOTION_DESCRIPTIONS = {
     "clockwise": "circle: move clockwise (else counter-clockwise)",
     "start": "time_varying_heading, straight: position [x, y] at t = 0 [m]",
     "heading0": "time_varying_heading: theta(t) = heading0 + amplitude sin(angular_frequency t) + heading_rate t "
-                "[rad]",
+    "[rad]",
     "amplitude": "time_varying_heading: amplitude of the heading's sine term [rad]",
     "angular_frequency": "time_varying_heading: angular frequency of the heading's sine term [rad/s]",
     "heading_rate": "time_varying_heading: constant turn rate [rad/s]",
@@ -59,10 +60,17 @@ PARAMETERS = (
     *GRID_PARAMETERS,
     Param("motion_type", "straight", "target motion model", choices=tuple(MOTION_FIELDS)),
     Param("speed", 1.0, "target speed v_T [m/s] (> 0)", min=0.0),
-    *(Param(name, default, _MOTION_DESCRIPTIONS.get(name, f"target motion parameter {name}"))
-      for name, default in MOTION_PARAMETER_DEFAULTS.items()),
-    Param("max_catch_up", 10000, "most samples published in one timer call; at start more than this many "
-          "due samples is an invalid time_origin, later the oldest are skipped (counted)", min=1),
+    *(
+        Param(name, default, _MOTION_DESCRIPTIONS.get(name, f"target motion parameter {name}"))
+        for name, default in MOTION_PARAMETER_DEFAULTS.items()
+    ),
+    Param(
+        "max_catch_up",
+        10000,
+        "most samples published in one timer call; at start more than this many "
+        "due samples is an invalid time_origin, later the oldest are skipped (counted)",
+        min=1,
+    ),
 )
 
 
@@ -73,12 +81,16 @@ def motion_from_parameters(values: dict[str, Any]) -> TargetMotion:
     params: dict[str, Any] = {}
     for name, (convert, _default) in MOTION_FIELDS[motion_type].items():
         if name not in values:
-            raise ParameterError(f"{name}: motion type {motion_type} needs it, but target_sim does not declare it")
+            raise ParameterError(
+                f"{name}: motion type {motion_type} needs it, but target_sim does not declare it"
+            )
         value = values[name]
         if name == "points":
             if len(value) % 2:
-                raise ParameterError(f"points: expected [x0, y0, x1, y1, ...] (an even count), got {value!r}")
-            value = [value[i:i + 2] for i in range(0, len(value), 2)]
+                raise ParameterError(
+                    f"points: expected [x0, y0, x1, y1, ...] (an even count), got {value!r}"
+                )
+            value = [value[i : i + 2] for i in range(0, len(value), 2)]
         try:
             params[name] = convert(name, value)
         except ScenarioError as error:
@@ -87,8 +99,9 @@ def motion_from_parameters(values: dict[str, Any]) -> TargetMotion:
         motion = make_motion(MotionSpec(motion_type, params))
         motion.state(0.0)
     except (ValueError, ArithmeticError) as error:
-        raise ParameterError(f"{'points' if motion_type == 'waypoints' else 'motion_type'}: "
-                             f"{motion_type}: {error}") from None
+        raise ParameterError(
+            f"{'points' if motion_type == 'waypoints' else 'motion_type'}: {motion_type}: {error}"
+        ) from None
     return motion
 
 
@@ -113,15 +126,20 @@ class TargetSimNode(Node):
         self.clock_backwards = 0
         self.time_resets = 0
 
-        self.truth_pub = self.create_publisher(Odometry, topics.TARGET_TRUTH.name, qos_profile(topics.DATA_QOS))
-        self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name,
-                                              qos_profile(topics.DIAGNOSTICS_QOS))
+        self.truth_pub = self.create_publisher(
+            Odometry, topics.TARGET_TRUTH.name, qos_profile(topics.DATA_QOS)
+        )
+        self.diag_pub = self.create_publisher(
+            DiagnosticArray, topics.DIAGNOSTICS.name, qos_profile(topics.DIAGNOSTICS_QOS)
+        )
         self.timer = self.create_timer(self.sample_time / 4.0, self._on_timer)
         self.diag_timer = self.create_timer(1.0, self._publish_diagnostics)
         self._jump_handle = on_backward_time_jump(self, self._on_time_jump)
         report_matching_while_held(self, self.diag_pub)
-        self.get_logger().info(f"{self.motion_type} target, T_s = {self.sample_time} s, "
-                               f"time_origin = {self.time_origin} s")
+        self.get_logger().info(
+            f"{self.motion_type} target, T_s = {self.sample_time} s, "
+            f"time_origin = {self.time_origin} s"
+        )
 
     def _now_ns(self) -> int | None:
         """Node time in ns, or None while use_sim_time waits for the first /clock message."""
@@ -138,23 +156,32 @@ class TargetSimNode(Node):
             self.grid = SampleGrid.create(self.sample_time, self.time_origin, now)
             self.next_index = self.grid.first_index
             backlog = len(self.grid.due(self.next_index, now))
-            if backlog > self.max_catch_up and not self.time_resets:   # after a reset: skipped, counted
+            if (
+                backlog > self.max_catch_up and not self.time_resets
+            ):  # after a reset: skipped, counted
                 raise ParameterError(
                     f"time_origin: {self.time_origin} s leaves {backlog} samples due at ROS time "
                     f"{now / 1e9:.3f} s (more than max_catch_up = {self.max_catch_up}); on wall time use a "
-                    f"negative time_origin")
-            self.get_logger().info(f"scenario time 0 at ROS time {self.grid.origin_ns / 1e9:.9f} s")
+                    f"negative time_origin"
+                )
+            self.get_logger().info(
+                f"scenario time 0 at ROS time {self.grid.origin_ns / 1e9:.9f} s"
+            )
         if self.last_stamp is not None and now < self.last_stamp:
             self.clock_backwards += 1
-            self.get_logger().warning(f"ROS time went back to {now / 1e9:.3f} s, before the last sample "
-                                      f"{self.last_stamp / 1e9:.3f} s; waiting for it to catch up",
-                                      throttle_duration_sec=5.0)
+            self.get_logger().warning(
+                f"ROS time went back to {now / 1e9:.3f} s, before the last sample "
+                f"{self.last_stamp / 1e9:.3f} s; waiting for it to catch up",
+                throttle_duration_sec=5.0,
+            )
             return
         due = self.grid.due(self.next_index, now)
         if len(due) > self.max_catch_up:
             self.skipped += len(due) - self.max_catch_up
-            self.get_logger().warning(f"time jumped: skipped {len(due) - self.max_catch_up} samples "
-                                      f"(more than max_catch_up = {self.max_catch_up})")
+            self.get_logger().warning(
+                f"time jumped: skipped {len(due) - self.max_catch_up} samples "
+                f"(more than max_catch_up = {self.max_catch_up})"
+            )
             due = range(due.stop - self.max_catch_up, due.stop)
         for index in due:
             self._publish_sample(index)
@@ -166,8 +193,10 @@ class TargetSimNode(Node):
             return
         self.time_resets += 1
         self.grid, self.last_stamp = None, None
-        self.get_logger().warning(f"ROS time jumped back by {-delta_ns / 1e9:.3f} s: target reset, publishing "
-                                  "again from scenario time 0")
+        self.get_logger().warning(
+            f"ROS time jumped back by {-delta_ns / 1e9:.3f} s: target reset, publishing "
+            "again from scenario time 0"
+        )
 
     def _publish_sample(self, index: int) -> None:
         stamp = self.grid.stamp(index)
@@ -176,7 +205,9 @@ class TargetSimNode(Node):
             msg = odometry(state, None, stamp, OBJECT_NAMES[TARGET_ID])
         except (ValueError, ArithmeticError, ConversionError) as error:
             self.model_errors += 1
-            self.get_logger().error(f"no target state at {stamp / 1e9:.3f} s: {error}", throttle_duration_sec=5.0)
+            self.get_logger().error(
+                f"no target state at {stamp / 1e9:.3f} s: {error}", throttle_duration_sec=5.0
+            )
             return
         self.truth_pub.publish(msg)
         self.published += 1
@@ -185,18 +216,29 @@ class TargetSimNode(Node):
     def _publish_diagnostics(self) -> None:
         now = self.get_clock().now().nanoseconds
         values = {
-            "motion_type": self.motion_type, "sample_time": f"{self.sample_time:g}",
-            "time_origin": "unresolved" if self.grid is None else f"{self.grid.origin_ns / 1e9:.9f}",
+            "motion_type": self.motion_type,
+            "sample_time": f"{self.sample_time:g}",
+            "time_origin": "unresolved"
+            if self.grid is None
+            else f"{self.grid.origin_ns / 1e9:.9f}",
             "published": str(self.published),
             "last_stamp": "none" if self.last_stamp is None else f"{self.last_stamp / 1e9:.9f}",
-            "skipped": str(self.skipped), "model_errors": str(self.model_errors),
-            "clock_backwards": str(self.clock_backwards), "time_resets": str(self.time_resets),
+            "skipped": str(self.skipped),
+            "model_errors": str(self.model_errors),
+            "clock_backwards": str(self.clock_backwards),
+            "time_resets": str(self.time_resets),
         }
         problems = self.skipped + self.model_errors + self.clock_backwards + self.time_resets
-        self.diag_pub.publish(diagnostics_message(
-            self.get_name(), DiagnosticStatus.WARN if problems else DiagnosticStatus.OK,
-            f"{self.published} samples" + (f", {problems} problems" if problems else ""),
-            values, now, self.get_fully_qualified_name()))
+        self.diag_pub.publish(
+            diagnostics_message(
+                self.get_name(),
+                DiagnosticStatus.WARN if problems else DiagnosticStatus.OK,
+                f"{self.published} samples" + (f", {problems} problems" if problems else ""),
+                values,
+                now,
+                self.get_fully_qualified_name(),
+            )
+        )
 
 
 def main(args: list[str] | None = None) -> int:

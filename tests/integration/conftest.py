@@ -1,6 +1,7 @@
 """Helpers for rclpy integration tests: real nodes as separate processes, each test graph in
 its own ROS_DOMAIN_ID with discovery on the local host, and an in-process probe node that
 publishes, subscribes and waits for conditions with a deadline (never a bare sleep)."""
+
 from __future__ import annotations
 
 import itertools
@@ -8,7 +9,7 @@ import os
 import signal
 import subprocess
 import time
-from typing import Callable
+from collections.abc import Callable
 
 import pytest
 import rclpy
@@ -42,12 +43,19 @@ def domain_id() -> int:
 class NodeProcess:
     """One node started as its own process (``exe --ros-args ...``)."""
 
-    def __init__(self, exe: str, ros_args: list[str], domain_id: int, extra_args: list[str] | None = None):
+    def __init__(
+        self, exe: str, ros_args: list[str], domain_id: int, extra_args: list[str] | None = None
+    ):
         path = find_executable(exe)
         assert path, f"{exe} is not installed"
         self.cmd = [path, *(extra_args or []), "--ros-args", *ros_args]
-        self.proc = subprocess.Popen(self.cmd, env=ros_env(domain_id), stdout=subprocess.PIPE,
-                                     stderr=subprocess.PIPE, text=True)
+        self.proc = subprocess.Popen(
+            self.cmd,
+            env=ros_env(domain_id),
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
 
     def stop(self, timeout: float = 10.0) -> tuple[int, str, str]:
         """SIGINT, wait; SIGKILL only if it hangs. Returns (returncode, stdout, stderr)."""
@@ -86,7 +94,9 @@ class Probe:
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
 
-    def wait_for(self, condition: Callable[[], bool], timeout: float, what: str = "condition") -> None:
+    def wait_for(
+        self, condition: Callable[[], bool], timeout: float, what: str = "condition"
+    ) -> None:
         """Spin until condition() is true; fail the test after ``timeout`` seconds."""
         deadline = time.monotonic() + timeout
         while not condition():

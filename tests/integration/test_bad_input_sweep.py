@@ -7,6 +7,7 @@ hang is killed with everything it started) in the test's ROS domain with discove
 local host. No case should get as far as starting a node's spin or a graph: each one is
 rejected while the command line, the parameters or the scenario are read.
 """
+
 from __future__ import annotations
 
 import os
@@ -23,12 +24,31 @@ VENV_BIN = WORKSPACE / ".venv" / "bin"
 BUNDLED = WORKSPACE / "los_interfaces_py" / "los_interfaces_py" / "scenarios"
 BAG = WORKSPACE / "bags" / "paper_6_4"  # a committed run of 6.4 (see bags/README.md)
 TIMEOUT = 60.0
-EXIT_INVALID_PARAMETER = 2  # los_interfaces_py.ros_params.EXIT_INVALID_PARAMETER (not imported: no rclpy here)
+EXIT_INVALID_PARAMETER = (
+    2  # los_interfaces_py.ros_params.EXIT_INVALID_PARAMETER (not imported: no rclpy here)
+)
 
 # Every console_scripts entry of los_*/setup.py; test_every_entry_point_is_swept keeps this honest.
-NODES = ["range_sensor", "sim_clock", "target_sim", "observer", "robot_sim", "command_link", "recorder", "player"]
-SCENARIO_CLIS = ["los_offline_sim", "los_graph", "los_bag_report", "los_bench_observer", "los_bench_latency",
-                 "los_bench_rate", "los_bench_scale", "los_evaluate"]
+NODES = [
+    "range_sensor",
+    "sim_clock",
+    "target_sim",
+    "observer",
+    "robot_sim",
+    "command_link",
+    "recorder",
+    "player",
+]
+SCENARIO_CLIS = [
+    "los_offline_sim",
+    "los_graph",
+    "los_bag_report",
+    "los_bench_observer",
+    "los_bench_latency",
+    "los_bench_rate",
+    "los_bench_scale",
+    "los_evaluate",
+]
 OTHER_CLIS = ["los_bag"]
 
 # rcl's own log line, printed before rclpy.init raises (a malformed --params-file).
@@ -42,8 +62,16 @@ def run(exe: str, args: list[str], domain_id: int, cwd: Path) -> tuple[int, list
     assert path, f"{exe} is not installed: run make install"
     env = ros_env(domain_id)
     env["PATH"] = os.pathsep.join([str(VENV_BIN), env.get("PATH", "")])
-    proc = subprocess.Popen([path, *args], cwd=cwd, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    proc = subprocess.Popen(
+        [path, *args],
+        cwd=cwd,
+        env=env,
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
     try:
         out, err = proc.communicate(timeout=TIMEOUT)
     except subprocess.TimeoutExpired:
@@ -58,7 +86,9 @@ def run(exe: str, args: list[str], domain_id: int, cwd: Path) -> tuple[int, list
     return proc.returncode, [line for line in err.splitlines() if line.strip()], err
 
 
-def assert_one_line(code: int, lines: list[str], err: str, exe: str, *names: str, status: int | None = None) -> None:
+def assert_one_line(
+    code: int, lines: list[str], err: str, exe: str, *names: str, status: int | None = None
+) -> None:
     assert "Traceback" not in err, err
     assert code != 0, err
     if status is not None:
@@ -80,23 +110,29 @@ def test_every_entry_point_is_swept():
 # (exe, -p override, parameter named): out of range, a wrong type, a value outside the choices.
 INVALID_PARAMETERS = [
     ("range_sensor", "range_sensor.sigma_range:=-1.0", "range_sensor.sigma_range"),  # min 0
-    ("sim_clock", "rate_factor:=fast", "rate_factor"),               # a string for a double
-    ("target_sim", "motion_type:=zigzag", "motion_type"),            # not one of the motion types
-    ("observer", "delay_steps:=-1", "delay_steps"),                  # integer range [0, 1000]
-    ("robot_sim", "command_timeout:=-2.0", "command_timeout"),       # min 0
-    ("command_link", "drop_probability:=1.5", "drop_probability"),   # range [0, 1]
-    ("recorder", "flush_period:=0.0", "flush_period"),               # min 0.01
-    ("player", "rate:=-1.0", "rate"),                                # min 1e-6 (bag:= a real bag, set below)
+    ("sim_clock", "rate_factor:=fast", "rate_factor"),  # a string for a double
+    ("target_sim", "motion_type:=zigzag", "motion_type"),  # not one of the motion types
+    ("observer", "delay_steps:=-1", "delay_steps"),  # integer range [0, 1000]
+    ("robot_sim", "command_timeout:=-2.0", "command_timeout"),  # min 0
+    ("command_link", "drop_probability:=1.5", "drop_probability"),  # range [0, 1]
+    ("recorder", "flush_period:=0.0", "flush_period"),  # min 0.01
+    ("player", "rate:=-1.0", "rate"),  # min 1e-6 (bag:= a real bag, set below)
 ]
 
 
-@pytest.mark.parametrize("exe, override, name", INVALID_PARAMETERS, ids=[row[0] for row in INVALID_PARAMETERS])
-def test_node_with_an_invalid_parameter_exits_2_naming_it(exe, override, name, domain_id, tmp_path):
+@pytest.mark.parametrize(
+    "exe, override, name", INVALID_PARAMETERS, ids=[row[0] for row in INVALID_PARAMETERS]
+)
+def test_node_with_an_invalid_parameter_exits_2_naming_it(
+    exe, override, name, domain_id, tmp_path
+):
     args = ["--ros-args", "-p", override]
     if exe == "player":
         args += ["-p", f"bag:={BAG}"]
     code, lines, err = run(exe, args, domain_id, tmp_path)
-    assert_one_line(code, lines, err, exe, f"invalid parameter {name}:", status=EXIT_INVALID_PARAMETER)
+    assert_one_line(
+        code, lines, err, exe, f"invalid parameter {name}:", status=EXIT_INVALID_PARAMETER
+    )
     assert not list(tmp_path.iterdir())  # the recorder created no bag
 
 
@@ -111,34 +147,63 @@ def test_node_with_an_invalid_parameter_exits_2_naming_it(exe, override, name, d
 @pytest.mark.parametrize("exe", NODES)
 def test_node_with_a_malformed_params_file_exits_2_without_traceback(exe, domain_id, tmp_path):
     params = tmp_path / "params.yaml"
-    params.write_text("/**:\n  ros__parameters:\n    sample_time: [0.1, 0.2\n")  # unclosed flow sequence
+    params.write_text(
+        "/**:\n  ros__parameters:\n    sample_time: [0.1, 0.2\n"
+    )  # unclosed flow sequence
     code, lines, err = run(exe, ["--ros-args", "--params-file", str(params)], domain_id, tmp_path)
     ours = [line for line in lines if not RCL_LOG_LINE.match(line)]
-    assert_one_line(code, ours, err, exe, "invalid arguments:", str(params), status=EXIT_INVALID_PARAMETER)
+    assert_one_line(
+        code, ours, err, exe, "invalid arguments:", str(params), status=EXIT_INVALID_PARAMETER
+    )
     assert len(lines) <= 2, err
 
 
 def test_a_well_formed_params_file_with_an_invalid_value_names_the_parameter(domain_id, tmp_path):
     params = tmp_path / "params.yaml"
     params.write_text("/**:\n  ros__parameters:\n    sample_time: -0.5\n")
-    code, lines, err = run("observer", ["--ros-args", "--params-file", str(params)], domain_id, tmp_path)
-    assert_one_line(code, lines, err, "observer", "invalid parameter sample_time:", status=EXIT_INVALID_PARAMETER)
+    code, lines, err = run(
+        "observer", ["--ros-args", "--params-file", str(params)], domain_id, tmp_path
+    )
+    assert_one_line(
+        code,
+        lines,
+        err,
+        "observer",
+        "invalid parameter sample_time:",
+        status=EXIT_INVALID_PARAMETER,
+    )
 
 
 # --------------------------------------------------------------------------- CLIs: a malformed scenario file
 def _bundled_6_4_with(old: str, new: str | None) -> str:
     lines = (BUNDLED / "paper_6_4.yaml").read_text().splitlines()
     assert old in lines
-    return "\n".join(line for line in (new if line == old else line for line in lines) if line is not None) + "\n"
+    return (
+        "\n".join(
+            line for line in (new if line == old else line for line in lines) if line is not None
+        )
+        + "\n"
+    )
 
 
 # (id, file text, what the one line must name besides the file)
 MALFORMED_SCENARIOS = [
     ("yaml-syntax", lambda: "name: bad\nsample_time: [0.5, 1.0\n", ["not valid YAML", "line "]),
-    ("missing-key", lambda: _bundled_6_4_with("sample_time: 0.5", None), ["sample_time", "required key is missing"]),
-    ("negative-sample-time", lambda: _bundled_6_4_with("sample_time: 0.5", "sample_time: -0.5"),
-     ["sample_time", "must be > 0"]),
-    ("wrong-type", lambda: _bundled_6_4_with("  speed: 8.0", "  speed: fast"), ["robot.speed", "expected a number"]),
+    (
+        "missing-key",
+        lambda: _bundled_6_4_with("sample_time: 0.5", None),
+        ["sample_time", "required key is missing"],
+    ),
+    (
+        "negative-sample-time",
+        lambda: _bundled_6_4_with("sample_time: 0.5", "sample_time: -0.5"),
+        ["sample_time", "must be > 0"],
+    ),
+    (
+        "wrong-type",
+        lambda: _bundled_6_4_with("  speed: 8.0", "  speed: fast"),
+        ["robot.speed", "expected a number"],
+    ),
 ]
 
 
@@ -154,9 +219,13 @@ def scenario_args(exe: str, path: Path, out: Path) -> list[str]:
     return ["--scenario", str(path)]
 
 
-@pytest.mark.parametrize("kind, text, names", MALFORMED_SCENARIOS, ids=[row[0] for row in MALFORMED_SCENARIOS])
+@pytest.mark.parametrize(
+    "kind, text, names", MALFORMED_SCENARIOS, ids=[row[0] for row in MALFORMED_SCENARIOS]
+)
 @pytest.mark.parametrize("exe", SCENARIO_CLIS)
-def test_cli_with_a_malformed_scenario_exits_2_naming_the_file_and_key(exe, kind, text, names, domain_id, tmp_path):
+def test_cli_with_a_malformed_scenario_exits_2_naming_the_file_and_key(
+    exe, kind, text, names, domain_id, tmp_path
+):
     path = tmp_path / f"{kind}.yaml"
     path.write_text(text())
     out = tmp_path / "out"
@@ -168,12 +237,22 @@ def test_cli_with_a_malformed_scenario_exits_2_naming_the_file_and_key(exe, kind
 # --------------------------------------------------------------------------- CLIs: an invalid option value
 # (id, exe, args, what the line names or None for argparse's usage + error, which is acceptable)
 INVALID_OPTIONS = [
-    ("los_offline_sim-delay-steps", "los_offline_sim", ["6.4", "--no-plot", "--delay-steps", "-1"], "--delay-steps"),
+    (
+        "los_offline_sim-delay-steps",
+        "los_offline_sim",
+        ["6.4", "--no-plot", "--delay-steps", "-1"],
+        "--delay-steps",
+    ),
     ("los_offline_sim-seed-type", "los_offline_sim", ["6.4", "--no-plot", "--seed", "x"], None),
     ("los_graph-rate", "los_graph", ["6.4", "--no-record", "--rate", "-1"], "--rate"),
     ("los_graph-groups", "los_graph", ["6.4", "--no-record", "--groups", "0"], "--groups"),
     ("los_graph-unknown-scenario", "los_graph", ["9.9", "--no-record"], "not a bundled scenario"),
-    ("los_bag_report-unknown-scenario", "los_bag_report", [str(BAG), "--scenario", "9.9"], "'9.9'"),
+    (
+        "los_bag_report-unknown-scenario",
+        "los_bag_report",
+        [str(BAG), "--scenario", "9.9"],
+        "'9.9'",
+    ),
     ("los_evaluate-runs", "los_evaluate", ["--runs", "0"], "--runs"),
     ("los_evaluate-runs-type", "los_evaluate", ["--runs", "many"], None),
     ("los_evaluate-unknown-scenario", "los_evaluate", ["9.9"], "not a bundled scenario"),
@@ -187,14 +266,27 @@ INVALID_OPTIONS = [
     ("los_bench_scale-groups", "los_bench_scale", ["--groups", "0"], "--groups"),
     ("los_bench_scale-rate-type", "los_bench_scale", ["--rate", "fast"], None),
     # los_bag play/record pass options to the player and recorder nodes as parameters.
-    ("los_bag-play-rate", "los_bag", ["play", str(BAG), "--rate", "-1"], "invalid parameter rate:"),
-    ("los_bag-record-regex", "los_bag", ["record", "-e", "(", "-o", "bag"], "invalid parameter regex:"),
+    (
+        "los_bag-play-rate",
+        "los_bag",
+        ["play", str(BAG), "--rate", "-1"],
+        "invalid parameter rate:",
+    ),
+    (
+        "los_bag-record-regex",
+        "los_bag",
+        ["record", "-e", "(", "-o", "bag"],
+        "invalid parameter regex:",
+    ),
     ("los_bag-record-compression", "los_bag", ["record", "--compression", "lzma"], None),
 ]
 
 
-@pytest.mark.parametrize("exe, args, name", [row[1:] for row in INVALID_OPTIONS],
-                         ids=[row[0] for row in INVALID_OPTIONS])
+@pytest.mark.parametrize(
+    "exe, args, name",
+    [row[1:] for row in INVALID_OPTIONS],
+    ids=[row[0] for row in INVALID_OPTIONS],
+)
 def test_cli_with_an_invalid_option_exits_non_zero(exe, args, name, domain_id, tmp_path):
     code, lines, err = run(exe, args, domain_id, tmp_path)
     if name is None:  # argparse: usage lines and "<prog>: error: argument ...", status 2
@@ -216,7 +308,9 @@ MISSING_BAG = [  # (exe, args, status, what the line says)
 ]
 
 
-@pytest.mark.parametrize("exe, args, status, says", MISSING_BAG, ids=[row[0] for row in MISSING_BAG])
+@pytest.mark.parametrize(
+    "exe, args, status, says", MISSING_BAG, ids=[row[0] for row in MISSING_BAG]
+)
 def test_a_missing_bag_is_refused_in_one_line(exe, args, status, says, domain_id, tmp_path):
     bag = tmp_path / "no_such_bag"
     code, lines, err = run(exe, [a.format(bag=bag) for a in args], domain_id, tmp_path)

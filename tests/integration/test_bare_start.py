@@ -5,6 +5,7 @@ The bare nodes run together in one ROS domain, so the bare range_sensor pairs th
 target_sim's and robot_sim's truths (both on the grid k * 0.1 s of wall time) and publishes
 detections. Each process runs in the test's own folder: the bare recorder writes its bag there.
 """
+
 from __future__ import annotations
 
 import os
@@ -24,7 +25,7 @@ from support import find_executable, ros_env
 from los_interfaces_py import topics
 from los_interfaces_py.bag import store
 
-DEADLINE = 60.0     # [wall s] for every node's first publications (a loaded machine)
+DEADLINE = 60.0  # [wall s] for every node's first publications (a loaded machine)
 #: executable -> what it publishes bare: (topic, message type) or the name of its status on
 #: /diagnostics; the recorder's output is its bag.
 BARE = {
@@ -45,9 +46,16 @@ class Bare:
         path = find_executable(exe)
         assert path, f"{exe} is not installed: run make install"
         self.exe = exe
-        self.proc = subprocess.Popen([path], cwd=cwd, env=ros_env(domain_id),
-                                     stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
-                                     stderr=subprocess.PIPE, text=True, start_new_session=True)
+        self.proc = subprocess.Popen(
+            [path],
+            cwd=cwd,
+            env=ros_env(domain_id),
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            start_new_session=True,
+        )
 
     def stop(self, timeout: float = 20.0) -> tuple[int, str]:
         if self.proc.poll() is None:
@@ -80,13 +88,15 @@ def test_every_node_started_bare_publishes_on_its_defaults(bare, probe, tmp_path
         if isinstance(what, tuple):
             topic, cls = what
             probe.node.create_subscription(
-                cls, topic, lambda m, e=exe: heard.__setitem__(e, heard[e] + 1), qos)
+                cls, topic, lambda m, e=exe: heard.__setitem__(e, heard[e] + 1), qos
+            )
 
     def on_diagnostics(msg: DiagnosticArray) -> None:
         for status in msg.status:
             for exe, what in BARE.items():
                 if what == status.name:
                     heard[exe] += 1
+
     probe.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS.name, on_diagnostics, qos)
     processes = {exe: bare(exe) for exe in BARE}
     published = [exe for exe in BARE if BARE[exe] is not None]
@@ -95,6 +105,7 @@ def test_every_node_started_bare_publishes_on_its_defaults(bare, probe, tmp_path
         exited = [exe for exe, p in processes.items() if p.proc.poll() is not None]
         assert not exited, f"exited at once: {[(e, processes[e].stop()) for e in exited]}"
         return all(heard[exe] >= 2 for exe in published)
+
     started = time.monotonic()
     probe.wait_for(all_heard, DEADLINE, f"every bare node to publish (heard so far: {heard})")
     print(f"\nbare nodes publishing after {time.monotonic() - started:.1f} s: {heard}")

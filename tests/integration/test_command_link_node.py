@@ -1,19 +1,21 @@
 """command_link as a real process: the delay it injects, byte-for-byte forwarding of any type,
 drops, its diagnostics and shutdown summary, and its parameter validation."""
+
 from __future__ import annotations
 
 import time
 
 import pytest
 from geometry_msgs.msg import TwistStamped
-from los_interfaces_py.conversions import clock_message, command_twist
-from los_interfaces_py.topics import CLOCK_QOS, DATA_QOS
-from los_interfaces_py.ros_params import qos_profile
 from rclpy.serialization import deserialize_message, serialize_message
+from ros_support import Diagnostics
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 from support import assert_parameter_error
-from ros_support import Diagnostics
+
+from los_interfaces_py.conversions import clock_message, command_twist
+from los_interfaces_py.ros_params import qos_profile
+from los_interfaces_py.topics import CLOCK_QOS, DATA_QOS
 
 T_NS = 100_000_000
 MS_NS = 1_000_000
@@ -30,14 +32,24 @@ class Link:
         self.pub = probe.node.create_publisher(msg_type, input_topic, qos)
         self.inputs: list[bytes] = []
         self.arrivals: list[tuple[float, bytes]] = []
-        self.input_sub = probe.node.create_subscription(msg_type, input_topic, self.inputs.append, qos, raw=True)
+        self.input_sub = probe.node.create_subscription(
+            msg_type, input_topic, self.inputs.append, qos, raw=True
+        )
         self.sub = probe.node.create_subscription(
-            msg_type, output_topic, lambda data: self.arrivals.append((time.monotonic(), data)), qos, raw=True)
+            msg_type,
+            output_topic,
+            lambda data: self.arrivals.append((time.monotonic(), data)),
+            qos,
+            raw=True,
+        )
         self.sent: list[tuple[float, object]] = []
 
     def wait_connected(self) -> None:
-        self.probe.wait_for(lambda: self.pub.get_subscription_count() >= 2 and self.sub.get_publisher_count() >= 1,
-                            15.0, "the link's subscriber and publisher to match the probe")
+        self.probe.wait_for(
+            lambda: self.pub.get_subscription_count() >= 2 and self.sub.get_publisher_count() >= 1,
+            15.0,
+            "the link's subscriber and publisher to match the probe",
+        )
 
     def send_paced(self, messages: list, period: float) -> None:
         """Publish the messages one per ``period`` (a probe timer), recording the send instants."""
@@ -48,6 +60,7 @@ class Link:
                 msg = queue.pop(0)
                 self.sent.append((time.monotonic(), msg))
                 self.pub.publish(msg)
+
         self.timer = self.probe.node.create_timer(period, send)
 
     def check_unchanged(self) -> None:
@@ -59,7 +72,9 @@ class Link:
         assert len(self.arrivals) == len(self.sent) == len(self.inputs)
         for (_, out), data in zip(self.arrivals, self.inputs):
             assert out == data + b"\0" * (-len(data) % 4)
-        assert [deserialize_message(data, self.msg_type) for _, data in self.arrivals] == [m for _, m in self.sent]
+        assert [deserialize_message(data, self.msg_type) for _, data in self.arrivals] == [
+            m for _, m in self.sent
+        ]
 
     def delays(self) -> list[float]:
         """Arrival - send [s], message by message (in order: check_unchanged)."""
@@ -77,15 +92,21 @@ def test_delay_of_0_2_s_is_applied_and_bytes_are_identical(start_node, probe):
     link = Link(probe, TwistStamped, "observer/cmd", "robot/cmd")
     link.wait_connected()
     link.send_paced(commands(20), 0.03)
-    probe.wait_for(lambda: len(link.arrivals) >= 20 and len(link.inputs) >= 20, 10.0, "20 commands on robot/cmd")
+    probe.wait_for(
+        lambda: len(link.arrivals) >= 20 and len(link.inputs) >= 20,
+        10.0,
+        "20 commands on robot/cmd",
+    )
 
     # Byte for byte, in order: a TwistStamped is 4-byte aligned, so no padding and the bytes are
     # exactly serialize_message()'s.
     link.check_unchanged()
     assert [data for _, data in link.arrivals] == [serialize_message(m) for _, m in link.sent]
     delays = link.delays()
-    print(f"\ncommand_link delay 0.2 s, measured arrival - send over {len(delays)} messages [ms]: "
-          f"mean {1e3 * sum(delays) / len(delays):.1f}, min {1e3 * min(delays):.1f}, max {1e3 * max(delays):.1f}")
+    print(
+        f"\ncommand_link delay 0.2 s, measured arrival - send over {len(delays)} messages [ms]: "
+        f"mean {1e3 * sum(delays) / len(delays):.1f}, min {1e3 * min(delays):.1f}, max {1e3 * max(delays):.1f}"
+    )
     print("  each:", " ".join(f"{1e3 * d:.1f}" for d in delays))
     # Never early. The upper bounds are sanity bounds only (a held or lost release), not a
     # latency claim: on a loaded 2-core machine the first releases after start came ~110 ms late.
@@ -94,12 +115,21 @@ def test_delay_of_0_2_s_is_applied_and_bytes_are_identical(start_node, probe):
     assert max(delays) <= 0.2 + 0.5
 
     # The link's own account: 20 received and released, applied delays >= 200 ms, none dropped.
-    probe.wait_for(lambda: diagnostics.get("applied_delay_count") == "20", 5.0, "diagnostics counting 20 releases")
+    probe.wait_for(
+        lambda: diagnostics.get("applied_delay_count") == "20",
+        5.0,
+        "diagnostics counting 20 releases",
+    )
     v = diagnostics.values
-    print(f"  link diagnostics [ms]: mean {v['applied_delay_mean_ms']}, min {v['applied_delay_min_ms']}, max "
-          f"{v['applied_delay_max_ms']}, release lateness max {v['max_release_lateness_ms']}")
+    print(
+        f"  link diagnostics [ms]: mean {v['applied_delay_mean_ms']}, min {v['applied_delay_min_ms']}, max "
+        f"{v['applied_delay_max_ms']}, release lateness max {v['max_release_lateness_ms']}"
+    )
     assert (v["received"], v["released"], v["dropped"], v["pending"]) == ("20", "20", "0", "0")
-    assert v["configured_delay_ms"] == "200.000" and v["message_type"] == "geometry_msgs/msg/TwistStamped"
+    assert (
+        v["configured_delay_ms"] == "200.000"
+        and v["message_type"] == "geometry_msgs/msg/TwistStamped"
+    )
     assert 200.0 <= float(v["applied_delay_min_ms"]) <= float(v["applied_delay_max_ms"]) < 700.0
 
     code, out, err = link_proc.stop()
@@ -116,8 +146,11 @@ def test_drop_probability_one_drops_everything(start_node, probe):
     link = Link(probe, TwistStamped, "observer/cmd", "robot/cmd")
     link.wait_connected()
     link.send_paced(commands(20), 0.01)
-    probe.wait_for(lambda: diagnostics.get("received") == "20" and len(link.inputs) == 20, 8.0,
-                   "the link to report 20 received")
+    probe.wait_for(
+        lambda: diagnostics.get("received") == "20" and len(link.inputs) == 20,
+        8.0,
+        "the link to report 20 received",
+    )
     assert diagnostics.get("dropped") == "20" and diagnostics.get("released") == "0"
     assert len(link.inputs) == 20 and link.arrivals == []
 
@@ -125,23 +158,47 @@ def test_drop_probability_one_drops_everything(start_node, probe):
 def test_any_type_passes_unchanged_with_detected_type_and_delay_steps(start_node, probe):
     """std_msgs/String on other topics, message_type "" (detected from the graph), delay 0.05 s +
     2 steps of 0.05 s = 0.15 s."""
-    link = Link(probe, String, "sensor_a/raw", "sensor_a/delayed")   # the publisher exists before the link
-    start_node("command_link", ["-p", "input_topic:=sensor_a/raw", "-p", "output_topic:=sensor_a/delayed",
-                                "-p", "message_type:=''", "-p", "delay:=0.05", "-p", "delay_steps:=2",
-                                "-p", "sample_time:=0.05"])
+    link = Link(
+        probe, String, "sensor_a/raw", "sensor_a/delayed"
+    )  # the publisher exists before the link
+    start_node(
+        "command_link",
+        [
+            "-p",
+            "input_topic:=sensor_a/raw",
+            "-p",
+            "output_topic:=sensor_a/delayed",
+            "-p",
+            "message_type:=''",
+            "-p",
+            "delay:=0.05",
+            "-p",
+            "delay_steps:=2",
+            "-p",
+            "sample_time:=0.05",
+        ],
+    )
     diagnostics = Diagnostics(probe, NODE)
     link.wait_connected()
     texts = [f"reading {i}: " + "x" * (7 * i) + " \u00e9\u00e8" for i in range(10)]
     link.send_paced([String(data=t) for t in texts], 0.02)
-    probe.wait_for(lambda: len(link.arrivals) >= 10 and len(link.inputs) >= 10, 10.0, "10 delayed strings")
+    probe.wait_for(
+        lambda: len(link.arrivals) >= 10 and len(link.inputs) >= 10, 10.0, "10 delayed strings"
+    )
     link.check_unchanged()
     assert [deserialize_message(data, String).data for _, data in link.arrivals] == texts
-    assert any(len(data) % 4 for data in link.inputs)       # the padding case was exercised
+    assert any(len(data) % 4 for data in link.inputs)  # the padding case was exercised
     delays = link.delays()
-    print(f"\ncommand_link String, delay 0.05 + 2 x 0.05 s: measured [ms] mean {1e3 * sum(delays) / len(delays):.1f}"
-          f", min {1e3 * min(delays):.1f}, max {1e3 * max(delays):.1f}")
-    assert 0.15 - 0.001 <= min(delays) and max(delays) <= 0.15 + 0.5     # never early; sanity bound only
-    probe.wait_for(lambda: diagnostics.get("released") == "10", 5.0, "diagnostics counting 10 releases")
+    print(
+        f"\ncommand_link String, delay 0.05 + 2 x 0.05 s: measured [ms] mean {1e3 * sum(delays) / len(delays):.1f}"
+        f", min {1e3 * min(delays):.1f}, max {1e3 * max(delays):.1f}"
+    )
+    assert (
+        0.15 - 0.001 <= min(delays) and max(delays) <= 0.15 + 0.5
+    )  # never early; sanity bound only
+    probe.wait_for(
+        lambda: diagnostics.get("released") == "10", 5.0, "diagnostics counting 10 releases"
+    )
     assert diagnostics.get("message_type") == "std_msgs/msg/String"
     assert diagnostics.get("configured_delay_ms") == "150.000"
 
@@ -149,12 +206,17 @@ def test_any_type_passes_unchanged_with_detected_type_and_delay_steps(start_node
 def test_delay_runs_on_ros_time_with_use_sim_time(start_node, probe):
     """use_sim_time: a message that arrives at 1.0 s of /clock is held at 1.49 s however long the
     wall clock runs, and released once /clock passes 1.5 s."""
-    start_node("command_link", ["-p", "use_sim_time:=true", "-p", "delay:=0.5", "-p", "diagnostics_period:=0.001"])
+    start_node(
+        "command_link",
+        ["-p", "use_sim_time:=true", "-p", "delay:=0.5", "-p", "diagnostics_period:=0.001"],
+    )
     diagnostics = Diagnostics(probe, NODE)
     link = Link(probe, TwistStamped, "observer/cmd", "robot/cmd")
     clock = probe.node.create_publisher(Clock, "/clock", qos_profile(CLOCK_QOS))
     link.wait_connected()
-    probe.wait_for(lambda: clock.get_subscription_count() >= 1, 10.0, "the link's /clock subscription")
+    probe.wait_for(
+        lambda: clock.get_subscription_count() >= 1, 10.0, "the link's /clock subscription"
+    )
 
     def at(now_ns: int, condition, what: str) -> None:
         """Publish /clock = now_ns (again every 0.2 s: the link reads /clock best effort) until condition."""
@@ -163,30 +225,57 @@ def test_delay_runs_on_ros_time_with_use_sim_time(start_node, probe):
             assert time.monotonic() < deadline, f"timed out waiting for {what}"
             clock.publish(clock_message(now_ns))
             resend = time.monotonic() + 0.2
-            probe.wait_for(lambda resend=resend: condition() or time.monotonic() > resend, 1.0, what)
+            probe.wait_for(
+                lambda resend=resend: condition() or time.monotonic() > resend, 1.0, what
+            )
 
-    at(1000 * MS_NS, lambda: diagnostics.stamp_ns >= 1000 * MS_NS, "the link to be at 1.0 s of ROS time")
+    at(
+        1000 * MS_NS,
+        lambda: diagnostics.stamp_ns >= 1000 * MS_NS,
+        "the link to be at 1.0 s of ROS time",
+    )
     link.pub.publish(commands(1)[0])
-    for step in range(1, 50):           # 1 ms steps until the link has counted it: it arrived in [1.000, 1.049] s
+    for step in range(
+        1, 50
+    ):  # 1 ms steps until the link has counted it: it arrived in [1.000, 1.049] s
         if diagnostics.get("received") == "1":
             break
         count = diagnostics.count
-        at((1000 + step) * MS_NS, lambda count=count: diagnostics.count > count, "a fresh diagnostics message")
+        at(
+            (1000 + step) * MS_NS,
+            lambda count=count: diagnostics.count > count,
+            "a fresh diagnostics message",
+        )
     assert diagnostics.get("received") == "1"
     at(1490 * MS_NS, lambda: diagnostics.stamp_ns >= 1490 * MS_NS, "the link at 1.49 s")
-    assert (diagnostics.get("released"), diagnostics.get("pending"), link.arrivals) == ("0", "1", [])
+    assert (diagnostics.get("released"), diagnostics.get("pending"), link.arrivals) == (
+        "0",
+        "1",
+        [],
+    )
     at(1600 * MS_NS, lambda: len(link.arrivals) == 1, "the release after 1.5 s of ROS time")
-    at(1601 * MS_NS, lambda: diagnostics.get("released") == "1", "diagnostics counting the release")
-    print(f"\ncommand_link on sim time: applied delay {diagnostics.get('applied_delay_last_ms')} ms of ROS time")
+    at(
+        1601 * MS_NS,
+        lambda: diagnostics.get("released") == "1",
+        "diagnostics counting the release",
+    )
+    print(
+        f"\ncommand_link on sim time: applied delay {diagnostics.get('applied_delay_last_ms')} ms of ROS time"
+    )
     assert 500.0 <= float(diagnostics.get("applied_delay_last_ms")) <= 600.0
 
 
 # --------------------------------------------------------------------------- invalid parameters
-@pytest.mark.parametrize("arg, name", [("drop_probability:=2.0", "drop_probability"),
-                                       ("delay:=-0.1", "delay"),
-                                       ("jitter:=-1.0", "jitter"),
-                                       ("message_type:=std_msgs/msg/NoSuchType", "message_type"),
-                                       ("message_type:=geometry_msgs/TwistStamped", "message_type"),
-                                       ("check_period:=0.0", "check_period")])
+@pytest.mark.parametrize(
+    "arg, name",
+    [
+        ("drop_probability:=2.0", "drop_probability"),
+        ("delay:=-0.1", "delay"),
+        ("jitter:=-1.0", "jitter"),
+        ("message_type:=std_msgs/msg/NoSuchType", "message_type"),
+        ("message_type:=geometry_msgs/TwistStamped", "message_type"),
+        ("check_period:=0.0", "check_period"),
+    ],
+)
 def test_invalid_parameter_exits_2_with_one_line_naming_it(start_node, arg, name):
     assert_parameter_error(start_node("command_link", ["-p", arg]), "command_link", name)

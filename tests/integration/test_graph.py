@@ -16,11 +16,11 @@ leaves the pipeline 67 ms of wall time per sample: when the machine stalls it fo
 run at x1.5 once saw commands 800 ms old, 4.7 s later capture), the run is not timing-exact
 and only the capture itself is held, within 10 s; the robot's max command age tells which.
 """
+
 import json
 import subprocess
 
 import pytest
-from los_observer.simulation.offline import simulate
 from support import (
     STALLED_CAPTURE_TOLERANCE,
     STALLED_RMSE_TOLERANCE,
@@ -33,14 +33,21 @@ from support import (
 from los_interfaces_py import run_info
 from los_interfaces_py import scenario as scenarios
 from los_interfaces_py.bag import store
+from los_observer.simulation.offline import simulate
 
 
 def run_graph(tmp_path, domain_id, *args, timeout=240):
     exe = find_executable("los_graph")
     assert exe, "los_graph is not installed"
     run_dir = tmp_path / "run"
-    out = subprocess.run([exe, *args, "--run-dir", str(run_dir), "--quiet"], env=ros_env(domain_id),
-                         capture_output=True, text=True, timeout=timeout, cwd=tmp_path)
+    out = subprocess.run(
+        [exe, *args, "--run-dir", str(run_dir), "--quiet"],
+        env=ros_env(domain_id),
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        cwd=tmp_path,
+    )
     print(out.stdout)
     result_file = run_dir / "result.json"
     assert result_file.is_file(), out.stdout + out.stderr
@@ -55,14 +62,18 @@ def assert_matches_offline(result, offline, time_tolerance, rmse_tolerance=0.05)
             assert result["target_rmse"][key] == pytest.approx(value, rel=rmse_tolerance), key
 
 
-def test_graph_6_4_with_predictor_reproduces_offline_and_commands_arrive_on_time(tmp_path, domain_id):
+def test_graph_6_4_with_predictor_reproduces_offline_and_commands_arrive_on_time(
+    tmp_path, domain_id
+):
     scenario = scenarios.load("6.4")
     out, result = run_graph(tmp_path, domain_id, "6.4", "--rate", "5")
     assert out.returncode == 0, out.stderr
     offline = simulate(scenario)
     link, robot = result["link"], result["robot"]
-    print(f"graph: capture {result['capture_time']:.3f} s, RMSE {result['target_rmse']}; offline: "
-          f"{offline.capture_time:.3f} s, {offline.target_rmse}")
+    print(
+        f"graph: capture {result['capture_time']:.3f} s, RMSE {result['target_rmse']}; offline: "
+        f"{offline.capture_time:.3f} s, {offline.target_rmse}"
+    )
     # The link's measured delays match the configured one (n - 1 samples on the wire).
     assert float(link["configured_delay_ms"]) == pytest.approx(500.0)
     assert float(link["applied_delay_min_ms"]) >= 500.0 - 1e-6
@@ -81,7 +92,9 @@ def test_graph_6_4_with_predictor_reproduces_offline_and_commands_arrive_on_time
         # The diagnostics must say so and the robot must still capture. A broken link or robot
         # would make most commands late, which this still fails on.
         print(stall_description(result))
-        assert int(robot["commands_late"]) <= 0.1 * int(link["released"]), "many commands late: a timing fault"
+        assert int(robot["commands_late"]) <= 0.1 * int(link["released"]), (
+            "many commands late: a timing fault"
+        )
         assert_matches_offline(result, offline, STALLED_CAPTURE_TOLERANCE, STALLED_RMSE_TOLERANCE)
 
     # The run was recorded: the report from the bag alone gives the monitor's numbers.
@@ -89,11 +102,16 @@ def test_graph_6_4_with_predictor_reproduces_offline_and_commands_arrive_on_time
     bag_info = store.info(run_dir / "bag")
     assert run_info.scenario_from_custom_data(bag_info.custom_data).name == "6.4"
     counts = {t.name: t.count for t in bag_info.topics}
-    assert counts["/observer/cmd"] == counts["/robot/cmd"] > 0 and counts["/target/truth"] >= result["samples"]
+    assert (
+        counts["/observer/cmd"] == counts["/robot/cmd"] > 0
+        and counts["/target/truth"] >= result["samples"]
+    )
     report = json.loads((run_dir / "report.json").read_text())
     assert report["capture_time"] == pytest.approx(result["capture_time"], abs=1e-9)
     assert report["target_rmse"] == pytest.approx(result["target_rmse"], rel=1e-9)
-    assert (run_dir / "report.png").stat().st_size > 10_000 and result["bag"]["messages"] == bag_info.message_count
+    assert (run_dir / "report.png").stat().st_size > 10_000 and result["bag"][
+        "messages"
+    ] == bag_info.message_count
 
 
 def test_graph_6_2a_captures_and_agrees_with_offline(tmp_path, domain_id):
@@ -102,12 +120,16 @@ def test_graph_6_2a_captures_and_agrees_with_offline(tmp_path, domain_id):
     assert out.returncode == 0, out.stderr
     assert not (tmp_path / "run" / "bag").exists() and "bag" not in result
     offline = simulate(scenario, delay_steps=1, predictor=False)
-    print(f"graph: capture {result['capture_time']:.3f} s; offline (n = 1 hold): {offline.capture_time:.3f} s; "
-          f"offline n = 0: {simulate(scenario).capture_time:.3f} s")
+    print(
+        f"graph: capture {result['capture_time']:.3f} s; offline (n = 1 hold): {offline.capture_time:.3f} s; "
+        f"offline n = 0: {simulate(scenario).capture_time:.3f} s"
+    )
     max_age_ms = float(result["robot"]["max_command_age_ms"])
-    exact = max_age_ms <= 1e3 * scenario.sample_time + 1e-6      # never more than the one-sample hold
-    print(f"robot: {result['robot']['commands_late']} commands late, max age {max_age_ms:.1f} ms"
-          + ("" if exact else ": not timing-exact"))
+    exact = max_age_ms <= 1e3 * scenario.sample_time + 1e-6  # never more than the one-sample hold
+    print(
+        f"robot: {result['robot']['commands_late']} commands late, max age {max_age_ms:.1f} ms"
+        + ("" if exact else ": not timing-exact")
+    )
     assert_matches_offline(result, offline, 2 * scenario.sample_time if exact else 10.0)
 
 

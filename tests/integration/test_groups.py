@@ -11,11 +11,11 @@ its namespace and none in the root namespace; each group's diagnostics (on /g<i>
 reach its monitor, so the result has the robot's and the link's counters per group; the bag
 holds both groups' topics. The launcher's per-process CPU figures cover every process.
 """
+
 import json
 import subprocess
 
 import pytest
-from los_observer.simulation.offline import simulate
 from support import (
     STALLED_CAPTURE_TOLERANCE,
     STALLED_RMSE_TOLERANCE,
@@ -27,18 +27,36 @@ from support import (
 
 from los_interfaces_py import scenario as scenarios
 from los_interfaces_py.bag import store
+from los_observer.simulation.offline import simulate
 
-GROUP_TOPICS = ["target/truth", "robot/truth", "sensor_1/detections", "sensor_2/detections", "observer/target",
-                "observer/robot", "observer/sensor_1/target", "observer/sensor_2/target", "observer/target_predicted",
-                "observer/cmd", "robot/cmd", "diagnostics"]
+GROUP_TOPICS = [
+    "target/truth",
+    "robot/truth",
+    "sensor_1/detections",
+    "sensor_2/detections",
+    "observer/target",
+    "observer/robot",
+    "observer/sensor_1/target",
+    "observer/sensor_2/target",
+    "observer/target_predicted",
+    "observer/cmd",
+    "robot/cmd",
+    "diagnostics",
+]
 
 
 def test_two_groups_capture_each_in_its_namespace(tmp_path, domain_id):
     exe = find_executable("los_graph")
     assert exe, "los_graph is not installed"
     run_dir = tmp_path / "run"
-    out = subprocess.run([exe, "6.4", "--groups", "2", "--rate", "3", "--run-dir", str(run_dir), "--quiet"],
-                         env=ros_env(domain_id), capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    out = subprocess.run(
+        [exe, "6.4", "--groups", "2", "--rate", "3", "--run-dir", str(run_dir), "--quiet"],
+        env=ros_env(domain_id),
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=tmp_path,
+    )
     print(out.stdout)
     assert (run_dir / "result.json").is_file(), out.stdout + out.stderr
     result = json.loads((run_dir / "result.json").read_text())
@@ -51,12 +69,15 @@ def test_two_groups_capture_each_in_its_namespace(tmp_path, domain_id):
     for name, group in result["group_results"].items():
         assert group["captured"], name
         exact[name] = timing_exact(group)
-        print(f"{name}: capture {group['capture_time']:.2f} s (offline {offline.capture_time:.2f} s)"
-              + ("" if exact[name] else ", " + stall_description(group)))
+        print(
+            f"{name}: capture {group['capture_time']:.2f} s (offline {offline.capture_time:.2f} s)"
+            + ("" if exact[name] else ", " + stall_description(group))
+        )
         tolerance = scenario.sample_time + 1e-9 if exact[name] else STALLED_CAPTURE_TOLERANCE
         assert abs(group["capture_time"] - offline.capture_time) <= tolerance, name
         assert group["target_rmse"]["fused"] == pytest.approx(
-            offline.target_rmse["fused"], rel=0.05 if exact[name] else STALLED_RMSE_TOLERANCE), name
+            offline.target_rmse["fused"], rel=0.05 if exact[name] else STALLED_RMSE_TOLERANCE
+        ), name
         # The group's own diagnostics reached its monitor: its robot and its link, not the other's.
         assert int(group["robot"]["commands_applied"]) > 0, name
         assert group["link"]["input_topic"] == f"/{name}/observer/cmd", name
@@ -77,8 +98,15 @@ def test_two_groups_capture_each_in_its_namespace(tmp_path, domain_id):
 
     # CPU per process: every node of both groups, sim_clock, the recorder and the launcher.
     processes = result["processes"]
-    for name in ("g1/observer", "g2/observer", "g1/robot_sim", "g2/command_link", "sim_clock", "recorder",
-                 "los_graph"):
+    for name in (
+        "g1/observer",
+        "g2/observer",
+        "g1/robot_sim",
+        "g2/command_link",
+        "sim_clock",
+        "recorder",
+        "los_graph",
+    ):
         assert processes[name]["cpu_seconds"] > 0, name
         assert processes[name]["run_cpu_seconds"] >= 0, name
     assert result["run_wall_seconds"] > 0

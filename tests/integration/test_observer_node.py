@@ -1,10 +1,18 @@
 """The observer node, fed recorded-style detections by a probe, reproduces the offline
 simulator's observer exactly (same inputs -> same fused estimates and commands)."""
-import math
+
 
 import numpy as np
 import pytest
 from geometry_msgs.msg import TwistStamped
+from nav_msgs.msg import Odometry
+from rclpy.qos import QoSProfile
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import PointCloud2
+from support import assert_parameter_error
+
+from los_interfaces_py import params
+from los_interfaces_py import scenario as scenarios
 from los_interfaces_py.conversions import (
     NS_PER_S,
     Detection,
@@ -16,14 +24,6 @@ from los_interfaces_py.conversions import (
 )
 from los_observer.simulation.offline import simulate
 from los_target_sim.core.sensor import RangeBearingSensor
-from nav_msgs.msg import Odometry
-from rclpy.qos import QoSProfile
-from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import PointCloud2
-from support import assert_parameter_error
-
-from los_interfaces_py import params
-from los_interfaces_py import scenario as scenarios
 
 STEPS = 12
 
@@ -31,7 +31,9 @@ STEPS = 12
 def offline_detections(scenario):
     """The detections the offline simulator drew at each step (same seeds, same order)."""
     history = simulate(scenario, with_centralised=False).history
-    sensors = [RangeBearingSensor.from_spec(s, scenario.sensor_period_steps(s)) for s in scenario.sensors]
+    sensors = [
+        RangeBearingSensor.from_spec(s, scenario.sensor_period_steps(s)) for s in scenario.sensors
+    ]
     per_step = []
     for k in range(STEPS):
         step = {}
@@ -47,8 +49,9 @@ def offline_detections(scenario):
 @pytest.mark.parametrize("predictor", [True, False])
 def test_observer_node_matches_the_offline_observer(start_node, probe, tmp_path, predictor):
     scenario = scenarios.load("6.4")
-    history, detections = offline_detections(scenario.with_overrides(
-        delay=scenarios.DelaySpec(scenario.delay.steps, predictor)))
+    history, detections = offline_detections(
+        scenario.with_overrides(delay=scenarios.DelaySpec(scenario.delay.steps, predictor))
+    )
     node_params = params.observer_parameters(scenario, time_origin=0.0)
     node_params["predictor"] = predictor
     params_file = tmp_path / "observer.yaml"
@@ -57,15 +60,28 @@ def test_observer_node_matches_the_offline_observer(start_node, probe, tmp_path,
 
     qos = QoSProfile(depth=50)
     commands, fused = {}, {}
-    probe.node.create_subscription(TwistStamped, "observer/cmd", lambda m: commands.setdefault(
-        *_command_entry(m, scenario.robot.speed)), qos)
-    probe.node.create_subscription(Odometry, "observer/target", lambda m: fused.setdefault(
-        *_odometry_entry(m)), qos)
+    probe.node.create_subscription(
+        TwistStamped,
+        "observer/cmd",
+        lambda m: commands.setdefault(*_command_entry(m, scenario.robot.speed)),
+        qos,
+    )
+    probe.node.create_subscription(
+        Odometry, "observer/target", lambda m: fused.setdefault(*_odometry_entry(m)), qos
+    )
     clock = probe.node.create_publisher(Clock, "/clock", 10)
-    clouds = {s.name: probe.node.create_publisher(PointCloud2, f"{s.name}/detections", qos)
-              for s in scenario.sensors}
-    probe.wait_for(lambda: all(p.get_subscription_count() >= 1 for p in clouds.values())
-                   and clock.get_subscription_count() >= 1, 20, "the observer's subscriptions")
+    clouds = {
+        s.name: probe.node.create_publisher(PointCloud2, f"{s.name}/detections", qos)
+        for s in scenario.sensors
+    }
+    probe.wait_for(
+        lambda: (
+            all(p.get_subscription_count() >= 1 for p in clouds.values())
+            and clock.get_subscription_count() >= 1
+        ),
+        20,
+        "the observer's subscriptions",
+    )
 
     ts_ns = int(round(scenario.sample_time * NS_PER_S))
     for k, step in enumerate(detections):
@@ -95,5 +111,9 @@ def _odometry_entry(msg):
 
 
 def test_observer_rejects_an_invalid_parameter_with_one_line(start_node):
-    assert_parameter_error(start_node("observer", ["-p", "sensor_2.position:=[1.0]"]), "observer",
-                           "sensor_2.position", within=20.0)
+    assert_parameter_error(
+        start_node("observer", ["-p", "sensor_2.position:=[1.0]"]),
+        "observer",
+        "sensor_2.position",
+        within=20.0,
+    )

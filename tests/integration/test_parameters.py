@@ -5,6 +5,7 @@ read-only rule (a set is refused with the reason).
 In-process nodes read a real ``--params-file`` (rcl's YAML parser flattens the nested sensor
 mappings); each test has its own context and ROS domain (LOS_TEST_DOMAIN_BASE, conftest.py).
 """
+
 from __future__ import annotations
 
 import importlib
@@ -16,16 +17,29 @@ from rclpy.context import Context
 from rclpy.parameter import Parameter
 from support import REDUNDANT_SCENARIO
 
-from los_interfaces_py import params, ros_params, scenario as scenarios
-from los_interfaces_py.ros_params import (GRID_PARAMETERS, SENSOR_PARAMETERS, ParameterError,
-                                          declare_parameters, declare_sensor, declare_sensors)
+from los_interfaces_py import params, ros_params
+from los_interfaces_py import scenario as scenarios
+from los_interfaces_py.ros_params import (
+    GRID_PARAMETERS,
+    SENSOR_PARAMETERS,
+    ParameterError,
+    declare_parameters,
+    declare_sensor,
+    declare_sensors,
+)
 from los_observer.observer.core.config import ObserverConfig
 from los_observer.observer.node import declare_observer_parameters
 
-NODE_MODULES = ["los_target_sim.sim_clock_node", "los_target_sim.target_sim_node",
-                "los_target_sim.range_sensor_node", "los_observer.observer.node",
-                "los_robot_sim.command_link_node", "los_robot_sim.robot_sim_node",
-                "los_interfaces_py.recorder_node", "los_interfaces_py.player_node"]
+NODE_MODULES = [
+    "los_target_sim.sim_clock_node",
+    "los_target_sim.target_sim_node",
+    "los_target_sim.range_sensor_node",
+    "los_observer.observer.node",
+    "los_robot_sim.command_link_node",
+    "los_robot_sim.robot_sim_node",
+    "los_interfaces_py.recorder_node",
+    "los_interfaces_py.player_node",
+]
 
 
 @pytest.fixture
@@ -38,8 +52,9 @@ def nodes(domain_id, tmp_path):
         path = tmp_path / f"{name}.yaml"
         path.write_text(params.parameters_yaml(parameters))
         context = Context()
-        rclpy.init(args=["--ros-args", "--params-file", str(path)], context=context,
-                   domain_id=domain_id)
+        rclpy.init(
+            args=["--ros-args", "--params-file", str(path)], context=context, domain_id=domain_id
+        )
         node = rclpy.create_node(name, context=context)
         made.append((node, context))
         return node
@@ -59,7 +74,7 @@ def test_the_observer_and_each_range_sensor_read_the_scenarios_sensors(nodes, na
     all_params = params.node_parameters(scenario)
     observer = nodes(all_params, params.OBSERVER_NODE)
     p, config = declare_observer_parameters(observer)
-    assert config == ObserverConfig.from_scenario(scenario)   # the estimator and its monitor too
+    assert config == ObserverConfig.from_scenario(scenario)  # the estimator and its monitor too
     assert p["sensors"] == [s.name for s in scenario.sensors]
     for spec in scenario.sensors:
         sensor_node = nodes(all_params, spec.name)
@@ -75,18 +90,23 @@ def test_a_rate_of_zero_is_one_report_per_sample(nodes):
     assert spec == scenarios.SensorSpec("s", (1.0, 2.0), 0.0, 0.0, 2.0, 0)
 
 
-@pytest.mark.parametrize("observer_params, message", [
-    ({"sensor_2": {"position": [1.0]}}, "sensor_2.position: must be [x, y]"),
-    ({"sensor_1": {"rate": 3.0}}, "sensor_1.rate: the sensor period 1/rate"),
-    ({"sensor_1": {"sigma_bearing": -0.1}}, "sensor_1.sigma_bearing:"),
-    ({"sensors": ["sensor_1", "sensor_1"]}, "sensors: names must be unique"),
-    ({"sensors": ["sensor 1"]}, "sensors: each name must be a node name"),
-    ({"sensors": ["max_range"]}, "max_range: a sensor cannot be named after a parameter of "),
-    ({"fusion": "best"}, "fusion: must be one of scalar, diagonal, matrix"),
-    ({"health_probability": 1.0}, "health_probability: must be in (0, 1)"),
-    ({"health_probability": 0.99, "health_recovery_probability": 0.999},
-     "health_recovery_probability: must be below health_probability"),
-])
+@pytest.mark.parametrize(
+    "observer_params, message",
+    [
+        ({"sensor_2": {"position": [1.0]}}, "sensor_2.position: must be [x, y]"),
+        ({"sensor_1": {"rate": 3.0}}, "sensor_1.rate: the sensor period 1/rate"),
+        ({"sensor_1": {"sigma_bearing": -0.1}}, "sensor_1.sigma_bearing:"),
+        ({"sensors": ["sensor_1", "sensor_1"]}, "sensors: names must be unique"),
+        ({"sensors": ["sensor 1"]}, "sensors: each name must be a node name"),
+        ({"sensors": ["max_range"]}, "max_range: a sensor cannot be named after a parameter of "),
+        ({"fusion": "best"}, "fusion: must be one of scalar, diagonal, matrix"),
+        ({"health_probability": 1.0}, "health_probability: must be in (0, 1)"),
+        (
+            {"health_probability": 0.99, "health_recovery_probability": 0.999},
+            "health_recovery_probability: must be below health_probability",
+        ),
+    ],
+)
 def test_an_invalid_sensor_parameter_is_named_in_full(nodes, observer_params, message):
     values = params.observer_parameters(scenarios.load("6.2a"))
     values.update(observer_params)
@@ -99,7 +119,7 @@ def test_an_invalid_sensor_parameter_is_named_in_full(nodes, observer_params, me
 @pytest.mark.parametrize("module", NODE_MODULES)
 def test_every_node_parameter_is_read_only(module):
     """Every node reads its parameters once, at start: the rule makes each one read-only."""
-    table = getattr(importlib.import_module(module), "PARAMETERS")
+    table = importlib.import_module(module).PARAMETERS
     assert table and all(p.read_only and p.descriptor().read_only for p in table)
     assert all(p.read_only for p in SENSOR_PARAMETERS + (ros_params.SENSORS,))
 
@@ -115,7 +135,8 @@ def test_setting_a_parameter_read_at_start_is_refused_with_the_reason(nodes):
 
 
 def test_ros2_param_set_on_a_running_node_is_refused_and_an_old_flat_name_is_warned_about(
-        start_node, probe):
+    start_node, probe
+):
     """What ``ros2 param set /range_sensor range_sensor.rate 5.0`` does: a call of the node's
     set_parameters service. The flat ``sigma_range`` of the old layout names nothing: a warning."""
     node = start_node("range_sensor", ["-p", "sigma_range:=1.0"])
@@ -128,7 +149,7 @@ def test_ros2_param_set_on_a_running_node_is_refused_and_an_old_flat_name_is_war
     (result,) = future.result().results
     assert not result.successful
     assert result.reason == "Trying to set a read-only parameter: range_sensor.rate."
-    assert node.proc.poll() is None                     # still running: a refusal, no failure
+    assert node.proc.poll() is None  # still running: a refusal, no failure
     code, _, err = node.stop()
     assert code == 0, err
     assert "ignored, not parameters of this node: sigma_range" in err, err

@@ -6,6 +6,7 @@ its diagnostics), and the second run must start over as a fresh one would: the t
 from t = 0 again, equal to the first run's, the robot from its start state, the sensors'
 seeded draws from the start of their streams, the observer's tracks anew.
 """
+
 from __future__ import annotations
 
 import time
@@ -20,15 +21,26 @@ from sensor_msgs.msg import PointCloud2
 
 from los_interfaces_py import params
 from los_interfaces_py import scenario as scenarios
-from los_interfaces_py.conversions import (NS_PER_S, TARGET_ID, clock_message, detections_from_cloud,
-                                           state_from_odometry)
+from los_interfaces_py.conversions import (
+    NS_PER_S,
+    TARGET_ID,
+    clock_message,
+    detections_from_cloud,
+    state_from_odometry,
+)
 
 SCENARIO = scenarios.load("6.4")
 TS_NS = int(round(SCENARIO.sample_time * NS_PER_S))
-STEP_NS = TS_NS // 4          # the clock's step: T_s / 4, as the launcher ticks it
-STEP_WALL = 0.04              # wall seconds per step
+STEP_NS = TS_NS // 4  # the clock's step: T_s / 4, as the launcher ticks it
+STEP_WALL = 0.04  # wall seconds per step
 RUN_NS = 12 * TS_NS
-NODES = ("target_sim", *(s.name for s in SCENARIO.sensors), "observer", "command_link", "robot_sim")
+NODES = (
+    "target_sim",
+    *(s.name for s in SCENARIO.sensors),
+    "observer",
+    "command_link",
+    "robot_sim",
+)
 
 
 class Graph:
@@ -43,11 +55,19 @@ class Graph:
         self.estimates = [0, 0]
         self.diagnostics: dict[str, dict[str, str]] = {}
         node = probe.node
-        node.create_subscription(Odometry, "target/truth", lambda m: self._store(self.target, m), qos)
-        node.create_subscription(Odometry, "robot/truth", lambda m: self._store(self.robot, m), qos)
-        node.create_subscription(PointCloud2, f"{SCENARIO.sensors[0].name}/detections", self._on_detections, qos)
+        node.create_subscription(
+            Odometry, "target/truth", lambda m: self._store(self.target, m), qos
+        )
+        node.create_subscription(
+            Odometry, "robot/truth", lambda m: self._store(self.robot, m), qos
+        )
+        node.create_subscription(
+            PointCloud2, f"{SCENARIO.sensors[0].name}/detections", self._on_detections, qos
+        )
         node.create_subscription(Odometry, "observer/target", self._on_estimate, qos)
-        self.diagnostics_sub = node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, qos)
+        self.diagnostics_sub = node.create_subscription(
+            DiagnosticArray, "/diagnostics", self._on_diagnostics, qos
+        )
         self.clock = node.create_publisher(Clock, "/clock", 10)
 
     def _store(self, runs, msg):
@@ -83,8 +103,10 @@ class Graph:
         deadline = time.monotonic() + timeout
         while not condition():
             if time.monotonic() > deadline:
-                pytest.fail(f"timed out after {timeout} s waiting for {what}: time_resets {self.resets()}, "
-                            f"estimates {self.estimates}, truths {len(self.target[0])}/{len(self.target[1])}")
+                pytest.fail(
+                    f"timed out after {timeout} s waiting for {what}: time_resets {self.resets()}, "
+                    f"estimates {self.estimates}, truths {len(self.target[0])}/{len(self.target[1])}"
+                )
             self.probe.executor.spin_once(timeout_sec=0.05)
 
     def resets(self) -> dict[str, str | None]:
@@ -94,28 +116,62 @@ class Graph:
 def test_every_node_resets_on_a_backward_time_jump_and_starts_over(start_node, probe, tmp_path):
     params_file = tmp_path / "graph.yaml"
     params_file.write_text(params.parameters_yaml(params.node_parameters(SCENARIO)))
-    executables = {"target_sim": "target_sim", "observer": "observer", "command_link": "command_link",
-                   "robot_sim": "robot_sim", **{s.name: "range_sensor" for s in SCENARIO.sensors}}
+    executables = {
+        "target_sim": "target_sim",
+        "observer": "observer",
+        "command_link": "command_link",
+        "robot_sim": "robot_sim",
+        **{s.name: "range_sensor" for s in SCENARIO.sensors},
+    }
     for name in NODES:
-        start_node(executables[name], ["-r", f"__node:={name}", "--params-file", str(params_file),
-                                       "-p", "use_sim_time:=true"])
+        start_node(
+            executables[name],
+            [
+                "-r",
+                f"__node:={name}",
+                "--params-file",
+                str(params_file),
+                "-p",
+                "use_sim_time:=true",
+            ],
+        )
     graph = Graph(probe)
-    probe.wait_for(lambda: graph.clock.get_subscription_count() >= len(NODES)
-                   and graph.diagnostics_sub.get_publisher_count() >= len(NODES), 30.0, "every node connected")
+    probe.wait_for(
+        lambda: (
+            graph.clock.get_subscription_count() >= len(NODES)
+            and graph.diagnostics_sub.get_publisher_count() >= len(NODES)
+        ),
+        30.0,
+        "every node connected",
+    )
     # A whole first run: the observer tracks and its commands have passed the link.
-    graph.run_clock(RUN_NS, lambda: graph.diagnostics.get("command_link", {}).get("received", "0") == "0",
-                    3 * RUN_NS)
-    graph.wait(lambda: graph.estimates[0] > 0 and all(v == "0" for v in graph.resets().values()), 10.0,
-                   "the first run's estimates and every node's diagnostics")
+    graph.run_clock(
+        RUN_NS,
+        lambda: graph.diagnostics.get("command_link", {}).get("received", "0") == "0",
+        3 * RUN_NS,
+    )
+    graph.wait(
+        lambda: graph.estimates[0] > 0 and all(v == "0" for v in graph.resets().values()),
+        10.0,
+        "the first run's estimates and every node's diagnostics",
+    )
 
-    graph.run = 1                                         # the sim clock restarts at 0
+    graph.run = 1  # the sim clock restarts at 0
     graph.run_clock(RUN_NS)
-    graph.wait(lambda: all(v == "1" for v in graph.resets().values())
-                   or graph.clock.publish(clock_message(RUN_NS)), 15.0, "every node's reset in its diagnostics")
-    print(f"\nfirst run: {len(graph.target[0])} target truths, {graph.estimates[0]} estimates; "
-          f"after the jump: time_resets {graph.resets()}; second run: {len(graph.target[1])} target truths, "
-          f"{len(graph.robot[1])} robot truths, {len(graph.detections[1])} detections, "
-          f"{graph.estimates[1]} estimates")
+    graph.wait(
+        lambda: (
+            all(v == "1" for v in graph.resets().values())
+            or graph.clock.publish(clock_message(RUN_NS))
+        ),
+        15.0,
+        "every node's reset in its diagnostics",
+    )
+    print(
+        f"\nfirst run: {len(graph.target[0])} target truths, {graph.estimates[0]} estimates; "
+        f"after the jump: time_resets {graph.resets()}; second run: {len(graph.target[1])} target truths, "
+        f"{len(graph.robot[1])} robot truths, {len(graph.detections[1])} detections, "
+        f"{graph.estimates[1]} estimates"
+    )
 
     # The target starts over: truths from t = 0 again, bit for bit the first run's.
     first, second = graph.target

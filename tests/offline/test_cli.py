@@ -1,4 +1,5 @@
 """The ``los_offline_sim`` console entry point, run as a user runs it."""
+
 import json
 import subprocess
 
@@ -18,7 +19,14 @@ def run(*args, cwd):
 
 
 def test_default_run_prints_the_table_and_writes_a_png(tmp_path):
-    out = run("6.2a", "--plot", str(tmp_path / "traj.png"), "--json", str(tmp_path / "result.json"), cwd=tmp_path)
+    out = run(
+        "6.2a",
+        "--plot",
+        str(tmp_path / "traj.png"),
+        "--json",
+        str(tmp_path / "result.json"),
+        cwd=tmp_path,
+    )
     assert out.returncode == 0, out.stderr
     assert "captured" in out.stdout and "yes, at t =" in out.stdout
     png = (tmp_path / "traj.png").read_bytes()
@@ -63,20 +71,32 @@ def test_corrupt_reaches_the_simulator_and_the_table_says_when_the_sensor_was_ou
     from los_observer.simulation.offline import simulate
     from los_target_sim.core.corruption import CorruptionSpec
 
-    out = run(str(REDUNDANT_SCENARIO), "--corrupt", "sensor_2:5:25", "--no-plot", "--json",
-              str(tmp_path / "result.json"), cwd=tmp_path)
+    out = run(
+        str(REDUNDANT_SCENARIO),
+        "--corrupt",
+        "sensor_2:5:25",
+        "--no-plot",
+        "--json",
+        str(tmp_path / "result.json"),
+        cwd=tmp_path,
+    )
     assert out.returncode == 0, out.stderr
     assert "  sensor_2 left out (target)    5.00-34.00 s" in out.stdout
-    expected = simulate(scenarios.load(REDUNDANT_SCENARIO),
-                        corruptions={"sensor_2": CorruptionSpec(((5.0, 25.0),), "random")})
+    expected = simulate(
+        scenarios.load(REDUNDANT_SCENARIO),
+        corruptions={"sensor_2": CorruptionSpec(((5.0, 25.0),), "random")},
+    )
     summary = json.loads((tmp_path / "result.json").read_text())
     assert summary["target_rmse"] == pytest.approx(expected.target_rmse, rel=1e-12)
 
 
-@pytest.mark.parametrize("option, message", [
-    ("sensor_9:1:2", "--corrupt: no sensor sensor_9 in scenario 6.4"),
-    ("sensor_1:1:2:jam", "KIND must be one of offset, random, stale"),
-])
+@pytest.mark.parametrize(
+    "option, message",
+    [
+        ("sensor_9:1:2", "--corrupt: no sensor sensor_9 in scenario 6.4"),
+        ("sensor_1:1:2:jam", "KIND must be one of offset, random, stale"),
+    ],
+)
 def test_a_bad_corrupt_option_exits_2_naming_it(tmp_path, option, message):
     """(argparse's own errors come after its usage lines, as for every option here)"""
     out = run("6.4", "--corrupt", option, "--no-plot", cwd=tmp_path)

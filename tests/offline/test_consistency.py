@@ -7,13 +7,14 @@ left out) of e^T P^-1 e with 4 degrees of freedom; it must lie in the two-sided 
 of an average over 100 runs, chi2(400) / 100 = [3.46, 4.57]. (The time average treats the
 steps as one long average of per-step run averages; the per-step interval is the usual check.)
 """
+
 import numpy as np
 import pytest
 
 from los_interfaces_py import scenario as scenarios
 from los_observer.evaluation import estimation as evaluation
-from los_observer.simulation.batch import simulate_batch
 from los_observer.evaluation.cli import consistent_6_3a
+from los_observer.simulation.batch import simulate_batch
 
 RUNS = 100
 
@@ -54,5 +55,10 @@ def test_the_scenario_file_process_noise_is_over_confident():
     """What the evaluation reports for 6.3a as filed (q = 0.2 m/s^2): NEES well above 4."""
     scenario = scenarios.load("6.3a")
     result = simulate_batch(scenario, list(range(30)), history_steps=300)
-    value = evaluation.estimation_metrics(result, skip_steps=20).tracks["target"].estimators["fused"].nees
+    value = (
+        evaluation.estimation_metrics(result, skip_steps=20)
+        .tracks["target"]
+        .estimators["fused"]
+        .nees
+    )
     assert value > evaluation.nees_interval(4, 30)[1] and np.isfinite(value)

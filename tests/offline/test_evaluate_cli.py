@@ -3,6 +3,7 @@ file, several fusion rules side by side, the estimator choice, the paper report,
 (one line on stderr, exit status 2, nothing written). Few runs and short delay sweeps keep each
 case to seconds; the numbers themselves are checked in test_consistency and docs/evaluation.md.
 """
+
 import json
 import re
 import subprocess
@@ -26,16 +27,19 @@ def _installed():
 
 
 def run(*args, cwd):
-    return subprocess.run([EXE, *map(str, args)], cwd=cwd, capture_output=True, text=True,
-                          timeout=300)
+    return subprocess.run(
+        [EXE, *map(str, args)], cwd=cwd, capture_output=True, text=True, timeout=300
+    )
 
 
 def table(markdown: str, title: str) -> list[list[str]]:
     """The body rows of the first markdown table after the heading that contains ``title``."""
-    lines = markdown[markdown.index(title):].splitlines()
+    lines = markdown[markdown.index(title) :].splitlines()
     start = next(i for i, line in enumerate(lines) if line.startswith("|"))
     end = next((i for i in range(start, len(lines)) if not lines[i].startswith("|")), len(lines))
-    return [[cell.strip() for cell in line.strip("|").split("|")] for line in lines[start + 2:end]]
+    return [
+        [cell.strip() for cell in line.strip("|").split("|")] for line in lines[start + 2 : end]
+    ]
 
 
 def own_file(tmp_path: Path) -> Path:
@@ -52,8 +56,20 @@ def two_scenarios_two_rules(tmp_path_factory):
     """6.4 by name and a user's file, matrix and scalar fusion, the default estimator."""
     tmp = tmp_path_factory.mktemp("evaluate")
     out = tmp / "out"
-    done = run("6.4", own_file(tmp), *FAST, "--fusion", "matrix", "scalar",
-               "--estimator", "default", "--out", out, "--no-plots", cwd=tmp)
+    done = run(
+        "6.4",
+        own_file(tmp),
+        *FAST,
+        "--fusion",
+        "matrix",
+        "scalar",
+        "--estimator",
+        "default",
+        "--out",
+        out,
+        "--no-plots",
+        cwd=tmp,
+    )
     assert done.returncode == 0, done.stderr
     return (out / "evaluation.md").read_text(), json.loads((out / "evaluation.json").read_text())
 
@@ -70,8 +86,12 @@ def test_scenarios_by_name_and_file_are_reported_per_rule(two_scenarios_two_rule
             label = data["estimation"][name][rule]["estimator"]
             assert label.startswith(f"{rule} fusion, imm target, commanded robot, gate 18.42")
     rows = table(markdown, "### Goals")
-    assert [(r[0], r[1]) for r in rows] == [("6.4", "matrix"), ("6.4", "scalar"),
-                                            ("my_6_4", "matrix"), ("my_6_4", "scalar")]
+    assert [(r[0], r[1]) for r in rows] == [
+        ("6.4", "matrix"),
+        ("6.4", "scalar"),
+        ("my_6_4", "matrix"),
+        ("my_6_4", "scalar"),
+    ]
 
 
 def test_the_goals_table_shows_what_the_json_holds(two_scenarios_two_rules):
@@ -83,8 +103,10 @@ def test_the_goals_table_shows_what_the_json_holds(two_scenarios_two_rules):
         assert goal["fused_to_centralised"] == case["fused_to_centralised"]
         assert row[2].split()[0] == fmt(goal["fused_to_centralised"], 3)
         assert row[3].split()[0] == fmt(goal["fused_to_best_local"], 3)
-        assert row[5] == f"{fmt(goal['target_nees_fused'], 2)} / " \
-                         f"{fmt(goal['target_nees_centralised'], 2)}"
+        assert (
+            row[5] == f"{fmt(goal['target_nees_fused'], 2)} / "
+            f"{fmt(goal['target_nees_centralised'], 2)}"
+        )
         assert row[6] == " / ".join(fmt(v, 2) for v in goal["nees_interval_4dof"])
         ok = goal["goals"]["fused_to_centralised"]
         assert row[2].endswith("yes" if ok else "**no**")
@@ -94,7 +116,8 @@ def test_the_los_table_has_each_delay_with_and_without_the_predictor(two_scenari
     markdown, data = two_scenarios_two_rules
     rows = table(markdown, "### LOS deviation")
     assert [(r[0], r[1], r[2]) for r in rows] == [
-        (s, rule, "1") for s in ("6.4", "my_6_4") for rule in ("matrix", "scalar")]
+        (s, rule, "1") for s in ("6.4", "my_6_4") for rule in ("matrix", "scalar")
+    ]
     for row, los in zip(rows, data["los_deviation"]):
         assert row[3] == fmt(los["los_deviation_on"], 3)
         assert row[4] == fmt(los["los_deviation_off"], 3)
@@ -105,30 +128,56 @@ def test_the_los_table_has_each_delay_with_and_without_the_predictor(two_scenari
 def test_each_table_has_the_command_and_the_machine_above_it(two_scenarios_two_rules):
     markdown, _ = two_scenarios_two_rules
     headings = re.findall(r"^### .*$", markdown, flags=re.M)
-    assert len(headings) == 2 + 2 * 2 * 2   # goals, LOS; estimation and guidance per case
+    assert len(headings) == 2 + 2 * 2 * 2  # goals, LOS; estimation and guidance per case
     for heading in headings:
-        after = markdown[markdown.index(heading):].split("\n")[2]
+        after = markdown[markdown.index(heading) :].split("\n")[2]
         assert after.startswith("`.venv/bin/los_evaluate 6.4 ") and " UTC; " in after
 
 
-@pytest.mark.parametrize("estimator, label", [
-    ("file", "scalar fusion, ncv target, ncv robot, no gate"),
-    ("paper", "scalar fusion, ncv target, ncv robot, no gate"),
-    ("default", "matrix fusion, imm target, commanded robot, gate 18.42")])
+@pytest.mark.parametrize(
+    "estimator, label",
+    [
+        ("file", "scalar fusion, ncv target, ncv robot, no gate"),
+        ("paper", "scalar fusion, ncv target, ncv robot, no gate"),
+        ("default", "matrix fusion, imm target, commanded robot, gate 18.42"),
+    ],
+)
 def test_the_estimator_option_chooses_the_estimator(estimator, label, tmp_path):
-    done = run("6.4", "--runs", "2", "--delays", "0", "--estimator", estimator,
-               "--out", tmp_path / "out", "--no-plots", cwd=tmp_path)
+    done = run(
+        "6.4",
+        "--runs",
+        "2",
+        "--delays",
+        "0",
+        "--estimator",
+        estimator,
+        "--out",
+        tmp_path / "out",
+        "--no-plots",
+        cwd=tmp_path,
+    )
     assert done.returncode == 0, done.stderr
     data = json.loads((tmp_path / "out" / "evaluation.json").read_text())
-    (rule, case), = data["estimation"]["6.4"].items()
+    ((rule, case),) = data["estimation"]["6.4"].items()
     assert case["estimator"] == label and label.startswith(rule)
 
 
 def test_a_hard_case_as_filed_gets_the_default_estimator_and_paper_gets_the_papers(tmp_path):
     for estimator, rule in (("file", "matrix"), ("paper", "scalar")):
         out = tmp_path / estimator
-        done = run("hard_long_delay", "--runs", "2", "--delays", "0", "--estimator", estimator,
-                   "--out", out, "--no-plots", cwd=tmp_path)
+        done = run(
+            "hard_long_delay",
+            "--runs",
+            "2",
+            "--delays",
+            "0",
+            "--estimator",
+            estimator,
+            "--out",
+            out,
+            "--no-plots",
+            cwd=tmp_path,
+        )
         assert done.returncode == 0, done.stderr
         data = json.loads((out / "evaluation.json").read_text())
         assert list(data["estimation"]["hard_long_delay"]) == [rule]
@@ -136,11 +185,22 @@ def test_a_hard_case_as_filed_gets_the_default_estimator_and_paper_gets_the_pape
 
 def test_plots_are_linked_from_the_markdown_wherever_it_is_written(tmp_path):
     out, markdown = tmp_path / "out", tmp_path / "docs" / "report.md"
-    done = run("6.4", "--runs", "2", "--delays", "0", "1", "--out", out, "--markdown", markdown,
-               cwd=tmp_path)
+    done = run(
+        "6.4",
+        "--runs",
+        "2",
+        "--delays",
+        "0",
+        "1",
+        "--out",
+        out,
+        "--markdown",
+        markdown,
+        cwd=tmp_path,
+    )
     assert done.returncode == 0, done.stderr
     links = re.findall(r"!\[[^]]*\]\(([^)]+)\)", markdown.read_text())
-    assert len(links) == 3   # RMSE, NEES, delay sweep
+    assert len(links) == 3  # RMSE, NEES, delay sweep
     for link in links:
         png = (markdown.parent / link).read_bytes()
         assert link.startswith("../out/") and png.startswith(b"\x89PNG") and len(png) > 10_000
@@ -149,10 +209,22 @@ def test_plots_are_linked_from_the_markdown_wherever_it_is_written(tmp_path):
 
 def test_the_generated_text_replaces_only_what_stands_between_the_marks(tmp_path):
     markdown = tmp_path / "doc.md"
-    markdown.write_text(f"# Hand-written\n\nkept\n\n{cli.BEGIN_MARK}\nold tables\n{cli.END_MARK}\n"
-                        "\nkept too\n")
-    done = run("6.4", "--runs", "2", "--delays", "0", "--out", tmp_path / "out", "--markdown",
-               markdown, "--no-plots", cwd=tmp_path)
+    markdown.write_text(
+        f"# Hand-written\n\nkept\n\n{cli.BEGIN_MARK}\nold tables\n{cli.END_MARK}\n\nkept too\n"
+    )
+    done = run(
+        "6.4",
+        "--runs",
+        "2",
+        "--delays",
+        "0",
+        "--out",
+        tmp_path / "out",
+        "--markdown",
+        markdown,
+        "--no-plots",
+        cwd=tmp_path,
+    )
     assert done.returncode == 0, done.stderr
     text = markdown.read_text()
     assert text.startswith("# Hand-written\n\nkept\n\n") and text.endswith("\nkept too\n")
@@ -161,13 +233,27 @@ def test_the_generated_text_replaces_only_what_stands_between_the_marks(tmp_path
 
 
 def test_without_scenarios_the_paper_report(tmp_path):
-    done = run("--runs", "2", "--speed-runs", "2", "--delays", "0", "--out", tmp_path / "out",
-               "--no-plots", cwd=tmp_path)
+    done = run(
+        "--runs",
+        "2",
+        "--speed-runs",
+        "2",
+        "--delays",
+        "0",
+        "--out",
+        tmp_path / "out",
+        "--no-plots",
+        cwd=tmp_path,
+    )
     assert done.returncode == 0, done.stderr
     markdown = (tmp_path / "out" / "evaluation.md").read_text()
-    for title in ("### Speed", "### Estimation, 6.3a, scalar fusion",
-                  "### Estimation, 6.3a-equal, scalar fusion", "### Guidance, 6.4, scalar fusion",
-                  "### Guidance, 6.3a, scalar fusion"):
+    for title in (
+        "### Speed",
+        "### Estimation, 6.3a, scalar fusion",
+        "### Estimation, 6.3a-equal, scalar fusion",
+        "### Guidance, 6.4, scalar fusion",
+        "### Guidance, 6.3a, scalar fusion",
+    ):
         assert title in markdown
     assert "### Goals" not in markdown
     data = json.loads((tmp_path / "out" / "evaluation.json").read_text())
@@ -187,8 +273,9 @@ BAD_INPUT = [  # (id, args, what the one line names)
 ]
 
 
-@pytest.mark.parametrize("args, names", [row[1:] for row in BAD_INPUT],
-                         ids=[row[0] for row in BAD_INPUT])
+@pytest.mark.parametrize(
+    "args, names", [row[1:] for row in BAD_INPUT], ids=[row[0] for row in BAD_INPUT]
+)
 def test_bad_input_exits_2_with_one_line(args, names, tmp_path):
     done = run(*args, "--out", tmp_path / "out", cwd=tmp_path)
     lines = done.stderr.strip().splitlines()
@@ -199,8 +286,9 @@ def test_bad_input_exits_2_with_one_line(args, names, tmp_path):
 
 def test_a_bad_scenario_file_exits_2_naming_the_file_and_key(tmp_path):
     bad = tmp_path / "bad.yaml"
-    bad.write_text(scenarios.bundled_path("6.4").read_text().replace("sample_time: 0.5",
-                                                                      "sample_time: -0.5"))
+    bad.write_text(
+        scenarios.bundled_path("6.4").read_text().replace("sample_time: 0.5", "sample_time: -0.5")
+    )
     done = run("6.4", bad, "--out", tmp_path / "out", cwd=tmp_path)
     lines = done.stderr.strip().splitlines()
     assert done.returncode == 2 and len(lines) == 1, done.stderr

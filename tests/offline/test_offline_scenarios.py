@@ -2,6 +2,7 @@
 
 Numbers are printed (run pytest with -s to see them); the assertions are the issue's checks.
 """
+
 import numpy as np
 import pytest
 
@@ -15,8 +16,10 @@ MONTE_CARLO_RUNS = 20
 def test_robot_captures_the_target_in_every_paper_scenario(name):
     scenario = scenarios.load(name)
     result = simulate(scenario)
-    print(f"\n{name}: captured={result.captured} t={result.capture_time} miss={result.miss_distance:.3f} m "
-          f"LOS dev rms={result.los_deviation_rms:.3f} m")
+    print(
+        f"\n{name}: captured={result.captured} t={result.capture_time} miss={result.miss_distance:.3f} m "
+        f"LOS dev rms={result.los_deviation_rms:.3f} m"
+    )
     assert result.captured
     assert result.miss_distance <= scenario.capture_radius
     assert result.saturated_steps == 0
@@ -39,8 +42,10 @@ def test_fused_rmse_beats_each_single_sensor_over_monte_carlo(name):
     fused = pooled("fused")
     locals_ = {s.name: pooled(s.name) for s in scenario.sensors}
     central = pooled("centralised")
-    print(f"\n{name}: target position RMSE over {MONTE_CARLO_RUNS} runs: fused {fused:.3f} m, "
-          f"centralised {central:.3f} m, " + ", ".join(f"{k} {v:.3f} m" for k, v in locals_.items()))
+    print(
+        f"\n{name}: target position RMSE over {MONTE_CARLO_RUNS} runs: fused {fused:.3f} m, "
+        f"centralised {central:.3f} m, " + ", ".join(f"{k} {v:.3f} m" for k, v in locals_.items())
+    )
     for value in locals_.values():
         assert fused < value
     # Per run, too: the fusion is below the best local filter in most runs.
@@ -51,25 +56,38 @@ def test_fused_rmse_beats_each_single_sensor_over_monte_carlo(name):
 def test_predictor_gives_smaller_los_deviation_than_no_compensation_in_6_4():
     scenario = scenarios.load("6.4")
     assert scenario.delay.steps == 2
-    with_predictor = [simulate(scenario, run_seed=s, predictor=True, with_centralised=False)
-                      for s in range(MONTE_CARLO_RUNS)]
-    without = [simulate(scenario, run_seed=s, predictor=False, with_centralised=False)
-               for s in range(MONTE_CARLO_RUNS)]
+    with_predictor = [
+        simulate(scenario, run_seed=s, predictor=True, with_centralised=False)
+        for s in range(MONTE_CARLO_RUNS)
+    ]
+    without = [
+        simulate(scenario, run_seed=s, predictor=False, with_centralised=False)
+        for s in range(MONTE_CARLO_RUNS)
+    ]
     dev_on = np.mean([r.los_deviation_rms for r in with_predictor])
     dev_off = np.mean([r.los_deviation_rms for r in without])
     t_on = np.mean([r.capture_time for r in with_predictor if r.captured])
     t_off = np.mean([r.capture_time for r in without if r.captured])
-    print(f"\n6.4 over {MONTE_CARLO_RUNS} runs: LOS deviation rms {dev_on:.3f} m with the predictor, "
-          f"{dev_off:.3f} m without; capture time {t_on:.2f} s vs {t_off:.2f} s; "
-          f"captured {sum(r.captured for r in with_predictor)} vs {sum(r.captured for r in without)}")
+    print(
+        f"\n6.4 over {MONTE_CARLO_RUNS} runs: LOS deviation rms {dev_on:.3f} m with the predictor, "
+        f"{dev_off:.3f} m without; capture time {t_on:.2f} s vs {t_off:.2f} s; "
+        f"captured {sum(r.captured for r in with_predictor)} vs {sum(r.captured for r in without)}"
+    )
     assert all(r.captured for r in with_predictor)
     assert dev_on < dev_off
-    assert sum(a.los_deviation_rms < b.los_deviation_rms for a, b in zip(with_predictor, without)) >= 0.8 * MONTE_CARLO_RUNS
+    assert (
+        sum(a.los_deviation_rms < b.los_deviation_rms for a, b in zip(with_predictor, without))
+        >= 0.8 * MONTE_CARLO_RUNS
+    )
 
 
 def test_same_seed_same_run_and_different_seed_different_noise():
     scenario = scenarios.load("6.3a")
-    a, b, c = simulate(scenario, run_seed=1), simulate(scenario, run_seed=1), simulate(scenario, run_seed=2)
+    a, b, c = (
+        simulate(scenario, run_seed=1),
+        simulate(scenario, run_seed=1),
+        simulate(scenario, run_seed=2),
+    )
     np.testing.assert_array_equal(a.history.target_fused, b.history.target_fused)
     assert not np.array_equal(a.history.target_fused[:10], c.history.target_fused[:10])
 
@@ -80,18 +98,27 @@ def test_command_delay_is_applied_n_steps_late():
     h = result.history
     n = scenario.delay.steps
     assert np.all(np.isnan(h.applied_heading[:n]))  # nothing has arrived yet: the robot waits
-    np.testing.assert_array_equal(h.robot_true[: n + 1, [0, 2]], np.repeat(h.robot_true[:1, [0, 2]], n + 1, axis=0))
+    np.testing.assert_array_equal(
+        h.robot_true[: n + 1, [0, 2]], np.repeat(h.robot_true[:1, [0, 2]], n + 1, axis=0)
+    )
     np.testing.assert_allclose(h.applied_heading[n:], h.commanded_heading[:-n])
 
 
 def test_paper_law_without_correction_drifts_more_than_with_it():
     """k = 0 is the paper's law; in discrete time its LOS deviation grows (reported, not hidden)."""
     scenario = scenarios.load("6.2a")
-    paper = simulate(scenario.with_overrides(guidance=scenarios.GuidanceSpec("truth", 0.0)), with_centralised=False)
-    corrected = simulate(scenario.with_overrides(guidance=scenarios.GuidanceSpec("truth", 0.5)),
-                         with_centralised=False)
-    print(f"\n6.2a ideal state feedback: LOS deviation max {paper.los_deviation_max:.3f} m with k = 0, "
-          f"{corrected.los_deviation_max:.3f} m with k = 0.5")
+    paper = simulate(
+        scenario.with_overrides(guidance=scenarios.GuidanceSpec("truth", 0.0)),
+        with_centralised=False,
+    )
+    corrected = simulate(
+        scenario.with_overrides(guidance=scenarios.GuidanceSpec("truth", 0.5)),
+        with_centralised=False,
+    )
+    print(
+        f"\n6.2a ideal state feedback: LOS deviation max {paper.los_deviation_max:.3f} m with k = 0, "
+        f"{corrected.los_deviation_max:.3f} m with k = 0.5"
+    )
     assert corrected.los_deviation_max < paper.los_deviation_max
 
 
@@ -102,10 +129,16 @@ def test_any_number_of_sensors_works(n_sensors):
 
     raw = yaml.safe_load(scenarios.bundled_path("6.3a").read_text())
     base = raw["sensors"]
-    raw["sensors"] = [dict(base[i % 2], name=f"s{i}", position=[base[i % 2]["position"][0] + 15.0 * i,
-                                                                base[i % 2]["position"][1]], seed=10 + i,
-                           rate=10.0 if i % 2 == 0 else 5.0)
-                      for i in range(n_sensors)]
+    raw["sensors"] = [
+        dict(
+            base[i % 2],
+            name=f"s{i}",
+            position=[base[i % 2]["position"][0] + 15.0 * i, base[i % 2]["position"][1]],
+            seed=10 + i,
+            rate=10.0 if i % 2 == 0 else 5.0,
+        )
+        for i in range(n_sensors)
+    ]
     raw["provenance"] = {}
     scenario = scenarios.from_mapping(raw)
     results = [simulate(scenario, run_seed=s, with_centralised=False) for s in range(5)]
@@ -115,5 +148,8 @@ def test_any_number_of_sensors_works(n_sensors):
     np.testing.assert_allclose(np.nansum(h.target_weights, axis=1)[1:], 1.0)
     if n_sensors > 1:
         fused = np.sqrt(np.mean([r.target_rmse["fused"] ** 2 for r in results]))
-        best = min(np.sqrt(np.mean([r.target_rmse[f"s{i}"] ** 2 for r in results])) for i in range(n_sensors))
+        best = min(
+            np.sqrt(np.mean([r.target_rmse[f"s{i}"] ** 2 for r in results]))
+            for i in range(n_sensors)
+        )
         assert fused < best

@@ -1,6 +1,7 @@
 """The project's own hard cases (``scenarios/hard_*.yaml``) and the default estimator on every
 bundled scenario: each loads, marks every value, and captures offline with the default
 estimator; the keys that tune only the default estimator leave the paper's runs as they were."""
+
 import subprocess
 
 import numpy as np
@@ -45,7 +46,7 @@ def test_the_hard_cases_are_hard_in_the_ways_they_claim():
     zigzag = scenarios.load("hard_zigzag")
     points = np.asarray(zigzag.target.motion.params["points"])
     headings = np.unwrap(np.arctan2(*np.diff(points, axis=0).T[::-1]))
-    assert np.ptp(headings) >= np.radians(119)   # 120-degree turns
+    assert np.ptp(headings) >= np.radians(119)  # 120-degree turns
     sensors = scenarios.load("hard_unequal_sensors")
     periods = [sensors.sensor_period_steps(s) for s in sensors.sensors]
     assert periods == [1, 2, 5]
@@ -77,18 +78,23 @@ def test_the_default_estimator_keys_of_a_paper_file_are_chosen_and_used(name):
     estimation = raw(name)["estimation"]
     for key in DEFAULT_ONLY_KEYS:
         assert key in estimation and scenario.provenance[f"estimation.{key}"] == "chosen"
-    untuned = scenario.with_estimation(imm_accel_std=None, turn_rate_std=0.05, mode_sojourn=10.0,
-                                       commanded_accel_std=0.3)
+    untuned = scenario.with_estimation(
+        imm_accel_std=None, turn_rate_std=0.05, mode_sojourn=10.0, commanded_accel_std=0.3
+    )
     seeds = [0, 1]
     paper = (simulate_batch(scenario, seeds), simulate_batch(untuned, seeds))
     for field in ("target_fused", "target_fused_cov", "robot_fused", "commanded_heading"):
-        assert np.array_equal(getattr(paper[0].history, field), getattr(paper[1].history, field),
-                              equal_nan=True), field
+        assert np.array_equal(
+            getattr(paper[0].history, field), getattr(paper[1].history, field), equal_nan=True
+        ), field
     assert np.array_equal(paper[0].capture_time, paper[1].capture_time, equal_nan=True)
-    default = (simulate_batch(scenario.with_default_estimator(), seeds),
-               simulate_batch(untuned.with_default_estimator(), seeds))
-    assert not np.array_equal(default[0].history.target_fused, default[1].history.target_fused,
-                              equal_nan=True)
+    default = (
+        simulate_batch(scenario.with_default_estimator(), seeds),
+        simulate_batch(untuned.with_default_estimator(), seeds),
+    )
+    assert not np.array_equal(
+        default[0].history.target_fused, default[1].history.target_fused, equal_nan=True
+    )
 
 
 def test_los_offline_sim_lists_and_runs_an_own_case(tmp_path):
@@ -98,7 +104,12 @@ def test_los_offline_sim_lists_and_runs_an_own_case(tmp_path):
     assert listed.returncode == 0
     for name in scenarios.list_bundled() + OWN:
         assert name in listed.stdout
-    out = subprocess.run([exe, "hard_zigzag", "--no-plot"], cwd=tmp_path, capture_output=True,
-                         text=True, timeout=120)
+    out = subprocess.run(
+        [exe, "hard_zigzag", "--no-plot"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert out.returncode == 0, out.stdout + out.stderr
     assert "scenario hard_zigzag" in out.stdout and "yes, at t =" in out.stdout

@@ -1,4 +1,5 @@
 """Reference: the scalar-weighted fusion (34)-(37) of one run (FusedEstimate, FusionError shared)."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -7,8 +8,13 @@ from numpy.typing import ArrayLike, NDArray
 from los_observer.observer.core.fusion import FusedEstimate, FusionError
 
 
-def propagate_cross_covariance(cross_covariance: ArrayLike, transition: ArrayLike, process_noise: ArrayLike,
-                               update_i: ArrayLike, update_j: ArrayLike) -> NDArray[np.float64]:
+def propagate_cross_covariance(
+    cross_covariance: ArrayLike,
+    transition: ArrayLike,
+    process_noise: ArrayLike,
+    update_i: ArrayLike,
+    update_j: ArrayLike,
+) -> NDArray[np.float64]:
     """Equation (34): P_ij(k|k) from P_ij(k-1|k-1).
 
     ``update_i`` is I - K_i H_i of filter i at this step (the identity when sensor i had no
@@ -16,7 +22,9 @@ def propagate_cross_covariance(cross_covariance: ArrayLike, transition: ArrayLik
     carries K_i R_i K_i^T, which has no counterpart between independent sensors.
     """
     transition = np.asarray(transition, dtype=float)
-    predicted = transition @ np.asarray(cross_covariance, dtype=float) @ transition.T + np.asarray(process_noise)
+    predicted = transition @ np.asarray(cross_covariance, dtype=float) @ transition.T + np.asarray(
+        process_noise
+    )
     return np.asarray(update_i) @ predicted @ np.asarray(update_j).T
 
 

@@ -1,24 +1,39 @@
 """Reference: the local EKF (30)-(33) on filterpy's ExtendedKalmanFilter, as it was."""
+
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
 from numpy.typing import ArrayLike, NDArray
 
-from los_interfaces_py.measurement import (MEASUREMENT_DIM, STATE_DIM, VX, VY, X, Y, polar_to_cartesian_covariance,
-                                           position_from_range_bearing, range_bearing_residual, state_range_bearing,
-                                           state_range_bearing_jacobian)
+from los_interfaces_py.measurement import (
+    MEASUREMENT_DIM,
+    STATE_DIM,
+    VX,
+    VY,
+    X,
+    Y,
+    polar_to_cartesian_covariance,
+    position_from_range_bearing,
+    range_bearing_residual,
+    state_range_bearing,
+    state_range_bearing_jacobian,
+)
 from los_observer.observer.core.ncv import process_noise, transition_matrix
 
 POSITION = [X, Y]
 VELOCITY = [VX, VY]
 
 
-def initial_state_from_detection(measurement: ArrayLike, sensor_position: ArrayLike, sigma_range: float,
-                                 sigma_bearing: float, velocity_std: float
-                                 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def initial_state_from_detection(
+    measurement: ArrayLike,
+    sensor_position: ArrayLike,
+    sigma_range: float,
+    sigma_bearing: float,
+    velocity_std: float,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """One-point start of a track: position from the detection, velocity 0 +- velocity_std.
 
     The position covariance is the linearised polar-to-Cartesian one plus sigma_range^2 I,
@@ -27,8 +42,9 @@ def initial_state_from_detection(measurement: ArrayLike, sensor_position: ArrayL
     state = np.zeros(STATE_DIM)
     state[POSITION] = position_from_range_bearing(measurement, sensor_position)
     covariance = np.zeros((STATE_DIM, STATE_DIM))
-    covariance[np.ix_(POSITION, POSITION)] = (polar_to_cartesian_covariance(measurement, sigma_range, sigma_bearing)
-                                              + sigma_range**2 * np.eye(2))
+    covariance[np.ix_(POSITION, POSITION)] = polar_to_cartesian_covariance(
+        measurement, sigma_range, sigma_bearing
+    ) + sigma_range**2 * np.eye(2)
     covariance[VX, VX] = covariance[VY, VY] = velocity_std**2
     return state, covariance
 
@@ -70,8 +86,14 @@ class LocalEKF(NcvEKF):
     sensor had no measurement), which the cross-covariance recursion (34) needs.
     """
 
-    def __init__(self, sensor_position: Sequence[float], sigma_range: float, sigma_bearing: float,
-                 accel_std: float, innovation_gate: float = 0.0) -> None:
+    def __init__(
+        self,
+        sensor_position: Sequence[float],
+        sigma_range: float,
+        sigma_bearing: float,
+        accel_std: float,
+        innovation_gate: float = 0.0,
+    ) -> None:
         super().__init__(accel_std)
         self.innovation_gate = float(innovation_gate)
         self.gated = 0
@@ -95,24 +117,46 @@ class LocalEKF(NcvEKF):
     def update(self, measurement: ArrayLike) -> bool:
         """Measurement update (32)-(33) with z = [range, bearing]. Returns False (and leaves the
         filter as predicted) when the innovation fails the chi-square gate."""
-        z = np.asarray(measurement, dtype=float).reshape(MEASUREMENT_DIM, 1)  # filterpy wants a column
+        z = np.asarray(measurement, dtype=float).reshape(
+            MEASUREMENT_DIM, 1
+        )  # filterpy wants a column
         jacobian = state_range_bearing_jacobian(self.filter.x, self.sensor_position)
-        if self.innovation_gate > 0.0 and innovation_distance(
-                z, self.filter.x, self.filter.P, jacobian, self.filter.R, self.sensor_position) > self.innovation_gate:
+        if (
+            self.innovation_gate > 0.0
+            and innovation_distance(
+                z, self.filter.x, self.filter.P, jacobian, self.filter.R, self.sensor_position
+            )
+            > self.innovation_gate
+        ):
             self.gated += 1
             return False
-        self.filter.update(z, state_range_bearing_jacobian, state_range_bearing,
-                           args=(self.sensor_position,), hx_args=(self.sensor_position,),
-                           residual=range_bearing_residual)
+        self.filter.update(
+            z,
+            state_range_bearing_jacobian,
+            state_range_bearing,
+            args=(self.sensor_position,),
+            hx_args=(self.sensor_position,),
+            residual=range_bearing_residual,
+        )
         self.update_factor = np.eye(STATE_DIM) - self.filter.K @ jacobian
         return True
 
 
-def innovation_distance(z: ArrayLike, x: ArrayLike, covariance: ArrayLike, jacobian: ArrayLike, noise: ArrayLike,
-                        sensor_position: ArrayLike) -> float:
+def innovation_distance(
+    z: ArrayLike,
+    x: ArrayLike,
+    covariance: ArrayLike,
+    jacobian: ArrayLike,
+    noise: ArrayLike,
+    sensor_position: ArrayLike,
+) -> float:
     """y^T S^-1 y of a [range, bearing] measurement against the prediction (chi-square, 2 dof)."""
-    innovation = range_bearing_residual(np.asarray(z, dtype=float).reshape(MEASUREMENT_DIM, 1),
-                                        state_range_bearing(x, sensor_position))
+    innovation = range_bearing_residual(
+        np.asarray(z, dtype=float).reshape(MEASUREMENT_DIM, 1),
+        state_range_bearing(x, sensor_position),
+    )
     jacobian = np.asarray(jacobian, dtype=float)
-    s = jacobian @ np.asarray(covariance, dtype=float) @ jacobian.T + np.asarray(noise, dtype=float)
+    s = jacobian @ np.asarray(covariance, dtype=float) @ jacobian.T + np.asarray(
+        noise, dtype=float
+    )
     return float((innovation.T @ np.linalg.solve(s, innovation)).item())

@@ -1,38 +1,54 @@
 """Reference: one object's tracker of one run on filterpy EKFs, as it was (TrackEstimate shared)."""
+
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Mapping, Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from los_interfaces_py.measurement import STATE_DIM, VX, VY
+from los_observer.observer.core.config import SensorModel
+from los_observer.observer.core.ncv import process_noise, transition_matrix
 from los_observer.observer.core.tracker import TrackEstimate
 from reference.centralised import CentralisedEKF
-from los_observer.observer.core.config import SensorModel
 from reference.fusion import FusedEstimate, FusionError, fuse, propagate_cross_covariance
 from reference.local_ekf import LocalEKF, initial_state_from_detection
-from los_observer.observer.core.ncv import process_noise, transition_matrix
 
 
 class FusionTracker:
     """N local EKFs + cross-covariances + scalar-weighted fusion for one tracked object."""
 
-    def __init__(self, sensors: Sequence[SensorModel], accel_std: float, initial_velocity_std: float,
-                 with_centralised: bool = True, innovation_gate: float = 0.0) -> None:
+    def __init__(
+        self,
+        sensors: Sequence[SensorModel],
+        accel_std: float,
+        initial_velocity_std: float,
+        with_centralised: bool = True,
+        innovation_gate: float = 0.0,
+    ) -> None:
         if not sensors:
             raise ValueError("a tracker needs at least one sensor")
         self.sensors = list(sensors)
         self.accel_std = float(accel_std)
         self.initial_velocity_std = float(initial_velocity_std)
-        self.filters = [LocalEKF(s.position, s.sigma_range, s.sigma_bearing, accel_std, innovation_gate)
-                        for s in sensors]
+        self.filters = [
+            LocalEKF(s.position, s.sigma_range, s.sigma_bearing, accel_std, innovation_gate)
+            for s in sensors
+        ]
         n = len(sensors)
         self.cross = np.zeros((n, n, STATE_DIM, STATE_DIM))  # P_ij for i != j
-        self.centralised = (CentralisedEKF([s.position for s in sensors], [s.sigma_range for s in sensors],
-                                           [s.sigma_bearing for s in sensors], accel_std, innovation_gate)
-                            if with_centralised else None)
+        self.centralised = (
+            CentralisedEKF(
+                [s.position for s in sensors],
+                [s.sigma_range for s in sensors],
+                [s.sigma_bearing for s in sensors],
+                accel_std,
+                innovation_gate,
+            )
+            if with_centralised
+            else None
+        )
         self.last_time: float | None = None
         self.fusion_failures = 0
 
@@ -50,10 +66,14 @@ class FusionTracker:
 
         Returns None until a first measurement has started the track.
         """
-        measurements = {int(i): np.asarray(z, dtype=float).reshape(-1) for i, z in measurements.items()}
+        measurements = {
+            int(i): np.asarray(z, dtype=float).reshape(-1) for i, z in measurements.items()
+        }
         unknown = [i for i in measurements if not 0 <= i < len(self.filters)]
         if unknown:
-            raise ValueError(f"measurement from unknown sensor index {unknown[0]} (have {len(self.filters)})")
+            raise ValueError(
+                f"measurement from unknown sensor index {unknown[0]} (have {len(self.filters)})"
+            )
         if self.last_time is not None:
             dt = float(t) - self.last_time
             if dt < 0.0:
@@ -62,7 +82,9 @@ class FusionTracker:
         self._start_filters(measurements)
         if self.centralised is not None:
             if not self.centralised.initialised and measurements:
-                self.centralised.initialise_from_detections(measurements, self.initial_velocity_std)
+                self.centralised.initialise_from_detections(
+                    measurements, self.initial_velocity_std
+                )
             elif self.centralised.initialised and self.last_time is not None:
                 self.centralised.predict(float(t) - self.last_time)
                 self.centralised.update(measurements)
@@ -72,7 +94,9 @@ class FusionTracker:
         reported = np.array([i in measurements for i in range(len(self.filters))])
         return self._estimate(float(t), reported)
 
-    def _time_and_measurement_update(self, dt: float, measurements: Mapping[int, NDArray[np.float64]]) -> None:
+    def _time_and_measurement_update(
+        self, dt: float, measurements: Mapping[int, NDArray[np.float64]]
+    ) -> None:
         transition, noise = transition_matrix(dt), process_noise(dt, self.accel_std)
         active = [i for i, f in enumerate(self.filters) if f.initialised]
         for i in active:
@@ -80,9 +104,14 @@ class FusionTracker:
             if i in measurements:
                 self.filters[i].update(measurements[i])
         for a, i in enumerate(active):
-            for j in active[a + 1:]:
+            for j in active[a + 1 :]:
                 self.cross[i, j] = propagate_cross_covariance(
-                    self.cross[i, j], transition, noise, self.filters[i].update_factor, self.filters[j].update_factor)
+                    self.cross[i, j],
+                    transition,
+                    noise,
+                    self.filters[i].update_factor,
+                    self.filters[j].update_factor,
+                )
                 self.cross[j, i] = self.cross[i, j].T
 
     def _start_filters(self, measurements: Mapping[int, NDArray[np.float64]]) -> list[int]:
@@ -97,7 +126,12 @@ class FusionTracker:
         for i in started:
             sensor = self.sensors[i]
             state, covariance = initial_state_from_detection(
-                measurements[i], sensor.position, sensor.sigma_range, sensor.sigma_bearing, self.initial_velocity_std)
+                measurements[i],
+                sensor.position,
+                sensor.sigma_range,
+                sensor.sigma_bearing,
+                self.initial_velocity_std,
+            )
             self.filters[i].initialise(state, covariance)
         shared_prior = np.zeros((STATE_DIM, STATE_DIM))
         shared_prior[VX, VX] = shared_prior[VY, VY] = self.initial_velocity_std**2
@@ -132,7 +166,12 @@ class FusionTracker:
             fused = FusedEstimate(states[best], covariances[best], weights)
         central = self.centralised
         return TrackEstimate(
-            t, fused, states, covariances, reported,
+            t,
+            fused,
+            states,
+            covariances,
+            reported,
             central.state if central is not None and central.initialised else None,
             central.covariance if central is not None and central.initialised else None,
-            fallback)
+            fallback,
+        )

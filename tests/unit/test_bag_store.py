@@ -1,5 +1,6 @@
 """The bag store: what it writes is a rosbag2 Jazzy MCAP bag that rosbags and the mcap library
 read back message for message; flushed chunks survive a cut file; reindex recovers them."""
+
 import shutil
 
 import pytest
@@ -14,24 +15,42 @@ from rosbags.typesys import Stores, get_typestore
 from los_interfaces_py.bag import store
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
-QOS = store.qos_from_mapping({
-    "history": "keep_last", "depth": 10, "reliability": "reliable", "durability": "transient_local",
-    "deadline": {"sec": 9223372036, "nsec": 854775807}, "lifespan": {"sec": 9223372036, "nsec": 854775807},
-    "liveliness": "automatic", "liveliness_lease_duration": {"sec": 9223372036, "nsec": 854775807},
-    "avoid_ros_namespace_conventions": False})
+QOS = store.qos_from_mapping(
+    {
+        "history": "keep_last",
+        "depth": 10,
+        "reliability": "reliable",
+        "durability": "transient_local",
+        "deadline": {"sec": 9223372036, "nsec": 854775807},
+        "lifespan": {"sec": 9223372036, "nsec": 854775807},
+        "liveliness": "automatic",
+        "liveliness_lease_duration": {"sec": 9223372036, "nsec": 854775807},
+        "avoid_ros_namespace_conventions": False,
+    }
+)
 
 
 def clock_bytes(ns: int) -> bytes:
-    Clock, Time = TYPESTORE.types["rosgraph_msgs/msg/Clock"], TYPESTORE.types["builtin_interfaces/msg/Time"]
-    return TYPESTORE.serialize_cdr(Clock(clock=Time(sec=ns // 10**9, nanosec=ns % 10**9)), "rosgraph_msgs/msg/Clock")
+    Clock, Time = (
+        TYPESTORE.types["rosgraph_msgs/msg/Clock"],
+        TYPESTORE.types["builtin_interfaces/msg/Time"],
+    )
+    return TYPESTORE.serialize_cdr(
+        Clock(clock=Time(sec=ns // 10**9, nanosec=ns % 10**9)), "rosgraph_msgs/msg/Clock"
+    )
 
 
 def twist_bytes(x: float) -> bytes:
     t = TYPESTORE.types
     msg = t["geometry_msgs/msg/TwistStamped"](
-        header=t["std_msgs/msg/Header"](stamp=t["builtin_interfaces/msg/Time"](sec=1, nanosec=2), frame_id="map"),
-        twist=t["geometry_msgs/msg/Twist"](linear=t["geometry_msgs/msg/Vector3"](x=x, y=0.0, z=0.0),
-                                          angular=t["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.5)))
+        header=t["std_msgs/msg/Header"](
+            stamp=t["builtin_interfaces/msg/Time"](sec=1, nanosec=2), frame_id="map"
+        ),
+        twist=t["geometry_msgs/msg/Twist"](
+            linear=t["geometry_msgs/msg/Vector3"](x=x, y=0.0, z=0.0),
+            angular=t["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.5),
+        ),
+    )
     return TYPESTORE.serialize_cdr(msg, "geometry_msgs/msg/TwistStamped")
 
 
@@ -51,14 +70,22 @@ def write_bag(path, n=20, flush_every=0, compression="none", custom=None):
 
 
 def test_round_trip_through_rosbags_and_mcap_readers(tmp_path):
-    writer, written = write_bag(tmp_path / "b", custom={"los_scenario": "name: x"}, compression="zstd")
+    writer, written = write_bag(
+        tmp_path / "b", custom={"los_scenario": "name: x"}, compression="zstd"
+    )
     writer.close()
-    assert [(m.topic, m.timestamp_ns, m.data) for m in store.read_messages(tmp_path / "b")] == written
+    assert [
+        (m.topic, m.timestamp_ns, m.data) for m in store.read_messages(tmp_path / "b")
+    ] == written
 
     with AnyReader([tmp_path / "b"], default_typestore=TYPESTORE) as reader:
-        decoded = [(c.topic, reader.deserialize(raw, c.msgtype)) for c, _, raw in reader.messages()]
+        decoded = [
+            (c.topic, reader.deserialize(raw, c.msgtype)) for c, _, raw in reader.messages()
+        ]
     assert [topic for topic, _ in decoded] == [topic for topic, _, _ in written]
-    assert [m.twist.linear.x for topic, m in decoded if topic == "/cmd"] == [float(i) for i in range(20)]
+    assert [m.twist.linear.x for topic, m in decoded if topic == "/cmd"] == [
+        float(i) for i in range(20)
+    ]
 
     with open(tmp_path / "b" / "b.mcap", "rb") as stream:
         reader = make_reader(stream)
@@ -75,10 +102,23 @@ def test_round_trip_through_rosbags_and_mcap_readers(tmp_path):
 def test_metadata_has_the_fields_rosbag2_jazzy_reads(tmp_path):
     writer, written = write_bag(tmp_path / "b", custom={"k": "v"})
     writer.close()
-    info = yaml.safe_load((tmp_path / "b" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
-    for key in ("version", "storage_identifier", "duration", "starting_time", "message_count",
-                "topics_with_message_count", "compression_format", "compression_mode", "relative_file_paths",
-                "files", "custom_data", "ros_distro"):
+    info = yaml.safe_load((tmp_path / "b" / "metadata.yaml").read_text())[
+        "rosbag2_bagfile_information"
+    ]
+    for key in (
+        "version",
+        "storage_identifier",
+        "duration",
+        "starting_time",
+        "message_count",
+        "topics_with_message_count",
+        "compression_format",
+        "compression_mode",
+        "relative_file_paths",
+        "files",
+        "custom_data",
+        "ros_distro",
+    ):
         assert key in info, key
     assert info["version"] == 9 and info["storage_identifier"] == "mcap"
     assert info["message_count"] == len(written) and info["custom_data"] == {"k": "v"}
@@ -98,7 +138,10 @@ def test_info_reports_duration_counts_and_custom_data(tmp_path):
     writer.close()
     info = store.info(tmp_path / "b")
     assert info.start_ns == 0 and info.end_ns == 19_000_000 and info.duration_ns == 19_000_000
-    assert info.message_count == 40 and {t.name: t.count for t in info.topics} == {"/clock": 20, "/cmd": 20}
+    assert info.message_count == 40 and {t.name: t.count for t in info.topics} == {
+        "/clock": 20,
+        "/cmd": 20,
+    }
     assert info.custom_data == {"k": "v"}
     text = store.format_info(info)
     assert "Duration:          0.019000000s" in text and "Count: 20" in text and "/cmd" in text
@@ -108,14 +151,16 @@ def test_equal_timestamps_keep_their_order_across_a_flush(tmp_path):
     writer = store.BagWriter(tmp_path / "b")
     writer.add_topic("/cmd", "geometry_msgs/msg/TwistStamped")
     writer.write("/cmd", 5, twist_bytes(1.0))
-    writer.flush(now_ns=5)        # the clock has not passed 5: more messages at 5 may come
+    writer.flush(now_ns=5)  # the clock has not passed 5: more messages at 5 may come
     writer.write("/cmd", 5, twist_bytes(2.0))
-    writer.write("/cmd", 6, twist_bytes(3.0))   # the pending flush happens before this one
+    writer.write("/cmd", 6, twist_bytes(3.0))  # the pending flush happens before this one
     writer.close()
     with open(tmp_path / "b" / "b.mcap", "rb") as stream:
         chunks = make_reader(stream).get_summary().chunk_indexes
     assert [(c.message_start_time, c.message_end_time) for c in chunks] == [(5, 5), (6, 6)]
-    assert [m.data for m in store.read_messages(tmp_path / "b")] == [twist_bytes(x) for x in (1.0, 2.0, 3.0)]
+    assert [m.data for m in store.read_messages(tmp_path / "b")] == [
+        twist_bytes(x) for x in (1.0, 2.0, 3.0)
+    ]
 
 
 def complete_messages(path) -> int:
@@ -143,7 +188,7 @@ def test_reindex_recovers_every_complete_chunk_of_a_cut_file(tmp_path_factory, c
     writer.close()
     data = (folder / "full" / "full.mcap").read_bytes()
     (folder / "killed").mkdir()
-    (folder / "killed" / "killed.mcap").write_bytes(data[:int(len(data) * cut)])
+    (folder / "killed" / "killed.mcap").write_bytes(data[: int(len(data) * cut)])
     expected = complete_messages(folder / "killed" / "killed.mcap")
 
     with pytest.raises(store.BagError, match="reindex"):
@@ -158,7 +203,9 @@ def test_reindex_recovers_every_complete_chunk_of_a_cut_file(tmp_path_factory, c
     info = store.info(folder / "killed")
     assert info.message_count == expected
     assert {t.name: t.offered_qos for t in info.topics}["/cmd"] == (QOS, QOS)
-    assert {t.name: t.type_hash for t in info.topics}["/cmd"] == TYPESTORE.hash_rihs01("geometry_msgs/msg/TwistStamped")
+    assert {t.name: t.type_hash for t in info.topics}["/cmd"] == TYPESTORE.hash_rihs01(
+        "geometry_msgs/msg/TwistStamped"
+    )
 
 
 @pytest.mark.parametrize("compression", ["zstd", "none"])
@@ -167,7 +214,7 @@ def test_reindex_keeps_the_chunk_compression(tmp_path, compression):
     writer.close()
     data = (tmp_path / "full" / "full.mcap").read_bytes()
     (tmp_path / "killed").mkdir()
-    (tmp_path / "killed" / "killed.mcap").write_bytes(data[:len(data) // 2])
+    (tmp_path / "killed" / "killed.mcap").write_bytes(data[: len(data) // 2])
     report = store.reindex(tmp_path / "killed")
     assert report.messages > 0
     assert store.info(tmp_path / "killed").compression.startswith(compression)
@@ -214,11 +261,16 @@ def test_writer_refuses_an_existing_folder_unknown_topics_and_bad_compression(tm
 def test_definitions_of_standard_custom_and_unknown_types(tmp_path):
     definitions = store.MessageDefinitions([tmp_path])
     text, rihs01 = definitions.definition("nav_msgs/msg/Odometry")
-    assert rihs01 == TYPESTORE.hash_rihs01("nav_msgs/msg/Odometry") and "MSG: geometry_msgs/Pose" in text
+    assert (
+        rihs01 == TYPESTORE.hash_rihs01("nav_msgs/msg/Odometry")
+        and "MSG: geometry_msgs/Pose" in text
+    )
 
     share = tmp_path / "share" / "my_pkg" / "msg"
     share.mkdir(parents=True)
-    (share / "Track.msg").write_text("std_msgs/Header header\nmy_pkg/Point2 position\nfloat64 quality\n")
+    (share / "Track.msg").write_text(
+        "std_msgs/Header header\nmy_pkg/Point2 position\nfloat64 quality\n"
+    )
     (share / "Point2.msg").write_text("float64 x\nfloat64 y\n")
     text, rihs01 = definitions.definition("my_pkg/msg/Track")
     assert rihs01.startswith("RIHS01_") and "MSG: my_pkg/Point2" in text

@@ -10,25 +10,45 @@ differences between two implementations (here numpy's batched linear algebra and
 to about 1e-4 relative; against the reference it is compared at 1e-3, and between the batched
 and the one-run simulator (the same code) at 1e-6.
 """
+
 import dataclasses
 
 import numpy as np
 import pytest
+from reference.offline import simulate as reference_simulate
 
 from los_interfaces_py import scenario as scenarios
 from los_observer.simulation.batch import effect_steps, simulate_batch
 from los_observer.simulation.offline import simulate
-from reference.offline import simulate as reference_simulate
 
-FIELDS = ["robot_true", "target_local", "target_local_cov", "target_fused", "target_fused_cov",
-          "target_centralised", "target_centralised_cov", "robot_local", "robot_fused", "robot_centralised",
-          "commanded_heading", "los_deviation", "distance", "saturated", "target_weights", "applied_heading"]
+FIELDS = [
+    "robot_true",
+    "target_local",
+    "target_local_cov",
+    "target_fused",
+    "target_fused_cov",
+    "target_centralised",
+    "target_centralised_cov",
+    "robot_local",
+    "robot_fused",
+    "robot_centralised",
+    "commanded_heading",
+    "los_deviation",
+    "distance",
+    "saturated",
+    "target_weights",
+    "applied_heading",
+]
 
 
-def assert_equal_to_per_run(batch, scenario, seeds, rtol=1e-9, overrides=None, reference_overrides=None,
-                            **kwargs):
+def assert_equal_to_per_run(
+    batch, scenario, seeds, rtol=1e-9, overrides=None, reference_overrides=None, **kwargs
+):
     """Each run of ``batch`` against the filterpy reference and against the one-run simulator."""
-    for simulator, tolerances in ((reference_simulate, reference_overrides or overrides), (simulate, overrides)):
+    for simulator, tolerances in (
+        (reference_simulate, reference_overrides or overrides),
+        (simulate, overrides),
+    ):
         _assert_runs_equal(batch, scenario, seeds, simulator, rtol, tolerances, **kwargs)
 
 
@@ -40,12 +60,21 @@ def _assert_runs_equal(batch, scenario, seeds, simulator, rtol, overrides, **kwa
         for name in FIELDS:
             tol = (overrides or {}).get(name, rtol)
             got, want = getattr(batch.history, name)[m, :steps], getattr(single.history, name)
-            assert np.allclose(got, want, rtol=tol, atol=tol, equal_nan=True), (scenario.name, seed, name)
+            assert np.allclose(got, want, rtol=tol, atol=tol, equal_nan=True), (
+                scenario.name,
+                seed,
+                name,
+            )
         assert bool(batch.captured[m]) == single.captured
-        for got, want in ((batch.capture_time[m], single.capture_time), (batch.miss_distance[m], single.miss_distance),
-                          (batch.los_deviation_rms[m], single.los_deviation_rms),
-                          (batch.los_deviation_max[m], single.los_deviation_max)):
-            assert np.isclose(got, np.nan if want is None else want, rtol=rtol, atol=rtol, equal_nan=True)
+        for got, want in (
+            (batch.capture_time[m], single.capture_time),
+            (batch.miss_distance[m], single.miss_distance),
+            (batch.los_deviation_rms[m], single.los_deviation_rms),
+            (batch.los_deviation_max[m], single.los_deviation_max),
+        ):
+            assert np.isclose(
+                got, np.nan if want is None else want, rtol=rtol, atol=rtol, equal_nan=True
+            )
 
 
 @pytest.mark.parametrize("name", ["6.1ccw", "6.1cw", "6.2a", "6.3a", "6.3b", "6.4"])
@@ -58,8 +87,13 @@ def test_batch_equals_the_per_run_simulator(name):
 def test_batch_equals_the_per_run_simulator_with_the_robot_starting_on_a_sensor():
     scenario = scenarios.load("6.2b")
     seeds = [0, 3]
-    assert_equal_to_per_run(simulate_batch(scenario, seeds), scenario, seeds,
-                            overrides={"robot_centralised": 1e-6}, reference_overrides={"robot_centralised": 1e-3})
+    assert_equal_to_per_run(
+        simulate_batch(scenario, seeds),
+        scenario,
+        seeds,
+        overrides={"robot_centralised": 1e-6},
+        reference_overrides={"robot_centralised": 1e-3},
+    )
 
 
 @pytest.mark.parametrize("delay_steps, predictor", [(1, False), (5, True), (5, False)])
@@ -74,9 +108,11 @@ def test_batch_equals_the_per_run_simulator_with_delay_overrides(delay_steps, pr
 def test_batch_equals_the_per_run_simulator_with_truth_guidance_a_slow_sensor_and_a_turn_limit():
     base = scenarios.load("6.3a")
     scenario = dataclasses.replace(
-        base, guidance=dataclasses.replace(base.guidance, source="truth"),
+        base,
+        guidance=dataclasses.replace(base.guidance, source="truth"),
         robot=dataclasses.replace(base.robot, max_turn_rate=0.5),
-        sensors=(base.sensors[0], dataclasses.replace(base.sensors[1], rate=5.0)))
+        sensors=(base.sensors[0], dataclasses.replace(base.sensors[1], rate=5.0)),
+    )
     seeds = [0, 4]
     assert_equal_to_per_run(simulate_batch(scenario, seeds), scenario, seeds)
 
@@ -98,17 +134,21 @@ def test_effect_steps_with_jitter():
     assert effect_steps(10, 2, True, u, ts).tolist() == [12, 12, 12, 13, 13, 12]
     # without the predictor the stamp is t_k: an early arrival acts at the tick after it arrived
     assert effect_steps(10, 2, False, np.array([-0.3, -0.6]), ts).tolist() == [11, 11]
-    assert effect_steps(10, 0, True, u, ts).tolist() == [10] * 6      # n = 0: no link
+    assert effect_steps(10, 0, True, u, ts).tolist() == [10] * 6  # n = 0: no link
 
 
 def test_jitter_is_seeded_and_changes_only_what_it_should():
     scenario = scenarios.load("6.4")
     plain = simulate_batch(scenario, [0, 1])
-    jittered = simulate_batch(scenario, [0, 1], jitter=0.25)                 # half of (n - 1) T_s = 0.5 s
-    assert np.allclose(jittered.capture_time, plain.capture_time, atol=1e-12)  # within a tick: no effect
+    jittered = simulate_batch(scenario, [0, 1], jitter=0.25)  # half of (n - 1) T_s = 0.5 s
+    assert np.allclose(
+        jittered.capture_time, plain.capture_time, atol=1e-12
+    )  # within a tick: no effect
     a = simulate_batch(scenario, [0, 1], jitter=0.9, link_seed=3)
     b = simulate_batch(scenario, [0, 1], jitter=0.9, link_seed=3)
     np.testing.assert_array_equal(a.capture_time, b.capture_time)
-    assert not np.allclose(a.history.robot_true[:, 20], plain.history.robot_true[:, 20], equal_nan=True)
+    assert not np.allclose(
+        a.history.robot_true[:, 20], plain.history.robot_true[:, 20], equal_nan=True
+    )
     with pytest.raises(ValueError, match="jitter"):
         simulate_batch(scenario, [0], jitter=-1.0)

@@ -1,4 +1,5 @@
 """Capture detection shared by the launcher and the offline simulator."""
+
 import math
 
 import numpy as np

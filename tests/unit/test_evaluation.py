@@ -1,4 +1,5 @@
 """Evaluation of batched Monte Carlo runs: PCRB, NEES, estimation and guidance metrics, plots."""
+
 import json
 import math
 from dataclasses import replace
@@ -11,15 +12,31 @@ from scipy.stats import chi2
 
 from los_interfaces_py import scenario as scenarios
 from los_interfaces_py.measurement import range_bearing, state_range_bearing_jacobian
-from los_observer.simulation.batch import BatchHistory, BatchResult
-from los_observer.evaluation.estimation import (estimation_metrics, evaluate_estimation, evaluate_guidance,
-                                          initial_information, measurement_information, nees, nees_interval,
-                                          nees_time_average_interval, pcrb, pcrb_information, pcrb_information_linear,
-                                          pcrb_information_recursion, report_schedule, scenario_pcrb)
+from los_observer.evaluation.estimation import (
+    estimation_metrics,
+    evaluate_estimation,
+    evaluate_guidance,
+    initial_information,
+    measurement_information,
+    nees,
+    nees_interval,
+    nees_time_average_interval,
+    pcrb,
+    pcrb_information,
+    pcrb_information_linear,
+    pcrb_information_recursion,
+    report_schedule,
+    scenario_pcrb,
+)
+from los_observer.evaluation.plots import (
+    plot_delay_sweep,
+    plot_nees,
+    plot_position_rmse,
+    predictor_stops_helping,
+)
 from los_observer.observer.core.ekf import one_point_start as initial_state_from_detection
 from los_observer.observer.core.ncv import process_noise, transition_matrix
-from los_observer.evaluation.plots import (plot_delay_sweep, plot_nees, plot_position_rmse,
-                                           predictor_stops_helping)
+from los_observer.simulation.batch import BatchHistory, BatchResult
 
 H_POS_X = np.array([[1.0, 0.0, 0.0, 0.0]])
 H_POS = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0]])
@@ -47,6 +64,7 @@ def kalman_covariances(f, gqg, jacobians_per_step, noises_per_step, p0):
 
 # ------------------------------------------------------------------------------ PCRB, linear
 
+
 @pytest.mark.parametrize("singular_q", [True, False])
 def test_linear_pcrb_equals_kalman_covariance(singular_q):
     rng = np.random.default_rng(3)
@@ -55,8 +73,20 @@ def test_linear_pcrb_equals_kalman_covariance(singular_q):
     assert (np.linalg.matrix_rank(gqg) == 2) == singular_q
     r_pos, r_x = np.diag([0.4, 0.9]), np.array([[0.25]])
     # steps 0..11: both sensors, one, none (prediction only), ...
-    schedule = [(H_POS, H_POS_X), (H_POS,), (), (H_POS_X,), (), (), (H_POS, H_POS_X), (H_POS_X,), (), (H_POS,),
-                (H_POS, H_POS_X), ()]
+    schedule = [
+        (H_POS, H_POS_X),
+        (H_POS,),
+        (),
+        (H_POS_X,),
+        (),
+        (),
+        (H_POS, H_POS_X),
+        (H_POS_X,),
+        (),
+        (H_POS,),
+        (H_POS, H_POS_X),
+        (),
+    ]
     jacobians = [list(s) for s in schedule]
     noises = [[r_pos if h is H_POS else r_x for h in s] for s in schedule]
     p0 = random_spd(rng) * 3.0
@@ -69,11 +99,15 @@ def test_linear_pcrb_equals_kalman_covariance(singular_q):
 def test_recursion_batches_over_runs():
     rng = np.random.default_rng(4)
     f, gqg = transition_matrix(0.1), process_noise(0.1, 1.0)
-    j0 = np.stack([np.linalg.inv(random_spd(rng)) for _ in range(3)])            # (M, 4, 4)
-    info = np.stack([[measurement_information([H_POS], [np.eye(2) * (m + 1)])] * 5 for m in range(3)])  # (M, K)
+    j0 = np.stack([np.linalg.inv(random_spd(rng)) for _ in range(3)])  # (M, 4, 4)
+    info = np.stack(
+        [[measurement_information([H_POS], [np.eye(2) * (m + 1)])] * 5 for m in range(3)]
+    )  # (M, K)
     batched = pcrb_information_recursion(f, gqg, info, j0)
     for m in range(3):
-        np.testing.assert_allclose(batched[m], pcrb_information_recursion(f, gqg, info[m], j0[m]), rtol=1e-12)
+        np.testing.assert_allclose(
+            batched[m], pcrb_information_recursion(f, gqg, info[m], j0[m]), rtol=1e-12
+        )
 
 
 # ------------------------------------------------------------------------- PCRB, range-bearing
@@ -97,9 +131,15 @@ def test_initial_information_is_the_one_point_start():
     np.testing.assert_allclose(j0[np.ix_([0, 2], [0, 2])], position_info, rtol=1e-12)
     np.testing.assert_allclose(np.diag(j0)[[1, 3]], [0.01, 0.01])
     assert j0[0, 1] == j0[1, 2] == 0.0
-    only_second = initial_information(state, SENSORS[:2], SIGMAS[:2], 10.0, reporting=[False, True])
-    _, cov = initial_state_from_detection(range_bearing(state[[0, 2]], SENSORS[1]), SENSORS[1], 1.0, 0.02, 10.0)
-    np.testing.assert_allclose(only_second[np.ix_([0, 2], [0, 2])], np.linalg.inv(cov[np.ix_([0, 2], [0, 2])]))
+    only_second = initial_information(
+        state, SENSORS[:2], SIGMAS[:2], 10.0, reporting=[False, True]
+    )
+    _, cov = initial_state_from_detection(
+        range_bearing(state[[0, 2]], SENSORS[1]), SENSORS[1], 1.0, 0.02, 10.0
+    )
+    np.testing.assert_allclose(
+        only_second[np.ix_([0, 2], [0, 2])], np.linalg.inv(cov[np.ix_([0, 2], [0, 2])])
+    )
 
 
 def test_range_bearing_pcrb_is_the_linear_one_with_jacobians_at_the_truth():
@@ -109,12 +149,20 @@ def test_range_bearing_pcrb_is_the_linear_one_with_jacobians_at_the_truth():
     reports[[2, 4], 1] = False  # sensor 2 silent at steps 2 and 4
     j0 = initial_information(truth[0], SENSORS[:2], SIGMAS[:2], 10.0)
     information = pcrb_information(truth, SENSORS[:2], SIGMAS[:2], reports, dt, accel, j0)
-    jacobians = [[]] + [[state_range_bearing_jacobian(truth[k], SENSORS[i]) for i in range(2) if reports[k, i]]
-                        for k in range(1, steps)]
-    noises = [[]] + [[np.diag(SIGMAS[i] ** 2) for i in range(2) if reports[k, i]] for k in range(1, steps)]
-    linear = pcrb_information_linear(transition_matrix(dt), process_noise(dt, accel), jacobians, noises, j0)
+    jacobians = [[]] + [
+        [state_range_bearing_jacobian(truth[k], SENSORS[i]) for i in range(2) if reports[k, i]]
+        for k in range(1, steps)
+    ]
+    noises = [[]] + [
+        [np.diag(SIGMAS[i] ** 2) for i in range(2) if reports[k, i]] for k in range(1, steps)
+    ]
+    linear = pcrb_information_linear(
+        transition_matrix(dt), process_noise(dt, accel), jacobians, noises, j0
+    )
     np.testing.assert_allclose(information, linear, rtol=1e-12)
-    np.testing.assert_allclose(information[0], j0)  # k = 0: the start, its detections not added again
+    np.testing.assert_allclose(
+        information[0], j0
+    )  # k = 0: the start, its detections not added again
     # one step by hand
     f, gqg = transition_matrix(dt), process_noise(dt, accel)
     by_hand = np.linalg.inv(gqg + f @ np.linalg.inv(j0) @ f.T)
@@ -155,18 +203,35 @@ def report_schedule_for(steps, periods):
 
 
 @settings(max_examples=25, deadline=None)
-@given(st.lists(st.tuples(st.floats(-200, 200), st.floats(-200, 200)), min_size=2, max_size=4),
-       st.floats(0.05, 3.0), st.floats(0.001, 0.1))
+@given(
+    st.lists(st.tuples(st.floats(-200, 200), st.floats(-200, 200)), min_size=2, max_size=4),
+    st.floats(0.05, 3.0),
+    st.floats(0.001, 0.1),
+)
 def test_information_grows_with_every_sensor_added(positions, sigma_range, sigma_bearing):
     dt, steps = 0.2, 10
     truth = straight_path(steps, dt)
     sensors = np.array(positions)
     sigmas = np.tile([sigma_range, sigma_bearing], (len(sensors), 1))
     reports = np.ones((steps, len(sensors)), bool)
-    fewer = pcrb_information(truth, sensors[:-1], sigmas[:-1], reports[:, :-1], dt, 0.5,
-                             initial_information(truth[0], sensors[:-1], sigmas[:-1], 5.0))
-    more = pcrb_information(truth, sensors, sigmas, reports, dt, 0.5,
-                            initial_information(truth[0], sensors, sigmas, 5.0))
+    fewer = pcrb_information(
+        truth,
+        sensors[:-1],
+        sigmas[:-1],
+        reports[:, :-1],
+        dt,
+        0.5,
+        initial_information(truth[0], sensors[:-1], sigmas[:-1], 5.0),
+    )
+    more = pcrb_information(
+        truth,
+        sensors,
+        sigmas,
+        reports,
+        dt,
+        0.5,
+        initial_information(truth[0], sensors, sigmas, 5.0),
+    )
     for k in range(steps):  # J(more) - J(fewer) is positive semi-definite (Loewner order)
         difference = more[k] - fewer[k]
         assert np.linalg.eigvalsh(difference).min() >= -1e-9 * np.abs(more[k]).max()
@@ -174,7 +239,9 @@ def test_information_grows_with_every_sensor_added(positions, sigma_range, sigma
 
 def test_scenario_pcrb_uses_the_filters_model():
     scenario = scenarios.load("6.3a")
-    scenario = replace(scenario, sensors=(scenario.sensors[0], replace(scenario.sensors[1], rate=5.0)))
+    scenario = replace(
+        scenario, sensors=(scenario.sensors[0], replace(scenario.sensors[1], rate=5.0))
+    )
     truth = straight_path(7, scenario.sample_time)
     reports = report_schedule(scenario, 7)
     np.testing.assert_array_equal(reports[:, 1], [True, False, True, False, True, False, True])
@@ -184,17 +251,25 @@ def test_scenario_pcrb_uses_the_filters_model():
     np.testing.assert_allclose(scenario_pcrb(scenario, truth, "target"), expected, rtol=1e-12)
     own = scenario_pcrb(scenario, truth, "robot", sensors=[1])
     j0_own = initial_information(truth[0], positions[1:], sigmas[1:], 10.0)
-    np.testing.assert_allclose(own, pcrb(truth, positions[1:], sigmas[1:], reports[:, 1:], 0.1, 1.0, j0_own),
-                               rtol=1e-12)
+    np.testing.assert_allclose(
+        own, pcrb(truth, positions[1:], sigmas[1:], reports[:, 1:], 0.1, 1.0, j0_own), rtol=1e-12
+    )
 
 
 # ------------------------------------------------------------------------------------ NEES
 
+
 def test_nees_hand_values_and_nan():
     assert nees([1.0, 2.0], np.diag([1.0, 4.0])) == pytest.approx(2.0)
-    assert nees([1.0, 0.0], [[2.0, 1.0], [1.0, 1.0]]) == pytest.approx(1.0)  # P^-1 = [[1, -1], [-1, 2]]
-    values = nees([[1.0, 0.0], [np.nan, 0.0], [0.0, 3.0]], np.stack([np.eye(2), np.eye(2), np.zeros((2, 2))]))
-    assert values[0] == pytest.approx(1.0) and np.isnan(values[1]) and np.isnan(values[2])  # singular P: NaN
+    assert nees([1.0, 0.0], [[2.0, 1.0], [1.0, 1.0]]) == pytest.approx(
+        1.0
+    )  # P^-1 = [[1, -1], [-1, 2]]
+    values = nees(
+        [[1.0, 0.0], [np.nan, 0.0], [0.0, 3.0]], np.stack([np.eye(2), np.eye(2), np.zeros((2, 2))])
+    )
+    assert (
+        values[0] == pytest.approx(1.0) and np.isnan(values[1]) and np.isnan(values[2])
+    )  # singular P: NaN
 
 
 def test_average_nees_of_gaussian_errors_is_inside_the_interval():
@@ -209,8 +284,12 @@ def test_average_nees_of_gaussian_errors_is_inside_the_interval():
 def test_nees_intervals_are_chi_square_quantiles():
     low, high = nees_interval(4, 50)
     np.testing.assert_allclose([low, high], chi2.ppf([0.025, 0.975], 200) / 50)
-    np.testing.assert_allclose(nees_interval(2, 10, confidence=0.9), chi2.ppf([0.05, 0.95], 20) / 10)
-    np.testing.assert_allclose(nees_time_average_interval(4, 50, 30), chi2.ppf([0.025, 0.975], 4 * 1500) / 1500)
+    np.testing.assert_allclose(
+        nees_interval(2, 10, confidence=0.9), chi2.ppf([0.05, 0.95], 20) / 10
+    )
+    np.testing.assert_allclose(
+        nees_time_average_interval(4, 50, 30), chi2.ppf([0.025, 0.975], 4 * 1500) / 1500
+    )
     lows, highs = nees_interval(4, np.array([0, 1, 50]))
     assert np.isnan(lows[0]) and np.isnan(highs[0]) and highs[2] == pytest.approx(high)
 
@@ -221,12 +300,15 @@ def test_nees_is_invariant_under_a_common_rotation(angle, seed):
     rng = np.random.default_rng(seed)
     p, e = random_spd(rng, floor=0.1), rng.standard_normal(4)
     c, s = math.cos(angle), math.sin(angle)
-    rotation = np.zeros((4, 4))  # the same rotation of position and of velocity, order [x, vx, y, vy]
+    rotation = np.zeros(
+        (4, 4)
+    )  # the same rotation of position and of velocity, order [x, vx, y, vy]
     rotation[np.ix_([0, 2], [0, 2])] = rotation[np.ix_([1, 3], [1, 3])] = [[c, -s], [s, c]]
     assert nees(rotation @ e, rotation @ p @ rotation.T) == pytest.approx(nees(e, p), rel=1e-8)
 
 
 # ------------------------------------------------------------------- metrics on a synthetic batch
+
 
 def synthetic_result(with_centralised: bool = True) -> BatchResult:
     """M = 2 runs, K = 3 steps, 2 sensors of 6.3a; errors chosen by hand (see the tests)."""
@@ -236,8 +318,9 @@ def synthetic_result(with_centralised: bool = True) -> BatchResult:
     robot_true = np.stack([straight_path(steps, 0.1) * 0.5, straight_path(steps, 0.1) * 0.4])
     active = np.array([[True, True, True], [True, True, False]])
     # position error (ex, ey) per (m, k); velocity error [1, 0] everywhere
-    pos_err = np.array([[[3.0, 4.0], [1.0, 0.0], [0.0, 2.0]],
-                        [[0.0, 1.0], [2.0, 2.0], [100.0, 100.0]]])  # run 1, step 2 inactive: ignored
+    pos_err = np.array(
+        [[[3.0, 4.0], [1.0, 0.0], [0.0, 2.0]], [[0.0, 1.0], [2.0, 2.0], [100.0, 100.0]]]
+    )  # run 1, step 2 inactive: ignored
     err = np.zeros((runs, steps, 4))
     err[..., 0], err[..., 2], err[..., 1] = pos_err[..., 0], pos_err[..., 1], 1.0
     cov = np.broadcast_to(np.eye(4), (runs, steps, 4, 4)).copy()
@@ -252,20 +335,40 @@ def synthetic_result(with_centralised: bool = True) -> BatchResult:
     local_cov = np.stack([cov, cov], axis=2)
     nan = np.full((runs, steps, 4), np.nan)
     history = BatchHistory(
-        t=np.arange(steps) * 0.1, active=active, target_true=target_true, robot_true=robot_true,
-        target_local=target_local, target_local_cov=local_cov, target_fused=estimates(target, 1.0),
-        target_fused_cov=cov, target_centralised=estimates(target, 0.5) if with_centralised else nan,
+        t=np.arange(steps) * 0.1,
+        active=active,
+        target_true=target_true,
+        robot_true=robot_true,
+        target_local=target_local,
+        target_local_cov=local_cov,
+        target_fused=estimates(target, 1.0),
+        target_fused_cov=cov,
+        target_centralised=estimates(target, 0.5) if with_centralised else nan,
         target_centralised_cov=cov if with_centralised else np.full_like(cov, np.nan),
-        robot_local=robot_local, robot_local_cov=local_cov, robot_fused=estimates(robot_true, 1.0),
-        robot_fused_cov=cov, robot_centralised=estimates(robot_true, 0.5) if with_centralised else nan,
+        robot_local=robot_local,
+        robot_local_cov=local_cov,
+        robot_fused=estimates(robot_true, 1.0),
+        robot_fused_cov=cov,
+        robot_centralised=estimates(robot_true, 0.5) if with_centralised else nan,
         robot_centralised_cov=cov if with_centralised else np.full_like(cov, np.nan),
-        target_weights=np.full((runs, steps, 2), 0.5), applied_heading=np.zeros((runs, steps)),
-        commanded_heading=np.zeros((runs, steps)), saturated=np.array([[False, True, False], [False] * 3]),
-        los_deviation=np.zeros((runs, steps)), distance=np.ones((runs, steps)))
-    return BatchResult(scenario=scenario, run_seeds=(0, 1), sensor_names=("sensor_1", "sensor_2"),
-                       captured=np.array([True, False]), capture_time=np.array([12.5, np.nan]),
-                       miss_distance=np.array([1.5, 4.0]), los_deviation_rms=np.array([0.2, 0.4]),
-                       los_deviation_max=np.array([0.5, 1.1]), history=history)
+        target_weights=np.full((runs, steps, 2), 0.5),
+        applied_heading=np.zeros((runs, steps)),
+        commanded_heading=np.zeros((runs, steps)),
+        saturated=np.array([[False, True, False], [False] * 3]),
+        los_deviation=np.zeros((runs, steps)),
+        distance=np.ones((runs, steps)),
+    )
+    return BatchResult(
+        scenario=scenario,
+        run_seeds=(0, 1),
+        sensor_names=("sensor_1", "sensor_2"),
+        captured=np.array([True, False]),
+        capture_time=np.array([12.5, np.nan]),
+        miss_distance=np.array([1.5, 4.0]),
+        los_deviation_rms=np.array([0.2, 0.4]),
+        los_deviation_max=np.array([0.5, 1.1]),
+        history=history,
+    )
 
 
 # squared position errors of the active samples (run, step): 25, 1, 4 | 1, 8 ; velocity error 1
@@ -300,7 +403,10 @@ def test_skip_steps_drops_the_start_from_the_overall_numbers_only():
     assert fused.position_rmse == pytest.approx(math.sqrt((1.0 + 8.0 + 4.0) / 3))
     np.testing.assert_allclose(fused.position_rmse_t, np.sqrt(SQ_T))  # the series is complete
     # fraction of steps k >= 1 whose average NEES is inside its interval (2 runs, then 1 run)
-    inside = [lo <= v <= hi for v, (lo, hi) in zip(fused.nees_t[1:], [nees_interval(4, 2), nees_interval(4, 1)])]
+    inside = [
+        lo <= v <= hi
+        for v, (lo, hi) in zip(fused.nees_t[1:], [nees_interval(4, 2), nees_interval(4, 1)])
+    ]
     assert fused.nees_in_interval == pytest.approx(np.mean(inside))
 
 
@@ -309,17 +415,21 @@ def test_ratios_and_pcrb_as_defined():
     metrics = estimation_metrics(result)
     target = metrics.tracks["target"]
     est = target.estimators
-    assert target.fused_to_centralised == pytest.approx(2.0)        # scales 1 / 0.5
+    assert target.fused_to_centralised == pytest.approx(2.0)  # scales 1 / 0.5
     assert target.best_local == "sensor_1"
-    assert target.fused_to_best_local == pytest.approx(0.5)         # scales 1 / 2
+    assert target.fused_to_best_local == pytest.approx(0.5)  # scales 1 / 2
     bound = scenario_pcrb(result.scenario, result.history.target_true, "target")
     bound_trace = bound[:, 0, 0] + bound[:, 2, 2]
     np.testing.assert_allclose(target.pcrb_position_t, np.sqrt(bound_trace))
     weights = np.array([2, 2, 1])  # active runs per step
     assert est["fused"].pcrb_position == pytest.approx(math.sqrt(weights @ bound_trace / 5))
-    assert est["fused"].rmse_to_pcrb == pytest.approx(est["fused"].position_rmse / est["fused"].pcrb_position)
+    assert est["fused"].rmse_to_pcrb == pytest.approx(
+        est["fused"].position_rmse / est["fused"].pcrb_position
+    )
     own = scenario_pcrb(result.scenario, result.history.target_true, "target", sensors=[0])
-    np.testing.assert_allclose(est["sensor_1"].pcrb_position_t, np.sqrt(own[:, 0, 0] + own[:, 2, 2]))
+    np.testing.assert_allclose(
+        est["sensor_1"].pcrb_position_t, np.sqrt(own[:, 0, 0] + own[:, 2, 2])
+    )
     assert np.all(est["sensor_1"].pcrb_position_t > target.pcrb_position_t)
     # robot: a bound per run along its own path, RMS over the active runs
     robot = metrics.tracks["robot"]
@@ -334,7 +444,9 @@ def test_summary_is_json_serialisable_with_nan_as_none():
     text = json.dumps(summary, allow_nan=False)
     assert "centralised" not in summary["target"]["estimators"]
     assert summary["target"]["fused_to_centralised"] is None
-    assert summary["target"]["estimators"]["fused"]["position_rmse"] == pytest.approx(math.sqrt(SQ_ALL))
+    assert summary["target"]["estimators"]["fused"]["position_rmse"] == pytest.approx(
+        math.sqrt(SQ_ALL)
+    )
     assert summary["runs"] == 2 and summary["skip_steps"] == 0
     with_series = estimation_metrics(synthetic_result()).summary(series=True)
     json.dumps(with_series, allow_nan=False)
@@ -346,18 +458,44 @@ def test_guidance_metrics():
     summary = evaluate_guidance(synthetic_result())
     json.dumps(summary, allow_nan=False)
     assert summary["capture_rate"] == 0.5 and summary["captured"] == 1
-    assert summary["capture_time_mean"] == summary["capture_time_min"] == summary["capture_time_max"] == 12.5
+    assert (
+        summary["capture_time_mean"]
+        == summary["capture_time_min"]
+        == summary["capture_time_max"]
+        == 12.5
+    )
     assert summary["capture_time_std"] is None  # one captured run
-    assert summary["miss_distance_mean"] == pytest.approx(2.75) and summary["miss_distance_max"] == 4.0
-    assert summary["los_deviation_rms"] == pytest.approx(0.3) and summary["los_deviation_max"] == 1.1
+    assert (
+        summary["miss_distance_mean"] == pytest.approx(2.75)
+        and summary["miss_distance_max"] == 4.0
+    )
+    assert (
+        summary["los_deviation_rms"] == pytest.approx(0.3) and summary["los_deviation_max"] == 1.1
+    )
     assert summary["saturated_fraction"] == pytest.approx(1 / 5)
 
 
 # ----------------------------------------------------------------------------------- plots
 
-SWEEP = [{"n": n, "predictor": p, "los_deviation_rms": v, "capture_rate": c, "capture_time_mean": 40.0 + n}
-         for n, p, v, c in [(0, True, 0.1, 1.0), (0, False, 0.1, 1.0), (1, True, 0.12, 1.0), (1, False, 0.3, 1.0),
-                            (2, True, 0.2, 1.0), (2, False, 0.5, 0.8), (3, True, 0.9, 0.5), (3, False, 0.8, 0.4)]]
+SWEEP = [
+    {
+        "n": n,
+        "predictor": p,
+        "los_deviation_rms": v,
+        "capture_rate": c,
+        "capture_time_mean": 40.0 + n,
+    }
+    for n, p, v, c in [
+        (0, True, 0.1, 1.0),
+        (0, False, 0.1, 1.0),
+        (1, True, 0.12, 1.0),
+        (1, False, 0.3, 1.0),
+        (2, True, 0.2, 1.0),
+        (2, False, 0.5, 0.8),
+        (3, True, 0.9, 0.5),
+        (3, False, 0.8, 0.4),
+    ]
+]
 
 
 def test_predictor_stops_helping():
@@ -367,6 +505,9 @@ def test_predictor_stops_helping():
 
 def test_plots_write_pngs(tmp_path):
     metrics = estimation_metrics(synthetic_result())
-    for path in (plot_position_rmse(metrics, tmp_path / "rmse.png"), plot_nees(metrics, tmp_path / "nees.png"),
-                 plot_delay_sweep(SWEEP, tmp_path / "sweep.png")):
+    for path in (
+        plot_position_rmse(metrics, tmp_path / "rmse.png"),
+        plot_nees(metrics, tmp_path / "nees.png"),
+        plot_delay_sweep(SWEEP, tmp_path / "sweep.png"),
+    ):
         assert path.exists() and path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -1,11 +1,18 @@
 """Cross-covariance (34) and scalar-weighted fusion (35)-(37)."""
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from los_observer.observer.core.fusion import (FusionError, fuse, propagate_cross_covariance, scalar_weights, trace_matrix,
-                                      two_sensor_weights)
+from los_observer.observer.core.fusion import (
+    FusionError,
+    fuse,
+    propagate_cross_covariance,
+    scalar_weights,
+    trace_matrix,
+    two_sensor_weights,
+)
 from los_observer.observer.core.ncv import process_noise, transition_matrix
 
 
@@ -20,7 +27,9 @@ def joint_local_covariances(seed: int, n_sensors: int, dim: int = 4) -> np.ndarr
 def test_cross_covariance_hand_values():
     # P12 = 0.5 I, F(1), no process noise, sensor 1 with I - K1 H1 = diag(0.5, 1, 0.5, 1), sensor 2 silent.
     update_1 = np.diag([0.5, 1.0, 0.5, 1.0])
-    result = propagate_cross_covariance(0.5 * np.eye(4), transition_matrix(1.0), np.zeros((4, 4)), update_1, np.eye(4))
+    result = propagate_cross_covariance(
+        0.5 * np.eye(4), transition_matrix(1.0), np.zeros((4, 4)), update_1, np.eye(4)
+    )
     block = np.array([[0.5, 0.25], [0.5, 0.5]])  # diag(0.5, 1) @ (0.5 * [[2, 1], [1, 1]])
     expected = np.zeros((4, 4))
     expected[np.ix_([0, 1], [0, 1])] = block
@@ -30,7 +39,9 @@ def test_cross_covariance_hand_values():
 
 def test_cross_covariance_includes_process_noise():
     gqg = process_noise(1.0, 1.0)
-    result = propagate_cross_covariance(np.zeros((4, 4)), transition_matrix(1.0), gqg, np.eye(4), np.eye(4))
+    result = propagate_cross_covariance(
+        np.zeros((4, 4)), transition_matrix(1.0), gqg, np.eye(4), np.eye(4)
+    )
     np.testing.assert_allclose(result, gqg)  # common process noise correlates the local errors
 
 
@@ -64,8 +75,11 @@ def test_weights_sum_to_one_and_fused_trace_is_at_most_each_local(seed, n_sensor
     local_traces = [np.trace(blocks[i, i]) for i in range(n_sensors)]
     assert np.trace(fused.covariance) <= min(local_traces) * (1 + 1e-9)
     # (37) in its N-sensor form
-    expected = sum(fused.weights[i] * fused.weights[j] * blocks[i, j]
-                   for i in range(n_sensors) for j in range(n_sensors))
+    expected = sum(
+        fused.weights[i] * fused.weights[j] * blocks[i, j]
+        for i in range(n_sensors)
+        for j in range(n_sensors)
+    )
     np.testing.assert_allclose(fused.covariance, expected, rtol=1e-9, atol=1e-12)
 
 

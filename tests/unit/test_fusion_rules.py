@@ -2,6 +2,7 @@
 matrix rule by hand for two sensors, the order of the three (the matrix rule's P_0 below the
 others in the Loewner order; the diagonal rule's trace below the scalar rule's), and the
 behaviour every rule shares (unbiased weights, failure falls back to the best local)."""
+
 import numpy as np
 import pytest
 from hypothesis import given
@@ -28,7 +29,9 @@ def test_matrix_rule_for_two_sensors_by_hand():
     s = p1 + p2 - p12 - p12.T
     gain = (p1 - p12) @ np.linalg.inv(s)
     fused = fuse(states, blocks, "matrix")
-    np.testing.assert_allclose(fused.state, states[0] + gain @ (states[1] - states[0]), rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(
+        fused.state, states[0] + gain @ (states[1] - states[0]), rtol=1e-10, atol=1e-12
+    )
     np.testing.assert_allclose(fused.covariance, p1 - gain @ (p1 - p12.T), rtol=1e-10, atol=1e-12)
 
 
@@ -42,7 +45,9 @@ def test_matrix_rule_without_correlation_is_the_information_filter():
     p0 = np.linalg.inv(sum(info))
     fused = fuse(states, blocks, "matrix")
     np.testing.assert_allclose(fused.covariance, p0, rtol=1e-10)
-    np.testing.assert_allclose(fused.state, p0 @ sum(f @ x for f, x in zip(info, states)), rtol=1e-10)
+    np.testing.assert_allclose(
+        fused.state, p0 @ sum(f @ x for f, x in zip(info, states)), rtol=1e-10
+    )
 
 
 @given(seed=st.integers(0, 2**31 - 1), sensors=st.integers(2, 4), dim=st.integers(1, 5))
@@ -52,8 +57,11 @@ def test_the_matrix_rule_is_below_the_other_two_in_the_loewner_order(seed, senso
     for other in ("scalar", "diagonal"):
         assert np.linalg.eigvalsh(p[other] - p["matrix"]).min() >= -1e-9 * np.abs(p[other]).max()
     assert np.trace(p["diagonal"]) <= np.trace(p["scalar"]) * (1 + 1e-12)
-    for i in range(sensors):     # every rule is at least as good as each local estimate in trace
-        assert np.linalg.eigvalsh(blocks[i, i] - p["matrix"]).min() >= -1e-9 * np.abs(blocks[i, i]).max()
+    for i in range(sensors):  # every rule is at least as good as each local estimate in trace
+        assert (
+            np.linalg.eigvalsh(blocks[i, i] - p["matrix"]).min()
+            >= -1e-9 * np.abs(blocks[i, i]).max()
+        )
 
 
 @pytest.mark.parametrize("rule", FUSION_RULES)

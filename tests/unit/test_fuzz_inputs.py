@@ -16,6 +16,7 @@
 
 Deterministic: every test is derandomized and keeps no example database.
 """
+
 import copy
 import math
 
@@ -23,6 +24,16 @@ import numpy as np
 import pytest
 import yaml
 from builtin_interfaces.msg import Time
+from cloud_layouts import (
+    FLOATING,
+    INTEGER,
+    READ,
+    SIZES,
+    cloud_is_readable,
+    integer_range,
+    pack_cloud,
+    read_points,
+)
 from geometry_msgs.msg import TwistStamped
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
@@ -31,8 +42,6 @@ from nav_msgs.msg import Odometry
 from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import PointCloud2, PointField
-from cloud_layouts import (FLOATING, INTEGER, READ, SIZES, cloud_is_readable, integer_range,
-                           pack_cloud, read_points)
 
 from los_interfaces_py import conversions as cv
 from los_interfaces_py import scenario as sc
@@ -40,38 +49,98 @@ from los_interfaces_py.conversions import MAX_STAMP_NS, NS_PER_S, ConversionErro
 from los_interfaces_py.measurement import measurement_problem
 from los_observer.observer.core.config import ObserverConfig
 from los_observer.observer.core.observer import Observer
-from los_observer.observer.core.sample_assembly import (REPEATED_OBJECT, UNKNOWN_OBJECT, SampleAssembler, select_measurements,
-                                              usable_measurement)
+from los_observer.observer.core.sample_assembly import (
+    REPEATED_OBJECT,
+    UNKNOWN_OBJECT,
+    SampleAssembler,
+    select_measurements,
+    usable_measurement,
+)
 
 
 def fuzz(examples: int) -> settings:
-    return settings(max_examples=examples, deadline=None, derandomize=True, database=None,
-                    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
-                                           HealthCheck.filter_too_much])
+    return settings(
+        max_examples=examples,
+        deadline=None,
+        derandomize=True,
+        database=None,
+        suppress_health_check=[
+            HealthCheck.too_slow,
+            HealthCheck.data_too_large,
+            HealthCheck.filter_too_much,
+        ],
+    )
 
 
 # --------------------------------------------------------------------------- strategies
 DBL_MAX = 1.7976931348623157e308
-FINITE_EXTREMES = [0.0, -0.0, 5e-324, -5e-324, 2.2250738585072014e-308, DBL_MAX, -DBL_MAX, 1e154, -1e300,
-                   math.pi, -math.pi, math.nextafter(math.pi, 4.0), math.nextafter(-math.pi, 0.0)]
-finite_floats = st.one_of(st.floats(allow_nan=False, allow_infinity=False), st.sampled_from(FINITE_EXTREMES))
-any_floats = st.one_of(st.floats(), st.sampled_from(FINITE_EXTREMES + [math.nan, -math.nan, math.inf, -math.inf]))
-any_ints = st.one_of(st.integers(), st.sampled_from([-1, MAX_STAMP_NS, MAX_STAMP_NS + 1, 2**31 * NS_PER_S, 2**63 - 1,
-                                                     2**63, 2**64, -2**63, 10**30, 10**400]))
-junk = st.one_of(st.none(), st.booleans(), st.text(max_size=4), any_ints, any_floats, st.binary(max_size=4),
-                 st.lists(any_floats, max_size=3), st.dictionaries(st.text(max_size=2), any_floats, max_size=2),
-                 st.builds(object))
-any_arrays = hnp.arrays(np.float64, hnp.array_shapes(min_dims=0, max_dims=3, min_side=0, max_side=5),
-                        elements=any_floats)
+FINITE_EXTREMES = [
+    0.0,
+    -0.0,
+    5e-324,
+    -5e-324,
+    2.2250738585072014e-308,
+    DBL_MAX,
+    -DBL_MAX,
+    1e154,
+    -1e300,
+    math.pi,
+    -math.pi,
+    math.nextafter(math.pi, 4.0),
+    math.nextafter(-math.pi, 0.0),
+]
+finite_floats = st.one_of(
+    st.floats(allow_nan=False, allow_infinity=False), st.sampled_from(FINITE_EXTREMES)
+)
+any_floats = st.one_of(
+    st.floats(), st.sampled_from(FINITE_EXTREMES + [math.nan, -math.nan, math.inf, -math.inf])
+)
+any_ints = st.one_of(
+    st.integers(),
+    st.sampled_from(
+        [
+            -1,
+            MAX_STAMP_NS,
+            MAX_STAMP_NS + 1,
+            2**31 * NS_PER_S,
+            2**63 - 1,
+            2**63,
+            2**64,
+            -(2**63),
+            10**30,
+            10**400,
+        ]
+    ),
+)
+junk = st.one_of(
+    st.none(),
+    st.booleans(),
+    st.text(max_size=4),
+    any_ints,
+    any_floats,
+    st.binary(max_size=4),
+    st.lists(any_floats, max_size=3),
+    st.dictionaries(st.text(max_size=2), any_floats, max_size=2),
+    st.builds(object),
+)
+any_arrays = hnp.arrays(
+    np.float64,
+    hnp.array_shapes(min_dims=0, max_dims=3, min_side=0, max_side=5),
+    elements=any_floats,
+)
 ragged = st.lists(st.one_of(any_floats, st.lists(any_floats, max_size=3)), min_size=1, max_size=5)
 good_stamps = st.one_of(st.integers(0, MAX_STAMP_NS), st.sampled_from([0, 1, MAX_STAMP_NS]))
 any_stamps = st.one_of(good_stamps, any_ints, any_floats, junk)
 #: what a ROS string carries over the wire: no NUL, no lone surrogate (not UTF-8)
 ros_characters = st.characters(blacklist_characters="\x00", blacklist_categories=("Cs",))
 good_frames = st.text(ros_characters, max_size=12)
-any_frames = st.one_of(good_frames, st.text(max_size=4).map(lambda s: s + "\x00"),  # NUL
-                       st.text(max_size=2).map(lambda s: s + "\ud800"), junk)   # a lone surrogate
-int32, uint32 = st.integers(-2**31, 2**31 - 1), st.integers(0, 2**32 - 1)
+any_frames = st.one_of(
+    good_frames,
+    st.text(max_size=4).map(lambda s: s + "\x00"),  # NUL
+    st.text(max_size=2).map(lambda s: s + "\ud800"),
+    junk,
+)  # a lone surrogate
+int32, uint32 = st.integers(-(2**31), 2**31 - 1), st.integers(0, 2**32 - 1)
 
 
 def maybe(good: st.SearchStrategy, bad: st.SearchStrategy) -> st.SearchStrategy:
@@ -120,7 +189,9 @@ def valid_stamp(value) -> bool:
 
 # --------------------------------------------------------------------------- 1. builders: time
 @fuzz(300)
-@example(stamp=2**31 * NS_PER_S)    # one second past int32 seconds: used to wrap to a negative time on the wire
+@example(
+    stamp=2**31 * NS_PER_S
+)  # one second past int32 seconds: used to wrap to a negative time on the wire
 @example(stamp=2**63)
 @example(stamp=-1)
 @example(stamp=1.5)
@@ -167,22 +238,50 @@ def test_seconds_to_ns_of_any_number(seconds):
 
 
 # --------------------------------------------------------------------------- 1. builders: odometry
-state_arguments = maybe(st.one_of(st.lists(finite_floats, min_size=4, max_size=4),
-                                  hnp.arrays(np.float64, st.sampled_from([(4,), (4, 1), (1, 4)]),
-                                             elements=finite_floats)),
-                        st.one_of(st.lists(any_floats, min_size=4, max_size=4), any_arrays, ragged, junk))
-covariance_arguments = maybe(st.one_of(st.none(), hnp.arrays(np.float64, (4, 4), elements=finite_floats)),
-                             st.one_of(hnp.arrays(np.float64, (4, 4), elements=any_floats), any_arrays, ragged, junk))
+state_arguments = maybe(
+    st.one_of(
+        st.lists(finite_floats, min_size=4, max_size=4),
+        hnp.arrays(np.float64, st.sampled_from([(4,), (4, 1), (1, 4)]), elements=finite_floats),
+    ),
+    st.one_of(st.lists(any_floats, min_size=4, max_size=4), any_arrays, ragged, junk),
+)
+covariance_arguments = maybe(
+    st.one_of(st.none(), hnp.arrays(np.float64, (4, 4), elements=finite_floats)),
+    st.one_of(hnp.arrays(np.float64, (4, 4), elements=any_floats), any_arrays, ragged, junk),
+)
 
 
 @fuzz(300)
-@example(arguments=(([0.0, 1.0, 0.0, 1.0], True), (None, True), (0, True), ("t", True), ("map", True),
-                    (math.inf, False)))    # a non-finite yaw used to raise ValueError from math.sin
-@example(arguments=(([[1.0, 2.0], [3.0]], False), (None, True), (0, True), ("t", True), ("map", True),
-                    (None, True)))         # a ragged state used to raise numpy's ValueError
-@given(arguments=st.tuples(state_arguments, covariance_arguments, maybe(good_stamps, any_stamps),
-                           maybe(good_frames, any_frames), maybe(good_frames, any_frames),
-                           maybe(st.one_of(st.none(), finite_floats), st.one_of(any_floats, junk))))
+@example(
+    arguments=(
+        ([0.0, 1.0, 0.0, 1.0], True),
+        (None, True),
+        (0, True),
+        ("t", True),
+        ("map", True),
+        (math.inf, False),
+    )
+)  # a non-finite yaw used to raise ValueError from math.sin
+@example(
+    arguments=(
+        ([[1.0, 2.0], [3.0]], False),
+        (None, True),
+        (0, True),
+        ("t", True),
+        ("map", True),
+        (None, True),
+    )
+)  # a ragged state used to raise numpy's ValueError
+@given(
+    arguments=st.tuples(
+        state_arguments,
+        covariance_arguments,
+        maybe(good_stamps, any_stamps),
+        maybe(good_frames, any_frames),
+        maybe(good_frames, any_frames),
+        maybe(st.one_of(st.none(), finite_floats), st.one_of(any_floats, junk)),
+    )
+)
 def test_odometry_of_any_arguments(arguments):
     """Property: odometry() gives a message that the wire keeps and state_from_odometry reads back
     bit-exactly, or raises ConversionError; it always succeeds when every argument is valid."""
@@ -202,12 +301,17 @@ def test_odometry_of_any_arguments(arguments):
 
 
 @fuzz(200)
-@given(state=st.lists(finite_floats, min_size=4, max_size=4),
-       cov=hnp.arrays(np.float64, (4, 4), elements=finite_floats), stamp=good_stamps,
-       yaw=st.one_of(st.none(), finite_floats))
+@given(
+    state=st.lists(finite_floats, min_size=4, max_size=4),
+    cov=hnp.arrays(np.float64, (4, 4), elements=finite_floats),
+    stamp=good_stamps,
+    yaw=st.one_of(st.none(), finite_floats),
+)
 def test_odometry_round_trip_is_bit_exact(state, cov, stamp, yaw):
     """Property: finite state and covariance blocks come back bit for bit, through the wire."""
-    got_stamp, got_state, got_cov = cv.state_from_odometry(wire(cv.odometry(state, cov, stamp, "target", yaw=yaw)))
+    got_stamp, got_state, got_cov = cv.state_from_odometry(
+        wire(cv.odometry(state, cov, stamp, "target", yaw=yaw))
+    )
     assert got_stamp == stamp
     assert bits(got_state) == bits(state)
     for block in ([0, 2], [1, 3]):
@@ -215,23 +319,42 @@ def test_odometry_round_trip_is_bit_exact(state, cov, stamp, yaw):
 
 
 # --------------------------------------------------------------------------- 1. builders: detections
-good_detections = st.builds(Detection, st.sampled_from([cv.TARGET_ID, cv.ROBOT_ID]) | uint32, any_floats, any_floats)
-bad_detections = st.one_of(st.builds(Detection, any_ints, any_floats, any_floats),
-                           st.builds(Detection, junk, junk, junk), junk)
-sensor_arguments = maybe(st.one_of(st.tuples(finite_floats, finite_floats),
-                                   hnp.arrays(np.float64, st.sampled_from([(2,), (3,), (2, 1)]),
-                                              elements=finite_floats)),
-                         st.one_of(st.tuples(any_floats, any_floats), any_arrays, ragged, junk))
+good_detections = st.builds(
+    Detection, st.sampled_from([cv.TARGET_ID, cv.ROBOT_ID]) | uint32, any_floats, any_floats
+)
+bad_detections = st.one_of(
+    st.builds(Detection, any_ints, any_floats, any_floats),
+    st.builds(Detection, junk, junk, junk),
+    junk,
+)
+sensor_arguments = maybe(
+    st.one_of(
+        st.tuples(finite_floats, finite_floats),
+        hnp.arrays(np.float64, st.sampled_from([(2,), (3,), (2, 1)]), elements=finite_floats),
+    ),
+    st.one_of(st.tuples(any_floats, any_floats), any_arrays, ragged, junk),
+)
 
 
 @fuzz(300)
-@example(arguments=((0, True), ((0.0, 0.0), True), ([Detection(-1, 1.0, 0.0)], False), ("map", True)))
-@example(arguments=((0, True), ((0.0, 0.0), True), ([Detection(0, 1e308, 0.7)], True), ("map", True)))
+@example(
+    arguments=((0, True), ((0.0, 0.0), True), ([Detection(-1, 1.0, 0.0)], False), ("map", True))
+)
+@example(
+    arguments=((0, True), ((0.0, 0.0), True), ([Detection(0, 1e308, 0.7)], True), ("map", True))
+)
 @example(arguments=((0, True), (3.0, False), ([Detection(0, 1.0, 0.0)], True), ("map", True)))
-@given(arguments=st.tuples(maybe(good_stamps, any_stamps), sensor_arguments,
-                           maybe(st.lists(good_detections, max_size=4),
-                                 st.lists(st.one_of(good_detections, bad_detections), min_size=1, max_size=4)),
-                           maybe(good_frames, any_frames)))
+@given(
+    arguments=st.tuples(
+        maybe(good_stamps, any_stamps),
+        sensor_arguments,
+        maybe(
+            st.lists(good_detections, max_size=4),
+            st.lists(st.one_of(good_detections, bad_detections), min_size=1, max_size=4),
+        ),
+        maybe(good_frames, any_frames),
+    )
+)
 def test_detections_cloud_of_any_arguments(arguments):
     """Property: detections_cloud() gives a cloud that the wire keeps and detections_from_cloud
     reads back bit-exactly (NaN range/bearing included), or raises ConversionError; it always
@@ -245,10 +368,14 @@ def test_detections_cloud_of_any_arguments(arguments):
     got_stamp, got_sensor, got = cv.detections_from_cloud(received)
     assert got_stamp == int(stamp) and received.header.frame_id == frame
     assert [d.object_id for d in got] == [d.object_id for d in detections]
-    assert bits([(d.range, d.bearing) for d in got]) == bits([(float(d.range), float(d.bearing)) for d in detections])
+    assert bits([(d.range, d.bearing) for d in got]) == bits(
+        [(float(d.range), float(d.bearing)) for d in detections]
+    )
     if detections:
         assert bits(got_sensor) == bits(np.asarray(sensor, dtype=float).reshape(-1)[:2])
-    assert received.is_dense == all(math.isfinite(d.range) and math.isfinite(d.bearing) for d in got)
+    assert received.is_dense == all(
+        math.isfinite(d.range) and math.isfinite(d.bearing) for d in got
+    )
 
 
 # --------------------------------------------------------------------------- 1. builders: commands
@@ -256,9 +383,11 @@ def test_detections_cloud_of_any_arguments(arguments):
 #: is HEADING_TOLERANCE = 1e-12).
 HEADING_ULPS, SPEED_REL = 2e-15, 1e-15
 SMALLEST_NORMAL = 2.2250738585072014e-308
-carried_speeds = st.one_of(st.floats(SMALLEST_NORMAL, 1e308), st.floats(-1e308, -SMALLEST_NORMAL),
-                           st.sampled_from([SMALLEST_NORMAL, -SMALLEST_NORMAL, 1e308, -1e308, 8.0,
-                                            -9.0]))
+carried_speeds = st.one_of(
+    st.floats(SMALLEST_NORMAL, 1e308),
+    st.floats(-1e308, -SMALLEST_NORMAL),
+    st.sampled_from([SMALLEST_NORMAL, -SMALLEST_NORMAL, 1e308, -1e308, 8.0, -9.0]),
+)
 
 
 def expected_heading(vx: float, vy: float, robot_speed: float) -> float:
@@ -272,10 +401,14 @@ def expected_heading(vx: float, vy: float, robot_speed: float) -> float:
 @example(arguments=((0, True), (10**400, False), (1.0, True), ("map", True)))
 @example(arguments=((0, True), (0.3, True), (0.0, False), ("map", True)))
 @example(arguments=((0, True), (0.3, True), (5e-324, False), ("map", True)))
-@given(arguments=st.tuples(maybe(good_stamps, any_stamps),
-                           maybe(finite_floats, st.one_of(any_floats, junk)),
-                           maybe(carried_speeds, st.one_of(any_floats, junk)),
-                           maybe(good_frames, any_frames)))
+@given(
+    arguments=st.tuples(
+        maybe(good_stamps, any_stamps),
+        maybe(finite_floats, st.one_of(any_floats, junk)),
+        maybe(carried_speeds, st.one_of(any_floats, junk)),
+        maybe(good_frames, any_frames),
+    )
+)
 def test_command_twist_of_any_arguments(arguments):
     """Property: command_twist() gives a message the wire keeps, which command_from_twist reads
     back (heading within a few ulps, speed to 1e-15), or raises ConversionError; it always
@@ -317,15 +450,24 @@ def test_command_round_trip(stamp, heading, speed):
 
 
 # --------------------------------------------------------------------------- 2. readers
-covariance_fields = st.one_of(hnp.arrays(np.float64, 36, elements=finite_floats),
-                             hnp.arrays(np.float64, 36, elements=any_floats))
+covariance_fields = st.one_of(
+    hnp.arrays(np.float64, 36, elements=finite_floats),
+    hnp.arrays(np.float64, 36, elements=any_floats),
+)
 
 
 @fuzz(300)
-@given(sec=int32, nanosec=uint32,
-       values=st.one_of(st.lists(finite_floats, min_size=4, max_size=4), st.lists(any_floats, min_size=4, max_size=4)),
-       pose_cov=covariance_fields, twist_cov=covariance_fields,
-       frames=st.tuples(st.text(max_size=5), st.text(max_size=5)))
+@given(
+    sec=int32,
+    nanosec=uint32,
+    values=st.one_of(
+        st.lists(finite_floats, min_size=4, max_size=4),
+        st.lists(any_floats, min_size=4, max_size=4),
+    ),
+    pose_cov=covariance_fields,
+    twist_cov=covariance_fields,
+    frames=st.tuples(st.text(max_size=5), st.text(max_size=5)),
+)
 def test_state_from_odometry_of_any_message(sec, nanosec, values, pose_cov, twist_cov, frames):
     """Property: any Odometry gives (stamp >= 0, finite state, finite covariance) equal to its
     fields, or ConversionError exactly when a stamp is before 0 or a number is not finite
@@ -333,11 +475,20 @@ def test_state_from_odometry_of_any_message(sec, nanosec, values, pose_cov, twis
     msg = Odometry()
     msg.header.stamp = Time(sec=sec, nanosec=nanosec)
     msg.header.frame_id, msg.child_frame_id = frames
-    msg.pose.pose.position.x, msg.twist.twist.linear.x, msg.pose.pose.position.y, msg.twist.twist.linear.y = values
+    (
+        msg.pose.pose.position.x,
+        msg.twist.twist.linear.x,
+        msg.pose.pose.position.y,
+        msg.twist.twist.linear.y,
+    ) = values
     msg.pose.covariance, msg.twist.covariance = pose_cov.tolist(), twist_cov.tolist()
     got = attempt(cv.state_from_odometry, wire(msg))
-    valid = (sec * NS_PER_S + nanosec >= 0 and all(map(math.isfinite, values))
-             and np.all(np.isfinite(pose_cov)) and np.all(np.isfinite(twist_cov)))
+    valid = (
+        sec * NS_PER_S + nanosec >= 0
+        and all(map(math.isfinite, values))
+        and np.all(np.isfinite(pose_cov))
+        and np.all(np.isfinite(twist_cov))
+    )
     assert (got is not None) == valid
     if got is not None:
         stamp, state, cov = got
@@ -349,17 +500,34 @@ twist_values = st.one_of(st.just(0.0), st.just(-0.0), any_floats)
 
 
 @fuzz(400)
-@example(sec=0, nanosec=0, frame="map", linear=(1.0, 0.0, 0.0), angular=(0.0, 0.0, 0.4),
-         robot_speed=8.0)                                       # the heading in angular.z
+@example(
+    sec=0, nanosec=0, frame="map", linear=(1.0, 0.0, 0.0), angular=(0.0, 0.0, 0.4), robot_speed=8.0
+)  # the heading in angular.z
 @example(sec=0, nanosec=0, frame="map", linear=(0.0,) * 3, angular=(0.0,) * 3, robot_speed=8.0)
-@example(sec=0, nanosec=0, frame="map", linear=(DBL_MAX, DBL_MAX, 0.0), angular=(0.0,) * 3,
-         robot_speed=-1.0)                                      # |v| overflows
-@example(sec=0, nanosec=0, frame="map", linear=(-5e-324, 0.0, 0.0), angular=(-0.0,) * 3,
-         robot_speed=-1.0)
-@given(sec=int32, nanosec=uint32, frame=st.sampled_from(["map", "map", "odom", "", "/map"]),
-       linear=st.tuples(twist_values, twist_values, twist_values),
-       angular=st.tuples(twist_values, twist_values, twist_values),
-       robot_speed=st.sampled_from([8.0, -9.0, 5e-324, -DBL_MAX]))
+@example(
+    sec=0,
+    nanosec=0,
+    frame="map",
+    linear=(DBL_MAX, DBL_MAX, 0.0),
+    angular=(0.0,) * 3,
+    robot_speed=-1.0,
+)  # |v| overflows
+@example(
+    sec=0,
+    nanosec=0,
+    frame="map",
+    linear=(-5e-324, 0.0, 0.0),
+    angular=(-0.0,) * 3,
+    robot_speed=-1.0,
+)
+@given(
+    sec=int32,
+    nanosec=uint32,
+    frame=st.sampled_from(["map", "map", "odom", "", "/map"]),
+    linear=st.tuples(twist_values, twist_values, twist_values),
+    angular=st.tuples(twist_values, twist_values, twist_values),
+    robot_speed=st.sampled_from([8.0, -9.0, 5e-324, -DBL_MAX]),
+)
 def test_command_from_twist_of_any_message(sec, nanosec, frame, linear, angular, robot_speed):
     """Property: any TwistStamped gives (stamp, heading in (-pi, pi], speed with the sign of
     v_R), or ConversionError exactly when the stamp is before 0, the frame is not map, a
@@ -372,9 +540,15 @@ def test_command_from_twist_of_any_message(sec, nanosec, frame, linear, angular,
     (msg.twist.angular.x, msg.twist.angular.y, msg.twist.angular.z) = angular
     got = attempt(cv.command_from_twist, wire(msg), robot_speed)
     vx, vy, vz = linear
-    valid = (sec * NS_PER_S + nanosec >= 0 and frame == "map"
-             and all(map(math.isfinite, linear + angular)) and vz == 0.0 and not any(angular)
-             and (vx, vy) != (0.0, 0.0) and math.isfinite(math.hypot(vx, vy)))
+    valid = (
+        sec * NS_PER_S + nanosec >= 0
+        and frame == "map"
+        and all(map(math.isfinite, linear + angular))
+        and vz == 0.0
+        and not any(angular)
+        and (vx, vy) != (0.0, 0.0)
+        and math.isfinite(math.hypot(vx, vy))
+    )
     assert (got is not None) == valid
     if got is not None:
         stamp, heading, speed = got
@@ -384,19 +558,31 @@ def test_command_from_twist_of_any_message(sec, nanosec, frame, linear, angular,
         assert speed == math.copysign(math.hypot(vx, vy), robot_speed)
 
 
-point_fields = st.builds(PointField, name=st.sampled_from([f.name for f in cv._POINT_FIELDS]) | st.text(max_size=4),
-                         offset=st.sampled_from([0, 4, 8, 16, 24, 32, 40, 48]) | uint32,
-                         datatype=st.integers(0, 9), count=st.sampled_from([1, 1, 0, 2]))
+point_fields = st.builds(
+    PointField,
+    name=st.sampled_from([f.name for f in cv._POINT_FIELDS]) | st.text(max_size=4),
+    offset=st.sampled_from([0, 4, 8, 16, 24, 32, 40, 48]) | uint32,
+    datatype=st.integers(0, 9),
+    count=st.sampled_from([1, 1, 0, 2]),
+)
 measured = st.one_of(st.floats(0.0, 1e4), st.floats(-math.pi, math.pi), any_floats)
-cloud_detections = st.lists(st.builds(Detection, st.sampled_from([cv.TARGET_ID, cv.ROBOT_ID]) | uint32,
-                                      measured, measured), max_size=4)
+cloud_detections = st.lists(
+    st.builds(
+        Detection, st.sampled_from([cv.TARGET_ID, cv.ROBOT_ID]) | uint32, measured, measured
+    ),
+    max_size=4,
+)
 
 
 @st.composite
 def clouds(draw, stamps=good_stamps, mutate=True):
     """A valid detections cloud of arbitrary detections, then (maybe) any of its fields broken."""
-    msg = cv.detections_cloud(draw(stamps), draw(st.tuples(finite_floats, finite_floats)), draw(cloud_detections),
-                              frame_id=draw(good_frames))
+    msg = cv.detections_cloud(
+        draw(stamps),
+        draw(st.tuples(finite_floats, finite_floats)),
+        draw(cloud_detections),
+        frame_id=draw(good_frames),
+    )
     if not mutate:
         return msg
     fields = list(msg.fields)
@@ -415,21 +601,27 @@ def clouds(draw, stamps=good_stamps, mutate=True):
     if draw(st.booleans()):
         msg.point_step = draw(st.sampled_from([56, 0, 55, 57, 112]) | uint32)
     if draw(st.booleans()):
-        msg.width, msg.height = draw(st.integers(0, 6) | uint32), draw(st.sampled_from([1, 1, 0, 2]) | uint32)
-    if draw(st.booleans()):   # a row_step that fits the (changed) width and point_step, or any
+        msg.width, msg.height = (
+            draw(st.integers(0, 6) | uint32),
+            draw(st.sampled_from([1, 1, 0, 2]) | uint32),
+        )
+    if draw(st.booleans()):  # a row_step that fits the (changed) width and point_step, or any
         fitting = min(msg.width * msg.point_step + draw(st.sampled_from([0, 0, 1, 8])), 2**32 - 1)
         msg.row_step = draw(st.just(fitting) | uint32)
     data = bytes(msg.data)
-    edit = draw(st.sampled_from(["none", "truncate", "extend", "random", "random_same_length",
-                                 "fit"]))
+    edit = draw(
+        st.sampled_from(["none", "truncate", "extend", "random", "random_same_length", "fit"])
+    )
     if edit == "truncate":
-        data = data[:draw(st.integers(0, max(len(data) - 1, 0)))]
+        data = data[: draw(st.integers(0, max(len(data) - 1, 0)))]
     elif edit == "extend":
         data += draw(st.binary(min_size=1, max_size=60))
     elif edit == "random":
         data = draw(st.binary(max_size=120))
     elif edit == "random_same_length":
-        data = draw(st.binary(min_size=len(data), max_size=len(data)))  # NaN payloads, wild ids, anything
+        data = draw(
+            st.binary(min_size=len(data), max_size=len(data))
+        )  # NaN payloads, wild ids, anything
     elif edit == "fit" and msg.row_step * msg.height <= 1000:  # as long as the layout says
         size = msg.row_step * msg.height
         data = (data + draw(st.binary(min_size=size, max_size=size)))[:size]
@@ -447,10 +639,13 @@ def check_read(msg: PointCloud2, got) -> None:
     points = read_points(msg)
     assert len(detections) == len(points) == msg.width * msg.height
     assert [d.object_id for d in detections] == [p["object_id"] for p in points]
-    assert all(type(d.object_id) is int and type(d.range) is float and type(d.bearing) is float
-               for d in detections)
-    assert bits([(d.range, d.bearing) for d in detections]) == \
-        bits([(p["range"], p["bearing"]) for p in points])
+    assert all(
+        type(d.object_id) is int and type(d.range) is float and type(d.bearing) is float
+        for d in detections
+    )
+    assert bits([(d.range, d.bearing) for d in detections]) == bits(
+        [(p["range"], p["bearing"]) for p in points]
+    )
     expected_sensor = [points[0]["sensor_x"], points[0]["sensor_y"]] if points else [math.nan] * 2
     assert sensor.shape == (2,) and sensor.dtype == np.float64
     assert bits(sensor) == bits(expected_sensor) or not points and np.all(np.isnan(sensor))
@@ -473,10 +668,10 @@ def test_detections_from_cloud_of_any_cloud(msg):
 float_fields = st.sampled_from([PointField.FLOAT32, PointField.FLOAT64])
 integer_fields = st.sampled_from(list(INTEGER))
 #: names of fields the reader does not read: RViz's, PCL's "_" padding (repeated), anything
-extra_names = st.one_of(st.sampled_from(["x", "y", "z", "_", "_", "intensity", "rgb", "ring", "t",
-                                         "Range"]),
-                        st.text(ros_characters, max_size=6)
-                        .filter(lambda name: name not in READ))
+extra_names = st.one_of(
+    st.sampled_from(["x", "y", "z", "_", "_", "intensity", "rgb", "ring", "t", "Range"]),
+    st.text(ros_characters, max_size=6).filter(lambda name: name not in READ),
+)
 
 
 def exact_values(datatype: int):
@@ -495,30 +690,41 @@ def laid_out_clouds(draw):
     datatypes, extra fields (any datatype, count 0..3, repeated names), all in random order in
     the field list and in memory, with random gaps, trailing padding, row padding, 0..3 rows,
     either byte order; padding bytes random."""
-    specs = [(name, draw(integer_fields if name == "object_id" else float_fields), 1)
-             for name in READ]
+    specs = [
+        (name, draw(integer_fields if name == "object_id" else float_fields), 1) for name in READ
+    ]
     extras = st.tuples(extra_names, st.sampled_from(sorted(SIZES)), st.integers(0, 3))
     specs += draw(st.lists(extras, max_size=4))
     placement = draw(st.permutations(range(len(specs))))
     offsets, end = {}, 0
     for index in placement:
-        end += draw(st.sampled_from([0, 0, 1, 3, 4, 7]))    # a gap (unaligned offsets too)
+        end += draw(st.sampled_from([0, 0, 1, 3, 4, 7]))  # a gap (unaligned offsets too)
         offsets[index] = end
         end += SIZES[specs[index][1]] * specs[index][2]
     point_step = end + draw(st.sampled_from([0, 0, 1, 5, 16]))
     order = draw(st.permutations(range(len(specs))))
-    fields = [PointField(name=specs[i][0], offset=offsets[i], datatype=specs[i][1],
-                         count=specs[i][2]) for i in order]
+    fields = [
+        PointField(name=specs[i][0], offset=offsets[i], datatype=specs[i][1], count=specs[i][2])
+        for i in order
+    ]
     height = draw(st.integers(0, 3))
     width = draw(st.integers(0, 4)) if height else 0
     # the read fields hold drawn values; the extra fields and the padding hold the random filler
-    points = [{name: draw(exact_values(datatype)) for name, datatype, _ in specs[:len(READ)]}
-              for _ in range(width * height)]
-    cloud = pack_cloud(fields, point_step, points, height=height,
-                       row_padding=draw(st.sampled_from([0, 0, 1, 8, 13])),
-                       big_endian=draw(st.booleans()),
-                       filler=draw(st.binary(min_size=1, max_size=3)),
-                       stamp_ns=draw(good_stamps), frame_id="map")
+    points = [
+        {name: draw(exact_values(datatype)) for name, datatype, _ in specs[: len(READ)]}
+        for _ in range(width * height)
+    ]
+    cloud = pack_cloud(
+        fields,
+        point_step,
+        points,
+        height=height,
+        row_padding=draw(st.sampled_from([0, 0, 1, 8, 13])),
+        big_endian=draw(st.booleans()),
+        filler=draw(st.binary(min_size=1, max_size=3)),
+        stamp_ns=draw(good_stamps),
+        frame_id="map",
+    )
     return cloud, points
 
 
@@ -552,8 +758,22 @@ def test_detections_from_cloud_rejects_each_broken_layout_with_one_reason(cloud_
     read = [i for i, f in enumerate(fields) if f.name in READ]
     target = data.draw(st.sampled_from(read))
     f = fields[target]
-    defect = data.draw(st.sampled_from(["missing", "repeated", "count", "datatype", "overlap",
-                                        "overrun", "unknown", "row_step", "short", "long"]))
+    defect = data.draw(
+        st.sampled_from(
+            [
+                "missing",
+                "repeated",
+                "count",
+                "datatype",
+                "overlap",
+                "overrun",
+                "unknown",
+                "row_step",
+                "short",
+                "long",
+            ]
+        )
+    )
     if defect == "missing":
         fields.pop(target)
         reason = "lacks"
@@ -573,8 +793,12 @@ def test_detections_from_cloud_rejects_each_broken_layout_with_one_reason(cloud_
         fields[target] = PointField(name=f.name, offset=other.offset, datatype=f.datatype, count=1)
         reason = "overruns" if other.offset + SIZES[f.datatype] > msg.point_step else "overlap"
     elif defect == "overrun":
-        fields[target] = PointField(name=f.name, offset=msg.point_step - SIZES[f.datatype] + 1,
-                                    datatype=f.datatype, count=1)
+        fields[target] = PointField(
+            name=f.name,
+            offset=msg.point_step - SIZES[f.datatype] + 1,
+            datatype=f.datatype,
+            count=1,
+        )
         reason = "overruns"
     elif defect == "unknown":
         unknown = data.draw(st.sampled_from([0, 9, 200]))
@@ -599,7 +823,18 @@ def test_detections_from_cloud_rejects_each_broken_layout_with_one_reason(cloud_
         cv.detections_from_cloud(wire(msg))
 
 
-FOREIGN = [None, 0, "odometry", b"\x00", [1.0, 2.0], Time(), Clock(), Odometry(), TwistStamped(), PointCloud2()]
+FOREIGN = [
+    None,
+    0,
+    "odometry",
+    b"\x00",
+    [1.0, 2.0],
+    Time(),
+    Clock(),
+    Odometry(),
+    TwistStamped(),
+    PointCloud2(),
+]
 
 
 def read_command(msg):
@@ -610,16 +845,22 @@ READERS = [cv.time_to_ns, cv.state_from_odometry, cv.detections_from_cloud, read
 
 
 @fuzz(200)
-@given(reader=st.sampled_from(READERS), thing=st.one_of(st.sampled_from(FOREIGN), junk),
-       field_value=st.one_of(junk, st.just(10**400)))
+@given(
+    reader=st.sampled_from(READERS),
+    thing=st.one_of(st.sampled_from(FOREIGN), junk),
+    field_value=st.one_of(junk, st.just(10**400)),
+)
 def test_readers_of_foreign_objects_and_untyped_fields(reader, thing, field_value):
     """Property: a reader given another message type, a non-message, or a message whose field an
     in-process publisher set to a wrong Python type (rclpy does not check fields by default)
     raises only ConversionError."""
     attempt(reader, thing)
-    untyped = {cv.time_to_ns: Time(), cv.state_from_odometry: Odometry(),
-               read_command: cv.command_twist(0, 0.1, 8.0),
-               cv.detections_from_cloud: cv.detections_cloud(0, (0.0, 0.0), [Detection(0, 1.0, 0.0)])}[reader]
+    untyped = {
+        cv.time_to_ns: Time(),
+        cv.state_from_odometry: Odometry(),
+        read_command: cv.command_twist(0, 0.1, 8.0),
+        cv.detections_from_cloud: cv.detections_cloud(0, (0.0, 0.0), [Detection(0, 1.0, 0.0)]),
+    }[reader]
     if reader is cv.time_to_ns:
         untyped.sec = field_value
     elif reader is cv.state_from_odometry:
@@ -638,8 +879,12 @@ def measurement_is_valid(z) -> bool:
         z = np.asarray(z, dtype=float).reshape(-1)
     except (TypeError, ValueError, OverflowError):
         return False
-    return (z.shape == (2,) and bool(np.all(np.isfinite(z))) and z[0] >= 0.0
-            and -math.pi < z[1] <= math.pi)
+    return (
+        z.shape == (2,)
+        and bool(np.all(np.isfinite(z)))
+        and z[0] >= 0.0
+        and -math.pi < z[1] <= math.pi
+    )
 
 
 @fuzz(400)
@@ -663,17 +908,34 @@ def test_usable_measurement_of_anything(z):
     assert (usable is None) != (problem is None)
     assert (usable is not None) == measurement_is_valid(z)
     if usable is not None:
-        assert usable.shape == (2,) and usable.dtype == np.float64 and measurement_problem(*usable) is None
+        assert (
+            usable.shape == (2,)
+            and usable.dtype == np.float64
+            and measurement_problem(*usable) is None
+        )
 
 
 TS = 100_000_000
-measurements = st.one_of(st.tuples(st.floats(0.0, 1e4), st.floats(-math.pi, math.pi)),
-                         st.tuples(any_floats, any_floats), any_arrays, ragged, junk)
-assembler_stamps = st.one_of(st.integers(0, 20).map(lambda k: k * TS), st.integers(-5, 20).map(lambda k: k * TS),
-                             any_ints.filter(lambda v: abs(v) < 10**600))
-reports = st.tuples(st.integers(0, 1), assembler_stamps,
-                    st.dictionaries(st.sampled_from([cv.TARGET_ID, cv.ROBOT_ID]) | any_ints, measurements, max_size=3),
-                    st.integers(0, 3 * TS))
+measurements = st.one_of(
+    st.tuples(st.floats(0.0, 1e4), st.floats(-math.pi, math.pi)),
+    st.tuples(any_floats, any_floats),
+    any_arrays,
+    ragged,
+    junk,
+)
+assembler_stamps = st.one_of(
+    st.integers(0, 20).map(lambda k: k * TS),
+    st.integers(-5, 20).map(lambda k: k * TS),
+    any_ints.filter(lambda v: abs(v) < 10**600),
+)
+reports = st.tuples(
+    st.integers(0, 1),
+    assembler_stamps,
+    st.dictionaries(
+        st.sampled_from([cv.TARGET_ID, cv.ROBOT_ID]) | any_ints, measurements, max_size=3
+    ),
+    st.integers(0, 3 * TS),
+)
 
 
 def check_released(samples) -> None:
@@ -681,12 +943,20 @@ def check_released(samples) -> None:
         for objects in sample.reports.values():
             for z in objects.values():
                 assert isinstance(z, np.ndarray) and z.dtype == np.float64 and z.shape == (2,)
-                assert measurement_is_valid(z) and measurement_problem(float(z[0]), float(z[1])) is None
+                assert (
+                    measurement_is_valid(z)
+                    and measurement_problem(float(z[0]), float(z[1])) is None
+                )
 
 
 @fuzz(200)
-@example(origin=0, batch=[(0, 0, {0: (math.nan, 0.0), 1: (5.0, 0.1)}, 0), (1, 0, {0: (math.inf, 0.0)}, 1)])
-@example(origin=None, batch=[(0, 10**400, {0: (1.0, 0.0)}, 0), (0, -(10**400), {0: (1.0, 0.0)}, 1)])
+@example(
+    origin=0,
+    batch=[(0, 0, {0: (math.nan, 0.0), 1: (5.0, 0.1)}, 0), (1, 0, {0: (math.inf, 0.0)}, 1)],
+)
+@example(
+    origin=None, batch=[(0, 10**400, {0: (1.0, 0.0)}, 0), (0, -(10**400), {0: (1.0, 0.0)}, 1)]
+)
 @given(origin=st.sampled_from([0, None, 7 * TS]), batch=st.lists(reports, max_size=12))
 def test_sample_assembler_releases_only_valid_measurements_and_counts_the_rest(origin, batch):
     """Property: whatever the detections and stamps, released samples hold only valid float
@@ -695,10 +965,18 @@ def test_sample_assembler_releases_only_valid_measurements_and_counts_the_rest(o
     released, now = [], 0
     for sensor, stamp, objects, delay in batch:
         now += delay
-        before = (assembler.rejected_late, assembler.rejected_off_grid, assembler.duplicates,
-                  assembler.rejected_measurements)
+        before = (
+            assembler.rejected_late,
+            assembler.rejected_off_grid,
+            assembler.duplicates,
+            assembler.rejected_measurements,
+        )
         released += assembler.add(sensor, stamp, objects, now)
-        accepted = before[:3] == (assembler.rejected_late, assembler.rejected_off_grid, assembler.duplicates)
+        accepted = before[:3] == (
+            assembler.rejected_late,
+            assembler.rejected_off_grid,
+            assembler.duplicates,
+        )
         invalid = sum(not measurement_is_valid(z) for z in objects.values())
         assert assembler.rejected_measurements - before[3] == (invalid if accepted else 0)
         released += assembler.release(now)
@@ -711,8 +989,9 @@ def test_sample_assembler_releases_only_valid_measurements_and_counts_the_rest(o
 TRACKED = (cv.TARGET_ID, cv.ROBOT_ID)
 
 
-def handle_cloud(assembler: SampleAssembler, counts: dict, sensor: int, msg: PointCloud2,
-                 now: int) -> tuple[list, dict | None]:
+def handle_cloud(
+    assembler: SampleAssembler, counts: dict, sensor: int, msg: PointCloud2, now: int
+) -> tuple[list, dict | None]:
     """observer_node.on_detections without the ROS node (read, select, assemble):
     (released samples, the objects handed to the assembler or None)."""
     try:
@@ -725,11 +1004,17 @@ def handle_cloud(assembler: SampleAssembler, counts: dict, sensor: int, msg: Poi
     return assembler.add(sensor, stamp, objects, now), objects
 
 
-extreme_measurements = st.tuples(st.sampled_from([1e100, 1e160, 1e224, 1e300, DBL_MAX, 5e-324, 0.0, 1e-300]),
-                                 st.floats(-math.pi, math.pi, exclude_min=True))
+extreme_measurements = st.tuples(
+    st.sampled_from([1e100, 1e160, 1e224, 1e300, DBL_MAX, 5e-324, 0.0, 1e-300]),
+    st.floats(-math.pi, math.pi, exclude_min=True),
+)
 grid_stamps = st.integers(0, 8).map(lambda k: k * TS)
-stream = st.lists(st.tuples(st.integers(0, 1), st.one_of(clouds(grid_stamps, mutate=False), clouds(grid_stamps))),
-                  max_size=10)
+stream = st.lists(
+    st.tuples(
+        st.integers(0, 1), st.one_of(clouds(grid_stamps, mutate=False), clouds(grid_stamps))
+    ),
+    max_size=10,
+)
 
 
 @fuzz(150)
@@ -754,13 +1039,17 @@ def test_detection_handling_of_any_clouds(batch):
             continue
         stamp, _, detections = cv.detections_from_cloud(msg)
         detections = [d for d in detections if d.object_id in TRACKED]
-        expected["invalid"] += sum(not measurement_is_valid([d.range, d.bearing]) for d in detections)
+        expected["invalid"] += sum(
+            not measurement_is_valid([d.range, d.bearing]) for d in detections
+        )
         if duplicates == guarded.duplicates + guarded.rejected_late + guarded.rejected_off_grid:
-            handed[stamp, sensor] = objects   # the report the assembler took
+            handed[stamp, sensor] = objects  # the report the assembler took
         # without the node's filter the assembler drops and counts the invalid ones itself (with
         # a repeated object id the node keeps the last valid one, a bare dict the last one)
         unique = len({d.object_id for d in detections}) == len(detections)
-        bare_objects = {d.object_id: (d.range, d.bearing) for d in detections} if unique else objects
+        bare_objects = (
+            {d.object_id: (d.range, d.bearing) for d in detections} if unique else objects
+        )
         released_bare += bare.add(sensor, stamp, bare_objects, now)
     released += guarded.release(now + 10 * TS)
     released_bare += bare.release(now + 10 * TS)
@@ -783,10 +1072,20 @@ def test_detection_handling_of_any_clouds(batch):
 
 
 @fuzz(60)
-@given(batch=st.lists(st.tuples(st.integers(0, 1),
-                                st.dictionaries(st.sampled_from([cv.TARGET_ID, cv.ROBOT_ID]),
-                                                st.one_of(measurements, extreme_measurements), max_size=2)),
-                      min_size=1, max_size=16))
+@given(
+    batch=st.lists(
+        st.tuples(
+            st.integers(0, 1),
+            st.dictionaries(
+                st.sampled_from([cv.TARGET_ID, cv.ROBOT_ID]),
+                st.one_of(measurements, extreme_measurements),
+                max_size=2,
+            ),
+        ),
+        min_size=1,
+        max_size=16,
+    )
+)
 def test_released_samples_never_raise_more_than_value_error_in_the_observer(batch):
     """Property: samples of arbitrary detections fed to the observer's filters raise at most a
     ValueError (what observer_node.fuse catches and counts), never another exception; a
@@ -800,13 +1099,18 @@ def test_released_samples_never_raise_more_than_value_error_in_the_observer(batc
     for sample in samples:
         try:
             with np.errstate(all="ignore"):
-                step = observer.step_one(sample.stamp_ns / NS_PER_S, sample.measurements(cv.TARGET_ID),
-                                     sample.measurements(cv.ROBOT_ID))
+                step = observer.step_one(
+                    sample.stamp_ns / NS_PER_S,
+                    sample.measurements(cv.TARGET_ID),
+                    sample.measurements(cv.ROBOT_ID),
+                )
         except ValueError:
             continue
         for estimate in (step.target, step.robot):
             if estimate is not None:
-                assert np.all(np.isfinite(estimate.fused.state)), "a non-finite estimate was not refused"
+                assert np.all(np.isfinite(estimate.fused.state)), (
+                    "a non-finite estimate was not refused"
+                )
 
 
 SCENARIO_6_2A = sc.load("6.2a")
@@ -818,32 +1122,74 @@ RAWS = {name: yaml.safe_load(sc.bundled_path(name).read_text()) for name in sc.l
 
 def _paths(node, prefix=()):
     """Every path into a raw scenario: mapping keys and list indices, leaves and containers."""
-    items = node.items() if isinstance(node, dict) else enumerate(node) if isinstance(node, list) else ()
+    items = (
+        node.items()
+        if isinstance(node, dict)
+        else enumerate(node)
+        if isinstance(node, list)
+        else ()
+    )
     for key, value in items:
         yield prefix + (key,)
         yield from _paths(value, prefix + (key,))
 
 
 PATHS = {name: sorted(_paths(raw), key=repr) for name, raw in RAWS.items()}
-KEY_NAMES = sorted({p[-1] for paths in PATHS.values() for p in paths if isinstance(p[-1], str)}
-                   | {"type", "rate", "max_turn_rate", "initial_heading"})
-extreme_numbers = st.sampled_from([DBL_MAX, 1e308, 5e-324, 2.2250738585072014e-308, -DBL_MAX, 1e-300, 10**400,
-                                   2**63, -1, 0, math.nan, math.inf])
-mapping_keys = st.sampled_from(KEY_NAMES) | st.one_of(st.none(), st.booleans(), st.text(max_size=4), any_ints,
-                                                      any_floats)
-scenario_values = st.recursive(st.one_of(junk, extreme_numbers),
-                               lambda inner: st.one_of(st.lists(inner, max_size=3),
-                                                       st.dictionaries(mapping_keys, inner, max_size=4)),
-                               max_leaves=12)
-mutated_scenarios = st.sampled_from(sorted(RAWS)).flatmap(lambda name: st.tuples(st.just(name), st.lists(
-    st.tuples(st.sampled_from(["delete", "set", "set", "add"]), st.sampled_from(PATHS[name]),
-              st.sampled_from(KEY_NAMES) | st.text(max_size=4), st.one_of(scenario_values, extreme_numbers)),
-    min_size=1, max_size=4)))
+KEY_NAMES = sorted(
+    {p[-1] for paths in PATHS.values() for p in paths if isinstance(p[-1], str)}
+    | {"type", "rate", "max_turn_rate", "initial_heading"}
+)
+extreme_numbers = st.sampled_from(
+    [
+        DBL_MAX,
+        1e308,
+        5e-324,
+        2.2250738585072014e-308,
+        -DBL_MAX,
+        1e-300,
+        10**400,
+        2**63,
+        -1,
+        0,
+        math.nan,
+        math.inf,
+    ]
+)
+mapping_keys = st.sampled_from(KEY_NAMES) | st.one_of(
+    st.none(), st.booleans(), st.text(max_size=4), any_ints, any_floats
+)
+scenario_values = st.recursive(
+    st.one_of(junk, extreme_numbers),
+    lambda inner: st.one_of(
+        st.lists(inner, max_size=3), st.dictionaries(mapping_keys, inner, max_size=4)
+    ),
+    max_leaves=12,
+)
+mutated_scenarios = st.sampled_from(sorted(RAWS)).flatmap(
+    lambda name: st.tuples(
+        st.just(name),
+        st.lists(
+            st.tuples(
+                st.sampled_from(["delete", "set", "set", "add"]),
+                st.sampled_from(PATHS[name]),
+                st.sampled_from(KEY_NAMES) | st.text(max_size=4),
+                st.one_of(scenario_values, extreme_numbers),
+            ),
+            min_size=1,
+            max_size=4,
+        ),
+    )
+)
 
 
 def _has(node, part) -> bool:
-    return (isinstance(node, dict) and part in node
-            or isinstance(node, list) and isinstance(part, int) and part < len(node))
+    return (
+        isinstance(node, dict)
+        and part in node
+        or isinstance(node, list)
+        and isinstance(part, int)
+        and part < len(node)
+    )
 
 
 def _mutate(raw, operation, path, key, value) -> None:
@@ -870,23 +1216,31 @@ def _check_loads_or_scenario_error(raw) -> None:
         assert str(error).startswith("scenario <mapping>: ")
         return
     assert isinstance(scenario, sc.Scenario)
-    assert scenario.steps >= 0 and all(scenario.sensor_period_steps(s) >= 1 for s in scenario.sensors)
+    assert scenario.steps >= 0 and all(
+        scenario.sensor_period_steps(s) >= 1 for s in scenario.sensors
+    )
     assert isinstance(scenario.robot_initial_heading, float)
 
 
 @fuzz(300)
 @example(raw=[])
 @example(raw={"name": "x", "sample_time": 5e-324, "duration": DBL_MAX})
-@given(raw=st.one_of(scenario_values, st.dictionaries(st.sampled_from(KEY_NAMES), scenario_values, max_size=8)))
+@given(
+    raw=st.one_of(
+        scenario_values, st.dictionaries(st.sampled_from(KEY_NAMES), scenario_values, max_size=8)
+    )
+)
 def test_from_mapping_of_any_nested_mapping(raw):
     """Property: any nested mapping (or non-mapping) loads or raises ScenarioError, nothing else."""
     _check_loads_or_scenario_error(raw)
 
 
 @fuzz(400)
-@example(case=("6.2a", [("set", ("duration",), "", 1e308)]))      # OverflowError in Scenario.steps
+@example(case=("6.2a", [("set", ("duration",), "", 1e308)]))  # OverflowError in Scenario.steps
 @example(case=("6.2a", [("set", ("sample_time",), "", 5e-324)]))  # (duration / sample_time = inf)
-@example(case=("6.4", [("set", ("duration",), "", DBL_MAX), ("delete", ("sensors", 0, "rate"), "", 0)]))
+@example(
+    case=("6.4", [("set", ("duration",), "", DBL_MAX), ("delete", ("sensors", 0, "rate"), "", 0)])
+)
 @given(case=mutated_scenarios)
 def test_from_mapping_of_mutated_paper_scenarios(case):
     """Property: a paper scenario with keys deleted, values replaced by junk or extreme numbers
@@ -902,20 +1256,37 @@ def test_from_mapping_of_mutated_paper_scenarios(case):
 @fuzz(300)
 @example(detections=[(0, 1e160, 0.5)], max_range=1e6)
 @example(detections=[(0, 5.0, 0.1), (0, math.nan, 0.0), (0, 6.0, 0.2)], max_range=math.inf)
-@given(detections=st.lists(st.tuples(st.sampled_from(TRACKED) | st.integers(0, 2**32 - 1), any_floats, any_floats),
-                           max_size=6),
-       max_range=st.sampled_from([math.inf, 1e6, 100.0]))
-def test_select_measurements_keeps_valid_tracked_detections_and_names_every_other(detections, max_range):
+@given(
+    detections=st.lists(
+        st.tuples(st.sampled_from(TRACKED) | st.integers(0, 2**32 - 1), any_floats, any_floats),
+        max_size=6,
+    ),
+    max_range=st.sampled_from([math.inf, 1e6, 100.0]),
+)
+def test_select_measurements_keeps_valid_tracked_detections_and_names_every_other(
+    detections, max_range
+):
     """Property: every detection is either kept (tracked, valid, within max_range: the last one
     of an object wins) or left out with a reason; nothing kept is unusable for a filter."""
-    objects, left_out = select_measurements([cv.Detection(*d) for d in detections], TRACKED, max_range)
+    objects, left_out = select_measurements(
+        [cv.Detection(*d) for d in detections], TRACKED, max_range
+    )
     kept = {}
     for object_id, rng, bearing in detections:
         if object_id in TRACKED and measurement_problem(rng, bearing, max_range) is None:
             kept[object_id] = (rng, bearing)
     assert {k: tuple(v) for k, v in objects.items()} == kept
     assert all(0.0 <= v[0] <= max_range and measurement_is_valid(v) for v in objects.values())
-    repeated = sum(n - 1 for n in (sum(1 for d in detections if d[0] == k and
-                                       measurement_problem(d[1], d[2], max_range) is None) for k in kept))
-    assert len(left_out) == len(detections) - len(kept)     # every other one named, with its reason
+    repeated = sum(
+        n - 1
+        for n in (
+            sum(
+                1
+                for d in detections
+                if d[0] == k and measurement_problem(d[1], d[2], max_range) is None
+            )
+            for k in kept
+        )
+    )
+    assert len(left_out) == len(detections) - len(kept)  # every other one named, with its reason
     assert sum(r.reason == REPEATED_OBJECT for r in left_out) == repeated

@@ -1,4 +1,5 @@
 """LOS guidance law (6), branches (12) and (26), saturation and the correction gain."""
+
 import math
 
 import numpy as np
@@ -19,7 +20,9 @@ def test_hand_value_positive_speed_law_12():
 
 def test_hand_value_negative_speed_law_26_moves_the_same_way():
     cmd = los_heading((0, 0), (10, 0), (20, 0), (0, 2), -4.0)
-    assert cmd.heading == pytest.approx(math.pi - math.asin(-0.25) - 2 * math.pi)  # wrapped to (-pi, pi]
+    assert cmd.heading == pytest.approx(
+        math.pi - math.asin(-0.25) - 2 * math.pi
+    )  # wrapped to (-pi, pi]
     velocity = -4.0 * np.array([math.cos(cmd.heading), math.sin(cmd.heading)])
     expected = 4.0 * np.array([math.cos(math.asin(0.25)), math.sin(math.asin(0.25))])
     np.testing.assert_allclose(velocity, expected, atol=1e-12)
@@ -43,11 +46,18 @@ def test_saturation_flag_when_assumption_3_1_fails():
 
 
 @settings(max_examples=300, deadline=None)
-@given(sigma=st.floats(-math.pi, math.pi), r_target=st.floats(1.0, 2000.0), robot_fraction=st.floats(0.0, 0.999),
-       v_target=st.floats(0.05, 20.0), speed_ratio=st.floats(1.001, 20.0), negative=st.booleans(),
-       theta_target=st.floats(-math.pi, math.pi))
-def test_radial_speed_is_positive_and_los_rates_match(sigma, r_target, robot_fraction, v_target, speed_ratio,
-                                                      negative, theta_target):
+@given(
+    sigma=st.floats(-math.pi, math.pi),
+    r_target=st.floats(1.0, 2000.0),
+    robot_fraction=st.floats(0.0, 0.999),
+    v_target=st.floats(0.05, 20.0),
+    speed_ratio=st.floats(1.001, 20.0),
+    negative=st.booleans(),
+    theta_target=st.floats(-math.pi, math.pi),
+)
+def test_radial_speed_is_positive_and_los_rates_match(
+    sigma, r_target, robot_fraction, v_target, speed_ratio, negative, theta_target
+):
     """Theorem 3.1's premise: on the LOS, both branches move the robot outward toward the target."""
     v_robot = (-1 if negative else 1) * speed_ratio * v_target
     direction = np.array([math.cos(sigma), math.sin(sigma)])
@@ -77,11 +87,23 @@ def test_correction_gain_turns_the_robot_toward_the_los(offset, gain, negative):
     assert math.copysign(1, rate_corrected) == math.copysign(1, -offset)  # back toward sigma_T = 0
 
 
-@pytest.mark.parametrize("bad", [dict(robot_speed=0.0), dict(robot_speed=math.nan),
-                                 dict(target_velocity=(math.inf, 0)), dict(target_position=(0, 0))])
+@pytest.mark.parametrize(
+    "bad",
+    [
+        dict(robot_speed=0.0),
+        dict(robot_speed=math.nan),
+        dict(target_velocity=(math.inf, 0)),
+        dict(target_position=(0, 0)),
+    ],
+)
 def test_invalid_inputs_raise_value_error(bad):
-    args = dict(observer=(0, 0), robot_position=(1, 0), target_position=(10, 0), target_velocity=(0, 1),
-                robot_speed=2.0)
+    args = dict(
+        observer=(0, 0),
+        robot_position=(1, 0),
+        target_position=(10, 0),
+        target_velocity=(0, 1),
+        robot_speed=2.0,
+    )
     args.update(bad)
     with pytest.raises(ValueError):
         los_heading(**args)

@@ -1,5 +1,6 @@
 """The IMM of the core (observer.core.imm) against filterpy's IMMEstimator on a linear case,
 the one-model set being the plain EKF, and the robot's commanded model."""
+
 import numpy as np
 import pytest
 from filterpy.kalman import IMMEstimator, KalmanFilter
@@ -8,7 +9,7 @@ from los_observer.observer.core import imm
 from los_observer.observer.core.imm import CommandedModel, KnownMotion, ModelSet, NcvModel
 from los_observer.observer.core.ncv import process_noise, transition_matrix
 
-H = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0]])   # linear position measurement
+H = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0]])  # linear position measurement
 R = np.diag([0.5, 0.8])
 
 
@@ -18,8 +19,12 @@ def linear_update(x, p, z):
     gain = p @ H.T @ np.linalg.inv(s)
     y = z - x @ H.T
     i_kh = np.eye(4) - gain @ H
-    return (x + (gain @ y[..., None])[..., 0], i_kh @ p @ np.swapaxes(i_kh, -1, -2)
-            + gain @ R @ np.swapaxes(gain, -1, -2), y, s)
+    return (
+        x + (gain @ y[..., None])[..., 0],
+        i_kh @ p @ np.swapaxes(i_kh, -1, -2) + gain @ R @ np.swapaxes(gain, -1, -2),
+        y,
+        s,
+    )
 
 
 def test_imm_equals_filterpys_imm_estimator_on_a_linear_case():
@@ -38,7 +43,9 @@ def test_imm_equals_filterpys_imm_estimator_on_a_linear_case():
     rng = np.random.default_rng(4)
     agile = []
     for k in range(40):
-        truth = np.array([k * dt * 1.0 + (1.5 * (k * dt - 10) ** 2 if k * dt > 10 else 0.0), k * dt * 0.5])
+        truth = np.array(
+            [k * dt * 1.0 + (1.5 * (k * dt - 10) ** 2 if k * dt > 10 else 0.0), k * dt * 0.5]
+        )
         z = truth + rng.standard_normal(2) * np.sqrt(np.diag(R))
         reference.predict()
         reference.update(z.reshape(2, 1))
@@ -52,7 +59,9 @@ def test_imm_equals_filterpys_imm_estimator_on_a_linear_case():
         np.testing.assert_allclose(x[0], reference.x.ravel(), rtol=1e-9, atol=1e-9)
         np.testing.assert_allclose(p[0], reference.P, rtol=1e-9, atol=1e-9)
         agile.append(mu[0, 1])
-    assert max(agile[:20]) < 0.5 < max(agile[20:])   # the manoeuvre (after 10 s) made the agile model win
+    assert (
+        max(agile[:20]) < 0.5 < max(agile[20:])
+    )  # the manoeuvre (after 10 s) made the agile model win
 
 
 def test_one_model_is_the_plain_filter():
@@ -69,17 +78,21 @@ def test_one_model_is_the_plain_filter():
 
 
 def test_markov_matrix_rows_sum_to_one_and_follow_the_sojourn_times():
-    pi = ModelSet((NcvModel(0.1, 5), NcvModel(0.2, 5), NcvModel(0.3, 5)), (10.0, 2.0, 5.0), (0.4, 0.3, 0.3)).markov(0.5)
+    pi = ModelSet(
+        (NcvModel(0.1, 5), NcvModel(0.2, 5), NcvModel(0.3, 5)), (10.0, 2.0, 5.0), (0.4, 0.3, 0.3)
+    ).markov(0.5)
     np.testing.assert_allclose(pi.sum(axis=1), 1.0)
     np.testing.assert_allclose(np.diag(pi), np.exp(-0.5 / np.array([10.0, 2.0, 5.0])))
 
 
 def test_commanded_model_moves_by_the_known_input():
     model = CommandedModel(0.2)
-    x = np.array([[10.0, 5.0, -3.0, 5.0]])          # the filter's velocity is ignored
+    x = np.array([[10.0, 5.0, -3.0, 5.0]])  # the filter's velocity is ignored
     known = KnownMotion(np.array([[1.5, -0.5]]), np.array([[3.0, -1.0]]))
     xp, pp, a, q = model.predict(x, np.eye(4)[None], 0.5, known)
     np.testing.assert_allclose(xp, [[11.5, 3.0, -3.5, -1.0]])
     np.testing.assert_allclose(pp[0], np.diag([1.0, 0.0, 1.0, 0.0]) + process_noise(0.5, 0.2))
     with pytest.raises(AssertionError):
-        np.testing.assert_allclose(model.predict(x, np.eye(4)[None], 0.5)[0], xp)   # without it: NCV
+        np.testing.assert_allclose(
+            model.predict(x, np.eye(4)[None], 0.5)[0], xp
+        )  # without it: NCV

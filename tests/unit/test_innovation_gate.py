@@ -1,13 +1,14 @@
 """The chi-square innovation gate: an outlier is rejected and counted, and the estimate is
 not pulled off; good measurements pass."""
+
 import numpy as np
 import pytest
 
 from los_interfaces_py.measurement import range_bearing
 from los_interfaces_py.scenario import RECOMMENDED_INNOVATION_GATE as DEFAULT_INNOVATION_GATE
 from los_observer.observer.core.centralised import CentralisedEKF
-from los_observer.observer.core.ekf import LocalEKF, innovation_distance
 from los_observer.observer.core.config import SensorModel
+from los_observer.observer.core.ekf import LocalEKF, innovation_distance
 from los_observer.observer.core.tracker import FusionTracker
 
 SENSOR = (0.0, 0.0)
@@ -24,9 +25,15 @@ def test_innovation_distance_by_hand():
     x = np.array([3.0, 0.0, 4.0, 0.0])
     jacobian = np.array([[0.6, 0.0, 0.8, 0.0], [-0.16, 0.0, 0.12, 0.0]])
     # P = 0 leaves S = R = diag(1, 0.01): a 2 m range error alone gives 4
-    assert innovation_distance(x, np.zeros((4, 4)), np.array([7.0, np.arctan2(4, 3)]), np.array(SENSOR),
-                               np.diag([1.0, 0.01])) == pytest.approx(4.0)
+    assert innovation_distance(
+        x,
+        np.zeros((4, 4)),
+        np.array([7.0, np.arctan2(4, 3)]),
+        np.array(SENSOR),
+        np.diag([1.0, 0.01]),
+    ) == pytest.approx(4.0)
     from los_interfaces_py.measurement import range_bearing_jacobian
+
     np.testing.assert_allclose(range_bearing_jacobian(x, np.array(SENSOR)), jacobian)
 
 
@@ -38,8 +45,8 @@ def test_a_50_sigma_outlier_is_rejected_and_the_filter_stays_as_predicted():
     assert not ekf.update([truth[0] + 50 * SIGMA_R, truth[1]])
     assert ekf.gated == 1
     np.testing.assert_array_equal(ekf.state, predicted)
-    np.testing.assert_array_equal(ekf.update_factor, np.eye(4))   # as if no measurement
-    assert ekf.update([truth[0] + 1.0, truth[1] - 0.01])           # a 1-sigma one passes
+    np.testing.assert_array_equal(ekf.update_factor, np.eye(4))  # as if no measurement
+    assert ekf.update([truth[0] + 1.0, truth[1] - 0.01])  # a 1-sigma one passes
     assert ekf.gated == 1
 
 
@@ -50,17 +57,24 @@ def test_gate_zero_accepts_anything():
 
 
 def test_the_fused_track_ignores_an_outlier_of_one_sensor():
-    sensors = [SensorModel((0.0, 0.0), SIGMA_R, SIGMA_B), SensorModel((50.0, -20.0), SIGMA_R, SIGMA_B)]
-    gated = FusionTracker(sensors, 0.1, 10.0, with_centralised=True, innovation_gate=DEFAULT_INNOVATION_GATE)
+    sensors = [
+        SensorModel((0.0, 0.0), SIGMA_R, SIGMA_B),
+        SensorModel((50.0, -20.0), SIGMA_R, SIGMA_B),
+    ]
+    gated = FusionTracker(
+        sensors, 0.1, 10.0, with_centralised=True, innovation_gate=DEFAULT_INNOVATION_GATE
+    )
     plain = FusionTracker(sensors, 0.1, 10.0, with_centralised=True, innovation_gate=0.0)
     rng = np.random.default_rng(3)
     target = np.array([100.0, 60.0])
     for k in range(30):
         position = target + k * 0.1 * np.array([1.0, 0.5])
-        z = {i: range_bearing(position, s.position) + rng.standard_normal(2) * [SIGMA_R, SIGMA_B]
-             for i, s in enumerate(sensors)}
+        z = {
+            i: range_bearing(position, s.position) + rng.standard_normal(2) * [SIGMA_R, SIGMA_B]
+            for i, s in enumerate(sensors)
+        }
         if k == 20:
-            z[1] = z[1] + [50 * SIGMA_R, 0.0]       # sensor_2 reports a 50-sigma outlier
+            z[1] = z[1] + [50 * SIGMA_R, 0.0]  # sensor_2 reports a 50-sigma outlier
         estimate = gated.step_one(k * 0.1, z)
         outlier_taken = plain.step_one(k * 0.1, z)
     error = np.hypot(*(estimate.fused.state[[0, 2]] - position))
@@ -70,8 +84,12 @@ def test_the_fused_track_ignores_an_outlier_of_one_sensor():
 
 
 def test_the_centralised_filter_drops_only_the_gated_sensor():
-    ekf = CentralisedEKF(np.array([(0.0, 0.0), (50.0, -20.0)]), np.array([[1.0, 0.01], [1.0, 0.01]]), 0.1,
-                         innovation_gate=DEFAULT_INNOVATION_GATE)
+    ekf = CentralisedEKF(
+        np.array([(0.0, 0.0), (50.0, -20.0)]),
+        np.array([[1.0, 0.01], [1.0, 0.01]]),
+        0.1,
+        innovation_gate=DEFAULT_INNOVATION_GATE,
+    )
     ekf.set_state(np.array([[100.0, 0.0, 50.0, 0.0]]), np.diag([1.0, 1.0, 1.0, 1.0])[None])
     good = range_bearing((100.0, 50.0), (0.0, 0.0))
     bad = range_bearing((100.0, 50.0), (50.0, -20.0)) + [80.0, 0.0]
@@ -79,5 +97,5 @@ def test_the_centralised_filter_drops_only_the_gated_sensor():
     only_good.set_state(ekf.x.copy(), ekf.p.copy())
     ekf.update(np.array([[good, bad]]), np.array([True, True]))
     only_good.update(np.array([[good, bad]]), np.array([True, False]))
-    assert ekf.gated.tolist() == [1]        # sensor 1 was gated: the update is sensor 0's alone
+    assert ekf.gated.tolist() == [1]  # sensor 1 was gated: the update is sensor 0's alone
     np.testing.assert_array_equal(ekf.x, only_good.x)

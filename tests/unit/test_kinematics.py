@@ -1,4 +1,5 @@
 """Unit tests for los_robot_sim.core.kinematics (paper equation (27))."""
+
 import math
 
 import numpy as np
@@ -28,13 +29,16 @@ def test_holds_still_until_first_command():
 
 
 # --------------------------------------------------------------------------- equation (27)
-@pytest.mark.parametrize("speed, heading, expected", [
-    (2.0, 0.0, (1.2, 0.0)),                 # 1 + 2 * 0.1 along +x
-    (2.0, PI / 2, (1.0, 0.2)),
-    (5.0, math.atan2(4.0, 3.0), (1.3, 0.4)),  # 0.5 m along (0.6, 0.8)
-    (-2.0, 0.0, (0.8, 0.0)),                # negative speed moves opposite to the heading
-    (-5.0, math.atan2(4.0, 3.0), (0.7, -0.4)),
-])
+@pytest.mark.parametrize(
+    "speed, heading, expected",
+    [
+        (2.0, 0.0, (1.2, 0.0)),  # 1 + 2 * 0.1 along +x
+        (2.0, PI / 2, (1.0, 0.2)),
+        (5.0, math.atan2(4.0, 3.0), (1.3, 0.4)),  # 0.5 m along (0.6, 0.8)
+        (-2.0, 0.0, (0.8, 0.0)),  # negative speed moves opposite to the heading
+        (-5.0, math.atan2(4.0, 3.0), (0.7, -0.4)),
+    ],
+)
 def test_one_step_moves_by_v_ts_along_heading(speed, heading, expected):
     """After apply_heading(theta), one step moves by v_R T_s (cos theta, sin theta)."""
     robot = RobotKinematics((1.0, 0.0), speed=speed)
@@ -46,8 +50,13 @@ def test_one_step_moves_by_v_ts_along_heading(speed, heading, expected):
 
 
 @settings(max_examples=100)
-@given(st.floats(-20.0, 20.0).filter(lambda v: abs(v) > 1e-3), angles, st.floats(0.01, 1.0),
-       st.floats(-100.0, 100.0), st.floats(-100.0, 100.0))
+@given(
+    st.floats(-20.0, 20.0).filter(lambda v: abs(v) > 1e-3),
+    angles,
+    st.floats(0.01, 1.0),
+    st.floats(-100.0, 100.0),
+    st.floats(-100.0, 100.0),
+)
 def test_step_is_equation_27(speed, heading, ts, x0, y0):
     """Property: x(k+1) = x(k) + v cos(theta) T_s, y(k+1) = y(k) + v sin(theta) T_s."""
     robot = RobotKinematics((x0, y0), speed=speed)
@@ -92,19 +101,23 @@ def test_turn_limit_bounds_each_command():
     assert robot.apply_heading(1.0, 0.1) == pytest.approx(0.1)
     assert robot.apply_heading(1.0, 0.1) == pytest.approx(0.2)
     assert robot.apply_heading(-1.0, 0.1) == pytest.approx(0.1)
-    assert robot.apply_heading(0.15, 0.1) == pytest.approx(0.15)   # within the limit: reached exactly
+    assert robot.apply_heading(0.15, 0.1) == pytest.approx(
+        0.15
+    )  # within the limit: reached exactly
 
 
 def test_turn_limit_wraps_across_pi():
     """From 170 deg, a command of -170 deg turns +20 deg through 180 deg, not -340 deg."""
-    robot = RobotKinematics((0.0, 0.0), speed=1.0, max_turn_rate=300 * DEG)   # 30 deg per 0.1 s step
+    robot = RobotKinematics(
+        (0.0, 0.0), speed=1.0, max_turn_rate=300 * DEG
+    )  # 30 deg per 0.1 s step
     robot.apply_heading(170 * DEG, 0.1)
     assert robot.apply_heading(-170 * DEG, 0.1) == pytest.approx(-170 * DEG, abs=1e-12)
 
 
 def test_turn_limit_wraps_across_pi_in_small_steps():
     """At 5 deg per step, 170 deg -> -170 deg goes 175, 180, -175, -170 (always counter-clockwise)."""
-    robot = RobotKinematics((0.0, 0.0), speed=1.0, max_turn_rate=50 * DEG)    # 5 deg per 0.1 s step
+    robot = RobotKinematics((0.0, 0.0), speed=1.0, max_turn_rate=50 * DEG)  # 5 deg per 0.1 s step
     robot.apply_heading(170 * DEG, 0.1)
     headings = [robot.apply_heading(-170 * DEG, 0.1) for _ in range(5)]
     for got, want in zip(headings, [175, 180, -175, -170, -170]):
@@ -114,7 +127,7 @@ def test_turn_limit_wraps_across_pi_in_small_steps():
 
 def test_turn_limit_wraps_across_pi_clockwise():
     """From -170 deg, a command of 170 deg turns -20 deg (clockwise) through -180 deg."""
-    robot = RobotKinematics((0.0, 0.0), speed=1.0, max_turn_rate=100 * DEG)   # 10 deg per step
+    robot = RobotKinematics((0.0, 0.0), speed=1.0, max_turn_rate=100 * DEG)  # 10 deg per step
     robot.apply_heading(-170 * DEG, 0.1)
     first = robot.apply_heading(170 * DEG, 0.1)
     assert abs(wrap_angle(first - PI)) < 1e-12

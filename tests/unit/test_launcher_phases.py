@@ -2,6 +2,7 @@
 parameters, groups, faults), the options' errors (exit status 2, one line), the supervise and
 connect loops on fake monitors and processes (the time is the fakes': no sleeps), and the
 result, table and exit status from synthetic observations."""
+
 from __future__ import annotations
 
 import json
@@ -9,12 +10,15 @@ import math
 import subprocess
 import sys
 from dataclasses import replace
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 from types import SimpleNamespace
 
 import pytest
 import yaml
+
+from los_interfaces_py import run_info
+from los_interfaces_py import scenario as scenarios
 from los_observer.bringup import launcher, session
 from los_observer.bringup.plan import NodeLaunch, plan_launch
 from los_observer.bringup.processes import Graph
@@ -33,10 +37,7 @@ from los_observer.bringup.results import (
     summarise,
 )
 
-from los_interfaces_py import run_info
-from los_interfaces_py import scenario as scenarios
-
-NOW = datetime(2024, 5, 6, 7, 8, 9, tzinfo=timezone.utc)
+NOW = datetime(2024, 5, 6, 7, 8, 9, tzinfo=UTC)
 LOCAL = {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "ROS_DOMAIN_ID": "61"}
 
 
@@ -53,10 +54,12 @@ def make_plan(scenario, *options: str, environ=None, run_dir: Path | None = None
 
 # --------------------------------------------------------------------------- plan
 def test_plan_modules_import_no_rclpy():
-    code = ("import sys\n"
-            "import los_observer.bringup.launcher, los_observer.bringup.plan\n"
-            "import los_observer.bringup.results, los_observer.bringup.session\n"
-            "print(sorted(m for m in sys.modules if m.split('.')[0] in ('rclpy', 'std_srvs')))\n")
+    code = (
+        "import sys\n"
+        "import los_observer.bringup.launcher, los_observer.bringup.plan\n"
+        "import los_observer.bringup.results, los_observer.bringup.session\n"
+        "print(sorted(m for m in sys.modules if m.split('.')[0] in ('rclpy', 'std_srvs')))\n"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]", out.stdout + out.stderr
 
@@ -64,18 +67,40 @@ def test_plan_modules_import_no_rclpy():
 def test_plan_of_one_group_lists_every_node_in_start_order(scenario_6_4, tmp_path):
     run_dir = tmp_path / "run"
     plan = make_plan(scenario_6_4, "--rate", "4", run_dir=run_dir)
-    assert plan.labels == ["recorder", "robot_sim", "target_sim", "sensor_1", "sensor_2",
-                           "observer", "command_link", "sim_clock"]
-    assert [n.executable for n in plan.nodes] == ["recorder", "robot_sim", "target_sim",
-                                                  "range_sensor", "range_sensor", "observer",
-                                                  "command_link", "sim_clock"]
+    assert plan.labels == [
+        "recorder",
+        "robot_sim",
+        "target_sim",
+        "sensor_1",
+        "sensor_2",
+        "observer",
+        "command_link",
+        "sim_clock",
+    ]
+    assert [n.executable for n in plan.nodes] == [
+        "recorder",
+        "robot_sim",
+        "target_sim",
+        "range_sensor",
+        "range_sensor",
+        "observer",
+        "command_link",
+        "sim_clock",
+    ]
     observer = plan.nodes[5]
-    assert observer.arguments() == ["--ros-args", "-r", "__node:=observer", "--params-file",
-                                    str(run_dir / "params.yaml"), "-p", "use_sim_time:=true"]
+    assert observer.arguments() == [
+        "--ros-args",
+        "-r",
+        "__node:=observer",
+        "--params-file",
+        str(run_dir / "params.yaml"),
+        "-p",
+        "use_sim_time:=true",
+    ]
     assert observer.log_name == "observer.log"
     assert plan.observer_labels == ["observer"] and not plan.grouped
     assert plan.time_limit == scenario_6_4.duration and plan.rate == 4.0
-    assert not run_dir.exists()   # the plan writes nothing
+    assert not run_dir.exists()  # the plan writes nothing
 
 
 def test_plan_holds_the_clock_until_every_subscription_and_ends_it_after_the_drain(scenario_6_4):
@@ -87,31 +112,61 @@ def test_plan_holds_the_clock_until_every_subscription_and_ends_it_after_the_dra
     clock = plan.nodes[-1]
     assert clock.label == "sim_clock"
     assert clock.arguments() == [
-        "--ros-args", "-r", "__node:=sim_clock", "-p", "rate_factor:=4.0", "-p", "step:=0.125",
-        "-p", "wait_for_subscribers:=9", "-p", "wait_for_start:=true",
-        "-p", f"end_time:={30.0 + 5.0 + plan.drain_seconds}"]
+        "--ros-args",
+        "-r",
+        "__node:=sim_clock",
+        "-p",
+        "rate_factor:=4.0",
+        "-p",
+        "step:=0.125",
+        "-p",
+        "wait_for_subscribers:=9",
+        "-p",
+        "wait_for_start:=true",
+        "-p",
+        f"end_time:={30.0 + 5.0 + plan.drain_seconds}",
+    ]
 
 
 def test_plan_parameters_carry_the_link_options_and_the_silences(scenario_6_4):
-    plan = make_plan(scenario_6_4, "--drop", "0.2", "--jitter", "0.5", "--link-seed", "3",
-                     "--silence", "sensor_2:5:10", "--silence", "sensor_2:20:25")
+    plan = make_plan(
+        scenario_6_4,
+        "--drop",
+        "0.2",
+        "--jitter",
+        "0.5",
+        "--link-seed",
+        "3",
+        "--silence",
+        "sensor_2:5:10",
+        "--silence",
+        "sensor_2:20:25",
+    )
     params = plan.parameters
-    assert set(params) == {"target_sim", "sensor_1", "sensor_2", "observer", "command_link",
-                           "robot_sim", "recorder"}
+    assert set(params) == {
+        "target_sim",
+        "sensor_1",
+        "sensor_2",
+        "observer",
+        "command_link",
+        "robot_sim",
+        "recorder",
+    }
     link = params["command_link"]
     assert (link["jitter"], link["drop_probability"], link["seed"]) == (0.5, 0.2, 3)
     assert params["sensor_2"]["silent_intervals"] == [5.0, 10.0, 20.0, 25.0]
     assert "silent_intervals" not in params["sensor_1"]
     assert plan.faults.silence == (("sensor_2", 5.0, 10.0), ("sensor_2", 20.0, 25.0))
-    assert plan.faults.initial_record() == {"silence": [["sensor_2", 5.0, 10.0],
-                                                        ["sensor_2", 20.0, 25.0]]}
+    assert plan.faults.initial_record() == {
+        "silence": [["sensor_2", 5.0, 10.0], ["sensor_2", 20.0, 25.0]]
+    }
     assert plan.faults.kill_observer_at is None
 
 
 def test_plan_applies_the_delay_overrides_to_the_scenario_and_its_bag_copy(scenario_6_4, tmp_path):
     plan = make_plan(scenario_6_4, "--delay-steps", "0", "--no-predictor", run_dir=tmp_path)
     assert (plan.scenario.delay.steps, plan.scenario.delay.predictor) == (0, False)
-    assert scenario_6_4.delay.steps == 2   # the loaded scenario is not changed
+    assert scenario_6_4.delay.steps == 2  # the loaded scenario is not changed
     files = plan.files()
     copy = scenarios.from_mapping(yaml.safe_load(files[plan.scenario_file]))
     assert (copy.delay.steps, copy.delay.predictor) == (0, False)
@@ -121,7 +176,8 @@ def test_plan_applies_the_delay_overrides_to_the_scenario_and_its_bag_copy(scena
     assert recorder["output"] == str(tmp_path / "bag")
     assert recorder["custom_data_files"] == [
         f"{run_info.SCENARIO_KEY}={(tmp_path / 'scenario.yaml').resolve()}",
-        f"{run_info.RUN_KEY}={(tmp_path / 'run.json').resolve()}"]
+        f"{run_info.RUN_KEY}={(tmp_path / 'run.json').resolve()}",
+    ]
 
 
 def test_plan_without_a_recorder_has_no_recorder_node_nor_its_files(scenario_6_4):
@@ -136,8 +192,15 @@ def test_plan_of_two_groups_puts_each_in_its_namespace(scenario_6_4):
     plan = make_plan(scenario_6_4, "--groups", "2", "--kill-observer-at", "15")
     assert plan.grouped and plan.namespaces == ("/g1", "/g2")
     assert plan.labels[0] == "recorder" and plan.labels[-1] == "sim_clock"
-    assert plan.labels[1:8] == ["g1/robot_sim", "g1/target_sim", "g1/sensor_1", "g1/sensor_2",
-                                "g1/observer", "g1/command_link", "g2/robot_sim"]
+    assert plan.labels[1:8] == [
+        "g1/robot_sim",
+        "g1/target_sim",
+        "g1/sensor_1",
+        "g1/sensor_2",
+        "g1/observer",
+        "g1/command_link",
+        "g2/robot_sim",
+    ]
     assert plan.observer_labels == ["g1/observer", "g2/observer"]
     g2_link = plan.nodes[-2]
     assert g2_link.label == "g2/command_link" and g2_link.log_name == "g2_command_link.log"
@@ -152,8 +215,8 @@ def test_plan_of_two_groups_puts_each_in_its_namespace(scenario_6_4):
 
 
 def test_plan_warns_when_localhost_discovery_cannot_join_every_participant(scenario_6_4):
-    assert make_plan(scenario_6_4, "--groups", "4").warnings == ()   # 4 * 6 + 3 = 27
-    crowded = make_plan(scenario_6_4, "--groups", "5")               # 5 * 6 + 3 = 33
+    assert make_plan(scenario_6_4, "--groups", "4").warnings == ()  # 4 * 6 + 3 = 27
+    crowded = make_plan(scenario_6_4, "--groups", "5")  # 5 * 6 + 3 = 33
     assert len(crowded.warnings) == 1 and "33 processes" in crowded.warnings[0]
     subnet = {"ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET"}
     assert make_plan(scenario_6_4, "--groups", "5", environ=subnet).warnings == ()
@@ -161,23 +224,35 @@ def test_plan_warns_when_localhost_discovery_cannot_join_every_participant(scena
 
 def test_plan_sets_the_childrens_environment(scenario_6_4):
     plan = make_plan(scenario_6_4, environ={"ROS_DOMAIN_ID": "61"})
-    assert plan.env == {"ROS_DOMAIN_ID": "61", "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
-                        "PYTHONUNBUFFERED": "1"}
+    assert plan.env == {
+        "ROS_DOMAIN_ID": "61",
+        "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+        "PYTHONUNBUFFERED": "1",
+    }
     assert session.announcement(plan) == (
         "los_graph: scenario 6.4, 8 processes, rate x1, ROS_DOMAIN_ID=61, "
-        f"run folder {plan.run_dir}")
+        f"run folder {plan.run_dir}"
+    )
 
 
 # --------------------------------------------------------------------------- options
 BAD_OPTIONS = [
-    (["--rate", "-1"], "--rate"), (["--rate", "nan"], "--rate"), (["--rate", "fast"], "--rate"),
-    (["--groups", "0"], "--groups"), (["--groups", "33"], "--groups"),
-    (["--drop", "1.5"], "--drop"), (["--jitter", "-0.1"], "--jitter"),
-    (["--time-limit", "0"], "--time-limit"), (["--connect-timeout", "-5"], "--connect-timeout"),
-    (["--delay-steps", "-1"], "--delay-steps"), (["--link-seed", "-2"], "--link-seed"),
+    (["--rate", "-1"], "--rate"),
+    (["--rate", "nan"], "--rate"),
+    (["--rate", "fast"], "--rate"),
+    (["--groups", "0"], "--groups"),
+    (["--groups", "33"], "--groups"),
+    (["--drop", "1.5"], "--drop"),
+    (["--jitter", "-0.1"], "--jitter"),
+    (["--time-limit", "0"], "--time-limit"),
+    (["--connect-timeout", "-5"], "--connect-timeout"),
+    (["--delay-steps", "-1"], "--delay-steps"),
+    (["--link-seed", "-2"], "--link-seed"),
     (["--kill-observer-at", "-1"], "--kill-observer-at"),
-    (["--silence", "sensor_2:10:5"], "--silence"), (["--silence", "sensor_2:5"], "--silence"),
-    (["--compression", "lzma"], "--compression"), (["--no-such-option"], "--no-such-option"),
+    (["--silence", "sensor_2:10:5"], "--silence"),
+    (["--silence", "sensor_2:5"], "--silence"),
+    (["--compression", "lzma"], "--compression"),
+    (["--no-such-option"], "--no-such-option"),
 ]
 
 
@@ -193,8 +268,22 @@ def test_an_invalid_option_is_one_argparse_line_and_exit_2(options, named, capsy
 
 def test_the_option_types_accept_their_boundaries():
     args = launcher.build_parser().parse_args(
-        ["6.4", "--drop", "1", "--jitter", "0", "--groups", "32", "--kill-observer-at", "0",
-         "--delay-steps", "0", "--silence", "sensor_1:0:0.5"])
+        [
+            "6.4",
+            "--drop",
+            "1",
+            "--jitter",
+            "0",
+            "--groups",
+            "32",
+            "--kill-observer-at",
+            "0",
+            "--delay-steps",
+            "0",
+            "--silence",
+            "sensor_1:0:0.5",
+        ]
+    )
     assert (args.drop, args.jitter, args.groups, args.kill_observer_at) == (1.0, 0.0, 32, 0.0)
     assert args.delay_steps == 0 and args.silence == [("sensor_1", 0.0, 0.5)]
 
@@ -206,8 +295,10 @@ def test_silencing_a_sensor_the_scenario_has_not_is_an_option_error(scenario_6_4
         launcher.main(["6.4", "--silence", "sensor_9:1:2", "--silence", "sensor_1:1:2"])
     assert stop.value.code == 2
     lines = capsys.readouterr().err.splitlines()
-    assert lines == ["los_graph: error: --silence: no sensor sensor_9 in scenario 6.4 "
-                     "(sensors: sensor_1, sensor_2)"]
+    assert lines == [
+        "los_graph: error: --silence: no sensor sensor_9 in scenario 6.4 "
+        "(sensors: sensor_1, sensor_2)"
+    ]
 
 
 def test_a_bad_scenario_file_stays_a_scenario_error_line(tmp_path, capsys):
@@ -237,7 +328,7 @@ class FakeMonitor:
         self.clock, self.group, self.capture_at = clock, group, capture_at
         self.target_truth = {0: None}
         self.latest_distance = 12.5
-        self.missing: list[str] = []   # what graph_ready answers
+        self.missing: list[str] = []  # what graph_ready answers
 
     @property
     def capture(self) -> SimpleNamespace:
@@ -281,20 +372,26 @@ def fake_session(plan, clock, monitors, graph=None) -> session.Session:
     return session.Session(plan, graph or FakeGraph(), monitors, clock, wall_start=0.0)
 
 
-def test_supervise_kills_every_observer_once_at_the_time_and_stops_at_the_limit(scenario_6_4,
-                                                                                capsys):
-    plan = make_plan(scenario_6_4, "--groups", "2", "--time-limit", "20",
-                     "--kill-observer-at", "15")
+def test_supervise_kills_every_observer_once_at_the_time_and_stops_at_the_limit(
+    scenario_6_4, capsys
+):
+    plan = make_plan(
+        scenario_6_4, "--groups", "2", "--time-limit", "20", "--kill-observer-at", "15"
+    )
     clock = FakeClock(step=0.25)
     graph = FakeGraph()
     record = RunRecord(faults=plan.faults.initial_record())
-    session.supervise(fake_session(plan, clock, [FakeMonitor(clock, "/g1"),
-                                                 FakeMonitor(clock, "/g2")], graph), record)
-    assert graph.killed == [("g1/observer", "--kill-observer-at 15"),
-                            ("g2/observer", "--kill-observer-at 15")]
+    session.supervise(
+        fake_session(plan, clock, [FakeMonitor(clock, "/g1"), FakeMonitor(clock, "/g2")], graph),
+        record,
+    )
+    assert graph.killed == [
+        ("g1/observer", "--kill-observer-at 15"),
+        ("g2/observer", "--kill-observer-at 15"),
+    ]
     assert record.faults == {"observer_killed_at": 15.0}
     assert record.supervised and not record.failure
-    assert clock.now == pytest.approx(20.0)           # the time limit ended it
+    assert clock.now == pytest.approx(20.0)  # the time limit ended it
     assert record.cpu_at_clock_start["observer"] == 1.0 and LAUNCHER_PROCESS in record.cpu_at_end
     out = capsys.readouterr().out
     assert "observer killed with SIGKILL and started again" in out
@@ -317,12 +414,12 @@ def test_supervise_stops_on_a_failed_process(scenario_6_4):
     graph = FakeGraph(fail_after_spins=3, clock=clock)
     session.supervise(fake_session(plan, clock, [FakeMonitor(clock)], graph), record)
     assert record.failure == "g1/observer exited with status 1" and not record.supervised
-    assert clock.spins == 3 and record.cpu_at_end   # sampled at the end all the same
+    assert clock.spins == 3 and record.cpu_at_end  # sampled at the end all the same
 
 
 def test_supervise_gives_up_when_the_clock_does_not_start(scenario_6_4):
     plan = make_plan(scenario_6_4, "--quiet", "--connect-timeout", "1e-9")
-    clock = FakeClock(step=0.0)    # sim time stays at 0
+    clock = FakeClock(step=0.0)  # sim time stays at 0
     record = RunRecord()
     session.supervise(fake_session(plan, clock, [FakeMonitor(clock)]), record)
     assert record.failure.startswith("sim_clock did not start within 1e-09 s")
@@ -347,29 +444,42 @@ def test_not_ready_reports_the_clock_line_of_many_groups_once(scenario_6_4):
     for m in monitors:
         m.missing = ["/clock: 3/14 subscribers", f"{m.group}/robot/cmd: 0/1 publishers"]
     assert session.not_ready(fake_session(plan, clock, monitors)) == [
-        "/clock: 3/14 subscribers", "/g1/robot/cmd: 0/1 publishers",
-        "/g2/robot/cmd: 0/1 publishers"]
+        "/clock: 3/14 subscribers",
+        "/g1/robot/cmd: 0/1 publishers",
+        "/g2/robot/cmd: 0/1 publishers",
+    ]
 
 
 def test_progress_line_of_one_group():
-    assert session.progress_line(-0.1, [("", 158.694)]) == \
-        "  sim t =    0.00 s   robot-target   158.69 m"
+    assert (
+        session.progress_line(-0.1, [("", 158.694)])
+        == "  sim t =    0.00 s   robot-target   158.69 m"
+    )
 
 
 # --------------------------------------------------------------------------- collect, finish
 def observation(group="", captured=True, samples=80, **diagnostics) -> GroupObservation:
-    return GroupObservation(group=group, captured=captured,
-                            capture_time=39.77 if captured else None,
-                            miss_distance=1.739 if captured else math.inf,
-                            los_deviation_rms=7.958, los_deviation_max=23.828,
-                            target_rmse={"fused": 0.42, "sensor_1": 0.454}, samples=samples,
-                            diagnostics=diagnostics)
+    return GroupObservation(
+        group=group,
+        captured=captured,
+        capture_time=39.77 if captured else None,
+        miss_distance=1.739 if captured else math.inf,
+        los_deviation_rms=7.958,
+        los_deviation_max=23.828,
+        target_rmse={"fused": 0.42, "sensor_1": 0.454},
+        samples=samples,
+        diagnostics=diagnostics,
+    )
 
 
 def test_summarise_maps_each_nodes_diagnostics_and_an_infinite_miss_to_none(scenario_6_4):
-    seen = observation(captured=False, command_link={"dropped": "4"},
-                       robot_sim={"commands_late": "0"}, sensor_2={"silenced": "10"},
-                       sim_clock={"achieved_rate_factor": "3.98"})
+    seen = observation(
+        captured=False,
+        command_link={"dropped": "4"},
+        robot_sim={"commands_late": "0"},
+        sensor_2={"silenced": "10"},
+        sim_clock={"achieved_rate_factor": "3.98"},
+    )
     result = summarise(scenario_6_4, seen, 19.1, "", 4.0)
     assert result["miss_distance"] is None and result["capture_time"] is None
     assert result["link"] == {"dropped": "4"} and result["robot"] == {"commands_late": "0"}
@@ -379,49 +489,76 @@ def test_summarise_maps_each_nodes_diagnostics_and_an_infinite_miss_to_none(scen
 
 
 def test_cpu_usage_shares_and_a_restarted_process():
-    table = cpu_usage({"observer": 11, "robot_sim": 12}, {"observer": 5.0, "robot_sim": 1.0},
-                      {"observer": 0.5, "robot_sim": 3.0, "los_graph": 2.0}, (100.0, 110.0))
+    table = cpu_usage(
+        {"observer": 11, "robot_sim": 12},
+        {"observer": 5.0, "robot_sim": 1.0},
+        {"observer": 0.5, "robot_sim": 3.0, "los_graph": 2.0},
+        (100.0, 110.0),
+    )
     assert table["run_wall_seconds"] == 10.0
     processes = table["processes"]
-    assert processes["robot_sim"] == {"pid": 12, "cpu_seconds": 3.0, "run_cpu_seconds": 2.0,
-                                      "run_cpu_share": 0.2}
-    assert processes["observer"]["run_cpu_seconds"] is None   # started again: CPU began anew
-    assert processes["los_graph"]["run_cpu_seconds"] is None   # no sample at the clock start
+    assert processes["robot_sim"] == {
+        "pid": 12,
+        "cpu_seconds": 3.0,
+        "run_cpu_seconds": 2.0,
+        "run_cpu_share": 0.2,
+    }
+    assert processes["observer"]["run_cpu_seconds"] is None  # started again: CPU began anew
+    assert processes["los_graph"]["run_cpu_seconds"] is None  # no sample at the clock start
     assert cpu_usage({}, {}, {"x": 1.0}, (math.nan, 5.0))["run_wall_seconds"] is None
 
 
 def test_assemble_result_adds_the_faults_and_the_cpu_table(scenario_6_4):
-    plan = make_plan(scenario_6_4, "--rate", "4", "--silence", "sensor_2:5:10",
-                     "--kill-observer-at", "15")
-    record = RunRecord(faults={**plan.faults.initial_record(), "observer_killed_at": 15.0},
-                       supervised=True, cpu_at_clock_start={"observer": 1.0},
-                       cpu_at_end={"observer": 3.0}, clock_started_wall=10.0, ended_wall=20.0,
-                       wall_seconds=25.0, pids={"observer": 42},
-                       observations=[observation()])
+    plan = make_plan(
+        scenario_6_4, "--rate", "4", "--silence", "sensor_2:5:10", "--kill-observer-at", "15"
+    )
+    record = RunRecord(
+        faults={**plan.faults.initial_record(), "observer_killed_at": 15.0},
+        supervised=True,
+        cpu_at_clock_start={"observer": 1.0},
+        cpu_at_end={"observer": 3.0},
+        clock_started_wall=10.0,
+        ended_wall=20.0,
+        wall_seconds=25.0,
+        pids={"observer": 42},
+        observations=[observation()],
+    )
     result = assemble_result(plan, record)
-    assert result["faults"] == {"silence": [["sensor_2", 5.0, 10.0]], "observer_killed_at": 15.0,
-                                "kill_observer_at": 15.0}
+    assert result["faults"] == {
+        "silence": [["sensor_2", 5.0, 10.0]],
+        "observer_killed_at": 15.0,
+        "kill_observer_at": 15.0,
+    }
     assert result["processes"]["observer"]["run_cpu_share"] == pytest.approx(0.2)
     assert result["wall_seconds"] == 25.0 and result["captured"]
     assert exit_status(result, record) == EXIT_CAPTURED
     table = format_result(result)
     assert "captured                            yes, at t = 39.77 s" in table
-    assert ("faults injected                     sensor_2 silent 5-10 s; observer killed and "
-            "restarted at t = 15.00 s") in table
+    assert (
+        "faults injected                     sensor_2 silent 5-10 s; observer killed and "
+        "restarted at t = 15.00 s"
+    ) in table
     # No fault asked for: no "faults" entry (a silence alone gives kill_observer_at None).
     plain = RunRecord(supervised=True, observations=[observation()])
     assert "faults" not in assemble_result(make_plan(scenario_6_4), plain)
     silenced = make_plan(scenario_6_4, "--silence", "sensor_1:1:2")
     plain.faults = silenced.faults.initial_record()
-    assert assemble_result(silenced, plain)["faults"] == {"silence": [["sensor_1", 1.0, 2.0]],
-                                                          "kill_observer_at": None}
+    assert assemble_result(silenced, plain)["faults"] == {
+        "silence": [["sensor_1", 1.0, 2.0]],
+        "kill_observer_at": None,
+    }
 
 
 def test_the_result_of_two_groups_captures_only_when_both_did(scenario_6_4):
     plan = make_plan(scenario_6_4, "--groups", "2")
-    record = RunRecord(supervised=True, wall_seconds=30.0, observations=[
-        observation("/g1", samples=80, robot_sim={"commands_late": "2"}),
-        observation("/g2", captured=False, samples=75)])
+    record = RunRecord(
+        supervised=True,
+        wall_seconds=30.0,
+        observations=[
+            observation("/g1", samples=80, robot_sim={"commands_late": "2"}),
+            observation("/g2", captured=False, samples=75),
+        ],
+    )
     result = assemble_result(plan, record)
     assert result["groups"] == 2 and set(result["group_results"]) == {"g1", "g2"}
     assert not result["captured"] and result["samples"] == 75
@@ -436,7 +573,7 @@ def test_a_run_that_was_not_supervised_to_its_end_exits_3(scenario_6_4):
     record = RunRecord(failure="graph did not connect: x", observations=[observation()])
     result = assemble_result(make_plan(scenario_6_4), record)
     assert result["failure"] == "graph did not connect: x"
-    assert exit_status(result, record) == EXIT_GRAPH_FAILED   # even with a capture recorded
+    assert exit_status(result, record) == EXIT_GRAPH_FAILED  # even with a capture recorded
 
 
 def test_collect_writes_result_json_without_a_bag(scenario_6_4, tmp_path):
@@ -448,8 +585,10 @@ def test_collect_writes_result_json_without_a_bag(scenario_6_4, tmp_path):
 
 
 def test_a_missing_executable_fails_the_start_with_one_reason(scenario_6_4, tmp_path):
-    plan = replace(make_plan(scenario_6_4, run_dir=tmp_path),
-                   nodes=(NodeLaunch("robot_sim", "no_such_los_executable"),))
+    plan = replace(
+        make_plan(scenario_6_4, run_dir=tmp_path),
+        nodes=(NodeLaunch("robot_sim", "no_such_los_executable"),),
+    )
     graph = Graph(tmp_path, {})
     started = session.start_processes(fake_session(plan, FakeClock(0.0), [], graph))
     assert started == "executable no_such_los_executable not found (is the workspace installed?)"
@@ -458,23 +597,38 @@ def test_a_missing_executable_fails_the_start_with_one_reason(scenario_6_4, tmp_
 
 # --------------------------------------------------------------------------- --corrupt
 def test_corrupt_sets_the_sensors_corruption_parameters_and_the_fault_record(scenario_6_4):
-    plan = make_plan(scenario_6_4, "--corrupt", "sensor_2:5:25", "--corrupt", "sensor_2:30:31",
-                     "--corrupt", "sensor_1:2:3:stale")
+    plan = make_plan(
+        scenario_6_4,
+        "--corrupt",
+        "sensor_2:5:25",
+        "--corrupt",
+        "sensor_2:30:31",
+        "--corrupt",
+        "sensor_1:2:3:stale",
+    )
     params = plan.parameters
     assert params["sensor_2"]["corrupt_intervals"] == [5.0, 25.0, 30.0, 31.0]
-    assert params["sensor_2"]["corruption"] == "random"          # the default kind
+    assert params["sensor_2"]["corruption"] == "random"  # the default kind
     sensor_1 = params["sensor_1"]
     assert (sensor_1["corrupt_intervals"], sensor_1["corruption"]) == ([2.0, 3.0], "stale")
-    assert plan.faults.initial_record() == {"corrupt": [["sensor_2", 5.0, 25.0, "random"],
-                                                        ["sensor_2", 30.0, 31.0, "random"],
-                                                        ["sensor_1", 2.0, 3.0, "stale"]]}
+    assert plan.faults.initial_record() == {
+        "corrupt": [
+            ["sensor_2", 5.0, 25.0, "random"],
+            ["sensor_2", 30.0, 31.0, "random"],
+            ["sensor_1", 2.0, 3.0, "stale"],
+        ]
+    }
     assert "corrupt_intervals" not in make_plan(scenario_6_4).parameters["sensor_2"]
 
 
-@pytest.mark.parametrize("spec, message", [
-    ("sensor_2:5", "expected SENSOR:START:END[:KIND]"), ("sensor_2:5:4", "0 <= START < END"),
-    ("sensor_2:5:6:jam", "KIND must be one of offset, random, stale"),
-])
+@pytest.mark.parametrize(
+    "spec, message",
+    [
+        ("sensor_2:5", "expected SENSOR:START:END[:KIND]"),
+        ("sensor_2:5:4", "0 <= START < END"),
+        ("sensor_2:5:6:jam", "KIND must be one of offset, random, stale"),
+    ],
+)
 def test_a_bad_corrupt_option_is_one_argparse_line(spec, message, capsys):
     with pytest.raises(SystemExit) as stop:
         launcher.build_parser().parse_args(["6.4", "--corrupt", spec])
@@ -485,26 +639,34 @@ def test_a_bad_corrupt_option_is_one_argparse_line(spec, message, capsys):
 def test_corrupting_an_unknown_sensor_or_one_sensor_two_ways_is_an_option_error(scenario_6_4):
     unknown = launcher.build_parser().parse_args(["6.4", "--corrupt", "sensor_9:1:2"])
     assert launcher.check_options(unknown, scenario_6_4) == (
-        "--corrupt: no sensor sensor_9 in scenario 6.4 (sensors: sensor_1, sensor_2)")
-    mixed = launcher.build_parser().parse_args(["6.4", "--corrupt", "sensor_1:1:2:offset",
-                                                "--corrupt", "sensor_1:3:4"])
+        "--corrupt: no sensor sensor_9 in scenario 6.4 (sensors: sensor_1, sensor_2)"
+    )
+    mixed = launcher.build_parser().parse_args(
+        ["6.4", "--corrupt", "sensor_1:1:2:offset", "--corrupt", "sensor_1:3:4"]
+    )
     assert launcher.check_options(mixed, scenario_6_4) == (
-        "--corrupt: one kind per sensor, sensor_1 was given offset, random")
+        "--corrupt: one kind per sensor, sensor_1 was given offset, random"
+    )
 
 
 def test_the_table_names_the_corruption_and_the_sensor_left_out(scenario_6_4):
     plan = make_plan(scenario_6_4, "--corrupt", "sensor_2:5:25:offset")
     reason = "left out (target: inconsistent: mean NIS 512.0 over 1 report > 18.42)"
-    seen = observation(sensor_2={"corrupted": "40"},
-                       observer={"health_sensor_1": "ok", "health_exclusions_sensor_1": "0",
-                                 "health_sensor_2": reason, "health_exclusions_sensor_2": "2",
-                                 "health_recoveries_sensor_2": "1",
-                                 "sensors_disagreeing": "target: sensor_1, sensor_2"})
+    seen = observation(
+        sensor_2={"corrupted": "40"},
+        observer={
+            "health_sensor_1": "ok",
+            "health_exclusions_sensor_1": "0",
+            "health_sensor_2": reason,
+            "health_exclusions_sensor_2": "2",
+            "health_recoveries_sensor_2": "1",
+            "sensors_disagreeing": "target: sensor_1, sensor_2",
+        },
+    )
     record = RunRecord(faults=plan.faults.initial_record(), supervised=True, observations=[seen])
     table = format_result(assemble_result(plan, record))
     assert "  sensor_2 corrupted                  40" in table
-    assert (f"  observer health sensor_2            {reason}; left out 2x, taken back 1x"
-            in table)
+    assert f"  observer health sensor_2            {reason}; left out 2x, taken back 1x" in table
     assert "health sensor_1" not in table
     assert "  observer sensors disagreeing        target: sensor_1, sensor_2" in table
     assert "faults injected                     sensor_2 corrupted (offset) 5-25 s" in table

@@ -1,4 +1,5 @@
 """Unit tests for los_robot_sim.core.link.DelayLine (the command link's delay queue)."""
+
 import numpy as np
 import pytest
 
@@ -12,14 +13,19 @@ S = 1_000_000_000
 def test_fixed_delay_is_exact_and_nothing_leaves_early():
     line = DelayLine(0.2)
     assert line.push(b"a", 1 * S) == 1 * S + 200 * MS
-    assert line.pop_due(1 * S + 200 * MS - 1) == []          # 1 ns before its time: still held
+    assert line.pop_due(1 * S + 200 * MS - 1) == []  # 1 ns before its time: still held
     assert line.pending == 1
     released = line.pop_due(1 * S + 200 * MS)
     assert [(p, a, r) for p, a, r in released] == [(b"a", 1 * S, 1 * S + 200 * MS)]
     assert line.pending == 0 and line.pop_due(10 * S) == []
     stats = line.stats()
-    assert (stats.count, stats.mean_ns, stats.min_ns, stats.max_ns, stats.last_ns) == (1, 200 * MS, 200 * MS,
-                                                                                       200 * MS, 200 * MS)
+    assert (stats.count, stats.mean_ns, stats.min_ns, stats.max_ns, stats.last_ns) == (
+        1,
+        200 * MS,
+        200 * MS,
+        200 * MS,
+        200 * MS,
+    )
     assert (line.received, line.dropped, line.released) == (1, 0, 1)
 
 
@@ -42,16 +48,26 @@ def test_applied_delay_is_measured_at_the_pop():
     line = DelayLine(0.1)
     line.push(1, 0)
     line.push(2, 10 * MS)
-    line.pop_due(113 * MS)                      # both due (100 and 110 ms), popped at 113 ms
+    line.pop_due(113 * MS)  # both due (100 and 110 ms), popped at 113 ms
     stats = line.stats()
-    assert (stats.count, stats.min_ns, stats.max_ns, stats.last_ns) == (2, 103 * MS, 113 * MS, 103 * MS)
+    assert (stats.count, stats.min_ns, stats.max_ns, stats.last_ns) == (
+        2,
+        103 * MS,
+        113 * MS,
+        103 * MS,
+    )
     assert stats.mean_ns == pytest.approx(108 * MS)
     assert line.max_release_lateness_ns == 13 * MS
 
 
 def test_stats_before_any_release():
     stats = DelayLine(0.1).stats()
-    assert stats.count == 0 and np.isnan(stats.mean_ns) and stats.min_ns is None and stats.max_ns is None
+    assert (
+        stats.count == 0
+        and np.isnan(stats.mean_ns)
+        and stats.min_ns is None
+        and stats.max_ns is None
+    )
 
 
 # --------------------------------------------------------------------------- order
@@ -72,10 +88,10 @@ def test_equal_release_times_keep_arrival_order():
 
 def test_jitter_can_reorder_and_pop_is_in_release_order():
     line = DelayLine(0.1, jitter_s=0.09, seed=3)
-    releases = [line.push(i, i * MS) for i in range(200)]   # 1 ms apart, jitter +-90 ms
+    releases = [line.push(i, i * MS) for i in range(200)]  # 1 ms apart, jitter +-90 ms
     out = line.pop_due(10 * S)
     assert [r.release_ns for r in out] == sorted(releases)
-    assert [r.payload for r in out] != list(range(200))      # the jitter did reorder some
+    assert [r.payload for r in out] != list(range(200))  # the jitter did reorder some
     assert sorted(r.payload for r in out) == list(range(200))
     for r in out:
         assert r.release_ns == releases[r.payload] and r.arrival_ns == r.payload * MS
@@ -86,8 +102,8 @@ def test_jitter_stays_in_bounds_and_fills_them():
     line = DelayLine(0.1, jitter_s=0.05, seed=11)
     delays = np.array([line.push(None, i * S) - i * S for i in range(5000)])
     assert delays.min() >= 50 * MS and delays.max() <= 150 * MS
-    assert delays.min() < 51 * MS and delays.max() > 149 * MS     # uniform: reaches both ends
-    assert delays.mean() == pytest.approx(100 * MS, abs=2 * MS)   # sd of the mean 0.4 ms
+    assert delays.min() < 51 * MS and delays.max() > 149 * MS  # uniform: reaches both ends
+    assert delays.mean() == pytest.approx(100 * MS, abs=2 * MS)  # sd of the mean 0.4 ms
     assert np.std(delays) == pytest.approx(0.1 / np.sqrt(12) * S, rel=0.05)
 
 
@@ -103,6 +119,7 @@ def test_same_seed_same_decisions_other_seed_other_decisions():
     def run(seed):
         line = DelayLine(0.1, jitter_s=0.02, drop_probability=0.2, seed=seed)
         return [line.push(i, i * MS) for i in range(300)]
+
     assert run(42) == run(42)
     assert run(42) != run(43)
 
@@ -128,7 +145,10 @@ def test_drop_rate_is_close_to_p(p):
 
 
 def test_drop_probability_zero_and_one():
-    never, always = DelayLine(0.0, drop_probability=0.0, seed=1), DelayLine(0.0, drop_probability=1.0, seed=1)
+    never, always = (
+        DelayLine(0.0, drop_probability=0.0, seed=1),
+        DelayLine(0.0, drop_probability=1.0, seed=1),
+    )
     assert all(never.push(i, 0) is not None for i in range(1000))
     assert all(always.push(i, 0) is None for i in range(1000))
     assert always.dropped == 1000 and always.pop_due(10 * S) == [] and always.stats().count == 0
@@ -144,10 +164,18 @@ def test_full_queue_refuses_and_counts():
     assert line.push(9, S) == 2 * S and line.next_release_ns() == 2 * S
 
 
-@pytest.mark.parametrize("kwargs", [{"delay_s": -0.1}, {"delay_s": float("nan")}, {"delay_s": float("inf")},
-                                    {"delay_s": 0.1, "jitter_s": -1e-3}, {"delay_s": 0.1, "drop_probability": 1.5},
-                                    {"delay_s": 0.1, "drop_probability": float("nan")},
-                                    {"delay_s": 0.1, "max_pending": 0}])
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"delay_s": -0.1},
+        {"delay_s": float("nan")},
+        {"delay_s": float("inf")},
+        {"delay_s": 0.1, "jitter_s": -1e-3},
+        {"delay_s": 0.1, "drop_probability": 1.5},
+        {"delay_s": 0.1, "drop_probability": float("nan")},
+        {"delay_s": 0.1, "max_pending": 0},
+    ],
+)
 def test_invalid_configuration_is_refused(kwargs):
     with pytest.raises(ValueError):
         DelayLine(**kwargs)

@@ -1,4 +1,5 @@
 """The core's EKF (30)-(33) (``ekf``: one filter, ``LocalEKF``), and the centralised EKF."""
+
 import math
 
 import numpy as np
@@ -25,14 +26,19 @@ def test_one_ekf_step_against_hand_computation():
     gain = np.column_stack([k_range, k_bearing])
     h = np.array([[1, 0, 0, 0], [0, 0, 1 / 11, 0]])
     p_prior = np.kron(np.eye(2), np.array([[2.0, 1.0], [1.0, 1.0]]))
-    np.testing.assert_allclose(ekf.covariance, (np.eye(4) - gain @ h) @ p_prior, rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(
+        ekf.covariance, (np.eye(4) - gain @ h) @ p_prior, rtol=1e-10, atol=1e-12
+    )
     np.testing.assert_allclose(ekf.update_factor, np.eye(4) - gain @ h, rtol=1e-12)
 
 
 def test_bearing_residual_is_wrapped_across_pi():
     """A target just past -x seen at +179 deg while predicted at -179 deg moves 2 deg, not 358."""
     ekf = LocalEKF((0.0, 0.0), 1.0, 0.01, 0.0)
-    ekf.initialise([-100.0 * math.cos(math.radians(1)), 0, -100.0 * math.sin(math.radians(1)), 0], np.eye(4) * 4)
+    ekf.initialise(
+        [-100.0 * math.cos(math.radians(1)), 0, -100.0 * math.sin(math.radians(1)), 0],
+        np.eye(4) * 4,
+    )
     ekf.predict(0.1)
     ekf.update([100.0, math.radians(179.0)])
     bearing = math.atan2(ekf.state[2], ekf.state[0])
@@ -76,7 +82,12 @@ def test_centralised_with_one_sensor_equals_its_local_ekf():
     for k in range(30):
         position = truth[[0, 2]] + k * 0.1 * truth[[1, 3]]
         d = position - np.array([5.0, -3.0])
-        z = np.array([math.hypot(*d) + 2.0 * rng.standard_normal(), math.atan2(d[1], d[0]) + 0.02 * rng.standard_normal()])
+        z = np.array(
+            [
+                math.hypot(*d) + 2.0 * rng.standard_normal(),
+                math.atan2(d[1], d[0]) + 0.02 * rng.standard_normal(),
+            ]
+        )
         if k == 0:
             local.initialise(*initial_state_from_detection(z, (5.0, -3.0), 2.0, 0.02, 10.0))
             central.start(z[None, None], np.array([True]), 10.0)
@@ -90,7 +101,9 @@ def test_centralised_with_one_sensor_equals_its_local_ekf():
 
 
 def test_centralised_update_with_no_measurement_is_a_no_op():
-    central = CentralisedEKF(np.array([(0.0, 0.0), (10.0, 0.0)]), np.array([[1.0, 0.01], [1.0, 0.01]]), 0.1)
+    central = CentralisedEKF(
+        np.array([(0.0, 0.0), (10.0, 0.0)]), np.array([[1.0, 0.01], [1.0, 0.01]]), 0.1
+    )
     both = np.array([True, True])
     central.start(np.array([[[50.0, 0.5], [45.0, 0.6]]]), both, 10.0)
     before = central.x.copy()

@@ -1,4 +1,5 @@
 """Unit tests for los_interfaces_py.measurement (range-bearing convention)."""
+
 import math
 
 import numpy as np
@@ -6,9 +7,15 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from los_interfaces_py.measurement import (polar_to_cartesian_covariance, position_from_range_bearing,
-                                           range_bearing, range_bearing_residual, state_range_bearing,
-                                           state_range_bearing_jacobian, wrap_angle)
+from los_interfaces_py.measurement import (
+    polar_to_cartesian_covariance,
+    position_from_range_bearing,
+    range_bearing,
+    range_bearing_residual,
+    state_range_bearing,
+    state_range_bearing_jacobian,
+    wrap_angle,
+)
 
 PI = math.pi
 coord = st.floats(min_value=-1e3, max_value=1e3, allow_nan=False, allow_infinity=False)
@@ -16,17 +23,20 @@ velocity = st.floats(min_value=-50.0, max_value=50.0, allow_nan=False, allow_inf
 
 
 # --------------------------------------------------------------------------- wrap_angle
-@pytest.mark.parametrize("angle, expected", [
-    (0.0, 0.0),
-    (PI, PI),            # the closed end stays
-    (-PI, PI),           # the open end maps to the closed one
-    (3 * PI, PI),
-    (-3 * PI, PI),
-    (2 * PI, 0.0),
-    (PI / 2 + 2 * PI, PI / 2),
-    (-PI / 2 - 4 * PI, -PI / 2),
-    (1.5 * PI, -0.5 * PI),
-])
+@pytest.mark.parametrize(
+    "angle, expected",
+    [
+        (0.0, 0.0),
+        (PI, PI),  # the closed end stays
+        (-PI, PI),  # the open end maps to the closed one
+        (3 * PI, PI),
+        (-3 * PI, PI),
+        (2 * PI, 0.0),
+        (PI / 2 + 2 * PI, PI / 2),
+        (-PI / 2 - 4 * PI, -PI / 2),
+        (1.5 * PI, -0.5 * PI),
+    ],
+)
 def test_wrap_angle_hand_values(angle, expected):
     """Hand values, including both ends of (-pi, pi]."""
     assert wrap_angle(angle) == pytest.approx(expected, abs=1e-12)
@@ -76,18 +86,25 @@ def test_wrap_angle_just_above_pi_stays_in_half_open_interval():
 # --------------------------------------------------------------------------- range_bearing
 def test_range_bearing_from_origin_hand_value():
     """(3, 4) seen from the origin: range 5, bearing atan2(4, 3)."""
-    np.testing.assert_allclose(range_bearing((3.0, 4.0), (0.0, 0.0)), [5.0, math.atan2(4.0, 3.0)], rtol=1e-15)
+    np.testing.assert_allclose(
+        range_bearing((3.0, 4.0), (0.0, 0.0)), [5.0, math.atan2(4.0, 3.0)], rtol=1e-15
+    )
 
 
 def test_range_bearing_from_non_origin_sensor_hand_value():
     """(4, 6) seen from (1, 2) is the same 3-4-5 triangle; (-2, -2) from (1, 2) is (5, atan2(-4, -3))."""
-    np.testing.assert_allclose(range_bearing((4.0, 6.0), (1.0, 2.0)), [5.0, math.atan2(4.0, 3.0)], rtol=1e-15)
-    np.testing.assert_allclose(range_bearing((-2.0, -2.0), (1.0, 2.0)), [5.0, math.atan2(-4.0, -3.0)],
-                               rtol=1e-15)
+    np.testing.assert_allclose(
+        range_bearing((4.0, 6.0), (1.0, 2.0)), [5.0, math.atan2(4.0, 3.0)], rtol=1e-15
+    )
+    np.testing.assert_allclose(
+        range_bearing((-2.0, -2.0), (1.0, 2.0)), [5.0, math.atan2(-4.0, -3.0)], rtol=1e-15
+    )
 
 
-@pytest.mark.parametrize("point, bearing", [
-    ((1.0, 0.0), 0.0), ((0.0, 2.0), PI / 2), ((-3.0, 0.0), PI), ((0.0, -4.0), -PI / 2)])
+@pytest.mark.parametrize(
+    "point, bearing",
+    [((1.0, 0.0), 0.0), ((0.0, 2.0), PI / 2), ((-3.0, 0.0), PI), ((0.0, -4.0), -PI / 2)],
+)
 def test_range_bearing_axes_counter_clockwise_from_plus_x(point, bearing):
     """Bearing is counter-clockwise from +x; due west is +pi (inside (-pi, pi])."""
     rng, brg = range_bearing(point, (0.0, 0.0))
@@ -123,7 +140,9 @@ def _numerical_jacobian(state, sensor, step):
 def test_jacobian_hand_value():
     """At (3, 4) from the origin: d r = [3/5, 0, 4/5, 0], d bearing = [-4/25, 0, 3/25, 0]."""
     jac = state_range_bearing_jacobian([3.0, 1.0, 4.0, 2.0], (0.0, 0.0))
-    np.testing.assert_allclose(jac, [[0.6, 0.0, 0.8, 0.0], [-4 / 25, 0.0, 3 / 25, 0.0]], rtol=1e-14)
+    np.testing.assert_allclose(
+        jac, [[0.6, 0.0, 0.8, 0.0], [-4 / 25, 0.0, 3 / 25, 0.0]], rtol=1e-14
+    )
 
 
 @settings(max_examples=150)
@@ -164,7 +183,9 @@ def test_residual_stacked_4x1_wraps_odd_indices_only():
     predicted = np.array([[5.0], [math.radians(-179.0)], [20.0], [math.radians(179.0)]])
     res = range_bearing_residual(measured, predicted)
     assert res.shape == (4, 1)
-    np.testing.assert_allclose(res[:, 0], [15.0, math.radians(-2.0), -15.0, math.radians(2.0)], atol=1e-12)
+    np.testing.assert_allclose(
+        res[:, 0], [15.0, math.radians(-2.0), -15.0, math.radians(2.0)], atol=1e-12
+    )
 
 
 def test_residual_accepts_flat_vectors_and_does_not_modify_inputs():
@@ -185,13 +206,16 @@ def test_position_from_range_bearing_inverts_range_bearing(x, y, sx, sy):
     """Property: position_from_range_bearing(range_bearing(p, s), s) == p."""
     point = np.array([x, y])
     back = position_from_range_bearing(range_bearing(point, (sx, sy)), (sx, sy))
-    np.testing.assert_allclose(back, point, rtol=0, atol=1e-9 * max(1.0, abs(x), abs(y), abs(sx), abs(sy)))
+    np.testing.assert_allclose(
+        back, point, rtol=0, atol=1e-9 * max(1.0, abs(x), abs(y), abs(sx), abs(sy))
+    )
 
 
 def test_position_from_range_bearing_hand_value():
     """Range 2 at bearing 90 deg from (1, 1) is (1, 3); accepts a (2, 1) column."""
-    np.testing.assert_allclose(position_from_range_bearing([[2.0], [PI / 2]], (1.0, 1.0)), [1.0, 3.0],
-                               atol=1e-15)
+    np.testing.assert_allclose(
+        position_from_range_bearing([[2.0], [PI / 2]], (1.0, 1.0)), [1.0, 3.0], atol=1e-15
+    )
 
 
 def test_polar_covariance_at_bearing_zero():
@@ -219,6 +243,7 @@ def test_polar_covariance_symmetric_with_rotation_invariant_trace(rng, bearing, 
 
 def test_measurement_problem_names_each_kind_of_bad_detection():
     from los_interfaces_py.measurement import measurement_problem
+
     assert measurement_problem(10.0, 0.5) is None
     assert measurement_problem(0.0, math.pi) is None
     assert measurement_problem(float("nan"), 0.0) == "not finite"
@@ -226,6 +251,6 @@ def test_measurement_problem_names_each_kind_of_bad_detection():
     assert measurement_problem(-0.1, 0.0) == "negative range"
     assert measurement_problem(1.0, -math.pi) == "bearing outside (-pi, pi]"
     assert measurement_problem(1.0, 3.5) == "bearing outside (-pi, pi]"
-    assert measurement_problem(1e160, 0.5) is None                      # no bound by default
+    assert measurement_problem(1e160, 0.5) is None  # no bound by default
     assert measurement_problem(1e160, 0.5, max_range=1e6) == "range above max_range"
     assert measurement_problem(1e6, 0.5, max_range=1e6) is None

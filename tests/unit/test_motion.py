@@ -1,4 +1,5 @@
 """Unit tests for los_target_sim.core.motion (target motion models)."""
+
 import inspect
 import math
 
@@ -10,8 +11,15 @@ from hypothesis import strategies as st
 from los_interfaces_py import scenario as sc
 from los_interfaces_py.measurement import wrap_angle
 from los_interfaces_py.scenario import MOTION_FIELDS, MotionSpec
-from los_target_sim.core.motion import (MOTION_MODELS, CircleMotion, MotionState, StraightMotion,
-                                        TimeVaryingHeadingMotion, WaypointMotion, make_motion)
+from los_target_sim.core.motion import (
+    MOTION_MODELS,
+    CircleMotion,
+    MotionState,
+    StraightMotion,
+    TimeVaryingHeadingMotion,
+    WaypointMotion,
+    make_motion,
+)
 
 PI = math.pi
 
@@ -32,7 +40,9 @@ def test_motion_state_vectors_in_paper_order():
 
 # --------------------------------------------------------------------------- circle
 def _circle(clockwise):
-    return CircleMotion(centre=(40.0, 50.0), radius=10.0, initial_phase=0.0, clockwise=clockwise, speed=2.0)
+    return CircleMotion(
+        centre=(40.0, 50.0), radius=10.0, initial_phase=0.0, clockwise=clockwise, speed=2.0
+    )
 
 
 def test_circle_quarter_period_counter_clockwise():
@@ -77,7 +87,9 @@ def test_circle_on_circle_constant_speed_heading_perpendicular(t, clockwise):
     assert math.hypot(rx, ry) == pytest.approx(10.0, rel=1e-12)
     assert s.speed == pytest.approx(2.0, rel=1e-12)
     assert rx * s.vx + ry * s.vy == pytest.approx(0.0, abs=1e-9)
-    assert (s.vx, s.vy) == pytest.approx((2.0 * math.cos(s.heading), 2.0 * math.sin(s.heading)), abs=1e-12)
+    assert (s.vx, s.vy) == pytest.approx(
+        (2.0 * math.cos(s.heading), 2.0 * math.sin(s.heading)), abs=1e-12
+    )
     # z-component of r x v: positive for counter-clockwise, negative for clockwise (angular rate sign)
     cross = rx * s.vy - ry * s.vx
     assert cross == pytest.approx(-20.0 if clockwise else 20.0, rel=1e-9)
@@ -117,8 +129,14 @@ def test_straight_diagonal_hand_value():
 
 
 # --------------------------------------------------------------------------- time-varying heading
-TVH = dict(start=(160.0, 160.0), speed=4.0, heading0=1.2, amplitude=0.8, angular_frequency=0.1,
-           heading_rate=0.01)
+TVH = dict(
+    start=(160.0, 160.0),
+    speed=4.0,
+    heading0=1.2,
+    amplitude=0.8,
+    angular_frequency=0.1,
+    heading_rate=0.01,
+)
 
 
 @pytest.mark.parametrize("t", [0.0, 0.5, 3.0, 17.25, 123.4])
@@ -129,7 +147,9 @@ def test_time_varying_heading_formula(t):
     assert motion.heading(t) == pytest.approx(expected, abs=1e-12)
     s = motion.state(t)
     assert_same_angle(s.heading, expected)
-    assert (s.vx, s.vy) == pytest.approx((4.0 * math.cos(expected), 4.0 * math.sin(expected)), abs=1e-12)
+    assert (s.vx, s.vy) == pytest.approx(
+        (4.0 * math.cos(expected), 4.0 * math.sin(expected)), abs=1e-12
+    )
 
 
 def test_time_varying_heading_starts_at_start():
@@ -164,11 +184,13 @@ def test_time_varying_heading_position_matches_closed_form_for_constant_turn_rat
 @given(st.floats(0.0, 60.0), st.floats(-PI, PI), st.floats(0.1, 10.0))
 def test_time_varying_heading_without_variation_equals_straight(t, heading, speed):
     """Property: amplitude 0 and heading_rate 0 is straight-line motion."""
-    tvh = TimeVaryingHeadingMotion((3.0, -4.0), speed, heading, amplitude=0.0, angular_frequency=0.7,
-                                   heading_rate=0.0).state(t)
+    tvh = TimeVaryingHeadingMotion(
+        (3.0, -4.0), speed, heading, amplitude=0.0, angular_frequency=0.7, heading_rate=0.0
+    ).state(t)
     straight = StraightMotion((3.0, -4.0), heading, speed).state(t)
-    assert (tvh.x, tvh.y, tvh.vx, tvh.vy) == pytest.approx((straight.x, straight.y, straight.vx, straight.vy),
-                                                            abs=1e-9)
+    assert (tvh.x, tvh.y, tvh.vx, tvh.vy) == pytest.approx(
+        (straight.x, straight.y, straight.vx, straight.vy), abs=1e-9
+    )
     assert_same_angle(tvh.heading, straight.heading)
 
 
@@ -203,7 +225,12 @@ def test_time_varying_heading_constant_speed():
 
 
 # --------------------------------------------------------------------------- waypoints
-POINTS = [(0.0, 0.0), (3.0, 4.0), (3.0, 10.0), (-5.0, 10.0)]   # legs 5, 6, 8 -> cumulative 5, 11, 19
+POINTS = [
+    (0.0, 0.0),
+    (3.0, 4.0),
+    (3.0, 10.0),
+    (-5.0, 10.0),
+]  # legs 5, 6, 8 -> cumulative 5, 11, 19
 
 
 @pytest.mark.parametrize("index, length", [(0, 0.0), (1, 5.0), (2, 11.0), (3, 19.0)])
@@ -233,8 +260,15 @@ def test_waypoints_keeps_last_heading_after_last_point():
     assert_same_angle(s.heading, PI)
 
 
-@pytest.mark.parametrize("points", [[(0.0, 0.0)], [(0.0, 0.0), (0.0, 0.0)], [(0.0, 0.0, 1.0), (1.0, 1.0, 1.0)],
-                                    [(1.0, 1.0), (2.0, 2.0), (2.0, 2.0)]])
+@pytest.mark.parametrize(
+    "points",
+    [
+        [(0.0, 0.0)],
+        [(0.0, 0.0), (0.0, 0.0)],
+        [(0.0, 0.0, 1.0), (1.0, 1.0, 1.0)],
+        [(1.0, 1.0), (2.0, 2.0), (2.0, 2.0)],
+    ],
+)
 def test_waypoints_rejects_bad_points(points):
     """Fewer than two points, repeated consecutive points or non-2D points raise ValueError."""
     with pytest.raises(ValueError):
@@ -243,13 +277,31 @@ def test_waypoints_rejects_bad_points(points):
 
 # --------------------------------------------------------------------------- make_motion and fields
 SPECS = {
-    "circle": MotionSpec("circle", {"centre": (1.0, 2.0), "radius": 3.0, "initial_phase": 0.5,
-                                    "clockwise": True, "speed": 1.5}),
-    "time_varying_heading": MotionSpec("time_varying_heading", {
-        "start": (5.0, 6.0), "speed": 2.0, "heading0": 0.3, "amplitude": 0.2, "angular_frequency": 0.1,
-        "heading_rate": 0.0}),
+    "circle": MotionSpec(
+        "circle",
+        {
+            "centre": (1.0, 2.0),
+            "radius": 3.0,
+            "initial_phase": 0.5,
+            "clockwise": True,
+            "speed": 1.5,
+        },
+    ),
+    "time_varying_heading": MotionSpec(
+        "time_varying_heading",
+        {
+            "start": (5.0, 6.0),
+            "speed": 2.0,
+            "heading0": 0.3,
+            "amplitude": 0.2,
+            "angular_frequency": 0.1,
+            "heading_rate": 0.0,
+        },
+    ),
     "straight": MotionSpec("straight", {"start": (-1.0, 4.0), "heading": 2.0, "speed": 3.0}),
-    "waypoints": MotionSpec("waypoints", {"points": ((0.0, 0.0), (10.0, 0.0), (10.0, 10.0)), "speed": 2.0}),
+    "waypoints": MotionSpec(
+        "waypoints", {"points": ((0.0, 0.0), (10.0, 0.0), (10.0, 10.0)), "speed": 2.0}
+    ),
 }
 
 
@@ -268,7 +320,9 @@ def test_make_motion_builds_each_type(kind):
 def test_make_motion_uses_the_parameters():
     """The straight spec's heading and speed are used: (-1, 4) + 3 * 2 s * (cos 2, sin 2)."""
     s = make_motion(SPECS["straight"]).state(2.0)
-    assert (s.x, s.y) == pytest.approx((-1.0 + 6.0 * math.cos(2.0), 4.0 + 6.0 * math.sin(2.0)), abs=1e-12)
+    assert (s.x, s.y) == pytest.approx(
+        (-1.0 + 6.0 * math.cos(2.0), 4.0 + 6.0 * math.sin(2.0)), abs=1e-12
+    )
 
 
 @pytest.mark.parametrize("name", sc.list_bundled())

@@ -1,4 +1,5 @@
 """Nearly-constant-velocity model (29) and the n-step predictor (40)-(41)."""
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -34,7 +35,12 @@ def _random_spd(rng, n=4):
 
 
 @settings(max_examples=60, deadline=None)
-@given(n=st.integers(0, 12), dt=st.floats(0.01, 2.0), q=st.floats(0.0, 5.0), seed=st.integers(0, 2**31))
+@given(
+    n=st.integers(0, 12),
+    dt=st.floats(0.01, 2.0),
+    q=st.floats(0.0, 5.0),
+    seed=st.integers(0, 2**31),
+)
 def test_predictor_equals_n_repeated_predictions(n, dt, q, seed):
     rng = np.random.default_rng(seed)
     x, p = rng.standard_normal(4), _random_spd(rng)

@@ -1,4 +1,5 @@
 """Grouping detections by stamp before fusion (observer node's core)."""
+
 import numpy as np
 import pytest
 
@@ -38,7 +39,7 @@ def test_samples_leave_in_stamp_order_even_when_a_newer_one_completes_first():
 
 def test_slower_sensor_is_only_waited_for_at_its_own_stamps():
     a = SampleAssembler([1, 2], TS, origin_ns=0, timeout_ns=TS)
-    assert a.add(0, 0, Z, 0) == []                       # sensor 1 due at k = 0
+    assert a.add(0, 0, Z, 0) == []  # sensor 1 due at k = 0
     assert len(a.add(1, 0, Z, 1)) == 1
     assert [s.stamp_ns for s in a.add(0, TS, Z, 2)] == [TS]  # k = 1: only sensor 0 due
 
@@ -63,13 +64,14 @@ def test_origin_defaults_to_the_first_stamp_and_bad_arguments_raise():
 
 def test_silent_stamps_are_predicted_through_and_later_detections_for_them_are_late():
     from los_observer.observer.core.sample_assembly import SampleAssembler
+
     T = 100_000_000
     assembler = SampleAssembler([1, 1], T, origin_ns=0, timeout_ns=T)
-    assert assembler.silent_stamps(10 * T, 2 * T) == []                 # nothing released yet: no track
+    assert assembler.silent_stamps(10 * T, 2 * T) == []  # nothing released yet: no track
     assembler.add(0, 0, {0: [1.0, 0.0]}, 0)
     assert [s.stamp_ns for s in assembler.add(1, 0, {0: [1.0, 0.0]}, 0)] == [0]
-    assert assembler.silent_stamps(3 * T, 2 * T) == [T]                 # t_1 silent for 2 T_s
+    assert assembler.silent_stamps(3 * T, 2 * T) == [T]  # t_1 silent for 2 T_s
     assert assembler.silent_stamps(5 * T, 2 * T) == [2 * T, 3 * T]
     assert assembler.add(0, 2 * T, {0: [1.0, 0.0]}, 5 * T) == [] and assembler.rejected_late == 1
-    assembler.add(0, 4 * T, {0: [1.0, 0.0]}, 5 * T)                     # a pending sample stops the coasting
+    assembler.add(0, 4 * T, {0: [1.0, 0.0]}, 5 * T)  # a pending sample stops the coasting
     assert assembler.silent_stamps(9 * T, 2 * T) == []

@@ -1,4 +1,5 @@
 """Unit tests for los_interfaces_py.scenario and the bundled paper scenario files."""
+
 import copy
 import math
 import re
@@ -70,7 +71,12 @@ def test_bundled_provenance_marks_every_leaf_key(name):
 
 def test_leaf_keys_dotted_skips_provenance_and_treats_lists_as_leaves():
     """leaf_keys flattens nested mappings to dotted keys; lists are leaves; provenance skipped."""
-    raw = {"a": 1, "b": {"c": [1, 2], "d": {"e": None}}, "s": [{"x": 1}], "provenance": {"a": "paper"}}
+    raw = {
+        "a": 1,
+        "b": {"c": [1, 2], "d": {"e": None}},
+        "s": [{"x": 1}],
+        "provenance": {"a": "paper"},
+    }
     assert sorted(leaf_keys(raw)) == ["a", "b.c", "b.d.e", "s"]
 
 
@@ -103,14 +109,18 @@ PAPER_VALUES = [
 
 
 @pytest.mark.parametrize("name, attribute, provenance_key, expected", PAPER_VALUES)
-def test_paper_values_match_equations_table_and_are_marked_paper(name, attribute, provenance_key, expected):
+def test_paper_values_match_equations_table_and_are_marked_paper(
+    name, attribute, provenance_key, expected
+):
     """Values the paper gives (EQUATIONS.md, Section 6 table) are in the file and marked paper."""
     scenario = load(name)
     value = get_dotted(scenario, attribute)
     if isinstance(expected, tuple):
         assert tuple(value) == pytest.approx(expected)
     else:
-        assert value == pytest.approx(expected) if isinstance(expected, float) else value == expected
+        assert (
+            value == pytest.approx(expected) if isinstance(expected, float) else value == expected
+        )
     assert scenario.provenance[provenance_key] == "paper"
 
 
@@ -130,21 +140,34 @@ def test_6_1_clockwise_and_counter_clockwise_variants():
     assert ccw.provenance["target.motion.clockwise"] == "paper"
 
 
-@pytest.mark.parametrize("name, key", [
-    ("6.1cw", "target.motion.speed"),       # v_T not given for 6.1
-    ("6.1ccw", "target.motion.speed"),
-    ("6.3a", "observer.position"), ("6.3a", "robot.start"), ("6.3a", "target.motion.start"),
-    ("6.3b", "observer.position"), ("6.3b", "robot.start"), ("6.3b", "target.motion.start"),
-    ("6.4", "robot.speed"), ("6.4", "target.motion.speed"), ("6.4", "observer.position"),
-    ("6.2a", "sample_time"), ("6.2a", "target.motion.amplitude"), ("6.2a", "sensors"),
-])
+@pytest.mark.parametrize(
+    "name, key",
+    [
+        ("6.1cw", "target.motion.speed"),  # v_T not given for 6.1
+        ("6.1ccw", "target.motion.speed"),
+        ("6.3a", "observer.position"),
+        ("6.3a", "robot.start"),
+        ("6.3a", "target.motion.start"),
+        ("6.3b", "observer.position"),
+        ("6.3b", "robot.start"),
+        ("6.3b", "target.motion.start"),
+        ("6.4", "robot.speed"),
+        ("6.4", "target.motion.speed"),
+        ("6.4", "observer.position"),
+        ("6.2a", "sample_time"),
+        ("6.2a", "target.motion.amplitude"),
+        ("6.2a", "sensors"),
+    ],
+)
 def test_values_the_paper_leaves_open_are_marked_chosen(name, key):
     """What EQUATIONS.md lists as 'not given' (or never stated, e.g. T_s) is marked chosen."""
     assert load(name).provenance[key] == "chosen"
 
 
-@pytest.mark.parametrize("name, sign", [("6.1cw", -1), ("6.1ccw", -1), ("6.2a", 1), ("6.2b", -1),
-                                        ("6.3a", 1), ("6.3b", -1)])
+@pytest.mark.parametrize(
+    "name, sign",
+    [("6.1cw", -1), ("6.1ccw", -1), ("6.2a", 1), ("6.2b", -1), ("6.3a", 1), ("6.3b", -1)],
+)
 def test_bundled_speed_signs_and_assumption_3_1(name, sign):
     """Law (12) examples have v_R > 0, law (26) examples v_R < 0; all satisfy |v_R| > v_T > 0."""
     scenario = load(name)
@@ -153,14 +176,17 @@ def test_bundled_speed_signs_and_assumption_3_1(name, sign):
 
 
 # --------------------------------------------------------------------------- errors
-@pytest.mark.parametrize("path, key", [
-    ((), "sample_tme"),
-    (("sensors", 1), "sigma_rnage"),
-    (("target", "motion"), "radiuss"),
-    (("robot",), "sped"),
-    (("estimation",), "initial_velocity"),
-    (("delay",), "step"),
-])
+@pytest.mark.parametrize(
+    "path, key",
+    [
+        ((), "sample_tme"),
+        (("sensors", 1), "sigma_rnage"),
+        (("target", "motion"), "radiuss"),
+        (("robot",), "sped"),
+        (("estimation",), "initial_velocity"),
+        (("delay",), "step"),
+    ],
+)
 def test_unknown_key_is_rejected_naming_the_dotted_key(path, key):
     """A misspelt key anywhere raises ScenarioError naming its dotted path."""
     raw = raw_of("6.1cw")
@@ -168,7 +194,9 @@ def test_unknown_key_is_rejected_naming_the_dotted_key(path, key):
     for part in path:
         node = node[part]
     node[key] = 1.0
-    dotted = ".".join(f"[{p}]" if isinstance(p, int) else p for p in path + (key,)).replace(".[", "[")
+    dotted = ".".join(f"[{p}]" if isinstance(p, int) else p for p in path + (key,)).replace(
+        ".[", "["
+    )
     with pytest.raises(ScenarioError) as error:
         from_mapping(raw)
     assert_names_key(error, dotted)
@@ -224,16 +252,19 @@ def test_negative_sensor_sigma_is_rejected(key):
     assert_names_key(error, f"sensors[0].{key}")
 
 
-@pytest.mark.parametrize("name, path", [
-    ("6.2a", ("capture_radius",)),
-    ("6.2a", ("robot", "speed")),
-    ("6.2a", ("robot", "start")),
-    ("6.2a", ("observer", "position")),
-    ("6.2a", ("target", "motion", "start")),
-    ("6.1cw", ("target", "motion", "radius")),
-    ("6.2a", ("sensors", 1, "position")),
-    ("6.2a", ("sensors", 0, "sigma_bearing")),
-])
+@pytest.mark.parametrize(
+    "name, path",
+    [
+        ("6.2a", ("capture_radius",)),
+        ("6.2a", ("robot", "speed")),
+        ("6.2a", ("robot", "start")),
+        ("6.2a", ("observer", "position")),
+        ("6.2a", ("target", "motion", "start")),
+        ("6.1cw", ("target", "motion", "radius")),
+        ("6.2a", ("sensors", 1, "position")),
+        ("6.2a", ("sensors", 0, "sigma_bearing")),
+    ],
+)
 def test_missing_required_key_is_rejected(name, path):
     """Removing a required key raises ScenarioError naming it."""
     raw = raw_of(name)
@@ -276,20 +307,23 @@ def test_optional_sections_take_defaults():
     assert dict(scenario.provenance) == {}
 
 
-@pytest.mark.parametrize("name, path, value", [
-    ("6.2a", ("sample_time",), True),                          # a bool is not a number
-    ("6.2a", ("duration",), "300"),                            # a string is not a number
-    ("6.2a", ("robot", "speed"), math.nan),                    # non-finite
-    ("6.2a", ("observer", "position"), [1.0, 2.0, 3.0]),      # a point has two coordinates
-    ("6.2a", ("robot", "start"), [0.0]),
-    ("6.1cw", ("target", "motion", "clockwise"), "yes"),       # must be a real bool
-    ("6.1cw", ("target", "motion", "clockwise"), 1),
-    ("6.2a", ("delay", "steps"), 2.0),                         # must be an integer
-    ("6.2a", ("delay", "steps"), -1),
-    ("6.2a", ("guidance", "source"), "magic"),
-    ("6.2a", ("sensors", 0, "seed"), -3),
-    ("6.2a", ("name",), ""),
-])
+@pytest.mark.parametrize(
+    "name, path, value",
+    [
+        ("6.2a", ("sample_time",), True),  # a bool is not a number
+        ("6.2a", ("duration",), "300"),  # a string is not a number
+        ("6.2a", ("robot", "speed"), math.nan),  # non-finite
+        ("6.2a", ("observer", "position"), [1.0, 2.0, 3.0]),  # a point has two coordinates
+        ("6.2a", ("robot", "start"), [0.0]),
+        ("6.1cw", ("target", "motion", "clockwise"), "yes"),  # must be a real bool
+        ("6.1cw", ("target", "motion", "clockwise"), 1),
+        ("6.2a", ("delay", "steps"), 2.0),  # must be an integer
+        ("6.2a", ("delay", "steps"), -1),
+        ("6.2a", ("guidance", "source"), "magic"),
+        ("6.2a", ("sensors", 0, "seed"), -3),
+        ("6.2a", ("name",), ""),
+    ],
+)
 def test_wrongly_typed_value_is_rejected(name, path, value):
     """Values of the wrong type or out of range raise ScenarioError naming the key."""
     raw = raw_of(name)
@@ -439,16 +473,23 @@ def _paths(node, prefix=()):
 RAWS = {name: raw_of(name) for name in BUNDLED}
 # Every existing key (leaves and whole sections) plus optional keys the files leave out.
 # sensors[i].rate is exercised separately below, with the underflow/overflow examples.
-JUNK_PATHS = sorted({(name,) + path for name, raw in RAWS.items() for path in _paths(raw)}
-                    | {(name, "robot", "max_turn_rate") for name in BUNDLED}
-                    | {(name, "robot", "initial_heading") for name in BUNDLED}, key=repr)
+JUNK_PATHS = sorted(
+    {(name,) + path for name, raw in RAWS.items() for path in _paths(raw)}
+    | {(name, "robot", "max_turn_rate") for name in BUNDLED}
+    | {(name, "robot", "initial_heading") for name in BUNDLED},
+    key=repr,
+)
 
-junk_scalars = st.one_of(st.none(), st.booleans(), st.text(max_size=10), st.integers(), st.just(10**400),
-                         st.floats())
+junk_scalars = st.one_of(
+    st.none(), st.booleans(), st.text(max_size=10), st.integers(), st.just(10**400), st.floats()
+)
 junk_values = st.recursive(
     junk_scalars,
-    lambda inner: st.one_of(st.lists(inner, max_size=3), st.dictionaries(st.text(max_size=6), inner, max_size=3)),
-    max_leaves=6)
+    lambda inner: st.one_of(
+        st.lists(inner, max_size=3), st.dictionaries(st.text(max_size=6), inner, max_size=3)
+    ),
+    max_leaves=6,
+)
 
 
 def _substitute(name, path, value):
@@ -494,22 +535,28 @@ def test_the_health_monitor_is_on_by_default_and_off_in_every_paper_file():
     del raw["estimation"]
     raw["provenance"] = {}
     default = from_mapping(raw).estimation
-    chosen = (default.health_window, default.health_probability,
-              default.health_recovery_probability)
+    chosen = (
+        default.health_window,
+        default.health_probability,
+        default.health_recovery_probability,
+    )
     assert chosen == (sc.HEALTH_WINDOW, sc.HEALTH_PROBABILITY, sc.HEALTH_RECOVERY_PROBABILITY)
     assert chosen == (20, 0.9999, 0.99)
     assert all(load(name).estimation.health_window == 0 for name in list_bundled())
     assert load("6.4").with_default_estimator().estimation.health_window == sc.HEALTH_WINDOW
 
 
-@pytest.mark.parametrize("key, value, message", [
-    ("health_window", -1, "expected an integer >= 0"),
-    ("health_window", 2.5, "expected an integer"),
-    ("health_window", 1001, "at most 1000 reports"),
-    ("health_probability", 1.0, "must be in (0, 1)"),
-    ("health_recovery_probability", 0.0, "must be in (0, 1)"),
-    ("health_recovery_probability", 0.99999, "must be below health_probability"),
-])
+@pytest.mark.parametrize(
+    "key, value, message",
+    [
+        ("health_window", -1, "expected an integer >= 0"),
+        ("health_window", 2.5, "expected an integer"),
+        ("health_window", 1001, "at most 1000 reports"),
+        ("health_probability", 1.0, "must be in (0, 1)"),
+        ("health_recovery_probability", 0.0, "must be in (0, 1)"),
+        ("health_recovery_probability", 0.99999, "must be below health_probability"),
+    ],
+)
 def test_invalid_health_settings_name_the_key(key, value, message):
     raw = raw_of("6.4")
     raw["estimation"][key] = value

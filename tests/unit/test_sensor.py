@@ -1,4 +1,5 @@
 """Unit tests for los_target_sim.core.sensor (noisy range-bearing sensor)."""
+
 import math
 
 import numpy as np
@@ -60,7 +61,9 @@ def test_noise_statistics_match_sigmas():
 
 def test_noise_covariance_is_diagonal_of_variances():
     """R_i = diag(sigma_range^2, sigma_bearing^2)."""
-    np.testing.assert_allclose(_sensor(3.0, 0.02).noise_covariance, [[9.0, 0.0], [0.0, 4e-4]], rtol=1e-15)
+    np.testing.assert_allclose(
+        _sensor(3.0, 0.02).noise_covariance, [[9.0, 0.0], [0.0, 4e-4]], rtol=1e-15
+    )
 
 
 @settings(max_examples=50)
@@ -86,8 +89,12 @@ def test_zero_noise_hand_value():
 
 # --------------------------------------------------------------------------- ranges
 @settings(max_examples=50)
-@given(st.floats(-50.0, 50.0), st.floats(-50.0, 50.0), st.one_of(st.just(0.0), st.floats(1e-18, 4.0)),
-       st.integers(0, 2**32))
+@given(
+    st.floats(-50.0, 50.0),
+    st.floats(-50.0, 50.0),
+    st.one_of(st.just(0.0), st.floats(1e-18, 4.0)),
+    st.integers(0, 2**32),
+)
 def test_bearing_in_half_open_interval_and_range_non_negative(x, y, sigma_bearing, seed):
     """Property: bearing in (-pi, pi] and range >= 0 even with large noise, and with
     sub-ulp bearing noise (see test_reflected_bearing_one_ulp_above_pi_is_not_reported_as_minus_pi)."""
@@ -100,7 +107,9 @@ def test_bearing_in_half_open_interval_and_range_non_negative(x, y, sigma_bearin
 
 def test_reflected_bearing_one_ulp_above_pi_is_not_reported_as_minus_pi():
     """Point at the sensor, sigma_range 10, tiny bearing noise (seed 0): no bearing may be -pi."""
-    sensor = _sensor(sigma_range=10.0, sigma_bearing=7.616694822737307e-16, seed=0, position=(0.0, 0.0))
+    sensor = _sensor(
+        sigma_range=10.0, sigma_bearing=7.616694822737307e-16, seed=0, position=(0.0, 0.0)
+    )
     bearings = _draws(sensor, (0.0, 0.0), 20)[:, 1]
     assert np.all((bearings > -PI) & (bearings <= PI))
 
@@ -109,7 +118,7 @@ def test_bearing_near_pi_stays_in_range():
     """A target due west (bearing pi) with bearing noise never reports <= -pi or > pi."""
     z = _draws(_sensor(0.0, 0.5, seed=3, position=(0.0, 0.0)), (-10.0, 0.0), 5000)
     assert np.all(z[:, 1] > -PI) and np.all(z[:, 1] <= PI)
-    assert np.any(z[:, 1] < 0) and np.any(z[:, 1] > 0)   # both sides of the cut occur
+    assert np.any(z[:, 1] < 0) and np.any(z[:, 1] > 0)  # both sides of the cut occur
 
 
 def test_negative_range_draw_is_reflected_through_the_sensor():
@@ -122,8 +131,8 @@ def test_negative_range_draw_is_reflected_through_the_sensor():
     z = _draws(sensor, (0.01, 0.0), N_DRAWS)
     assert np.all(z[:, 0] >= 0.0)
     reflected = np.isclose(z[:, 1], PI)
-    assert 0.4 < reflected.mean() < 0.6              # about half the draws were negative
-    assert np.all(reflected | (z[:, 1] == 0.0))       # the rest kept the true bearing 0
+    assert 0.4 < reflected.mean() < 0.6  # about half the draws were negative
+    assert np.all(reflected | (z[:, 1] == 0.0))  # the rest kept the true bearing 0
     points = np.array([position_from_range_bearing(m, sensor.position) for m in z])
     np.testing.assert_allclose(points[:, 1], 0.0, atol=1e-12)
     assert points[:, 0].mean() == pytest.approx(0.01, abs=4 * 5.0 / math.sqrt(N_DRAWS))
@@ -144,7 +153,9 @@ def test_reports_at_every_step_by_default():
 
 
 # --------------------------------------------------------------------------- from_spec
-SPEC = SensorSpec(name="radar", position=(40.0, -30.0), sigma_range=1.0, sigma_bearing=0.02, rate=5.0, seed=2)
+SPEC = SensorSpec(
+    name="radar", position=(40.0, -30.0), sigma_range=1.0, sigma_bearing=0.02, rate=5.0, seed=2
+)
 
 
 def test_from_spec_copies_the_spec():
@@ -176,15 +187,19 @@ def test_from_spec_run_seed_differs_and_is_reproducible():
 
 def test_from_spec_run_seed_keeps_sensors_independent():
     """With the same run_seed, sensors with different spec seeds still draw differently."""
-    other = SensorSpec(name="radar", position=SPEC.position, sigma_range=1.0, sigma_bearing=0.02, rate=5.0, seed=3)
+    other = SensorSpec(
+        name="radar", position=SPEC.position, sigma_range=1.0, sigma_bearing=0.02, rate=5.0, seed=3
+    )
     a = _draws(RangeBearingSensor.from_spec(SPEC, 1, run_seed=5), (0.0, 0.0), 20)
     b = _draws(RangeBearingSensor.from_spec(other, 1, run_seed=5), (0.0, 0.0), 20)
     assert not np.any(np.all(a == b, axis=1))
 
 
 # --------------------------------------------------------------------------- validation
-@pytest.mark.parametrize("sigma_range, sigma_bearing", [
-    (-1.0, 0.1), (1.0, -0.1), (math.nan, 0.1), (1.0, math.nan), (math.inf, 0.1), (1.0, math.inf)])
+@pytest.mark.parametrize(
+    "sigma_range, sigma_bearing",
+    [(-1.0, 0.1), (1.0, -0.1), (math.nan, 0.1), (1.0, math.nan), (math.inf, 0.1), (1.0, math.inf)],
+)
 def test_invalid_sigma_raises(sigma_range, sigma_bearing):
     """Negative or non-finite noise std raises ValueError."""
     with pytest.raises(ValueError):
@@ -201,10 +216,20 @@ def test_invalid_period_raises(period_steps):
 def test_silent_intervals_are_ordered_half_open_pairs_and_bad_ones_are_named():
     intervals = silent_intervals([20.0, 25.0, 5.0, 10.0])
     assert intervals == [(5.0, 10.0), (20.0, 25.0)]
-    assert [is_silent(intervals, t) for t in (4.99, 5.0, 9.99, 10.0, 22.0, 25.0)] == [False, True, True, False,
-                                                                                        True, False]
+    assert [is_silent(intervals, t) for t in (4.99, 5.0, 9.99, 10.0, 22.0, 25.0)] == [
+        False,
+        True,
+        True,
+        False,
+        True,
+        False,
+    ]
     assert silent_intervals([]) == [] and not is_silent([], 1.0)
-    for flat, words in (([1.0], "even count"), ([3.0, 2.0], "start < end"), ([-1.0, 2.0], "0 <= start"),
-                        ([0.0, float("nan")], "finite")):
+    for flat, words in (
+        ([1.0], "even count"),
+        ([3.0, 2.0], "start < end"),
+        ([-1.0, 2.0], "0 <= start"),
+        ([0.0, float("nan")], "finite"),
+    ):
         with pytest.raises(ValueError, match=words):
             silent_intervals(flat)

@@ -1,5 +1,6 @@
 """los_interfaces_py.timebase: the one time base (ns, the sample grid, the sensor period rule,
 the sample time check), and every place that uses it instead of a copy of its own."""
+
 import math
 import re
 import subprocess
@@ -12,10 +13,19 @@ from hypothesis import strategies as st
 
 from los_interfaces_py import scenario as scenarios
 from los_interfaces_py import timebase as tb
-from los_interfaces_py.timebase import (NS_PER_S, SampleGrid, TimeBaseError, check_sample_time,
-                                        index_at_or_after, ns_to_seconds, period_steps,
-                                        sample_period_ns, sample_time_problem, seconds_to_ns,
-                                        sensor_period)
+from los_interfaces_py.timebase import (
+    NS_PER_S,
+    SampleGrid,
+    TimeBaseError,
+    check_sample_time,
+    index_at_or_after,
+    ns_to_seconds,
+    period_steps,
+    sample_period_ns,
+    sample_time_problem,
+    seconds_to_ns,
+    sensor_period,
+)
 
 ROOT = Path(__file__).resolve().parents[2]
 PACKAGES = ["los_interfaces_py", "los_target_sim", "los_robot_sim", "los_observer"]
@@ -32,8 +42,8 @@ def test_seconds_to_ns_rounds_a_float_and_takes_an_int_exactly():
     assert seconds_to_ns(-0.1) == -100_000_000
     assert seconds_to_ns(0.005) == 5_000_000
     assert seconds_to_ns(1.4e-9) == 1 and seconds_to_ns(1.6e-9) == 2
-    assert seconds_to_ns(0.5e-9) == 0 and seconds_to_ns(2.5e-9) == 2   # half to even
-    assert seconds_to_ns(10**12) == 10**21       # an int: exact, beyond a float's 53 bits
+    assert seconds_to_ns(0.5e-9) == 0 and seconds_to_ns(2.5e-9) == 2  # half to even
+    assert seconds_to_ns(10**12) == 10**21  # an int: exact, beyond a float's 53 bits
     assert isinstance(seconds_to_ns(3), int) and seconds_to_ns(True) == NS_PER_S
 
 
@@ -56,10 +66,10 @@ def test_seconds_to_ns_is_round_half_even_of_the_float_product(seconds):
     assert seconds_to_ns(seconds) == round(seconds * NS_PER_S)
 
 
-@given(st.integers(min_value=-2**62, max_value=2**62))
+@given(st.integers(min_value=-(2**62), max_value=2**62))
 def test_ns_to_seconds_is_the_correctly_rounded_quotient(ns):
     assert ns_to_seconds(ns) == ns / NS_PER_S
-    if abs(ns) <= 2**50:                           # float slack below half a nanosecond
+    if abs(ns) <= 2**50:  # float slack below half a nanosecond
         assert seconds_to_ns(ns_to_seconds(ns)) == ns
 
 
@@ -68,9 +78,16 @@ def test_sample_time_check_is_finite_positive_and_at_least_1_ns():
     for good in (0.1, 0.005, 1e-9, 2):
         assert sample_time_problem(good) is None
         assert check_sample_time(good) == float(good)
-    for bad, says in ((0.0, "finite and > 0"), (-0.1, "finite and > 0"), (math.nan, "finite"),
-                      (math.inf, "finite"), (True, "finite"), ("0.1", "finite"),
-                      (4e-10, "shorter than 1 ns"), (1e300, "out of range")):
+    for bad, says in (
+        (0.0, "finite and > 0"),
+        (-0.1, "finite and > 0"),
+        (math.nan, "finite"),
+        (math.inf, "finite"),
+        (True, "finite"),
+        ("0.1", "finite"),
+        (4e-10, "shorter than 1 ns"),
+        (1e300, "out of range"),
+    ):
         assert says in sample_time_problem(bad)
         with pytest.raises(TimeBaseError, match=f"^sample_time .*{says}"):
             check_sample_time(bad)
@@ -78,15 +95,16 @@ def test_sample_time_check_is_finite_positive_and_at_least_1_ns():
 
 
 # --------------------------------------------------------------------------- the grid
-@pytest.mark.parametrize("stamp, sample, expected", [(0, 10, 0), (1, 10, 1), (10, 10, 1),
-                                                     (11, 10, 2), (-1, 10, 0), (-10, 10, -1),
-                                                     (-11, 10, -1)])
+@pytest.mark.parametrize(
+    "stamp, sample, expected",
+    [(0, 10, 0), (1, 10, 1), (10, 10, 1), (11, 10, 2), (-1, 10, 0), (-10, 10, -1), (-11, 10, -1)],
+)
 def test_index_at_or_after_is_the_ceiling(stamp, sample, expected):
     assert index_at_or_after(stamp, sample) == expected
     assert expected * sample >= stamp > (expected - 1) * sample
 
 
-@given(k=st.integers(-10**9, 10**9), sample_time=st.sampled_from([0.1, 0.5, 0.005, 1e-9, 3.0]))
+@given(k=st.integers(-(10**9), 10**9), sample_time=st.sampled_from([0.1, 0.5, 0.005, 1e-9, 3.0]))
 def test_grid_index_and_stamp_are_inverse(k, sample_time):
     grid = SampleGrid(sample_time, 0)
     assert grid.stamp(k) == k * sample_period_ns(sample_time)
@@ -101,19 +119,30 @@ def test_grid_of_a_negative_origin_starts_at_the_first_grid_point_after_the_star
 
 
 # --------------------------------------------------------------------------- sensor period
-@pytest.mark.parametrize("rate, sample_time, steps", [(10.0, 0.1, 1), (5.0, 0.1, 2), (2.0, 0.5, 1),
-                                                      (1.0 / 0.3, 0.1, 3), (1.0, 0.001, 1000)])
+@pytest.mark.parametrize(
+    "rate, sample_time, steps",
+    [(10.0, 0.1, 1), (5.0, 0.1, 2), (2.0, 0.5, 1), (1.0 / 0.3, 0.1, 3), (1.0, 0.001, 1000)],
+)
 def test_period_steps_of_whole_periods(rate, sample_time, steps):
     assert period_steps(rate, sample_time) == steps
     assert sensor_period(rate, sample_time) == pytest.approx(steps)
 
 
-@pytest.mark.parametrize("rate, sample_time, says", [
-    (3.0, 0.1, "whole multiple"), (20.0, 0.1, "whole multiple"),
-    (10.0 * (1 + 1e-5), 0.1, "whole multiple"), (5e-324, 0.1, "whole multiple"),
-    (1e-300, 5e-9, "whole multiple"), (0.0, 0.1, "finite and > 0"), (-1.0, 0.1, "finite and > 0"),
-    (math.nan, 0.1, "finite and > 0"), (True, 0.1, "finite and > 0"), (10.0, 0.0, "sample_time"),
-])
+@pytest.mark.parametrize(
+    "rate, sample_time, says",
+    [
+        (3.0, 0.1, "whole multiple"),
+        (20.0, 0.1, "whole multiple"),
+        (10.0 * (1 + 1e-5), 0.1, "whole multiple"),
+        (5e-324, 0.1, "whole multiple"),
+        (1e-300, 5e-9, "whole multiple"),
+        (0.0, 0.1, "finite and > 0"),
+        (-1.0, 0.1, "finite and > 0"),
+        (math.nan, 0.1, "finite and > 0"),
+        (True, 0.1, "finite and > 0"),
+        (10.0, 0.0, "sample_time"),
+    ],
+)
 def test_period_steps_refuses_a_period_that_is_no_whole_number_of_samples(rate, sample_time, says):
     with pytest.raises(TimeBaseError, match=says):
         period_steps(rate, sample_time)
@@ -138,11 +167,14 @@ def test_ns_per_s_and_seconds_to_ns_are_defined_once():
     seconds_to_ns is conversions' (the same function, raising the message layer's error)."""
     defines_ns = [p for p in sources() if re.search(r"^\s*NS_PER_S\s*=", p.read_text(), re.M)]
     assert [p.name for p in defines_ns] == ["timebase.py"]
-    defines_conversion = sorted(p.name for p in sources()
-                                if re.search(r"def _?seconds_to_ns\(", p.read_text()))
+    defines_conversion = sorted(
+        p.name for p in sources() if re.search(r"def _?seconds_to_ns\(", p.read_text())
+    )
     assert defines_conversion == ["conversions.py", "timebase.py"]
-    assert "timebase.seconds_to_ns(seconds)" in (ROOT / "los_interfaces_py" / "los_interfaces_py"
-                                                 / "conversions.py").read_text()
+    assert (
+        "timebase.seconds_to_ns(seconds)"
+        in (ROOT / "los_interfaces_py" / "los_interfaces_py" / "conversions.py").read_text()
+    )
 
 
 def test_no_other_sensor_period_rule_or_sample_time_check():
@@ -158,20 +190,23 @@ def test_no_other_sensor_period_rule_or_sample_time_check():
 
 def test_conversions_seconds_to_ns_is_the_time_bases(monkeypatch):
     from los_interfaces_py import conversions
+
     assert conversions.NS_PER_S is NS_PER_S
     assert conversions.seconds_to_ns(0.25) == seconds_to_ns(0.25)
     with pytest.raises(conversions.ConversionError, match="non-finite"):
         conversions.seconds_to_ns(math.nan)
     monkeypatch.setattr(tb, "seconds_to_ns", lambda seconds: 42)
-    assert conversions.seconds_to_ns(1.0) == 42        # a call, not a copy
+    assert conversions.seconds_to_ns(1.0) == 42  # a call, not a copy
 
 
 def test_the_scenario_loader_applies_the_time_bases_rules():
     scenario = scenarios.load("6.4")
-    assert [scenario.sensor_period_steps(s) for s in scenario.sensors] == \
-        [period_steps(s.rate, scenario.sample_time) for s in scenario.sensors]
+    assert [scenario.sensor_period_steps(s) for s in scenario.sensors] == [
+        period_steps(s.rate, scenario.sample_time) for s in scenario.sensors
+    ]
     raw = scenarios.bundled_path("6.2a").read_text()
     import yaml
+
     mapping = yaml.safe_load(raw)
     mapping["sample_time"] = 1e-10
     with pytest.raises(scenarios.ScenarioError, match=r"sample_time: 1e-10 s is shorter than 1"):
@@ -185,10 +220,15 @@ def test_the_scenario_loader_applies_the_time_bases_rules():
 def test_the_robot_core_uses_the_time_bases_grid_and_check():
     from los_robot_sim.core.command_schedule import CommandSchedule, ScheduledRobot
     from los_robot_sim.core.kinematics import RobotKinematics
-    robot = ScheduledRobot(RobotKinematics((0.0, 0.0), 2.0), CommandSchedule(),
-                           sample_period_ns(0.1), time_origin_ns=250_000_000)
+
+    robot = ScheduledRobot(
+        RobotKinematics((0.0, 0.0), 2.0),
+        CommandSchedule(),
+        sample_period_ns(0.1),
+        time_origin_ns=250_000_000,
+    )
     ticks = robot.advance(500_000_000)
-    assert [t.k for t in ticks] == [3, 4, 5]   # from the first grid point after the origin
+    assert [t.k for t in ticks] == [3, 4, 5]  # from the first grid point after the origin
     assert robot.sample_time == ns_to_seconds(100_000_000) == 0.1
     with pytest.raises(TimeBaseError, match="sample_time .*shorter than 1 ns"):
         RobotKinematics((0.0, 0.0), 2.0).step(1e-10)

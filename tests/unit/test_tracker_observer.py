@@ -1,15 +1,15 @@
 """Fusion tracker (local EKFs + cross-covariance + fusion) and the observer's predictors."""
+
 import math
 
 import numpy as np
 import pytest
 
 from los_interfaces_py.measurement import range_bearing
+from los_observer.observer.core.config import ObserverConfig, SensorModel
 from los_observer.observer.core.fusion import fuse
 from los_observer.observer.core.ncv import noise_gain, transition_matrix
-from los_observer.observer.core.config import ObserverConfig
 from los_observer.observer.core.observer import Observer
-from los_observer.observer.core.config import SensorModel
 from los_observer.observer.core.tracker import FusionTracker
 
 SENSORS = (SensorModel((0.0, 0.0), 1.0, 0.01), SensorModel((50.0, -20.0), 0.5, 0.02))
@@ -27,9 +27,15 @@ def run_tracker(seed, steps=40, dt=0.1, sensors=SENSORS, skip=None):
     estimate = None
     for k in range(steps):
         position = x0 + v * k * dt
-        measurements = {i: measure(rng, s, position) for i, s in enumerate(sensors) if not (skip and skip(k, i))}
+        measurements = {
+            i: measure(rng, s, position)
+            for i, s in enumerate(sensors)
+            if not (skip and skip(k, i))
+        }
         estimate = tracker.step_one(k * dt, measurements)
-    truth = np.array([*(x0 + v * (steps - 1) * dt)[:1], v[0], (x0 + v * (steps - 1) * dt)[1], v[1]])
+    truth = np.array(
+        [*(x0 + v * (steps - 1) * dt)[:1], v[0], (x0 + v * (steps - 1) * dt)[1], v[1]]
+    )
     return tracker, estimate, truth
 
 
@@ -43,8 +49,7 @@ def test_filters_started_together_share_the_velocity_prior():
 def test_fused_estimate_is_equations_36_37_of_the_local_ones():
     tracker, estimate, _ = run_tracker(seed=3)
     x, p = tracker.combined()
-    blocks = np.array([[p[0, 0], tracker.cross[0, 0, 1]],
-                       [tracker.cross[0, 1, 0], p[0, 1]]])
+    blocks = np.array([[p[0, 0], tracker.cross[0, 0, 1]], [tracker.cross[0, 1, 0], p[0, 1]]])
     expected = fuse(x[0], blocks)
     np.testing.assert_allclose(estimate.fused.state, expected.state)
     np.testing.assert_allclose(estimate.fused.covariance, expected.covariance)
@@ -68,11 +73,20 @@ def test_cross_covariance_recursion_matches_the_empirical_cross_covariance():
     for seed in range(600):
         rng = np.random.default_rng(seed)
         tracker = FusionTracker(sensors, accel_std, velocity_std)
-        truth = np.array([120.0, velocity_std * rng.standard_normal(), 80.0, velocity_std * rng.standard_normal()])
+        truth = np.array(
+            [
+                120.0,
+                velocity_std * rng.standard_normal(),
+                80.0,
+                velocity_std * rng.standard_normal(),
+            ]
+        )
         for k in range(steps):
             if k:
                 truth = f @ truth + g @ (accel_std * rng.standard_normal(2))
-            estimate = tracker.step_one(k * dt, {i: measure(rng, s, truth[[0, 2]]) for i, s in enumerate(sensors)})
+            estimate = tracker.step_one(
+                k * dt, {i: measure(rng, s, truth[[0, 2]]) for i, s in enumerate(sensors)}
+            )
         errors.append(estimate.local_states - truth)
         predicted = tracker.cross[0, 0, 1]
     errors = np.array(errors)  # (runs, 2 sensors, 4)
@@ -80,7 +94,9 @@ def test_cross_covariance_recursion_matches_the_empirical_cross_covariance():
     assert np.trace(predicted) > 0.3  # the correlation is large enough to test
     assert np.trace(empirical) == pytest.approx(np.trace(predicted), rel=0.1)
     for index in range(4):
-        assert empirical[index, index] == pytest.approx(predicted[index, index], rel=0.25, abs=0.01)
+        assert empirical[index, index] == pytest.approx(
+            predicted[index, index], rel=0.25, abs=0.01
+        )
 
 
 def test_silent_sensor_propagates_without_update():
@@ -106,7 +122,9 @@ def test_tracker_rejects_unknown_sensor_and_backward_time():
 
 
 def make_observer(delay_steps=2, predictor=True):
-    return Observer(ObserverConfig((0.0, 0.0), 5.0, 0.5, delay_steps, predictor, 0.0, 0.1, 0.5, 5.0, SENSORS))
+    return Observer(
+        ObserverConfig((0.0, 0.0), 5.0, 0.5, delay_steps, predictor, 0.0, 0.1, 0.5, 5.0, SENSORS)
+    )
 
 
 def test_robot_prediction_uses_the_commands_in_flight():
@@ -120,8 +138,11 @@ def test_robot_prediction_uses_the_commands_in_flight():
     # At t = 1.0 the first command (stamp 1.0) holds until the second's stamp 1.5, then the second.
     predicted = observer.predict_robot_position(1.0, (10.0, 0.0))
     step = 5.0 * 0.5
-    expected = (np.array([10.0, 0.0]) + step * np.array([math.cos(first.heading), math.sin(first.heading)])
-                + step * np.array([math.cos(second.heading), math.sin(second.heading)]))
+    expected = (
+        np.array([10.0, 0.0])
+        + step * np.array([math.cos(first.heading), math.sin(first.heading)])
+        + step * np.array([math.cos(second.heading), math.sin(second.heading)])
+    )
     np.testing.assert_allclose(predicted, expected)
 
 
@@ -137,10 +158,11 @@ def test_target_prediction_is_the_n_step_predictor_and_off_without_predictor():
 
 def test_adaptive_compensation_weighs_the_prediction_by_the_displacement_against_the_position_noise():
     from los_observer.observer.core.commander import prediction_weight
+
     state = np.array([[0.0, 1.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0]])
     cov = np.array([np.diag([0.01, 0.1, 0.01, 0.1]), np.diag([100.0, 0.1, 100.0, 0.1])])
-    predicted = state + np.array([2.0, 0.0, 0.0, 0.0])           # 2 m ahead
+    predicted = state + np.array([2.0, 0.0, 0.0, 0.0])  # 2 m ahead
     w = prediction_weight(state, cov, predicted)
-    assert w[0] == pytest.approx(4.0 / 4.02)                         # well known: nearly whole
-    assert w[1] == pytest.approx(4.0 / 204.0)                        # 10 m uncertain: barely
-    assert prediction_weight(state, cov, state).tolist() == [0.0, 0.0]   # no motion, no prediction
+    assert w[0] == pytest.approx(4.0 / 4.02)  # well known: nearly whole
+    assert w[1] == pytest.approx(4.0 / 204.0)  # 10 m uncertain: barely
+    assert prediction_weight(state, cov, state).tolist() == [0.0, 0.0]  # no motion, no prediction

@@ -1,10 +1,11 @@
 """Playback timing and topic selection for the player. Pure: no rclpy, no clock reads (the
 wall time enters as an argument)."""
+
 from __future__ import annotations
 
 import re
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Iterable, Mapping, Sequence
 
 
 class PlaybackError(ValueError):
@@ -15,6 +16,7 @@ class PlaybackError(ValueError):
 class PlaybackClock:
     """Bag time <-> wall time for one pass: bag time ``bag_start_ns`` plays at ``wall_start``
     [s, monotonic] and time runs ``rate`` times faster than the wall."""
+
     bag_start_ns: int
     wall_start: float
     rate: float
@@ -50,8 +52,12 @@ def _absolute(topic: str) -> str:
     return topic if topic.startswith("/") else "/" + topic
 
 
-def select_topics(available: Sequence[str], topics: Sequence[str] = (), exclude_regex: str = "",
-                  clock_from_bag_time: bool = False) -> list[str]:
+def select_topics(
+    available: Sequence[str],
+    topics: Sequence[str] = (),
+    exclude_regex: str = "",
+    clock_from_bag_time: bool = False,
+) -> list[str]:
     """The bag topics to replay: ``topics`` (all when empty), less those matching
     ``exclude_regex``; the recorded /clock is left out when the player publishes its own."""
     try:
@@ -61,7 +67,9 @@ def select_topics(available: Sequence[str], topics: Sequence[str] = (), exclude_
     wanted = {_absolute(t) for t in topics}
     unknown = sorted(wanted - set(available))
     if unknown:
-        raise PlaybackError(f"topics not in the bag: {', '.join(unknown)} (the bag has: {', '.join(available)})")
+        raise PlaybackError(
+            f"topics not in the bag: {', '.join(unknown)} (the bag has: {', '.join(available)})"
+        )
     chosen = []
     for topic in available:
         if wanted and topic not in wanted:

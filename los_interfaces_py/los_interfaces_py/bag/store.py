@@ -6,18 +6,19 @@ A bag is what rosbag2 (Jazzy) writes with the MCAP storage plugin: a folder with
 library's rosbag2 writer, reading through rosbags' reader; recovery of a file cut short (the
 recorder was killed) reads it record by record with the ``mcap`` library and writes it anew.
 """
+
 from __future__ import annotations
 
 import re
 import time
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Iterable, Iterator, Mapping, Sequence
 
 import yaml
 from rosbags.interfaces import Qos
-from rosbags.rosbag2 import ReaderError, StoragePlugin, Writer, WriterError
 from rosbags.rosbag2 import Reader as Rosbag2Reader
+from rosbags.rosbag2 import ReaderError, StoragePlugin, Writer, WriterError
 from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
 from rosbags.rosbag2.metadata import parse_qos
 from rosbags.typesys import Stores, TypesysError, get_types_from_msg, get_typestore
@@ -33,6 +34,7 @@ class BagError(RuntimeError):
 
 # ------------------------------------------------------------------------------ definitions
 
+
 class MessageDefinitions:
     """Message definitions (ros2msg text) and RIHS01 type hashes, as rosbag2 stores them.
 
@@ -47,7 +49,9 @@ class MessageDefinitions:
     def definition(self, msgtype: str) -> tuple[str, str]:
         """(ros2msg definition text, RIHS01 hash) of ``pkg/msg/Type``. Raises BagError if unknown."""
         if not _TYPE_NAME.match(msgtype):
-            raise BagError(f"message type {msgtype!r}: not a pkg/msg/Type name (services and actions are not recorded)")
+            raise BagError(
+                f"message type {msgtype!r}: not a pkg/msg/Type name (services and actions are not recorded)"
+            )
         for _ in range(64):  # each round registers one missing (nested) type
             try:
                 text, _ = self.typestore.generate_msgdef(msgtype, ros_version=2)
@@ -64,8 +68,10 @@ class MessageDefinitions:
             if path.is_file():
                 self.typestore.register(get_types_from_msg(path.read_text(), msgtype))
                 return
-        raise BagError(f"message type {msgtype}: no definition in rosbags' Jazzy types nor in "
-                       f"share/{package}/msg/{name}.msg of the ament prefixes")
+        raise BagError(
+            f"message type {msgtype}: no definition in rosbags' Jazzy types nor in "
+            f"share/{package}/msg/{name}.msg of the ament prefixes"
+        )
 
 
 def _missing_type(error: Exception, fallback: str) -> str:
@@ -79,6 +85,7 @@ def qos_from_mapping(profile: Mapping[str, object]) -> Qos:
 
 
 # ---------------------------------------------------------------------------------- writing
+
 
 @dataclass
 class _Topic:
@@ -95,15 +102,24 @@ class BagWriter:
     timestamp, and the order within one timestamp must survive).
     """
 
-    def __init__(self, path: str | Path, compression: str = "none", custom_data: Mapping[str, str] | None = None,
-                 definitions: MessageDefinitions | None = None) -> None:
+    def __init__(
+        self,
+        path: str | Path,
+        compression: str = "none",
+        custom_data: Mapping[str, str] | None = None,
+        definitions: MessageDefinitions | None = None,
+    ) -> None:
         if compression not in COMPRESSIONS:
-            raise BagError(f"compression {compression!r}: must be one of {', '.join(COMPRESSIONS)}")
+            raise BagError(
+                f"compression {compression!r}: must be one of {', '.join(COMPRESSIONS)}"
+            )
         self.path = Path(path)
         self.definitions = definitions or MessageDefinitions()
         try:
             self._writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
-            if compression == "zstd":  # zstd inside the MCAP chunks, as rosbag2's storage presets do
+            if (
+                compression == "zstd"
+            ):  # zstd inside the MCAP chunks, as rosbag2's storage presets do
                 self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
             for key, value in (custom_data or {}).items():
                 self._writer.set_custom_data(str(key), str(value))
@@ -115,13 +131,24 @@ class BagWriter:
         self._flush_pending = False
         self.closed = False
 
-    def add_topic(self, topic: str, msgtype: str, offered_qos: Sequence[Qos] = (), type_hash: str | None = None) -> None:
+    def add_topic(
+        self,
+        topic: str,
+        msgtype: str,
+        offered_qos: Sequence[Qos] = (),
+        type_hash: str | None = None,
+    ) -> None:
         """Register a topic. ``type_hash`` (RIHS01 of the publisher) overrides the computed one."""
         if topic in self.topics:
             raise BagError(f"topic {topic}: already in the bag")
         text, computed_hash = self.definitions.definition(msgtype)
-        connection = self._writer.add_connection(topic, msgtype, msgdef=text, rihs01=type_hash or computed_hash,
-                                                 offered_qos_profiles=list(offered_qos))
+        connection = self._writer.add_connection(
+            topic,
+            msgtype,
+            msgdef=text,
+            rihs01=type_hash or computed_hash,
+            offered_qos_profiles=list(offered_qos),
+        )
         self.topics[topic] = _Topic(connection)
 
     def write(self, topic: str, timestamp_ns: int, data: bytes | memoryview) -> None:
@@ -167,6 +194,7 @@ class BagWriter:
 
 # ---------------------------------------------------------------------------------- reading
 
+
 @dataclass(frozen=True)
 class TopicInfo:
     name: str
@@ -210,8 +238,14 @@ def _open_reader(path: str | Path) -> Rosbag2Reader:
     if not path.is_dir():
         raise BagError(f"bag {path}: no such folder")
     if not (path / METADATA_FILE).is_file():
-        hint = (" (an .mcap without metadata: the recorder did not finish; recover it with "
-                f"'los_bag reindex {path}')") if list(path.glob("*.mcap")) else ""
+        hint = (
+            (
+                " (an .mcap without metadata: the recorder did not finish; recover it with "
+                f"'los_bag reindex {path}')"
+            )
+            if list(path.glob("*.mcap"))
+            else ""
+        )
         raise BagError(f"bag {path}: no {METADATA_FILE}{hint}")
     reader = Rosbag2Reader(path)
     try:
@@ -230,18 +264,35 @@ def info(path: str | Path) -> BagInfo:
         topics = []
         for connection in reader.connections:
             ext = connection.ext
-            topics.append(TopicInfo(connection.topic, connection.msgtype, connection.msgcount,
-                                    tuple(getattr(ext, "offered_qos_profiles", ())), connection.digest,
-                                    getattr(ext, "serialization_format", "cdr")))
+            topics.append(
+                TopicInfo(
+                    connection.topic,
+                    connection.msgtype,
+                    connection.msgcount,
+                    tuple(getattr(ext, "offered_qos_profiles", ())),
+                    connection.digest,
+                    getattr(ext, "serialization_format", "cdr"),
+                )
+            )
         files = tuple(str(p) for p in meta.get("relative_file_paths", []))
         size = sum((folder / p).stat().st_size for p in files if (folder / p).exists())
-        compression = " ".join(str(meta.get(k) or "") for k in ("compression_format", "compression_mode")).strip()
-        return BagInfo(path=folder, storage_identifier=str(meta.get("storage_identifier", "")), files=files,
-                       size_bytes=size, start_ns=reader.start_time,
-                       end_ns=reader.end_time - 1 if reader.message_count else reader.start_time,  # rosbags: last + 1
-                       message_count=reader.message_count, topics=tuple(topics),
-                       compression=compression or _chunk_compression(folder / p for p in files),
-                       custom_data={str(k): str(v) for k, v in (meta.get("custom_data") or {}).items()})
+        compression = " ".join(
+            str(meta.get(k) or "") for k in ("compression_format", "compression_mode")
+        ).strip()
+        return BagInfo(
+            path=folder,
+            storage_identifier=str(meta.get("storage_identifier", "")),
+            files=files,
+            size_bytes=size,
+            start_ns=reader.start_time,
+            end_ns=reader.end_time - 1
+            if reader.message_count
+            else reader.start_time,  # rosbags: last + 1
+            message_count=reader.message_count,
+            topics=tuple(topics),
+            compression=compression or _chunk_compression(folder / p for p in files),
+            custom_data={str(k): str(v) for k, v in (meta.get("custom_data") or {}).items()},
+        )
     finally:
         reader.close()
 
@@ -256,12 +307,15 @@ def _metadata(folder: Path) -> dict:
 
 def _chunk_compression(paths: Iterable[Path]) -> str:
     from mcap.reader import make_reader
+
     kinds: set[str] = set()
     for path in paths:
         try:
             with open(path, "rb") as stream:
                 summary = make_reader(stream).get_summary()
-            kinds.update(c.compression or "none" for c in (summary.chunk_indexes if summary else []))
+            kinds.update(
+                c.compression or "none" for c in (summary.chunk_indexes if summary else [])
+            )
         except Exception:  # noqa: BLE001 (only a label: the reader above already validated the file)
             return "unknown"
     return ", ".join(sorted(kinds)) + " (mcap chunks)" if kinds else "none"
@@ -290,32 +344,46 @@ def read_messages(path: str | Path, topics: Iterable[str] | None = None) -> Iter
 
 def format_info(bag: BagInfo) -> str:
     """``ros2 bag info``-style text."""
+
     def stamp(ns: int) -> str:
         seconds = ns / 1e9
-        wall = time.strftime("%b %d %Y %H:%M:%S", time.gmtime(seconds)) if seconds > 1e8 else "sim time"
+        wall = (
+            time.strftime("%b %d %Y %H:%M:%S", time.gmtime(seconds))
+            if seconds > 1e8
+            else "sim time"
+        )
         return f"{wall} ({seconds:.9f})"
 
     width = max([len(t.name) for t in bag.topics] + [5])
-    lines = [f"Files:             {', '.join(bag.files)}",
-             f"Bag size:          {_human_size(bag.size_bytes)}",
-             f"Storage id:        {bag.storage_identifier}",
-             f"Compression:       {bag.compression}",
-             f"Duration:          {bag.duration_ns / 1e9:.9f}s",
-             f"Start:             {stamp(bag.start_ns) if bag.message_count else '-'}",
-             f"End:               {stamp(bag.end_ns) if bag.message_count else '-'}",
-             f"Messages:          {bag.message_count}",
-             ]
+    lines = [
+        f"Files:             {', '.join(bag.files)}",
+        f"Bag size:          {_human_size(bag.size_bytes)}",
+        f"Storage id:        {bag.storage_identifier}",
+        f"Compression:       {bag.compression}",
+        f"Duration:          {bag.duration_ns / 1e9:.9f}s",
+        f"Start:             {stamp(bag.start_ns) if bag.message_count else '-'}",
+        f"End:               {stamp(bag.end_ns) if bag.message_count else '-'}",
+        f"Messages:          {bag.message_count}",
+    ]
     if not bag.topics:
         lines.append("Topic information: none")
     for i, topic in enumerate(bag.topics):
         qos = topic.offered_qos[0] if topic.offered_qos else None
-        qos_text = (f"{qos.reliability.name.lower()}, {qos.durability.name.lower()}, depth {qos.depth}"
-                    if qos else "no QoS recorded")
-        lines.append(f"{'Topic information: ' if i == 0 else ' ' * 19}Topic: {topic.name:<{width}} | Type: {topic.msgtype} | "
-                     f"Count: {topic.count} | Serialization Format: {topic.serialization_format} | "
-                     f"QoS: {qos_text}")
+        qos_text = (
+            f"{qos.reliability.name.lower()}, {qos.durability.name.lower()}, depth {qos.depth}"
+            if qos
+            else "no QoS recorded"
+        )
+        lines.append(
+            f"{'Topic information: ' if i == 0 else ' ' * 19}Topic: {topic.name:<{width}} | Type: {topic.msgtype} | "
+            f"Count: {topic.count} | Serialization Format: {topic.serialization_format} | "
+            f"QoS: {qos_text}"
+        )
     if bag.custom_data:
-        lines.append("Custom data:       " + ", ".join(f"{k} ({len(v)} chars)" for k, v in bag.custom_data.items()))
+        lines.append(
+            "Custom data:       "
+            + ", ".join(f"{k} ({len(v)} chars)" for k, v in bag.custom_data.items())
+        )
     return "\n".join(lines)
 
 
@@ -329,13 +397,14 @@ def _human_size(size: int) -> str:
 
 # --------------------------------------------------------------------------------- recovery
 
+
 @dataclass
 class RecoveryReport:
     path: Path
     messages: int
     topics: dict[str, int]
     damaged_file: Path | None
-    stopped_at: str    # why reading stopped: "end of file" or the error at the cut
+    stopped_at: str  # why reading stopped: "end of file" or the error at the cut
 
 
 def reindex(path: str | Path) -> RecoveryReport:
@@ -359,7 +428,9 @@ def reindex(path: str | Path) -> RecoveryReport:
     if not sources:
         raise BagError(f"bag {folder}: no .mcap file to recover")
     if len(sources) > 1:
-        raise BagError(f"bag {folder}: {len(sources)} .mcap files; reindex recovers a single-file bag")
+        raise BagError(
+            f"bag {folder}: {len(sources)} .mcap files; reindex recovers a single-file bag"
+        )
     source = sources[0]
 
     schemas: dict[int, Schema] = {}
@@ -383,7 +454,7 @@ def reindex(path: str | Path) -> RecoveryReport:
         raise BagError(f"bag {folder}: nothing recoverable in {source.name} ({stopped_at})")
     compression = "none"
     try:
-        with open(source, "rb") as stream:   # the first chunk tells how the recorder compressed
+        with open(source, "rb") as stream:  # the first chunk tells how the recorder compressed
             for record in StreamReader(stream, emit_chunks=True).records:
                 if isinstance(record, Chunk):
                     compression = "zstd" if record.compression == "zstd" else "none"
@@ -393,7 +464,9 @@ def reindex(path: str | Path) -> RecoveryReport:
 
     scratch = folder.with_name(folder.name + ".reindex-tmp")
     if scratch.exists():
-        raise BagError(f"bag {folder}: {scratch} exists (a previous reindex was interrupted); remove it")
+        raise BagError(
+            f"bag {folder}: {scratch} exists (a previous reindex was interrupted); remove it"
+        )
     definitions = MessageDefinitions()
     writer = Writer(scratch, version=9, storage_plugin=StoragePlugin.MCAP)
     if compression == "zstd":
@@ -413,9 +486,14 @@ def reindex(path: str | Path) -> RecoveryReport:
             except (TypesysError, KeyError, ValueError):
                 rihs01 = definitions.definition(msgtype)[1]
             qos_text = channel.metadata.get("offered_qos_profiles", "")
-            connections[channel_id] = writer.add_connection(channel.topic, msgtype, msgdef=text, rihs01=rihs01,
-                                                            serialization_format=channel.message_encoding,
-                                                            offered_qos_profiles=parse_qos(qos_text))
+            connections[channel_id] = writer.add_connection(
+                channel.topic,
+                msgtype,
+                msgdef=text,
+                rihs01=rihs01,
+                serialization_format=channel.message_encoding,
+                offered_qos_profiles=parse_qos(qos_text),
+            )
             counts[channel.topic] = 0
         for message in messages:
             connection = connections.get(message.channel_id)

@@ -1,5 +1,6 @@
 """What every benchmark shares: the header (date, machine), markdown tables, and running
 ``los_graph`` as a subprocess with a result.json to read."""
+
 from __future__ import annotations
 
 import json
@@ -10,10 +11,10 @@ import shutil
 import subprocess
 import sys
 import tempfile
+from collections.abc import Sequence
 from dataclasses import dataclass
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
-from typing import Sequence
 
 
 def cpu_model() -> str:
@@ -34,10 +35,15 @@ def machine_line() -> str:
         load = ", load average {:.2f} {:.2f} {:.2f}".format(*os.getloadavg())
     except OSError:
         load = ""
-    blas = "".join(f", {k}={os.environ[k]}" for k in ("OPENBLAS_CORETYPE", "OPENBLAS_NUM_THREADS",
-                                                      "OMP_NUM_THREADS") if k in os.environ)
-    return (f"{datetime.now(timezone.utc).strftime('%Y-%m-%d %H:%M UTC')}; {os.cpu_count()} cores, {cpu_model()}, "
-            f"Python {platform.python_version()}, numpy {numpy.__version__}{blas}{load}")
+    blas = "".join(
+        f", {k}={os.environ[k]}"
+        for k in ("OPENBLAS_CORETYPE", "OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS")
+        if k in os.environ
+    )
+    return (
+        f"{datetime.now(UTC).strftime('%Y-%m-%d %H:%M UTC')}; {os.cpu_count()} cores, {cpu_model()}, "
+        f"Python {platform.python_version()}, numpy {numpy.__version__}{blas}{load}"
+    )
 
 
 def header(title: str, command: str) -> str:
@@ -70,7 +76,9 @@ def ros_environment(domain_id: int | None) -> dict[str, str]:
     if domain_id is not None:
         env["ROS_DOMAIN_ID"] = str(domain_id)
     env["PYTHONUNBUFFERED"] = "1"
-    os.environ.update({k: env[k] for k in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_DOMAIN_ID") if k in env})
+    os.environ.update(
+        {k: env[k] for k in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_DOMAIN_ID") if k in env}
+    )
     return env
 
 
@@ -93,8 +101,13 @@ class GraphRun:
     run_dir: Path
 
 
-def run_graph(args: Sequence[str], env: dict[str, str], run_dir: Path | None = None, timeout: float = 600.0,
-              popen_hook=None) -> GraphRun:
+def run_graph(
+    args: Sequence[str],
+    env: dict[str, str],
+    run_dir: Path | None = None,
+    timeout: float = 600.0,
+    popen_hook=None,
+) -> GraphRun:
     """Run ``los_graph ARGS --run-dir DIR --quiet`` and read its result.json.
 
     ``popen_hook(process)`` is called once the launcher has started and again (with None) when
@@ -102,7 +115,10 @@ def run_graph(args: Sequence[str], env: dict[str, str], run_dir: Path | None = N
     run_dir = Path(run_dir or tempfile.mkdtemp(prefix="los_bench_"))
     run_dir.mkdir(parents=True, exist_ok=True)
     cmd = [executable("los_graph"), *args, "--run-dir", str(run_dir), "--quiet"]
-    with open(run_dir / "los_graph.stdout", "w+") as out, open(run_dir / "los_graph.stderr", "w+") as err:
+    with (
+        open(run_dir / "los_graph.stdout", "w+") as out,
+        open(run_dir / "los_graph.stderr", "w+") as err,
+    ):
         proc = subprocess.Popen(cmd, env=env, stdout=out, stderr=err)
         try:
             if popen_hook is not None:

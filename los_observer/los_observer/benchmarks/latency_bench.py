@@ -18,6 +18,7 @@ two DDS transfers and one relay, measured before the graph starts (idle) and whi
 (n = 0 acts one sample later at the robot, the one-sample hold of README "Timing"; that is sim
 time and not part of this wall-clock latency.)
 """
+
 from __future__ import annotations
 
 import argparse
@@ -38,12 +39,22 @@ PROG = "los_bench_latency"
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n")[0])
     parser.add_argument("--scenario", default="6.2a")
-    parser.add_argument("--rate", type=float, default=1.0, help="sim-clock rate factor of the graph")
-    parser.add_argument("--time-limit", type=float, default=45.0,
-                        help="sim seconds at most (6.2a captures at 41.1 s; a run that does not capture stops here)")
-    parser.add_argument("--idle-pings", type=float, default=3.0, help="wall seconds of pings before the graph")
+    parser.add_argument(
+        "--rate", type=float, default=1.0, help="sim-clock rate factor of the graph"
+    )
+    parser.add_argument(
+        "--time-limit",
+        type=float,
+        default=45.0,
+        help="sim seconds at most (6.2a captures at 41.1 s; a run that does not capture stops here)",
+    )
+    parser.add_argument(
+        "--idle-pings", type=float, default=3.0, help="wall seconds of pings before the graph"
+    )
     parser.add_argument("--ping-hz", type=float, default=20.0)
-    parser.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: the environment's)")
+    parser.add_argument(
+        "--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: the environment's)"
+    )
     parser.add_argument("--keep", type=Path, default=None, help="keep the run folder here")
     return parser
 
@@ -69,7 +80,14 @@ def run(args: argparse.Namespace, argv) -> int:
         idle_start = time.perf_counter()
         probe.spin_for(args.idle_pings)
         idle_end = time.perf_counter()
-        graph_args = [args.scenario, "--delay-steps", "0", "--rate", f"{args.rate:g}", "--no-record"]
+        graph_args = [
+            args.scenario,
+            "--delay-steps",
+            "0",
+            "--rate",
+            f"{args.rate:g}",
+            "--no-record",
+        ]
         if args.time_limit:
             graph_args += ["--time-limit", f"{args.time_limit:g}"]
         graph = common.run_graph(graph_args, env, run_dir, popen_hook=probe.spin_until_exit)
@@ -78,8 +96,10 @@ def run(args: argparse.Namespace, argv) -> int:
         stop_process(relay)
     result = graph.result
     if result is None or result.get("failure"):
-        print(f"{PROG}: error: the graph failed: {result.get('failure') if result else graph.stderr[-2000:]}",
-              file=sys.stderr)
+        print(
+            f"{PROG}: error: the graph failed: {result.get('failure') if result else graph.stderr[-2000:]}",
+            file=sys.stderr,
+        )
         probe.close()
         return 3
     arrivals = probe.groups[""]
@@ -91,31 +111,45 @@ def run(args: argparse.Namespace, argv) -> int:
     unanswered = arrivals.unanswered()
     probe.close()
 
-    rows = [row("detection (last sensor of the sample) -> robot/cmd: end to end", lat["e2e_last"]),
-            row("detection (first sensor) -> robot/cmd", lat["e2e_first"]),
-            row("  of which: last detection -> observer/cmd (observer)", lat["observer"]),
-            row("  of which: observer/cmd -> robot/cmd (command_link, delay 0)", lat["link"]),
-            row("floor: ping -> command_link (delay 0) -> pong, during the run", during),
-            row("floor: the same, idle (before the graph started)", idle)]
+    rows = [
+        row("detection (last sensor of the sample) -> robot/cmd: end to end", lat["e2e_last"]),
+        row("detection (first sensor) -> robot/cmd", lat["e2e_first"]),
+        row("  of which: last detection -> observer/cmd (observer)", lat["observer"]),
+        row("  of which: observer/cmd -> robot/cmd (command_link, delay 0)", lat["link"]),
+        row("floor: ping -> command_link (delay 0) -> pong, during the run", during),
+        row("floor: the same, idle (before the graph started)", idle),
+    ]
     e2e = stats.summarise(lat["e2e_last"])
     floor = stats.summarise(during)
     ratio = e2e.p50 / floor.p50 if floor.count and floor.p50 > 0 else math.nan
     ratio99 = e2e.p99 / floor.p99 if floor.count and floor.p99 > 0 else math.nan
     robot, observer = result.get("robot", {}), result.get("observer", {})
-    capture = f"captured at {result['capture_time']:.2f} s" if result.get("captured") else "not captured"
+    capture = (
+        f"captured at {result['capture_time']:.2f} s" if result.get("captured") else "not captured"
+    )
     first_samples = ", ".join(f"{v * 1e3:.1f}" for v in startup)
-    summary = (f"End to end / floor (during the run): p50 {common.fmt(ratio, 2)}x, p99 {common.fmt(ratio99, 2)}x. "
-               f"Samples without a command on robot/cmd: {unanswered}. Graph counters: robot commands_late "
-               f"{robot.get('commands_late', '-')} (n = 0: a command arriving after its stamp's /clock tick), "
-               f"max_command_age_ms {robot.get('max_command_age_ms', '-')}, observer fused_with_missing_sensor "
-               f"{observer.get('fused_with_missing_sensor', '-')}. The first three samples (left out above): "
-               f"{first_samples} ms end to end.")
-    lines = [common.header(f"{PROG}: detection -> command latency through the graph (wall clock)",
-                           common.command_line(PROG, argv)),
-             (f"Scenario {scenario.name}, n = 0, rate x{args.rate:g}, no bag; {capture}, "
-              f"{result['samples']} samples; probe in the benchmark process; ROS_DOMAIN_ID={domain}."), "",
-             common.markdown_table(["path", "samples", "p50 [ms]", "p99 [ms]", "max [ms]"], rows), "",
-             summary]
+    summary = (
+        f"End to end / floor (during the run): p50 {common.fmt(ratio, 2)}x, p99 {common.fmt(ratio99, 2)}x. "
+        f"Samples without a command on robot/cmd: {unanswered}. Graph counters: robot commands_late "
+        f"{robot.get('commands_late', '-')} (n = 0: a command arriving after its stamp's /clock tick), "
+        f"max_command_age_ms {robot.get('max_command_age_ms', '-')}, observer fused_with_missing_sensor "
+        f"{observer.get('fused_with_missing_sensor', '-')}. The first three samples (left out above): "
+        f"{first_samples} ms end to end."
+    )
+    lines = [
+        common.header(
+            f"{PROG}: detection -> command latency through the graph (wall clock)",
+            common.command_line(PROG, argv),
+        ),
+        (
+            f"Scenario {scenario.name}, n = 0, rate x{args.rate:g}, no bag; {capture}, "
+            f"{result['samples']} samples; probe in the benchmark process; ROS_DOMAIN_ID={domain}."
+        ),
+        "",
+        common.markdown_table(["path", "samples", "p50 [ms]", "p99 [ms]", "max [ms]"], rows),
+        "",
+        summary,
+    ]
     print("\n".join(lines), flush=True)
     return 0
 

@@ -14,6 +14,7 @@ noise. Target and robot move on straight lines; the measurements are drawn befor
 each step). Printed: median and p90 per step, steps per second, and the growth exponent a of
 t ~ N^a (least squares in log-log, over all N and over N >= 4).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -24,38 +25,56 @@ import time
 from dataclasses import replace
 
 import numpy as np
-from los_interfaces_py.measurement import range_bearing
 
 from los_interfaces_py import scenario as scenarios
+from los_interfaces_py.measurement import range_bearing
 from los_observer.benchmarks import common, stats
-from los_observer.observer.core.config import ObserverConfig
+from los_observer.observer.core.config import ObserverConfig, SensorModel
 from los_observer.observer.core.observer import Observer
-from los_observer.observer.core.config import SensorModel
 
 PROG = "los_bench_observer"
 
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n")[0])
-    parser.add_argument("--scenario", default="6.3a", help="scenario whose observer settings are used")
-    parser.add_argument("--sizes", type=int, nargs="+", default=[1, 2, 4, 8, 16], help="numbers of sensors N")
+    parser.add_argument(
+        "--scenario", default="6.3a", help="scenario whose observer settings are used"
+    )
+    parser.add_argument(
+        "--sizes", type=int, nargs="+", default=[1, 2, 4, 8, 16], help="numbers of sensors N"
+    )
     parser.add_argument("--steps", type=int, default=300, help="timed steps per configuration")
     parser.add_argument("--warmup", type=int, default=50, help="untimed steps before them")
-    parser.add_argument("--radius", type=float, default=150.0, help="radius of the sensors' circle [m]")
+    parser.add_argument(
+        "--radius", type=float, default=150.0, help="radius of the sensors' circle [m]"
+    )
     parser.add_argument("--seed", type=int, default=0)
     return parser
 
 
-def sensor_ring(centre: tuple[float, float], radius: float, n: int, sigma_range: float,
-                sigma_bearing: float) -> tuple[SensorModel, ...]:
+def sensor_ring(
+    centre: tuple[float, float], radius: float, n: int, sigma_range: float, sigma_bearing: float
+) -> tuple[SensorModel, ...]:
     """N sensors evenly spaced on a circle around ``centre``."""
-    return tuple(SensorModel((centre[0] + radius * math.cos(2 * math.pi * i / n),
-                              centre[1] + radius * math.sin(2 * math.pi * i / n)), sigma_range, sigma_bearing)
-                 for i in range(n))
+    return tuple(
+        SensorModel(
+            (
+                centre[0] + radius * math.cos(2 * math.pi * i / n),
+                centre[1] + radius * math.sin(2 * math.pi * i / n),
+            ),
+            sigma_range,
+            sigma_bearing,
+        )
+        for i in range(n)
+    )
 
 
-def synthetic_measurements(scenario: scenarios.Scenario, sensors: tuple[SensorModel, ...], steps: int,
-                           rng: np.random.Generator) -> list[tuple[float, dict, dict]]:
+def synthetic_measurements(
+    scenario: scenarios.Scenario,
+    sensors: tuple[SensorModel, ...],
+    steps: int,
+    rng: np.random.Generator,
+) -> list[tuple[float, dict, dict]]:
     """(t, {i: [range, bearing]} of the target, the same of the robot) for ``steps`` samples."""
     ts = scenario.sample_time
     target0 = np.array(scenario.target.motion.start_position, dtype=float)
@@ -68,13 +87,21 @@ def synthetic_measurements(scenario: scenarios.Scenario, sensors: tuple[SensorMo
     for k in range(steps):
         t = k * ts
         target, robot = target0 + v_t * t, robot0 + v_r * t
-        z_t = {i: range_bearing(target, s.position) + noise[i] * rng.standard_normal(2) for i, s in enumerate(sensors)}
-        z_r = {i: range_bearing(robot, s.position) + noise[i] * rng.standard_normal(2) for i, s in enumerate(sensors)}
+        z_t = {
+            i: range_bearing(target, s.position) + noise[i] * rng.standard_normal(2)
+            for i, s in enumerate(sensors)
+        }
+        z_r = {
+            i: range_bearing(robot, s.position) + noise[i] * rng.standard_normal(2)
+            for i, s in enumerate(sensors)
+        }
         samples.append((t, z_t, z_r))
     return samples
 
 
-def time_steps(config: ObserverConfig, samples, warmup: int, with_centralised: bool) -> list[float]:
+def time_steps(
+    config: ObserverConfig, samples, warmup: int, with_centralised: bool
+) -> list[float]:
     """Seconds per ``Observer.step`` for the samples after the first ``warmup``."""
     observer = Observer(config, with_centralised=with_centralised)
     times = []
@@ -110,20 +137,36 @@ def time_ekf_engines(steps: int, seed: int, runs: int = 1000) -> dict[str, float
     core's functions over ``runs`` runs at once (per run), measured in this process."""
     from filterpy.kalman import ExtendedKalmanFilter
 
-    from los_interfaces_py.measurement import (range_bearing_residual, state_range_bearing,
-                                               state_range_bearing_jacobian)
+    from los_interfaces_py.measurement import (
+        range_bearing_residual,
+        state_range_bearing,
+        state_range_bearing_jacobian,
+    )
     from los_observer.observer.core import ekf
     from los_observer.observer.core.ncv import process_noise, transition_matrix
+
     x0, z = _ekf_samples(steps, seed)
     p0, r = np.diag([1.0, 4.0, 1.0, 4.0]), np.diag([1.0, 1e-4])
     f, q, sensor = transition_matrix(0.1), process_noise(0.1, 0.5), np.zeros(2)
     reference = ExtendedKalmanFilter(dim_x=4, dim_z=2)
-    reference.x, reference.P, reference.F, reference.Q, reference.R = x0.reshape(4, 1), p0.copy(), f, q, r
+    reference.x, reference.P, reference.F, reference.Q, reference.R = (
+        x0.reshape(4, 1),
+        p0.copy(),
+        f,
+        q,
+        r,
+    )
     start = time.perf_counter()
     for zk in z:
         reference.predict()
-        reference.update(zk.reshape(2, 1), state_range_bearing_jacobian, state_range_bearing, args=(sensor,),
-                         hx_args=(sensor,), residual=range_bearing_residual)
+        reference.update(
+            zk.reshape(2, 1),
+            state_range_bearing_jacobian,
+            state_range_bearing,
+            args=(sensor,),
+            hx_args=(sensor,),
+            residual=range_bearing_residual,
+        )
     filterpy_step = (time.perf_counter() - start) / steps
     one = ekf.LocalEKF((0.0, 0.0), 1.0, 0.01, 0.5)
     one.initialise(x0, p0)
@@ -144,13 +187,23 @@ def time_ekf_engines(steps: int, seed: int, runs: int = 1000) -> dict[str, float
 
 def engine_table(steps: int, seed: int) -> str:
     t = time_ekf_engines(steps, seed)
-    rows = [["filterpy ExtendedKalmanFilter, one run", f"{t['filterpy'] * 1e6:.1f}", "1.00"],
-            ["core (ekf.predict + ekf.update), one run", f"{t['core'] * 1e6:.1f}",
-             f"{t['core'] / t['filterpy']:.2f}"],
-            [f"core, {t['runs']} runs at once (per run)", f"{t['batched'] * 1e6:.2f}",
-             f"{t['batched'] / t['filterpy']:.3f}"]]
-    return ("One EKF step (predict + range-bearing update), same process:\n\n"
-            + common.markdown_table(["engine", "time per step [us]", "ratio to filterpy"], rows))
+    rows = [
+        ["filterpy ExtendedKalmanFilter, one run", f"{t['filterpy'] * 1e6:.1f}", "1.00"],
+        [
+            "core (ekf.predict + ekf.update), one run",
+            f"{t['core'] * 1e6:.1f}",
+            f"{t['core'] / t['filterpy']:.2f}",
+        ],
+        [
+            f"core, {t['runs']} runs at once (per run)",
+            f"{t['batched'] * 1e6:.2f}",
+            f"{t['batched'] / t['filterpy']:.3f}",
+        ],
+    ]
+    return (
+        "One EKF step (predict + range-bearing update), same process:\n\n"
+        + common.markdown_table(["engine", "time per step [us]", "ratio to filterpy"], rows)
+    )
 
 
 def run(args: argparse.Namespace) -> list[dict]:
@@ -159,10 +212,17 @@ def run(args: argparse.Namespace) -> list[dict]:
     first = base.sensors[0]
     rows = []
     for n in args.sizes:
-        sensors = sensor_ring(scenario.target.motion.start_position, args.radius, n, first.sigma_range,
-                              first.sigma_bearing)
+        sensors = sensor_ring(
+            scenario.target.motion.start_position,
+            args.radius,
+            n,
+            first.sigma_range,
+            first.sigma_bearing,
+        )
         config = replace(base, sensors=sensors)
-        samples = synthetic_measurements(scenario, sensors, args.warmup + args.steps, np.random.default_rng(args.seed))
+        samples = synthetic_measurements(
+            scenario, sensors, args.warmup + args.steps, np.random.default_rng(args.seed)
+        )
         row = {"n": n}
         for centralised in (False, True):
             summary = stats.summarise(time_steps(config, samples, args.warmup, centralised))
@@ -182,23 +242,56 @@ def format_table(rows: list[dict], args: argparse.Namespace, argv) -> str:
     table_rows = []
     for r in rows:
         f, c = r["fused"], r["central"]
-        table_rows.append([r["n"], f"{f.p50 * 1e3:.3f}", f"{f.p90 * 1e3:.3f}", f"{1.0 / f.p50:,.0f}",
-                           f"{c.p50 * 1e3:.3f}", f"{c.p90 * 1e3:.3f}", f"{c.p50 / f.p50:.2f}"])
+        table_rows.append(
+            [
+                r["n"],
+                f"{f.p50 * 1e3:.3f}",
+                f"{f.p90 * 1e3:.3f}",
+                f"{1.0 / f.p50:,.0f}",
+                f"{c.p50 * 1e3:.3f}",
+                f"{c.p90 * 1e3:.3f}",
+                f"{c.p50 / f.p50:.2f}",
+            ]
+        )
     table = common.markdown_table(
-        ["N sensors", "fused step p50 [ms]", "p90 [ms]", "steps/s (p50)", "with centralised EKF p50 [ms]", "p90 [ms]",
-         "ratio"], table_rows)
+        [
+            "N sensors",
+            "fused step p50 [ms]",
+            "p90 [ms]",
+            "steps/s (p50)",
+            "with centralised EKF p50 [ms]",
+            "p90 [ms]",
+            "ratio",
+        ],
+        table_rows,
+    )
     largest = sorted({r["n"] for r in rows})[-2:]
-    growth = (f"Growth t ~ N^a of the median (log-log least squares): without the centralised EKF a = "
-              f"{growth_text(rows, 'fused')} over all N, {growth_text(rows, 'fused', 4)} over N >= 4, "
-              f"{growth_text(rows, 'fused', largest[0])} from N = {largest[0]} to {largest[-1]}; with it a = "
-              f"{growth_text(rows, 'central')}, {growth_text(rows, 'central', 4)}, "
-              f"{growth_text(rows, 'central', largest[0])}.")
-    setup = (f"Observer.step (target + robot trackers and the LOS command) on scenario {args.scenario}'s settings, "
-             f"N sensors on a {args.radius:g} m circle around the target's start, {args.steps} timed steps after "
-             f"{args.warmup} warm-up, measurements from default_rng({args.seed}).")
-    return "\n".join([common.header(f"{PROG}: observer core time per fused step",
-                                    common.command_line(PROG, argv)), setup, "", table, "", growth, "",
-                      engine_table(args.steps + args.warmup, args.seed)])
+    growth = (
+        f"Growth t ~ N^a of the median (log-log least squares): without the centralised EKF a = "
+        f"{growth_text(rows, 'fused')} over all N, {growth_text(rows, 'fused', 4)} over N >= 4, "
+        f"{growth_text(rows, 'fused', largest[0])} from N = {largest[0]} to {largest[-1]}; with it a = "
+        f"{growth_text(rows, 'central')}, {growth_text(rows, 'central', 4)}, "
+        f"{growth_text(rows, 'central', largest[0])}."
+    )
+    setup = (
+        f"Observer.step (target + robot trackers and the LOS command) on scenario {args.scenario}'s settings, "
+        f"N sensors on a {args.radius:g} m circle around the target's start, {args.steps} timed steps after "
+        f"{args.warmup} warm-up, measurements from default_rng({args.seed})."
+    )
+    return "\n".join(
+        [
+            common.header(
+                f"{PROG}: observer core time per fused step", common.command_line(PROG, argv)
+            ),
+            setup,
+            "",
+            table,
+            "",
+            growth,
+            "",
+            engine_table(args.steps + args.warmup, args.seed),
+        ]
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -209,7 +302,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{PROG}: error: {error}", file=sys.stderr)
         return 2
     if args.steps < 1 or args.warmup < 0 or any(n < 1 for n in args.sizes) or args.radius <= 0:
-        print(f"{PROG}: error: --steps >= 1, --warmup >= 0, --sizes >= 1 and --radius > 0 required", file=sys.stderr)
+        print(
+            f"{PROG}: error: --steps >= 1, --warmup >= 0, --sizes >= 1 and --radius > 0 required",
+            file=sys.stderr,
+        )
         return 2
     print(format_table(run(args), args, argv), flush=True)
     return 0

@@ -6,6 +6,7 @@ Subscriptions are raw (``raw=True``): the header stamp is read from the first by
 CDR payload (encapsulation, then ``std_msgs/Header`` = ``int32 sec, uint32 nanosec, ...``), so
 the probe never deserializes a message and adds as little as it can to what it measures.
 """
+
 from __future__ import annotations
 
 import struct
@@ -24,7 +25,7 @@ RELAY_NODE = "los_bench_relay"
 
 def header_stamp_ns(data: bytes) -> int:
     """The header stamp [ns] of a serialized message that starts with std_msgs/Header."""
-    little = data[1] in (1, 3)   # CDR_LE / PL_CDR_LE (encapsulation id 0x0001 / 0x0003)
+    little = data[1] in (1, 3)  # CDR_LE / PL_CDR_LE (encapsulation id 0x0001 / 0x0003)
     sec, nanosec = struct.unpack_from("<iI" if little else ">iI", data, 4)
     return sec * 1_000_000_000 + nanosec
 
@@ -32,6 +33,7 @@ def header_stamp_ns(data: bytes) -> int:
 @dataclass
 class GroupArrivals:
     """Arrival times [s, perf_counter] by header stamp [ns] for one group."""
+
     detections: dict[int, list[float]] = field(default_factory=lambda: defaultdict(list))
     observer_cmd: dict[int, float] = field(default_factory=dict)
     robot_cmd: dict[int, float] = field(default_factory=dict)
@@ -75,14 +77,21 @@ class GroupArrivals:
 class LatencyProbe:
     """Subscribes to the detections and commands of the given groups; pings the relay."""
 
-    def __init__(self, domain_id: int | None, namespaces: list[str], sensor_names: list[str],
-                 observer_cmd: bool = True, ping_hz: float = 20.0) -> None:
+    def __init__(
+        self,
+        domain_id: int | None,
+        namespaces: list[str],
+        sensor_names: list[str],
+        observer_cmd: bool = True,
+        ping_hz: float = 20.0,
+    ) -> None:
         import rclpy
         from geometry_msgs.msg import TwistStamped
-        from los_interfaces_py.ros_params import qos_profile
         from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor
         from sensor_msgs.msg import PointCloud2
+
+        from los_interfaces_py.ros_params import qos_profile
 
         self._rclpy = rclpy
         self.context = Context()
@@ -94,19 +103,33 @@ class LatencyProbe:
         self.groups = {ns: GroupArrivals() for ns in namespaces}
         for ns, arrivals in self.groups.items():
             for name in sensor_names:
-                self.node.create_subscription(PointCloud2, f"{ns}/{topics.detections_topic(name)}",
-                                              lambda data, a=arrivals: self._on_detection(a, data), qos, raw=True)
-            self.node.create_subscription(TwistStamped, f"{ns}/{topics.ROBOT_COMMAND.name}",
-                                          lambda data, a=arrivals: self._on_command(a.robot_cmd, data), qos, raw=True)
+                self.node.create_subscription(
+                    PointCloud2,
+                    f"{ns}/{topics.detections_topic(name)}",
+                    lambda data, a=arrivals: self._on_detection(a, data),
+                    qos,
+                    raw=True,
+                )
+            self.node.create_subscription(
+                TwistStamped,
+                f"{ns}/{topics.ROBOT_COMMAND.name}",
+                lambda data, a=arrivals: self._on_command(a.robot_cmd, data),
+                qos,
+                raw=True,
+            )
             if observer_cmd:
-                self.node.create_subscription(TwistStamped, f"{ns}/{topics.COMMAND.name}",
-                                              lambda data, a=arrivals: self._on_command(a.observer_cmd, data), qos,
-                                              raw=True)
+                self.node.create_subscription(
+                    TwistStamped,
+                    f"{ns}/{topics.COMMAND.name}",
+                    lambda data, a=arrivals: self._on_command(a.observer_cmd, data),
+                    qos,
+                    raw=True,
+                )
         self._twist = TwistStamped
         self.ping_pub = self.node.create_publisher(TwistStamped, PING_TOPIC, qos)
         self.node.create_subscription(TwistStamped, PONG_TOPIC, self._on_pong, qos, raw=True)
         self.ping_sent: dict[int, float] = {}
-        self.pongs: list[tuple[float, float]] = []   # (send time, one-way relay time) [s]
+        self.pongs: list[tuple[float, float]] = []  # (send time, one-way relay time) [s]
         self._seq = 0
         self.pinging = False
         self.node.create_timer(1.0 / ping_hz, self._ping)
@@ -151,15 +174,22 @@ class LatencyProbe:
     def wait_for_relay(self, timeout: float = 30.0) -> bool:
         end = time.perf_counter() + timeout
         while time.perf_counter() < end:
-            if self.ping_pub.get_subscription_count() >= 1 and self.node.count_publishers(PONG_TOPIC) >= 1:
-                self.spin_for(0.5)   # let the relay's reader and writer match both ways
+            if (
+                self.ping_pub.get_subscription_count() >= 1
+                and self.node.count_publishers(PONG_TOPIC) >= 1
+            ):
+                self.spin_for(0.5)  # let the relay's reader and writer match both ways
                 return True
             self.executor.spin_once(timeout_sec=0.05)
         return False
 
     def relay_times(self, start: float | None = None, end: float | None = None) -> list[float]:
         """One-way relay times [s] of the pings sent within [start, end] (perf_counter)."""
-        return [dt for sent, dt in self.pongs if (start is None or sent >= start) and (end is None or sent <= end)]
+        return [
+            dt
+            for sent, dt in self.pongs
+            if (start is None or sent >= start) and (end is None or sent <= end)
+        ]
 
     def close(self) -> None:
         self.executor.shutdown()
@@ -171,10 +201,27 @@ def start_relay(env: dict[str, str], log_path) -> subprocess.Popen:
     """A command_link process with zero delay (wall time) relaying the probe's pings to pongs."""
     log = open(log_path, "w")  # noqa: SIM115 (closed with the process by the caller's exit)
     return subprocess.Popen(
-        [common.executable("command_link"), "--ros-args", "-r", f"__node:={RELAY_NODE}",
-         "-p", f"input_topic:={PING_TOPIC}", "-p", f"output_topic:={PONG_TOPIC}",
-         "-p", f"message_type:={topics.COMMAND.type_name}", "-p", "delay:=0.0", "-p", "use_sim_time:=false"],
-        env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+        [
+            common.executable("command_link"),
+            "--ros-args",
+            "-r",
+            f"__node:={RELAY_NODE}",
+            "-p",
+            f"input_topic:={PING_TOPIC}",
+            "-p",
+            f"output_topic:={PONG_TOPIC}",
+            "-p",
+            f"message_type:={topics.COMMAND.type_name}",
+            "-p",
+            "delay:=0.0",
+            "-p",
+            "use_sim_time:=false",
+        ],
+        env=env,
+        stdout=log,
+        stderr=subprocess.STDOUT,
+        start_new_session=True,
+    )
 
 
 def stop_process(proc: subprocess.Popen, timeout: float = 10.0) -> None:

@@ -17,6 +17,7 @@ passes, then bisects between the highest pass and the lowest fail until they are
 ``--tolerance`` of each other or ``--max-runs`` rates were tried. Printed: every tried rate with
 its counters, and the answer.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -36,13 +37,25 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--scenario", default="6.4")
     parser.add_argument("--start", type=float, default=4.0, help="first rate factor tried")
     parser.add_argument("--max-rate", type=float, default=128.0, help="highest rate tried")
-    parser.add_argument("--min-rate", type=float, default=0.5, help="lowest rate tried (when the start fails)")
-    parser.add_argument("--tolerance", type=float, default=0.1, help="relative width at which bisection stops")
+    parser.add_argument(
+        "--min-rate", type=float, default=0.5, help="lowest rate tried (when the start fails)"
+    )
+    parser.add_argument(
+        "--tolerance", type=float, default=0.1, help="relative width at which bisection stops"
+    )
     parser.add_argument("--max-runs", type=int, default=9, help="most rates tried")
-    parser.add_argument("--repeats", type=int, default=1, help="runs per rate; a rate passes if all pass")
-    parser.add_argument("--time-limit", type=float, default=40.0,
-                        help="sim seconds per run (6.4 captures at 23.84 s; a run that does not capture stops here)")
-    parser.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: the environment's)")
+    parser.add_argument(
+        "--repeats", type=int, default=1, help="runs per rate; a rate passes if all pass"
+    )
+    parser.add_argument(
+        "--time-limit",
+        type=float,
+        default=40.0,
+        help="sim seconds per run (6.4 captures at 23.84 s; a run that does not capture stops here)",
+    )
+    parser.add_argument(
+        "--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: the environment's)"
+    )
     return parser
 
 
@@ -51,27 +64,46 @@ def build_parser() -> argparse.ArgumentParser:
 MIN_ACHIEVED_FRACTION = 0.95
 
 
-def judge(result: dict | None, returncode: int, offline_capture: float | None = None,
-          rate: float | None = None) -> tuple[bool, dict]:
+def judge(
+    result: dict | None,
+    returncode: int,
+    offline_capture: float | None = None,
+    rate: float | None = None,
+) -> tuple[bool, dict]:
     """Whether one run passed (no late command, no sample fused with a missing sensor, the clock
     at >= 95 % of ``rate``, no failure), and the counters shown for it (with whether it captured
     exactly when the offline simulator does: the test is necessary for that, not sufficient)."""
     if result is None:
         return False, {"failure": f"no result (exit {returncode})"}
-    robot, observer, link = result.get("robot", {}), result.get("observer", {}), result.get("link", {})
+    robot, observer, link = (
+        result.get("robot", {}),
+        result.get("observer", {}),
+        result.get("link", {}),
+    )
     late = int(robot.get("commands_late", -1))
     missing = int(observer.get("fused_with_missing_sensor", -1))
     clock = result.get("clock") or {}
     achieved = float(clock.get("achieved_rate_factor", "nan"))
-    counters = {"late": late, "missing": missing, "early": robot.get("commands_early", "-"),
-                "applied": robot.get("commands_applied", "-"), "age": robot.get("max_command_age_ms", "-"),
-                "link_max": link.get("applied_delay_max_ms", "-"),
-                "superseded": robot.get("commands_superseded", "-"), "timeouts": robot.get("command_timeouts", "-"),
-                "captured": f"{result['capture_time']:.2f} s" if result.get("captured") else "no",
-                "exact": (offline_capture is not None and bool(result.get("captured"))
-                          and abs(result["capture_time"] - offline_capture) < 1e-6),
-                "achieved": achieved, "slipped": clock.get("slipped_steps", "-"),
-                "wall": result.get("wall_seconds", math.nan), "failure": result.get("failure")}
+    counters = {
+        "late": late,
+        "missing": missing,
+        "early": robot.get("commands_early", "-"),
+        "applied": robot.get("commands_applied", "-"),
+        "age": robot.get("max_command_age_ms", "-"),
+        "link_max": link.get("applied_delay_max_ms", "-"),
+        "superseded": robot.get("commands_superseded", "-"),
+        "timeouts": robot.get("command_timeouts", "-"),
+        "captured": f"{result['capture_time']:.2f} s" if result.get("captured") else "no",
+        "exact": (
+            offline_capture is not None
+            and bool(result.get("captured"))
+            and abs(result["capture_time"] - offline_capture) < 1e-6
+        ),
+        "achieved": achieved,
+        "slipped": clock.get("slipped_steps", "-"),
+        "wall": result.get("wall_seconds", math.nan),
+        "failure": result.get("failure"),
+    }
     # A run in which nothing reached the robot passes no test (it happened: no detection at all).
     moved = int(robot.get("commands_applied", 0)) > 0 and int(observer.get("samples_fused", 0)) > 0
     if not moved:
@@ -79,15 +111,22 @@ def judge(result: dict | None, returncode: int, offline_capture: float | None = 
     held_rate = rate is None or achieved >= MIN_ACHIEVED_FRACTION * rate
     if not held_rate:
         counters["failure"] = counters["failure"] or f"clock ran at x{achieved:.2f}"
-    return late == 0 and missing == 0 and moved and held_rate and not result.get("failure"), counters
+    return late == 0 and missing == 0 and moved and held_rate and not result.get(
+        "failure"
+    ), counters
 
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         scenarios.load(args.scenario)
-        search = stats.RateSearch(start=args.start, max_rate=args.max_rate, min_rate=args.min_rate,
-                                  rel_tol=args.tolerance, max_runs=args.max_runs)
+        search = stats.RateSearch(
+            start=args.start,
+            max_rate=args.max_rate,
+            min_rate=args.min_rate,
+            rel_tol=args.tolerance,
+            max_runs=args.max_runs,
+        )
         if args.repeats < 1:
             raise ValueError("--repeats must be >= 1")
     except (scenarios.ScenarioError, ValueError) as error:
@@ -103,40 +142,112 @@ def main(argv: list[str] | None = None) -> int:
     while (rate := search.next_rate()) is not None:
         passed = True
         for repeat in range(args.repeats):
-            run = common.run_graph([args.scenario, "--rate", f"{rate:g}", "--no-record", "--time-limit",
-                                    f"{args.time_limit:g}"], env,
-                                   work / f"x{rate:g}_{repeat}")
+            run = common.run_graph(
+                [
+                    args.scenario,
+                    "--rate",
+                    f"{rate:g}",
+                    "--no-record",
+                    "--time-limit",
+                    f"{args.time_limit:g}",
+                ],
+                env,
+                work / f"x{rate:g}_{repeat}",
+            )
             ok, c = judge(run.result, run.returncode, offline_capture, rate)
             passed = passed and ok
-            rows.append([f"x{rate:g}", repeat + 1, "pass" if ok else "FAIL", common.fmt(c.get("achieved"), 2),
-                         c.get("slipped", "-"), c["late"], c["missing"],
-                         c.get("early", "-"), c.get("applied", "-"), c.get("superseded", "-"), c.get("timeouts", "-"),
-                         c.get("age", "-"), c.get("link_max", "-"), c.get("captured", "-"),
-                         "yes" if c.get("exact") else "no", common.fmt(c.get("wall"), 1), c.get("failure") or ""])
-            if ok and c.get("exact") and c.get("superseded") in ("0", "-") and c.get("timeouts") in ("0", "-"):
+            rows.append(
+                [
+                    f"x{rate:g}",
+                    repeat + 1,
+                    "pass" if ok else "FAIL",
+                    common.fmt(c.get("achieved"), 2),
+                    c.get("slipped", "-"),
+                    c["late"],
+                    c["missing"],
+                    c.get("early", "-"),
+                    c.get("applied", "-"),
+                    c.get("superseded", "-"),
+                    c.get("timeouts", "-"),
+                    c.get("age", "-"),
+                    c.get("link_max", "-"),
+                    c.get("captured", "-"),
+                    "yes" if c.get("exact") else "no",
+                    common.fmt(c.get("wall"), 1),
+                    c.get("failure") or "",
+                ]
+            )
+            if (
+                ok
+                and c.get("exact")
+                and c.get("superseded") in ("0", "-")
+                and c.get("timeouts") in ("0", "-")
+            ):
                 strict.append(rate)
-            print(f"  x{rate:g} run {repeat + 1}: {'pass' if ok else 'FAIL'} (late {c['late']}, missing "
-                  f"{c['missing']})", file=sys.stderr, flush=True)
+            print(
+                f"  x{rate:g} run {repeat + 1}: {'pass' if ok else 'FAIL'} (late {c['late']}, missing "
+                f"{c['missing']})",
+                file=sys.stderr,
+                flush=True,
+            )
             if not ok:
                 break
         search.record(rate, passed)
     answer = search.answer
     table = common.markdown_table(
-        ["rate", "run", "verdict", "clock achieved", "slipped_steps", "commands_late", "fused_with_missing_sensor", "commands_early", "commands_applied",
-         "commands_superseded", "command_timeouts", "max_command_age_ms", "link applied_delay_max_ms", "captured",
-         "= offline", "wall [s]", "failure"], rows)
-    exact_text = (f" Also exact (capture at the offline simulator's {offline_capture:.2f} s, no superseded command, "
-                  f"no command timeout) up to x{max(strict):g} among the rates tried." if strict and offline_capture
-                  else " No passing run was also exact (the offline simulator's capture, no superseded command, "
-                       "no command timeout).")
-    bracket = (f"the lowest failing rate tried was x{search.lowest_fail:g}" if search.lowest_fail is not None
-               else f"no rate up to x{args.max_rate:g} failed")
-    setup = (f"Scenario {args.scenario} (n = 2, predictor) through `los_graph --no-record`; doubling from "
-             f"x{args.start:g}, then bisection to {args.tolerance:.0%}; {args.repeats} run(s) per rate.")
-    lines = [common.header(f"{PROG}: highest sim-clock rate with no late command and no missing sensor",
-                           common.command_line(PROG, argv)), setup, "", table, "",
-             (f"Answer: x{answer:g} ({bracket})." if answer is not None
-              else f"Answer: none (every rate down to x{args.min_rate:g} failed).") + exact_text]
+        [
+            "rate",
+            "run",
+            "verdict",
+            "clock achieved",
+            "slipped_steps",
+            "commands_late",
+            "fused_with_missing_sensor",
+            "commands_early",
+            "commands_applied",
+            "commands_superseded",
+            "command_timeouts",
+            "max_command_age_ms",
+            "link applied_delay_max_ms",
+            "captured",
+            "= offline",
+            "wall [s]",
+            "failure",
+        ],
+        rows,
+    )
+    exact_text = (
+        f" Also exact (capture at the offline simulator's {offline_capture:.2f} s, no superseded command, "
+        f"no command timeout) up to x{max(strict):g} among the rates tried."
+        if strict and offline_capture
+        else " No passing run was also exact (the offline simulator's capture, no superseded command, "
+        "no command timeout)."
+    )
+    bracket = (
+        f"the lowest failing rate tried was x{search.lowest_fail:g}"
+        if search.lowest_fail is not None
+        else f"no rate up to x{args.max_rate:g} failed"
+    )
+    setup = (
+        f"Scenario {args.scenario} (n = 2, predictor) through `los_graph --no-record`; doubling from "
+        f"x{args.start:g}, then bisection to {args.tolerance:.0%}; {args.repeats} run(s) per rate."
+    )
+    lines = [
+        common.header(
+            f"{PROG}: highest sim-clock rate with no late command and no missing sensor",
+            common.command_line(PROG, argv),
+        ),
+        setup,
+        "",
+        table,
+        "",
+        (
+            f"Answer: x{answer:g} ({bracket})."
+            if answer is not None
+            else f"Answer: none (every rate down to x{args.min_rate:g} failed)."
+        )
+        + exact_text,
+    ]
     print("\n".join(lines), flush=True)
     return 0
 

@@ -19,6 +19,7 @@ host (launcher.LOCALHOST_PARTICIPANTS), and a graph of K groups has 6 K + 2 part
 for the probe and its relay: K = 8 cannot connect, so such a K is listed as not run (``--force``
 tries it; it ends when sim_clock has not started within the connect timeout).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -41,22 +42,45 @@ from los_observer.bringup.launcher import (
 )
 
 PROG = "los_bench_scale"
-KINDS = ["observer", "sensor", "target_sim", "robot_sim", "command_link", "sim_clock", LAUNCHER_PROCESS]
+KINDS = [
+    "observer",
+    "sensor",
+    "target_sim",
+    "robot_sim",
+    "command_link",
+    "sim_clock",
+    LAUNCHER_PROCESS,
+]
 
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n")[0])
     parser.add_argument("--groups", type=int, nargs="+", default=[1, 2, 4, 8], help="values of K")
-    parser.add_argument("--scenario", default="6.4", help="every group's scenario (6.4: T_s = 0.5 s)")
-    parser.add_argument("--delay-steps", type=int, default=0, help="n of every group (0: latency by stamp)")
+    parser.add_argument(
+        "--scenario", default="6.4", help="every group's scenario (6.4: T_s = 0.5 s)"
+    )
+    parser.add_argument(
+        "--delay-steps", type=int, default=0, help="n of every group (0: latency by stamp)"
+    )
     parser.add_argument("--rate", type=float, default=2.0, help="sim-clock rate factor")
-    parser.add_argument("--time-limit", type=float, default=45.0,
-                        help="sim seconds at most (6.4 captures at 23.4 s with n = 0, 6.2a at 41.1 s; a run that does not capture stops here)")
-    parser.add_argument("--no-probe", action="store_true", help="no latency probe (CPU and capture only)")
-    parser.add_argument("--force", action="store_true",
-                        help=f"also run a K whose graph has more than {LOCALHOST_PARTICIPANTS} DDS participants "
-                             "under LOCALHOST discovery (it cannot connect there)")
-    parser.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: the environment's)")
+    parser.add_argument(
+        "--time-limit",
+        type=float,
+        default=45.0,
+        help="sim seconds at most (6.4 captures at 23.4 s with n = 0, 6.2a at 41.1 s; a run that does not capture stops here)",
+    )
+    parser.add_argument(
+        "--no-probe", action="store_true", help="no latency probe (CPU and capture only)"
+    )
+    parser.add_argument(
+        "--force",
+        action="store_true",
+        help=f"also run a K whose graph has more than {LOCALHOST_PARTICIPANTS} DDS participants "
+        "under LOCALHOST discovery (it cannot connect there)",
+    )
+    parser.add_argument(
+        "--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: the environment's)"
+    )
     return parser
 
 
@@ -81,10 +105,24 @@ def cpu_by_kind(processes: dict, sensor_names: set[str]) -> tuple[dict[str, floa
 def run_one(k: int, args: argparse.Namespace, scenario, env, domain: int, work: Path) -> dict:
     namespaces = group_namespaces(k)
     sensor_names = [s.name for s in scenario.sensors]
-    probe = None if args.no_probe else LatencyProbe(domain, namespaces, sensor_names, observer_cmd=False)
+    probe = (
+        None
+        if args.no_probe
+        else LatencyProbe(domain, namespaces, sensor_names, observer_cmd=False)
+    )
     relay = None if probe is None else start_relay(env, work / f"relay_k{k}.log")
-    graph_args = [args.scenario, "--groups", str(k), "--delay-steps", str(args.delay_steps), "--rate",
-                  f"{args.rate:g}", "--no-record", "--connect-timeout", str(60 + 20 * k)]
+    graph_args = [
+        args.scenario,
+        "--groups",
+        str(k),
+        "--delay-steps",
+        str(args.delay_steps),
+        "--rate",
+        f"{args.rate:g}",
+        "--no-record",
+        "--connect-timeout",
+        str(60 + 20 * k),
+    ]
     if args.time_limit:
         graph_args += ["--time-limit", f"{args.time_limit:g}"]
     probe_cpu = math.nan
@@ -94,8 +132,13 @@ def run_one(k: int, args: argparse.Namespace, scenario, env, domain: int, work: 
                 raise RuntimeError("the relay (command_link) did not connect")
             probe.pinging = True
         cpu0 = time.process_time()
-        run = common.run_graph(graph_args, env, work / f"k{k}", timeout=600,
-                               popen_hook=probe.spin_until_exit if probe is not None else None)
+        run = common.run_graph(
+            graph_args,
+            env,
+            work / f"k{k}",
+            timeout=600,
+            popen_hook=probe.spin_until_exit if probe is not None else None,
+        )
         probe_cpu_seconds = time.process_time() - cpu0
     finally:
         if probe is not None:
@@ -104,27 +147,40 @@ def run_one(k: int, args: argparse.Namespace, scenario, env, domain: int, work: 
             stop_process(relay)
     result = run.result or {}
     groups = result.get("group_results") or ({"": result} if result else {})
-    row = {"k": k, "returncode": run.returncode, "failure": result.get("failure") or (None if run.result else
-                                                                                     run.stderr[-300:]),
-           "processes": len(result.get("processes", {})) - 1 if result else 0,
-           "captured": sum(1 for g in groups.values() if g.get("captured")),
-           "capture_times": [g["capture_time"] for g in groups.values() if g.get("captured")],
-           "missing": sum(int(g.get("observer", {}).get("fused_with_missing_sensor", 0)) for g in groups.values()),
-           "max_age": max((float(g.get("robot", {}).get("max_command_age_ms", "nan")) for g in groups.values()),
-                          default=math.nan),
-           "wall": result.get("wall_seconds", math.nan), "run_wall": result.get("run_wall_seconds") or math.nan}
+    row = {
+        "k": k,
+        "returncode": run.returncode,
+        "failure": result.get("failure") or (None if run.result else run.stderr[-300:]),
+        "processes": len(result.get("processes", {})) - 1 if result else 0,
+        "captured": sum(1 for g in groups.values() if g.get("captured")),
+        "capture_times": [g["capture_time"] for g in groups.values() if g.get("captured")],
+        "missing": sum(
+            int(g.get("observer", {}).get("fused_with_missing_sensor", 0)) for g in groups.values()
+        ),
+        "max_age": max(
+            (float(g.get("robot", {}).get("max_command_age_ms", "nan")) for g in groups.values()),
+            default=math.nan,
+        ),
+        "wall": result.get("wall_seconds", math.nan),
+        "run_wall": result.get("run_wall_seconds") or math.nan,
+    }
     row["cpu"], row["cpu_total"] = cpu_by_kind(result.get("processes", {}), set(sensor_names))
     if probe is not None:
         e2e, floor, unanswered = [], [], 0
         for arrivals in probe.groups.values():
             e2e += arrivals.latencies()["e2e_last"]
             unanswered += arrivals.unanswered()
-        firsts = [a.first_detection for a in probe.groups.values() if a.first_detection is not None]
+        firsts = [
+            a.first_detection for a in probe.groups.values() if a.first_detection is not None
+        ]
         lasts = [a.last_detection for a in probe.groups.values() if a.last_detection is not None]
         if firsts and lasts:
             floor = probe.relay_times(min(firsts), max(lasts))
-        row.update(e2e=stats.summarise([v * 1e3 for v in e2e]), floor=stats.summarise([v * 1e3 for v in floor]),
-                   unanswered=unanswered)
+        row.update(
+            e2e=stats.summarise([v * 1e3 for v in e2e]),
+            floor=stats.summarise([v * 1e3 for v in floor]),
+            unanswered=unanswered,
+        )
         # The probe spins for the launcher's whole life: its CPU over the launcher's wall time.
         if row["wall"] and math.isfinite(row["wall"]):
             probe_cpu = probe_cpu_seconds / row["wall"]
@@ -134,40 +190,110 @@ def run_one(k: int, args: argparse.Namespace, scenario, env, domain: int, work: 
 
 
 def skipped_row(k: int, reason: str) -> dict:
-    return {"k": k, "returncode": None, "failure": reason, "processes": 0, "captured": 0, "capture_times": [],
-            "missing": "-", "max_age": math.nan, "wall": math.nan, "run_wall": math.nan, "cpu": {}, "cpu_total": 0.0,
-            "probe_cpu": math.nan}
+    return {
+        "k": k,
+        "returncode": None,
+        "failure": reason,
+        "processes": 0,
+        "captured": 0,
+        "capture_times": [],
+        "missing": "-",
+        "max_age": math.nan,
+        "wall": math.nan,
+        "run_wall": math.nan,
+        "cpu": {},
+        "cpu_total": 0.0,
+        "probe_cpu": math.nan,
+    }
 
 
 def format_tables(rows: list[dict], args, scenario, argv) -> str:
-    first = [["K", "processes", "groups captured", "capture t [s] min / max", "missing-sensor fusions (sum)",
-              "max command age [ms]", "e2e p50 [ms]", "e2e p99 [ms]", "e2e max [ms]", "floor p50 / p99 [ms]",
-              "samples without command", "wall [s]", "failure"]]
+    first = [
+        [
+            "K",
+            "processes",
+            "groups captured",
+            "capture t [s] min / max",
+            "missing-sensor fusions (sum)",
+            "max command age [ms]",
+            "e2e p50 [ms]",
+            "e2e p99 [ms]",
+            "e2e max [ms]",
+            "floor p50 / p99 [ms]",
+            "samples without command",
+            "wall [s]",
+            "failure",
+        ]
+    ]
     for r in rows:
         times = r["capture_times"]
         span = f"{min(times):.2f} / {max(times):.2f}" if times else "-"
         e2e, floor = r.get("e2e"), r.get("floor")
-        first.append([r["k"], r["processes"] or "-", f"{r['captured']}/{r['k']}" if r["processes"] else "-", span, r["missing"], common.fmt(r["max_age"], 0),
-                      common.fmt(e2e.p50 if e2e else None, 2), common.fmt(e2e.p99 if e2e else None, 2),
-                      common.fmt(e2e.max if e2e else None, 2),
-                      f"{common.fmt(floor.p50, 2)} / {common.fmt(floor.p99, 2)}" if floor else "-",
-                      r.get("unanswered", "-"), common.fmt(r["wall"], 1), r["failure"] or ""])
-    second = [["K", "clock ran [s wall]", "CPU all processes [cores]", *(f"{kind} [% core]" for kind in KINDS),
-               "probe [% core]"]]
+        first.append(
+            [
+                r["k"],
+                r["processes"] or "-",
+                f"{r['captured']}/{r['k']}" if r["processes"] else "-",
+                span,
+                r["missing"],
+                common.fmt(r["max_age"], 0),
+                common.fmt(e2e.p50 if e2e else None, 2),
+                common.fmt(e2e.p99 if e2e else None, 2),
+                common.fmt(e2e.max if e2e else None, 2),
+                f"{common.fmt(floor.p50, 2)} / {common.fmt(floor.p99, 2)}" if floor else "-",
+                r.get("unanswered", "-"),
+                common.fmt(r["wall"], 1),
+                r["failure"] or "",
+            ]
+        )
+    second = [
+        [
+            "K",
+            "clock ran [s wall]",
+            "CPU all processes [cores]",
+            *(f"{kind} [% core]" for kind in KINDS),
+            "probe [% core]",
+        ]
+    ]
     for r in rows:
-        second.append([r["k"], common.fmt(r["run_wall"], 1), common.fmt(r["cpu_total"], 2) if r["cpu"] else "-",
-                       *(common.fmt(100 * r["cpu"][kind], 1) if kind in r["cpu"] else "-" for kind in KINDS),
-                       common.fmt(100 * r["probe_cpu"], 1)])
+        second.append(
+            [
+                r["k"],
+                common.fmt(r["run_wall"], 1),
+                common.fmt(r["cpu_total"], 2) if r["cpu"] else "-",
+                *(
+                    common.fmt(100 * r["cpu"][kind], 1) if kind in r["cpu"] else "-"
+                    for kind in KINDS
+                ),
+                common.fmt(100 * r["probe_cpu"], 1),
+            ]
+        )
     fits = [(r["k"], r["cpu_total"]) for r in rows if r["cpu_total"] > 0]
-    growth = (f"CPU of all processes grows as K^{stats.growth_exponent(*zip(*fits)):.2f} (log-log fit over K)."
-              if len({k for k, _ in fits}) >= 2 else "")
-    setup = (f"Scenario {scenario.name}, n = {args.delay_steps}, rate x{args.rate:g}, no bag; K groups of "
-             f"{len(scenario.sensors) + 4} nodes in /g1 ... /gK (K = 1: the root namespace), one sim_clock, the "
-             "launcher's monitors; per kind the mean over its processes of (CPU while the clock ran) / (that wall "
-             f"time), 100 % = one core of {os.cpu_count()}; the probe: its CPU over the launcher's whole wall time.")
-    return "\n".join([common.header(f"{PROG}: K independent groups in one graph", common.command_line(PROG, argv)),
-                      setup, "", common.markdown_table(first[0], first[1:]), "",
-                      common.markdown_table(second[0], second[1:]), "", growth])
+    growth = (
+        f"CPU of all processes grows as K^{stats.growth_exponent(*zip(*fits)):.2f} (log-log fit over K)."
+        if len({k for k, _ in fits}) >= 2
+        else ""
+    )
+    setup = (
+        f"Scenario {scenario.name}, n = {args.delay_steps}, rate x{args.rate:g}, no bag; K groups of "
+        f"{len(scenario.sensors) + 4} nodes in /g1 ... /gK (K = 1: the root namespace), one sim_clock, the "
+        "launcher's monitors; per kind the mean over its processes of (CPU while the clock ran) / (that wall "
+        f"time), 100 % = one core of {os.cpu_count()}; the probe: its CPU over the launcher's whole wall time."
+    )
+    return "\n".join(
+        [
+            common.header(
+                f"{PROG}: K independent groups in one graph", common.command_line(PROG, argv)
+            ),
+            setup,
+            "",
+            common.markdown_table(first[0], first[1:]),
+            "",
+            common.markdown_table(second[0], second[1:]),
+            "",
+            growth,
+        ]
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -184,8 +310,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{PROG}: error: {error}", file=sys.stderr)
         return 2
     if args.delay_steps and not args.no_probe:
-        print(f"{PROG}: note: with n > 0 a command's stamp is not its sample's; latency needs --delay-steps 0",
-              file=sys.stderr)
+        print(
+            f"{PROG}: note: with n > 0 a command's stamp is not its sample's; latency needs --delay-steps 0",
+            file=sys.stderr,
+        )
         args.no_probe = True
     env = common.ros_environment(args.domain_id)
     domain = int(env.get("ROS_DOMAIN_ID", "0"))
@@ -195,9 +323,18 @@ def main(argv: list[str] | None = None) -> int:
     for k in args.groups:
         participants = graph_participants(scenario, k, record=False) + (0 if args.no_probe else 2)
         if localhost and participants > LOCALHOST_PARTICIPANTS and not args.force:
-            print(f"  K = {k}: skipped ({participants} DDS participants)", file=sys.stderr, flush=True)
-            rows.append(skipped_row(k, f"not run: {participants} DDS participants > {LOCALHOST_PARTICIPANTS}, the "
-                                       "most LOCALHOST discovery connects (--force runs it)"))
+            print(
+                f"  K = {k}: skipped ({participants} DDS participants)",
+                file=sys.stderr,
+                flush=True,
+            )
+            rows.append(
+                skipped_row(
+                    k,
+                    f"not run: {participants} DDS participants > {LOCALHOST_PARTICIPANTS}, the "
+                    "most LOCALHOST discovery connects (--force runs it)",
+                )
+            )
             continue
         print(f"  K = {k} ...", file=sys.stderr, flush=True)
         rows.append(run_one(k, args, scenario, env, domain, work))

@@ -1,10 +1,11 @@
 """Pure helpers of the benchmarks: percentiles, a log-log growth fit and the rate search.
 No rclpy, no clock: every function takes its data as arguments."""
+
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
-from typing import Iterable, Sequence
 
 
 def percentile(values: Iterable[float], q: float) -> float:
@@ -36,8 +37,14 @@ def summarise(values: Sequence[float]) -> Summary:
     data = [float(v) for v in values]
     if not data:
         return Summary(0, math.nan, math.nan, math.nan, math.nan, math.nan)
-    return Summary(len(data), percentile(data, 50), percentile(data, 90), percentile(data, 99), max(data),
-                   sum(data) / len(data))
+    return Summary(
+        len(data),
+        percentile(data, 50),
+        percentile(data, 90),
+        percentile(data, 99),
+        max(data),
+        sum(data) / len(data),
+    )
 
 
 def growth_exponent(sizes: Sequence[float], times: Sequence[float]) -> float:
@@ -70,6 +77,7 @@ class RateSearch:
             search.record(rate, run_at(rate))
         search.answer   # highest passing rate (None: none passed)
     """
+
     start: float = 2.0
     max_rate: float = 128.0
     min_rate: float = 0.25
@@ -111,11 +119,11 @@ class RateSearch:
         if len(self.tried) >= self.max_runs:
             return None
         low, high = self.answer, self.lowest_fail
-        if high is None:                      # everything passed so far: double
+        if high is None:  # everything passed so far: double
             if low >= self.max_rate:
                 return None
             return min(low * 2.0, self.max_rate)
-        if low is None:                       # everything failed so far: halve
+        if low is None:  # everything failed so far: halve
             if high <= self.min_rate:
                 return None
             return max(high / 2.0, self.min_rate)

@@ -14,32 +14,41 @@ qualified name there) or, for the command link, whose ``input_topic`` names anot
 namespace is ignored, so the groups could also share ``/diagnostics`` but for the nodes
 that set neither (robot_sim).
 """
+
 from __future__ import annotations
 
 import math
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import TwistStamped
-from los_interfaces_py.conversions import NS_PER_S, ConversionError, state_from_odometry
-from los_interfaces_py.measurement import X, Y
-from los_interfaces_py.ros_params import MATCH_REPORT_SUFFIX, qos_profile
-from los_interfaces_py.scenario import Scenario
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from los_interfaces_py import topics
+from los_interfaces_py.conversions import NS_PER_S, ConversionError, state_from_odometry
+from los_interfaces_py.measurement import X, Y
+from los_interfaces_py.ros_params import MATCH_REPORT_SUFFIX, qos_profile
+from los_interfaces_py.scenario import Scenario
 from los_observer.evaluation.capture import CaptureMonitor, rmse_by_stamp
 
 
 class GraphMonitorNode(Node):
     """Collects truth and estimates by stamp; feeds the capture monitor in stamp order."""
 
-    def __init__(self, scenario: Scenario, time_origin_ns: int = 0, namespace: str = "",
-                 diagnostics_topic: str = topics.DIAGNOSTICS.name) -> None:
-        super().__init__("graph_monitor", namespace=namespace or None,
-                         parameter_overrides=[Parameter("use_sim_time", value=True)])
-        self.group = namespace.rstrip("/")   # "" for the whole graph in the root namespace
+    def __init__(
+        self,
+        scenario: Scenario,
+        time_origin_ns: int = 0,
+        namespace: str = "",
+        diagnostics_topic: str = topics.DIAGNOSTICS.name,
+    ) -> None:
+        super().__init__(
+            "graph_monitor",
+            namespace=namespace or None,
+            parameter_overrides=[Parameter("use_sim_time", value=True)],
+        )
+        self.group = namespace.rstrip("/")  # "" for the whole graph in the root namespace
         self.scenario = scenario
         self.origin_ns = time_origin_ns
         self.sensor_names = [s.name for s in scenario.sensors]
@@ -56,24 +65,37 @@ class GraphMonitorNode(Node):
         self._fed_until = -1
         self.latest_distance = math.nan
         qos = qos_profile(topics.DATA_QOS)
-        for topic, table in ((topics.TARGET_TRUTH.name, self.target_truth),
-                             (topics.ROBOT_TRUTH.name, self.robot_truth),
-                             (topics.FUSED_TARGET.name, self.fused)):
-            self.create_subscription(Odometry, topic,
-                                     lambda m, table=table: self._store(table, m), qos)
+        for topic, table in (
+            (topics.TARGET_TRUTH.name, self.target_truth),
+            (topics.ROBOT_TRUTH.name, self.robot_truth),
+            (topics.FUSED_TARGET.name, self.fused),
+        ):
+            self.create_subscription(
+                Odometry, topic, lambda m, table=table: self._store(table, m), qos
+            )
         for name in self.sensor_names:
-            self.create_subscription(Odometry, topics.local_estimate_topic(name),
-                                     lambda m, name=name: self._store(self.local[name], m), qos)
-        self.create_subscription(DiagnosticArray, diagnostics_topic, self._on_diagnostics,
-                                 qos_profile(topics.DIAGNOSTICS_QOS))
+            self.create_subscription(
+                Odometry,
+                topics.local_estimate_topic(name),
+                lambda m, name=name: self._store(self.local[name], m),
+                qos,
+            )
+        self.create_subscription(
+            DiagnosticArray,
+            diagnostics_topic,
+            self._on_diagnostics,
+            qos_profile(topics.DIAGNOSTICS_QOS),
+        )
         # Commands counted on both sides of the link (raw: never deserialized), so that the
         # launcher can stop the graph once the link holds nothing.
         self.commands_seen = 0
         self.robot_commands_seen = 0
-        self.create_subscription(TwistStamped, topics.COMMAND.name, self._count_command, qos,
-                                 raw=True)
-        self.create_subscription(TwistStamped, topics.ROBOT_COMMAND.name,
-                                 self._count_robot_command, qos, raw=True)
+        self.create_subscription(
+            TwistStamped, topics.COMMAND.name, self._count_command, qos, raw=True
+        )
+        self.create_subscription(
+            TwistStamped, topics.ROBOT_COMMAND.name, self._count_robot_command, qos, raw=True
+        )
 
     def _store(self, table: dict, msg: Odometry) -> None:
         try:
@@ -113,8 +135,9 @@ class GraphMonitorNode(Node):
 
     def _in_group(self, status) -> bool:
         """False when the status names a node or topic outside this monitor's namespace."""
-        names = [status.hardware_id] + [kv.value for kv in status.values
-                                        if kv.key == "input_topic"]
+        names = [status.hardware_id] + [
+            kv.value for kv in status.values if kv.key == "input_topic"
+        ]
         for name in names:
             if name.startswith("/") and not name.startswith(self.group + "/"):
                 return False
@@ -167,12 +190,15 @@ class GraphMonitorNode(Node):
                 count = self.count_subscribers if kind == "pub" else self.count_publishers
                 seen = count(topic)
                 if int(value) < seen:
-                    missing.append(f"{node} {topic}: matched {value}/{seen} "
-                                   + ("readers" if kind == "pub" else "writers"))
+                    missing.append(
+                        f"{node} {topic}: matched {value}/{seen} "
+                        + ("readers" if kind == "pub" else "writers")
+                    )
         return missing
 
-    def graph_ready(self, extra_clock_subscribers: int = 0,
-                    clock_subscribers: int | None = None) -> list[str]:
+    def graph_ready(
+        self, extra_clock_subscribers: int = 0, clock_subscribers: int | None = None
+    ) -> list[str]:
         """What is not yet connected (empty when every data path has its both ends).
 
         Topics are counted in this monitor's namespace; /clock is global: by default it needs
@@ -182,16 +208,18 @@ class GraphMonitorNode(Node):
         n = len(self.sensor_names)
         if clock_subscribers is None:
             clock_subscribers = n + 5 + extra_clock_subscribers
-        need = [(self.count_publishers, topics.TARGET_TRUTH.name, 1),
-                (self.count_subscribers, topics.TARGET_TRUTH.name, n + 1),
-                (self.count_publishers, topics.ROBOT_TRUTH.name, 1),
-                (self.count_subscribers, topics.ROBOT_TRUTH.name, n + 1),
-                (self.count_subscribers, topics.COMMAND.name, 1),
-                (self.count_publishers, topics.COMMAND.name, 1),
-                (self.count_publishers, topics.ROBOT_COMMAND.name, 1),
-                (self.count_subscribers, topics.ROBOT_COMMAND.name, 1),
-                (self.count_publishers, topics.FUSED_TARGET.name, 1),
-                (self.count_subscribers, topics.CLOCK.name, clock_subscribers)]
+        need = [
+            (self.count_publishers, topics.TARGET_TRUTH.name, 1),
+            (self.count_subscribers, topics.TARGET_TRUTH.name, n + 1),
+            (self.count_publishers, topics.ROBOT_TRUTH.name, 1),
+            (self.count_subscribers, topics.ROBOT_TRUTH.name, n + 1),
+            (self.count_subscribers, topics.COMMAND.name, 1),
+            (self.count_publishers, topics.COMMAND.name, 1),
+            (self.count_publishers, topics.ROBOT_COMMAND.name, 1),
+            (self.count_subscribers, topics.ROBOT_COMMAND.name, 1),
+            (self.count_publishers, topics.FUSED_TARGET.name, 1),
+            (self.count_subscribers, topics.CLOCK.name, clock_subscribers),
+        ]
         for name in self.sensor_names:
             need.append((self.count_publishers, topics.detections_topic(name), 1))
             need.append((self.count_subscribers, topics.detections_topic(name), 1))

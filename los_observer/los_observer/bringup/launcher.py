@@ -51,6 +51,7 @@ A run goes through six phases, each a function of its own (``run`` chains them):
 5. collect: the nodes' last reports, the result (results.py), the bag's report, result.json;
 6. finish: drain the command links, stop every process, rclpy down, the exit status.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -61,8 +62,7 @@ from typing import NoReturn
 
 from los_interfaces_py import scenario as scenarios
 from los_observer.bringup import session as phases
-from los_target_sim.core.corruption import (CORRUPTION_KINDS, CorruptionError, corruption_specs,
-                                             parse_corruption)
+
 # Some names are imported for los_graph's users (benchmarks.scale_bench) and not used here.
 from los_observer.bringup.plan import (  # noqa: F401
     LOCALHOST_PARTICIPANTS,
@@ -83,6 +83,12 @@ from los_observer.bringup.results import (  # noqa: F401
     exit_status,
     failure_line,
     format_result,
+)
+from los_target_sim.core.corruption import (
+    CORRUPTION_KINDS,
+    CorruptionError,
+    corruption_specs,
+    parse_corruption,
 )
 
 
@@ -158,11 +164,13 @@ def silence_spec(text: str) -> tuple[str, float, float]:
         name, start, end = parts[0], float(parts[1]), float(parts[2])
     except (IndexError, ValueError):
         raise argparse.ArgumentTypeError(
-            f"expected SENSOR:START:END (seconds), got {text!r}") from None
+            f"expected SENSOR:START:END (seconds), got {text!r}"
+        ) from None
     finite = math.isfinite(start) and math.isfinite(end)
     if len(parts) != 3 or not name or not (finite and 0.0 <= start < end):
         raise argparse.ArgumentTypeError(
-            f"expected SENSOR:START:END with 0 <= START < END, got {text!r}")
+            f"expected SENSOR:START:END with 0 <= START < END, got {text!r}"
+        )
     return name, start, end
 
 
@@ -181,33 +189,69 @@ def build_parser() -> argparse.ArgumentParser:
     add = parser.add_argument
     add("scenario", nargs="?", default=scenarios.DEFAULT_SCENARIO)
     add("--rate", type=positive_number, default=1.0, help="sim-time rate factor (1 = real time)")
-    add("--time-limit", type=positive_number, default=None,
-        help="sim seconds (default: scenario duration)")
-    add("--delay-steps", type=nonnegative_int, default=None,
-        help="override the command delay n [samples]")
+    add(
+        "--time-limit",
+        type=positive_number,
+        default=None,
+        help="sim seconds (default: scenario duration)",
+    )
+    add(
+        "--delay-steps",
+        type=nonnegative_int,
+        default=None,
+        help="override the command delay n [samples]",
+    )
     add("--no-predictor", action="store_true", help="no delay compensation")
-    add("--jitter", type=nonnegative_seconds, default=0.0,
-        help="command-link jitter [s], uniform +-")
+    add(
+        "--jitter",
+        type=nonnegative_seconds,
+        default=0.0,
+        help="command-link jitter [s], uniform +-",
+    )
     add("--drop", type=probability, default=0.0, help="command-link drop probability")
     add("--link-seed", type=nonnegative_int, default=0)
     add("--run-dir", type=Path, default=None, help="default runs/graph_<scenario>_<utc time>")
-    add("--connect-timeout", type=positive_number, default=60.0,
-        help="wall seconds to connect the graph")
+    add(
+        "--connect-timeout",
+        type=positive_number,
+        default=60.0,
+        help="wall seconds to connect the graph",
+    )
     add("--no-record", action="store_true", help="do not record a bag of the run")
     add("--compression", choices=("zstd", "none"), default="zstd", help="bag chunk compression")
     add("--quiet", action="store_true", help="no progress lines")
-    add("--silence", type=silence_spec, action="append", default=[], metavar="SENSOR:START:END",
+    add(
+        "--silence",
+        type=silence_spec,
+        action="append",
+        default=[],
+        metavar="SENSOR:START:END",
         help="fault injection: the sensor publishes nothing in [START, END) s of scenario time "
-             "(repeatable)")
-    add("--corrupt", type=corrupt_spec, action="append", default=[],
+        "(repeatable)",
+    )
+    add(
+        "--corrupt",
+        type=corrupt_spec,
+        action="append",
+        default=[],
         metavar="SENSOR:START:END[:KIND]",
         help="fault injection: the sensor's detections in [START, END) s are plausible wrong "
-             f"values of KIND ({', '.join(CORRUPTION_KINDS)}; default random) (repeatable)")
-    add("--kill-observer-at", type=nonnegative_seconds, default=None, metavar="T",
-        help="fault injection: SIGKILL the observer at sim time T [s] and start it again")
-    add("--groups", type=group_count, default=1,
+        f"values of KIND ({', '.join(CORRUPTION_KINDS)}; default random) (repeatable)",
+    )
+    add(
+        "--kill-observer-at",
+        type=nonnegative_seconds,
+        default=None,
+        metavar="T",
+        help="fault injection: SIGKILL the observer at sim time T [s] and start it again",
+    )
+    add(
+        "--groups",
+        type=group_count,
+        default=1,
         help=f"K independent groups of the scenario's nodes, in namespaces /g1 ... /gK, K <= "
-             f"{MAX_GROUPS} (default 1: one group, in the root namespace)")
+        f"{MAX_GROUPS} (default 1: one group, in the root namespace)",
+    )
     return parser
 
 
@@ -215,12 +259,16 @@ def check_options(args: argparse.Namespace, scenario: scenarios.Scenario) -> str
     """What is wrong with the options given this scenario ("" when nothing is): every
     --silence and --corrupt must name one of its sensors, --corrupt one kind per sensor."""
     names = [s.name for s in scenario.sensors]
-    for option, named in (("--silence", {spec[0] for spec in args.silence}),
-                          ("--corrupt", {spec[0] for spec in args.corrupt})):
+    for option, named in (
+        ("--silence", {spec[0] for spec in args.silence}),
+        ("--corrupt", {spec[0] for spec in args.corrupt}),
+    ):
         unknown = sorted(named - set(names))
         if unknown:
-            return (f"{option}: no sensor {', '.join(unknown)} in scenario {scenario.name} "
-                    f"(sensors: {', '.join(names)})")
+            return (
+                f"{option}: no sensor {', '.join(unknown)} in scenario {scenario.name} "
+                f"(sensors: {', '.join(names)})"
+            )
     try:
         corruption_specs(args.corrupt)
     except CorruptionError as error:

@@ -7,16 +7,18 @@ counts the connect phase waits for, the run folder's paths and the environment o
 children. It is pure: it starts no process, imports no rclpy and writes no file (the start
 phase writes ``plan.files()``), so that a test can check a whole run's set-up without ROS.
 """
+
 from __future__ import annotations
 
 import argparse
 import copy
 import json
 import os
+from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 from los_interfaces_py import params as node_params
 from los_interfaces_py import run_info, topics
@@ -35,10 +37,10 @@ LOCALHOST_PARTICIPANTS = 32
 class NodeLaunch:
     """One node process: ``executable --ros-args -r __node:=<name> [-r __ns:=<ns>] ...``."""
 
-    name: str                  # the node's name (observer, sensor_1, ...)
-    executable: str            # the console script (observer, range_sensor, ...)
-    namespace: str = ""        # "" (root) or /g<i>
-    ros_args: tuple[str, ...] = ()   # what follows the __node and __ns remaps
+    name: str  # the node's name (observer, sensor_1, ...)
+    executable: str  # the console script (observer, range_sensor, ...)
+    namespace: str = ""  # "" (root) or /g<i>
+    ros_args: tuple[str, ...] = ()  # what follows the __node and __ns remaps
 
     @property
     def label(self) -> str:
@@ -77,26 +79,26 @@ class FaultPlan:
 class LaunchPlan:
     """Everything a run needs, decided before it starts (see the module docstring)."""
 
-    scenario: scenarios.Scenario          # with the --delay-steps / --no-predictor overrides
-    scenario_source: str                  # the name or path given (the bag's scenario copy)
+    scenario: scenarios.Scenario  # with the --delay-steps / --no-predictor overrides
+    scenario_source: str  # the name or path given (the bag's scenario copy)
     rate: float
-    time_limit: float                     # sim seconds
-    connect_timeout: float                # wall seconds
+    time_limit: float  # sim seconds
+    connect_timeout: float  # wall seconds
     quiet: bool
     run_dir: Path
-    namespaces: tuple[str, ...]           # ("",) for one group, else ("/g1", ..., "/gK")
+    namespaces: tuple[str, ...]  # ("",) for one group, else ("/g1", ..., "/gK")
     record: bool
     compression: str
     parameters: dict[str, dict[str, Any]]  # the parameter file: fully qualified node -> values
-    nodes: tuple[NodeLaunch, ...]         # in start order; sim_clock last
+    nodes: tuple[NodeLaunch, ...]  # in start order; sim_clock last
     faults: FaultPlan
-    clock_subscribers: int                # /clock subscriptions the monitors must see
-    recorder_clock_subscribers: int       # the recorder's (use_sim_time), 0 without one
-    clock_wait: int                       # /clock subscriptions sim_clock waits for
-    drain_seconds: float                  # sim seconds the links need after the observers stop
-    run_settings: dict[str, Any]          # run.json (the bag's custom_data)
-    env: dict[str, str] = field(default_factory=dict)   # the children's environment
-    warnings: tuple[str, ...] = ()        # printed by the start phase
+    clock_subscribers: int  # /clock subscriptions the monitors must see
+    recorder_clock_subscribers: int  # the recorder's (use_sim_time), 0 without one
+    clock_wait: int  # /clock subscriptions sim_clock waits for
+    drain_seconds: float  # sim seconds the links need after the observers stop
+    run_settings: dict[str, Any]  # run.json (the bag's custom_data)
+    env: dict[str, str] = field(default_factory=dict)  # the children's environment
+    warnings: tuple[str, ...] = ()  # printed by the start phase
 
     @property
     def grouped(self) -> bool:
@@ -134,8 +136,13 @@ class LaunchPlan:
     def matched_nodes(self) -> list[str]:
         """The nodes of one group whose match reports (``ros_params.report_matching_while_held``)
         must show every publisher and subscription matched before the clock starts."""
-        return [node_params.TARGET_NODE, *(s.name for s in self.scenario.sensors),
-                node_params.OBSERVER_NODE, node_params.LINK_NODE, node_params.ROBOT_NODE]
+        return [
+            node_params.TARGET_NODE,
+            *(s.name for s in self.scenario.sensors),
+            node_params.OBSERVER_NODE,
+            node_params.LINK_NODE,
+            node_params.ROBOT_NODE,
+        ]
 
     def files(self) -> dict[Path, str]:
         """The files the start phase writes before it starts a process: the parameter file
@@ -144,7 +151,8 @@ class LaunchPlan:
         if self.record:
             delay = self.scenario.delay
             files[self.scenario_file] = run_info.scenario_text(
-                self.scenario_source, delay_steps=delay.steps, predictor=delay.predictor)
+                self.scenario_source, delay_steps=delay.steps, predictor=delay.predictor
+            )
             files[self.run_file] = json.dumps(self.run_settings)
         return files
 
@@ -156,8 +164,13 @@ def group_namespaces(groups: int) -> list[str]:
 
 def group_node_names(scenario: scenarios.Scenario) -> list[str]:
     """The nodes of one group, in the order the launcher starts them."""
-    return [node_params.ROBOT_NODE, node_params.TARGET_NODE, *(s.name for s in scenario.sensors),
-            node_params.OBSERVER_NODE, node_params.LINK_NODE]
+    return [
+        node_params.ROBOT_NODE,
+        node_params.TARGET_NODE,
+        *(s.name for s in scenario.sensors),
+        node_params.OBSERVER_NODE,
+        node_params.LINK_NODE,
+    ]
 
 
 def clock_subscribers_per_group(scenario: scenarios.Scenario) -> int:
@@ -189,8 +202,9 @@ def group_parameters(scenario: scenarios.Scenario, args: argparse.Namespace) -> 
     """The parameters of one group's nodes, with the link options and the sensor silences and
     corruptions."""
     values = node_params.node_parameters(scenario, time_origin=0.0)
-    values[node_params.LINK_NODE].update(jitter=args.jitter, drop_probability=args.drop,
-                                         seed=args.link_seed)
+    values[node_params.LINK_NODE].update(
+        jitter=args.jitter, drop_probability=args.drop, seed=args.link_seed
+    )
     for sensor, start, end in args.silence:
         values[sensor].setdefault("silent_intervals", []).extend([start, end])
     for sensor, start, end, kind in args.corrupt:
@@ -203,21 +217,30 @@ def qualified_parameters(group: dict[str, dict], namespaces: list[str]) -> dict[
     """One entry per node of every group, keyed by its fully qualified name (a parameter
     file's node key is matched against it). Copies: shared objects would become YAML
     aliases, which rcl's parser refuses."""
-    return {f"{ns}/{node}" if ns else node: copy.deepcopy(values)
-            for ns in namespaces for node, values in group.items()}
+    return {
+        f"{ns}/{node}" if ns else node: copy.deepcopy(values)
+        for ns in namespaces
+        for node, values in group.items()
+    }
 
 
 def recorder_parameters(run_dir: Path, compression: str) -> dict[str, Any]:
     """The recorder's parameters: every topic into <run>/bag, with the scenario and the run's
     settings in the bag's custom_data (so that a report or a replay needs the bag alone)."""
     scenario_file, run_file = run_dir / "scenario.yaml", run_dir / "run.json"
-    return {"output": str(run_dir / BAG_FOLDER), "compression": compression,
-            "custom_data_files": [f"{run_info.SCENARIO_KEY}={scenario_file.resolve()}",
-                                  f"{run_info.RUN_KEY}={run_file.resolve()}"]}
+    return {
+        "output": str(run_dir / BAG_FOLDER),
+        "compression": compression,
+        "custom_data_files": [
+            f"{run_info.SCENARIO_KEY}={scenario_file.resolve()}",
+            f"{run_info.RUN_KEY}={run_file.resolve()}",
+        ],
+    }
 
 
-def group_launches(scenario: scenarios.Scenario, namespaces: list[str],
-                   common: list[str]) -> list[NodeLaunch]:
+def group_launches(
+    scenario: scenarios.Scenario, namespaces: list[str], common: list[str]
+) -> list[NodeLaunch]:
     """Every group's nodes, group by group, in start order. In a multi-group run each group's
     diagnostics go to its own topic (<ns>/diagnostics): see the launcher's docstring."""
     launches = []
@@ -225,21 +248,29 @@ def group_launches(scenario: scenarios.Scenario, namespaces: list[str],
     for ns in namespaces:
         remap = ["-r", f"{topics.DIAGNOSTICS.name}:={ns}/diagnostics"] if grouped else []
         ros_args = (*common, *remap)
-        launches += [NodeLaunch(node_params.ROBOT_NODE, "robot_sim", ns, ros_args),
-                     NodeLaunch(node_params.TARGET_NODE, "target_sim", ns, ros_args),
-                     *(NodeLaunch(s.name, "range_sensor", ns, ros_args) for s in scenario.sensors),
-                     NodeLaunch(node_params.OBSERVER_NODE, "observer", ns, ros_args),
-                     NodeLaunch(node_params.LINK_NODE, "command_link", ns, ros_args)]
+        launches += [
+            NodeLaunch(node_params.ROBOT_NODE, "robot_sim", ns, ros_args),
+            NodeLaunch(node_params.TARGET_NODE, "target_sim", ns, ros_args),
+            *(NodeLaunch(s.name, "range_sensor", ns, ros_args) for s in scenario.sensors),
+            NodeLaunch(node_params.OBSERVER_NODE, "observer", ns, ros_args),
+            NodeLaunch(node_params.LINK_NODE, "command_link", ns, ros_args),
+        ]
     return launches
 
 
-def clock_launch(scenario: scenarios.Scenario, rate: float, clock_wait: int,
-                 end_time: float) -> NodeLaunch:
+def clock_launch(
+    scenario: scenarios.Scenario, rate: float, clock_wait: int, end_time: float
+) -> NodeLaunch:
     """sim_clock: it starts with the nodes (discovering a new participant can take a few
     seconds) and holds the time at 0 until the connect phase calls its ~/start. Four /clock
     ticks per sample: every node's sample timer (T_s / 4) sees each grid point."""
-    values = {"rate_factor": rate, "step": scenario.sample_time / 4.0,
-              "wait_for_subscribers": clock_wait, "wait_for_start": "true", "end_time": end_time}
+    values = {
+        "rate_factor": rate,
+        "step": scenario.sample_time / 4.0,
+        "wait_for_subscribers": clock_wait,
+        "wait_for_start": "true",
+        "end_time": end_time,
+    }
     ros_args = [arg for key, value in values.items() for arg in ("-p", f"{key}:={value}")]
     return NodeLaunch(node_params.CLOCK_NODE, "sim_clock", "", tuple(ros_args))
 
@@ -253,36 +284,51 @@ def child_environment(environ: Mapping[str, str]) -> dict[str, str]:
     return env
 
 
-def participant_warnings(scenario: scenarios.Scenario, groups: int, record: bool,
-                         env: Mapping[str, str]) -> tuple[str, ...]:
+def participant_warnings(
+    scenario: scenarios.Scenario, groups: int, record: bool, env: Mapping[str, str]
+) -> tuple[str, ...]:
     """A warning when the graph has more DDS participants than LOCALHOST discovery can join."""
     participants = graph_participants(scenario, groups, record)
     if env["ROS_AUTOMATIC_DISCOVERY_RANGE"].upper() != "LOCALHOST":
         return ()
     if participants <= LOCALHOST_PARTICIPANTS:
         return ()
-    return (f"{participants} processes (DDS participants) in one domain; with "
-            f"ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST a participant finds at most "
-            f"{LOCALHOST_PARTICIPANTS} others on this host, so the graph may not connect "
-            "(sim_clock then never starts)",)
+    return (
+        f"{participants} processes (DDS participants) in one domain; with "
+        f"ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST a participant finds at most "
+        f"{LOCALHOST_PARTICIPANTS} others on this host, so the graph may not connect "
+        "(sim_clock then never starts)",
+    )
 
 
 def run_settings(args: argparse.Namespace, scenario: scenarios.Scenario, run_dir: Path) -> dict:
     """run.json: the options a replay or a report of the bag needs to know."""
-    return {"tool": "los_graph", "scenario": scenario.name, "rate_factor": args.rate,
-            "time_limit": args.time_limit, "jitter": args.jitter, "drop": args.drop,
-            "link_seed": args.link_seed, "time_origin": 0.0, "run_dir": str(run_dir)}
+    return {
+        "tool": "los_graph",
+        "scenario": scenario.name,
+        "rate_factor": args.rate,
+        "time_limit": args.time_limit,
+        "jitter": args.jitter,
+        "drop": args.drop,
+        "link_seed": args.link_seed,
+        "time_origin": 0.0,
+        "run_dir": str(run_dir),
+    }
 
 
-def plan_launch(args: argparse.Namespace, scenario: scenarios.Scenario, *,
-                now: datetime | None = None,
-                environ: Mapping[str, str] | None = None) -> LaunchPlan:
+def plan_launch(
+    args: argparse.Namespace,
+    scenario: scenarios.Scenario,
+    *,
+    now: datetime | None = None,
+    environ: Mapping[str, str] | None = None,
+) -> LaunchPlan:
     """The plan of one run from valid options (launcher.check_options) and the loaded
     scenario. ``now`` names the default run folder; ``environ`` is the launcher's
     environment (os.environ by default)."""
     scenario = apply_overrides(scenario, args)
     time_limit = args.time_limit or scenario.duration
-    run_dir = args.run_dir or default_run_dir(scenario, now or datetime.now(timezone.utc))
+    run_dir = args.run_dir or default_run_dir(scenario, now or datetime.now(UTC))
     namespaces = group_namespaces(args.groups)
     record = not args.no_record
     group = group_parameters(scenario, args)
@@ -300,14 +346,24 @@ def plan_launch(args: argparse.Namespace, scenario: scenarios.Scenario, *,
     clock = clock_launch(scenario, args.rate, clock_wait, time_limit + 5.0 + drain)
     env = child_environment(os.environ if environ is None else environ)
     return LaunchPlan(
-        scenario=scenario, scenario_source=str(args.scenario), rate=args.rate,
-        time_limit=time_limit, connect_timeout=args.connect_timeout, quiet=args.quiet,
-        run_dir=run_dir, namespaces=tuple(namespaces), record=record,
-        compression=args.compression, parameters=parameters,
+        scenario=scenario,
+        scenario_source=str(args.scenario),
+        rate=args.rate,
+        time_limit=time_limit,
+        connect_timeout=args.connect_timeout,
+        quiet=args.quiet,
+        run_dir=run_dir,
+        namespaces=tuple(namespaces),
+        record=record,
+        compression=args.compression,
+        parameters=parameters,
         nodes=(*recorder, *group_launches(scenario, namespaces, common), clock),
-        faults=FaultPlan(tuple(args.silence), args.kill_observer_at,
-                         tuple(args.corrupt)),
-        clock_subscribers=clock_subscribers, recorder_clock_subscribers=recorder_clock,
-        clock_wait=clock_wait, drain_seconds=drain,
-        run_settings=run_settings(args, scenario, run_dir), env=env,
-        warnings=participant_warnings(scenario, len(namespaces), record, env))
+        faults=FaultPlan(tuple(args.silence), args.kill_observer_at, tuple(args.corrupt)),
+        clock_subscribers=clock_subscribers,
+        recorder_clock_subscribers=recorder_clock,
+        clock_wait=clock_wait,
+        drain_seconds=drain,
+        run_settings=run_settings(args, scenario, run_dir),
+        env=env,
+        warnings=participant_warnings(scenario, len(namespaces), record, env),
+    )

@@ -1,5 +1,6 @@
 """The node processes of one ``los_graph`` run: started in plan order, each logging to its own
 file in the run folder, stopped in reverse order with SIGINT (SIGKILL only for a hung one)."""
+
 from __future__ import annotations
 
 import os
@@ -27,7 +28,7 @@ def process_cpu_seconds(pid: int) -> float | None:
     except OSError:
         return None
     # fields[0] is field 3 (state); utime is field 14, stime 15.
-    fields = text[text.rindex(")") + 2:].split()
+    fields = text[text.rindex(")") + 2 :].split()
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
@@ -64,8 +65,9 @@ class Graph:
         self.processes.append((launch.label, proc, log))
 
     def _spawn(self, command: list[str], log: IO[str]) -> subprocess.Popen:
-        return subprocess.Popen(command, env=self.env, stdout=log, stderr=subprocess.STDOUT,
-                                start_new_session=True)
+        return subprocess.Popen(
+            command, env=self.env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True
+        )
 
     def kill_and_restart(self, label: str, why: str) -> None:
         """SIGKILL one process (no clean-up runs in it) and start the same command again,
@@ -75,9 +77,11 @@ class Graph:
         _, proc, log = self.processes[i]
         proc.kill()
         proc.wait()
-        stale = shm_cleanup.remove_stale_segments()   # what the killed process could not remove
-        log.write(f"\n--- los_graph: {label} killed with SIGKILL ({why}; {len(stale)} stale "
-                  "shared-memory segments removed); started again ---\n")
+        stale = shm_cleanup.remove_stale_segments()  # what the killed process could not remove
+        log.write(
+            f"\n--- los_graph: {label} killed with SIGKILL ({why}; {len(stale)} stale "
+            "shared-memory segments removed); started again ---\n"
+        )
         log.flush()
         self.processes[i] = (label, self._spawn(self.commands[label], log), log)
 
@@ -93,8 +97,11 @@ class Graph:
 
     def failed(self) -> list[str]:
         """The processes that exited, but for those stopped on purpose (stop_nodes)."""
-        return [f"{name} exited with status {proc.returncode}" for name, proc, _ in self.processes
-                if proc.poll() is not None and name not in self.stopped]
+        return [
+            f"{name} exited with status {proc.returncode}"
+            for name, proc, _ in self.processes
+            if proc.poll() is not None and name not in self.stopped
+        ]
 
     def running(self, labels: list[str]) -> bool:
         """True while any of the labelled processes is still alive."""

@@ -2,6 +2,7 @@
 (result.json) from what the monitors observed, the CPU table, the faults, the bag's entry, the
 printed table and the exit status. Nothing here touches ROS; ``session`` gathers the inputs.
 """
+
 from __future__ import annotations
 
 import json
@@ -18,7 +19,7 @@ from los_observer.bringup.plan import LaunchPlan
 from los_observer.evaluation.bag_report import diagnostics_rows
 
 EXIT_CAPTURED, EXIT_NOT_CAPTURED, EXIT_INVALID, EXIT_GRAPH_FAILED = 0, 1, 2, 3
-LAUNCHER_PROCESS = "los_graph"   # the launcher itself (the monitors) in result["processes"]
+LAUNCHER_PROCESS = "los_graph"  # the launcher itself (the monitors) in result["processes"]
 
 
 @dataclass(frozen=True)
@@ -26,10 +27,10 @@ class GroupObservation:
     """What one group's monitor saw by the end of a run (the capture, the estimates' RMSE,
     the nodes' last diagnostics by node name)."""
 
-    group: str                   # "" (the root namespace) or /g<i>
+    group: str  # "" (the root namespace) or /g<i>
     captured: bool
     capture_time: float | None
-    miss_distance: float         # inf when the robot never came near
+    miss_distance: float  # inf when the robot never came near
     los_deviation_rms: float
     los_deviation_max: float
     target_rmse: dict[str, float]
@@ -40,12 +41,17 @@ class GroupObservation:
     def from_monitor(cls, monitor: Any, diagnostics: dict | None = None) -> GroupObservation:
         """From a GraphMonitorNode; ``diagnostics`` (kept at the end) instead of its latest."""
         capture = monitor.capture
-        return cls(group=monitor.group, captured=capture.captured,
-                   capture_time=capture.capture_time, miss_distance=capture.miss_distance,
-                   los_deviation_rms=capture.los_deviation_rms,
-                   los_deviation_max=capture.los_deviation_max, target_rmse=monitor.rmse(),
-                   samples=len(monitor.target_truth),
-                   diagnostics=monitor.diagnostics if diagnostics is None else diagnostics)
+        return cls(
+            group=monitor.group,
+            captured=capture.captured,
+            capture_time=capture.capture_time,
+            miss_distance=capture.miss_distance,
+            los_deviation_rms=capture.los_deviation_rms,
+            los_deviation_max=capture.los_deviation_max,
+            target_rmse=monitor.rmse(),
+            samples=len(monitor.target_truth),
+            diagnostics=monitor.diagnostics if diagnostics is None else diagnostics,
+        )
 
 
 @dataclass
@@ -53,31 +59,41 @@ class RunRecord:
     """What happens during a run, filled in by the phases after the plan (explicit state
     passed from phase to phase instead of locals shared by closures)."""
 
-    faults: dict = field(default_factory=dict)      # result["faults"] (see FaultPlan)
-    failure: str = ""                               # why the run failed; "" while it has not
-    supervised: bool = False                        # the supervise phase ran to its end
+    faults: dict = field(default_factory=dict)  # result["faults"] (see FaultPlan)
+    failure: str = ""  # why the run failed; "" while it has not
+    supervised: bool = False  # the supervise phase ran to its end
     cpu_at_clock_start: dict[str, float | None] = field(default_factory=dict)
     cpu_at_end: dict[str, float | None] = field(default_factory=dict)
-    clock_started_wall: float = math.nan            # time.monotonic() of the clock's start
-    ended_wall: float = math.nan                    # time.monotonic() of the run's end
-    wall_seconds: float = math.nan                  # the whole run, to the processes' stop
+    clock_started_wall: float = math.nan  # time.monotonic() of the clock's start
+    ended_wall: float = math.nan  # time.monotonic() of the run's end
+    wall_seconds: float = math.nan  # the whole run, to the processes' stop
     pids: dict[str, int] = field(default_factory=dict)
-    final_diagnostics: list[dict] | None = None     # per group, before the drain
+    final_diagnostics: list[dict] | None = None  # per group, before the drain
     observations: list[GroupObservation] = field(default_factory=list)
 
 
-def summarise(scenario: scenarios.Scenario, seen: GroupObservation, wall_seconds: float,
-              failure: str, rate: float) -> dict:
+def summarise(
+    scenario: scenarios.Scenario,
+    seen: GroupObservation,
+    wall_seconds: float,
+    failure: str,
+    rate: float,
+) -> dict:
     """The result of one group: capture, RMSE and its nodes' last diagnostics."""
     diagnostics = seen.diagnostics
     return {
-        "scenario": scenario.name, "delay_steps": scenario.delay.steps,
-        "predictor": scenario.delay.predictor, "rate_factor": rate,
-        "captured": seen.captured, "capture_time": seen.capture_time,
+        "scenario": scenario.name,
+        "delay_steps": scenario.delay.steps,
+        "predictor": scenario.delay.predictor,
+        "rate_factor": rate,
+        "captured": seen.captured,
+        "capture_time": seen.capture_time,
         "miss_distance": seen.miss_distance if math.isfinite(seen.miss_distance) else None,
         "los_deviation_rms": seen.los_deviation_rms,
         "los_deviation_max": seen.los_deviation_max,
-        "target_rmse": seen.target_rmse, "samples": seen.samples, "wall_seconds": wall_seconds,
+        "target_rmse": seen.target_rmse,
+        "samples": seen.samples,
+        "wall_seconds": wall_seconds,
         "link": diagnostics.get(node_params.LINK_NODE, {}),
         "robot": diagnostics.get(node_params.ROBOT_NODE, {}),
         "observer": diagnostics.get(node_params.OBSERVER_NODE, {}),
@@ -88,20 +104,37 @@ def summarise(scenario: scenarios.Scenario, seen: GroupObservation, wall_seconds
     }
 
 
-def summarise_groups(scenario: scenarios.Scenario, seen: list[GroupObservation],
-                     wall_seconds: float, failure: str, rate: float) -> dict:
+def summarise_groups(
+    scenario: scenarios.Scenario,
+    seen: list[GroupObservation],
+    wall_seconds: float,
+    failure: str,
+    rate: float,
+) -> dict:
     """The result of a multi-group run: the run's settings and one ``summarise`` per group."""
-    groups = {g.group.strip("/"): summarise(scenario, g, wall_seconds, failure, rate)
-              for g in seen}
-    return {"scenario": scenario.name, "delay_steps": scenario.delay.steps,
-            "predictor": scenario.delay.predictor, "rate_factor": rate, "groups": len(seen),
-            "captured": all(g["captured"] for g in groups.values()),
-            "samples": min(g["samples"] for g in groups.values()), "wall_seconds": wall_seconds,
-            "failure": failure or None, "group_results": groups}
+    groups = {
+        g.group.strip("/"): summarise(scenario, g, wall_seconds, failure, rate) for g in seen
+    }
+    return {
+        "scenario": scenario.name,
+        "delay_steps": scenario.delay.steps,
+        "predictor": scenario.delay.predictor,
+        "rate_factor": rate,
+        "groups": len(seen),
+        "captured": all(g["captured"] for g in groups.values()),
+        "samples": min(g["samples"] for g in groups.values()),
+        "wall_seconds": wall_seconds,
+        "failure": failure or None,
+        "group_results": groups,
+    }
 
 
-def cpu_usage(pids: dict[str, int], at_start: dict[str, float | None],
-              at_end: dict[str, float | None], run_wall: tuple[float, float]) -> dict:
+def cpu_usage(
+    pids: dict[str, int],
+    at_start: dict[str, float | None],
+    at_end: dict[str, float | None],
+    run_wall: tuple[float, float],
+) -> dict:
     """Per process: pid, CPU seconds in all (up to the end of the run) and while the clock ran
     (from the first advance of /clock the launcher saw to the end), and that share of one
     core. ``run_wall`` is (clock start, run end) in time.monotonic()."""
@@ -111,25 +144,39 @@ def cpu_usage(pids: dict[str, int], at_start: dict[str, float | None],
         start = at_start.get(name)
         during = total - start if total is not None and start is not None else None
         if during is not None and during < 0:
-            during = None    # a process started again (--kill-observer-at): its CPU began anew
+            during = None  # a process started again (--kill-observer-at): its CPU began anew
         share = during / run_seconds if during is not None and run_seconds > 0 else None
-        processes[name] = {"pid": pids.get(name, os.getpid()), "cpu_seconds": total,
-                           "run_cpu_seconds": during, "run_cpu_share": share}
-    return {"run_wall_seconds": run_seconds if math.isfinite(run_seconds) else None,
-            "processes": processes}
+        processes[name] = {
+            "pid": pids.get(name, os.getpid()),
+            "cpu_seconds": total,
+            "run_cpu_seconds": during,
+            "run_cpu_share": share,
+        }
+    return {
+        "run_wall_seconds": run_seconds if math.isfinite(run_seconds) else None,
+        "processes": processes,
+    }
 
 
 def assemble_result(plan: LaunchPlan, record: RunRecord) -> dict:
     """result.json but for the bag: the summary (one group or all), the CPU table and, when
     a fault was asked for, the faults injected."""
     if plan.grouped:
-        result = summarise_groups(plan.scenario, record.observations, record.wall_seconds,
-                                  record.failure, plan.rate)
+        result = summarise_groups(
+            plan.scenario, record.observations, record.wall_seconds, record.failure, plan.rate
+        )
     else:
-        result = summarise(plan.scenario, record.observations[0], record.wall_seconds,
-                           record.failure, plan.rate)
-    result.update(cpu_usage(record.pids, record.cpu_at_clock_start, record.cpu_at_end,
-                            (record.clock_started_wall, record.ended_wall)))
+        result = summarise(
+            plan.scenario, record.observations[0], record.wall_seconds, record.failure, plan.rate
+        )
+    result.update(
+        cpu_usage(
+            record.pids,
+            record.cpu_at_clock_start,
+            record.cpu_at_end,
+            (record.clock_started_wall, record.ended_wall),
+        )
+    )
     kill_at = plan.faults.kill_observer_at
     if record.faults or kill_at is not None:
         result["faults"] = {**record.faults, "kill_observer_at": kill_at}
@@ -150,8 +197,12 @@ def bag_summary(bag: Path) -> dict:
 
     try:
         info = store.info(bag)
-        return {"path": str(bag), "messages": info.message_count,
-                "topics": {t.name: t.count for t in info.topics}, "report": None}
+        return {
+            "path": str(bag),
+            "messages": info.message_count,
+            "topics": {t.name: t.count for t in info.topics},
+            "report": None,
+        }
     except (store.BagError, OSError, ValueError) as error:
         print(f"los_graph: warning: cannot read the bag: {error}", file=sys.stderr)
         return {"path": str(bag), "error": str(error)}
@@ -160,7 +211,6 @@ def bag_summary(bag: Path) -> dict:
 def write_bag_report(run_dir: Path, bag: Path) -> dict:
     """The report from the recorded bag alone: report.json and report.png in the run folder."""
     from los_interfaces_py.bag import store
-
     from los_observer.evaluation import bag_report
 
     try:
@@ -168,10 +218,19 @@ def write_bag_report(run_dir: Path, bag: Path) -> dict:
         summary = bag_report.summarise_bag(data)
         (run_dir / "report.json").write_text(json.dumps(summary, indent=2))
         bag_report.plot_report(data, run_dir / bag_report.REPORT_PNG)
-        return {"path": str(bag), "messages": store.info(bag).message_count,
-                "report": "report.json", "plot": bag_report.REPORT_PNG}
-    except (store.BagError, bag_report.BagReportError, scenarios.ScenarioError, OSError,
-            ValueError) as error:
+        return {
+            "path": str(bag),
+            "messages": store.info(bag).message_count,
+            "report": "report.json",
+            "plot": bag_report.REPORT_PNG,
+        }
+    except (
+        store.BagError,
+        bag_report.BagReportError,
+        scenarios.ScenarioError,
+        OSError,
+        ValueError,
+    ) as error:
         print(f"los_graph: warning: no report from the bag: {error}", file=sys.stderr)
         return {"path": str(bag), "error": str(error)}
 
@@ -195,12 +254,17 @@ def collect(plan: LaunchPlan, record: RunRecord) -> dict:
 
 def format_groups_result(result: dict) -> str:
     """The table of a multi-group run: one row per group."""
-    header = (f"scenario {result['scenario']} (ROS 2 graph, {result['groups']} groups, "
-              f"rate x{result['rate_factor']:g}, {result['wall_seconds']:.1f} s wall)")
-    columns = ("  group  captured at  miss [m]  LOS rms/max [m]  fused RMSE [m]  late  early  "
-               "max age [ms]  missing sensor")
-    return "\n".join([header, columns, *(group_row(name, g)
-                                         for name, g in result["group_results"].items())])
+    header = (
+        f"scenario {result['scenario']} (ROS 2 graph, {result['groups']} groups, "
+        f"rate x{result['rate_factor']:g}, {result['wall_seconds']:.1f} s wall)"
+    )
+    columns = (
+        "  group  captured at  miss [m]  LOS rms/max [m]  fused RMSE [m]  late  early  "
+        "max age [ms]  missing sensor"
+    )
+    return "\n".join(
+        [header, columns, *(group_row(name, g) for name, g in result["group_results"].items())]
+    )
 
 
 def group_row(name: str, g: dict) -> str:
@@ -209,11 +273,13 @@ def group_row(name: str, g: dict) -> str:
     capture = f"{g['capture_time']:9.2f} s" if g["captured"] else "       no  "
     miss = "-" if g["miss_distance"] is None else f"{g['miss_distance']:.3f}"
     los = f"{g['los_deviation_rms']:6.3f}/{g['los_deviation_max']:<7.3f}"
-    return (f"  {name:<5}  {capture}  {miss:>8}  {los}  "
-            f"{g['target_rmse'].get('fused', math.nan):14.3f}  "
-            f"{robot.get('commands_late', '-'):>4}  {robot.get('commands_early', '-'):>5}  "
-            f"{robot.get('max_command_age_ms', '-'):>12}  "
-            f"{observer.get('fused_with_missing_sensor', '-'):>14}")
+    return (
+        f"  {name:<5}  {capture}  {miss:>8}  {los}  "
+        f"{g['target_rmse'].get('fused', math.nan):14.3f}  "
+        f"{robot.get('commands_late', '-'):>4}  {robot.get('commands_early', '-'):>5}  "
+        f"{robot.get('max_command_age_ms', '-'):>12}  "
+        f"{observer.get('fused_with_missing_sensor', '-'):>14}"
+    )
 
 
 def _row(label: str, value: str) -> str:
@@ -227,19 +293,28 @@ def format_result(result: dict) -> str:
     miss = result["miss_distance"]
     if result["delay_steps"]:
         delay = f"n = {result['delay_steps']}, " + (
-            "predictor on" if result["predictor"] else "no compensation")
+            "predictor on" if result["predictor"] else "no compensation"
+        )
     else:
         delay = "none"
-    lines = [f"scenario {result['scenario']} (ROS 2 graph, rate x{result['rate_factor']:g}, "
-             f"{result['wall_seconds']:.1f} s wall)",
-             _row("command delay", delay),
-             _row("captured", f"yes, at t = {result['capture_time']:.2f} s"
-                  if result["captured"] else "no"),
-             _row("miss distance", "-" if miss is None else f"{miss:.3f} m"),
-             _row("LOS deviation", f"rms {result['los_deviation_rms']:.3f} m, "
-                                   f"max {result['los_deviation_max']:.3f} m"),
-             _row("target position RMSE",
-                  ", ".join(f"{k} {v:.3f} m" for k, v in result["target_rmse"].items()))]
+    lines = [
+        f"scenario {result['scenario']} (ROS 2 graph, rate x{result['rate_factor']:g}, "
+        f"{result['wall_seconds']:.1f} s wall)",
+        _row("command delay", delay),
+        _row(
+            "captured",
+            f"yes, at t = {result['capture_time']:.2f} s" if result["captured"] else "no",
+        ),
+        _row("miss distance", "-" if miss is None else f"{miss:.3f} m"),
+        _row(
+            "LOS deviation",
+            f"rms {result['los_deviation_rms']:.3f} m, max {result['los_deviation_max']:.3f} m",
+        ),
+        _row(
+            "target position RMSE",
+            ", ".join(f"{k} {v:.3f} m" for k, v in result["target_rmse"].items()),
+        ),
+    ]
     lines += clock_rows(result.get("clock") or {})
     lines += diagnostics_rows(result, _row)
     for name, values in result.get("sensors", {}).items():
@@ -256,8 +331,11 @@ def clock_rows(clock: dict) -> list[str]:
     if "achieved_rate_factor" not in clock:
         return []
     slipped = int(clock.get("slipped_steps", "0"))
-    note = (f", {slipped} /clock step{'s' if slipped > 1 else ''} slipped (the machine was busy)"
-            if slipped else "")
+    note = (
+        f", {slipped} /clock step{'s' if slipped > 1 else ''} slipped (the machine was busy)"
+        if slipped
+        else ""
+    )
     return [_row("clock achieved rate", f"x{float(clock['achieved_rate_factor']):.2f}" + note)]
 
 
@@ -268,11 +346,15 @@ def health_rows(observer: dict) -> list[str]:
     lines = []
     for key in sorted(observer):
         if key.startswith("health_exclusions_") and observer[key] != "0":
-            name = key[len("health_exclusions_"):]
+            name = key[len("health_exclusions_") :]
             state = observer.get(f"health_{name}", "?")
             back = observer.get(f"health_recoveries_{name}", "0")
-            lines.append(_row(f"observer health {name}",
-                              f"{state}; left out {observer[key]}x, taken back {back}x"))
+            lines.append(
+                _row(
+                    f"observer health {name}",
+                    f"{state}; left out {observer[key]}x, taken back {back}x",
+                )
+            )
     if observer.get("sensors_disagreeing"):
         lines.append(_row("observer sensors disagreeing", observer["sensors_disagreeing"]))
     return lines
@@ -282,13 +364,17 @@ def fault_rows(faults: dict | None) -> list[str]:
     """The faults injected (result["faults"]), on one row."""
     if not faults:
         return []
-    injected = [f"{sensor} silent {start:g}-{end:g} s"
-                for sensor, start, end in faults.get("silence", [])]
-    injected += [f"{sensor} corrupted ({kind}) {start:g}-{end:g} s"
-                 for sensor, start, end, kind in faults.get("corrupt", [])]
+    injected = [
+        f"{sensor} silent {start:g}-{end:g} s" for sensor, start, end in faults.get("silence", [])
+    ]
+    injected += [
+        f"{sensor} corrupted ({kind}) {start:g}-{end:g} s"
+        for sensor, start, end, kind in faults.get("corrupt", [])
+    ]
     if faults.get("observer_killed_at") is not None:
         injected.append(
-            f"observer killed and restarted at t = {faults['observer_killed_at']:.2f} s")
+            f"observer killed and restarted at t = {faults['observer_killed_at']:.2f} s"
+        )
     return [_row("faults injected", "; ".join(injected) or "none")]
 
 

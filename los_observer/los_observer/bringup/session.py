@@ -7,6 +7,7 @@ results.py): the state a phase leaves for the next is in those two, never in clo
 rclpy and the monitor node are imported inside ``open_session``, after the launcher's
 environment has been set from the plan.
 """
+
 from __future__ import annotations
 
 import copy
@@ -22,11 +23,11 @@ from los_observer.bringup.plan import RECORDER_NODE, LaunchPlan
 from los_observer.bringup.processes import Graph, LaunchError
 from los_observer.bringup.results import LAUNCHER_PROCESS, GroupObservation, RunRecord
 
-SPIN_SECONDS = 0.05            # one executor turn while supervising, collecting, draining
-CONNECT_SPIN_SECONDS = 0.1     # one turn while waiting for the graph to connect
-PROGRESS_PERIOD = 2.0          # wall seconds between progress lines
-REPORT_WAIT = 10.0             # wall seconds for the nodes' reports after the end
-OBSERVER_STOP_WAIT = 10.0      # wall seconds for the observers to exit in the drain
+SPIN_SECONDS = 0.05  # one executor turn while supervising, collecting, draining
+CONNECT_SPIN_SECONDS = 0.1  # one turn while waiting for the graph to connect
+PROGRESS_PERIOD = 2.0  # wall seconds between progress lines
+REPORT_WAIT = 10.0  # wall seconds for the nodes' reports after the end
+OBSERVER_STOP_WAIT = 10.0  # wall seconds for the observers to exit in the drain
 REPORTING_NODES = [node_params.LINK_NODE, node_params.ROBOT_NODE, node_params.OBSERVER_NODE]
 
 
@@ -70,9 +71,12 @@ def open_session(plan: LaunchPlan) -> Session:
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = plan.env["ROS_AUTOMATIC_DISCOVERY_RANGE"]
     stale = shm_cleanup.remove_stale_segments()
     if stale:
-        print(f"los_graph: removed {len(stale)} Fast DDS shared-memory segments of dead "
-              "processes from /dev/shm (left by processes killed earlier; they slow a graph "
-              "down)", file=sys.stderr)
+        print(
+            f"los_graph: removed {len(stale)} Fast DDS shared-memory segments of dead "
+            "processes from /dev/shm (left by processes killed earlier; they slow a graph "
+            "down)",
+            file=sys.stderr,
+        )
     for warning in plan.warnings:
         print(f"los_graph: warning: {warning}", file=sys.stderr)
 
@@ -82,9 +86,14 @@ def open_session(plan: LaunchPlan) -> Session:
     from los_observer.bringup.graph_monitor_node import GraphMonitorNode
 
     rclpy.init()
-    monitors = [GraphMonitorNode(plan.scenario, namespace=ns, diagnostics_topic=(
-        f"{ns}/diagnostics" if plan.grouped else topics.DIAGNOSTICS.name))
-        for ns in plan.namespaces]
+    monitors = [
+        GraphMonitorNode(
+            plan.scenario,
+            namespace=ns,
+            diagnostics_topic=(f"{ns}/diagnostics" if plan.grouped else topics.DIAGNOSTICS.name),
+        )
+        for ns in plan.namespaces
+    ]
     executor = SingleThreadedExecutor()
     for node in monitors:
         executor.add_node(node)
@@ -108,9 +117,12 @@ def not_ready(session: Session) -> list[str]:
     not subscribed to, an endpoint whose peers have not matched it. Empty when ready."""
     plan, monitors = session.plan, session.monitors
     if plan.grouped:
-        missing = [item for m in monitors
-                   for item in m.graph_ready(clock_subscribers=plan.clock_subscribers)]
-        missing = list(dict.fromkeys(missing))   # the /clock line once, not once per group
+        missing = [
+            item
+            for m in monitors
+            for item in m.graph_ready(clock_subscribers=plan.clock_subscribers)
+        ]
+        missing = list(dict.fromkeys(missing))  # the /clock line once, not once per group
     else:
         missing = session.monitor.graph_ready(plan.recorder_clock_subscribers)
     if not missing and plan.record:
@@ -161,9 +173,11 @@ def start_clock(session: Session, deadline: float) -> str:
 def announcement(plan: LaunchPlan) -> str:
     """The line printed once the clock runs."""
     groups = f", {len(plan.namespaces)} groups" if plan.grouped else ""
-    return (f"los_graph: scenario {plan.scenario.name}{groups}, {len(plan.nodes)} processes, "
-            f"rate x{plan.rate:g}, ROS_DOMAIN_ID={plan.env.get('ROS_DOMAIN_ID', '0')}, "
-            f"run folder {plan.run_dir}")
+    return (
+        f"los_graph: scenario {plan.scenario.name}{groups}, {len(plan.nodes)} processes, "
+        f"rate x{plan.rate:g}, ROS_DOMAIN_ID={plan.env.get('ROS_DOMAIN_ID', '0')}, "
+        f"run folder {plan.run_dir}"
+    )
 
 
 # --------------------------------------------------------------------------- supervise
@@ -175,8 +189,10 @@ def supervise(session: Session, record: RunRecord) -> None:
     last_report = 0.0
     # sim_clock holds the time at 0 until it has matched every /clock subscription itself.
     clock_deadline = time.monotonic() + plan.connect_timeout
-    while (not all(m.capture.captured for m in session.monitors)
-           and monitor.sim_time < plan.time_limit):
+    while (
+        not all(m.capture.captured for m in session.monitors)
+        and monitor.sim_time < plan.time_limit
+    ):
         if session.graph.failed():
             record.failure = "; ".join(session.graph.failed())
             break
@@ -186,11 +202,18 @@ def supervise(session: Session, record: RunRecord) -> None:
             record.failure = note_clock_start(session, record, clock_deadline)
             if record.failure:
                 break
-        if (not plan.quiet and time.monotonic() - last_report > PROGRESS_PERIOD
-                and monitor.target_truth):
+        if (
+            not plan.quiet
+            and time.monotonic() - last_report > PROGRESS_PERIOD
+            and monitor.target_truth
+        ):
             last_report = time.monotonic()
-            print(progress_line(monitor.sim_time, [(m.group, m.latest_distance)
-                                                   for m in session.monitors]), flush=True)
+            print(
+                progress_line(
+                    monitor.sim_time, [(m.group, m.latest_distance) for m in session.monitors]
+                ),
+                flush=True,
+            )
     record.cpu_at_end, record.ended_wall = session.sample_cpu(), time.monotonic()
     record.supervised = not record.failure
 
@@ -207,8 +230,11 @@ def inject_faults(session: Session, record: RunRecord) -> None:
     for label in session.plan.observer_labels:
         session.graph.kill_and_restart(label, f"--kill-observer-at {kill_at:g}")
     if not session.plan.quiet:
-        print(f"  sim t = {record.faults['observer_killed_at']:7.2f} s   observer killed with "
-              "SIGKILL and started again", flush=True)
+        print(
+            f"  sim t = {record.faults['observer_killed_at']:7.2f} s   observer killed with "
+            "SIGKILL and started again",
+            flush=True,
+        )
 
 
 def note_clock_start(session: Session, record: RunRecord, deadline: float) -> str:
@@ -221,9 +247,11 @@ def note_clock_start(session: Session, record: RunRecord, deadline: float) -> st
     if time.monotonic() <= deadline:
         return ""
     seen = session.monitor.count_subscribers(topics.CLOCK.name)
-    return (f"sim_clock did not start within {session.plan.connect_timeout:g} s: it waits "
-            f"until it has matched {session.plan.clock_wait} /clock subscriptions (the launcher "
-            f"sees {seen})")
+    return (
+        f"sim_clock did not start within {session.plan.connect_timeout:g} s: it waits "
+        f"until it has matched {session.plan.clock_wait} /clock subscriptions (the launcher "
+        f"sees {seen})"
+    )
 
 
 def progress_line(sim_time: float, distances: list[tuple[str, float]]) -> str:
@@ -243,8 +271,10 @@ def collect_reports(session: Session, record: RunRecord) -> None:
     record.final_diagnostics (without the observer the robot reports a command timeout
     during the drain)."""
     end, deadline = session.monitor.sim_time, time.monotonic() + REPORT_WAIT
-    while (not all(m.diagnostics_newer_than(REPORTING_NODES, end) for m in session.monitors)
-           and time.monotonic() < deadline):
+    while (
+        not all(m.diagnostics_newer_than(REPORTING_NODES, end) for m in session.monitors)
+        and time.monotonic() < deadline
+    ):
         session.spin()
     record.final_diagnostics = [copy.deepcopy(m.diagnostics) for m in session.monitors]
 
@@ -270,8 +300,9 @@ def drain_links(session: Session) -> None:
     release = session.monitor.sim_time + plan.drain_seconds
     deadline = time.monotonic() + 5.0 + plan.drain_seconds / plan.rate
     while time.monotonic() < deadline and not (
-            session.monitor.sim_time >= release
-            and all(m.robot_commands_seen >= m.commands_seen for m in monitors)):
+        session.monitor.sim_time >= release
+        and all(m.robot_commands_seen >= m.commands_seen for m in monitors)
+    ):
         session.spin()
 
 

@@ -24,6 +24,7 @@ Figures 5-7), both over the samples up to the capture.
 Exit status: 0 a report was made (captured or not), 2 invalid input (not a bag, unreadable,
 no scenario), with one line ``los_bag_report: error: ...`` on stderr.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -40,11 +41,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from los_interfaces_py import params as node_params
-from los_interfaces_py import run_info
+from los_interfaces_py import run_info, topics
 from los_interfaces_py import scenario as scenarios
-from los_interfaces_py import topics
-from los_interfaces_py.conversions import (NS_PER_S, ConversionError, command_from_twist, seconds_to_ns,
-                                           state_from_odometry)
+from los_interfaces_py.conversions import (
+    NS_PER_S,
+    ConversionError,
+    command_from_twist,
+    seconds_to_ns,
+    state_from_odometry,
+)
 from los_interfaces_py.measurement import X, Y
 from los_observer.evaluation.capture import CaptureMonitor, rmse_by_stamp
 from los_observer.evaluation.metrics import line_distance
@@ -54,9 +59,9 @@ if TYPE_CHECKING:  # the offline simulator is imported only to plot its results
 
 PROG = "los_bag_report"
 REPORT_PNG = "report.png"
-ODOMETRY_TYPE = topics.TARGET_TRUTH.type_name          # nav_msgs/msg/Odometry
-COMMAND_TYPE = topics.COMMAND.type_name                # geometry_msgs/msg/TwistStamped
-DIAGNOSTICS_TYPE = topics.DIAGNOSTICS.type_name        # diagnostic_msgs/msg/DiagnosticArray
+ODOMETRY_TYPE = topics.TARGET_TRUTH.type_name  # nav_msgs/msg/Odometry
+COMMAND_TYPE = topics.COMMAND.type_name  # geometry_msgs/msg/TwistStamped
+DIAGNOSTICS_TYPE = topics.DIAGNOSTICS.type_name  # diagnostic_msgs/msg/DiagnosticArray
 MAX_REASONS = 5  # rejection reasons kept for the report (the counts are complete)
 
 
@@ -87,23 +92,28 @@ def local_topic(sensor_name: str) -> str:
 @dataclass
 class BagData:
     """What a bag holds about one run, keyed by header stamp [ns]; states are [x, vx, y, vy]."""
+
     path: Path
     scenario: scenarios.Scenario
-    scenario_source: str                      # "bag" or "--scenario <name or path>"
-    run: dict[str, Any]                       # run settings from custom_data ({} when absent)
+    scenario_source: str  # "bag" or "--scenario <name or path>"
+    run: dict[str, Any]  # run settings from custom_data ({} when absent)
     time_origin_ns: int
     target_truth: dict[int, NDArray[np.float64]] = field(default_factory=dict)
     robot_truth: dict[int, NDArray[np.float64]] = field(default_factory=dict)
     target_fused: dict[int, NDArray[np.float64]] = field(default_factory=dict)
     robot_fused: dict[int, NDArray[np.float64]] = field(default_factory=dict)
     target_local: dict[str, dict[int, NDArray[np.float64]]] = field(default_factory=dict)
-    target_predicted: dict[int, NDArray[np.float64]] = field(default_factory=dict)  # read, not in the summary
-    commands: dict[str, int] = field(default_factory=dict)         # readable commands per command topic
-    diagnostics: dict[str, dict[str, str]] = field(default_factory=dict)  # node -> latest key/values
-    messages: dict[str, int] = field(default_factory=dict)         # every topic -> messages in the bag
-    rejected: dict[str, int] = field(default_factory=dict)         # topic -> unreadable messages
-    rejection_reasons: list[str] = field(default_factory=list)     # the first few, for the report
-    duration_ns: int = 0                                           # bag recording time span
+    target_predicted: dict[int, NDArray[np.float64]] = field(
+        default_factory=dict
+    )  # read, not in the summary
+    commands: dict[str, int] = field(default_factory=dict)  # readable commands per command topic
+    diagnostics: dict[str, dict[str, str]] = field(
+        default_factory=dict
+    )  # node -> latest key/values
+    messages: dict[str, int] = field(default_factory=dict)  # every topic -> messages in the bag
+    rejected: dict[str, int] = field(default_factory=dict)  # topic -> unreadable messages
+    rejection_reasons: list[str] = field(default_factory=list)  # the first few, for the report
+    duration_ns: int = 0  # bag recording time span
 
     @property
     def sensor_names(self) -> list[str]:
@@ -118,16 +128,17 @@ class BagData:
 @dataclass
 class RunSeries:
     """The run replayed from a BagData: capture and the per-sample arrays up to the capture."""
+
     capture: CaptureMonitor
-    samples: int                              # stamps with both true target and robot
-    last_stamp_ns: int | None                 # last stamp counted (capture time), None: all
+    samples: int  # stamps with both true target and robot
+    last_stamp_ns: int | None  # last stamp counted (capture time), None: all
     capture_point: tuple[float, float] | None  # robot position at the capture instant
-    t: NDArray[np.float64]                    # (K,) [s], samples up to the capture
-    target_true: NDArray[np.float64]          # (K, 4)
-    robot_true: NDArray[np.float64]           # (K, 4)
-    target_fused: NDArray[np.float64]         # (K, 4), NaN rows where the bag has none
+    t: NDArray[np.float64]  # (K,) [s], samples up to the capture
+    target_true: NDArray[np.float64]  # (K, 4)
+    robot_true: NDArray[np.float64]  # (K, 4)
+    target_fused: NDArray[np.float64]  # (K, 4), NaN rows where the bag has none
     target_local: dict[str, NDArray[np.float64]]
-    los_deviation: NDArray[np.float64]        # (K,) [m]
+    los_deviation: NDArray[np.float64]  # (K,) [m]
 
 
 # --------------------------------------------------------------------------- reading
@@ -153,17 +164,24 @@ def _message_types() -> dict[str, type]:
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import TwistStamped
     from nav_msgs.msg import Odometry
+
     return {ODOMETRY_TYPE: Odometry, COMMAND_TYPE: TwistStamped, DIAGNOSTICS_TYPE: DiagnosticArray}
 
 
 def _time_origin_ns(run: Mapping[str, Any]) -> int:
     origin = run.get("time_origin", 0.0)
-    if isinstance(origin, bool) or not isinstance(origin, (int, float)) or not math.isfinite(origin):
+    if (
+        isinstance(origin, bool)
+        or not isinstance(origin, (int, float))
+        or not math.isfinite(origin)
+    ):
         return 0
     return seconds_to_ns(origin)
 
 
-def read_bag(bag_path: str | Path, scenario: scenarios.Scenario | str | Path | None = None) -> BagData:
+def read_bag(
+    bag_path: str | Path, scenario: scenarios.Scenario | str | Path | None = None
+) -> BagData:
     """Read a run's bag. ``scenario`` (a Scenario, bundled name or YAML path) overrides the one in
     the bag's custom_data. Raises BagReportError for a missing or unreadable bag or no scenario;
     unreadable messages are counted in ``rejected``, never raised."""
@@ -173,7 +191,15 @@ def read_bag(bag_path: str | Path, scenario: scenarios.Scenario | str | Path | N
     from rosbags.typesys import Stores, get_typestore
 
     path = resolve_bag_path(bag_path)
-    bag_errors = (ReaderError, AnyReaderError, OSError, EOFError, struct.error, KeyError, ValueError)
+    bag_errors = (
+        ReaderError,
+        AnyReaderError,
+        OSError,
+        EOFError,
+        struct.error,
+        KeyError,
+        ValueError,
+    )
     try:
         with AnyReader([path], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
             custom = _custom_data(reader)
@@ -182,14 +208,22 @@ def read_bag(bag_path: str | Path, scenario: scenarios.Scenario | str | Path | N
                     chosen = load_scenario(scenario)
                     source = f"--scenario {chosen.name if isinstance(scenario, scenarios.Scenario) else scenario}"
                 else:
-                    chosen, source = run_info.scenario_from_custom_data(custom, f"bag {path}"), "bag"
+                    chosen, source = (
+                        run_info.scenario_from_custom_data(custom, f"bag {path}"),
+                        "bag",
+                    )
             except scenarios.ScenarioError as error:
                 raise BagReportError(str(error)) from None
             run = run_info.run_from_custom_data(custom)
-            data = BagData(path=path, scenario=chosen, scenario_source=source, run=run,
-                           time_origin_ns=_time_origin_ns(run),
-                           target_local={name: {} for name in (s.name for s in chosen.sensors)},
-                           duration_ns=max(0, int(reader.duration)))
+            data = BagData(
+                path=path,
+                scenario=chosen,
+                scenario_source=source,
+                run=run,
+                time_origin_ns=_time_origin_ns(run),
+                target_local={name: {} for name in (s.name for s in chosen.sensors)},
+                duration_ns=max(0, int(reader.duration)),
+            )
             _read_messages(reader, data, deserialize_message)
     except BagReportError:
         raise
@@ -201,7 +235,9 @@ def read_bag(bag_path: str | Path, scenario: scenarios.Scenario | str | Path | N
 def _custom_data(reader) -> dict[str, str] | None:
     """The bag's metadata custom_data (rosbags 0.11 keeps it on the reader's storage)."""
     for sub in getattr(reader, "readers", ()):
-        metadata = getattr(getattr(sub, "storage", None), "metadata", None) or getattr(sub, "metadata", None)
+        metadata = getattr(getattr(sub, "storage", None), "metadata", None) or getattr(
+            sub, "metadata", None
+        )
         custom = getattr(metadata, "custom", None)
         if custom:
             return dict(custom)
@@ -212,21 +248,34 @@ def _read_messages(reader, data: BagData, deserialize_message) -> None:
     """Fill ``data`` from the reader's connections (see read_bag)."""
     types = _message_types()
     states: dict[str, dict[int, NDArray[np.float64]]] = {
-        TARGET_TRUTH: data.target_truth, ROBOT_TRUTH: data.robot_truth, FUSED_TARGET: data.target_fused,
-        FUSED_ROBOT: data.robot_fused, PREDICTED_TARGET: data.target_predicted,
-        **{local_topic(name): table for name, table in data.target_local.items()}}
-    wanted = {**{topic: ODOMETRY_TYPE for topic in states},
-              OBSERVER_COMMAND: COMMAND_TYPE, ROBOT_COMMAND: COMMAND_TYPE, DIAGNOSTICS: DIAGNOSTICS_TYPE}
+        TARGET_TRUTH: data.target_truth,
+        ROBOT_TRUTH: data.robot_truth,
+        FUSED_TARGET: data.target_fused,
+        FUSED_ROBOT: data.robot_fused,
+        PREDICTED_TARGET: data.target_predicted,
+        **{local_topic(name): table for name, table in data.target_local.items()},
+    }
+    wanted = {
+        **{topic: ODOMETRY_TYPE for topic in states},
+        OBSERVER_COMMAND: COMMAND_TYPE,
+        ROBOT_COMMAND: COMMAND_TYPE,
+        DIAGNOSTICS: DIAGNOSTICS_TYPE,
+    }
     for topic in (OBSERVER_COMMAND, ROBOT_COMMAND):
         data.commands[topic] = 0
     connections = []
     for connection in reader.connections:
-        data.messages[connection.topic] = data.messages.get(connection.topic, 0) + int(connection.msgcount)
+        data.messages[connection.topic] = data.messages.get(connection.topic, 0) + int(
+            connection.msgcount
+        )
         if connection.topic not in wanted:
             continue  # detections, /clock, /rosout, ...: counted only
         if connection.msgtype != wanted[connection.topic]:
-            data.reject(connection.topic, f"type {connection.msgtype}, expected {wanted[connection.topic]}",
-                        int(connection.msgcount))
+            data.reject(
+                connection.topic,
+                f"type {connection.msgtype}, expected {wanted[connection.topic]}",
+                int(connection.msgcount),
+            )
             continue
         connections.append(connection)
     if not connections:
@@ -288,12 +337,23 @@ def replay(data: BagData) -> RunSeries:
 
     target_true, robot_true = rows(data.target_truth), rows(data.robot_truth)
     return RunSeries(
-        capture=capture, samples=len(stamps), last_stamp_ns=last, capture_point=capture_point,
+        capture=capture,
+        samples=len(stamps),
+        last_stamp_ns=last,
+        capture_point=capture_point,
         t=np.array([(s - data.time_origin_ns) / NS_PER_S for s in window], dtype=float),
-        target_true=target_true, robot_true=robot_true, target_fused=rows(data.target_fused),
+        target_true=target_true,
+        robot_true=robot_true,
+        target_fused=rows(data.target_fused),
         target_local={name: rows(table) for name, table in data.target_local.items()},
-        los_deviation=np.array([line_distance(scenario.observer, target_true[k, [X, Y]], robot_true[k, [X, Y]])
-                                for k in range(len(window))], dtype=float))
+        los_deviation=np.array(
+            [
+                line_distance(scenario.observer, target_true[k, [X, Y]], robot_true[k, [X, Y]])
+                for k in range(len(window))
+            ],
+            dtype=float,
+        ),
+    )
 
 
 def _finite(value: float | None) -> float | None:
@@ -319,29 +379,41 @@ def summarise_bag(data: BagData, series: RunSeries | None = None) -> dict[str, A
     truth_stamps = sorted(data.target_truth)
     scenario = data.scenario
     return {
-        "bag": str(data.path), "scenario": scenario.name, "scenario_source": data.scenario_source,
-        "delay_steps": scenario.delay.steps, "predictor": scenario.delay.predictor,
+        "bag": str(data.path),
+        "scenario": scenario.name,
+        "scenario_source": data.scenario_source,
+        "delay_steps": scenario.delay.steps,
+        "predictor": scenario.delay.predictor,
         "rate_factor": data.run.get("rate_factor"),
-        "captured": capture.captured, "capture_time": _finite(capture.capture_time),
+        "captured": capture.captured,
+        "capture_time": _finite(capture.capture_time),
         "miss_distance": _finite(capture.miss_distance),
         "los_deviation_rms": _finite(capture.los_deviation_rms),
         "los_deviation_max": _finite(capture.los_deviation_max),
         "target_rmse": {k: _finite(v) for k, v in target_rmse.items()},
         "robot_rmse": {"fused": _finite(rmse_by_stamp(data.robot_fused, robot_truth))},
-        "samples": series.samples, "samples_to_capture": len(series.t),
-        "sim_time_first": (truth_stamps[0] - data.time_origin_ns) / NS_PER_S if truth_stamps else None,
-        "sim_time_last": (truth_stamps[-1] - data.time_origin_ns) / NS_PER_S if truth_stamps else None,
-        "commands": dict(data.commands), "bag_duration": data.duration_ns / NS_PER_S,
+        "samples": series.samples,
+        "samples_to_capture": len(series.t),
+        "sim_time_first": (truth_stamps[0] - data.time_origin_ns) / NS_PER_S
+        if truth_stamps
+        else None,
+        "sim_time_last": (truth_stamps[-1] - data.time_origin_ns) / NS_PER_S
+        if truth_stamps
+        else None,
+        "commands": dict(data.commands),
+        "bag_duration": data.duration_ns / NS_PER_S,
         "link": data.diagnostics.get(node_params.LINK_NODE, {}),
         "robot": data.diagnostics.get(node_params.ROBOT_NODE, {}),
         "observer": data.diagnostics.get(node_params.OBSERVER_NODE, {}),
-        "messages": dict(sorted(data.messages.items())), "rejected": dict(sorted(data.rejected.items())),
+        "messages": dict(sorted(data.messages.items())),
+        "rejected": dict(sorted(data.rejected.items())),
         "rejection_reasons": list(data.rejection_reasons),
     }
 
 
 def format_report(result: Mapping[str, Any]) -> str:
     """The result table, in the style of ``los_graph``'s (launcher.format_result)."""
+
     def row(label: str, value: str) -> str:
         return f"  {label:<36}{value}"
 
@@ -351,25 +423,50 @@ def format_report(result: Mapping[str, Any]) -> str:
     rate = result.get("rate_factor")
     header = f"bag {result['bag']} (scenario {result['scenario']}"
     header += "" if result["scenario_source"] == "bag" else f" from {result['scenario_source']}"
-    header += f", {result['bag_duration']:.1f} s recorded" + (f", rate x{rate:g}" if isinstance(rate, (int, float))
-                                                               else "") + ")"
+    header += (
+        f", {result['bag_duration']:.1f} s recorded"
+        + (f", rate x{rate:g}" if isinstance(rate, (int, float)) else "")
+        + ")"
+    )
     capture = f"yes, at t = {result['capture_time']:.2f} s" if result["captured"] else "no"
-    deviation = (f"rms {metres(result['los_deviation_rms'])}, max {metres(result['los_deviation_max'])}"
-                 if result["los_deviation_rms"] is not None else "-")
-    span = ("-" if result["sim_time_first"] is None
-            else f"t = {result['sim_time_first']:.2f} .. {result['sim_time_last']:.2f} s")
+    deviation = (
+        f"rms {metres(result['los_deviation_rms'])}, max {metres(result['los_deviation_max'])}"
+        if result["los_deviation_rms"] is not None
+        else "-"
+    )
+    span = (
+        "-"
+        if result["sim_time_first"] is None
+        else f"t = {result['sim_time_first']:.2f} .. {result['sim_time_last']:.2f} s"
+    )
     rejected = ", ".join(f"{k} {v}" for k, v in result["rejected"].items()) or "none"
-    lines = [header,
-             row("command delay", f"n = {result['delay_steps']}, "
-                 + ("predictor on" if result["predictor"] else "no compensation") if result["delay_steps"] else "none"),
-             row("captured", capture),
-             row("miss distance", metres(result["miss_distance"])),
-             row("LOS deviation", deviation),
-             row("target position RMSE", ", ".join(f"{k} {metres(v)}" for k, v in result["target_rmse"].items())),
-             row("robot position RMSE", ", ".join(f"{k} {metres(v)}" for k, v in result["robot_rmse"].items())),
-             row("samples", f"{result['samples']} ({result['samples_to_capture']} up to the capture), {span}"),
-             row("commands", ", ".join(f"{k} {v}" for k, v in result["commands"].items())),
-             row("rejected messages", rejected)]
+    lines = [
+        header,
+        row(
+            "command delay",
+            f"n = {result['delay_steps']}, "
+            + ("predictor on" if result["predictor"] else "no compensation")
+            if result["delay_steps"]
+            else "none",
+        ),
+        row("captured", capture),
+        row("miss distance", metres(result["miss_distance"])),
+        row("LOS deviation", deviation),
+        row(
+            "target position RMSE",
+            ", ".join(f"{k} {metres(v)}" for k, v in result["target_rmse"].items()),
+        ),
+        row(
+            "robot position RMSE",
+            ", ".join(f"{k} {metres(v)}" for k, v in result["robot_rmse"].items()),
+        ),
+        row(
+            "samples",
+            f"{result['samples']} ({result['samples_to_capture']} up to the capture), {span}",
+        ),
+        row("commands", ", ".join(f"{k} {v}" for k, v in result["commands"].items())),
+        row("rejected messages", rejected),
+    ]
     for reason in result.get("rejection_reasons", []):
         lines.append(row("", reason))
     lines += diagnostics_rows(result, row)
@@ -384,28 +481,41 @@ def diagnostics_rows(result: Mapping[str, Any], row) -> list[str]:
         if "delay" in key or "drop" in key:
             lines.append(row(f"link {key}", result["link"][key]))
     for key in sorted(result["robot"]):
-        if any(word in key for word in ("late", "early", "age", "applied", "superseded", "timeouts")):
+        if any(
+            word in key for word in ("late", "early", "age", "applied", "superseded", "timeouts")
+        ):
             lines.append(row(f"robot {key}", result["robot"][key]))
-    for key in ("fused_with_missing_sensor", "coasted_samples", "law_saturated", "rejected_detections",
-                "time_resets"):
+    for key in (
+        "fused_with_missing_sensor",
+        "coasted_samples",
+        "law_saturated",
+        "rejected_detections",
+        "time_resets",
+    ):
         if key in result["observer"]:
             lines.append(row(f"observer {key}", result["observer"][key]))
     return lines
 
 
-def report_from_bag(bag_path: str | Path,
-                    scenario: scenarios.Scenario | str | Path | None = None) -> tuple[dict[str, Any], str]:
+def report_from_bag(
+    bag_path: str | Path, scenario: scenarios.Scenario | str | Path | None = None
+) -> tuple[dict[str, Any], str]:
     """(result dict, formatted table) of a run's bag; raises BagReportError (see read_bag)."""
     result = summarise_bag(read_bag(bag_path, scenario))
     return result, format_report(result)
 
 
-def plot_report(source: BagData | SimulationResult | str | Path, path: str | Path,
-                scenario: scenarios.Scenario | str | Path | None = None) -> Path:
+def plot_report(
+    source: BagData | SimulationResult | str | Path,
+    path: str | Path,
+    scenario: scenarios.Scenario | str | Path | None = None,
+) -> Path:
     """Write the report PNG (trajectory map | errors over time) of a BagData, a bag folder (read
     with ``scenario`` as in read_bag) or, given ``scenario``, an offline SimulationResult.
     Returns the path written."""
-    from los_observer.evaluation import run_plot as plotting  # matplotlib only when a plot is wanted
+    from los_observer.evaluation import (
+        run_plot as plotting,
+    )  # matplotlib only when a plot is wanted
     from los_observer.simulation.offline import SimulationResult
 
     if isinstance(source, SimulationResult):
@@ -417,18 +527,38 @@ def plot_report(source: BagData | SimulationResult | str | Path, path: str | Pat
     capture = None
     if series.capture.captured and series.capture_point is not None:
         capture = (*series.capture_point, float(series.capture.capture_time))
-    return plotting.plot_run(data.scenario, path, series.t, series.target_true, series.robot_true,
-                             series.target_fused, series.target_local, series.los_deviation, capture)
+    return plotting.plot_run(
+        data.scenario,
+        path,
+        series.t,
+        series.target_true,
+        series.robot_true,
+        series.target_fused,
+        series.target_local,
+        series.los_deviation,
+        capture,
+    )
 
 
 # --------------------------------------------------------------------------- CLI
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n")[0].split(": ", 1)[-1])
-    parser.add_argument("bag", type=Path, help="the run's bag folder (rosbag2, metadata.yaml + .mcap)")
-    parser.add_argument("--scenario", default=None,
-                        help="bundled scenario name or YAML path (default: the one stored in the bag)")
-    parser.add_argument("--out", type=Path, default=None,
-                        help=f"folder for {REPORT_PNG} (default: the bag's parent folder, the run folder)")
+    parser = argparse.ArgumentParser(
+        prog=PROG, description=__doc__.split("\n")[0].split(": ", 1)[-1]
+    )
+    parser.add_argument(
+        "bag", type=Path, help="the run's bag folder (rosbag2, metadata.yaml + .mcap)"
+    )
+    parser.add_argument(
+        "--scenario",
+        default=None,
+        help="bundled scenario name or YAML path (default: the one stored in the bag)",
+    )
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help=f"folder for {REPORT_PNG} (default: the bag's parent folder, the run folder)",
+    )
     parser.add_argument("--json", type=Path, default=None, help="also write the result as JSON")
     return parser
 

@@ -1,16 +1,21 @@
 """Capture detection and run statistics from a stream of true states (pure): the simulators
 feed ``CaptureBatch`` every step of M runs; the graph's monitor and the bag report feed one
 run's truths as they receive them to ``CaptureMonitor``, which runs the same rule."""
+
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Mapping, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from los_observer.evaluation.metrics import closest_approach_batch, line_distance_batch, position_rmse
+from los_observer.evaluation.metrics import (
+    closest_approach_batch,
+    line_distance_batch,
+    position_rmse,
+)
 
 
 class CaptureBatch:
@@ -29,10 +34,11 @@ class CaptureBatch:
         self.deviation_sum_sq, self.deviation_max = np.zeros(runs), np.full(runs, -np.inf)
         self.deviation_count = np.zeros(runs, dtype=np.int64)
         self.last_t: float | None = None
-        self.last_relative = np.full((runs, 2), np.nan)   # target - robot at the last sample
+        self.last_relative = np.full((runs, 2), np.nan)  # target - robot at the last sample
 
-    def add(self, t: float, target: ArrayLike, robot: ArrayLike,
-            which: NDArray[np.int64] | None = None) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
+    def add(
+        self, t: float, target: ArrayLike, robot: ArrayLike, which: NDArray[np.int64] | None = None
+    ) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
         """Take the sample at t of the runs ``which`` (default all; targets (2,) or (m, 2),
         robots (m, 2)); returns (captured now, LOS deviation at t, NaN once captured) of
         those runs."""
@@ -44,15 +50,20 @@ class CaptureBatch:
         if self.last_t is not None:
             open_ = ~self.captured[which]
             closest, fraction = closest_approach_batch(self.last_relative[which], relative)
-            self.miss_distance[which] = np.where(open_, np.minimum(self.miss_distance[which], closest),
-                                                 self.miss_distance[which])
+            self.miss_distance[which] = np.where(
+                open_, np.minimum(self.miss_distance[which], closest), self.miss_distance[which]
+            )
             now = open_ & (closest <= self.capture_radius)
             self.capture_time[which[now]] = self.last_t + fraction[now] * (t - self.last_t)
             self.captured[which[now]] = True
-        deviation = np.where(self.captured[which], np.nan, line_distance_batch(self.observer, target, robot))
+        deviation = np.where(
+            self.captured[which], np.nan, line_distance_batch(self.observer, target, robot)
+        )
         counted = which[~self.captured[which]]
-        self.deviation_sum_sq[counted] += deviation[~self.captured[which]]**2
-        self.deviation_max[counted] = np.maximum(self.deviation_max[counted], deviation[~self.captured[which]])
+        self.deviation_sum_sq[counted] += deviation[~self.captured[which]] ** 2
+        self.deviation_max[counted] = np.maximum(
+            self.deviation_max[counted], deviation[~self.captured[which]]
+        )
         self.deviation_count[counted] += 1
         self.last_t, self.last_relative[which] = float(t), relative
         return now, deviation
@@ -60,7 +71,11 @@ class CaptureBatch:
     @property
     def los_deviation_rms(self) -> NDArray[np.float64]:
         with np.errstate(invalid="ignore", divide="ignore"):
-            return np.where(self.deviation_count > 0, np.sqrt(self.deviation_sum_sq / self.deviation_count), np.nan)
+            return np.where(
+                self.deviation_count > 0,
+                np.sqrt(self.deviation_sum_sq / self.deviation_count),
+                np.nan,
+            )
 
     @property
     def los_deviation_max(self) -> NDArray[np.float64]:
@@ -72,6 +87,7 @@ class CaptureMonitor:
     """One run's capture detection from a stream of (t, target, robot) in time order: the
     graph's monitor and the bag report feed it the truths they receive. Duplicates and
     out-of-order samples do not count."""
+
     observer: Sequence[float]
     capture_radius: float
     los_deviations: list[float] = field(default_factory=list)
@@ -88,7 +104,10 @@ class CaptureMonitor:
             return self.captured
         if self.captured:
             return True
-        target, robot = np.asarray(target_position, float)[:2], np.asarray(robot_position, float)[:2]
+        target, robot = (
+            np.asarray(target_position, float)[:2],
+            np.asarray(robot_position, float)[:2],
+        )
         _, deviation = batch.add(t, target, robot[None])
         if not self.captured:
             self.los_deviations.append(float(deviation[0]))
@@ -109,7 +128,11 @@ class CaptureMonitor:
 
     @property
     def los_deviation_rms(self) -> float:
-        return float(np.sqrt(np.mean(np.square(self.los_deviations)))) if self.los_deviations else math.nan
+        return (
+            float(np.sqrt(np.mean(np.square(self.los_deviations))))
+            if self.los_deviations
+            else math.nan
+        )
 
     @property
     def los_deviation_max(self) -> float:
@@ -121,4 +144,6 @@ def rmse_by_stamp(estimates: Mapping[int, ArrayLike], truth: Mapping[int, ArrayL
     stamps = sorted(set(estimates) & set(truth))
     if not stamps:
         return math.nan
-    return position_rmse(np.array([estimates[s] for s in stamps]), np.array([truth[s] for s in stamps]))
+    return position_rmse(
+        np.array([estimates[s] for s in stamps]), np.array([truth[s] for s in stamps])
+    )

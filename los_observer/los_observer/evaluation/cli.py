@@ -38,6 +38,7 @@ fusion, IMM target, commanded robot, the gate on) with each file's own tuning of
 Exit status: 0 done, 2 invalid input (one line on stderr: an unknown scenario name, a bad
 file naming its key, a bad option).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -59,15 +60,19 @@ from los_observer.simulation.batch import BatchResult, simulate_batch
 
 PROG = "los_evaluate"
 DELAYS = (0, 1, 2, 3, 5, 10)
-JITTER_DELAYS = (2, 5)     # the delays also run with the link's jitter of half the delay
-HISTORY_SECONDS = 60.0     # history kept per run (the runs go on to the scenario's duration)
+JITTER_DELAYS = (2, 5)  # the delays also run with the link's jitter of half the delay
+HISTORY_SECONDS = 60.0  # history kept per run (the runs go on to the scenario's duration)
 CONSISTENT_TARGET_Q = 0.3  # m/s^2: the white-acceleration std that matches 6.3a's manoeuvre
-SKIP_SECONDS = 2.0         # the one-point start transient left out of the overall numbers
-NOISE_FREE_RUNS = 2        # noise-free runs are all alike
+SKIP_SECONDS = 2.0  # the one-point start transient left out of the overall numbers
+NOISE_FREE_RUNS = 2  # noise-free runs are all alike
 ESTIMATORS = ("file", "paper", "default")
 #: The paper's estimator (Feng et al. 2018): scalar-weighted fusion, NCV models, no gate.
-PAPER_ESTIMATOR: dict[str, Any] = {"fusion": "scalar", "target_model": "ncv",
-                                   "robot_model": "ncv", "innovation_gate": 0.0}
+PAPER_ESTIMATOR: dict[str, Any] = {
+    "fusion": "scalar",
+    "target_model": "ncv",
+    "robot_model": "ncv",
+    "innovation_gate": 0.0,
+}
 #: A markdown file that holds these two lines gets the generated text between them; the rest
 #: of the file (hand-written text around the tables) is kept.
 BEGIN_MARK = "<!-- los_evaluate: generated text begins; it is replaced when the command runs -->"
@@ -78,12 +83,14 @@ BOUND_NOTE = (
     "target.process_noise_std (robot: robot.process_noise_std), evaluated along the true path. "
     "It is not a bound for the IMM or for the commanded robot model (which knows the robot's "
     "velocity), and every bundled noisy scenario's target turns, so the true motion leaves "
-    "the NCV model: the ratio compares with that reference, it is not a limit.")
+    "the NCV model: the ratio compares with that reference, it is not a limit."
+)
 DOMINANCE_NOTE = (
     f"fused / best local: the goal is < 1, and <= {report.FUSED_TO_BEST_LOCAL_GOAL} where no "
     f"single sensor dominates; a sensor dominates when the bound of all sensors together is "
     f"above {report.DOMINANCE_BOUND_RATIO} of the best single sensor's own bound (column "
-    f"'bound all / best sensor'): then no fusion can gain 15 %.")
+    f"'bound all / best sensor'): then no fusion can gain 15 %."
+)
 
 
 class EvaluationInputError(ValueError):
@@ -98,21 +105,24 @@ class _Parser(argparse.ArgumentParser):
 
 # ------------------------------------------------------------------------------ scenarios
 
+
 def consistent_6_3a() -> scenarios.Scenario:
     """6.3a with two sensors of equal quality (sigma_range 1 m, sigma_bearing 0.01 rad) and the
     target filter's process noise q = 0.3 m/s^2, which matches the target's turning (its
     file's q = 0.2 makes every NCV filter over-confident: average NEES about 7 for 4 dof)."""
     base = scenarios.load("6.3a")
-    sensors = tuple(dataclasses.replace(s, sigma_range=1.0, sigma_bearing=0.01)
-                    for s in base.sensors)
+    sensors = tuple(
+        dataclasses.replace(s, sigma_range=1.0, sigma_bearing=0.01) for s in base.sensors
+    )
     target = dataclasses.replace(base.target, process_noise_std=CONSISTENT_TARGET_Q)
     return dataclasses.replace(base, name="6.3a-equal", sensors=sensors, target=target)
 
 
 def noise_free(scenario: scenarios.Scenario) -> scenarios.Scenario:
     """The scenario with noise-free sensors and the innovation gate off (see the module doc)."""
-    sensors = tuple(dataclasses.replace(s, sigma_range=0.0, sigma_bearing=0.0)
-                    for s in scenario.sensors)
+    sensors = tuple(
+        dataclasses.replace(s, sigma_range=0.0, sigma_bearing=0.0) for s in scenario.sensors
+    )
     quiet = dataclasses.replace(scenario, name=f"{scenario.name} no noise", sensors=sensors)
     return quiet.with_estimation(innovation_gate=0.0)
 
@@ -139,6 +149,7 @@ def run(scenario: scenarios.Scenario, runs: int, **kwargs: Any) -> BatchResult:
 
 # ----------------------------------------------------------------------------------- speed
 
+
 def speed(runs: int = 1000, per_run_samples: int = 5) -> dict[str, float]:
     """Wall time of a ``runs``-run study of 6.3a: batched, and the per-run core looped."""
     from los_observer.simulation.offline import simulate
@@ -151,20 +162,27 @@ def speed(runs: int = 1000, per_run_samples: int = 5) -> dict[str, float]:
     for seed in range(per_run_samples):
         simulate(scenario, run_seed=seed)
     per_run = (time.perf_counter() - start) / per_run_samples
-    return {"runs": runs, "batched_s": batched, "per_run_s": per_run,
-            "looped_s": per_run * runs, "speed_up": per_run * runs / batched,
-            "per_run_samples": per_run_samples}
+    return {
+        "runs": runs,
+        "batched_s": batched,
+        "per_run_s": per_run,
+        "looped_s": per_run * runs,
+        "speed_up": per_run * runs / batched,
+        "per_run_samples": per_run_samples,
+    }
 
 
 # ------------------------------------------------------------------------------ the cases
 
+
 @dataclass
 class Settings:
     """What one evaluation runs, resolved from the command line."""
+
     runs: int
     speed_runs: int
     delays: tuple[int, ...]
-    rules: tuple[str | None, ...]          # None: the estimator's own rule
+    rules: tuple[str | None, ...]  # None: the estimator's own rule
     estimator: str
     out: Path
     markdown: Path
@@ -176,6 +194,7 @@ class Settings:
 @dataclass
 class Report:
     """The markdown sections and the JSON of one evaluation, filled as the cases run."""
+
     sections: list[str] = field(default_factory=list)
     data: dict[str, Any] = field(default_factory=dict)
 
@@ -190,14 +209,16 @@ def _stem(name: str) -> str:
     return "".join(c if c.isalnum() or c in "-_" else "_" for c in name)
 
 
-def case_scenario(scenario: scenarios.Scenario, settings: Settings,
-                  rule: str | None) -> scenarios.Scenario:
+def case_scenario(
+    scenario: scenarios.Scenario, settings: Settings, rule: str | None
+) -> scenarios.Scenario:
     chosen = with_estimator(scenario, settings.estimator)
     return chosen if rule is None else chosen.with_estimation(fusion=rule)
 
 
-def estimation_case(scenario: scenarios.Scenario, settings: Settings
-                    ) -> tuple[dict[str, Any], BatchResult, evaluation.EstimationMetrics]:
+def estimation_case(
+    scenario: scenarios.Scenario, settings: Settings
+) -> tuple[dict[str, Any], BatchResult, evaluation.EstimationMetrics]:
     """The estimation summary of one scenario with its estimator: ``summary()`` with the
     bound ratio of each track and the capture numbers of the same runs."""
     result = run(scenario, settings.runs)
@@ -212,8 +233,9 @@ def estimation_case(scenario: scenarios.Scenario, settings: Settings
     return case, result, metrics
 
 
-def estimation_section(scenario: scenarios.Scenario, rule: str, settings: Settings,
-                       out: Report) -> tuple[dict[str, Any], BatchResult]:
+def estimation_section(
+    scenario: scenarios.Scenario, rule: str, settings: Settings, out: Report
+) -> tuple[dict[str, Any], BatchResult]:
     """Run one estimation case, plot it, add its section; returns its summary and result."""
     case, result, metrics = estimation_case(scenario, settings)
     stem = f"{_stem(scenario.name)}_{rule}"
@@ -224,24 +246,40 @@ def estimation_section(scenario: scenarios.Scenario, rule: str, settings: Settin
         plots.plot_position_rmse(metrics, settings.out / f"rmse_{stem}.png", title=title)
         plots.plot_nees(metrics, settings.out / f"nees_{stem}.png", title=title)
     out.sections.append(
-        header(f"Estimation, {scenario.name}, {rule} fusion ({settings.runs} runs, overall "
-               f"numbers from t = {SKIP_SECONDS:g} s)", settings.command)
+        header(
+            f"Estimation, {scenario.name}, {rule} fusion ({settings.runs} runs, overall "
+            f"numbers from t = {SKIP_SECONDS:g} s)",
+            settings.command,
+        )
         + f"\nEstimator: {case['estimator']}.\n\n{report.estimation_table(case)}"
-        + out.image_links(settings, f"rmse_{stem}.png", f"nees_{stem}.png"))
+        + out.image_links(settings, f"rmse_{stem}.png", f"nees_{stem}.png")
+    )
     return case, result
 
 
-def guidance_rows(scenario: scenarios.Scenario, rule: str, settings: Settings,
-                  as_filed: BatchResult | None = None) -> list[dict[str, Any]]:
+def guidance_rows(
+    scenario: scenarios.Scenario,
+    rule: str,
+    settings: Settings,
+    as_filed: BatchResult | None = None,
+) -> list[dict[str, Any]]:
     """The guidance cases of one scenario and rule: no noise, as filed (``as_filed``: runs
     already made of it), each delay with the predictor on and off, the link's jitter."""
     rows = []
 
     def add(label: str, result: BatchResult, jitter: float = 0.0) -> None:
         delay = result.scenario.delay
-        rows.append({"scenario": scenario.name, "fusion": rule, "case": label, "n": delay.steps,
-                     "predictor": delay.predictor, "jitter": jitter,
-                     **evaluation.evaluate_guidance(result)})
+        rows.append(
+            {
+                "scenario": scenario.name,
+                "fusion": rule,
+                "case": label,
+                "n": delay.steps,
+                "predictor": delay.predictor,
+                "jitter": jitter,
+                **evaluation.evaluate_guidance(result),
+            }
+        )
 
     add("no noise (no gate)", run(noise_free(scenario), min(settings.runs, NOISE_FREE_RUNS)))
     add("noise (the file)", run(scenario, settings.runs) if as_filed is None else as_filed)
@@ -250,13 +288,21 @@ def guidance_rows(scenario: scenarios.Scenario, rule: str, settings: Settings,
             add("delay", run(scenario, settings.runs, delay_steps=n, predictor=predictor))
     for n in (n for n in JITTER_DELAYS if n in settings.delays):
         jitter = 0.5 * n * scenario.sample_time
-        add("delay + link jitter",
-            run(scenario, settings.runs, delay_steps=n, predictor=True, jitter=jitter), jitter)
+        add(
+            "delay + link jitter",
+            run(scenario, settings.runs, delay_steps=n, predictor=True, jitter=jitter),
+            jitter,
+        )
     return rows
 
 
-def guidance_section(scenario: scenarios.Scenario, rule: str, settings: Settings, out: Report,
-                     as_filed: BatchResult | None = None) -> list[dict[str, Any]]:
+def guidance_section(
+    scenario: scenarios.Scenario,
+    rule: str,
+    settings: Settings,
+    out: Report,
+    as_filed: BatchResult | None = None,
+) -> list[dict[str, Any]]:
     """Run the guidance cases of one scenario and rule, plot the delay sweep, add a section."""
     from los_observer.evaluation.plots import predictor_stops_helping
 
@@ -266,19 +312,27 @@ def guidance_section(scenario: scenarios.Scenario, rule: str, settings: Settings
     if settings.plots and sweep:
         from los_observer.evaluation import plots
 
-        plots.plot_delay_sweep(sweep, settings.out / f"{stem}.png",
-                               title=f"{scenario.name}, {rule} fusion, {settings.runs} runs")
-    verdict = report.predictor_verdict(sweep, f"{scenario.name} ({rule})",
-                                       predictor_stops_helping(sweep))
+        plots.plot_delay_sweep(
+            sweep,
+            settings.out / f"{stem}.png",
+            title=f"{scenario.name}, {rule} fusion, {settings.runs} runs",
+        )
+    verdict = report.predictor_verdict(
+        sweep, f"{scenario.name} ({rule})", predictor_stops_helping(sweep)
+    )
     out.sections.append(
-        header(f"Guidance, {scenario.name}, {rule} fusion ({settings.runs} runs per case)",
-               settings.command)
+        header(
+            f"Guidance, {scenario.name}, {rule} fusion ({settings.runs} runs per case)",
+            settings.command,
+        )
         + f"\n{report.guidance_table(rows)}\n\n{verdict}"
-        + (out.image_links(settings, f"{stem}.png") if sweep else ""))
+        + (out.image_links(settings, f"{stem}.png") if sweep else "")
+    )
     return rows
 
 
 # --------------------------------------------------------------------------------- reports
+
 
 def scenario_report(settings: Settings, out: Report) -> None:
     """Goals, LOS deviation, estimation and guidance of every scenario given, per rule."""
@@ -295,11 +349,17 @@ def scenario_report(settings: Settings, out: Report) -> None:
             guidance += guidance_section(scenario, used, settings, details, as_filed=result)
     los = report.los_rows(guidance)
     out.data.update(estimation=estimation, guidance=guidance, goals=goals, los_deviation=los)
-    out.sections.append(header(f"Goals ({settings.runs} runs per case)", settings.command)
-                        + f"\n{report.goals_table(goals)}\n\n{BOUND_NOTE}\n\n{DOMINANCE_NOTE}")
     out.sections.append(
-        header(f"LOS deviation with and without the predictor ({settings.runs} runs per case)",
-               settings.command) + f"\n{report.los_table(los)}")
+        header(f"Goals ({settings.runs} runs per case)", settings.command)
+        + f"\n{report.goals_table(goals)}\n\n{BOUND_NOTE}\n\n{DOMINANCE_NOTE}"
+    )
+    out.sections.append(
+        header(
+            f"LOS deviation with and without the predictor ({settings.runs} runs per case)",
+            settings.command,
+        )
+        + f"\n{report.los_table(los)}"
+    )
     out.sections += details.sections
 
 
@@ -310,7 +370,8 @@ def speed_section(settings: Settings, out: Report) -> None:
         header("Speed", settings.command)
         + f"\n{timing['runs']} runs of 6.3a: batched {timing['batched_s']:.1f} s; the per-run "
         f"core {timing['per_run_s']:.2f} s a run (mean of {timing['per_run_samples']}), "
-        f"{timing['looped_s']:.0f} s looped: x{timing['speed_up']:.0f}.")
+        f"{timing['looped_s']:.0f} s looped: x{timing['speed_up']:.0f}."
+    )
 
 
 def paper_report(settings: Settings, out: Report) -> None:
@@ -329,34 +390,65 @@ def paper_report(settings: Settings, out: Report) -> None:
         for rule in settings.rules:
             scenario = case_scenario(scenarios.load(name), settings, rule)
             guidance += guidance_section(scenario, scenario.estimation.fusion, settings, out)
-    out.data.update(estimation=estimation, guidance=guidance,
-                    los_deviation=report.los_rows(guidance))
+    out.data.update(
+        estimation=estimation, guidance=guidance, los_deviation=report.los_rows(guidance)
+    )
 
 
 # ------------------------------------------------------------------------------------ main
 
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog=PROG, description=__doc__.split("\n")[0])
-    parser.add_argument("scenarios", nargs="*", metavar="SCENARIO",
-                        help="bundled scenario names or YAML files (none: the paper report)")
+    parser.add_argument(
+        "scenarios",
+        nargs="*",
+        metavar="SCENARIO",
+        help="bundled scenario names or YAML files (none: the paper report)",
+    )
     parser.add_argument("--runs", type=int, default=200, help="Monte Carlo runs per case")
-    parser.add_argument("--delays", type=int, nargs="+", default=list(DELAYS), metavar="N",
-                        help=f"the delays n [samples] of the predictor sweep (default "
-                             f"{' '.join(map(str, DELAYS))})")
-    parser.add_argument("--fusion", nargs="+", choices=scenarios.FUSION_RULES, default=None,
-                        help="fusion rules, reported side by side (default: the estimator's)")
-    parser.add_argument("--estimator", choices=ESTIMATORS, default="file",
-                        help="file: as each scenario file says (default); paper: the paper's; "
-                             "default: the project's default estimator")
-    parser.add_argument("--speed-runs", type=int, default=1000,
-                        help="runs of the speed comparison (paper report)")
-    parser.add_argument("--out", type=Path, default=Path("runs") / "evaluation",
-                        help="folder of evaluation.json and the plots")
-    parser.add_argument("--markdown", type=Path, default=None,
-                        help="where to write the markdown (default OUT/evaluation.md)")
+    parser.add_argument(
+        "--delays",
+        type=int,
+        nargs="+",
+        default=list(DELAYS),
+        metavar="N",
+        help=f"the delays n [samples] of the predictor sweep (default "
+        f"{' '.join(map(str, DELAYS))})",
+    )
+    parser.add_argument(
+        "--fusion",
+        nargs="+",
+        choices=scenarios.FUSION_RULES,
+        default=None,
+        help="fusion rules, reported side by side (default: the estimator's)",
+    )
+    parser.add_argument(
+        "--estimator",
+        choices=ESTIMATORS,
+        default="file",
+        help="file: as each scenario file says (default); paper: the paper's; "
+        "default: the project's default estimator",
+    )
+    parser.add_argument(
+        "--speed-runs", type=int, default=1000, help="runs of the speed comparison (paper report)"
+    )
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=Path("runs") / "evaluation",
+        help="folder of evaluation.json and the plots",
+    )
+    parser.add_argument(
+        "--markdown",
+        type=Path,
+        default=None,
+        help="where to write the markdown (default OUT/evaluation.md)",
+    )
     parser.add_argument("--no-plots", action="store_true", help="write no PNG")
-    parser.add_argument("--quick", action="store_true",
-                        help="50 runs per case, 200 for the speed comparison")
+    parser.add_argument(
+        "--quick", action="store_true", help="50 runs per case, 200 for the speed comparison"
+    )
     return parser
 
 
@@ -375,13 +467,22 @@ def settings_from(args: argparse.Namespace, argv: list[str] | None) -> Settings:
     rules = tuple(dict.fromkeys(args.fusion)) if args.fusion else (None,)
     loaded = [scenarios.load(name) for name in args.scenarios]
     names = [s.name for s in loaded]
-    unique = [s if names.count(s.name) == 1 else dataclasses.replace(s, name=f"{s.name}#{i + 1}")
-              for i, s in enumerate(loaded)]
-    return Settings(runs=args.runs, speed_runs=args.speed_runs,
-                    delays=tuple(dict.fromkeys(args.delays)), rules=rules,
-                    estimator=args.estimator, out=args.out,
-                    markdown=args.markdown or args.out / "evaluation.md",
-                    plots=not args.no_plots, command=command_line(PROG, argv), scenarios=unique)
+    unique = [
+        s if names.count(s.name) == 1 else dataclasses.replace(s, name=f"{s.name}#{i + 1}")
+        for i, s in enumerate(loaded)
+    ]
+    return Settings(
+        runs=args.runs,
+        speed_runs=args.speed_runs,
+        delays=tuple(dict.fromkeys(args.delays)),
+        rules=rules,
+        estimator=args.estimator,
+        out=args.out,
+        markdown=args.markdown or args.out / "evaluation.md",
+        plots=not args.no_plots,
+        command=command_line(PROG, argv),
+        scenarios=unique,
+    )
 
 
 def splice(existing: str, generated: str) -> str:
@@ -390,23 +491,33 @@ def splice(existing: str, generated: str) -> str:
     begin, end = existing.find(BEGIN_MARK), existing.find(END_MARK)
     if begin < 0 or end < begin:
         return generated
-    return (existing[:begin + len(BEGIN_MARK)] + "\n\n" + generated + "\n"
-            + existing[end:])
+    return existing[: begin + len(BEGIN_MARK)] + "\n\n" + generated + "\n" + existing[end:]
 
 
 def write(settings: Settings, out: Report, started: float) -> None:
-    title = ("Monte Carlo evaluation: " + ", ".join(s.name for s in settings.scenarios)
-             if settings.scenarios else "Monte Carlo evaluation")
-    intro = (f"## {title}\n\n`{settings.command}` -- {machine_line()}\n\nEstimator: "
-             f"{settings.estimator} (--estimator); seeds 0 .. {settings.runs - 1}; took "
-             f"{time.perf_counter() - started:.0f} s.")
+    title = (
+        "Monte Carlo evaluation: " + ", ".join(s.name for s in settings.scenarios)
+        if settings.scenarios
+        else "Monte Carlo evaluation"
+    )
+    intro = (
+        f"## {title}\n\n`{settings.command}` -- {machine_line()}\n\nEstimator: "
+        f"{settings.estimator} (--estimator); seeds 0 .. {settings.runs - 1}; took "
+        f"{time.perf_counter() - started:.0f} s."
+    )
     text = "\n\n".join([intro, *out.sections]) + "\n"
     settings.markdown.parent.mkdir(parents=True, exist_ok=True)
     existing = settings.markdown.read_text() if settings.markdown.is_file() else ""
     settings.markdown.write_text(splice(existing, text))
-    data = {"command": settings.command, "machine": machine_line(), "runs": settings.runs,
-            "estimator": settings.estimator, "delays": list(settings.delays),
-            "fusion": [r for r in settings.rules if r is not None], **out.data}
+    data = {
+        "command": settings.command,
+        "machine": machine_line(),
+        "runs": settings.runs,
+        "estimator": settings.estimator,
+        "delays": list(settings.delays),
+        "fusion": [r for r in settings.rules if r is not None],
+        **out.data,
+    }
     (settings.out / "evaluation.json").write_text(json.dumps(evaluation.to_json(data), indent=2))
     print(text)
     print(f"{PROG}: wrote {settings.markdown} and {settings.out / 'evaluation.json'}")

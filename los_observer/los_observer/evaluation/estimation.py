@@ -35,6 +35,7 @@ series) the first ``skip_steps`` steps, the one-point start transient. The defau
 everything: how long the transient lasts depends on the scenario (v0 against the true speed,
 the sensor rate), so the caller chooses.
 """
+
 from __future__ import annotations
 
 import math
@@ -46,12 +47,20 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.stats import chi2
 
-from los_interfaces_py.measurement import STATE_DIM, VX, VY, X, Y, range_bearing, range_bearing_jacobian
+from los_interfaces_py.measurement import (
+    STATE_DIM,
+    VX,
+    VY,
+    X,
+    Y,
+    range_bearing,
+    range_bearing_jacobian,
+)
 from los_interfaces_py.scenario import Scenario
-from los_observer.simulation.batch import BatchResult
-from los_observer.observer.core.ncv import process_noise, transition_matrix
 from los_observer.observer.core.config import ObserverConfig
 from los_observer.observer.core.ekf import one_point_start
+from los_observer.observer.core.ncv import process_noise, transition_matrix
+from los_observer.simulation.batch import BatchResult
 
 Array = NDArray[np.float64]
 POSITION = [X, Y]
@@ -62,12 +71,17 @@ TRACKS = ("target", "robot")
 
 # --------------------------------------------------------------------------------------- PCRB
 
+
 def _symmetric(a: Array) -> Array:
     return 0.5 * (a + np.swapaxes(a, -1, -2))
 
 
-def pcrb_information_recursion(transition: ArrayLike, process_cov: ArrayLike, measurement_information: ArrayLike,
-                               initial_information: ArrayLike) -> Array:
+def pcrb_information_recursion(
+    transition: ArrayLike,
+    process_cov: ArrayLike,
+    measurement_information: ArrayLike,
+    initial_information: ArrayLike,
+) -> Array:
     """J (..., K, 4, 4) of the PCRB recursion for linear dynamics with additive noise.
 
     ``measurement_information[..., k]`` is sum_i H_i^T R_i^-1 H_i of step k; J(0) =
@@ -92,8 +106,9 @@ def pcrb_information_recursion(transition: ArrayLike, process_cov: ArrayLike, me
     return out
 
 
-def measurement_information(jacobians: Sequence[ArrayLike], noises: Sequence[ArrayLike],
-                            dim: int = STATE_DIM) -> Array:
+def measurement_information(
+    jacobians: Sequence[ArrayLike], noises: Sequence[ArrayLike], dim: int = STATE_DIM
+) -> Array:
     """sum_i H_i^T R_i^-1 H_i (dim x dim); zero for no measurement."""
     total = np.zeros((dim, dim))
     for h, r in zip(jacobians, noises, strict=True):
@@ -102,28 +117,39 @@ def measurement_information(jacobians: Sequence[ArrayLike], noises: Sequence[Arr
     return total
 
 
-def pcrb_information_linear(transition: ArrayLike, process_cov: ArrayLike,
-                            jacobians_per_step: Sequence[Sequence[ArrayLike]],
-                            noises_per_step: Sequence[Sequence[ArrayLike]], initial_information: ArrayLike) -> Array:
+def pcrb_information_linear(
+    transition: ArrayLike,
+    process_cov: ArrayLike,
+    jacobians_per_step: Sequence[Sequence[ArrayLike]],
+    noises_per_step: Sequence[Sequence[ArrayLike]],
+    initial_information: ArrayLike,
+) -> Array:
     """J (K, 4, 4) for linear measurements: ``jacobians_per_step[k]`` lists the H_i of the
     sensors measuring at step k (empty: none), ``noises_per_step[k]`` their R_i. The step-0
     measurements are added to ``initial_information`` (a Kalman filter from P0 = J0^-1 that
     updates at k = 0)."""
     j0 = np.asarray(initial_information, dtype=float)
-    info = np.stack([measurement_information(hs, rs, j0.shape[-1])
-                     for hs, rs in zip(jacobians_per_step, noises_per_step, strict=True)])
+    info = np.stack(
+        [
+            measurement_information(hs, rs, j0.shape[-1])
+            for hs, rs in zip(jacobians_per_step, noises_per_step, strict=True)
+        ]
+    )
     return pcrb_information_recursion(transition, process_cov, info, j0)
 
 
-def range_bearing_position_information(positions: ArrayLike, sensor_position: ArrayLike, sigma_range: float,
-                                       sigma_bearing: float) -> Array:
+def range_bearing_position_information(
+    positions: ArrayLike, sensor_position: ArrayLike, sigma_range: float, sigma_bearing: float
+) -> Array:
     """H^T R^-1 H restricted to (x, y) (..., 2, 2) of one range-bearing sensor, H the filters'
     Jacobian (``range_bearing_jacobian``, range clamped at MIN_RANGE) at ``positions``
     (..., 2). Non-finite positions give zero information."""
     p = np.asarray(positions, dtype=float)
     finite = np.all(np.isfinite(p), axis=-1)
     states = np.zeros(p.shape[:-1] + (STATE_DIM,))
-    states[..., POSITION] = np.where(finite[..., None], p, np.asarray(sensor_position, dtype=float)[:2] + 1.0)
+    states[..., POSITION] = np.where(
+        finite[..., None], p, np.asarray(sensor_position, dtype=float)[:2] + 1.0
+    )
     h = range_bearing_jacobian(states, np.asarray(sensor_position, dtype=float)[:2])[..., POSITION]
     r_inv = np.diag([1.0 / sigma_range**2, 1.0 / sigma_bearing**2])
     info = np.swapaxes(h, -1, -2) @ r_inv @ h
@@ -137,8 +163,13 @@ def _embed_position(block: Array) -> Array:
     return out
 
 
-def initial_information(true_state: ArrayLike, sensor_positions: ArrayLike, sigmas: ArrayLike,
-                        velocity_std: float, reporting: ArrayLike | None = None) -> Array:
+def initial_information(
+    true_state: ArrayLike,
+    sensor_positions: ArrayLike,
+    sigmas: ArrayLike,
+    velocity_std: float,
+    reporting: ArrayLike | None = None,
+) -> Array:
     """J(0) (..., 4, 4) of the one-point start at ``true_state`` (..., 4): position block
     sum over the reporting sensors of inv(polar_to_cartesian_covariance(z_i) + sr_i^2 I) with
     z_i the true [range, bearing], velocity block 1/v0^2 I. ``sigmas`` is (N, 2)
@@ -158,8 +189,15 @@ def initial_information(true_state: ArrayLike, sensor_positions: ArrayLike, sigm
     return out
 
 
-def pcrb_information(true_states: ArrayLike, sensor_positions: ArrayLike, sigmas: ArrayLike, reports: ArrayLike,
-                     sample_time: float, accel_std: float, initial_info: ArrayLike) -> Array:
+def pcrb_information(
+    true_states: ArrayLike,
+    sensor_positions: ArrayLike,
+    sigmas: ArrayLike,
+    reports: ArrayLike,
+    sample_time: float,
+    accel_std: float,
+    initial_info: ArrayLike,
+) -> Array:
     """J (..., K, 4, 4) of range-bearing sensors along ``true_states`` (K, 4) or (M, K, 4).
 
     ``reports`` (K, N) bool says which sensor measures at each step; row 0 is not used (the
@@ -175,20 +213,31 @@ def pcrb_information(true_states: ArrayLike, sensor_positions: ArrayLike, sigmas
         raise ValueError(f"reports must be (K, N) = ({steps}, {len(positions)}), got {rep.shape}")
     block = np.zeros(states.shape[:-1] + (2, 2))
     for i in range(len(positions)):
-        info_i = range_bearing_position_information(states[..., POSITION], positions[i], sig[i, 0], sig[i, 1])
+        info_i = range_bearing_position_information(
+            states[..., POSITION], positions[i], sig[i, 0], sig[i, 1]
+        )
         block = block + np.where(rep[:, i, None, None], info_i, 0.0)
     info = _embed_position(block)
     info[..., 0, :, :] = 0.0
-    return pcrb_information_recursion(transition_matrix(sample_time), process_noise(sample_time, accel_std),
-                                      info, initial_info)
+    return pcrb_information_recursion(
+        transition_matrix(sample_time), process_noise(sample_time, accel_std), info, initial_info
+    )
 
 
-def pcrb(true_states: ArrayLike, sensor_positions: ArrayLike, sigmas: ArrayLike, reports: ArrayLike,
-         sample_time: float, accel_std: float, initial_info: ArrayLike) -> Array:
+def pcrb(
+    true_states: ArrayLike,
+    sensor_positions: ArrayLike,
+    sigmas: ArrayLike,
+    reports: ArrayLike,
+    sample_time: float,
+    accel_std: float,
+    initial_info: ArrayLike,
+) -> Array:
     """The bound covariance J^-1 (..., K, 4, 4) of ``pcrb_information`` (same arguments)."""
-    information = pcrb_information(true_states, sensor_positions, sigmas, reports, sample_time,
-                                   accel_std, initial_info)
-    return _symmetric(np.asarray(np.linalg.inv(information), dtype=np.float64))   # no copy
+    information = pcrb_information(
+        true_states, sensor_positions, sigmas, reports, sample_time, accel_std, initial_info
+    )
+    return _symmetric(np.asarray(np.linalg.inv(information), dtype=np.float64))  # no copy
 
 
 def report_schedule(scenario: Scenario, steps: int) -> NDArray[np.bool_]:
@@ -202,8 +251,9 @@ def filter_sigmas(config: ObserverConfig) -> Array:
     return np.array([[s.sigma_range, s.sigma_bearing] for s in config.sensors])
 
 
-def scenario_pcrb(scenario: Scenario, true_states: ArrayLike, track: str,
-                  sensors: Sequence[int] | None = None) -> Array:
+def scenario_pcrb(
+    scenario: Scenario, true_states: ArrayLike, track: str, sensors: Sequence[int] | None = None
+) -> Array:
     """Bound covariance (..., K, 4, 4) of the filters' model of ``scenario`` for ``track``
     ("target" or "robot") along ``true_states``, with all sensors or only ``sensors``."""
     if track not in TRACKS:
@@ -215,11 +265,14 @@ def scenario_pcrb(scenario: Scenario, true_states: ArrayLike, track: str,
     sig = filter_sigmas(config)[use]
     reports = report_schedule(scenario, states.shape[-2])[:, use]
     accel = config.target_accel_std if track == "target" else config.robot_accel_std
-    j0 = initial_information(states[..., 0, :], positions, sig, config.initial_velocity_std, reports[0])
+    j0 = initial_information(
+        states[..., 0, :], positions, sig, config.initial_velocity_std, reports[0]
+    )
     return pcrb(states, positions, sig, reports, config.sample_time, accel, j0)
 
 
 # --------------------------------------------------------------------------------------- NEES
+
 
 def nees(errors: ArrayLike, covariances: ArrayLike) -> Array:
     """e^T P^-1 e (...) by a linear solve; NaN where e or P is not finite or P is singular."""
@@ -258,13 +311,16 @@ def nees_interval(dof: int, runs: int | ArrayLike, confidence: float = 0.95) -> 
     return low, high
 
 
-def nees_time_average_interval(dof: int, runs: int, steps: int, confidence: float = 0.95) -> tuple[float, float]:
+def nees_time_average_interval(
+    dof: int, runs: int, steps: int, confidence: float = 0.95
+) -> tuple[float, float]:
     """Interval of the NEES averaged over runs AND steps, treating the runs * steps samples as
     independent. They are correlated in time, so this interval is too narrow: indicative only."""
     return nees_interval(dof, runs * steps, confidence)
 
 
 # ------------------------------------------------------------------------------------ metrics
+
 
 @overload
 def _rms(values: Array, mask: NDArray[np.bool_], axis: None = None) -> float: ...
@@ -298,19 +354,20 @@ def _ratio(a: float, b: float) -> float:
 class EstimatorMetrics:
     """One estimator of one track over M runs and K steps. Time series (K,) use every active
     run with an estimate; the overall numbers also drop the first ``skip_steps`` steps."""
+
     name: str
-    samples_t: NDArray[np.int64]   # (K,) runs averaged at step k
-    position_rmse_t: Array         # (K,)
-    velocity_rmse_t: Array         # (K,)
-    nees_t: Array                  # (K,) average 4-dof NEES over the runs
-    nees_position_t: Array         # (K,) average 2-dof position NEES
-    pcrb_position_t: Array         # (K,) sqrt tr of the position bound of this estimator's sensors
+    samples_t: NDArray[np.int64]  # (K,) runs averaged at step k
+    position_rmse_t: Array  # (K,)
+    velocity_rmse_t: Array  # (K,)
+    nees_t: Array  # (K,) average 4-dof NEES over the runs
+    nees_position_t: Array  # (K,) average 2-dof position NEES
+    pcrb_position_t: Array  # (K,) sqrt tr of the position bound of this estimator's sensors
     position_rmse: float
     velocity_rmse: float
     nees: float
     nees_position: float
-    nees_in_interval: float        # fraction of steps k >= skip whose nees_t is in its 95 % interval
-    pcrb_position: float           # sqrt(mean tr position bound) over the same samples as the RMSE
+    nees_in_interval: float  # fraction of steps k >= skip whose nees_t is in its 95 % interval
+    pcrb_position: float  # sqrt(mean tr position bound) over the same samples as the RMSE
     pcrb_velocity: float
     samples: int
 
@@ -324,16 +381,26 @@ class EstimatorMetrics:
 
     def summary(self, series: bool = False) -> dict[str, Any]:
         out: dict[str, Any] = {
-            "position_rmse": self.position_rmse, "velocity_rmse": self.velocity_rmse,
-            "nees": self.nees, "nees_position": self.nees_position,
+            "position_rmse": self.position_rmse,
+            "velocity_rmse": self.velocity_rmse,
+            "nees": self.nees,
+            "nees_position": self.nees_position,
             "nees_in_interval": self.nees_in_interval,
-            "pcrb_position": self.pcrb_position, "pcrb_velocity": self.pcrb_velocity,
-            "rmse_to_pcrb": self.rmse_to_pcrb, "velocity_rmse_to_pcrb": self.velocity_rmse_to_pcrb,
-            "samples": self.samples}
+            "pcrb_position": self.pcrb_position,
+            "pcrb_velocity": self.pcrb_velocity,
+            "rmse_to_pcrb": self.rmse_to_pcrb,
+            "velocity_rmse_to_pcrb": self.velocity_rmse_to_pcrb,
+            "samples": self.samples,
+        }
         if series:
-            out.update(samples_t=self.samples_t, position_rmse_t=self.position_rmse_t,
-                       velocity_rmse_t=self.velocity_rmse_t, nees_t=self.nees_t,
-                       nees_position_t=self.nees_position_t, pcrb_position_t=self.pcrb_position_t)
+            out.update(
+                samples_t=self.samples_t,
+                position_rmse_t=self.position_rmse_t,
+                velocity_rmse_t=self.velocity_rmse_t,
+                nees_t=self.nees_t,
+                nees_position_t=self.nees_position_t,
+                pcrb_position_t=self.pcrb_position_t,
+            )
         return out
 
 
@@ -341,12 +408,13 @@ class EstimatorMetrics:
 class TrackMetrics:
     """Every estimator of one track ("target" or "robot"): the local EKFs by sensor name,
     "fused" and (when it ran) "centralised"; the all-sensor bound of the track."""
+
     track: str
     estimators: dict[str, EstimatorMetrics]
     local_names: tuple[str, ...]
-    pcrb_position_t: Array         # (K,) sqrt tr position bound, all sensors (RMS over active runs)
-    pcrb_velocity_t: Array         # (K,)
-    pcrb_position: float           # over the active samples, k >= skip
+    pcrb_position_t: Array  # (K,) sqrt tr position bound, all sensors (RMS over active runs)
+    pcrb_velocity_t: Array  # (K,)
+    pcrb_position: float  # over the active samples, k >= skip
 
     @property
     def best_local(self) -> str:
@@ -355,7 +423,9 @@ class TrackMetrics:
     def _overall_ratio(self, a: str, b: str | None, attribute: str) -> float:
         if a not in self.estimators or b is None or b not in self.estimators:
             return math.nan
-        return _ratio(getattr(self.estimators[a], attribute), getattr(self.estimators[b], attribute))
+        return _ratio(
+            getattr(self.estimators[a], attribute), getattr(self.estimators[b], attribute)
+        )
 
     @property
     def fused_to_centralised(self) -> float:
@@ -370,10 +440,17 @@ class TrackMetrics:
     def summary(self, series: bool = False) -> dict[str, Any]:
         out: dict[str, Any] = {
             "estimators": {name: m.summary(series) for name, m in self.estimators.items()},
-            "pcrb_position": self.pcrb_position, "best_local": self.best_local,
-            "fused_to_centralised": self.fused_to_centralised, "fused_to_best_local": self.fused_to_best_local,
-            "fused_to_centralised_velocity": self._overall_ratio("fused", "centralised", "velocity_rmse"),
-            "fused_to_best_local_velocity": self._overall_ratio("fused", self.best_local, "velocity_rmse")}
+            "pcrb_position": self.pcrb_position,
+            "best_local": self.best_local,
+            "fused_to_centralised": self.fused_to_centralised,
+            "fused_to_best_local": self.fused_to_best_local,
+            "fused_to_centralised_velocity": self._overall_ratio(
+                "fused", "centralised", "velocity_rmse"
+            ),
+            "fused_to_best_local_velocity": self._overall_ratio(
+                "fused", self.best_local, "velocity_rmse"
+            ),
+        }
         if series:
             out.update(pcrb_position_t=self.pcrb_position_t, pcrb_velocity_t=self.pcrb_velocity_t)
         return out
@@ -386,6 +463,7 @@ def _nan_last(value: float) -> float:
 @dataclass(frozen=True)
 class EstimationMetrics:
     """Estimation metrics of a batch: ``tracks["target"]``, ``tracks["robot"]``."""
+
     t: Array
     runs: int
     skip_steps: int
@@ -395,9 +473,16 @@ class EstimationMetrics:
 
     def summary(self, series: bool = False) -> dict[str, Any]:
         """Nested JSON-serialisable dict (NaN -> None); ``series`` adds the (K,) arrays as lists."""
-        return to_json({"runs": self.runs, "steps": len(self.t), "skip_steps": self.skip_steps,
-                        "confidence": self.confidence, "nees_intervals": self.intervals,
-                        **{name: track.summary(series) for name, track in self.tracks.items()}})
+        return to_json(
+            {
+                "runs": self.runs,
+                "steps": len(self.t),
+                "skip_steps": self.skip_steps,
+                "confidence": self.confidence,
+                "nees_intervals": self.intervals,
+                **{name: track.summary(series) for name, track in self.tracks.items()},
+            }
+        )
 
 
 def to_json(value: Any) -> Any:
@@ -417,22 +502,33 @@ def to_json(value: Any) -> Any:
     return value
 
 
-def _track_estimates(result: BatchResult, track: str) -> tuple[Array, dict[str, tuple[Array, Array, list[int]]]]:
+def _track_estimates(
+    result: BatchResult, track: str
+) -> tuple[Array, dict[str, tuple[Array, Array, list[int]]]]:
     """Truth (M, K, 4) and {estimator: (states (M, K, 4), covariances (M, K, 4, 4), sensors)}."""
     h = result.history
     runs, steps = h.active.shape
     truth = np.broadcast_to(getattr(h, f"{track}_true"), (runs, steps, STATE_DIM))
     local, local_cov = getattr(h, f"{track}_local"), getattr(h, f"{track}_local_cov")
-    estimates = {name: (local[:, :, i], local_cov[:, :, i], [i]) for i, name in enumerate(result.sensor_names)}
+    estimates = {
+        name: (local[:, :, i], local_cov[:, :, i], [i])
+        for i, name in enumerate(result.sensor_names)
+    }
     all_sensors = list(range(len(result.sensor_names)))
-    estimates["fused"] = (getattr(h, f"{track}_fused"), getattr(h, f"{track}_fused_cov"), all_sensors)
+    estimates["fused"] = (
+        getattr(h, f"{track}_fused"),
+        getattr(h, f"{track}_fused_cov"),
+        all_sensors,
+    )
     central = getattr(h, f"{track}_centralised")
     if np.any(np.isfinite(central)):
         estimates["centralised"] = (central, getattr(h, f"{track}_centralised_cov"), all_sensors)
     return truth, estimates
 
 
-def _bound_traces(result: BatchResult, track: str, truth: Array, sensors: list[int]) -> tuple[Array, Array]:
+def _bound_traces(
+    result: BatchResult, track: str, truth: Array, sensors: list[int]
+) -> tuple[Array, Array]:
     """tr of the position and velocity bound (M, K) along the true path."""
     h = result.history
     shape = truth.shape[:2]
@@ -441,16 +537,26 @@ def _bound_traces(result: BatchResult, track: str, truth: Array, sensors: list[i
     if recorded.size == 0:
         return position, velocity
     end = int(recorded[-1]) + 1  # no bound needed after the last run stopped
-    states = h.target_true[:end] if track == "target" else truth[:, :end]  # the target's path: one for all runs
+    states = (
+        h.target_true[:end] if track == "target" else truth[:, :end]
+    )  # the target's path: one for all runs
     bound = scenario_pcrb(result.scenario, states, track, sensors)
     position[:, :end] = bound[..., X, X] + bound[..., Y, Y]
     velocity[:, :end] = bound[..., VX, VX] + bound[..., VY, VY]
     return position, velocity
 
 
-def _estimator_metrics(name: str, truth: Array, states: Array, covariances: Array, active: NDArray[np.bool_],
-                       overall: NDArray[np.bool_], bound_position: Array, bound_velocity: Array,
-                       confidence: float) -> EstimatorMetrics:
+def _estimator_metrics(
+    name: str,
+    truth: Array,
+    states: Array,
+    covariances: Array,
+    active: NDArray[np.bool_],
+    overall: NDArray[np.bool_],
+    bound_position: Array,
+    bound_velocity: Array,
+    confidence: float,
+) -> EstimatorMetrics:
     error = states - truth
     position_sq = error[..., X] ** 2 + error[..., Y] ** 2
     velocity_sq = error[..., VX] ** 2 + error[..., VY] ** 2
@@ -466,17 +572,27 @@ def _estimator_metrics(name: str, truth: Array, states: Array, covariances: Arra
     considered = overall[0] & (counts_nees > 0)
     inside = considered & (nees_t >= low) & (nees_t <= high)
     return EstimatorMetrics(
-        name=name, samples_t=valid.sum(axis=0), position_rmse_t=_rms(position_sq, valid, 0),
-        velocity_rmse_t=_rms(velocity_sq, valid, 0), nees_t=nees_t,
-        nees_position_t=_mean(position, valid_pos_nees, 0), pcrb_position_t=_rms(bound_position, valid, 0),
-        position_rmse=_rms(position_sq, chosen), velocity_rmse=_rms(velocity_sq, chosen),
-        nees=_mean(full, chosen_nees), nees_position=_mean(position, valid_pos_nees & overall),
+        name=name,
+        samples_t=valid.sum(axis=0),
+        position_rmse_t=_rms(position_sq, valid, 0),
+        velocity_rmse_t=_rms(velocity_sq, valid, 0),
+        nees_t=nees_t,
+        nees_position_t=_mean(position, valid_pos_nees, 0),
+        pcrb_position_t=_rms(bound_position, valid, 0),
+        position_rmse=_rms(position_sq, chosen),
+        velocity_rmse=_rms(velocity_sq, chosen),
+        nees=_mean(full, chosen_nees),
+        nees_position=_mean(position, valid_pos_nees & overall),
         nees_in_interval=float(inside.sum() / considered.sum()) if considered.any() else math.nan,
-        pcrb_position=_rms(bound_position, chosen), pcrb_velocity=_rms(bound_velocity, chosen),
-        samples=int(chosen.sum()))
+        pcrb_position=_rms(bound_position, chosen),
+        pcrb_velocity=_rms(bound_velocity, chosen),
+        samples=int(chosen.sum()),
+    )
 
 
-def estimation_metrics(result: BatchResult, skip_steps: int = 0, confidence: float = 0.95) -> EstimationMetrics:
+def estimation_metrics(
+    result: BatchResult, skip_steps: int = 0, confidence: float = 0.95
+) -> EstimationMetrics:
     """Position/velocity RMSE, NEES and PCRB of every estimator of both tracks (module doc)."""
     h = result.history
     active = np.asarray(h.active, dtype=bool)
@@ -489,19 +605,36 @@ def estimation_metrics(result: BatchResult, skip_steps: int = 0, confidence: flo
         bound_pos, bound_vel = _bound_traces(result, track, truth, all_sensors)
         metrics = {}
         for name, (states, covariances, sensors) in estimates.items():
-            own_pos, own_vel = ((bound_pos, bound_vel) if sensors == all_sensors
-                                else _bound_traces(result, track, truth, sensors))
-            metrics[name] = _estimator_metrics(name, truth, states, covariances, active, overall, own_pos, own_vel,
-                                               confidence)
-        tracks[track] = TrackMetrics(track, metrics, tuple(result.sensor_names), _rms(bound_pos, active, 0),
-                                     _rms(bound_vel, active, 0), _rms(bound_pos, active & overall))
+            own_pos, own_vel = (
+                (bound_pos, bound_vel)
+                if sensors == all_sensors
+                else _bound_traces(result, track, truth, sensors)
+            )
+            metrics[name] = _estimator_metrics(
+                name, truth, states, covariances, active, overall, own_pos, own_vel, confidence
+            )
+        tracks[track] = TrackMetrics(
+            track,
+            metrics,
+            tuple(result.sensor_names),
+            _rms(bound_pos, active, 0),
+            _rms(bound_vel, active, 0),
+            _rms(bound_pos, active & overall),
+        )
     total = int((active & overall).sum())
-    intervals = {"per_step_all_runs_4dof": nees_interval(STATE_DOF, runs, confidence),
-                 "per_step_all_runs_2dof": nees_interval(POSITION_DOF, runs, confidence),
-                 "overall_4dof_indicative": nees_interval(STATE_DOF, total, confidence) if total else (math.nan,) * 2,
-                 "overall_2dof_indicative": (nees_interval(POSITION_DOF, total, confidence) if total
-                                             else (math.nan,) * 2)}
-    return EstimationMetrics(np.asarray(h.t, dtype=float), runs, int(skip_steps), tracks, confidence, intervals)
+    intervals = {
+        "per_step_all_runs_4dof": nees_interval(STATE_DOF, runs, confidence),
+        "per_step_all_runs_2dof": nees_interval(POSITION_DOF, runs, confidence),
+        "overall_4dof_indicative": nees_interval(STATE_DOF, total, confidence)
+        if total
+        else (math.nan,) * 2,
+        "overall_2dof_indicative": (
+            nees_interval(POSITION_DOF, total, confidence) if total else (math.nan,) * 2
+        ),
+    }
+    return EstimationMetrics(
+        np.asarray(h.t, dtype=float), runs, int(skip_steps), tracks, confidence, intervals
+    )
 
 
 def evaluate_estimation(result: BatchResult, skip_steps: int = 0) -> dict[str, Any]:
@@ -524,13 +657,22 @@ def evaluate_guidance(result: BatchResult) -> dict[str, Any]:
         values = values[np.isfinite(values)]
         return float(fn(values)) if values.size >= least else math.nan
 
-    return to_json({
-        "runs": int(captured.size), "captured": int(captured.sum()),
-        "capture_rate": float(captured.mean()) if captured.size else math.nan,
-        "capture_time_mean": stat(np.mean, times), "capture_time_std": stat(lambda v: np.std(v, ddof=1), times, 2),
-        "capture_time_min": stat(np.min, times), "capture_time_max": stat(np.max, times),
-        "miss_distance_mean": stat(np.mean, miss), "miss_distance_max": stat(np.max, miss),
-        "los_deviation_rms": stat(np.mean, rms), "los_deviation_max": stat(np.max, peak),
-        "saturated_fraction": _mean(np.asarray(result.history.saturated, dtype=float),
-                                    np.asarray(result.history.active, dtype=bool)),
-    })
+    return to_json(
+        {
+            "runs": int(captured.size),
+            "captured": int(captured.sum()),
+            "capture_rate": float(captured.mean()) if captured.size else math.nan,
+            "capture_time_mean": stat(np.mean, times),
+            "capture_time_std": stat(lambda v: np.std(v, ddof=1), times, 2),
+            "capture_time_min": stat(np.min, times),
+            "capture_time_max": stat(np.max, times),
+            "miss_distance_mean": stat(np.mean, miss),
+            "miss_distance_max": stat(np.max, miss),
+            "los_deviation_rms": stat(np.mean, rms),
+            "los_deviation_max": stat(np.max, peak),
+            "saturated_fraction": _mean(
+                np.asarray(result.history.saturated, dtype=float),
+                np.asarray(result.history.active, dtype=bool),
+            ),
+        }
+    )

@@ -1,4 +1,5 @@
 """Run metrics shared by the offline simulator and the graph's launcher (pure)."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -7,7 +8,9 @@ from numpy.typing import ArrayLike, NDArray
 from los_interfaces_py.measurement import X, Y
 
 
-def closest_approach_batch(d0: ArrayLike, d1: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def closest_approach_batch(
+    d0: ArrayLike, d1: ArrayLike
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Minimum of |d0 + s (d1 - d0)| over s in [0, 1] for relative positions (..., 2), and the
     s where it occurs: the closest robot-target distance within one sample step when both move
     in straight lines."""
@@ -15,7 +18,9 @@ def closest_approach_batch(d0: ArrayLike, d1: ArrayLike) -> tuple[NDArray[np.flo
     delta = d1 - d0
     denom = np.einsum("...i,...i->...", delta, delta)
     with np.errstate(divide="ignore", invalid="ignore"):
-        s = np.where(denom == 0.0, 0.0, np.clip(-np.einsum("...i,...i->...", d0, delta) / denom, 0.0, 1.0))
+        s = np.where(
+            denom == 0.0, 0.0, np.clip(-np.einsum("...i,...i->...", d0, delta) / denom, 0.0, 1.0)
+        )
     return np.linalg.norm(d0 + s[..., None] * delta, axis=-1), s
 
 
@@ -25,7 +30,9 @@ def closest_approach(d0: ArrayLike, d1: ArrayLike) -> tuple[float, float]:
     return float(closest), float(s)
 
 
-def line_distance_batch(observer: ArrayLike, target: ArrayLike, points: ArrayLike) -> NDArray[np.float64]:
+def line_distance_batch(
+    observer: ArrayLike, target: ArrayLike, points: ArrayLike
+) -> NDArray[np.float64]:
     """Distance of points (..., 2) from the line through observer and target (..., 2): the
     LOS deviation (the distance from the observer where the two coincide)."""
     observer = np.asarray(observer, dtype=float)[..., :2]

@@ -2,6 +2,7 @@
 against the PCRB, average NEES with its 95 % band, and the LOS deviation against the command delay.
 Each function saves one PNG and returns its path.
 """
+
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
@@ -48,13 +49,23 @@ def plot_position_rmse(metrics: EstimationMetrics, path: str | Path, title: str 
         track = metrics.tracks[name]
         for est_name, est in track.estimators.items():
             colour = _colour(est_name, track.local_names)
-            ax.plot(metrics.t, _positive(est.position_rmse_t), color=colour,
-                    lw=1.6 if est_name in COLOURS else 1.0,
-                    label=f"{est_name} ({est.position_rmse:.3g} m)")
+            ax.plot(
+                metrics.t,
+                _positive(est.position_rmse_t),
+                color=colour,
+                lw=1.6 if est_name in COLOURS else 1.0,
+                label=f"{est_name} ({est.position_rmse:.3g} m)",
+            )
             if est_name in track.local_names:
                 ax.plot(metrics.t, _positive(est.pcrb_position_t), ":", color=colour, lw=1.0)
-        ax.plot(metrics.t, _positive(track.pcrb_position_t), "--", color="0.4", lw=1.4,
-                label=f"sqrt PCRB, all sensors ({track.pcrb_position:.3g} m)")
+        ax.plot(
+            metrics.t,
+            _positive(track.pcrb_position_t),
+            "--",
+            color="0.4",
+            lw=1.4,
+            label=f"sqrt PCRB, all sensors ({track.pcrb_position:.3g} m)",
+        )
         ax.set_yscale("log")
         ax.set_ylabel("position RMSE [m]")
         ax.set_title(f"{name} (dotted: each sensor's own bound)", fontsize=10)
@@ -66,9 +77,12 @@ def plot_position_rmse(metrics: EstimationMetrics, path: str | Path, title: str 
     return _save(fig, path)
 
 
-def plot_nees(metrics: EstimationMetrics, path: str | Path,
-              estimators: Sequence[str] = ("fused", "centralised"),
-              title: str = "") -> Path:
+def plot_nees(
+    metrics: EstimationMetrics,
+    path: str | Path,
+    estimators: Sequence[str] = ("fused", "centralised"),
+    title: str = "",
+) -> Path:
     """Average 4-dof NEES over the runs at each step for ``estimators`` with the 95 % interval of
     an average over that step's runs (grey band), target and robot panels, log y."""
     fig, axes = plt.subplots(2, 1, figsize=(9, 7.5), sharex=True)
@@ -76,16 +90,28 @@ def plot_nees(metrics: EstimationMetrics, path: str | Path,
         track = metrics.tracks[name]
         shown = [e for e in estimators if e in track.estimators]
         if shown:
-            low, high = nees_interval(STATE_DOF, track.estimators[shown[0]].samples_t,
-                                      metrics.confidence)
-            ax.fill_between(metrics.t, low, high, color="0.8", step="mid",
-                            label=f"{metrics.confidence:.0%} interval ({metrics.runs} runs)")
+            low, high = nees_interval(
+                STATE_DOF, track.estimators[shown[0]].samples_t, metrics.confidence
+            )
+            ax.fill_between(
+                metrics.t,
+                low,
+                high,
+                color="0.8",
+                step="mid",
+                label=f"{metrics.confidence:.0%} interval ({metrics.runs} runs)",
+            )
         ax.axhline(STATE_DOF, color="0.4", lw=0.8, ls="--")
         for est_name in shown:
             est = track.estimators[est_name]
-            ax.plot(metrics.t, _positive(est.nees_t), color=_colour(est_name, track.local_names),
-                    lw=1.2, label=f"{est_name} (mean {est.nees:.3g}, "
-                                  f"{est.nees_in_interval:.0%} of steps inside)")
+            ax.plot(
+                metrics.t,
+                _positive(est.nees_t),
+                color=_colour(est_name, track.local_names),
+                lw=1.2,
+                label=f"{est_name} (mean {est.nees:.3g}, "
+                f"{est.nees_in_interval:.0%} of steps inside)",
+            )
         ax.set_yscale("log")
         ax.set_ylabel("average NEES (4 dof)")
         ax.set_title(name, fontsize=10)
@@ -112,14 +138,21 @@ def plot_delay_sweep(rows: Sequence[Mapping[str, Any]], path: str | Path, title:
     """LOS deviation rms, capture rate and mean capture time against the delay n, predictor on
     and off; rows are {n, predictor, los_deviation_rms, capture_rate, capture_time_mean}. A
     vertical line marks the smallest n where the predictor stops lowering the LOS deviation."""
-    fig, axes = plt.subplots(3, 1, figsize=(8, 8.5), sharex=True,
-                             gridspec_kw={"height_ratios": [2, 1, 1]})
-    keys = [("los_deviation_rms", "LOS deviation rms [m]"), ("capture_rate", "capture rate"),
-            ("capture_time_mean", "capture time mean [s]")]
-    for predictor, colour, marker, label in ((True, "tab:red", "o", "predictor on"),
-                                             (False, "tab:blue", "s", "no compensation")):
-        chosen = sorted((r for r in rows if bool(r["predictor"]) == predictor),
-                        key=lambda r: r["n"])
+    fig, axes = plt.subplots(
+        3, 1, figsize=(8, 8.5), sharex=True, gridspec_kw={"height_ratios": [2, 1, 1]}
+    )
+    keys = [
+        ("los_deviation_rms", "LOS deviation rms [m]"),
+        ("capture_rate", "capture rate"),
+        ("capture_time_mean", "capture time mean [s]"),
+    ]
+    for predictor, colour, marker, label in (
+        (True, "tab:red", "o", "predictor on"),
+        (False, "tab:blue", "s", "no compensation"),
+    ):
+        chosen = sorted(
+            (r for r in rows if bool(r["predictor"]) == predictor), key=lambda r: r["n"]
+        )
         n = [r["n"] for r in chosen]
         for ax, (key, _) in zip(axes, keys):
             values = [np.nan if r.get(key) is None else r[key] for r in chosen]
@@ -133,8 +166,9 @@ def plot_delay_sweep(rows: Sequence[Mapping[str, Any]], path: str | Path, title:
     axes[0].set_yscale("log")
     axes[1].set_ylim(-0.05, 1.05)
     if stop is not None:
-        axes[0].axvline(stop, color="0.3", ls="--", lw=1.0,
-                        label=f"predictor stops helping (n = {stop})")
+        axes[0].axvline(
+            stop, color="0.3", ls="--", lw=1.0, label=f"predictor stops helping (n = {stop})"
+        )
     else:
         axes[0].plot([], [], " ", label="predictor helps at every n > 0")
     axes[0].legend(fontsize=8)

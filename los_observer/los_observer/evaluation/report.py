@@ -6,6 +6,7 @@ Pure: dictionaries in, markdown text out (no numpy arrays, no simulation). The s
 runs), guidance rows (``evaluate_guidance`` with the case's labels) and goal rows
 (``goal_row``).
 """
+
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
@@ -14,14 +15,22 @@ from typing import Any
 from los_observer.benchmarks.common import fmt, markdown_table
 
 #: The goals of issue 11 that a Monte Carlo evaluation measures.
-FUSED_TO_CENTRALISED_GOAL = 1.10   # fused / centralised position RMSE, at most
-FUSED_TO_BEST_LOCAL_GOAL = 0.85    # fused / best local, at most, where no single sensor dominates
-RMSE_TO_PCRB_GOAL = 1.2            # fused RMSE / sqrt(PCRB), at most
+FUSED_TO_CENTRALISED_GOAL = 1.10  # fused / centralised position RMSE, at most
+FUSED_TO_BEST_LOCAL_GOAL = 0.85  # fused / best local, at most, where no single sensor dominates
+RMSE_TO_PCRB_GOAL = 1.2  # fused RMSE / sqrt(PCRB), at most
 #: One sensor dominates a track when even the bound of all sensors together is above this
 #: fraction of the best single sensor's own bound: then no fusion can gain 15 %.
 DOMINANCE_BOUND_RATIO = 0.85
-ESTIMATOR_COLUMNS = ["track", "estimator", "pos RMSE [m]", "vel RMSE [m/s]", "sqrt PCRB pos [m]",
-                     "RMSE / sqrt PCRB", "avg NEES (4 dof)", "avg NEES pos (2 dof)"]
+ESTIMATOR_COLUMNS = [
+    "track",
+    "estimator",
+    "pos RMSE [m]",
+    "vel RMSE [m/s]",
+    "sqrt PCRB pos [m]",
+    "RMSE / sqrt PCRB",
+    "avg NEES (4 dof)",
+    "avg NEES pos (2 dof)",
+]
 
 
 def _get(mapping: Mapping[str, Any] | None, *keys: str) -> Any:
@@ -55,6 +64,7 @@ def mark(ok: bool | None) -> str:
 
 # ------------------------------------------------------------------------------ estimation
 
+
 def bound_ratio(track: Mapping[str, Any], local_names: Sequence[str]) -> float | None:
     """sqrt PCRB of all sensors / the lowest single-sensor sqrt PCRB of one track summary."""
     own = [_get(track, "estimators", name, "pcrb_position") for name in local_names]
@@ -67,24 +77,38 @@ def estimation_table(case: Mapping[str, Any]) -> str:
     rows = []
     for track in ("target", "robot"):
         for name, e in case[track]["estimators"].items():
-            rows.append([track, name, fmt(e["position_rmse"]), fmt(e["velocity_rmse"]),
-                         fmt(e["pcrb_position"]), fmt(e["rmse_to_pcrb"], 2), fmt(e["nees"], 2),
-                         fmt(e["nees_position"], 2)])
+            rows.append(
+                [
+                    track,
+                    name,
+                    fmt(e["position_rmse"]),
+                    fmt(e["velocity_rmse"]),
+                    fmt(e["pcrb_position"]),
+                    fmt(e["rmse_to_pcrb"], 2),
+                    fmt(e["nees"], 2),
+                    fmt(e["nees_position"], 2),
+                ]
+            )
     ratios = "; ".join(
         f"{t}: fused / centralised {fmt(case[t]['fused_to_centralised'], 3)}, fused / best local "
         f"({case[t]['best_local']}) {fmt(case[t]['fused_to_best_local'], 3)}, bound all sensors / "
-        f"best sensor {fmt(case[t]['bound_ratio'], 3)}" for t in ("target", "robot"))
+        f"best sensor {fmt(case[t]['bound_ratio'], 3)}"
+        for t in ("target", "robot")
+    )
     low4, high4 = case["nees_intervals"]["per_step_all_runs_4dof"]
     low2, high2 = case["nees_intervals"]["per_step_all_runs_2dof"]
     capture = case["capture"]
-    return (f"{markdown_table(ESTIMATOR_COLUMNS, rows)}\n\nRatios (position RMSE): {ratios}. "
-            f"95 % interval of the average NEES over {case['runs']} runs: 4 dof "
-            f"[{fmt(low4, 2)}, {fmt(high4, 2)}], 2 dof [{fmt(low2, 2)}, {fmt(high2, 2)}]. "
-            f"Capture: {fmt(capture['capture_rate'], 3)} of the runs, at "
-            f"{fmt(capture['capture_time_mean'], 2)} s on average.")
+    return (
+        f"{markdown_table(ESTIMATOR_COLUMNS, rows)}\n\nRatios (position RMSE): {ratios}. "
+        f"95 % interval of the average NEES over {case['runs']} runs: 4 dof "
+        f"[{fmt(low4, 2)}, {fmt(high4, 2)}], 2 dof [{fmt(low2, 2)}, {fmt(high2, 2)}]. "
+        f"Capture: {fmt(capture['capture_rate'], 3)} of the runs, at "
+        f"{fmt(capture['capture_time_mean'], 2)} s on average."
+    )
 
 
 # ----------------------------------------------------------------------------------- goals
+
 
 def goal_row(scenario: str, fusion: str, case: Mapping[str, Any]) -> dict[str, Any]:
     """What the goals table shows of one estimation case, and whether each goal is met."""
@@ -92,16 +116,19 @@ def goal_row(scenario: str, fusion: str, case: Mapping[str, Any]) -> dict[str, A
     interval4 = case["nees_intervals"]["per_step_all_runs_4dof"]
     interval2 = case["nees_intervals"]["per_step_all_runs_2dof"]
     row = {
-        "scenario": scenario, "fusion": fusion,
+        "scenario": scenario,
+        "fusion": fusion,
         "fused_to_centralised": target["fused_to_centralised"],
-        "fused_to_best_local": target["fused_to_best_local"], "best_local": target["best_local"],
+        "fused_to_best_local": target["fused_to_best_local"],
+        "best_local": target["best_local"],
         "bound_ratio": target["bound_ratio"],
         "target_nees_fused": _get(target, "estimators", "fused", "nees"),
         "target_nees_centralised": _get(target, "estimators", "centralised", "nees"),
         "nees_interval_4dof": list(interval4),
         "robot_nees_position_fused": _get(robot, "estimators", "fused", "nees_position"),
-        "robot_nees_position_centralised": _get(robot, "estimators", "centralised",
-                                                "nees_position"),
+        "robot_nees_position_centralised": _get(
+            robot, "estimators", "centralised", "nees_position"
+        ),
         "nees_interval_2dof": list(interval2),
         "target_rmse_to_pcrb": _get(target, "estimators", "fused", "rmse_to_pcrb"),
         "robot_rmse_to_pcrb": _get(robot, "estimators", "fused", "rmse_to_pcrb"),
@@ -114,17 +141,20 @@ def goal_row(scenario: str, fusion: str, case: Mapping[str, Any]) -> dict[str, A
 
 def goals_met(row: Mapping[str, Any]) -> dict[str, bool | None]:
     """Each goal of one goal row: True met, False not, None not measured."""
-    dominated = (row["bound_ratio"] is not None and row["bound_ratio"] > DOMINANCE_BOUND_RATIO)
+    dominated = row["bound_ratio"] is not None and row["bound_ratio"] > DOMINANCE_BOUND_RATIO
     best_local_goal = 1.0 if dominated else FUSED_TO_BEST_LOCAL_GOAL
     best_local = row["fused_to_best_local"]
-    nees = [_inside(row["target_nees_fused"], row["nees_interval_4dof"]),
-            _inside(row["target_nees_centralised"], row["nees_interval_4dof"]),
-            _inside(row["robot_nees_position_fused"], row["nees_interval_2dof"]),
-            _inside(row["robot_nees_position_centralised"], row["nees_interval_2dof"])]
+    nees = [
+        _inside(row["target_nees_fused"], row["nees_interval_4dof"]),
+        _inside(row["target_nees_centralised"], row["nees_interval_4dof"]),
+        _inside(row["robot_nees_position_fused"], row["nees_interval_2dof"]),
+        _inside(row["robot_nees_position_centralised"], row["nees_interval_2dof"]),
+    ]
     return {
         "fused_to_centralised": _at_most(row["fused_to_centralised"], FUSED_TO_CENTRALISED_GOAL),
-        "fused_to_best_local": (None if best_local is None else
-                                best_local < 1.0 and best_local <= best_local_goal),
+        "fused_to_best_local": (
+            None if best_local is None else best_local < 1.0 and best_local <= best_local_goal
+        ),
         "nees": None if None in nees else all(nees),
         "rmse_to_pcrb": _at_most(row["target_rmse_to_pcrb"], RMSE_TO_PCRB_GOAL),
     }
@@ -139,47 +169,96 @@ def goals_table(rows: Sequence[Mapping[str, Any]]) -> str:
     body = []
     for r in rows:
         goals = r["goals"]
-        body.append([
-            r["scenario"], r["fusion"],
-            f"{fmt(r['fused_to_centralised'], 3)} {mark(goals['fused_to_centralised'])}",
-            f"{fmt(r['fused_to_best_local'], 3)} ({r['best_local']}) "
-            f"{mark(goals['fused_to_best_local'])}",
-            fmt(r["bound_ratio"], 3),
-            _pair(r["target_nees_fused"], r["target_nees_centralised"]),
-            _pair(*r["nees_interval_4dof"]),
-            _pair(r["robot_nees_position_fused"], r["robot_nees_position_centralised"]),
-            _pair(*r["nees_interval_2dof"]), mark(goals["nees"]),
-            f"{fmt(r['target_rmse_to_pcrb'], 2)} {mark(goals['rmse_to_pcrb'])}",
-            fmt(r["robot_rmse_to_pcrb"], 2),
-            f"{fmt(r['capture_rate'], 3)} at {fmt(r['capture_time_mean'], 2)} s"])
-    columns = ["scenario", "fusion", "fused / centralised (<= 1.10)", "fused / best local",
-               "bound all / best sensor", "target NEES fused / centr. (4 dof)", "interval 4 dof",
-               "robot pos NEES fused / centr. (2 dof)", "interval 2 dof", "NEES inside",
-               "target RMSE / sqrt PCRB (<= 1.2)", "robot RMSE / sqrt PCRB", "capture"]
+        body.append(
+            [
+                r["scenario"],
+                r["fusion"],
+                f"{fmt(r['fused_to_centralised'], 3)} {mark(goals['fused_to_centralised'])}",
+                f"{fmt(r['fused_to_best_local'], 3)} ({r['best_local']}) "
+                f"{mark(goals['fused_to_best_local'])}",
+                fmt(r["bound_ratio"], 3),
+                _pair(r["target_nees_fused"], r["target_nees_centralised"]),
+                _pair(*r["nees_interval_4dof"]),
+                _pair(r["robot_nees_position_fused"], r["robot_nees_position_centralised"]),
+                _pair(*r["nees_interval_2dof"]),
+                mark(goals["nees"]),
+                f"{fmt(r['target_rmse_to_pcrb'], 2)} {mark(goals['rmse_to_pcrb'])}",
+                fmt(r["robot_rmse_to_pcrb"], 2),
+                f"{fmt(r['capture_rate'], 3)} at {fmt(r['capture_time_mean'], 2)} s",
+            ]
+        )
+    columns = [
+        "scenario",
+        "fusion",
+        "fused / centralised (<= 1.10)",
+        "fused / best local",
+        "bound all / best sensor",
+        "target NEES fused / centr. (4 dof)",
+        "interval 4 dof",
+        "robot pos NEES fused / centr. (2 dof)",
+        "interval 2 dof",
+        "NEES inside",
+        "target RMSE / sqrt PCRB (<= 1.2)",
+        "robot RMSE / sqrt PCRB",
+        "capture",
+    ]
     return markdown_table(columns, body)
 
 
 # -------------------------------------------------------------------------------- guidance
 
+
 def guidance_table(rows: Sequence[Mapping[str, Any]]) -> str:
     """Every guidance case: capture, miss distance, LOS deviation."""
     body = []
     for r in rows:
-        capture_time = (f"{fmt(r['capture_time_mean'], 2)} +- {fmt(r['capture_time_std'], 2)}"
-                        if r.get("capture_time_mean") is not None else "-")
-        body.append([r["scenario"], r["fusion"], r["case"], r["n"],
-                     "on" if r["predictor"] else "off", fmt(r["jitter"], 2), r["runs"],
-                     fmt(r["capture_rate"], 3), capture_time, fmt(r["miss_distance_mean"], 3),
-                     fmt(r["los_deviation_rms"], 3), fmt(r["los_deviation_max"], 3)])
-    return markdown_table(["scenario", "fusion", "case", "n", "predictor", "jitter [s]", "runs",
-                           "capture rate", "capture time [s]", "miss [m] (mean)",
-                           "LOS dev rms [m]", "LOS dev max [m]"], body)
+        capture_time = (
+            f"{fmt(r['capture_time_mean'], 2)} +- {fmt(r['capture_time_std'], 2)}"
+            if r.get("capture_time_mean") is not None
+            else "-"
+        )
+        body.append(
+            [
+                r["scenario"],
+                r["fusion"],
+                r["case"],
+                r["n"],
+                "on" if r["predictor"] else "off",
+                fmt(r["jitter"], 2),
+                r["runs"],
+                fmt(r["capture_rate"], 3),
+                capture_time,
+                fmt(r["miss_distance_mean"], 3),
+                fmt(r["los_deviation_rms"], 3),
+                fmt(r["los_deviation_max"], 3),
+            ]
+        )
+    return markdown_table(
+        [
+            "scenario",
+            "fusion",
+            "case",
+            "n",
+            "predictor",
+            "jitter [s]",
+            "runs",
+            "capture rate",
+            "capture time [s]",
+            "miss [m] (mean)",
+            "LOS dev rms [m]",
+            "LOS dev max [m]",
+        ],
+        body,
+    )
 
 
 def delay_sweep(rows: Sequence[Mapping[str, Any]], scenario: str, fusion: str) -> list[dict]:
     """The delay cases (no jitter) of one scenario and rule."""
-    return [r for r in rows if r["scenario"] == scenario and r["fusion"] == fusion
-            and r["case"] == "delay"]
+    return [
+        r
+        for r in rows
+        if r["scenario"] == scenario and r["fusion"] == fusion and r["case"] == "delay"
+    ]
 
 
 def los_rows(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
@@ -193,22 +272,51 @@ def los_rows(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
         for n in sorted(set(on) & set(off)):
             dev_on, dev_off = on[n]["los_deviation_rms"], off[n]["los_deviation_rms"]
             measured = dev_on is not None and dev_off is not None
-            out.append({"scenario": scenario, "fusion": fusion, "n": n,
-                        "los_deviation_on": dev_on, "los_deviation_off": dev_off,
-                        "ratio": _ratio(dev_on, dev_off),
-                        "never_worse": dev_on <= dev_off if measured else None,
-                        "capture_on": on[n]["capture_rate"],
-                        "capture_off": off[n]["capture_rate"]})
+            out.append(
+                {
+                    "scenario": scenario,
+                    "fusion": fusion,
+                    "n": n,
+                    "los_deviation_on": dev_on,
+                    "los_deviation_off": dev_off,
+                    "ratio": _ratio(dev_on, dev_off),
+                    "never_worse": dev_on <= dev_off if measured else None,
+                    "capture_on": on[n]["capture_rate"],
+                    "capture_off": off[n]["capture_rate"],
+                }
+            )
     return out
 
 
 def los_table(rows: Sequence[Mapping[str, Any]]) -> str:
-    body = [[r["scenario"], r["fusion"], r["n"], fmt(r["los_deviation_on"], 3),
-             fmt(r["los_deviation_off"], 3), fmt(r["ratio"], 3), mark(r["never_worse"]),
-             fmt(r["capture_on"], 3), fmt(r["capture_off"], 3)] for r in rows]
-    return markdown_table(["scenario", "fusion", "n", "LOS dev rms, predictor [m]",
-                           "LOS dev rms, none [m]", "predictor / none", "predictor no worse",
-                           "capture, predictor", "capture, none"], body)
+    body = [
+        [
+            r["scenario"],
+            r["fusion"],
+            r["n"],
+            fmt(r["los_deviation_on"], 3),
+            fmt(r["los_deviation_off"], 3),
+            fmt(r["ratio"], 3),
+            mark(r["never_worse"]),
+            fmt(r["capture_on"], 3),
+            fmt(r["capture_off"], 3),
+        ]
+        for r in rows
+    ]
+    return markdown_table(
+        [
+            "scenario",
+            "fusion",
+            "n",
+            "LOS dev rms, predictor [m]",
+            "LOS dev rms, none [m]",
+            "predictor / none",
+            "predictor no worse",
+            "capture, predictor",
+            "capture, none",
+        ],
+        body,
+    )
 
 
 def predictor_verdict(sweep: Sequence[Mapping[str, Any]], label: str, stop: int | None) -> str:
@@ -217,5 +325,7 @@ def predictor_verdict(sweep: Sequence[Mapping[str, Any]], label: str, stop: int 
         return f"{label}: no delay n > 0 was run."
     if stop is None:
         return f"{label}: the predictor lowers the LOS deviation at every n > 0 tried."
-    return (f"{label}: the predictor stops helping at n = {stop} (its LOS deviation is no lower "
-            f"than without it).")
+    return (
+        f"{label}: the predictor stops helping at n = {stop} (its LOS deviation is no lower "
+        f"than without it)."
+    )

@@ -11,6 +11,7 @@ Subscribes ``<sensor>/detections`` of every sensor; publishes ``~/target``, ``~/
 (geometry_msgs/TwistStamped, stamped with the instant the command takes effect), and its
 diagnostics on /diagnostics. See los_interfaces_py.topics for every field.
 """
+
 from __future__ import annotations
 
 from dataclasses import replace
@@ -23,23 +24,46 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from sensor_msgs.msg import PointCloud2
 
-from los_interfaces_py import topics
-from los_interfaces_py.conversions import (MAP_FRAME, NS_PER_S, ROBOT_ID, TARGET_ID, ConversionError,
-                                           command_twist, detections_from_cloud, odometry)
 from los_interfaces_py import scenario as scenarios
+from los_interfaces_py import topics
+from los_interfaces_py.conversions import (
+    MAP_FRAME,
+    NS_PER_S,
+    ROBOT_ID,
+    TARGET_ID,
+    ConversionError,
+    command_twist,
+    detections_from_cloud,
+    odometry,
+)
+from los_interfaces_py.ros_params import (
+    SAMPLE_TIME,
+    SENSORS,
+    TIME_ORIGIN,
+    Param,
+    ParameterError,
+    declare_parameters,
+    declare_sensors,
+    diagnostics_message,
+    on_backward_time_jump,
+    point_problem,
+    qos_profile,
+    report_matching_while_held,
+    run_node,
+)
 from los_interfaces_py.scenario import DEFAULT_INNOVATION_GATE, DelaySpec, EstimationSpec
-from los_interfaces_py.ros_params import (SAMPLE_TIME, SENSORS, TIME_ORIGIN, Param, ParameterError,
-                                           declare_parameters, declare_sensors,
-                                           diagnostics_message, on_backward_time_jump,
-                                           point_problem, qos_profile, report_matching_while_held,
-                                           run_node)
 from los_interfaces_py.timebase import sample_period_ns, seconds_to_ns
 from los_observer.observer.core.coasting import Coasting
-from los_observer.observer.core.fusion import FusionError
 from los_observer.observer.core.config import ObserverConfig
+from los_observer.observer.core.fusion import FusionError
 from los_observer.observer.core.observer import Observer
-from los_observer.observer.core.sample_assembly import (REPEATED_OBJECT, UNKNOWN_OBJECT, Sample, SampleAssembler,
-                                              select_measurements)
+from los_observer.observer.core.sample_assembly import (
+    REPEATED_OBJECT,
+    UNKNOWN_OBJECT,
+    Sample,
+    SampleAssembler,
+    select_measurements,
+)
 
 
 def _positive(value: float) -> str | None:
@@ -53,66 +77,159 @@ def _open_probability(value: float) -> str | None:
 #: The estimator (scenario ``estimation.*``); the defaults are those of a scenario file that
 #: chooses none (``scenario.EstimationSpec``).
 ESTIMATOR_PARAMETERS = [
-    Param("fusion", "matrix", "the fusion rule of the local estimates",
-          choices=scenarios.FUSION_RULES),
-    Param("target_model", "imm", "the target's motion model: ncv (29) or imm (NCV and "
-          "coordinated turn)", choices=scenarios.TARGET_MODELS),
-    Param("robot_model", "commanded", "the robot's motion model: ncv, or commanded (the "
-          "commands sent as a known input)", choices=scenarios.ROBOT_MODELS),
-    Param("turn_rate_std", 0.05, "the coordinated-turn model's turn-rate random walk [rad/s^2]",
-          check=_positive),
-    Param("mode_sojourn", 10.0, "mean time the IMM's target stays in one model [s]",
-          check=_positive),
-    Param("initial_turn_rate_std", 0.1, "the turn-rate prior of a new track [rad/s]",
-          check=_positive),
-    Param("imm_accel_std", 0.0, "the IMM models' white acceleration [m/s^2]; 0 = "
-          "target_accel_std", min=0.0),
-    Param("commanded_accel_std", 0.3, "the commanded robot model's white acceleration [m/s^2]",
-          check=_positive),
-    Param("delay_compensation", "full", "full: the target's n-step prediction (40)-(41) as it "
-          "is; adaptive: weighted by how far the target moves against how well its position is "
-          "known", choices=scenarios.COMPENSATIONS),
-    Param("health_window", scenarios.HEALTH_WINDOW, "sensor health: reports per window of "
-          "normalised innovations; 0 = no health monitor (every sensor always fused)", min=0,
-          max=scenarios.MAX_HEALTH_WINDOW),
-    Param("health_probability", scenarios.HEALTH_PROBABILITY, "sensor health: a sensor is left "
-          "out of the fusion when its window's mean exceeds the chi2(2 W) / W quantile at this "
-          "probability", check=_open_probability),
-    Param("health_recovery_probability", scenarios.HEALTH_RECOVERY_PROBABILITY, "sensor "
-          "health: a sensor left out is taken back when its last W innovations against the "
-          "fusion average at most the quantile at this probability (below health_probability)",
-          check=_open_probability),
+    Param(
+        "fusion",
+        "matrix",
+        "the fusion rule of the local estimates",
+        choices=scenarios.FUSION_RULES,
+    ),
+    Param(
+        "target_model",
+        "imm",
+        "the target's motion model: ncv (29) or imm (NCV and coordinated turn)",
+        choices=scenarios.TARGET_MODELS,
+    ),
+    Param(
+        "robot_model",
+        "commanded",
+        "the robot's motion model: ncv, or commanded (the commands sent as a known input)",
+        choices=scenarios.ROBOT_MODELS,
+    ),
+    Param(
+        "turn_rate_std",
+        0.05,
+        "the coordinated-turn model's turn-rate random walk [rad/s^2]",
+        check=_positive,
+    ),
+    Param(
+        "mode_sojourn", 10.0, "mean time the IMM's target stays in one model [s]", check=_positive
+    ),
+    Param(
+        "initial_turn_rate_std", 0.1, "the turn-rate prior of a new track [rad/s]", check=_positive
+    ),
+    Param(
+        "imm_accel_std",
+        0.0,
+        "the IMM models' white acceleration [m/s^2]; 0 = target_accel_std",
+        min=0.0,
+    ),
+    Param(
+        "commanded_accel_std",
+        0.3,
+        "the commanded robot model's white acceleration [m/s^2]",
+        check=_positive,
+    ),
+    Param(
+        "delay_compensation",
+        "full",
+        "full: the target's n-step prediction (40)-(41) as it "
+        "is; adaptive: weighted by how far the target moves against how well its position is "
+        "known",
+        choices=scenarios.COMPENSATIONS,
+    ),
+    Param(
+        "health_window",
+        scenarios.HEALTH_WINDOW,
+        "sensor health: reports per window of "
+        "normalised innovations; 0 = no health monitor (every sensor always fused)",
+        min=0,
+        max=scenarios.MAX_HEALTH_WINDOW,
+    ),
+    Param(
+        "health_probability",
+        scenarios.HEALTH_PROBABILITY,
+        "sensor health: a sensor is left "
+        "out of the fusion when its window's mean exceeds the chi2(2 W) / W quantile at this "
+        "probability",
+        check=_open_probability,
+    ),
+    Param(
+        "health_recovery_probability",
+        scenarios.HEALTH_RECOVERY_PROBABILITY,
+        "sensor "
+        "health: a sensor left out is taken back when its last W innovations against the "
+        "fusion average at most the quantile at this probability (below health_probability)",
+        check=_open_probability,
+    ),
 ]
 
 
 PARAMETERS = [
     SAMPLE_TIME,
-    TIME_ORIGIN,   # negative: the first stamp seen
-    Param("observer_position", [0.0, 0.0], "observer position [x, y] in map [m]", check=point_problem),
-    Param("robot_speed", 8.0, "signed robot speed v_R [m/s] (negative: law (26))",
-          check=lambda v: None if v != 0.0 else "must be non-zero"),
-    Param("delay_steps", 0, "command delay n [samples] between observer and robot", min=0, max=1000),
-    Param("predictor", True, "evaluate the law at t_k + n T_s with the n-step predictor (40)-(43)"),
-    Param("correction_gain", 0.0, "k [1/s] steering back onto the LOS; 0 = the paper's law", min=0.0),
-    Param("target_accel_std", 0.1, "target white-acceleration std q of the NCV model [m/s^2]", min=0.0),
-    Param("robot_accel_std", 0.5, "robot white-acceleration std q of the NCV model [m/s^2]", min=0.0),
+    TIME_ORIGIN,  # negative: the first stamp seen
+    Param(
+        "observer_position", [0.0, 0.0], "observer position [x, y] in map [m]", check=point_problem
+    ),
+    Param(
+        "robot_speed",
+        8.0,
+        "signed robot speed v_R [m/s] (negative: law (26))",
+        check=lambda v: None if v != 0.0 else "must be non-zero",
+    ),
+    Param(
+        "delay_steps", 0, "command delay n [samples] between observer and robot", min=0, max=1000
+    ),
+    Param(
+        "predictor", True, "evaluate the law at t_k + n T_s with the n-step predictor (40)-(43)"
+    ),
+    Param(
+        "correction_gain", 0.0, "k [1/s] steering back onto the LOS; 0 = the paper's law", min=0.0
+    ),
+    Param(
+        "target_accel_std",
+        0.1,
+        "target white-acceleration std q of the NCV model [m/s^2]",
+        min=0.0,
+    ),
+    Param(
+        "robot_accel_std", 0.5, "robot white-acceleration std q of the NCV model [m/s^2]", min=0.0
+    ),
     Param("initial_velocity_std", 10.0, "prior velocity std when a track starts [m/s]", min=1e-6),
     Param("min_sigma_range", 0.01, "floor on the filters' range std [m]", min=1e-9),
     Param("min_sigma_bearing", 1e-4, "floor on the filters' bearing std [rad]", min=1e-12),
-    Param("innovation_gate", DEFAULT_INNOVATION_GATE, "reject a measurement whose innovation y^T S^-1 y "
-          "(chi-square, 2 dof) exceeds this; 0 = no gate", min=0.0),
+    Param(
+        "innovation_gate",
+        DEFAULT_INNOVATION_GATE,
+        "reject a measurement whose innovation y^T S^-1 y "
+        "(chi-square, 2 dof) exceeds this; 0 = no gate",
+        min=0.0,
+    ),
     *ESTIMATOR_PARAMETERS,
-    SENSORS,       # then each sensor's subtree <name>.* (ros_params.SENSOR_PARAMETERS)
-    Param("fusion_timeout", 0.0, "fuse with the sensors at hand this long [s] after a sample's first "
-          "detection; 0 = one sample time", min=0.0),
-    Param("coast_after", 0.0, "with no detection of a sample this long [s] after its stamp, predict through it "
-          "without updates; 0 = fusion_timeout + one sample time, at least 1 s", min=0.0),
-    Param("max_coast", 1.0, "stop sending commands after coasting this long [s] without any detection; "
-          "they resume with the next detections", min=0.0),
-    Param("max_range", 1.0e6, "reject detections with a range above this [m]: a huge but finite range "
-          "would make the EKF's state non-finite", min=0.0),
-    Param("max_future", 5.0, "reject detections stamped more than this [s] ahead of the observer's clock",
-          min=0.0),
+    SENSORS,  # then each sensor's subtree <name>.* (ros_params.SENSOR_PARAMETERS)
+    Param(
+        "fusion_timeout",
+        0.0,
+        "fuse with the sensors at hand this long [s] after a sample's first "
+        "detection; 0 = one sample time",
+        min=0.0,
+    ),
+    Param(
+        "coast_after",
+        0.0,
+        "with no detection of a sample this long [s] after its stamp, predict through it "
+        "without updates; 0 = fusion_timeout + one sample time, at least 1 s",
+        min=0.0,
+    ),
+    Param(
+        "max_coast",
+        1.0,
+        "stop sending commands after coasting this long [s] without any detection; "
+        "they resume with the next detections",
+        min=0.0,
+    ),
+    Param(
+        "max_range",
+        1.0e6,
+        "reject detections with a range above this [m]: a huge but finite range "
+        "would make the EKF's state non-finite",
+        min=0.0,
+    ),
+    Param(
+        "max_future",
+        5.0,
+        "reject detections stamped more than this [s] ahead of the observer's clock",
+        min=0.0,
+    ),
     Param("diagnostics_period", 1.0, "diagnostics period [s of ROS time]", min=0.01),
 ]
 
@@ -124,19 +241,31 @@ def declare_observer_parameters(node: Node) -> tuple[dict[str, Any], ObserverCon
     p = declare_parameters(node, PARAMETERS)
     specs = declare_sensors(node, p["sensors"], p["sample_time"])
     if not p["health_recovery_probability"] < p["health_probability"]:
-        raise ParameterError(f"health_recovery_probability: must be below health_probability "
-                             f"= {p['health_probability']!r}, got "
-                             f"{p['health_recovery_probability']!r}")
-    estimation = EstimationSpec(p["initial_velocity_std"], p["min_sigma_range"],
-                                p["min_sigma_bearing"], p["innovation_gate"],
-                                **{q.name: p[q.name] for q in ESTIMATOR_PARAMETERS})
+        raise ParameterError(
+            f"health_recovery_probability: must be below health_probability "
+            f"= {p['health_probability']!r}, got "
+            f"{p['health_recovery_probability']!r}"
+        )
+    estimation = EstimationSpec(
+        p["initial_velocity_std"],
+        p["min_sigma_range"],
+        p["min_sigma_bearing"],
+        p["innovation_gate"],
+        **{q.name: p[q.name] for q in ESTIMATOR_PARAMETERS},
+    )
     if not estimation.imm_accel_std:
         estimation = replace(estimation, imm_accel_std=None)
     config = ObserverConfig.from_sensors(
-        specs, estimation, observer_position=tuple(p["observer_position"]),
-        robot_speed=p["robot_speed"], sample_time=p["sample_time"],
-        delay=DelaySpec(p["delay_steps"], p["predictor"]), correction_gain=p["correction_gain"],
-        target_accel_std=p["target_accel_std"], robot_accel_std=p["robot_accel_std"])
+        specs,
+        estimation,
+        observer_position=tuple(p["observer_position"]),
+        robot_speed=p["robot_speed"],
+        sample_time=p["sample_time"],
+        delay=DelaySpec(p["delay_steps"], p["predictor"]),
+        correction_gain=p["correction_gain"],
+        target_accel_std=p["target_accel_std"],
+        robot_accel_std=p["robot_accel_std"],
+    )
     return p, config
 
 
@@ -158,13 +287,26 @@ class ObserverNode(Node):
         timeout_ns = seconds_to_ns(timeout)
         # New filters and sample grouping, at start and at every reset.
         self._new_observer = lambda: Observer(self.config, with_centralised=False)
-        self._new_assembler = lambda: SampleAssembler(periods, self.sample_time_ns, origin_ns, timeout_ns)
+        self._new_assembler = lambda: SampleAssembler(
+            periods, self.sample_time_ns, origin_ns, timeout_ns
+        )
         self.observer, self.assembler = self._new_observer(), self._new_assembler()
-        self.counters = {"samples_fused": 0, "fused_with_missing_sensor": 0, "rejected_detections": 0,
-                         "law_saturated": 0, "fusion_fallbacks": 0, "commands_sent": 0, "coasted_samples": 0,
-                         "commands_withheld": 0, "future_detections": 0, "time_resets": 0,
-                         "wrong_frame_detections": 0, "unknown_objects": 0, "repeated_objects": 0,
-                         "output_errors": 0}
+        self.counters = {
+            "samples_fused": 0,
+            "fused_with_missing_sensor": 0,
+            "rejected_detections": 0,
+            "law_saturated": 0,
+            "fusion_fallbacks": 0,
+            "commands_sent": 0,
+            "coasted_samples": 0,
+            "commands_withheld": 0,
+            "future_detections": 0,
+            "time_resets": 0,
+            "wrong_frame_detections": 0,
+            "unknown_objects": 0,
+            "repeated_objects": 0,
+            "output_errors": 0,
+        }
         # By default at least 1 s: a loaded machine can hold detections back for a few samples at a
         # high clock rate, and a short wait would predict through samples whose detections are coming.
         self.coast_after_ns = seconds_to_ns(p["coast_after"] or max(timeout + ts, 1.0))
@@ -180,27 +322,33 @@ class ObserverNode(Node):
         self.health_in: dict[str, np.ndarray] = {}
         self.health_exclusions = dict.fromkeys(names, 0)
         self.health_recoveries = dict.fromkeys(names, 0)
-        self.health_reasons: dict[tuple[str, str], str] = {}   # (sensor, track): the last reason
+        self.health_reasons: dict[tuple[str, str], str] = {}  # (sensor, track): the last reason
 
         qos = qos_profile(topics.DATA_QOS)
         self.pub_target = self.create_publisher(Odometry, "~/target", qos)
         self.pub_robot = self.create_publisher(Odometry, "~/robot", qos)
         self.pub_predicted = self.create_publisher(Odometry, "~/target_predicted", qos)
-        self.pub_local = [self.create_publisher(Odometry, f"~/{name}/target", qos) for name in names]
+        self.pub_local = [
+            self.create_publisher(Odometry, f"~/{name}/target", qos) for name in names
+        ]
         self.pub_cmd = self.create_publisher(TwistStamped, "~/cmd", qos)
-        self.pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name,
-                                              qos_profile(topics.DIAGNOSTICS_QOS))
+        self.pub_diag = self.create_publisher(
+            DiagnosticArray, topics.DIAGNOSTICS.name, qos_profile(topics.DIAGNOSTICS_QOS)
+        )
         for i, name in enumerate(names):
-            self.create_subscription(PointCloud2, f"{name}/detections",
-                                     lambda msg, i=i: self.on_detections(i, msg), qos)
+            self.create_subscription(
+                PointCloud2, f"{name}/detections", lambda msg, i=i: self.on_detections(i, msg), qos
+            )
         self.create_timer(ts / 4.0, self.on_timer)
         # A backward jump of ROS time (sim clock restarted, a bag looping) resets at once, before
         # the next detections of the new timeline are taken for late ones.
         self._jump_handle = on_backward_time_jump(self, self._on_time_jump)
         report_matching_while_held(self, self.pub_diag)
         self.create_timer(p["diagnostics_period"], self.publish_diagnostics)
-        self.get_logger().info(f"observer: {n} sensors {names}, n = {p['delay_steps']}, "
-                               f"predictor {'on' if p['predictor'] else 'off'}, k = {p['correction_gain']}")
+        self.get_logger().info(
+            f"observer: {n} sensors {names}, n = {p['delay_steps']}, "
+            f"predictor {'on' if p['predictor'] else 'off'}, k = {p['correction_gain']}"
+        )
 
     def now_ns(self) -> int:
         return self.get_clock().now().nanoseconds
@@ -214,26 +362,34 @@ class ObserverNode(Node):
             return
         if stamp > self.now_ns() + self.max_future_ns:
             self.counters["future_detections"] += 1
-            self.get_logger().warning(f"rejected detections from {self.names[sensor]} stamped "
-                                      f"{(stamp - self.now_ns()) / NS_PER_S:.3f} s ahead of the clock",
-                                      throttle_duration_sec=5.0)
+            self.get_logger().warning(
+                f"rejected detections from {self.names[sensor]} stamped "
+                f"{(stamp - self.now_ns()) / NS_PER_S:.3f} s ahead of the clock",
+                throttle_duration_sec=5.0,
+            )
             return
         if msg.header.frame_id != MAP_FRAME:
             self.counters["wrong_frame_detections"] += 1
-            self.get_logger().warning(f"rejected detections from {self.names[sensor]} in frame "
-                                      f"{msg.header.frame_id!r}, expected {MAP_FRAME!r}", throttle_duration_sec=5.0)
+            self.get_logger().warning(
+                f"rejected detections from {self.names[sensor]} in frame "
+                f"{msg.header.frame_id!r}, expected {MAP_FRAME!r}",
+                throttle_duration_sec=5.0,
+            )
             return
         objects, left_out = select_measurements(detections, (TARGET_ID, ROBOT_ID), self.max_range)
         for d in left_out:
             if d.reason == UNKNOWN_OBJECT:
-                self.counters["unknown_objects"] += 1    # another object: not tracked here
+                self.counters["unknown_objects"] += 1  # another object: not tracked here
             elif d.reason == REPEATED_OBJECT:
-                self.counters["repeated_objects"] += 1   # the last valid one of the message is used
-            else:   # never reaches a filter
+                self.counters["repeated_objects"] += 1  # the last valid one of the message is used
+            else:  # never reaches a filter
                 self.counters["rejected_detections"] += 1
                 self.rejection_reasons[d.reason] = self.rejection_reasons.get(d.reason, 0) + 1
-                self.get_logger().warning(f"rejected a detection from {self.names[sensor]}: {d.reason} "
-                                          f"(range {d.range!r}, bearing {d.bearing!r})", throttle_duration_sec=5.0)
+                self.get_logger().warning(
+                    f"rejected a detection from {self.names[sensor]}: {d.reason} "
+                    f"(range {d.range!r}, bearing {d.bearing!r})",
+                    throttle_duration_sec=5.0,
+                )
         for sample in self.assembler.add(sensor, stamp, objects, self.now_ns()):
             self.fuse(sample)
 
@@ -256,14 +412,18 @@ class ObserverNode(Node):
         self.health_in = {}
         if counter:
             self.counters[counter] += 1
-        self.get_logger().warning(f"{why}: observer reset, tracks start again from the next detections")
+        self.get_logger().warning(
+            f"{why}: observer reset, tracks start again from the next detections"
+        )
 
     def coast(self, stamp: int) -> None:
         """A sample no sensor reported: predict without updates; commands stop after max_coast."""
         started, allow = self.coasting.silent_sample(stamp)
         if started:
-            self.get_logger().warning(f"no detections since t = {(stamp - self.assembler.origin_ns) / NS_PER_S:.3f} "
-                                      "s: predicting without updates")
+            self.get_logger().warning(
+                f"no detections since t = {(stamp - self.assembler.origin_ns) / NS_PER_S:.3f} "
+                "s: predicting without updates"
+            )
         self.counters["coasted_samples"] += 1
         if not allow:
             self.counters["commands_withheld"] += 1
@@ -274,16 +434,24 @@ class ObserverNode(Node):
         t = (sample.stamp_ns - origin) / NS_PER_S
         lasted = self.coasting.detections(sample.stamp_ns) if sample.reports else None
         if lasted is not None:
-            self.get_logger().info(f"t = {t:.3f} s: detections again after {lasted / NS_PER_S:.3f} s")
+            self.get_logger().info(
+                f"t = {t:.3f} s: detections again after {lasted / NS_PER_S:.3f} s"
+            )
         if sample.missing and sample.reports:
             self.counters["fused_with_missing_sensor"] += 1
             self.last_missing = [self.names[i] for i in sample.missing]
-            self.get_logger().warning(f"t = {t:.3f} s fused without {self.last_missing}", throttle_duration_sec=1.0)
+            self.get_logger().warning(
+                f"t = {t:.3f} s fused without {self.last_missing}", throttle_duration_sec=1.0
+            )
         elif sample.reports:
             self.last_missing = []
         try:
-            step = self.observer.step_one(t, sample.measurements(TARGET_ID), sample.measurements(ROBOT_ID),
-                                      command=allow_command)
+            step = self.observer.step_one(
+                t,
+                sample.measurements(TARGET_ID),
+                sample.measurements(ROBOT_ID),
+                command=allow_command,
+            )
         except (FusionError, ValueError) as error:
             self.counters["rejected_detections"] += 1
             self.get_logger().error(f"t = {t:.3f} s: step rejected: {error}")
@@ -292,7 +460,7 @@ class ObserverNode(Node):
         self.note_health(t)
         try:
             self.publish_step(step, sample.stamp_ns, origin)
-        except ConversionError as error:    # a non-finite estimate or a stamp out of range
+        except ConversionError as error:  # a non-finite estimate or a stamp out of range
             self.reset(f"t = {t:.3f} s: estimate not publishable ({error})", "output_errors")
 
     def trackers(self):
@@ -309,12 +477,14 @@ class ObserverNode(Node):
                 name, reason = self.names[i], tracker.health.reason(0, i).text
                 self.health_exclusions[name] += 1
                 self.health_reasons[name, track] = f"{reason} (t = {t:.2f} s)"
-                self.get_logger().warning(f"t = {t:.3f} s: {name} left out of the {track} fusion: "
-                                          f"{reason}")
+                self.get_logger().warning(
+                    f"t = {t:.3f} s: {name} left out of the {track} fusion: {reason}"
+                )
             for i in np.flatnonzero(~before & now):
                 self.health_recoveries[self.names[i]] += 1
-                self.get_logger().info(f"t = {t:.3f} s: {self.names[i]} consistent again, back in "
-                                       f"the {track} fusion")
+                self.get_logger().info(
+                    f"t = {t:.3f} s: {self.names[i]} consistent again, back in the {track} fusion"
+                )
             self.health_in[track] = now
 
     def health_values(self) -> tuple[dict[str, Any], list[str]]:
@@ -323,20 +493,29 @@ class ObserverNode(Node):
         config = self.config
         if not config.health.enabled:
             return {"health_monitor": "off"}, []
-        values: dict[str, Any] = {"health_monitor": (
-            f"on, {config.health_window} reports, p = {config.health_probability:g} (back at "
-            f"{config.health_recovery_probability:g})")}
+        values: dict[str, Any] = {
+            "health_monitor": (
+                f"on, {config.health_window} reports, p = {config.health_probability:g} (back at "
+                f"{config.health_recovery_probability:g})"
+            )
+        }
         left_out = []
         for i, name in enumerate(self.names):
-            out = [f"{track}: {self.health_reasons[name, track]}"
-                   for track, healthy in self.health_in.items() if not healthy[i]]
+            out = [
+                f"{track}: {self.health_reasons[name, track]}"
+                for track, healthy in self.health_in.items()
+                if not healthy[i]
+            ]
             if out:
                 left_out.append(name)
             values[f"health_{name}"] = "left out (" + "; ".join(out) + ")" if out else "ok"
             values[f"health_exclusions_{name}"] = self.health_exclusions[name]
             values[f"health_recoveries_{name}"] = self.health_recoveries[name]
-            last = [f"{track}: {text}" for (sensor, track), text in self.health_reasons.items()
-                    if sensor == name]
+            last = [
+                f"{track}: {text}"
+                for (sensor, track), text in self.health_reasons.items()
+                if sensor == name
+            ]
             values[f"health_last_reason_{name}"] = "; ".join(last) or "none"
         values["sensors_left_out"] = ",".join(left_out)
         values["sensors_disagreeing"] = self.disagreeing()
@@ -358,56 +537,95 @@ class ObserverNode(Node):
         """The estimates, the prediction and the command of one fused sample."""
         if step.target is not None:
             est = step.target
-            self.pub_target.publish(odometry(est.fused.state, est.fused.covariance, stamp, "target"))
+            self.pub_target.publish(
+                odometry(est.fused.state, est.fused.covariance, stamp, "target")
+            )
             for i, publisher in enumerate(self.pub_local):
                 if np.all(np.isfinite(est.local_states[i])):
-                    publisher.publish(odometry(est.local_states[i], est.local_covariances[i], stamp, "target"))
+                    publisher.publish(
+                        odometry(est.local_states[i], est.local_covariances[i], stamp, "target")
+                    )
             self.last_weights = est.fused.weights
-            self.last_traces = {name: float(np.trace(est.local_covariances[i])) for i, name in enumerate(self.names)}
+            self.last_traces = {
+                name: float(np.trace(est.local_covariances[i]))
+                for i, name in enumerate(self.names)
+            }
             self.last_traces["fused"] = float(np.trace(est.fused.covariance))
-            self.counters["fusion_fallbacks"] = int(self.observer.target_tracker.fusion_failures[0])
+            self.counters["fusion_fallbacks"] = int(
+                self.observer.target_tracker.fusion_failures[0]
+            )
         if step.robot is not None:
-            self.pub_robot.publish(odometry(step.robot.fused.state, step.robot.fused.covariance, stamp, "robot"))
+            self.pub_robot.publish(
+                odometry(step.robot.fused.state, step.robot.fused.covariance, stamp, "robot")
+            )
         command = step.command
         if command is not None:
             effect_ns = origin + int(round(command.stamp * NS_PER_S))
             predicted_cov = command.target_covariance
-            self.pub_predicted.publish(odometry(command.target_state, predicted_cov, effect_ns, "target"))
+            self.pub_predicted.publish(
+                odometry(command.target_state, predicted_cov, effect_ns, "target")
+            )
             self.pub_cmd.publish(command_twist(effect_ns, command.heading, command.speed))
             self.counters["commands_sent"] += 1
             self.counters["law_saturated"] += int(command.guidance.saturated)
 
     def publish_diagnostics(self) -> None:
         values = dict(self.counters)
-        values.update({f"weight_{name}": float(w) for name, w in zip(self.names, self.last_weights)})
+        values.update(
+            {f"weight_{name}": float(w) for name, w in zip(self.names, self.last_weights)}
+        )
         values.update({f"trace_P_{key}": v for key, v in self.last_traces.items()})
-        values.update({f"rejected: {reason}": count for reason, count in self.rejection_reasons.items()})
-        values["gated_measurements"] = int(self.observer.target_tracker.gated[0] + self.observer.robot_tracker.gated[0])
+        values.update(
+            {f"rejected: {reason}": count for reason, count in self.rejection_reasons.items()}
+        )
+        values["gated_measurements"] = int(
+            self.observer.target_tracker.gated[0] + self.observer.robot_tracker.gated[0]
+        )
         values["rejected_measurements"] = self.assembler.rejected_measurements
-        values.update({"late_detections": self.assembler.rejected_late, "off_grid_detections":
-                       self.assembler.rejected_off_grid, "duplicate_detections": self.assembler.duplicates})
+        values.update(
+            {
+                "late_detections": self.assembler.rejected_late,
+                "off_grid_detections": self.assembler.rejected_off_grid,
+                "duplicate_detections": self.assembler.duplicates,
+            }
+        )
         values["missing_sensors"] = ",".join(self.last_missing)
         health, left_out = self.health_values()
         values.update(health)
         values["coasting"] = str(self.coasting.active).lower()
         if self.coasting.active:
             now = self.now_ns()
-            state = f"coasting: no detections for {(now - self.coasting.since_ns) / NS_PER_S:.1f} s" + (
-                ", commands withheld" if self.coasting.withholding(now) else "")
+            state = (
+                f"coasting: no detections for {(now - self.coasting.since_ns) / NS_PER_S:.1f} s"
+                + (", commands withheld" if self.coasting.withholding(now) else "")
+            )
         elif self.last_missing:
             state = f"fusing without {', '.join(self.last_missing)}"
         elif left_out:
-            state = "fusing without " + ", ".join(f"{name} ({health['health_' + name]})"
-                                                  for name in left_out)
+            state = "fusing without " + ", ".join(
+                f"{name} ({health['health_' + name]})" for name in left_out
+            )
         else:
             state = "fusing" if self.counters["samples_fused"] else "waiting for detections"
         if health.get("sensors_disagreeing") and state == "fusing":
             state = f"fusing, sensors disagree ({health['sensors_disagreeing']})"
-        warn = (self.last_missing or left_out or self.coasting.active
-                or self.counters["law_saturated"] or health.get("sensors_disagreeing"))
-        self.pub_diag.publish(diagnostics_message(
-            self.get_name(), DiagnosticStatus.WARN if warn else DiagnosticStatus.OK, state, values, self.now_ns(),
-            self.get_fully_qualified_name()))
+        warn = (
+            self.last_missing
+            or left_out
+            or self.coasting.active
+            or self.counters["law_saturated"]
+            or health.get("sensors_disagreeing")
+        )
+        self.pub_diag.publish(
+            diagnostics_message(
+                self.get_name(),
+                DiagnosticStatus.WARN if warn else DiagnosticStatus.OK,
+                state,
+                values,
+                self.now_ns(),
+                self.get_fully_qualified_name(),
+            )
+        )
 
 
 def main(args: list[str] | None = None) -> int:

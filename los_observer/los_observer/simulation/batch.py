@@ -17,11 +17,12 @@ k. Beyond the paper, ``jitter`` adds the command link's uniform jitter (``effect
 ``corruptions`` replaces sensors' detections in intervals by plausible wrong values (the
 range_sensor node's ``Corruptor``).
 """
+
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
-from typing import Mapping, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -43,42 +44,43 @@ Array = NDArray[np.float64]
 @dataclass(frozen=True)
 class BatchHistory:
     """Per step k of M runs; NaN where a run had no value (a filter not started, a run over)."""
-    t: Array                         # (K,) sample times t_k
-    active: NDArray[np.bool_]        # (M, K) run m recorded step k (it had not captured before)
-    target_true: Array               # (K, 4) [x, vx, y, vy], the same for every run
-    robot_true: Array                # (M, K, 4)
-    target_local: Array              # (M, K, N, 4) each sensor's local EKF
-    target_local_cov: Array          # (M, K, N, 4, 4)
-    target_fused: Array              # (M, K, 4) scalar-weighted fusion (36)
-    target_fused_cov: Array          # (M, K, 4, 4) (37)
-    target_centralised: Array        # (M, K, 4) NaN without the centralised EKF
-    target_centralised_cov: Array    # (M, K, 4, 4)
-    robot_local: Array               # (M, K, N, 4)
-    robot_local_cov: Array           # (M, K, N, 4, 4)
-    robot_fused: Array               # (M, K, 4)
-    robot_fused_cov: Array           # (M, K, 4, 4)
-    robot_centralised: Array         # (M, K, 4)
-    robot_centralised_cov: Array     # (M, K, 4, 4)
-    target_weights: Array            # (M, K, N) the fusion weights of the target track
-    commanded_heading: Array         # (M, K) NaN before the first command
-    applied_heading: Array           # (M, K) the heading the robot moved with (NaN: waiting)
-    saturated: NDArray[np.bool_]     # (M, K) the law clipped its argument (Assumption 3.1)
-    los_deviation: Array             # (M, K) distance of the robot from the line observer-target
-    distance: Array                  # (M, K) robot-target distance
-    target_in_fusion: Array | None = None   # (M, K, N) 1: the health monitor kept the sensor in
-    robot_in_fusion: Array | None = None    # (M, K, N)
+
+    t: Array  # (K,) sample times t_k
+    active: NDArray[np.bool_]  # (M, K) run m recorded step k (it had not captured before)
+    target_true: Array  # (K, 4) [x, vx, y, vy], the same for every run
+    robot_true: Array  # (M, K, 4)
+    target_local: Array  # (M, K, N, 4) each sensor's local EKF
+    target_local_cov: Array  # (M, K, N, 4, 4)
+    target_fused: Array  # (M, K, 4) scalar-weighted fusion (36)
+    target_fused_cov: Array  # (M, K, 4, 4) (37)
+    target_centralised: Array  # (M, K, 4) NaN without the centralised EKF
+    target_centralised_cov: Array  # (M, K, 4, 4)
+    robot_local: Array  # (M, K, N, 4)
+    robot_local_cov: Array  # (M, K, N, 4, 4)
+    robot_fused: Array  # (M, K, 4)
+    robot_fused_cov: Array  # (M, K, 4, 4)
+    robot_centralised: Array  # (M, K, 4)
+    robot_centralised_cov: Array  # (M, K, 4, 4)
+    target_weights: Array  # (M, K, N) the fusion weights of the target track
+    commanded_heading: Array  # (M, K) NaN before the first command
+    applied_heading: Array  # (M, K) the heading the robot moved with (NaN: waiting)
+    saturated: NDArray[np.bool_]  # (M, K) the law clipped its argument (Assumption 3.1)
+    los_deviation: Array  # (M, K) distance of the robot from the line observer-target
+    distance: Array  # (M, K) robot-target distance
+    target_in_fusion: Array | None = None  # (M, K, N) 1: the health monitor kept the sensor in
+    robot_in_fusion: Array | None = None  # (M, K, N)
 
 
 @dataclass(frozen=True)
 class BatchResult:
-    scenario: Scenario               # as run (delay overrides applied)
+    scenario: Scenario  # as run (delay overrides applied)
     run_seeds: tuple[int | None, ...]
     sensor_names: tuple[str, ...]
-    captured: NDArray[np.bool_]      # (M,)
-    capture_time: Array              # (M,) NaN when not captured
-    miss_distance: Array             # (M,) closest approach [m]
-    los_deviation_rms: Array         # (M,) over the steps before the capture
-    los_deviation_max: Array         # (M,)
+    captured: NDArray[np.bool_]  # (M,)
+    capture_time: Array  # (M,) NaN when not captured
+    miss_distance: Array  # (M,) closest approach [m]
+    los_deviation_rms: Array  # (M,) over the steps before the capture
+    los_deviation_max: Array  # (M,)
     history: BatchHistory
 
     @property
@@ -86,7 +88,9 @@ class BatchResult:
         return len(self.run_seeds)
 
 
-def effect_steps(k: int, delay_steps: int, predictor: bool, jitter_draw: Array, sample_time: float) -> NDArray[np.int64]:
+def effect_steps(
+    k: int, delay_steps: int, predictor: bool, jitter_draw: Array, sample_time: float
+) -> NDArray[np.int64]:
     """The step at which the command computed at step k acts, per run, with link jitter.
 
     The graph's link delays a command by (n - 1) T_s + u, u ~ U(-J, J); the robot applies it
@@ -97,7 +101,11 @@ def effect_steps(k: int, delay_steps: int, predictor: bool, jitter_draw: Array, 
     n = delay_steps
     arrival_tick = k + n + np.floor(jitter_draw / sample_time).astype(np.int64)
     earliest = k + n if predictor else k + 1
-    return np.maximum(arrival_tick, earliest) if n > 0 else np.full(jitter_draw.shape, k + n, dtype=np.int64)
+    return (
+        np.maximum(arrival_tick, earliest)
+        if n > 0
+        else np.full(jitter_draw.shape, k + n, dtype=np.int64)
+    )
 
 
 def _sensor_noise(scenario: Scenario, run_seeds: Sequence[int | None], steps: int) -> list[Array]:
@@ -108,7 +116,9 @@ def _sensor_noise(scenario: Scenario, run_seeds: Sequence[int | None], steps: in
         reports = len(range(0, steps, scenario.sensor_period_steps(spec)))
         draws = np.empty((len(run_seeds), reports, 2, 2))
         for m, run_seed in enumerate(run_seeds):
-            draws[m] = np.random.default_rng(sensor_seed(spec.seed, run_seed)).standard_normal((reports, 2, 2))
+            draws[m] = np.random.default_rng(sensor_seed(spec.seed, run_seed)).standard_normal(
+                (reports, 2, 2)
+            )
         noise.append(draws)
     return noise
 
@@ -116,19 +126,27 @@ def _sensor_noise(scenario: Scenario, run_seeds: Sequence[int | None], steps: in
 class _Runs:
     """What the still-running runs carry from step to step; ``keep`` drops finished runs."""
 
-    def __init__(self, scenario: Scenario, seeds: tuple[int | None, ...], with_centralised: bool,
-                 link_seed: int, corruptions: Mapping[str, CorruptionSpec] | None = None) -> None:
+    def __init__(
+        self,
+        scenario: Scenario,
+        seeds: tuple[int | None, ...],
+        with_centralised: bool,
+        link_seed: int,
+        corruptions: Mapping[str, CorruptionSpec] | None = None,
+    ) -> None:
         runs = len(seeds)
         self.scenario = scenario
-        self.live = np.arange(runs)                          # original indices of the running runs
+        self.live = np.arange(runs)  # original indices of the running runs
         self.observer = Observer(ObserverConfig.from_scenario(scenario), with_centralised, runs)
         self.noise = _sensor_noise(scenario, seeds, scenario.steps)
-        self.jitter_rng = [np.random.default_rng([0 if s is None else int(s), int(link_seed)]) for s in seeds]
+        self.jitter_rng = [
+            np.random.default_rng([0 if s is None else int(s), int(link_seed)]) for s in seeds
+        ]
         self.xy = np.tile(np.asarray(scenario.robot.start, dtype=float), (runs, 1))
         self.heading = np.full(runs, float(scenario.robot_initial_heading))
         self.has_command = np.zeros(runs, dtype=bool)
-        self.applied_from = np.full(runs, -1)                # step at which the command in force was computed
-        self.pending: list[list] = []                         # [effect step per run, computed at, heading per run]
+        self.applied_from = np.full(runs, -1)  # step at which the command in force was computed
+        self.pending: list[list] = []  # [effect step per run, computed at, heading per run]
         self.periods = [scenario.sensor_period_steps(s) for s in scenario.sensors]
         self.corruptors = _corruptors(scenario, seeds, corruptions or {})
 
@@ -146,12 +164,20 @@ class _Runs:
     def robot_true(self) -> Array:
         """[x, vx, y, vy] (M, 4) of the robots; speed 0 until the first command."""
         speed = np.where(self.has_command, float(self.scenario.robot.speed), 0.0)
-        return np.stack([self.xy[:, 0], speed * np.cos(self.heading), self.xy[:, 1],
-                         speed * np.sin(self.heading)], axis=1)
+        return np.stack(
+            [
+                self.xy[:, 0],
+                speed * np.cos(self.heading),
+                self.xy[:, 1],
+                speed * np.sin(self.heading),
+            ],
+            axis=1,
+        )
 
 
-def _detections(runs: _Runs, k: int, target_true: Array,
-                periods: list[int]) -> tuple[Array, Array, NDArray[np.bool_]]:
+def _detections(
+    runs: _Runs, k: int, target_true: Array, periods: list[int]
+) -> tuple[Array, Array, NDArray[np.bool_]]:
     """(z_target, z_robot (M, N, 2), reported (N,)) of step k."""
     scenario, m = runs.scenario, len(runs.live)
     n = len(scenario.sensors)
@@ -161,9 +187,15 @@ def _detections(runs: _Runs, k: int, target_true: Array,
         if reported[i]:
             draw = runs.noise[i][:, k // periods[i]]
             truth = np.broadcast_to(range_bearing(target_true[[X, Y]], spec.position), (m, 2))
-            z_target[:, i] = noisy_range_bearing(truth, draw[:, 0], spec.sigma_range, spec.sigma_bearing)
-            z_robot[:, i] = noisy_range_bearing(range_bearing(runs.xy, spec.position), draw[:, 1],
-                                                spec.sigma_range, spec.sigma_bearing)
+            z_target[:, i] = noisy_range_bearing(
+                truth, draw[:, 0], spec.sigma_range, spec.sigma_bearing
+            )
+            z_robot[:, i] = noisy_range_bearing(
+                range_bearing(runs.xy, spec.position),
+                draw[:, 1],
+                spec.sigma_range,
+                spec.sigma_bearing,
+            )
             if i in runs.corruptors:
                 clean = np.stack([z_target[:, i], z_robot[:, i]], axis=1)
                 published = runs.corruptors[i].apply(k, clean)
@@ -171,14 +203,17 @@ def _detections(runs: _Runs, k: int, target_true: Array,
     return z_target, z_robot, reported
 
 
-def _corruptors(scenario: Scenario, seeds: tuple[int | None, ...],
-                corruptions: Mapping[str, CorruptionSpec]) -> dict[int, Corruptor]:
+def _corruptors(
+    scenario: Scenario, seeds: tuple[int | None, ...], corruptions: Mapping[str, CorruptionSpec]
+) -> dict[int, Corruptor]:
     """Sensor index -> its Corruptor, seeded per run as the range_sensor node seeds it."""
     names = [s.name for s in scenario.sensors]
     unknown = sorted(set(corruptions) - set(names))
     if unknown:
-        raise CorruptionError(f"corruptions: no sensor {unknown[0]!r} in scenario {scenario.name} "
-                              f"(sensors: {', '.join(names)})")
+        raise CorruptionError(
+            f"corruptions: no sensor {unknown[0]!r} in scenario {scenario.name} "
+            f"(sensors: {', '.join(names)})"
+        )
     corruptors = {}
     for name, spec in corruptions.items():
         i = names.index(name)
@@ -187,15 +222,17 @@ def _corruptors(scenario: Scenario, seeds: tuple[int | None, ...],
     return corruptors
 
 
-def _command(runs: _Runs, t: float, target_true: Array, robot_true: Array,
-             step: ObserverBatchStep) -> tuple[Array, NDArray[np.bool_]] | None:
+def _command(
+    runs: _Runs, t: float, target_true: Array, robot_true: Array, step: ObserverBatchStep
+) -> tuple[Array, NDArray[np.bool_]] | None:
     """(heading, saturated) (M,) that the observer commands at t, or None (no estimate yet)."""
     batch = step.command
     if runs.scenario.guidance.source == "truth":
         m = len(runs.live)
         commander = runs.observer.commander
-        state, cov = commander.target_models.embed_start(np.broadcast_to(target_true, (m, STATE_DIM)),
-                                                         np.zeros((m, STATE_DIM, STATE_DIM)))
+        state, cov = commander.target_models.embed_start(
+            np.broadcast_to(target_true, (m, STATE_DIM)), np.zeros((m, STATE_DIM, STATE_DIM))
+        )
         batch = commander.command(t, state, np.zeros_like(cov), robot_true)
     return None if batch is None else (batch.guidance.heading, batch.guidance.saturated)
 
@@ -207,13 +244,17 @@ def _apply_due(runs: _Runs, k: int) -> None:
     for effect, computed_at, command_heading in runs.pending:
         apply = (effect <= k) & (computed_at > runs.applied_from)
         if apply.any():
-            new_heading = turn_limited_heading(runs.heading, command_heading, robot.max_turn_rate, ts,
-                                               runs.has_command)
+            new_heading = turn_limited_heading(
+                runs.heading, command_heading, robot.max_turn_rate, ts, runs.has_command
+            )
             runs.heading = np.where(apply, new_heading, runs.heading)
             runs.applied_from = np.where(apply, computed_at, runs.applied_from)
             runs.has_command = runs.has_command | apply
-    runs.pending = [entry for entry in runs.pending
-                    if not np.all((entry[0] <= k) | (runs.applied_from >= entry[1]))]
+    runs.pending = [
+        entry
+        for entry in runs.pending
+        if not np.all((entry[0] <= k) | (runs.applied_from >= entry[1]))
+    ]
 
 
 def _record(rows: dict, runs: _Runs, k: int, step: ObserverBatchStep, target_xy: Array) -> None:
@@ -234,11 +275,15 @@ def _record(rows: dict, runs: _Runs, k: int, step: ObserverBatchStep, target_xy:
         if estimate is not None and estimate.in_fusion is not None:
             rows[f"{name}_in_fusion"][live, k] = estimate.in_fusion
     rows["applied_heading"][live, k] = np.where(runs.has_command, runs.heading, np.nan)
-    rows["los_deviation"][live, k] = line_distance_batch(runs.scenario.observer, target_xy, runs.xy)
+    rows["los_deviation"][live, k] = line_distance_batch(
+        runs.scenario.observer, target_xy, runs.xy
+    )
     rows["distance"][live, k] = np.linalg.norm(target_xy - runs.xy, axis=1)
 
 
-def _advance_and_capture(runs: _Runs, capture: CaptureBatch, t: float, next_target_xy: Array) -> NDArray[np.bool_]:
+def _advance_and_capture(
+    runs: _Runs, capture: CaptureBatch, t: float, next_target_xy: Array
+) -> NDArray[np.bool_]:
     """Move the robots one step and test capture on the segment to t_{k+1}; returns which of
     the running runs captured."""
     scenario = runs.scenario
@@ -251,9 +296,14 @@ def _advance_and_capture(runs: _Runs, capture: CaptureBatch, t: float, next_targ
 def _with_delay(scenario: Scenario, delay_steps: int | None, predictor: bool | None) -> Scenario:
     if delay_steps is None and predictor is None:
         return scenario
-    return replace(scenario, delay=replace(
-        scenario.delay, steps=scenario.delay.steps if delay_steps is None else int(delay_steps),
-        predictor=scenario.delay.predictor if predictor is None else bool(predictor)))
+    return replace(
+        scenario,
+        delay=replace(
+            scenario.delay,
+            steps=scenario.delay.steps if delay_steps is None else int(delay_steps),
+            predictor=scenario.delay.predictor if predictor is None else bool(predictor),
+        ),
+    )
 
 
 def _step(runs: _Runs, rows: dict, capture: CaptureBatch, k: int, jitter: float, motion) -> None:
@@ -270,9 +320,14 @@ def _step(runs: _Runs, rows: dict, capture: CaptureBatch, k: int, jitter: float,
     commanded = _command(runs, t, target_true, robot_true, step)
     if commanded is not None:
         n_delay, m = scenario.delay.steps, len(live)
-        u = (np.array([g.uniform(-jitter, jitter) for g in runs.jitter_rng]) if jitter > 0.0 and n_delay > 0
-             else np.zeros(m))
-        runs.pending.append([effect_steps(k, n_delay, scenario.delay.predictor, u, ts), k, commanded[0]])
+        u = (
+            np.array([g.uniform(-jitter, jitter) for g in runs.jitter_rng])
+            if jitter > 0.0 and n_delay > 0
+            else np.zeros(m)
+        )
+        runs.pending.append(
+            [effect_steps(k, n_delay, scenario.delay.predictor, u, ts), k, commanded[0]]
+        )
         rows["commanded_heading"][live, k], rows["saturated"][live, k] = commanded
     _apply_due(runs, k)
     target_xy = target_true[[X, Y]]
@@ -284,10 +339,17 @@ def _step(runs: _Runs, rows: dict, capture: CaptureBatch, k: int, jitter: float,
         runs.keep(~now)
 
 
-def simulate_batch(scenario: Scenario, run_seeds: Sequence[int | None], delay_steps: int | None = None,
-                   predictor: bool | None = None, with_centralised: bool = True, jitter: float = 0.0,
-                   link_seed: int = 0, history_steps: int | None = None,
-                   corruptions: Mapping[str, CorruptionSpec] | None = None) -> BatchResult:
+def simulate_batch(
+    scenario: Scenario,
+    run_seeds: Sequence[int | None],
+    delay_steps: int | None = None,
+    predictor: bool | None = None,
+    with_centralised: bool = True,
+    jitter: float = 0.0,
+    link_seed: int = 0,
+    history_steps: int | None = None,
+    corruptions: Mapping[str, CorruptionSpec] | None = None,
+) -> BatchResult:
     """The offline simulation for every seed of ``run_seeds`` at once.
 
     ``history_steps`` limits the recorded history to the first steps (default: all); the runs
@@ -310,8 +372,11 @@ def simulate_batch(scenario: Scenario, run_seeds: Sequence[int | None], delay_st
     runs = _Runs(scenario, seeds, with_centralised, link_seed, corruptions)
     motion = make_motion(scenario.target.motion)
     history_limit = None if history_steps is None else max(int(history_steps), 1)
-    buffers = _HistoryBuffers(len(seeds), len(scenario.sensors),
-                              capacity=min(scenario.steps, history_limit or scenario.steps, 256))
+    buffers = _HistoryBuffers(
+        len(seeds),
+        len(scenario.sensors),
+        capacity=min(scenario.steps, history_limit or scenario.steps, 256),
+    )
     capture = CaptureBatch(scenario.observer, scenario.capture_radius, len(seeds))
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         for k in range(scenario.steps):
@@ -326,14 +391,25 @@ def simulate_batch(scenario: Scenario, run_seeds: Sequence[int | None], delay_st
     return _result(scenario, seeds, buffers, capture)
 
 
-def _result(scenario: Scenario, seeds: tuple[int | None, ...], buffers: "_HistoryBuffers",
-            capture: CaptureBatch) -> BatchResult:
-    t = np.asarray(np.arange(buffers.used) * scenario.sample_time, dtype=np.float64)   # no copy
+def _result(
+    scenario: Scenario,
+    seeds: tuple[int | None, ...],
+    buffers: _HistoryBuffers,
+    capture: CaptureBatch,
+) -> BatchResult:
+    t = np.asarray(np.arange(buffers.used) * scenario.sample_time, dtype=np.float64)  # no copy
     history = BatchHistory(t=t, **buffers.trimmed())
-    return BatchResult(scenario=scenario, run_seeds=seeds, sensor_names=tuple(s.name for s in scenario.sensors),
-                       captured=capture.captured, capture_time=capture.capture_time,
-                       miss_distance=capture.miss_distance, los_deviation_rms=capture.los_deviation_rms,
-                       los_deviation_max=capture.los_deviation_max, history=history)
+    return BatchResult(
+        scenario=scenario,
+        run_seeds=seeds,
+        sensor_names=tuple(s.name for s in scenario.sensors),
+        captured=capture.captured,
+        capture_time=capture.capture_time,
+        miss_distance=capture.miss_distance,
+        los_deviation_rms=capture.los_deviation_rms,
+        los_deviation_max=capture.los_deviation_max,
+        history=history,
+    )
 
 
 class _HistoryBuffers:
@@ -342,16 +418,34 @@ class _HistoryBuffers:
 
     def __init__(self, runs: int, n_sensors: int, capacity: int) -> None:
         vec, cov = (STATE_DIM,), (STATE_DIM, STATE_DIM)
-        self.trailing: dict[str, tuple[tuple[int, ...], object, bool]] = {   # name: (shape after k, fill, per run)
-            "active": ((), False, True), "target_true": (vec, np.nan, False),
-            "commanded_heading": ((), np.nan, True), "saturated": ((), False, True),
-            "applied_heading": ((), np.nan, True), "target_weights": ((n_sensors,), np.nan, True),
+        self.trailing: dict[
+            str, tuple[tuple[int, ...], object, bool]
+        ] = {  # name: (shape after k, fill, per run)
+            "active": ((), False, True),
+            "target_true": (vec, np.nan, False),
+            "commanded_heading": ((), np.nan, True),
+            "saturated": ((), False, True),
+            "applied_heading": ((), np.nan, True),
+            "target_weights": ((n_sensors,), np.nan, True),
             "target_in_fusion": ((n_sensors,), np.nan, True),
             "robot_in_fusion": ((n_sensors,), np.nan, True),
-            "los_deviation": ((), np.nan, True), "distance": ((), np.nan, True)}
-        for name in ("robot_true", "target_fused", "target_centralised", "robot_fused", "robot_centralised"):
+            "los_deviation": ((), np.nan, True),
+            "distance": ((), np.nan, True),
+        }
+        for name in (
+            "robot_true",
+            "target_fused",
+            "target_centralised",
+            "robot_fused",
+            "robot_centralised",
+        ):
             self.trailing[name] = (vec, np.nan, True)
-        for name in ("target_fused_cov", "target_centralised_cov", "robot_fused_cov", "robot_centralised_cov"):
+        for name in (
+            "target_fused_cov",
+            "target_centralised_cov",
+            "robot_fused_cov",
+            "robot_centralised_cov",
+        ):
             self.trailing[name] = (cov, np.nan, True)
         for track in ("target", "robot"):
             self.trailing[f"{track}_local"] = ((n_sensors, *vec), np.nan, True)
@@ -366,14 +460,14 @@ class _HistoryBuffers:
             array = np.full(lead + trailing, fill, dtype=bool if isinstance(fill, bool) else float)
             if name in self.arrays:
                 old = self.arrays[name]
-                array[:, :old.shape[1]] = old if per_run else None
+                array[:, : old.shape[1]] = old if per_run else None
                 if not per_run:
-                    array[:old.shape[0]] = old
+                    array[: old.shape[0]] = old
             self.arrays[name] = array
         self.capacity = capacity
 
     @property
-    def discard(self) -> "_Discard":
+    def discard(self) -> _Discard:
         return _DISCARD
 
     def reserve(self, k: int) -> None:
@@ -383,8 +477,10 @@ class _HistoryBuffers:
         self.used = max(self.used, k + 1)
 
     def trimmed(self) -> dict[str, np.ndarray]:
-        return {name: (a[:, :self.used] if self.trailing[name][2] else a[:self.used]).copy()
-                for name, a in self.arrays.items()}
+        return {
+            name: (a[:, : self.used] if self.trailing[name][2] else a[: self.used]).copy()
+            for name, a in self.arrays.items()
+        }
 
 
 class _Discard(dict):

@@ -8,10 +8,11 @@ later; the robot moves by (27); capture is checked on the segment between t_k an
 
 It is the reference that the ROS graph is checked against.
 """
+
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Mapping
 
 import numpy as np
 from numpy.typing import NDArray
@@ -25,26 +26,27 @@ from los_target_sim.core.corruption import CorruptionSpec
 @dataclass
 class History:
     """Per-step truth and estimates; arrays have one row per simulated step."""
+
     t: NDArray[np.float64]
-    target_true: NDArray[np.float64]           # (K, 4) [x, vx, y, vy]
-    robot_true: NDArray[np.float64]            # (K, 4)
-    target_fused: NDArray[np.float64]          # (K, 4)
-    target_fused_cov: NDArray[np.float64]      # (K, 4, 4)
-    target_local: NDArray[np.float64]          # (K, N, 4)
-    target_local_cov: NDArray[np.float64]      # (K, N, 4, 4)
-    target_centralised: NDArray[np.float64]    # (K, 4)
+    target_true: NDArray[np.float64]  # (K, 4) [x, vx, y, vy]
+    robot_true: NDArray[np.float64]  # (K, 4)
+    target_fused: NDArray[np.float64]  # (K, 4)
+    target_fused_cov: NDArray[np.float64]  # (K, 4, 4)
+    target_local: NDArray[np.float64]  # (K, N, 4)
+    target_local_cov: NDArray[np.float64]  # (K, N, 4, 4)
+    target_centralised: NDArray[np.float64]  # (K, 4)
     target_centralised_cov: NDArray[np.float64]
-    target_weights: NDArray[np.float64]        # (K, N)
-    robot_fused: NDArray[np.float64]           # (K, 4)
-    robot_local: NDArray[np.float64]           # (K, N, 4)
-    robot_centralised: NDArray[np.float64]     # (K, 4)
-    commanded_heading: NDArray[np.float64]     # (K,) command computed at t_k (NaN: none)
-    applied_heading: NDArray[np.float64]       # (K,) heading the robot moved with (NaN: waiting)
-    saturated: NDArray[np.bool_]               # (K,) the law's arcsin argument was clipped
-    los_deviation: NDArray[np.float64]         # (K,) robot distance from the true line O-T [m]
-    distance: NDArray[np.float64]              # (K,) robot-target distance [m]
-    target_in_fusion: NDArray[np.float64] | None = None   # (K, N) 1: the health monitor kept it in
-    robot_in_fusion: NDArray[np.float64] | None = None    # (K, N)
+    target_weights: NDArray[np.float64]  # (K, N)
+    robot_fused: NDArray[np.float64]  # (K, 4)
+    robot_local: NDArray[np.float64]  # (K, N, 4)
+    robot_centralised: NDArray[np.float64]  # (K, 4)
+    commanded_heading: NDArray[np.float64]  # (K,) command computed at t_k (NaN: none)
+    applied_heading: NDArray[np.float64]  # (K,) heading the robot moved with (NaN: waiting)
+    saturated: NDArray[np.bool_]  # (K,) the law's arcsin argument was clipped
+    los_deviation: NDArray[np.float64]  # (K,) robot distance from the true line O-T [m]
+    distance: NDArray[np.float64]  # (K,) robot-target distance [m]
+    target_in_fusion: NDArray[np.float64] | None = None  # (K, N) 1: the health monitor kept it in
+    robot_in_fusion: NDArray[np.float64] | None = None  # (K, N)
 
 
 @dataclass
@@ -55,12 +57,12 @@ class SimulationResult:
     predictor: bool
     run_seed: int | None
     captured: bool
-    capture_time: float | None      # [s], interpolated within the capturing step
-    miss_distance: float            # closest robot-target approach over the run [m]
-    los_deviation_rms: float        # [m]
-    los_deviation_max: float        # [m]
+    capture_time: float | None  # [s], interpolated within the capturing step
+    miss_distance: float  # closest robot-target approach over the run [m]
+    los_deviation_rms: float  # [m]
+    los_deviation_max: float  # [m]
     saturated_steps: int
-    target_rmse: dict[str, float]   # position RMSE [m] of 'fused', 'centralised' and each sensor
+    target_rmse: dict[str, float]  # position RMSE [m] of 'fused', 'centralised' and each sensor
     robot_rmse: dict[str, float]
     history: History = field(repr=False)
 
@@ -69,14 +71,20 @@ class SimulationResult:
         return {k: v for k, v in self.__dict__.items() if k != "history"}
 
 
-def simulate(scenario: Scenario, run_seed: int | None = None, delay_steps: int | None = None,
-             predictor: bool | None = None, with_centralised: bool = True,
-             corruptions: Mapping[str, CorruptionSpec] | None = None) -> SimulationResult:
+def simulate(
+    scenario: Scenario,
+    run_seed: int | None = None,
+    delay_steps: int | None = None,
+    predictor: bool | None = None,
+    with_centralised: bool = True,
+    corruptions: Mapping[str, CorruptionSpec] | None = None,
+) -> SimulationResult:
     """Run one scenario; ``run_seed`` varies the sensor noise per Monte Carlo run,
     ``delay_steps``/``predictor`` override the scenario's delay settings, and ``corruptions``
     corrupts sensors' detections (``simulate_batch``)."""
-    batch = simulate_batch(scenario, [run_seed], delay_steps, predictor, with_centralised,
-                           corruptions=corruptions)
+    batch = simulate_batch(
+        scenario, [run_seed], delay_steps, predictor, with_centralised, corruptions=corruptions
+    )
     return run_result(batch, 0, with_centralised)
 
 
@@ -84,8 +92,11 @@ def run_result(batch: BatchResult, m: int, with_centralised: bool = True) -> Sim
     """Run m of a batched simulation as the offline simulator's result."""
     h = batch.history
     steps = int(h.active[m].sum())
-    rows = {name: getattr(h, name)[m, :steps] for name in History.__dataclass_fields__
-            if name not in ("t", "target_true")}
+    rows = {
+        name: getattr(h, name)[m, :steps]
+        for name in History.__dataclass_fields__
+        if name not in ("t", "target_true")
+    }
     history = History(t=h.t[:steps], target_true=h.target_true[:steps], **rows)
     names = list(batch.sensor_names)
 
@@ -100,13 +111,25 @@ def run_result(batch: BatchResult, m: int, with_centralised: bool = True) -> Sim
     scenario = batch.scenario
     captured = bool(batch.captured[m])
     return SimulationResult(
-        scenario=scenario.name, sensor_names=names, delay_steps=scenario.delay.steps,
-        predictor=scenario.delay.predictor, run_seed=batch.run_seeds[m], captured=captured,
+        scenario=scenario.name,
+        sensor_names=names,
+        delay_steps=scenario.delay.steps,
+        predictor=scenario.delay.predictor,
+        run_seed=batch.run_seeds[m],
+        captured=captured,
         capture_time=float(batch.capture_time[m]) if captured else None,
-        miss_distance=float(batch.miss_distance[m]), los_deviation_rms=float(batch.los_deviation_rms[m]),
-        los_deviation_max=float(batch.los_deviation_max[m]), saturated_steps=int(np.sum(history.saturated)),
-        target_rmse=rmse_table(history.target_fused, history.target_local, history.target_centralised,
-                               history.target_true),
-        robot_rmse=rmse_table(history.robot_fused, history.robot_local, history.robot_centralised,
-                              history.robot_true),
-        history=history)
+        miss_distance=float(batch.miss_distance[m]),
+        los_deviation_rms=float(batch.los_deviation_rms[m]),
+        los_deviation_max=float(batch.los_deviation_max[m]),
+        saturated_steps=int(np.sum(history.saturated)),
+        target_rmse=rmse_table(
+            history.target_fused,
+            history.target_local,
+            history.target_centralised,
+            history.target_true,
+        ),
+        robot_rmse=rmse_table(
+            history.robot_fused, history.robot_local, history.robot_centralised, history.robot_true
+        ),
+        history=history,
+    )

@@ -16,6 +16,7 @@ A command is *late* when it arrived after its stamp (it takes effect at the firs
 its arrival), *early* when it arrived before its stamp (it waits). Its *age* when applied is
 t_k - stamp: 0 for a command stamped on the tick it takes effect at.
 """
+
 from __future__ import annotations
 
 import math
@@ -23,7 +24,6 @@ from dataclasses import dataclass, field
 from typing import NamedTuple
 
 from los_interfaces_py.timebase import NS_PER_S, index_at_or_after, ns_to_seconds
-
 from los_robot_sim.core.kinematics import RobotKinematics, RobotState
 
 ON_TIME, EARLY, LATE, REJECTED = "on_time", "early", "late", "rejected"
@@ -32,16 +32,18 @@ ON_TIME, EARLY, LATE, REJECTED = "on_time", "early", "late", "rejected"
 @dataclass(frozen=True)
 class Command:
     """A received steering command (heading theta_R [rad], signed speed v_R [m/s])."""
+
     stamp_ns: int
     heading: float
     speed: float
     received_ns: int
-    sequence: int = field(default=0, compare=False)   # reception order, breaks stamp ties
+    sequence: int = field(default=0, compare=False)  # reception order, breaks stamp ties
 
 
 @dataclass(frozen=True)
 class AppliedCommand:
     """A command taking effect at tick ``tick_ns``; ``age_ns`` = tick - stamp."""
+
     command: Command
     tick_ns: int
     age_ns: int
@@ -49,15 +51,21 @@ class AppliedCommand:
 
 class Receipt(NamedTuple):
     """What ``CommandSchedule.receive`` made of a command: a status and, if rejected, why."""
-    status: str            # ON_TIME | EARLY | LATE | REJECTED
+
+    status: str  # ON_TIME | EARLY | LATE | REJECTED
     reason: str | None = None
 
 
 class CommandSchedule:
     """Pending commands, the choice of the command in effect, and the timing counters."""
 
-    def __init__(self, max_pending: int = 1000, max_speed: float = math.inf, age_limit_ns: int | None = None,
-                 lead_limit_ns: int | None = None) -> None:
+    def __init__(
+        self,
+        max_pending: int = 1000,
+        max_speed: float = math.inf,
+        age_limit_ns: int | None = None,
+        lead_limit_ns: int | None = None,
+    ) -> None:
         """``max_speed`` bounds |v_R| of a command; a command stamped more than ``age_limit_ns``
         before its arrival, or more than ``lead_limit_ns`` after it, is rejected (None: no bound)."""
         if max_pending < 1:
@@ -67,7 +75,7 @@ class CommandSchedule:
         self.max_pending = int(max_pending)
         self.max_speed = float(max_speed)
         self.age_limit_ns, self.lead_limit_ns = age_limit_ns, lead_limit_ns
-        self.rejections: dict[str, int] = {}    # kind -> count
+        self.rejections: dict[str, int] = {}  # kind -> count
         self.last_valid_received_ns: int | None = None
         self._pending: list[Command] = []
         self.current: AppliedCommand | None = None
@@ -77,10 +85,10 @@ class CommandSchedule:
         self.early = 0
         self.superseded = 0
         self.rejected = 0
-        self.flushed = 0        # pending commands dropped by clear()
+        self.flushed = 0  # pending commands dropped by clear()
         self.last_age_ns: int | None = None
         self.max_age_ns: int | None = None
-        self.max_lateness_ns: int | None = None    # received - stamp, over the late commands
+        self.max_lateness_ns: int | None = None  # received - stamp, over the late commands
         self.last_late_stamp_ns: int | None = None
         self.last_rejection: str | None = None
         self._sequence = 0
@@ -101,26 +109,38 @@ class CommandSchedule:
     def receive(self, stamp_ns: int, heading: float, speed: float, received_ns: int) -> Receipt:
         """Take a command stamped ``stamp_ns`` that arrived at ``received_ns``."""
         if not (math.isfinite(heading) and math.isfinite(speed)):
-            return self.reject(f"non-finite command heading={heading!r} speed={speed!r}", "non-finite")
+            return self.reject(
+                f"non-finite command heading={heading!r} speed={speed!r}", "non-finite"
+            )
         if abs(speed) > self.max_speed:
-            return self.reject(f"speed {speed!r} m/s above the maximum {self.max_speed:g} m/s", "over speed")
+            return self.reject(
+                f"speed {speed!r} m/s above the maximum {self.max_speed:g} m/s", "over speed"
+            )
         if stamp_ns < 0:
             return self.reject(f"negative stamp {stamp_ns} ns", "stamp")
         if self.age_limit_ns is not None and stamp_ns < received_ns - self.age_limit_ns:
-            return self.reject(f"stamp {(received_ns - stamp_ns) / NS_PER_S:.3f} s in the past", "stale stamp")
+            return self.reject(
+                f"stamp {(received_ns - stamp_ns) / NS_PER_S:.3f} s in the past", "stale stamp"
+            )
         if self.lead_limit_ns is not None and stamp_ns > received_ns + self.lead_limit_ns:
-            return self.reject(f"stamp {(stamp_ns - received_ns) / NS_PER_S:.3f} s in the future", "future stamp")
+            return self.reject(
+                f"stamp {(stamp_ns - received_ns) / NS_PER_S:.3f} s in the future", "future stamp"
+            )
         if len(self._pending) >= self.max_pending:
             return self.reject(f"{self.max_pending} commands already pending", "queue full")
         self.received += 1
         self.last_valid_received_ns = int(received_ns)
-        command = Command(int(stamp_ns), float(heading), float(speed), int(received_ns), self._sequence)
+        command = Command(
+            int(stamp_ns), float(heading), float(speed), int(received_ns), self._sequence
+        )
         self._sequence += 1
         self._pending.append(command)
         if received_ns > stamp_ns:
             self.late += 1
             lateness = int(received_ns) - int(stamp_ns)
-            self.max_lateness_ns = lateness if self.max_lateness_ns is None else max(self.max_lateness_ns, lateness)
+            self.max_lateness_ns = (
+                lateness if self.max_lateness_ns is None else max(self.max_lateness_ns, lateness)
+            )
             self.last_late_stamp_ns = int(stamp_ns)
             return Receipt(LATE)
         if received_ns < stamp_ns:
@@ -149,8 +169,11 @@ class CommandSchedule:
         self._pending = [c for c in self._pending if c.stamp_ns > tick_ns]
         best = max(due, key=lambda c: (c.stamp_ns, c.sequence))
         current = self.current.command if self.current is not None else None
-        if current is not None and (best.stamp_ns, best.sequence) < (current.stamp_ns, current.sequence):
-            self.superseded += len(due)        # all older than the command already in effect
+        if current is not None and (best.stamp_ns, best.sequence) < (
+            current.stamp_ns,
+            current.sequence,
+        ):
+            self.superseded += len(due)  # all older than the command already in effect
             return None
         self.superseded += len(due) - 1
         age = int(tick_ns) - best.stamp_ns
@@ -163,11 +186,14 @@ class CommandSchedule:
 
 class Tick(NamedTuple):
     """One processed grid tick: the state x(k) reported at t_k and the command that took effect."""
-    k: int                         # the grid index: t_k = k T_s (not ``index``: tuple.index)
+
+    k: int  # the grid index: t_k = k T_s (not ``index``: tuple.index)
     stamp_ns: int
     state: RobotState
     applied: AppliedCommand | None
-    heading_set: float | None      # the heading actually set (turn-rate limited), if a command took effect
+    heading_set: (
+        float | None
+    )  # the heading actually set (turn-rate limited), if a command took effect
 
 
 class ScheduledRobot:
@@ -179,9 +205,15 @@ class ScheduledRobot:
     robot starts at the current tick instead and ``skipped_ticks`` says how many it skipped.
     """
 
-    def __init__(self, kinematics: RobotKinematics, schedule: CommandSchedule, sample_time_ns: int,
-                 time_origin_ns: int | None = None, max_start_lag_ns: int | None = None,
-                 command_timeout_ns: int | None = None) -> None:
+    def __init__(
+        self,
+        kinematics: RobotKinematics,
+        schedule: CommandSchedule,
+        sample_time_ns: int,
+        time_origin_ns: int | None = None,
+        max_start_lag_ns: int | None = None,
+        command_timeout_ns: int | None = None,
+    ) -> None:
         """``command_timeout_ns``: with no valid command received for longer than this, the
         robot stops (speed 0) until the next command takes effect (None: never)."""
         if sample_time_ns <= 0:
@@ -215,8 +247,12 @@ class ScheduledRobot:
 
     def _timed_out(self, tick_ns: int) -> bool:
         last = self.schedule.last_valid_received_ns
-        return (self.command_timeout_ns is not None and self.kinematics.has_command and last is not None
-                and tick_ns - last > self.command_timeout_ns)
+        return (
+            self.command_timeout_ns is not None
+            and self.kinematics.has_command
+            and last is not None
+            and tick_ns - last > self.command_timeout_ns
+        )
 
     def _start(self, now_ns: int) -> int:
         """Set the first tick (see the class docstring); returns its index."""
@@ -240,7 +276,7 @@ class ScheduledRobot:
         ticks: list[Tick] = []
         while k * self.sample_time_ns <= now_ns:
             t_k = k * self.sample_time_ns
-            state = self.kinematics.state                      # x(k), reported at t_k
+            state = self.kinematics.state  # x(k), reported at t_k
             applied = self.schedule.take_effect(t_k)
             heading = None
             if applied is not None:
@@ -250,7 +286,7 @@ class ScheduledRobot:
                 self.kinematics.stop()
                 self.stopped = True
                 self.timeouts += 1
-            self.kinematics.step(self.sample_time)             # x(k+1)
+            self.kinematics.step(self.sample_time)  # x(k+1)
             ticks.append(Tick(k, t_k, state, applied, heading))
             k = self.next_index = k + 1
         return ticks

@@ -8,6 +8,7 @@ holds still until its first command arrives. An optional turn-rate limit bounds 
 the heading may turn toward the commanded one in one step (off by default: the paper's
 robot turns instantly).
 """
+
 from __future__ import annotations
 
 import math
@@ -23,6 +24,7 @@ from los_interfaces_py.timebase import check_sample_time
 @dataclass(frozen=True)
 class RobotState:
     """Position (m), heading (rad) and signed speed (m/s; 0 while waiting for a command)."""
+
     x: float
     y: float
     heading: float
@@ -42,8 +44,13 @@ class RobotState:
         return np.array([self.x, vx, self.y, vy])
 
 
-def turn_limited_heading(current: ArrayLike, commanded: ArrayLike, max_turn_rate: float | None,
-                         sample_time: float, has_command: ArrayLike = True) -> NDArray[np.float64]:
+def turn_limited_heading(
+    current: ArrayLike,
+    commanded: ArrayLike,
+    max_turn_rate: float | None,
+    sample_time: float,
+    has_command: ArrayLike = True,
+) -> NDArray[np.float64]:
     """The heading the robot takes on a command (any shape): the commanded one, or with a
     turn-rate limit at most max_turn_rate * T_s away from the current heading once it moves
     (the first command turns at once)."""
@@ -51,13 +58,16 @@ def turn_limited_heading(current: ArrayLike, commanded: ArrayLike, max_turn_rate
     heading = commanded
     if max_turn_rate is not None:
         max_turn = max_turn_rate * sample_time
-        limited = np.asarray(current, dtype=float) + np.clip(wrap_angle(commanded - np.asarray(current)),
-                                                               -max_turn, max_turn)
+        limited = np.asarray(current, dtype=float) + np.clip(
+            wrap_angle(commanded - np.asarray(current)), -max_turn, max_turn
+        )
         heading = np.where(has_command, limited, commanded)
     return np.asarray(wrap_angle(heading), dtype=float)
 
 
-def advance(position: ArrayLike, heading: ArrayLike, speed: ArrayLike, sample_time: float) -> NDArray[np.float64]:
+def advance(
+    position: ArrayLike, heading: ArrayLike, speed: ArrayLike, sample_time: float
+) -> NDArray[np.float64]:
     """(27): positions (..., 2) one sample step on, at signed speeds (...) along headings (...)."""
     position = np.asarray(position, dtype=float)
     step = np.asarray(speed, dtype=float) * sample_time
@@ -67,13 +77,24 @@ def advance(position: ArrayLike, heading: ArrayLike, speed: ArrayLike, sample_ti
 class RobotKinematics:
     """Integrates (27) one sample step at a time."""
 
-    def __init__(self, start: tuple[float, float], speed: float, initial_heading: float = 0.0,
-                 max_turn_rate: float | None = None) -> None:
+    def __init__(
+        self,
+        start: tuple[float, float],
+        speed: float,
+        initial_heading: float = 0.0,
+        max_turn_rate: float | None = None,
+    ) -> None:
         if not math.isfinite(speed) or speed == 0.0:
             raise ValueError(f"robot speed must be finite and non-zero, got {speed!r}")
-        if max_turn_rate is not None and not (max_turn_rate > 0.0 and math.isfinite(max_turn_rate)):
-            raise ValueError(f"max_turn_rate must be finite and > 0, or None, got {max_turn_rate!r}")
-        if not (math.isfinite(start[0]) and math.isfinite(start[1]) and math.isfinite(initial_heading)):
+        if max_turn_rate is not None and not (
+            max_turn_rate > 0.0 and math.isfinite(max_turn_rate)
+        ):
+            raise ValueError(
+                f"max_turn_rate must be finite and > 0, or None, got {max_turn_rate!r}"
+            )
+        if not (
+            math.isfinite(start[0]) and math.isfinite(start[1]) and math.isfinite(initial_heading)
+        ):
             raise ValueError("robot start and initial heading must be finite")
         self.commanded_speed = float(speed)
         self.max_turn_rate = max_turn_rate
@@ -85,8 +106,15 @@ class RobotKinematics:
         if not math.isfinite(commanded_heading):
             raise ValueError(f"commanded heading must be finite, got {commanded_heading!r}")
         check_sample_time(sample_time)
-        heading = float(turn_limited_heading(self.state.heading, commanded_heading, self.max_turn_rate,
-                                             sample_time, self.has_command))
+        heading = float(
+            turn_limited_heading(
+                self.state.heading,
+                commanded_heading,
+                self.max_turn_rate,
+                sample_time,
+                self.has_command,
+            )
+        )
         self.has_command = True
         self.state = RobotState(self.state.x, self.state.y, heading, self.commanded_speed)
         return heading

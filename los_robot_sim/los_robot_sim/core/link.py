@@ -10,6 +10,7 @@ The random stream is ``numpy.random.default_rng(seed)`` and every push draws exa
 numbers (drop, jitter) whatever the settings, so a given seed gives the same sequence of
 decisions for the same sequence of pushes.
 """
+
 from __future__ import annotations
 
 import heapq
@@ -18,11 +19,13 @@ from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 import numpy as np
+
 from los_interfaces_py.timebase import seconds_to_ns
 
 
 class Released(NamedTuple):
     """One released payload: when it arrived and when it was scheduled to leave [ns]."""
+
     payload: Any
     arrival_ns: int
     release_ns: int
@@ -31,6 +34,7 @@ class Released(NamedTuple):
 @dataclass(frozen=True)
 class DelayStats:
     """Statistics of the delays actually applied (release instant - arrival) [ns]."""
+
     count: int
     mean_ns: float
     min_ns: int | None
@@ -41,8 +45,14 @@ class DelayStats:
 class DelayLine:
     """Fixed delay plus uniform jitter, with random drops and a bounded queue."""
 
-    def __init__(self, delay_s: float, jitter_s: float = 0.0, drop_probability: float = 0.0, seed: int = 0,
-                 max_pending: int | None = None) -> None:
+    def __init__(
+        self,
+        delay_s: float,
+        jitter_s: float = 0.0,
+        drop_probability: float = 0.0,
+        seed: int = 0,
+        max_pending: int | None = None,
+    ) -> None:
         for name, value in (("delay_s", delay_s), ("jitter_s", jitter_s)):
             if not (math.isfinite(value) and value >= 0.0):
                 raise ValueError(f"{name} must be finite and >= 0, got {value!r}")
@@ -55,18 +65,18 @@ class DelayLine:
         self.drop_probability = float(drop_probability)
         self.max_pending = max_pending
         self._rng = np.random.default_rng(seed)
-        self._queue: list[tuple[int, int, int, Any]] = []   # (release, sequence, arrival, payload)
+        self._queue: list[tuple[int, int, int, Any]] = []  # (release, sequence, arrival, payload)
         self._sequence = 0
         self.received = 0
-        self.dropped = 0        # by the drop draw
-        self.overflowed = 0     # refused because max_pending payloads were already waiting
+        self.dropped = 0  # by the drop draw
+        self.overflowed = 0  # refused because max_pending payloads were already waiting
         self.released = 0
-        self.flushed = 0        # waiting payloads dropped by flush()
+        self.flushed = 0  # waiting payloads dropped by flush()
         self._delay_sum = 0
         self._delay_min: int | None = None
         self._delay_max: int | None = None
         self._delay_last: int | None = None
-        self.max_release_lateness_ns = 0   # how long after its release time a payload was popped
+        self.max_release_lateness_ns = 0  # how long after its release time a payload was popped
 
     @property
     def pending(self) -> int:

@@ -13,11 +13,12 @@ Kinds (``CORRUPTION_KINDS``):
   oldest one kept while the stream is younger than that).
 The clean draws are made as without the fault, so the rest of the run is unchanged.
 """
+
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -36,26 +37,32 @@ class CorruptionError(ValueError):
 class CorruptionSpec:
     """What to corrupt: half-open intervals [start, end) of scenario time [s], the kind, and
     each kind's setting."""
+
     intervals: tuple[tuple[float, float], ...]
     kind: str = "random"
     offset: tuple[float, float] = (10.0, 0.05)  # [m, rad] added to [range, bearing] (offset)
-    max_range: float = 500.0                    # [m] the random ranges' limit (random)
-    stale_delay: float = 5.0                    # [s] how old the replayed detections are (stale)
-    seed: int = 0                               # the random draws' own seed
+    max_range: float = 500.0  # [m] the random ranges' limit (random)
+    stale_delay: float = 5.0  # [s] how old the replayed detections are (stale)
+    seed: int = 0  # the random draws' own seed
 
     def __post_init__(self) -> None:
         if self.kind not in CORRUPTION_KINDS:
-            raise CorruptionError(f"corruption: must be one of {', '.join(CORRUPTION_KINDS)}, "
-                                  f"got {self.kind!r}")
+            raise CorruptionError(
+                f"corruption: must be one of {', '.join(CORRUPTION_KINDS)}, got {self.kind!r}"
+            )
         for start, end in self.intervals:
             if not (math.isfinite(start) and math.isfinite(end) and 0.0 <= start < end):
-                raise CorruptionError(f"corrupt_intervals: each needs finite 0 <= start < end, "
-                                      f"got [{start}, {end}]")
+                raise CorruptionError(
+                    f"corrupt_intervals: each needs finite 0 <= start < end, got [{start}, {end}]"
+                )
         if len(self.offset) != 2 or not all(math.isfinite(v) for v in self.offset):
-            raise CorruptionError(f"corrupt_offset: must be [dr, db], two finite numbers, "
-                                  f"got {self.offset!r}")
-        for name, value in (("corrupt_max_range", self.max_range),
-                            ("corrupt_stale_delay", self.stale_delay)):
+            raise CorruptionError(
+                f"corrupt_offset: must be [dr, db], two finite numbers, got {self.offset!r}"
+            )
+        for name, value in (
+            ("corrupt_max_range", self.max_range),
+            ("corrupt_stale_delay", self.stale_delay),
+        ):
             if not (math.isfinite(value) and value > 0.0):
                 raise CorruptionError(f"{name}: must be finite and > 0, got {value!r}")
         if self.seed < 0:
@@ -86,14 +93,15 @@ class Corruptor:
     clean detections (M, objects, 2), keeps them for the stale kind, and returns what the
     sensor publishes. ``seeds``: per run the sensor's seed material (``sensor.sensor_seed``)."""
 
-    def __init__(self, spec: CorruptionSpec, sample_time: float,
-                 seeds: Sequence[int | Sequence[int]]) -> None:
+    def __init__(
+        self, spec: CorruptionSpec, sample_time: float, seeds: Sequence[int | Sequence[int]]
+    ) -> None:
         self.spec = spec
         self.sample_time = float(sample_time)
         self.seeds = [list(np.atleast_1d(np.asarray(s, dtype=np.int64)).tolist()) for s in seeds]
         self.delay_steps = max(int(round(spec.stale_delay / self.sample_time)), 1)
         self.history: dict[int, Array] = {}
-        self.corrupted = 0            # reports corrupted (of run 0, the node's count)
+        self.corrupted = 0  # reports corrupted (of run 0, the node's count)
 
     def apply(self, step: int, clean: Array) -> Array:
         """What is published at scenario step ``step`` for the clean detections (M, objects, 2)."""
@@ -110,8 +118,12 @@ class Corruptor:
 
     def _uniforms(self, step: int, shape: tuple[int, ...]) -> Array:
         """(M, *shape) uniforms in [0, 1), run m's from default_rng([its seed..., seed, step])."""
-        return np.stack([np.random.default_rng([*seed, self.spec.seed, int(step)]).random(shape)
-                         for seed in self.seeds])
+        return np.stack(
+            [
+                np.random.default_rng([*seed, self.spec.seed, int(step)]).random(shape)
+                for seed in self.seeds
+            ]
+        )
 
     def keep(self, mask: NDArray[np.bool_]) -> None:
         """Drop the runs where ``mask`` is False."""
@@ -125,20 +137,27 @@ def parse_corruption(text: str) -> tuple[str, float, float, str]:
     parts = text.split(":")
     kind = parts.pop() if len(parts) == 4 else "random"
     if kind not in CORRUPTION_KINDS:
-        raise CorruptionError(f"KIND must be one of {', '.join(CORRUPTION_KINDS)}, got {kind!r} "
-                              f"in {text!r}")
+        raise CorruptionError(
+            f"KIND must be one of {', '.join(CORRUPTION_KINDS)}, got {kind!r} in {text!r}"
+        )
     try:
         name, start, end = parts[0], float(parts[1]), float(parts[2])
     except (IndexError, ValueError):
         name, start, end = "", math.nan, math.nan
-    if len(parts) != 3 or not name or not (math.isfinite(start) and math.isfinite(end)
-                                           and 0.0 <= start < end):
-        raise CorruptionError(f"expected SENSOR:START:END[:KIND] with 0 <= START < END, "
-                              f"got {text!r}")
+    if (
+        len(parts) != 3
+        or not name
+        or not (math.isfinite(start) and math.isfinite(end) and 0.0 <= start < end)
+    ):
+        raise CorruptionError(
+            f"expected SENSOR:START:END[:KIND] with 0 <= START < END, got {text!r}"
+        )
     return name, start, end, kind
 
 
-def corruption_specs(corruptions: Sequence[tuple[str, float, float, str]]) -> dict[str, CorruptionSpec]:
+def corruption_specs(
+    corruptions: Sequence[tuple[str, float, float, str]],
+) -> dict[str, CorruptionSpec]:
     """Sensor name -> CorruptionSpec of parsed corruptions (every interval of a sensor in one
     spec, one kind per sensor: CorruptionError otherwise)."""
     intervals: dict[str, list[tuple[float, float]]] = {}
@@ -148,6 +167,10 @@ def corruption_specs(corruptions: Sequence[tuple[str, float, float, str]]) -> di
         kinds.setdefault(sensor, set()).add(kind)
     for sensor, found in kinds.items():
         if len(found) > 1:
-            raise CorruptionError(f"one kind per sensor, {sensor} was given {', '.join(sorted(found))}")
-    return {sensor: CorruptionSpec(tuple(sorted(spans)), next(iter(kinds[sensor])))
-            for sensor, spans in intervals.items()}
+            raise CorruptionError(
+                f"one kind per sensor, {sensor} was given {', '.join(sorted(found))}"
+            )
+    return {
+        sensor: CorruptionSpec(tuple(sorted(spans)), next(iter(kinds[sensor])))
+        for sensor, spans in intervals.items()
+    }

@@ -3,12 +3,13 @@
 To add your own model, subclass :class:`TargetMotion`, implement ``state(t)``, and register
 it in ``MOTION_MODELS`` (and its parameters in ``los_interfaces_py.scenario.MOTION_FIELDS``).
 """
+
 from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -21,6 +22,7 @@ from los_interfaces_py.scenario import MotionSpec
 @dataclass(frozen=True)
 class MotionState:
     """Kinematic state at one instant: position (m), velocity (m/s), heading (rad, from +x, in (-pi, pi])."""
+
     t: float
     x: float
     y: float
@@ -62,15 +64,25 @@ class TargetMotion(ABC):
         return t
 
 
-def _constant_speed_state(t: float, x: float, y: float, speed: float, heading: float) -> MotionState:
-    return MotionState(t, x, y, speed * math.cos(heading), speed * math.sin(heading), wrap_angle(heading))
+def _constant_speed_state(
+    t: float, x: float, y: float, speed: float, heading: float
+) -> MotionState:
+    return MotionState(
+        t, x, y, speed * math.cos(heading), speed * math.sin(heading), wrap_angle(heading)
+    )
 
 
 class CircleMotion(TargetMotion):
     """Uniform motion on a circle; clockwise or counter-clockwise, starting at ``initial_phase``."""
 
-    def __init__(self, centre: Sequence[float], radius: float, initial_phase: float,
-                 clockwise: bool, speed: float) -> None:
+    def __init__(
+        self,
+        centre: Sequence[float],
+        radius: float,
+        initial_phase: float,
+        clockwise: bool,
+        speed: float,
+    ) -> None:
         if radius <= 0 or speed <= 0:
             raise ValueError("circle radius and speed must be > 0")
         self.centre = (float(centre[0]), float(centre[1]))
@@ -99,8 +111,13 @@ class StraightMotion(TargetMotion):
     def state(self, t: float) -> MotionState:
         t = self._check_time(t)
         c, s = math.cos(self.heading), math.sin(self.heading)
-        return _constant_speed_state(t, self.start[0] + self.speed * c * t,
-                                     self.start[1] + self.speed * s * t, self.speed, self.heading)
+        return _constant_speed_state(
+            t,
+            self.start[0] + self.speed * c * t,
+            self.start[1] + self.speed * s * t,
+            self.speed,
+            self.heading,
+        )
 
 
 class TimeVaryingHeadingMotion(TargetMotion):
@@ -111,11 +128,20 @@ class TimeVaryingHeadingMotion(TargetMotion):
     query gives the same answer whatever the order of earlier queries.
     """
 
-    MAX_KNOT_SPACING = 1.0   # s
-    MAX_TURN_PER_KNOT = 0.5  # rad: knots close enough that quad never sees a wildly oscillating integrand
+    MAX_KNOT_SPACING = 1.0  # s
+    MAX_TURN_PER_KNOT = (
+        0.5  # rad: knots close enough that quad never sees a wildly oscillating integrand
+    )
 
-    def __init__(self, start: Sequence[float], speed: float, heading0: float, amplitude: float = 0.0,
-                 angular_frequency: float = 0.0, heading_rate: float = 0.0) -> None:
+    def __init__(
+        self,
+        start: Sequence[float],
+        speed: float,
+        heading0: float,
+        amplitude: float = 0.0,
+        angular_frequency: float = 0.0,
+        heading_rate: float = 0.0,
+    ) -> None:
         if speed <= 0:
             raise ValueError("speed must be > 0")
         self.start = (float(start[0]), float(start[1]))
@@ -123,15 +149,25 @@ class TimeVaryingHeadingMotion(TargetMotion):
         self.amplitude, self.angular_frequency = float(amplitude), float(angular_frequency)
         self.heading_rate = float(heading_rate)
         max_turn_rate = abs(self.amplitude * self.angular_frequency) + abs(self.heading_rate)
-        self.knot_spacing = min(self.MAX_KNOT_SPACING, self.MAX_TURN_PER_KNOT / max(max_turn_rate, 1e-12))
+        self.knot_spacing = min(
+            self.MAX_KNOT_SPACING, self.MAX_TURN_PER_KNOT / max(max_turn_rate, 1e-12)
+        )
         self._knots: list[tuple[float, float]] = [self.start]
 
     def heading(self, t: float) -> float:
-        return self.heading0 + self.amplitude * math.sin(self.angular_frequency * t) + self.heading_rate * t
+        return (
+            self.heading0
+            + self.amplitude * math.sin(self.angular_frequency * t)
+            + self.heading_rate * t
+        )
 
     def _displacement(self, t0: float, t1: float) -> tuple[float, float]:
-        dx, _ = quad(lambda s: self.speed * math.cos(self.heading(s)), t0, t1, epsabs=1e-11, epsrel=1e-11)
-        dy, _ = quad(lambda s: self.speed * math.sin(self.heading(s)), t0, t1, epsabs=1e-11, epsrel=1e-11)
+        dx, _ = quad(
+            lambda s: self.speed * math.cos(self.heading(s)), t0, t1, epsabs=1e-11, epsrel=1e-11
+        )
+        dy, _ = quad(
+            lambda s: self.speed * math.sin(self.heading(s)), t0, t1, epsabs=1e-11, epsrel=1e-11
+        )
         return dx, dy
 
     def state(self, t: float) -> MotionState:

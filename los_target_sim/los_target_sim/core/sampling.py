@@ -2,6 +2,7 @@
 in integer nanoseconds of ROS time). The sample grid the stamps lie on is
 ``los_interfaces_py.timebase`` (``SampleGrid``, ``period_steps``).
 """
+
 from __future__ import annotations
 
 from collections import Counter
@@ -11,7 +12,6 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-
 # --------------------------------------------------------------------------- pairing
 TARGET, ROBOT = "target", "robot"
 
@@ -19,6 +19,7 @@ TARGET, ROBOT = "target", "robot"
 @dataclass(frozen=True)
 class TruthPair:
     """The target's and the robot's truth of one stamp; ``robot`` None: it did not arrive in time."""
+
     stamp_ns: int
     target: NDArray[np.float64]
     robot: NDArray[np.float64] | None
@@ -46,6 +47,7 @@ class TruthPairer:
     the horizon older than ``newest``, are late. Counters (``counts``): paired, target_only,
     unmatched_target, unmatched_robot, late, duplicate, overflow.
     """
+
     horizon_ns: int
     robot_wait_ns: int | None = None
     max_pending: int = 1000
@@ -58,8 +60,10 @@ class TruthPairer:
         if self.horizon_ns <= 0:
             raise ValueError(f"horizon must be > 0 ns, got {self.horizon_ns}")
         if self.robot_wait_ns is not None and not 0 <= self.robot_wait_ns < self.horizon_ns:
-            raise ValueError(f"robot_wait ({self.robot_wait_ns} ns) must be >= 0 and shorter than the "
-                             f"horizon ({self.horizon_ns} ns)")
+            raise ValueError(
+                f"robot_wait ({self.robot_wait_ns} ns) must be >= 0 and shorter than the "
+                f"horizon ({self.horizon_ns} ns)"
+            )
         if self.max_pending < 1:
             raise ValueError("max_pending must be >= 1")
 
@@ -82,8 +86,9 @@ class TruthPairer:
         if source not in (TARGET, ROBOT):
             raise ValueError(f"source must be {TARGET!r} or {ROBOT!r}, got {source!r}")
         stamp_ns = int(stamp_ns)
-        if (self._last_released is not None and stamp_ns <= self._last_released) \
-                or (self._newest is not None and self._newest - stamp_ns > self.horizon_ns):
+        if (self._last_released is not None and stamp_ns <= self._last_released) or (
+            self._newest is not None and self._newest - stamp_ns > self.horizon_ns
+        ):
             self.counts["late"] += 1
             return "late"
         entry = self._pending.setdefault(stamp_ns, _Entry())
@@ -109,7 +114,11 @@ class TruthPairer:
             if entry.target is not None and entry.robot is not None:
                 released.append(TruthPair(stamp, entry.target, entry.robot))
                 self.counts["paired"] += 1
-            elif entry.target is not None and self.robot_wait_ns is not None and age >= self.robot_wait_ns:
+            elif (
+                entry.target is not None
+                and self.robot_wait_ns is not None
+                and age >= self.robot_wait_ns
+            ):
                 released.append(TruthPair(stamp, entry.target, None))
                 self.counts["target_only"] += 1
             elif age > self.horizon_ns:
@@ -139,6 +148,14 @@ class TruthPairer:
 
     def summary(self) -> dict[str, Any]:
         """Counters and the buffer size, for diagnostics."""
-        keys = ("paired", "target_only", "unmatched_target", "unmatched_robot", "late", "duplicate", "overflow",
-                "flushed")
+        keys = (
+            "paired",
+            "target_only",
+            "unmatched_target",
+            "unmatched_robot",
+            "late",
+            "duplicate",
+            "overflow",
+            "flushed",
+        )
         return {**{k: int(self.counts[k]) for k in keys}, "pending": self.pending}

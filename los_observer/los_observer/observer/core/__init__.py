@@ -13,15 +13,40 @@ once over a leading runs axis (the node runs one run, the Monte Carlo many).
 - ``observer``: target and robot trackers and the commander (38)-(43)
 - ``config``, ``sample_assembly``, ``coasting``: the node's view of its setting and input
 """
+
 from los_observer.observer.core.config import ObserverConfig, SensorModel
-from los_observer.observer.core.fusion import (FusedEstimate, FusionError, fuse, propagate_cross_covariance,
-                                               scalar_weights, trace_matrix, two_sensor_weights)
+from los_observer.observer.core.fusion import (
+    FusedEstimate,
+    FusionError,
+    fuse,
+    propagate_cross_covariance,
+    scalar_weights,
+    trace_matrix,
+    two_sensor_weights,
+)
 from los_observer.observer.core.guidance import GuidanceCommand, los_heading
 from los_observer.observer.core.ncv import noise_gain, process_noise, transition_matrix
 from los_observer.observer.core.observer import Observer
 from los_observer.observer.core.predictor import predict_n_steps
 from los_observer.observer.core.tracker import FusionTracker, TrackEstimate
 
-__all__ = ["ObserverConfig", "SensorModel", "FusedEstimate", "FusionError", "fuse", "propagate_cross_covariance",
-           "scalar_weights", "trace_matrix", "two_sensor_weights", "GuidanceCommand", "los_heading", "noise_gain",
-           "process_noise", "transition_matrix", "Observer", "predict_n_steps", "FusionTracker", "TrackEstimate"]
+__all__ = [
+    "ObserverConfig",
+    "SensorModel",
+    "FusedEstimate",
+    "FusionError",
+    "fuse",
+    "propagate_cross_covariance",
+    "scalar_weights",
+    "trace_matrix",
+    "two_sensor_weights",
+    "GuidanceCommand",
+    "los_heading",
+    "noise_gain",
+    "process_noise",
+    "transition_matrix",
+    "Observer",
+    "predict_n_steps",
+    "FusionTracker",
+    "TrackEstimate",
+]

@@ -4,6 +4,7 @@ measurements of every sensor at each step, for M runs at once (one run in the no
 It uses all raw measurements, so it is the optimal reference that the fusion of local
 filters is measured against.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -19,10 +20,20 @@ class CentralisedEKF:
     """The filter over the stacked measurements of sensors with known positions (N, 2), noise
     std ``sigmas`` (N, 2) = [sigma_range, sigma_bearing], for ``runs`` runs."""
 
-    def __init__(self, positions: Array, sigmas: Array, accel_std: float, runs: int = 1,
-                 innovation_gate: float = 0.0, models: ModelSet | None = None) -> None:
-        self.positions, self.sigmas = np.asarray(positions, dtype=float), np.asarray(sigmas, dtype=float)
-        self.noise = np.stack([np.diag(s**2) for s in self.sigmas])            # (N, 2, 2)
+    def __init__(
+        self,
+        positions: Array,
+        sigmas: Array,
+        accel_std: float,
+        runs: int = 1,
+        innovation_gate: float = 0.0,
+        models: ModelSet | None = None,
+    ) -> None:
+        self.positions, self.sigmas = (
+            np.asarray(positions, dtype=float),
+            np.asarray(sigmas, dtype=float),
+        )
+        self.noise = np.stack([np.diag(s**2) for s in self.sigmas])  # (N, 2, 2)
         self.models = models if models is not None else ModelSet((NcvModel(float(accel_std)),))
         r, d = self.models.r, self.models.dim
         self.gate = float(innovation_gate)
@@ -55,31 +66,42 @@ class CentralisedEKF:
     def start(self, z: Array, reported: NDArray[np.bool_], velocity_std: float) -> None:
         """Start from the information-weighted mean of the reporting sensors' one-point
         starts; with one sensor, the same start as its local EKF."""
-        starts = [ekf.one_point_start(z[:, i], self.positions[i], self.sigmas[i, 0],
-                                      self.sigmas[i, 1], velocity_std)
-                  for i in np.flatnonzero(reported)]
-        self.set_state(*self.models.embed_start(*ekf.information_weighted_start(starts, velocity_std)))
+        starts = [
+            ekf.one_point_start(
+                z[:, i], self.positions[i], self.sigmas[i, 0], self.sigmas[i, 1], velocity_std
+            )
+            for i in np.flatnonzero(reported)
+        ]
+        self.set_state(
+            *self.models.embed_start(*ekf.information_weighted_start(starts, velocity_std))
+        )
 
     def predict(self, dt: float, known: KnownMotion | None = None) -> None:
         c, x0, p0 = imm.mix(self.mu, self.models.markov(dt), self.xs, self.ps)
         self.xs, self.ps, _, _ = self.models.predict(x0, p0, dt, known)
         self.mu = c
 
-    def update(self, z: Array, reported: NDArray[np.bool_],
-               usable: NDArray[np.bool_] | None = None) -> None:
+    def update(
+        self, z: Array, reported: NDArray[np.bool_], usable: NDArray[np.bool_] | None = None
+    ) -> None:
         """One stacked update per run over the reporting sensors that are ``usable`` (M, N)
         (default all; the health monitor's verdict) and pass the chi-square gate (each against
         the prediction); runs are grouped by which sensors passed (nearly always all of them)."""
         order = np.flatnonzero(reported)
         if not len(order):
             return
-        usable = (np.ones((z.shape[0], len(order)), dtype=bool) if usable is None
-                  else np.asarray(usable, dtype=bool)[:, order])
+        usable = (
+            np.ones((z.shape[0], len(order)), dtype=bool)
+            if usable is None
+            else np.asarray(usable, dtype=bool)[:, order]
+        )
         accept = usable.copy()
         if self.gate > 0.0:
             mean, cov = self.combined()
             for a, i in enumerate(order):
-                distance = ekf.innovation_distance(mean, cov, z[:, i], self.positions[i], self.noise[i])
+                distance = ekf.innovation_distance(
+                    mean, cov, z[:, i], self.positions[i], self.noise[i]
+                )
                 accept[:, a] &= distance <= self.gate
             self.gated += np.sum(usable & ~accept, axis=1)
         for pattern in np.unique(accept, axis=0):
@@ -87,17 +109,28 @@ class CentralisedEKF:
             if pattern.any():
                 self._stacked_update(members, order[pattern], z)
 
-    def _stacked_update(self, members: NDArray[np.int64], sensors: NDArray[np.int64], z: Array) -> None:
+    def _stacked_update(
+        self, members: NDArray[np.int64], sensors: NDArray[np.int64], z: Array
+    ) -> None:
         r = np.zeros((2 * len(sensors), 2 * len(sensors)))
         for a, i in enumerate(sensors):
-            r[2 * a:2 * a + 2, 2 * a:2 * a + 2] = self.noise[i]
+            r[2 * a : 2 * a + 2, 2 * a : 2 * a + 2] = self.noise[i]
         stacked = z[members][:, sensors].reshape(len(members), 1, -1)
-        out = ekf.update_full(self.xs[members], self.ps[members], stacked, self.positions[sensors], r)
+        out = ekf.update_full(
+            self.xs[members], self.ps[members], stacked, self.positions[sensors], r
+        )
         if self.models.r > 1:
             nis = ekf.normalised_innovation(out.residual, out.s)
-            self.mu[members] = imm.mode_posterior(self.mu[members], imm.gaussian_log_likelihood(nis, out.s))
+            self.mu[members] = imm.mode_posterior(
+                self.mu[members], imm.gaussian_log_likelihood(nis, out.s)
+            )
         self.xs[members], self.ps[members] = out.x, out.p
 
     def keep(self, mask: NDArray[np.bool_]) -> None:
         """Drop the runs where ``mask`` is False."""
-        self.xs, self.ps, self.mu, self.gated = self.xs[mask], self.ps[mask], self.mu[mask], self.gated[mask]
+        self.xs, self.ps, self.mu, self.gated = (
+            self.xs[mask],
+            self.ps[mask],
+            self.mu[mask],
+            self.gated[mask],
+        )

@@ -3,6 +3,7 @@
 The observer predicts without updates through each silent sample; once it has coasted for
 ``max_coast_ns`` it withholds commands, and both end with the next sample that has detections.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -11,6 +12,7 @@ from dataclasses import dataclass
 @dataclass
 class Coasting:
     """Since when the observer coasts (None: it does not) and whether it may still command."""
+
     max_coast_ns: int
     since_ns: int | None = None
 

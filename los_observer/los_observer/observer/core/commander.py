@@ -5,6 +5,7 @@ n-step Kalman predictor (40)-(41) through its motion models and the robot by its
 takes effect; then the LOS law (12)/(26) on those states (38)-(39), (42)-(43). With ``delay_compensation:
 adaptive`` the target's prediction is taken in part (``prediction_weight``).
 """
+
 from __future__ import annotations
 
 from collections import deque
@@ -25,12 +26,13 @@ STAMP_TOLERANCE = 1e-9  # [s] a command stamped up to this after t counts as in 
 @dataclass(frozen=True)
 class CommandBatch:
     """The commands of M runs computed at ``computed_at``, to act from ``stamp``."""
+
     stamp: float
     computed_at: float
     guidance: GuidanceBatch
-    target_state: Array     # (M, 4) the target state the law used (predicted to ``stamp``)
+    target_state: Array  # (M, 4) the target state the law used (predicted to ``stamp``)
     target_covariance: Array
-    robot_position: Array   # (M, 2) the robot position the law used (predicted to ``stamp``)
+    robot_position: Array  # (M, 2) the robot position the law used (predicted to ``stamp``)
 
 
 def prediction_weight(state: Array, covariance: Array, predicted: Array) -> Array:
@@ -54,24 +56,36 @@ class Commander:
     def __init__(self, config: ObserverConfig, target_models: ModelSet | None = None) -> None:
         self.config = config
         self.observer = np.asarray(config.observer_position, dtype=float)
-        self.target_models = (target_models if target_models is not None
-                              else ModelSet((NcvModel(config.target_accel_std),)))
-        self.issued: deque[tuple[float, Array]] = deque()  # (stamp, heading per run) of sent commands
+        self.target_models = (
+            target_models
+            if target_models is not None
+            else ModelSet((NcvModel(config.target_accel_std),))
+        )
+        self.issued: deque[tuple[float, Array]] = (
+            deque()
+        )  # (stamp, heading per run) of sent commands
 
     @property
     def horizon(self) -> float:
         """n T_s [s]: how far ahead the law looks (0 without the predictor)."""
         return self.config.prediction_steps * self.config.sample_time
 
-    def predict_target(self, state: Array, covariance: Array,
-                       mode_probabilities: Array | None = None) -> tuple[Array, Array]:
+    def predict_target(
+        self, state: Array, covariance: Array, mode_probabilities: Array | None = None
+    ) -> tuple[Array, Array]:
         """X_T(k+n|k), P_T(k+n|k) (40)-(41), n = prediction_steps, through the target's motion
         models (states and covariances in the models' d dimensions)."""
         models = self.target_models
-        mu = (np.broadcast_to(np.asarray(models.initial, dtype=float), state.shape[:-1] + (models.r,))
-              if mode_probabilities is None else np.asarray(mode_probabilities, dtype=float))
-        predicted, predicted_cov = models.predict_n(state, covariance, mu, self.config.sample_time,
-                                                    self.config.prediction_steps)
+        mu = (
+            np.broadcast_to(
+                np.asarray(models.initial, dtype=float), state.shape[:-1] + (models.r,)
+            )
+            if mode_probabilities is None
+            else np.asarray(mode_probabilities, dtype=float)
+        )
+        predicted, predicted_cov = models.predict_n(
+            state, covariance, mu, self.config.sample_time, self.config.prediction_steps
+        )
         if self.config.delay_compensation == "adaptive" and self.config.prediction_steps > 0:
             weight = prediction_weight(state, covariance, predicted)
             predicted = state + weight[..., None] * (predicted - state)
@@ -101,16 +115,28 @@ class Commander:
     def predict_robot_position(self, t: float, robot_position: Array) -> Array:
         """The robots' positions (M, 2) at t + n T_s by (27)/(42) under the commands already
         sent (``motion_between``)."""
-        return np.array(robot_position, dtype=float) + self.motion_between(t, t + self.horizon).displacement
+        return (
+            np.array(robot_position, dtype=float)
+            + self.motion_between(t, t + self.horizon).displacement
+        )
 
-    def command(self, t: float, target_state: Array, target_covariance: Array,
-                robot_state: Array, target_modes: Array | None = None) -> CommandBatch:
+    def command(
+        self,
+        t: float,
+        target_state: Array,
+        target_covariance: Array,
+        robot_state: Array,
+        target_modes: Array | None = None,
+    ) -> CommandBatch:
         """The law at t on target states (M, d) and robot states (M, 4), each predicted to
         t + n T_s; the command is remembered as sent."""
         xt, pt = self.predict_target(target_state, target_covariance, target_modes)
-        robot_position = self.predict_robot_position(t, np.asarray(robot_state, dtype=float)[:, [X, Y]])
-        guidance = los_heading_batch(self.observer, robot_position, xt, self.config.robot_speed,
-                                     self.config.correction_gain)
+        robot_position = self.predict_robot_position(
+            t, np.asarray(robot_state, dtype=float)[:, [X, Y]]
+        )
+        guidance = los_heading_batch(
+            self.observer, robot_position, xt, self.config.robot_speed, self.config.correction_gain
+        )
         stamp = t + self.horizon
         self.issued.append((stamp, guidance.heading))
         return CommandBatch(stamp, t, guidance, xt, pt, robot_position)

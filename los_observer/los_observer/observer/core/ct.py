@@ -14,6 +14,7 @@ white acceleration q on (x, y) through G, as in (29), and a turn-rate random wal
 ``ncv5_*`` is the NCV model (29) in the same five states, with omega' = 0 (no turn), so that
 an IMM can mix the two.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -36,7 +37,9 @@ def _ratios(omega: Array, dt: float) -> tuple[Array, Array, Array, Array]:
     s = np.where(small, dt - omega**2 * dt**3 / 6.0, sin_w / safe)
     c = np.where(small, omega * dt**2 / 2.0 - omega**3 * dt**4 / 24.0, (1.0 - cos_w) / safe)
     ds = np.where(small, -omega * dt**3 / 3.0, (dt * cos_w * safe - sin_w) / safe**2)
-    dc = np.where(small, dt**2 / 2.0 - omega**2 * dt**4 / 8.0, (dt * sin_w * safe - (1.0 - cos_w)) / safe**2)
+    dc = np.where(
+        small, dt**2 / 2.0 - omega**2 * dt**4 / 8.0, (dt * sin_w * safe - (1.0 - cos_w)) / safe**2
+    )
     return s, c, ds, dc
 
 
@@ -63,9 +66,17 @@ def ct_jacobian(x: Array, dt: float) -> Array:
     jac = np.zeros(x.shape + (CT_DIM,))
     jac[..., 0, 0] = jac[..., 2, 2] = jac[..., OMEGA, OMEGA] = 1.0
     jac[..., 0, 1], jac[..., 0, 3], jac[..., 0, OMEGA] = s, -c, vx * ds - vy * dc
-    jac[..., 1, 1], jac[..., 1, 3], jac[..., 1, OMEGA] = cos_w, -sin_w, -dt * (vx * sin_w + vy * cos_w)
+    jac[..., 1, 1], jac[..., 1, 3], jac[..., 1, OMEGA] = (
+        cos_w,
+        -sin_w,
+        -dt * (vx * sin_w + vy * cos_w),
+    )
     jac[..., 2, 1], jac[..., 2, 3], jac[..., 2, OMEGA] = c, s, vx * dc + vy * ds
-    jac[..., 3, 1], jac[..., 3, 3], jac[..., 3, OMEGA] = sin_w, cos_w, dt * (vx * cos_w - vy * sin_w)
+    jac[..., 3, 1], jac[..., 3, 3], jac[..., 3, OMEGA] = (
+        sin_w,
+        cos_w,
+        dt * (vx * cos_w - vy * sin_w),
+    )
     return jac
 
 

@@ -10,6 +10,7 @@ symmetric positive definite in floating point; every bearing residual is wrapped
 (-pi, pi]. filterpy's ExtendedKalmanFilter computes the same and is the independent
 reference this module is tested against (tests/reference).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -17,9 +18,18 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from los_interfaces_py.measurement import (STATE_DIM, VX, VY, X, Y, polar_to_cartesian_covariance,
-                                           position_from_range_bearing, range_bearing_h,
-                                           range_bearing_jacobian, range_bearing_residual)
+from los_interfaces_py.measurement import (
+    STATE_DIM,
+    VX,
+    VY,
+    X,
+    Y,
+    polar_to_cartesian_covariance,
+    position_from_range_bearing,
+    range_bearing_h,
+    range_bearing_jacobian,
+    range_bearing_residual,
+)
 from los_observer.observer.core.ncv import process_noise, transition_matrix
 
 Array = NDArray[np.float64]
@@ -44,6 +54,7 @@ class Update:
     """One measurement update: the posterior, I - K H (what the cross-covariance recursion
     (34) needs), and the innovation y with its covariance S (for gates, likelihoods and the
     sensors' health)."""
+
     x: Array
     p: Array
     factor: Array
@@ -65,8 +76,9 @@ def update_full(x: Array, p: Array, z: Array, sensor_positions: Array, noise: Ar
     return Update(x_new, p_new, i_kh, residual, s)
 
 
-def update(x: Array, p: Array, z: Array, sensor_positions: Array,
-           noise: Array) -> tuple[Array, Array, Array]:
+def update(
+    x: Array, p: Array, z: Array, sensor_positions: Array, noise: Array
+) -> tuple[Array, Array, Array]:
     """Measurement update (32)-(33) with stacked measurements; returns (x, P, I - K H)."""
     out = update_full(x, p, z, sensor_positions, noise)
     return out.x, out.p, out.factor
@@ -77,7 +89,9 @@ def normalised_innovation(residual: Array, s: Array) -> Array:
     return np.einsum("...i,...i->...", residual, np.linalg.solve(s, residual[..., None])[..., 0])
 
 
-def innovation_distance(x: Array, p: Array, z: Array, sensor_position: Array, noise: Array) -> Array:
+def innovation_distance(
+    x: Array, p: Array, z: Array, sensor_position: Array, noise: Array
+) -> Array:
     """y^T S^-1 y (...,) of one sensor's [range, bearing] (..., 2) against the prediction:
     chi-square with 2 degrees of freedom for a consistent filter."""
     hx = range_bearing_h(x, sensor_position)
@@ -86,8 +100,9 @@ def innovation_distance(x: Array, p: Array, z: Array, sensor_position: Array, no
     return normalised_innovation(residual, jac @ p @ np.swapaxes(jac, -1, -2) + noise)
 
 
-def one_point_start(z: Array, sensor_position: Array, sigma_range: float, sigma_bearing: float,
-                    velocity_std: float) -> tuple[Array, Array]:
+def one_point_start(
+    z: Array, sensor_position: Array, sigma_range: float, sigma_bearing: float, velocity_std: float
+) -> tuple[Array, Array]:
     """One-point start of tracks from detections z (..., 2): position from the detection,
     velocity 0 +- velocity_std.
 
@@ -105,15 +120,23 @@ def one_point_start(z: Array, sensor_position: Array, sigma_range: float, sigma_
     return state, cov
 
 
-def information_weighted_start(starts: list[tuple[Array, Array]], velocity_std: float) -> tuple[Array, Array]:
+def information_weighted_start(
+    starts: list[tuple[Array, Array]], velocity_std: float
+) -> tuple[Array, Array]:
     """Combine several sensors' one-point starts (state, covariance) by the information of
     their position blocks: the centralised filter's start."""
     information = sum(np.linalg.inv(cov[..., [[X], [Y]], POSITION]) for _, cov in starts)
     lead = starts[0][0].shape[:-1]
     # summed from a float zero array (an array to the type checker; 0.0 + x is 0 + x, bit for bit)
-    weighted = sum(((np.linalg.inv(cov[..., [[X], [Y]], POSITION])
-                     @ state[..., POSITION][..., None])[..., 0] for state, cov in starts),
-                   np.zeros(lead + (2,)))
+    weighted = sum(
+        (
+            (np.linalg.inv(cov[..., [[X], [Y]], POSITION]) @ state[..., POSITION][..., None])[
+                ..., 0
+            ]
+            for state, cov in starts
+        ),
+        np.zeros(lead + (2,)),
+    )
     state = np.zeros(lead + (STATE_DIM,))
     cov = np.zeros(lead + (STATE_DIM, STATE_DIM))
     position_cov = np.linalg.inv(information)
@@ -131,10 +154,16 @@ class LocalEKF:
     sensor had no measurement or the measurement failed the gate).
     """
 
-    def __init__(self, sensor_position: tuple[float, float], sigma_range: float, sigma_bearing: float,
-                 accel_std: float, innovation_gate: float = 0.0) -> None:
+    def __init__(
+        self,
+        sensor_position: tuple[float, float],
+        sigma_range: float,
+        sigma_bearing: float,
+        accel_std: float,
+        innovation_gate: float = 0.0,
+    ) -> None:
         self.sensor_position = np.array([float(sensor_position[0]), float(sensor_position[1])])
-        self.noise = np.diag([float(sigma_range)**2, float(sigma_bearing)**2])
+        self.noise = np.diag([float(sigma_range) ** 2, float(sigma_bearing) ** 2])
         self.accel_std, self.innovation_gate = float(accel_std), float(innovation_gate)
         self.state = np.full(STATE_DIM, np.nan)
         self.covariance = np.full((STATE_DIM, STATE_DIM), np.nan)
@@ -150,18 +179,25 @@ class LocalEKF:
 
     def predict(self, dt: float) -> None:
         """Time update (30)-(31) over dt seconds on the NCV model."""
-        self.state, self.covariance = predict(self.state, self.covariance, transition_matrix(dt),
-                                              process_noise(dt, self.accel_std))
+        self.state, self.covariance = predict(
+            self.state, self.covariance, transition_matrix(dt), process_noise(dt, self.accel_std)
+        )
         self.update_factor = np.eye(STATE_DIM)
 
     def update(self, measurement: Array) -> bool:
         """Measurement update (32)-(33) with z = [range, bearing] (flat or a column). Returns
         False (and leaves the filter as predicted) when the innovation fails the gate."""
         z = np.asarray(measurement, dtype=float).reshape(-1)[:2]
-        if self.innovation_gate > 0.0 and innovation_distance(
-                self.state, self.covariance, z, self.sensor_position, self.noise) > self.innovation_gate:
+        if (
+            self.innovation_gate > 0.0
+            and innovation_distance(
+                self.state, self.covariance, z, self.sensor_position, self.noise
+            )
+            > self.innovation_gate
+        ):
             self.gated += 1
             return False
         self.state, self.covariance, self.update_factor = update(
-            self.state, self.covariance, z, self.sensor_position[None, :], self.noise)
+            self.state, self.covariance, z, self.sensor_position[None, :], self.noise
+        )
         return True

@@ -15,6 +15,7 @@ Matrix-weighted, with Sigma = [P_ij] (nN x nN) and e = [I_n, ..., I_n]^T:
 Each rule is linear minimum variance within its class of weights: tr P_0 of the matrix rule
 is at most that of the other two, and its P_0 <= P_ii in the Loewner order.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -29,8 +30,13 @@ class FusionError(ValueError):
     """The local covariances cannot be fused (not finite, or Sigma has no usable inverse)."""
 
 
-def propagate_cross_covariance(cross_covariance: ArrayLike, transition: ArrayLike, process_noise: ArrayLike,
-                               update_i: ArrayLike, update_j: ArrayLike) -> NDArray[np.float64]:
+def propagate_cross_covariance(
+    cross_covariance: ArrayLike,
+    transition: ArrayLike,
+    process_noise: ArrayLike,
+    update_i: ArrayLike,
+    update_j: ArrayLike,
+) -> NDArray[np.float64]:
     """Equation (34): P_ij(k|k) from P_ij(k-1|k-1), over any leading axes (runs).
 
     ``update_i`` is I - K_i H_i of filter i at this step (the identity when sensor i had no
@@ -38,7 +44,9 @@ def propagate_cross_covariance(cross_covariance: ArrayLike, transition: ArrayLik
     carries K_i R_i K_i^T, which has no counterpart between independent sensors.
     """
     transition = np.asarray(transition, dtype=float)
-    predicted = transition @ np.asarray(cross_covariance, dtype=float) @ transition.T + np.asarray(process_noise)
+    predicted = transition @ np.asarray(cross_covariance, dtype=float) @ transition.T + np.asarray(
+        process_noise
+    )
     return np.asarray(update_i) @ predicted @ np.swapaxes(np.asarray(update_j), -1, -2)
 
 
@@ -60,7 +68,9 @@ def scalar_weights_batch(sigma: ArrayLike) -> tuple[NDArray[np.float64], NDArray
     finite = np.all(np.isfinite(sigma), axis=(1, 2))
     regular = finite & (np.abs(np.linalg.det(np.where(finite[:, None, None], sigma, 0.0))) > 0.0)
     if regular.any():
-        solved[regular] = np.linalg.solve(sigma[regular], np.broadcast_to(ones, (int(regular.sum()), n))[..., None])[..., 0]
+        solved[regular] = np.linalg.solve(
+            sigma[regular], np.broadcast_to(ones, (int(regular.sum()), n))[..., None]
+        )[..., 0]
     for m in np.flatnonzero(finite & ~regular):
         solved[m] = np.linalg.pinv(sigma[m]) @ ones
     denominator = solved.sum(axis=1)
@@ -92,30 +102,37 @@ def two_sensor_weights(p1: ArrayLike, p2: ArrayLike, p12: ArrayLike) -> tuple[fl
 
 @dataclass(frozen=True)
 class FusedEstimate:
-    state: NDArray[np.float64]       # X_0, shape (n,)
+    state: NDArray[np.float64]  # X_0, shape (n,)
     covariance: NDArray[np.float64]  # P_0, shape (n, n)
-    weights: NDArray[np.float64]     # lambda, shape (N,)
+    weights: NDArray[np.float64]  # lambda, shape (N,)
 
 
 @dataclass(frozen=True)
 class FusedBatch:
     """The fusion of M runs; a run whose local estimates could not be fused (``failed``) takes
     the local estimate of least tr P_ii (its weight 1)."""
-    state: NDArray[np.float64]       # (M, n)
+
+    state: NDArray[np.float64]  # (M, n)
     covariance: NDArray[np.float64]  # (M, n, n)
-    weights: NDArray[np.float64]     # (M, N): lambda_i, or tr(A_i) / n of a matrix rule (they sum to 1)
-    failed: NDArray[np.bool_]        # (M,)
+    weights: NDArray[
+        np.float64
+    ]  # (M, N): lambda_i, or tr(A_i) / n of a matrix rule (they sum to 1)
+    failed: NDArray[np.bool_]  # (M,)
 
 
 def _finite_runs(states: NDArray[np.float64], blocks: NDArray[np.float64]) -> NDArray[np.bool_]:
-    return np.all(np.isfinite(states), axis=(1, 2)) & np.all(np.isfinite(blocks), axis=(1, 2, 3, 4))
+    return np.all(np.isfinite(states), axis=(1, 2)) & np.all(
+        np.isfinite(blocks), axis=(1, 2, 3, 4)
+    )
 
 
 def scalar_rule(states: NDArray[np.float64], blocks: NDArray[np.float64]) -> FusedBatch:
     """(35)-(37): one weight per sensor from Sigma_ij = tr P_ij."""
     finite = _finite_runs(states, blocks)
     safe = np.where(finite[:, None, None, None, None], blocks, 0.0)
-    weights, usable = scalar_weights_batch(np.where(finite[:, None, None], trace_matrix(safe), np.nan))
+    weights, usable = scalar_weights_batch(
+        np.where(finite[:, None, None], trace_matrix(safe), np.nan)
+    )
     usable &= finite
     w = np.where(usable[:, None], weights, 0.0)
     fused_state = np.einsum("ma,mab->mb", w, np.where(finite[:, None, None], states, 0.0))
@@ -128,10 +145,12 @@ def diagonal_rule(states: NDArray[np.float64], blocks: NDArray[np.float64]) -> F
     runs, n_est, dim = states.shape
     finite = _finite_runs(states, blocks)
     safe = np.where(finite[:, None, None, None, None], blocks, 0.0)
-    per_component = np.diagonal(safe, axis1=-2, axis2=-1)                  # (M, N, N, n): P_ij(s, s)
+    per_component = np.diagonal(safe, axis1=-2, axis2=-1)  # (M, N, N, n): P_ij(s, s)
     sigma = np.moveaxis(per_component, -1, 1).reshape(runs * dim, n_est, n_est)
-    a, usable = scalar_weights_batch(np.where(np.repeat(finite, dim)[:, None, None], sigma, np.nan))
-    a = a.reshape(runs, dim, n_est)                                        # a[m, s, i] = a_i^(s)
+    a, usable = scalar_weights_batch(
+        np.where(np.repeat(finite, dim)[:, None, None], sigma, np.nan)
+    )
+    a = a.reshape(runs, dim, n_est)  # a[m, s, i] = a_i^(s)
     usable = finite & np.all(usable.reshape(runs, dim), axis=1)
     w = np.where(usable[:, None, None], a, 0.0)
     fused_state = np.einsum("msi,mis->ms", w, np.where(finite[:, None, None], states, 0.0))
@@ -146,28 +165,42 @@ def matrix_rule(states: NDArray[np.float64], blocks: NDArray[np.float64]) -> Fus
     finite = _finite_runs(states, blocks)
     safe = np.where(finite[:, None, None, None, None], blocks, 0.0)
     big = safe.transpose(0, 1, 3, 2, 4).reshape(runs, n_est * dim, n_est * dim)
-    e = np.tile(np.eye(dim), (n_est, 1))                                  # (nN, n)
+    e = np.tile(np.eye(dim), (n_est, 1))  # (nN, n)
     sigma_inv_e = np.full((runs, n_est * dim, dim), np.nan)
     try:
-        sigma_inv_e[finite] = np.linalg.solve(big[finite], np.broadcast_to(e, (int(finite.sum()),) + e.shape))
+        sigma_inv_e[finite] = np.linalg.solve(
+            big[finite], np.broadcast_to(e, (int(finite.sum()),) + e.shape)
+        )
     except np.linalg.LinAlgError:
         for m in np.flatnonzero(finite):
             sigma_inv_e[m] = np.linalg.pinv(big[m]) @ e
-    information = np.einsum("ka,mkb->mab", e, sigma_inv_e)                # e^T Sigma^-1 e
+    information = np.einsum("ka,mkb->mab", e, sigma_inv_e)  # e^T Sigma^-1 e
     usable = finite & np.all(np.isfinite(information), axis=(1, 2))
-    usable &= np.abs(np.linalg.det(np.where(usable[:, None, None], information, np.eye(dim)))) > 0.0
+    usable &= (
+        np.abs(np.linalg.det(np.where(usable[:, None, None], information, np.eye(dim)))) > 0.0
+    )
     cov = np.linalg.inv(np.where(usable[:, None, None], information, np.eye(dim)))
-    gains = cov @ np.swapaxes(np.where(usable[:, None, None], sigma_inv_e, 0.0), -1, -2)   # (M, n, nN)
-    fused_state = (gains @ np.where(finite[:, None, None], states, 0.0).reshape(runs, -1)[..., None])[..., 0]
+    gains = cov @ np.swapaxes(
+        np.where(usable[:, None, None], sigma_inv_e, 0.0), -1, -2
+    )  # (M, n, nN)
+    fused_state = (
+        gains @ np.where(finite[:, None, None], states, 0.0).reshape(runs, -1)[..., None]
+    )[..., 0]
     weights = np.trace(gains.reshape(runs, dim, n_est, dim), axis1=1, axis2=3) / dim
-    return FusedBatch(fused_state, 0.5 * (cov + np.swapaxes(cov, -1, -2)),
-                      np.where(usable[:, None], weights, np.nan), ~usable)
+    return FusedBatch(
+        fused_state,
+        0.5 * (cov + np.swapaxes(cov, -1, -2)),
+        np.where(usable[:, None], weights, np.nan),
+        ~usable,
+    )
 
 
 _RULES = {"scalar": scalar_rule, "diagonal": diagonal_rule, "matrix": matrix_rule}
 
 
-def fuse_batch(states: ArrayLike, covariance_blocks: ArrayLike, rule: str = "scalar") -> FusedBatch:
+def fuse_batch(
+    states: ArrayLike, covariance_blocks: ArrayLike, rule: str = "scalar"
+) -> FusedBatch:
     """Fuse M runs of N local estimates with ``rule`` (one of FUSION_RULES): ``states``
     (M, N, n) and ``covariance_blocks`` (M, N, N, n, n) with block [i, j] = P_ij (P_ii the
     local covariances, P_ji = P_ij^T). A run that cannot be fused takes the local estimate of
@@ -182,8 +215,12 @@ def fuse_batch(states: ArrayLike, covariance_blocks: ArrayLike, rule: str = "sca
     return fused
 
 
-def _fall_back_to_best_local(fused: FusedBatch, states: NDArray[np.float64], blocks: NDArray[np.float64]) -> None:
-    local_traces = np.trace(np.diagonal(blocks, axis1=1, axis2=2).transpose(0, 3, 1, 2), axis1=-2, axis2=-1)
+def _fall_back_to_best_local(
+    fused: FusedBatch, states: NDArray[np.float64], blocks: NDArray[np.float64]
+) -> None:
+    local_traces = np.trace(
+        np.diagonal(blocks, axis1=1, axis2=2).transpose(0, 3, 1, 2), axis1=-2, axis2=-1
+    )
     best = np.argmin(np.where(np.isfinite(local_traces), local_traces, np.inf), axis=1)
     for m in np.flatnonzero(fused.failed):
         fused.state[m], fused.covariance[m] = states[m, best[m]], blocks[m, best[m], best[m]]

@@ -14,11 +14,12 @@ makes the robot's radial speed v_R cos(theta_R - sigma_R) positive: it moves out
 the target. |a| > 1 breaks Assumption 3.1 (the robot cannot keep up); a is then clipped to
 [-1, 1] and the command is flagged ``saturated``.
 """
+
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -34,16 +35,16 @@ Array = NDArray[np.float64]
 
 @dataclass(frozen=True)
 class GuidanceCommand:
-    heading: float          # theta_R [rad], in (-pi, pi]
-    robot_speed: float      # v_R [m/s], signed
-    sigma_target: float     # LOS angle of the target from the observer [rad]
-    sigma_robot: float      # LOS angle of the robot [rad] (= sigma_target at the observer)
-    range_target: float     # r_T [m]
-    range_robot: float      # r_R [m]
-    target_speed: float     # v_T [m/s]
-    target_heading: float   # theta_T [rad]
-    sin_argument: float     # a before clipping
-    saturated: bool         # |a| > 1: Assumption 3.1 violated, a was clipped
+    heading: float  # theta_R [rad], in (-pi, pi]
+    robot_speed: float  # v_R [m/s], signed
+    sigma_target: float  # LOS angle of the target from the observer [rad]
+    sigma_robot: float  # LOS angle of the robot [rad] (= sigma_target at the observer)
+    range_target: float  # r_T [m]
+    range_robot: float  # r_R [m]
+    target_speed: float  # v_T [m/s]
+    target_heading: float  # theta_T [rad]
+    sin_argument: float  # a before clipping
+    saturated: bool  # |a| > 1: Assumption 3.1 violated, a was clipped
 
     @property
     def radial_speed(self) -> float:
@@ -54,6 +55,7 @@ class GuidanceCommand:
 @dataclass(frozen=True)
 class GuidanceBatch:
     """The law's output for M runs: every field of ``GuidanceCommand`` as an (M,) array."""
+
     heading: Array
     robot_speed: float
     sigma_target: Array
@@ -64,18 +66,30 @@ class GuidanceBatch:
     target_heading: Array
     sin_argument: Array
     saturated: NDArray[np.bool_]
-    valid: NDArray[np.bool_]    # finite inputs and the target away from the observer
+    valid: NDArray[np.bool_]  # finite inputs and the target away from the observer
 
     def run(self, m: int) -> GuidanceCommand:
-        return GuidanceCommand(float(self.heading[m]), self.robot_speed, float(self.sigma_target[m]),
-                               float(self.sigma_robot[m]), float(self.range_target[m]),
-                               float(self.range_robot[m]), float(self.target_speed[m]),
-                               float(self.target_heading[m]), float(self.sin_argument[m]),
-                               bool(self.saturated[m]))
+        return GuidanceCommand(
+            float(self.heading[m]),
+            self.robot_speed,
+            float(self.sigma_target[m]),
+            float(self.sigma_robot[m]),
+            float(self.range_target[m]),
+            float(self.range_robot[m]),
+            float(self.target_speed[m]),
+            float(self.target_heading[m]),
+            float(self.sin_argument[m]),
+            bool(self.saturated[m]),
+        )
 
 
-def los_heading_batch(observer: ArrayLike, robot_positions: ArrayLike, target_states: ArrayLike,
-                      robot_speed: float, correction_gain: float = 0.0) -> GuidanceBatch:
+def los_heading_batch(
+    observer: ArrayLike,
+    robot_positions: ArrayLike,
+    target_states: ArrayLike,
+    robot_speed: float,
+    correction_gain: float = 0.0,
+) -> GuidanceBatch:
     """The LOS law for M runs: robot positions (M, 2), target states (M, 4) = [x, vx, y, vy]."""
     if robot_speed == 0.0 or not math.isfinite(robot_speed):
         raise ValueError(f"robot speed must be finite and non-zero, got {robot_speed!r}")
@@ -95,27 +109,60 @@ def los_heading_batch(observer: ArrayLike, robot_positions: ArrayLike, target_st
         argument = range_robot * (target_los_rate + correction_gain * los_offset) / robot_speed
     clipped = np.clip(argument, -1.0, 1.0)
     if robot_speed > 0.0:
-        heading = sigma_robot + np.arcsin(clipped)            # (12)
+        heading = sigma_robot + np.arcsin(clipped)  # (12)
     else:
         heading = sigma_robot + math.pi - np.arcsin(clipped)  # (26)
-    valid = (np.all(np.isfinite(target), axis=1) & np.all(np.isfinite(robot), axis=1)
-             & (range_target > AT_OBSERVER_RADIUS) & bool(math.isfinite(correction_gain)))
-    return GuidanceBatch(np.asarray(wrap_angle(heading), dtype=float).reshape(-1), float(robot_speed),
-                         sigma_target, sigma_robot, range_target, range_robot, target_speed,
-                         target_heading, argument, np.abs(argument) > 1.0, valid)
+    valid = (
+        np.all(np.isfinite(target), axis=1)
+        & np.all(np.isfinite(robot), axis=1)
+        & (range_target > AT_OBSERVER_RADIUS)
+        & bool(math.isfinite(correction_gain))
+    )
+    return GuidanceBatch(
+        np.asarray(wrap_angle(heading), dtype=float).reshape(-1),
+        float(robot_speed),
+        sigma_target,
+        sigma_robot,
+        range_target,
+        range_robot,
+        target_speed,
+        target_heading,
+        argument,
+        np.abs(argument) > 1.0,
+        valid,
+    )
 
 
-def los_heading(observer: Sequence[float], robot_position: Sequence[float], target_position: Sequence[float],
-                target_velocity: Sequence[float], robot_speed: float, correction_gain: float = 0.0) -> GuidanceCommand:
+def los_heading(
+    observer: Sequence[float],
+    robot_position: Sequence[float],
+    target_position: Sequence[float],
+    target_velocity: Sequence[float],
+    robot_speed: float,
+    correction_gain: float = 0.0,
+) -> GuidanceCommand:
     """The heading theta_R that the LOS law commands for one run, from positions and the
     target's velocity; raises ValueError on inputs the law cannot use."""
-    values = [*observer[:2], *robot_position[:2], *target_position[:2], *target_velocity[:2], correction_gain]
+    values = [
+        *observer[:2],
+        *robot_position[:2],
+        *target_position[:2],
+        *target_velocity[:2],
+        correction_gain,
+    ]
     if not all(math.isfinite(v) for v in values):
         raise ValueError("guidance inputs must be finite")
-    target = np.array([[target_position[0], target_velocity[0], target_position[1], target_velocity[1]]],
-                      dtype=float)
-    batch = los_heading_batch(observer, np.asarray(robot_position, dtype=float)[None, :2], target, robot_speed,
-                              correction_gain)
+    target = np.array(
+        [[target_position[0], target_velocity[0], target_position[1], target_velocity[1]]],
+        dtype=float,
+    )
+    batch = los_heading_batch(
+        observer,
+        np.asarray(robot_position, dtype=float)[None, :2],
+        target,
+        robot_speed,
+        correction_gain,
+    )
     if not batch.valid[0]:
         raise ValueError("the target is at the observer: the LOS is undefined")
     return batch.run(0)

@@ -30,6 +30,7 @@ that the filter cannot follow, which the gate then rejects). A constant bias sma
 the filter to follow is not found with two sensors; with three or more the reference test
 finds it.
 """
+
 from __future__ import annotations
 
 import math
@@ -39,9 +40,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 Array = NDArray[np.float64]
-OWN, REFERENCE = 1, 2     # which test left a sensor out (``HealthMonitor.reason_test``)
+OWN, REFERENCE = 1, 2  # which test left a sensor out (``HealthMonitor.reason_test``)
 TEST_NAMES = {OWN: "inconsistent", REFERENCE: "inconsistent with the others"}
-LEAVE_ONE_OUT_MIN = 2     # the reference test leaves a sensor out only against this many others
+LEAVE_ONE_OUT_MIN = 2  # the reference test leaves a sensor out only against this many others
 
 
 class HealthError(ValueError):
@@ -63,8 +64,9 @@ def chi2_even_quantile(probability: float, half_dof: int) -> float:
     """x with P(X <= x) = probability, X chi-square with 2 k degrees of freedom (bisection to
     1e-12 relative; chi2.ppf(p, 2 k) of scipy)."""
     if not 0.0 < probability < 1.0 or half_dof < 1:
-        raise HealthError(f"need 0 < probability < 1 and k >= 1, got {probability!r}, "
-                          f"{half_dof!r}")
+        raise HealthError(
+            f"need 0 < probability < 1 and k >= 1, got {probability!r}, {half_dof!r}"
+        )
     low, high = 0.0, 2.0 * half_dof + 10.0
     while chi2_even_cdf(high, half_dof) < probability:
         high *= 2.0
@@ -84,6 +86,7 @@ def window_thresholds(window: int, probability: float) -> Array:
 @dataclass(frozen=True)
 class HealthSettings:
     """W reports per window (0: no monitor), the exclusion and the recovery probabilities."""
+
     window: int = 20
     probability: float = 0.999
     recovery_probability: float = 0.99
@@ -92,8 +95,10 @@ class HealthSettings:
         if self.window < 0:
             raise HealthError(f"health window must be >= 0 reports, got {self.window!r}")
         if not 0.0 < self.recovery_probability < self.probability < 1.0:
-            raise HealthError("health probabilities need 0 < recovery_probability < probability "
-                              f"< 1, got {self.recovery_probability!r} and {self.probability!r}")
+            raise HealthError(
+                "health probabilities need 0 < recovery_probability < probability "
+                f"< 1, got {self.recovery_probability!r} and {self.probability!r}"
+            )
 
     @property
     def enabled(self) -> bool:
@@ -103,6 +108,7 @@ class HealthSettings:
 @dataclass(frozen=True)
 class Reason:
     """Why a sensor was left out: the test, the window's mean, its reports and the threshold."""
+
     test: int
     mean: float
     count: int
@@ -111,8 +117,10 @@ class Reason:
     @property
     def text(self) -> str:
         """e.g. ``inconsistent: mean NIS 37.2 over 20 reports > 3.67``."""
-        return (f"{TEST_NAMES[self.test]}: mean NIS {self.mean:.1f} over {self.count} report"
-                f"{'s' if self.count != 1 else ''} > {self.threshold:.2f}")
+        return (
+            f"{TEST_NAMES[self.test]}: mean NIS {self.mean:.1f} over {self.count} report"
+            f"{'s' if self.count != 1 else ''} > {self.threshold:.2f}"
+        )
 
 
 class NisWindows:
@@ -161,13 +169,20 @@ class HealthMonitor:
         self.healthy = np.ones((runs, n_sensors), dtype=bool)
         self.exclusions = np.zeros((runs, n_sensors), dtype=np.int64)
         self.recoveries = np.zeros((runs, n_sensors), dtype=np.int64)
-        self.reason_test = np.zeros((runs, n_sensors), dtype=np.int64)   # OWN, REFERENCE; 0: none
+        self.reason_test = np.zeros((runs, n_sensors), dtype=np.int64)  # OWN, REFERENCE; 0: none
         self.reason_mean = np.full((runs, n_sensors), np.nan)
         self.reason_count = np.zeros((runs, n_sensors), dtype=np.int64)
-        self.changed_at = np.full((runs, n_sensors), np.nan)   # time of the last change [s]
+        self.changed_at = np.full((runs, n_sensors), np.nan)  # time of the last change [s]
 
-    def observe(self, t: float, reported: NDArray[np.bool_], own: Array, reference: Array,
-                reference_size: NDArray[np.int64], available: NDArray[np.bool_]) -> None:
+    def observe(
+        self,
+        t: float,
+        reported: NDArray[np.bool_],
+        own: Array,
+        reference: Array,
+        reference_size: NDArray[np.int64],
+        available: NDArray[np.bool_],
+    ) -> None:
         """Take one step's normalised innovations (M, N) of the sensors that ``reported`` (N,)
         (``reference_size`` (M, N): how many sensors the reference fusion held) and update
         who is in. ``available`` (N,): sensors with an estimate (started filters); the last
@@ -177,16 +192,22 @@ class HealthMonitor:
         self._recover(t)
         self._exclude(t, reported, reference_size, available)
 
-    def _exclude(self, t: float, reported: NDArray[np.bool_], reference_size: NDArray[np.int64],
-                 available: NDArray[np.bool_]) -> None:
+    def _exclude(
+        self,
+        t: float,
+        reported: NDArray[np.bool_],
+        reference_size: NDArray[np.int64],
+        available: NDArray[np.bool_],
+    ) -> None:
         """Leave out at most one failing sensor per run, the worst, when it is the odd one out
         (at least as many of the sensors in pass as fail: when most fail together, the motion
         model is wrong, not a sensor) and not the last one in."""
         own_mean, own_count = self.own.mean_count()
         ref_mean, ref_count = self.reference.mean_count()
         own_ratio = own_mean / self.exclude_above[own_count]
-        ref_ratio = np.where(reference_size >= LEAVE_ONE_OUT_MIN,
-                             ref_mean / self.exclude_above[ref_count], np.nan)
+        ref_ratio = np.where(
+            reference_size >= LEAVE_ONE_OUT_MIN, ref_mean / self.exclude_above[ref_count], np.nan
+        )
         ratio = np.fmax(np.nan_to_num(own_ratio, nan=0.0), np.nan_to_num(ref_ratio, nan=0.0))
         judged = self.healthy & available[None, :] & (own_count > 0)
         failing = judged & (ratio > 1.0)
@@ -199,8 +220,9 @@ class HealthMonitor:
         for m in np.flatnonzero(spare & odd_one_out & found):
             i = worst[m]
             by_own = own_ratio[m, i] >= ref_ratio[m, i]
-            mean, count = ((own_mean[m, i], own_count[m, i]) if by_own
-                           else (ref_mean[m, i], ref_count[m, i]))
+            mean, count = (
+                (own_mean[m, i], own_count[m, i]) if by_own else (ref_mean[m, i], ref_count[m, i])
+            )
             self.healthy[m, i] = False
             self.exclusions[m, i] += 1
             self.reason_test[m, i] = OWN if by_own else REFERENCE
@@ -220,9 +242,9 @@ class HealthMonitor:
         self.healthy |= back
         self.recoveries += back
         self.changed_at = np.where(back, t, self.changed_at)
-        self.own.clear(back)            # its own filter coasted while out: start its test afresh
+        self.own.clear(back)  # its own filter coasted while out: start its test afresh
         self.reference.clear(back)
-        for m in np.flatnonzero(back.any(axis=1)):   # the others' references now hold it
+        for m in np.flatnonzero(back.any(axis=1)):  # the others' references now hold it
             self.reference.clear(_run_mask(self.healthy.shape, m) & self.healthy & ~back)
 
     def disagreeing(self) -> NDArray[np.bool_]:
@@ -245,8 +267,15 @@ class HealthMonitor:
         """Drop the runs where ``mask`` is False."""
         self.own.keep(mask)
         self.reference.keep(mask)
-        for name in ("healthy", "exclusions", "recoveries", "reason_test", "reason_mean",
-                     "reason_count", "changed_at"):
+        for name in (
+            "healthy",
+            "exclusions",
+            "recoveries",
+            "reason_test",
+            "reason_mean",
+            "reason_count",
+            "changed_at",
+        ):
             setattr(self, name, getattr(self, name)[mask])
 
 

@@ -10,6 +10,7 @@ One IMM cycle: mixing (``mix``), each model's prediction and measurement update 
 ``ekf``), the mode probabilities from the models' likelihoods (``mode_posterior``) and the
 moment-matched combination (``combine``) that the fusion and the law use.
 """
+
 from __future__ import annotations
 
 import math
@@ -18,8 +19,15 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from los_observer.observer.core.ct import (CT_DIM, OMEGA, ct_jacobian, ct_process_noise, ct_transition,
-                                           ncv5_process_noise, ncv5_transition_matrix)
+from los_observer.observer.core.ct import (
+    CT_DIM,
+    OMEGA,
+    ct_jacobian,
+    ct_process_noise,
+    ct_transition,
+    ncv5_process_noise,
+    ncv5_transition_matrix,
+)
 from los_observer.observer.core.ncv import process_noise, transition_matrix
 from los_observer.observer.core.predictor import predict_n_steps
 
@@ -29,6 +37,7 @@ Array = NDArray[np.float64]
 @dataclass(frozen=True)
 class NcvModel:
     """The NCV model (29) in 4 states, or in 5 with omega' = 0 (to mix with the CT model)."""
+
     accel_std: float
     dim: int = 4
 
@@ -46,6 +55,7 @@ class NcvModel:
 @dataclass(frozen=True)
 class CtModel:
     """The coordinated-turn model (``ct``), d = 5: an EKF time update on its Jacobian."""
+
     accel_std: float
     turn_rate_std: float
     dim: int = CT_DIM
@@ -61,6 +71,7 @@ class KnownMotion:
     """What the observer knows of the robot's motion over a step: the displacement (M, 2) under
     the commands it sent and the velocity (M, 2) in force at the step's end (0 before the
     first command takes effect)."""
+
     displacement: Array
     velocity: Array
 
@@ -70,17 +81,21 @@ class CommandedModel:
     """The robot's kinematics (27) under the commands sent, a known input (42): position +=
     the commanded displacement, velocity = the commanded one; the white acceleration q of
     (29) stands for what the robot does other than commanded (slip, a late command)."""
+
     accel_std: float
     dim: int = 4
 
-    def predict(self, x: Array, p: Array, dt: float, known: KnownMotion | None = None
-                ) -> tuple[Array, Array, Array, Array]:
+    def predict(
+        self, x: Array, p: Array, dt: float, known: KnownMotion | None = None
+    ) -> tuple[Array, Array, Array, Array]:
         if known is None:
             return NcvModel(self.accel_std).predict(x, p, dt)
         a = np.diag([1.0, 0.0, 1.0, 0.0])
         q = process_noise(dt, self.accel_std)
         out = x @ a.T
-        displacement = known.displacement.reshape(known.displacement.shape[:1] + (1,) * (x.ndim - 2) + (2,))
+        displacement = known.displacement.reshape(
+            known.displacement.shape[:1] + (1,) * (x.ndim - 2) + (2,)
+        )
         velocity = known.velocity.reshape(displacement.shape)
         out[..., 0] += displacement[..., 0]
         out[..., 2] += displacement[..., 1]
@@ -92,10 +107,11 @@ class CommandedModel:
 class ModelSet:
     """r motion models of one state dimension, each held for ``sojourn[j]`` seconds on average
     (Markov switching, spread evenly over the other models), starting with ``initial``."""
+
     models: tuple
     sojourn: tuple[float, ...] = (math.inf,)
     initial: tuple[float, ...] = (1.0,)
-    initial_turn_rate_std: float = 0.1   # [rad/s] the turn-rate prior of a new track (d = 5)
+    initial_turn_rate_std: float = 0.1  # [rad/s] the turn-rate prior of a new track (d = 5)
 
     @property
     def r(self) -> int:
@@ -124,16 +140,24 @@ class ModelSet:
         p[..., OMEGA, OMEGA] = self.initial_turn_rate_std**2
         return x, p
 
-    def predict(self, x: Array, p: Array, dt: float, known: KnownMotion | None = None
-                ) -> tuple[Array, Array, Array, Array]:
+    def predict(
+        self, x: Array, p: Array, dt: float, known: KnownMotion | None = None
+    ) -> tuple[Array, Array, Array, Array]:
         """Each model's time update of its mixed estimate: x (M, ..., r, d) -> (x, P, F, Q), F
         and Q (..., r, d, d); ``known`` is the known input of a ``CommandedModel``."""
-        out = [model.predict(x[..., j, :], p[..., j, :, :], dt, known) if isinstance(model, CommandedModel)
-               else model.predict(x[..., j, :], p[..., j, :, :], dt) for j, model in enumerate(self.models)]
+        out = [
+            model.predict(x[..., j, :], p[..., j, :, :], dt, known)
+            if isinstance(model, CommandedModel)
+            else model.predict(x[..., j, :], p[..., j, :, :], dt)
+            for j, model in enumerate(self.models)
+        ]
         lead = x.shape[:-2]
-        return (np.stack([o[0] for o in out], axis=-2), np.stack([o[1] for o in out], axis=-3),
-                np.stack([np.broadcast_to(o[2], lead + o[2].shape[-2:]) for o in out], axis=-3),
-                np.stack([np.broadcast_to(o[3], lead + o[3].shape[-2:]) for o in out], axis=-3))
+        return (
+            np.stack([o[0] for o in out], axis=-2),
+            np.stack([o[1] for o in out], axis=-3),
+            np.stack([np.broadcast_to(o[2], lead + o[2].shape[-2:]) for o in out], axis=-3),
+            np.stack([np.broadcast_to(o[3], lead + o[3].shape[-2:]) for o in out], axis=-3),
+        )
 
     def predict_n(self, x: Array, p: Array, mu: Array, dt: float, n: int) -> tuple[Array, Array]:
         """The n-step prediction (40)-(41) of combined estimates (..., d) through the set:
@@ -156,11 +180,12 @@ def mix(mu: Array, pi: Array, x: Array, p: Array) -> tuple[Array, Array, Array]:
     if mu.shape[-1] == 1:
         return mu, x, p
     c = mu @ pi
-    weights = mu[..., :, None] * pi / c[..., None, :]                      # (..., i, j)
+    weights = mu[..., :, None] * pi / c[..., None, :]  # (..., i, j)
     x0 = np.einsum("...ij,...id->...jd", weights, x)
-    spread = x[..., :, None, :] - x0[..., None, :, :]                       # (..., i, j, d)
+    spread = x[..., :, None, :] - x0[..., None, :, :]  # (..., i, j, d)
     p0 = np.einsum("...ij,...iab->...jab", weights, p) + np.einsum(
-        "...ij,...ija,...ijb->...jab", weights, spread, spread)
+        "...ij,...ija,...ijb->...jab", weights, spread, spread
+    )
     return c, x0, p0
 
 
@@ -171,7 +196,9 @@ def combine(mu: Array, x: Array, p: Array) -> tuple[Array, Array]:
         return x[..., 0, :], p[..., 0, :, :]
     mean = np.einsum("...j,...jd->...d", mu, x)
     spread = x - mean[..., None, :]
-    cov = np.einsum("...j,...jab->...ab", mu, p) + np.einsum("...j,...ja,...jb->...ab", mu, spread, spread)
+    cov = np.einsum("...j,...jab->...ab", mu, p) + np.einsum(
+        "...j,...ja,...jb->...ab", mu, spread, spread
+    )
     return mean, cov
 
 
@@ -205,8 +232,12 @@ def target_models(config) -> ModelSet:
         return ModelSet((NcvModel(config.target_accel_std),))
     sojourn = float(config.mode_sojourn)
     accel = config.target_accel_std if config.imm_accel_std is None else config.imm_accel_std
-    return ModelSet((NcvModel(accel, CT_DIM), CtModel(accel, config.turn_rate_std)),
-                    (sojourn, sojourn), (0.5, 0.5), config.initial_turn_rate_std)
+    return ModelSet(
+        (NcvModel(accel, CT_DIM), CtModel(accel, config.turn_rate_std)),
+        (sojourn, sojourn),
+        (0.5, 0.5),
+        config.initial_turn_rate_std,
+    )
 
 
 def robot_models(config) -> ModelSet:

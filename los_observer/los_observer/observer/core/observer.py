@@ -3,10 +3,11 @@ robot's heading with the LOS law, compensating a command delay of n samples with
 n-step predictor (38)-(43). The ROS observer node (one run, ``step_one``), the offline
 simulator and the batched Monte Carlo (M runs, ``step``) all run this.
 """
+
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Mapping
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -16,7 +17,12 @@ from los_observer.observer.core.commander import CommandBatch, Commander
 from los_observer.observer.core.config import ObserverConfig
 from los_observer.observer.core.guidance import GuidanceCommand
 from los_observer.observer.core.imm import robot_models, target_models
-from los_observer.observer.core.tracker import FusionTracker, TrackEstimate, TrackStep, measurement_arrays
+from los_observer.observer.core.tracker import (
+    FusionTracker,
+    TrackEstimate,
+    TrackStep,
+    measurement_arrays,
+)
 
 Array = NDArray[np.float64]
 
@@ -24,22 +30,31 @@ Array = NDArray[np.float64]
 @dataclass(frozen=True)
 class Command:
     """One run's steering command: heading and signed speed, to take effect at ``stamp`` [s]."""
+
     stamp: float
     computed_at: float
     heading: float
     speed: float
     guidance: GuidanceCommand
     target_state: Array  # target state [x, vx, y, vy] the law used (predicted to ``stamp`` if on)
-    robot_state: Array   # robot state the law used (position predicted to ``stamp`` if on)
+    robot_state: Array  # robot state the law used (position predicted to ``stamp`` if on)
     target_covariance: Array | None = None  # of ``target_state``: P(k+n|k) (41) with the predictor
 
     @classmethod
-    def from_batch(cls, batch: CommandBatch, robot_state: ArrayLike, m: int = 0) -> "Command":
+    def from_batch(cls, batch: CommandBatch, robot_state: ArrayLike, m: int = 0) -> Command:
         guidance = batch.guidance.run(m)
         xr = np.array(robot_state, dtype=float)
         xr[[X, Y]] = batch.robot_position[m]
-        return cls(batch.stamp, batch.computed_at, guidance.heading, guidance.robot_speed, guidance,
-                   batch.target_state[m, :4], xr, batch.target_covariance[m, :4, :4])
+        return cls(
+            batch.stamp,
+            batch.computed_at,
+            guidance.heading,
+            guidance.robot_speed,
+            guidance,
+            batch.target_state[m, :4],
+            xr,
+            batch.target_covariance[m, :4, :4],
+        )
 
 
 @dataclass(frozen=True)
@@ -60,69 +75,128 @@ class Observer:
     """Fusion trackers for target and robot, the n-step predictor and the LOS law, for M
     runs (``runs``; the node runs one)."""
 
-    def __init__(self, config: ObserverConfig, with_centralised: bool = True, runs: int = 1) -> None:
+    def __init__(
+        self, config: ObserverConfig, with_centralised: bool = True, runs: int = 1
+    ) -> None:
         self.config = config
         targets, robots = target_models(config), robot_models(config)
-        shared = dict(with_centralised=with_centralised, innovation_gate=config.innovation_gate,
-                      runs=runs, fusion_rule=config.fusion, health=config.health)
-        self.target_tracker = FusionTracker(config.sensors, config.target_accel_std,
-                                            config.initial_velocity_std, models=targets, **shared)
-        self.robot_tracker = FusionTracker(config.sensors, config.robot_accel_std,
-                                           config.initial_velocity_std, models=robots, **shared)
+        shared = dict(
+            with_centralised=with_centralised,
+            innovation_gate=config.innovation_gate,
+            runs=runs,
+            fusion_rule=config.fusion,
+            health=config.health,
+        )
+        self.target_tracker = FusionTracker(
+            config.sensors,
+            config.target_accel_std,
+            config.initial_velocity_std,
+            models=targets,
+            **shared,
+        )
+        self.robot_tracker = FusionTracker(
+            config.sensors,
+            config.robot_accel_std,
+            config.initial_velocity_std,
+            models=robots,
+            **shared,
+        )
         self.commander = Commander(config, targets)
         self._known_input = config.robot_model == "commanded"
 
-    def step(self, t: float, z_target: Array, z_robot: Array, reported_target: NDArray[np.bool_],
-             reported_robot: NDArray[np.bool_], command: bool = True) -> ObserverBatchStep:
+    def step(
+        self,
+        t: float,
+        z_target: Array,
+        z_robot: Array,
+        reported_target: NDArray[np.bool_],
+        reported_robot: NDArray[np.bool_],
+        command: bool = True,
+    ) -> ObserverBatchStep:
         """Fuse one sample of M runs (detections (M, N, 2) per object, which sensors reported)
         and command (unless ``command`` is False). With no measurements the filters only
         predict."""
         target = self.target_tracker.step(t, z_target, reported_target)
         last = self.robot_tracker.last_time
-        known = self.commander.motion_between(last, t) if self._known_input and last is not None else None
+        known = (
+            self.commander.motion_between(last, t)
+            if self._known_input and last is not None
+            else None
+        )
         robot = self.robot_tracker.step(t, z_robot, reported_robot, known)
         issued = None
         if command and target is not None and robot is not None:
-            issued = self.commander.command(t, target.full_state, target.full_covariance, robot.fused_state,
-                                            target.mode_probabilities)
+            issued = self.commander.command(
+                t,
+                target.full_state,
+                target.full_covariance,
+                robot.fused_state,
+                target.mode_probabilities,
+            )
         return ObserverBatchStep(target, robot, issued)
 
-    def step_one(self, t: float, target_measurements: Mapping[int, ArrayLike],
-                 robot_measurements: Mapping[int, ArrayLike], command: bool = True) -> ObserverStep:
+    def step_one(
+        self,
+        t: float,
+        target_measurements: Mapping[int, ArrayLike],
+        robot_measurements: Mapping[int, ArrayLike],
+        command: bool = True,
+    ) -> ObserverStep:
         """One run's sample, {sensor index: [range, bearing]} per object: ``step`` with M = 1."""
         n = self.target_tracker.n_sensors
         z_target, reported_target = measurement_arrays(target_measurements, n)
         z_robot, reported_robot = measurement_arrays(robot_measurements, n)
         out = self.step(t, z_target, z_robot, reported_target, reported_robot, command)
         issued = None
-        if out.command is not None and out.robot is not None:   # a command comes with a robot step
+        if out.command is not None and out.robot is not None:  # a command comes with a robot step
             if not out.command.guidance.valid[0]:
                 self.commander.issued.pop()
-                raise ValueError("guidance inputs must be finite, with the target away from the observer")
+                raise ValueError(
+                    "guidance inputs must be finite, with the target away from the observer"
+                )
             issued = Command.from_batch(out.command, out.robot.fused_state[0])
-        return ObserverStep(None if out.target is None else out.target.run(0),
-                            None if out.robot is None else out.robot.run(0), issued)
+        return ObserverStep(
+            None if out.target is None else out.target.run(0),
+            None if out.robot is None else out.robot.run(0),
+            issued,
+        )
 
-    def predict_target(self, target_state: ArrayLike, target_covariance: ArrayLike) -> tuple[Array, Array]:
+    def predict_target(
+        self, target_state: ArrayLike, target_covariance: ArrayLike
+    ) -> tuple[Array, Array]:
         """X_T(k+n|k), P_T(k+n|k) of the n-step predictor (40)-(41), n = prediction_steps,
         through the target's motion models (states in the models' dimensions)."""
-        return self.commander.predict_target(np.asarray(target_state, dtype=float),
-                                             np.asarray(target_covariance, dtype=float))
+        return self.commander.predict_target(
+            np.asarray(target_state, dtype=float), np.asarray(target_covariance, dtype=float)
+        )
 
     def predict_robot_position(self, t: float, robot_position: ArrayLike) -> Array:
         """One run's robot position at t + n T_s under the commands already sent (42)."""
-        return self.commander.predict_robot_position(t, np.asarray(robot_position, dtype=float)[None, :2])[0]
+        return self.commander.predict_robot_position(
+            t, np.asarray(robot_position, dtype=float)[None, :2]
+        )[0]
 
-    def command(self, t: float, target_state: ArrayLike, target_covariance: ArrayLike,
-                robot_state: ArrayLike) -> Command:
+    def command(
+        self,
+        t: float,
+        target_state: ArrayLike,
+        target_covariance: ArrayLike,
+        robot_state: ArrayLike,
+    ) -> Command:
         """One run's command on the given states at t (predicted to t + n T_s when the
         predictor is on); raises ValueError on states the law cannot use."""
         robot_state = np.asarray(robot_state, dtype=float)
-        batch = self.commander.command(t, np.asarray(target_state, dtype=float)[None],
-                                       np.asarray(target_covariance, dtype=float)[None], robot_state[None])
+        batch = self.commander.command(
+            t,
+            np.asarray(target_state, dtype=float)[None],
+            np.asarray(target_covariance, dtype=float)[None],
+            robot_state[None],
+        )
         if not batch.guidance.valid[0]:
             self.commander.issued.pop()
-            raise ValueError("guidance inputs must be finite, with the target away from the observer")
+            raise ValueError(
+                "guidance inputs must be finite, with the target away from the observer"
+            )
         return Command.from_batch(batch, robot_state)
 
     def keep(self, mask: NDArray[np.bool_]) -> None:

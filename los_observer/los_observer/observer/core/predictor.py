@@ -5,14 +5,20 @@
 
 over any leading axes (runs): states (..., 4), covariances (..., 4, 4).
 """
+
 from __future__ import annotations
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 
-def predict_n_steps(state: ArrayLike, covariance: ArrayLike, transition: ArrayLike,
-                    process_noise: ArrayLike, n: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def predict_n_steps(
+    state: ArrayLike,
+    covariance: ArrayLike,
+    transition: ArrayLike,
+    process_noise: ArrayLike,
+    n: int,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """(X(k+n|k), P(k+n|k)) from (X(k|k), P(k|k)), F and G Q G^T; n = 0 returns the input."""
     if n < 0:
         raise ValueError(f"prediction horizon n must be >= 0, got {n}")

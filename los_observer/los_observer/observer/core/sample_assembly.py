@@ -8,11 +8,13 @@ released one is rejected and counted. A [range, bearing] that no filter may take
 numbers, non-finite, negative range, bearing outside (-pi, pi]) is dropped from its report and
 counted, so nothing but valid measurements ever leaves a sample.
 """
+
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -39,14 +41,16 @@ REPEATED_OBJECT = "repeated object"
 @dataclass(frozen=True)
 class Rejected:
     """One detection left out of a report, and why."""
+
     object_id: int
     range: float
     bearing: float
     reason: str
 
 
-def select_measurements(detections: Sequence[Any], tracked: Sequence[int], max_range: float = math.inf
-                        ) -> tuple[dict[int, NDArray[np.float64]], list[Rejected]]:
+def select_measurements(
+    detections: Sequence[Any], tracked: Sequence[int], max_range: float = math.inf
+) -> tuple[dict[int, NDArray[np.float64]], list[Rejected]]:
     """The report of one detections message: {object id: [range, bearing]} of the ``tracked``
     objects, and every detection left out (another object, an unusable measurement, an object
     repeated in the message: its last valid detection is kept). ``detections`` have
@@ -63,8 +67,14 @@ def select_measurements(detections: Sequence[Any], tracked: Sequence[int], max_r
             rejected.append(Rejected(object_id, rng, bearing, problem))
             continue
         if object_id in objects:
-            rejected.append(Rejected(object_id, float(objects[object_id][0]), float(objects[object_id][1]),
-                                     REPEATED_OBJECT))
+            rejected.append(
+                Rejected(
+                    object_id,
+                    float(objects[object_id][0]),
+                    float(objects[object_id][1]),
+                    REPEATED_OBJECT,
+                )
+            )
         objects[object_id] = np.array([rng, bearing], dtype=float)
     return objects, rejected
 
@@ -72,6 +82,7 @@ def select_measurements(detections: Sequence[Any], tracked: Sequence[int], max_r
 @dataclass
 class Sample:
     """The detections of one stamp: {sensor index: {object id: [range, bearing]}}."""
+
     stamp_ns: int
     first_arrival_ns: int
     due: frozenset[int]
@@ -87,14 +98,21 @@ class Sample:
 
     def measurements(self, object_id: int) -> dict[int, NDArray[np.float64]]:
         """{sensor index: [range, bearing]} of one object in this sample."""
-        return {i: objects[object_id] for i, objects in self.reports.items() if object_id in objects}
+        return {
+            i: objects[object_id] for i, objects in self.reports.items() if object_id in objects
+        }
 
 
 class SampleAssembler:
     """Collects per-sensor detections into samples and releases them in stamp order."""
 
-    def __init__(self, period_steps: Sequence[int], sample_time_ns: int, origin_ns: int | None,
-                 timeout_ns: int) -> None:
+    def __init__(
+        self,
+        period_steps: Sequence[int],
+        sample_time_ns: int,
+        origin_ns: int | None,
+        timeout_ns: int,
+    ) -> None:
         if sample_time_ns <= 0 or timeout_ns < 0 or any(p < 1 for p in period_steps):
             raise ValueError("sample time must be > 0, timeout >= 0 and every period >= 1 step")
         self.period_steps = list(period_steps)
@@ -114,7 +132,9 @@ class SampleAssembler:
         """Scenario step k of a stamp (origin: the time_origin, or the first stamp seen)."""
         # round half to even of the exact quotient, in integers (no float overflow for any stamp)
         q, r = divmod(stamp_ns - self._origin(stamp_ns), self.sample_time_ns)
-        return int(q) + (1 if 2 * r > self.sample_time_ns or (2 * r == self.sample_time_ns and q % 2) else 0)
+        return int(q) + (
+            1 if 2 * r > self.sample_time_ns or (2 * r == self.sample_time_ns and q % 2) else 0
+        )
 
     def _origin(self, stamp_ns: int) -> int:
         """The origin [ns]: the time_origin, or else the first stamp seen (taken here)."""
@@ -126,8 +146,9 @@ class SampleAssembler:
         k = self.step_index(stamp_ns)
         return frozenset(i for i, p in enumerate(self.period_steps) if k % p == 0)
 
-    def add(self, sensor: int, stamp_ns: int, objects: Mapping[int, ArrayLike],
-            arrival_ns: int) -> list[Sample]:
+    def add(
+        self, sensor: int, stamp_ns: int, objects: Mapping[int, ArrayLike], arrival_ns: int
+    ) -> list[Sample]:
         """Take one sensor's detections of one stamp; returns the samples now ready, in order.
 
         Unusable measurements are dropped (``rejected_measurements``, ``rejection_reasons``);
@@ -142,7 +163,9 @@ class SampleAssembler:
             return []
         sample = self.pending.get(stamp_ns)
         if sample is None:
-            sample = self.pending[stamp_ns] = Sample(stamp_ns, arrival_ns, self.due_sensors(stamp_ns))
+            sample = self.pending[stamp_ns] = Sample(
+                stamp_ns, arrival_ns, self.due_sensors(stamp_ns)
+            )
         if sensor in sample.reports:
             self.duplicates += 1
             return []

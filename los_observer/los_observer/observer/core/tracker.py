@@ -22,10 +22,11 @@ probabilities) and update factor L_i = sum_j mu_j (I - K_j H_j) (posterior ones)
 process noise shared by two filters as the mean of their mode-weighted Q. With one model this
 is (34) exactly.
 """
+
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Mapping, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -45,14 +46,15 @@ Array = NDArray[np.float64]
 @dataclass(frozen=True)
 class TrackEstimate:
     """Everything one tracker step produced for one run."""
+
     t: float
     fused: FusedEstimate
-    local_states: Array                     # (N, 4); NaN rows for filters not yet started
-    local_covariances: Array                # (N, 4, 4)
-    reported: NDArray[np.bool_]             # (N,) which sensors updated at this step
+    local_states: Array  # (N, 4); NaN rows for filters not yet started
+    local_covariances: Array  # (N, 4, 4)
+    reported: NDArray[np.bool_]  # (N,) which sensors updated at this step
     centralised_state: Array | None
     centralised_covariance: Array | None
-    fusion_fallback: bool                   # fusion failed; the best local estimate was used
+    fusion_fallback: bool  # fusion failed; the best local estimate was used
     in_fusion: NDArray[np.bool_] | None = None  # (N,) the sensors the health monitor kept in
 
 
@@ -60,62 +62,84 @@ class TrackEstimate:
 class TrackStep:
     """Everything one tracker step produced, for M runs; states [x, vx, y, vy] (the first four
     of the tracker's d states; ``full_*`` hold all d, for the predictor)."""
+
     t: float
-    fused_state: Array                      # (M, 4)
-    fused_covariance: Array                 # (M, 4, 4)
-    weights: Array                          # (M, N)
-    fallback: NDArray[np.bool_]             # (M,)
-    local_states: Array                     # (M, N, 4); NaN for filters not yet started
-    local_covariances: Array                # (M, N, 4, 4)
-    reported: NDArray[np.bool_]             # (N,)
-    centralised_state: Array | None         # (M, 4), None without a started centralised EKF
+    fused_state: Array  # (M, 4)
+    fused_covariance: Array  # (M, 4, 4)
+    weights: Array  # (M, N)
+    fallback: NDArray[np.bool_]  # (M,)
+    local_states: Array  # (M, N, 4); NaN for filters not yet started
+    local_covariances: Array  # (M, N, 4, 4)
+    reported: NDArray[np.bool_]  # (N,)
+    centralised_state: Array | None  # (M, 4), None without a started centralised EKF
     centralised_covariance: Array | None
-    full_state: Array                       # (M, d)
-    full_covariance: Array                  # (M, d, d)
-    mode_probabilities: Array               # (M, r) of the fused estimate
-    in_fusion: NDArray[np.bool_] | None = None   # (M, N) the sensors in each run's fusion
+    full_state: Array  # (M, d)
+    full_covariance: Array  # (M, d, d)
+    mode_probabilities: Array  # (M, r) of the fused estimate
+    in_fusion: NDArray[np.bool_] | None = None  # (M, N) the sensors in each run's fusion
 
     def run(self, m: int) -> TrackEstimate:
         central = self.centralised_state
         fused = FusedEstimate(self.fused_state[m], self.fused_covariance[m], self.weights[m])
-        return TrackEstimate(self.t, fused, self.local_states[m], self.local_covariances[m], self.reported,
-                             None if central is None else central[m],
-                             None if self.centralised_covariance is None else self.centralised_covariance[m],
-                             bool(self.fallback[m]),
-                             None if self.in_fusion is None else self.in_fusion[m])
+        return TrackEstimate(
+            self.t,
+            fused,
+            self.local_states[m],
+            self.local_covariances[m],
+            self.reported,
+            None if central is None else central[m],
+            None if self.centralised_covariance is None else self.centralised_covariance[m],
+            bool(self.fallback[m]),
+            None if self.in_fusion is None else self.in_fusion[m],
+        )
 
 
 class FusionTracker:
     """N local filters + cross-covariances + fusion for one tracked object, over M runs."""
 
-    def __init__(self, sensors: Sequence[SensorModel], accel_std: float, initial_velocity_std: float,
-                 with_centralised: bool = True, innovation_gate: float = 0.0, runs: int = 1,
-                 fusion_rule: str = "scalar", models: ModelSet | None = None,
-                 health: HealthSettings | None = None) -> None:
+    def __init__(
+        self,
+        sensors: Sequence[SensorModel],
+        accel_std: float,
+        initial_velocity_std: float,
+        with_centralised: bool = True,
+        innovation_gate: float = 0.0,
+        runs: int = 1,
+        fusion_rule: str = "scalar",
+        models: ModelSet | None = None,
+        health: HealthSettings | None = None,
+    ) -> None:
         if not sensors:
             raise ValueError("a tracker needs at least one sensor")
         self.sensors = list(sensors)
         n = len(self.sensors)
         self.models = models if models is not None else ModelSet((NcvModel(float(accel_std)),))
         r, d = self.models.r, self.models.dim
-        self.positions = np.array([s.position for s in self.sensors], dtype=float)          # (N, 2)
+        self.positions = np.array([s.position for s in self.sensors], dtype=float)  # (N, 2)
         self.sigmas = np.array([[s.sigma_range, s.sigma_bearing] for s in self.sensors])  # (N, 2)
-        self.noise = np.stack([np.diag(s**2) for s in self.sigmas])                       # (N, 2, 2)
+        self.noise = np.stack([np.diag(s**2) for s in self.sigmas])  # (N, 2, 2)
         self.accel_std, self.initial_velocity_std = float(accel_std), float(initial_velocity_std)
         self.gate, self.fusion_rule = float(innovation_gate), fusion_rule
         self.x = np.full((runs, n, r, d), np.nan)
         self.p = np.full((runs, n, r, d, d), np.nan)
         self.mu = np.full((runs, n, r), np.nan)
         self.cross = np.zeros((runs, n, n, d, d))  # P_ij of the combined estimates, i != j
-        self.factors = np.broadcast_to(np.eye(d), (runs, n, d, d)).copy()  # L_i = I - K_i H_i of the last step
-        self.nis = np.full((runs, n), np.nan)       # y^T S^-1 y of each sensor's last measurement
+        self.factors = np.broadcast_to(
+            np.eye(d), (runs, n, d, d)
+        ).copy()  # L_i = I - K_i H_i of the last step
+        self.nis = np.full((runs, n), np.nan)  # y^T S^-1 y of each sensor's last measurement
         # ... and against the fused prediction of the other sensors in (NaN without a monitor)
         self.reference_nis = np.full((runs, n), np.nan)
         monitored = health is not None and health.enabled
         self.health = HealthMonitor(n, runs, health) if monitored else None
         self.started = np.zeros(n, dtype=bool)
-        self.centralised = (CentralisedEKF(self.positions, self.sigmas, accel_std, runs, innovation_gate,
-                                           self.models) if with_centralised else None)
+        self.centralised = (
+            CentralisedEKF(
+                self.positions, self.sigmas, accel_std, runs, innovation_gate, self.models
+            )
+            if with_centralised
+            else None
+        )
         self.last_time: float | None = None
         self.local_gated = np.zeros(runs, dtype=np.int64)
         self.fusion_failures = np.zeros(runs, dtype=np.int64)
@@ -150,8 +174,9 @@ class FusionTracker:
         estimate = self.step(t, z, reported)
         return None if estimate is None else estimate.run(0)
 
-    def step(self, t: float, z: Array, reported: NDArray[np.bool_],
-             known: KnownMotion | None = None) -> TrackStep | None:
+    def step(
+        self, t: float, z: Array, reported: NDArray[np.bool_], known: KnownMotion | None = None
+    ) -> TrackStep | None:
         """Advance to time t [s] with detections z (M, N, 2) [range, bearing] (rows of sensors
         that did not report are ignored) and, for a model set with a known input, what is known
         of the motion since the last step. Returns None until a first measurement has started
@@ -169,23 +194,30 @@ class FusionTracker:
         self.last_time = float(t)
         return self._estimate(float(t), reported)
 
-    def _local_updates(self, t: float, dt: float, z: Array, reported: NDArray[np.bool_],
-                       known: KnownMotion | None) -> None:
+    def _local_updates(
+        self, t: float, dt: float, z: Array, reported: NDArray[np.bool_], known: KnownMotion | None
+    ) -> None:
         """Time update of every started filter, the health check of the sensors that reported,
         measurement update of each that reported and is in, and the cross-covariances (34) of
         every started pair."""
         active = np.flatnonzero(self.started)
-        c, x0, p0 = imm.mix(self.mu[:, active], self.models.markov(dt), self.x[:, active], self.p[:, active])
+        c, x0, p0 = imm.mix(
+            self.mu[:, active], self.models.markov(dt), self.x[:, active], self.p[:, active]
+        )
         x, p, f, q = self.models.predict(x0, p0, dt, known)
-        mu, factors = c, np.broadcast_to(np.eye(self.models.dim), x.shape[:-2] + (x.shape[-1],) * 2).copy()
+        mu, factors = (
+            c,
+            np.broadcast_to(np.eye(self.models.dim), x.shape[:-2] + (x.shape[-1],) * 2).copy(),
+        )
         self.nis[:, active] = np.nan
         self.reference_nis[:, active] = np.nan
         updated = np.flatnonzero(reported[active])
         restart = np.zeros((x.shape[0], len(updated)), dtype=bool)
         if len(updated):
             usable, restart = self._check_health(t, dt, known, active, updated, z, (x, p, c))
-            x, p, mu, factors = self._measurement_updates(active, updated, z, x, p, mu, factors,
-                                                          usable & ~restart)
+            x, p, mu, factors = self._measurement_updates(
+                active, updated, z, x, p, mu, factors, usable & ~restart
+            )
         self.x[:, active], self.p[:, active], self.mu[:, active] = x, p, mu
         self.factors[:, active] = factors
         self._propagate_cross(active, imm.effective(c, f), imm.effective(c, q), factors)
@@ -204,14 +236,21 @@ class FusionTracker:
         passed = nis <= self.gate if self.gate > 0.0 else np.ones(nis.shape, dtype=bool)
         self.local_gated += np.sum(usable & ~passed, axis=1)
         accept = passed & usable
-        mu_post = cu if self.models.r == 1 else imm.mode_posterior(
-            cu, imm.gaussian_log_likelihood(ekf.normalised_innovation(out.residual, out.s), out.s))
+        mu_post = (
+            cu
+            if self.models.r == 1
+            else imm.mode_posterior(
+                cu,
+                imm.gaussian_log_likelihood(ekf.normalised_innovation(out.residual, out.s), out.s),
+            )
+        )
         x, p, c, factors = x.copy(), p.copy(), c.copy(), factors.copy()
         x[:, updated] = np.where(accept[..., None, None], out.x, xu)
         p[:, updated] = np.where(accept[..., None, None, None], out.p, pu)
         c[:, updated] = np.where(accept[..., None], mu_post, cu)
-        factors[:, updated] = np.where(accept[..., None, None], imm.effective(mu_post, out.factor),
-                                       factors[:, updated])
+        factors[:, updated] = np.where(
+            accept[..., None, None], imm.effective(mu_post, out.factor), factors[:, updated]
+        )
         return x, p, c, factors
 
     def _check_health(self, t, dt, known, active, updated, z, predicted):
@@ -224,12 +263,13 @@ class FusionTracker:
         sensors = active[updated]
         mean, cov = imm.combine(c[:, updated], x[:, updated], p[:, updated])
         self.nis[:, sensors] = ekf.innovation_distance(
-            mean, cov, z[:, sensors], self.positions[sensors], self.noise[sensors])
+            mean, cov, z[:, sensors], self.positions[sensors], self.noise[sensors]
+        )
         if self.health is None:
             everyone = np.ones((x.shape[0], len(updated)), dtype=bool)
             return everyone, ~everyone
         was_in = self.health.healthy[:, sensors].copy()
-        posterior = self.combined()      # of the last step: the updates of this one come after
+        posterior = self.combined()  # of the last step: the updates of this one come after
         size = np.zeros(self.nis.shape, dtype=np.int64)
         for a in updated:
             others = self.health.healthy[:, active] & (np.arange(len(active)) != a)[None, :]
@@ -248,15 +288,22 @@ class FusionTracker:
         state, cov = self._one_point_start(z, i)
         self.x[runs, i] = state[runs, None, :]
         self.p[runs, i] = cov[runs, None, :, :]
-        self.mu[runs, i] = np.asarray(self.models.initial, dtype=float)[:self.models.r]
+        self.mu[runs, i] = np.asarray(self.models.initial, dtype=float)[: self.models.r]
         self.cross[runs, i] = 0.0
         self.cross[runs, :, i] = 0.0
         self.factors[runs, i] = np.eye(self.models.dim)
 
     def _one_point_start(self, z: Array, i: int) -> tuple[Array, Array]:
         """Filter i's start (M, d), (M, d, d) from its measurements z (M, N, 2)."""
-        return self.models.embed_start(*ekf.one_point_start(
-            z[:, i], self.positions[i], self.sigmas[i, 0], self.sigmas[i, 1], self.initial_velocity_std))
+        return self.models.embed_start(
+            *ekf.one_point_start(
+                z[:, i],
+                self.positions[i],
+                self.sigmas[i, 0],
+                self.sigmas[i, 1],
+                self.initial_velocity_std,
+            )
+        )
 
     def _predict_fused(self, active, chosen, posterior, dt, known):
         """The fusion of the last step's estimates of the filters ``active`` where ``chosen``
@@ -265,24 +312,30 @@ class FusionTracker:
         state, cov, weights, _ = self._fuse(active, *posterior, chosen)
         mode = _mode(weights[:, active], self.mu[:, active])
         r = self.models.r
-        xs, ps, _, _ = self.models.predict(np.repeat(state[:, None], r, axis=1),
-                                           np.repeat(cov[:, None], r, axis=1), dt, known)
+        xs, ps, _, _ = self.models.predict(
+            np.repeat(state[:, None], r, axis=1), np.repeat(cov[:, None], r, axis=1), dt, known
+        )
         return imm.combine(mode @ self.models.markov(dt), xs, ps)
 
     def _reference_nis(self, i: int, z: Array, reference: tuple[Array, Array]) -> None:
         """``reference_nis`` of sensor i: its measurement against the reference (M, d)."""
         with np.errstate(invalid="ignore"):
             self.reference_nis[:, i] = ekf.innovation_distance(
-                *reference, z[:, i], self.positions[i], self.noise[i])
+                *reference, z[:, i], self.positions[i], self.noise[i]
+            )
 
-    def _propagate_cross(self, active: NDArray[np.int64], f: Array, q: Array, factors: Array) -> None:
+    def _propagate_cross(
+        self, active: NDArray[np.int64], f: Array, q: Array, factors: Array
+    ) -> None:
         """(34) for every started pair, with each filter's mode-weighted F_i, Q_i and L_i."""
         for a, i in enumerate(active):
             for b in range(a + 1, len(active)):
                 j = active[b]
                 shared_q = q[:, a] if self.models.r == 1 else 0.5 * (q[:, a] + q[:, b])
                 predicted = f[:, a] @ self.cross[:, i, j] @ np.swapaxes(f[:, b], -1, -2) + shared_q
-                self.cross[:, i, j] = factors[:, a] @ predicted @ np.swapaxes(factors[:, b], -1, -2)
+                self.cross[:, i, j] = (
+                    factors[:, a] @ predicted @ np.swapaxes(factors[:, b], -1, -2)
+                )
                 self.cross[:, j, i] = np.swapaxes(self.cross[:, i, j], -1, -2)
 
     def _start_filters(self, z: Array, reported: NDArray[np.bool_]) -> None:
@@ -312,7 +365,9 @@ class FusionTracker:
                     self.cross[:, j, i] = value
         self.started[starting] = True
 
-    def _centralised_step(self, t: float, z: Array, reported: NDArray[np.bool_], known: KnownMotion | None) -> None:
+    def _centralised_step(
+        self, t: float, z: Array, reported: NDArray[np.bool_], known: KnownMotion | None
+    ) -> None:
         central = self.centralised
         if central is None:
             return
@@ -322,8 +377,13 @@ class FusionTracker:
             central.predict(float(t) - self.last_time, known)
             central.update(z, reported, None if self.health is None else self.health.healthy)
 
-    def _fuse(self, active: NDArray[np.int64], states: Array, covariances: Array,
-              chosen: NDArray[np.bool_]):
+    def _fuse(
+        self,
+        active: NDArray[np.int64],
+        states: Array,
+        covariances: Array,
+        chosen: NDArray[np.bool_],
+    ):
         """The fusion of each run's filters ``active`` where ``chosen`` (M, A), runs grouped by
         that pattern: (state (M, d), covariance (M, d, d), weights (M, N), failed (M,)); NaN
         state and covariance for a run that chose none."""
@@ -346,24 +406,44 @@ class FusionTracker:
     def _estimate(self, t: float, reported: NDArray[np.bool_]) -> TrackStep:
         active = np.flatnonzero(self.started)
         states, covariances = self.combined()
-        fused_state, fused_cov, weights, failed = self._fuse(active, states, covariances,
-                                                             self.in_fusion[:, active])
+        fused_state, fused_cov, weights, failed = self._fuse(
+            active, states, covariances, self.in_fusion[:, active]
+        )
         self.fusion_failures += failed
         mode = _mode(weights[:, active], self.mu[:, active])
         states = np.where(self.started[None, :, None], states, np.nan)
         covariances = np.where(self.started[None, :, None, None], covariances, np.nan)
-        central = self.centralised if self.centralised is not None and self.centralised.initialised else None
+        central = (
+            self.centralised
+            if self.centralised is not None and self.centralised.initialised
+            else None
+        )
         central_state = None if central is None else central.combined()
-        return TrackStep(t, fused_state[:, :STATE_DIM], fused_cov[:, :STATE_DIM, :STATE_DIM],
-                         weights, failed, states[..., :STATE_DIM],
-                         covariances[..., :STATE_DIM, :STATE_DIM], reported,
-                         None if central_state is None else central_state[0][:, :STATE_DIM],
-                         None if central_state is None else central_state[1][:, :STATE_DIM, :STATE_DIM],
-                         fused_state, fused_cov, mode, self.in_fusion.copy())
+        return TrackStep(
+            t,
+            fused_state[:, :STATE_DIM],
+            fused_cov[:, :STATE_DIM, :STATE_DIM],
+            weights,
+            failed,
+            states[..., :STATE_DIM],
+            covariances[..., :STATE_DIM, :STATE_DIM],
+            reported,
+            None if central_state is None else central_state[0][:, :STATE_DIM],
+            None if central_state is None else central_state[1][:, :STATE_DIM, :STATE_DIM],
+            fused_state,
+            fused_cov,
+            mode,
+            self.in_fusion.copy(),
+        )
 
     def keep(self, mask: NDArray[np.bool_]) -> None:
         """Drop the runs where ``mask`` is False."""
-        self.x, self.p, self.mu, self.cross = self.x[mask], self.p[mask], self.mu[mask], self.cross[mask]
+        self.x, self.p, self.mu, self.cross = (
+            self.x[mask],
+            self.p[mask],
+            self.mu[mask],
+            self.cross[mask],
+        )
         self.factors, self.nis = self.factors[mask], self.nis[mask]
         self.reference_nis = self.reference_nis[mask]
         self.local_gated, self.fusion_failures = self.local_gated[mask], self.fusion_failures[mask]
@@ -390,8 +470,9 @@ def _mode(weights: Array, mu: Array) -> Array:
     return mode / np.maximum(mode.sum(axis=1, keepdims=True), 1e-300)
 
 
-def _blocks(covariances: Array, cross: Array, chosen: NDArray[np.int64],
-            index: NDArray[np.int64]) -> Array:
+def _blocks(
+    covariances: Array, cross: Array, chosen: NDArray[np.int64], index: NDArray[np.int64]
+) -> Array:
     """The block matrix (M, S, S, d, d) of the filters ``chosen`` among ``index``: P_ii from
     ``covariances`` (M, len(index), d, d), P_ij from ``cross`` (M, N, N, d, d)."""
     sensors = index[chosen]
@@ -401,7 +482,9 @@ def _blocks(covariances: Array, cross: Array, chosen: NDArray[np.int64],
     return blocks
 
 
-def measurement_arrays(measurements: Mapping[int, ArrayLike], n_sensors: int) -> tuple[Array, NDArray[np.bool_]]:
+def measurement_arrays(
+    measurements: Mapping[int, ArrayLike], n_sensors: int
+) -> tuple[Array, NDArray[np.bool_]]:
     """{sensor index: [range, bearing]} of one run as (z (1, N, 2), reported (N,))."""
     z = np.zeros((1, n_sensors, 2))
     reported = np.zeros(n_sensors, dtype=bool)
