@@ -19,7 +19,10 @@ setup(
     zip_safe=True,
     maintainer='LOS tracking maintainers',
     maintainer_email='maintainers@los-tracking.invalid',
-    description='Shared contract of the LOS tracking graph: scenario files and loader, measurement convention, topic table and message conversions.',
+    description=(
+        'Shared contract of the LOS tracking graph: scenario files and loader, '
+        'measurement convention, topic table and message conversions.'
+    ),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

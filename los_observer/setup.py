@@ -17,7 +17,10 @@ setup(
     zip_safe=True,
     maintainer='LOS tracking maintainers',
     maintainer_email='maintainers@los-tracking.invalid',
-    description='Observer: local EKFs, cross-covariance, scalar-weighted fusion, n-step predictor, LOS guidance law and the offline simulator.',
+    description=(
+        'Observer: local EKFs, cross-covariance, scalar-weighted fusion, n-step predictor, '
+        'LOS guidance law and the offline simulator.'
+    ),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

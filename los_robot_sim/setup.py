@@ -17,7 +17,10 @@ setup(
     zip_safe=True,
     maintainer='LOS tracking maintainers',
     maintainer_email='maintainers@los-tracking.invalid',
-    description='Robot kinematics (paper eq. 27) with optional turn-rate limit (pure core; ROS nodes wrap it).',
+    description=(
+        'Robot kinematics (paper eq. 27) with optional turn-rate limit '
+        '(pure core; ROS nodes wrap it).'
+    ),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

@@ -17,7 +17,9 @@ setup(
     zip_safe=True,
     maintainer='LOS tracking maintainers',
     maintainer_email='maintainers@los-tracking.invalid',
-    description='Target motion models and noisy range-bearing sensors (pure core; ROS nodes wrap it).',
+    description=(
+        'Target motion models and noisy range-bearing sensors (pure core; ROS nodes wrap it).'
+    ),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

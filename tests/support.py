@@ -42,7 +42,8 @@ def stall_description(run: dict) -> str:
     """One line on why a run was not timing-exact, from its robot's and observer's diagnostics."""
     robot = run["robot"]
     return (
-        f"not timing-exact: {robot['commands_late']} commands late (max {robot.get('max_command_lateness_ms')} "
+        f"not timing-exact: {robot['commands_late']} commands late "
+        f"(max {robot.get('max_command_lateness_ms')} "
         f"ms after their stamp, last stamped {robot.get('last_late_command_stamp')} s), "
         f"{run['observer']['fused_with_missing_sensor']} samples fused with a missing sensor"
     )

@@ -129,7 +129,8 @@ def test_colcon_build_gives_ros2_run_layout(tmp_path):
         check=True,
     ).stdout
     assert where.startswith(str(install))
-    # Start one node from the colcon install, as `ros2 run los_target_sim target_sim` would, and see it publish.
+    # Start one node from the colcon install, as `ros2 run los_target_sim target_sim` would, and
+    # see it publish.
     config = install / "los_target_sim" / "share" / "los_target_sim" / "config" / "paper_6_2a.yaml"
     assert config.is_file()
     env.update(ROS_DOMAIN_ID="12", ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")

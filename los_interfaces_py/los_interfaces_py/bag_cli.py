@@ -135,8 +135,9 @@ def main(argv: list[str] | None = None) -> int:
             report = store.reindex(args.bag)
             per_topic = ", ".join(f"{t} {n}" for t, n in report.topics.items())
             print(
-                f"recovered {report.messages} messages into {report.path} ({per_topic}); reading stopped at: "
-                f"{report.stopped_at}; the original file is kept as {report.damaged_file}"
+                f"recovered {report.messages} messages into {report.path} ({per_topic}); "
+                f"reading stopped at: {report.stopped_at}; "
+                f"the original file is kept as {report.damaged_file}"
             )
         elif args.command == "record":
             return _record(args)

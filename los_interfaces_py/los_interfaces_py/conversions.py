@@ -48,7 +48,9 @@ def _stamp_ns(stamp_ns: int) -> int:
     except TypeError:
         value = _as_float("stamp", stamp_ns)
         if not (math.isfinite(value) and value.is_integer()):
-            raise ConversionError(f"stamp must be an integer number of ns, got {stamp_ns!r}")
+            raise ConversionError(
+                f"stamp must be an integer number of ns, got {stamp_ns!r}"
+            ) from None
         stamp = int(value)
     if stamp < 0:
         raise ConversionError(f"negative stamp {stamp} ns")

@@ -25,7 +25,8 @@ def wrap_angle(angle: float) -> float: ...
 @overload
 def wrap_angle(angle: ArrayLike) -> NDArray[np.float64] | float: ...
 def wrap_angle(angle: ArrayLike) -> NDArray[np.float64] | float:
-    """Wrap angles to the half-open interval (-pi, pi]; angles already inside are returned unchanged."""
+    """Wrap angles to the half-open interval (-pi, pi]; angles already inside are returned
+    unchanged."""
     angle = np.asarray(angle, dtype=float)
     wrapped = math.pi - np.remainder(math.pi - angle, 2.0 * math.pi)
     # np.remainder of a tiny negative number can round to 2 pi itself, giving exactly -pi.

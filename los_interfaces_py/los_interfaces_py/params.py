@@ -125,7 +125,8 @@ ESTIMATOR_KEYS = (
 
 
 def estimator_parameters(est: Any) -> dict[str, Any]:
-    """The estimator's settings of an EstimationSpec (``imm_accel_std`` None as 0: the target's)."""
+    """The estimator's settings of an EstimationSpec (``imm_accel_std`` None as 0: the
+    target's)."""
     values = {key: getattr(est, key) for key in ESTIMATOR_KEYS}
     values["imm_accel_std"] = 0.0 if est.imm_accel_std is None else float(est.imm_accel_std)
     return values
@@ -216,7 +217,8 @@ def config_files(scenario: Scenario) -> dict[str, str]:
     header = (
         f"# Generated from los_interfaces_py/scenarios for scenario {scenario.name} by\n"
         f"#   python -m los_interfaces_py.params <workspace root>\n"
-        f"# Use with: ros2 run <pkg> <node> --ros-args --params-file <this file> [-p use_sim_time:=true]\n"
+        f"# Use with: ros2 run <pkg> <node> --ros-args --params-file <this file> "
+        f"[-p use_sim_time:=true]\n"
         f"# time_origin -1: scenario time t = 0 is each node's first sample (wall or sim time).\n"
     )
     return {

@@ -195,7 +195,8 @@ class PlayerNode(Node):
         counts = ", ".join(f"{t} {n}" for t, n in self.published.items())
         # print, not the logger: after SIGINT/SIGTERM rclpy has shut down and /rosout is gone
         print(
-            f"player: played {sum(self.published.values())} messages in {passes} pass(es): {counts}",
+            f"player: played {sum(self.published.values())} messages "
+            f"in {passes} pass(es): {counts}",
             flush=True,
         )
 

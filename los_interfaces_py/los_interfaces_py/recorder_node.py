@@ -3,7 +3,8 @@
     ros2 run los_interfaces_py recorder --ros-args -p output:=my_bag            # every topic
     ros2 run los_interfaces_py recorder --ros-args -p "topics:=['/clock', '/target/truth']"
     ros2 run los_interfaces_py recorder --ros-args -p regex:='/observer/.*' -p use_sim_time:=true
-    los_bag record -o my_bag --regex '/observer/.*' --use-sim-time                # the same, as a command
+    los_bag record -o my_bag --regex '/observer/.*' --use-sim-time                # the same,
+                                                                                  # as a command
 
 Subscriptions are raw: the serialized CDR bytes DDS delivers are written as they are, never
 deserialized. Each topic is recorded with its publishers' offered QoS profiles and type hash,
@@ -261,7 +262,8 @@ class RecorderNode(Node):
             self.writer.close()
             counts = ", ".join(f"{t} {e.count}" for t, e in sorted(self.writer.topics.items()))
             print(
-                f"recorder: wrote {self.writer.message_count} messages to {self.writer.path}: {counts}",
+                f"recorder: wrote {self.writer.message_count} messages to {self.writer.path}: "
+                f"{counts}",
                 flush=True,
             )
         super().destroy_node()

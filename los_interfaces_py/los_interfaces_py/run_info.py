@@ -55,7 +55,8 @@ def scenario_text(
 def scenario_from_custom_data(
     custom_data: Mapping[str, str] | None, source: str = "bag"
 ) -> scenarios.Scenario:
-    """The scenario stored in a bag's custom_data. Raises ScenarioError if it is missing or invalid."""
+    """The scenario stored in a bag's custom_data. Raises ScenarioError if it is missing or
+    invalid."""
     if not custom_data or SCENARIO_KEY not in custom_data:
         raise scenarios.ScenarioError(
             f"{source}: no scenario in its custom_data (key {SCENARIO_KEY}); "

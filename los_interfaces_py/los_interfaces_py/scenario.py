@@ -332,7 +332,8 @@ class Scenario:
 
     @property
     def robot_initial_heading(self) -> float:
-        """robot.initial_heading, or by default along the initial LOS (outward for either sign of v_R)."""
+        """robot.initial_heading, or by default along the initial LOS (outward for either sign
+        of v_R)."""
         if self.robot.initial_heading is not None:
             return self.robot.initial_heading
         tx, ty = self.target.motion.start_position

@@ -41,8 +41,9 @@ TARGET_TRUTH = TopicSpec(
     DATA_QOS,
     "target_sim",
     "range_sensor (each), launcher",
-    "header.stamp = sample time t_k; header.frame_id = map; child_frame_id = target; pose.pose.position.x/y [m]; "
-    "orientation = yaw theta_T; twist.twist.linear.x/y = world-frame velocity [m/s] (not body frame)",
+    "header.stamp = sample time t_k; header.frame_id = map; child_frame_id = target; "
+    "pose.pose.position.x/y [m]; orientation = yaw theta_T; twist.twist.linear.x/y = world-frame "
+    "velocity [m/s] (not body frame)",
 )
 ROBOT_TRUTH = TopicSpec(
     "robot/truth",
@@ -50,8 +51,9 @@ ROBOT_TRUTH = TopicSpec(
     DATA_QOS,
     "robot_sim",
     "range_sensor (each), launcher",
-    "as target/truth, child_frame_id = robot; orientation = yaw theta_R (the commanded heading; with v_R < 0 "
-    "the robot moves against it); twist = v_R (cos theta_R, sin theta_R), 0 while waiting",
+    "as target/truth, child_frame_id = robot; orientation = yaw theta_R (the commanded heading; "
+    "with v_R < 0 the robot moves against it); twist = v_R (cos theta_R, sin theta_R), 0 while "
+    "waiting",
 )
 DETECTIONS = TopicSpec(
     "<sensor>/detections",
@@ -73,8 +75,8 @@ FUSED_TARGET = TopicSpec(
     DATA_QOS,
     "observer",
     "launcher, recorder",
-    "fused target estimate X_0 (36) at the sample stamp; pose.covariance / twist.covariance: the x, y blocks "
-    "of P_0 (37) (row-major 6x6, x and y entries only)",
+    "fused target estimate X_0 (36) at the sample stamp; pose.covariance / twist.covariance: the "
+    "x, y blocks of P_0 (37) (row-major 6x6, x and y entries only)",
 )
 FUSED_ROBOT = TopicSpec(
     "observer/robot",
@@ -120,8 +122,8 @@ ROBOT_COMMAND = TopicSpec(
     DATA_QOS,
     "command_link",
     "robot_sim",
-    "observer/cmd after the link's injected delay: the same serialized CDR message, never deserialized "
-    "(Fast DDS may pad an odd-length payload with up to 3 zero bytes)",
+    "observer/cmd after the link's injected delay: the same serialized CDR message, never "
+    "deserialized (Fast DDS may pad an odd-length payload with up to 3 zero bytes)",
 )
 CLOCK = TopicSpec(
     "/clock",
@@ -129,8 +131,8 @@ CLOCK = TopicSpec(
     CLOCK_QOS,
     "clock",
     "every node with use_sim_time",
-    "simulated time, one step per message at rate_factor x wall time; never jumps (a busy machine slows "
-    "it, counted as slipped steps)",
+    "simulated time, one step per message at rate_factor x wall time; never jumps (a busy machine "
+    "slows it, counted as slipped steps)",
 )
 DIAGNOSTICS = TopicSpec(
     "/diagnostics",
@@ -138,8 +140,8 @@ DIAGNOSTICS = TopicSpec(
     DIAGNOSTICS_QOS,
     "every node",
     "launcher",
-    "one DiagnosticStatus per node; values are key/value strings (fusion weights, tr P, missing sensors, "
-    "law saturation, link delays, late and early commands, command age)",
+    "one DiagnosticStatus per node; values are key/value strings (fusion weights, tr P, missing "
+    "sensors, law saturation, link delays, late and early commands, command age)",
 )
 
 TOPICS: tuple[TopicSpec, ...] = (
@@ -173,7 +175,7 @@ def markdown_table() -> str:
     ]
     for t in TOPICS:
         lines.append(
-            f"| `{t.name}` | `{t.type_name}` | {t.qos.describe()} | {t.publisher} | {t.subscribers} | "
-            f"{t.fields} |"
+            f"| `{t.name}` | `{t.type_name}` | {t.qos.describe()} | {t.publisher} | "
+            f"{t.subscribers} | {t.fields} |"
         )
     return "\n".join(lines)

@@ -72,7 +72,8 @@ PARAMETERS = (
     Param(
         "message_type",
         COMMAND.type_name,
-        "message type of both topics, pkg/msg/Type; empty: detect it from the graph (waits for the input topic)",
+        "message type of both topics, pkg/msg/Type; empty: detect it from the graph (waits for "
+        "the input topic)",
         check=_message_type_problem,
     ),
     Param("delay", 0.0, "fixed delay [s of ROS time]", min=0.0),
@@ -179,8 +180,8 @@ class CommandLinkNode(Node):
         self._check_timer = self.create_timer(self._params["check_period"], self._on_check)
         self.get_logger().info(
             f"{self._input} -> {self._output} ({type_name}): delay {self._delay_s:.6g} s, jitter "
-            f"{self._params['jitter']:.6g} s, drop probability {self._params['drop_probability']:.6g}, "
-            f"seed {self._params['seed']}"
+            f"{self._params['jitter']:.6g} s, drop probability "
+            f"{self._params['drop_probability']:.6g}, seed {self._params['seed']}"
         )
 
     def _detect_type(self) -> None:
@@ -282,9 +283,10 @@ class CommandLinkNode(Node):
         v = self._values()
         return (
             f"link {v['input_topic']} -> {v['output_topic']}: received {v['received']}, released "
-            f"{v['released']}, dropped {v['dropped']}, refused {v['overflowed']}, pending {v['pending']}; "
-            f"applied delay [ms] mean {v['applied_delay_mean_ms']} min {v['applied_delay_min_ms']} max "
-            f"{v['applied_delay_max_ms']} (configured {v['configured_delay_ms']}, jitter {v['jitter_ms']})"
+            f"{v['released']}, dropped {v['dropped']}, refused {v['overflowed']}, pending "
+            f"{v['pending']}; applied delay [ms] mean {v['applied_delay_mean_ms']} min "
+            f"{v['applied_delay_min_ms']} max {v['applied_delay_max_ms']} (configured "
+            f"{v['configured_delay_ms']}, jitter {v['jitter_ms']})"
         )
 
     def destroy_node(self) -> None:

@@ -110,8 +110,8 @@ PARAMETERS = (
         "silent_intervals",
         [],
         "fault injection: scenario-time intervals [start0, end0, start1, end1, ...] "
-        "[s], each [start, end), in which the sensor publishes nothing (its draws are still made, counted as "
-        "silenced); empty: never silent",
+        "[s], each [start, end), in which the sensor publishes nothing (its draws are still made, "
+        "counted as silenced); empty: never silent",
         array_of=float,
         check=_intervals_problem,
     ),
@@ -156,8 +156,8 @@ PARAMETERS = (
         "pair_horizon",
         0.0,
         "an unpaired truth this much [s of ROS time] older than the newest truth is "
-        "dropped, and a truth this much ahead of the node clock is rejected (0: the larger of 10 sample_time "
-        "and 2 robot_wait); must exceed robot_wait",
+        "dropped, and a truth this much ahead of the node clock is rejected (0: the larger of 10 "
+        "sample_time and 2 robot_wait); must exceed robot_wait",
         min=0.0,
     ),
 )
@@ -219,8 +219,8 @@ class RangeSensorNode(Node):
         report_matching_while_held(self, self.diag_pub)
         self.get_logger().info(
             f"sensor at {list(spec.position)}, sigma {spec.sigma_range} m / "
-            f"{spec.sigma_bearing} rad, every {self.period_steps} sample(s) of {self.sample_time} s, "
-            f"seed {spec.seed}"
+            f"{spec.sigma_bearing} rad, every {self.period_steps} sample(s) "
+            f"of {self.sample_time} s, seed {spec.seed}"
             + ("" if run_seed is None else f" (run seed {run_seed})")
             + f", detections on {self.detections_pub.topic_name}"
             + (

@@ -145,8 +145,8 @@ class SimClockNode(Node):
     def _on_timer(self) -> None:
         wall = time.monotonic()
         if self.running_since is None:
-            # The graph's count, and the publisher's own matched count (a subscription can be in the
-            # graph a moment before this publisher matches it; messages sent before are lost).
+            # The graph's count, and the publisher's own matched count (a subscription can be in
+            # the graph a moment before this publisher matches it; messages sent before are lost).
             subscribers = min(
                 self.count_subscribers(topics.CLOCK.name), self.clock_pub.get_subscription_count()
             )

@@ -46,10 +46,11 @@ _MOTION_DESCRIPTIONS = {
     "initial_phase": "circle: angle of the start point seen from the centre [rad]",
     "clockwise": "circle: move clockwise (else counter-clockwise)",
     "start": "time_varying_heading, straight: position [x, y] at t = 0 [m]",
-    "heading0": "time_varying_heading: theta(t) = heading0 + amplitude sin(angular_frequency t) + heading_rate t "
-    "[rad]",
+    "heading0": "time_varying_heading: theta(t) = heading0 + amplitude sin(angular_frequency t) + "
+    "heading_rate t [rad]",
     "amplitude": "time_varying_heading: amplitude of the heading's sine term [rad]",
-    "angular_frequency": "time_varying_heading: angular frequency of the heading's sine term [rad/s]",
+    "angular_frequency": "time_varying_heading: angular frequency of the heading's sine term "
+    "[rad/s]",
     "heading_rate": "time_varying_heading: constant turn rate [rad/s]",
     "heading": "straight: heading [rad, counter-clockwise from +x of map]",
     "points": "waypoints: the points flattened, [x0, y0, x1, y1, ...] [m], at least two points",
@@ -161,8 +162,8 @@ class TargetSimNode(Node):
             ):  # after a reset: skipped, counted
                 raise ParameterError(
                     f"time_origin: {self.time_origin} s leaves {backlog} samples due at ROS time "
-                    f"{now / 1e9:.3f} s (more than max_catch_up = {self.max_catch_up}); on wall time use a "
-                    f"negative time_origin"
+                    f"{now / 1e9:.3f} s (more than max_catch_up = {self.max_catch_up}); on wall "
+                    f"time use a negative time_origin"
                 )
             self.get_logger().info(
                 f"scenario time 0 at ROS time {self.grid.origin_ns / 1e9:.9f} s"

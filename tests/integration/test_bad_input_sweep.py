@@ -106,7 +106,7 @@ def test_every_entry_point_is_swept():
     assert scripts == set(NODES + SCENARIO_CLIS + OTHER_CLIS)
 
 
-# --------------------------------------------------------------------------- nodes: one invalid parameter each
+# --------------------------------------------------------------- nodes: one invalid parameter each
 # (exe, -p override, parameter named): out of range, a wrong type, a value outside the choices.
 INVALID_PARAMETERS = [
     ("range_sensor", "range_sensor.sigma_range:=-1.0", "range_sensor.sigma_range"),  # min 0
@@ -136,7 +136,7 @@ def test_node_with_an_invalid_parameter_exits_2_naming_it(
     assert not list(tmp_path.iterdir())  # the recorder created no bag
 
 
-# --------------------------------------------------------------------------- nodes: a malformed params file
+# ------------------------------------------------------------------ nodes: a malformed params file
 # rcl parses --params-file inside rclpy.init(), before any of our code runs: it logs its own
 # "[ERROR] [<time>] [rcl]: Failed to parse global arguments" line and rclpy raises RCLError.
 # ros_params.init_rclpy (used by run_node and the player's main) turns that into one line
@@ -174,7 +174,7 @@ def test_a_well_formed_params_file_with_an_invalid_value_names_the_parameter(dom
     )
 
 
-# --------------------------------------------------------------------------- CLIs: a malformed scenario file
+# ----------------------------------------------------------------- CLIs: a malformed scenario file
 def _bundled_6_4_with(old: str, new: str | None) -> str:
     lines = (BUNDLED / "paper_6_4.yaml").read_text().splitlines()
     assert old in lines
@@ -234,7 +234,7 @@ def test_cli_with_a_malformed_scenario_exits_2_naming_the_file_and_key(
     assert not out.exists()  # nothing was started or written
 
 
-# --------------------------------------------------------------------------- CLIs: an invalid option value
+# ------------------------------------------------------------------- CLIs: an invalid option value
 # (id, exe, args, what the line names or None for argparse's usage + error, which is acceptable)
 INVALID_OPTIONS = [
     (

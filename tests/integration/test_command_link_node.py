@@ -105,7 +105,8 @@ def test_delay_of_0_2_s_is_applied_and_bytes_are_identical(start_node, probe):
     delays = link.delays()
     print(
         f"\ncommand_link delay 0.2 s, measured arrival - send over {len(delays)} messages [ms]: "
-        f"mean {1e3 * sum(delays) / len(delays):.1f}, min {1e3 * min(delays):.1f}, max {1e3 * max(delays):.1f}"
+        f"mean {1e3 * sum(delays) / len(delays):.1f}, min {1e3 * min(delays):.1f}, max "
+        f"{1e3 * max(delays):.1f}"
     )
     print("  each:", " ".join(f"{1e3 * d:.1f}" for d in delays))
     # Never early. The upper bounds are sanity bounds only (a held or lost release), not a
@@ -122,8 +123,9 @@ def test_delay_of_0_2_s_is_applied_and_bytes_are_identical(start_node, probe):
     )
     v = diagnostics.values
     print(
-        f"  link diagnostics [ms]: mean {v['applied_delay_mean_ms']}, min {v['applied_delay_min_ms']}, max "
-        f"{v['applied_delay_max_ms']}, release lateness max {v['max_release_lateness_ms']}"
+        f"  link diagnostics [ms]: mean {v['applied_delay_mean_ms']}, min "
+        f"{v['applied_delay_min_ms']}, max {v['applied_delay_max_ms']}, release lateness max "
+        f"{v['max_release_lateness_ms']}"
     )
     assert (v["received"], v["released"], v["dropped"], v["pending"]) == ("20", "20", "0", "0")
     assert (
@@ -190,8 +192,9 @@ def test_any_type_passes_unchanged_with_detected_type_and_delay_steps(start_node
     assert any(len(data) % 4 for data in link.inputs)  # the padding case was exercised
     delays = link.delays()
     print(
-        f"\ncommand_link String, delay 0.05 + 2 x 0.05 s: measured [ms] mean {1e3 * sum(delays) / len(delays):.1f}"
-        f", min {1e3 * min(delays):.1f}, max {1e3 * max(delays):.1f}"
+        f"\ncommand_link String, delay 0.05 + 2 x 0.05 s: measured [ms] mean "
+        f"{1e3 * sum(delays) / len(delays):.1f}, min {1e3 * min(delays):.1f}, max "
+        f"{1e3 * max(delays):.1f}"
     )
     assert (
         0.15 - 0.001 <= min(delays) and max(delays) <= 0.15 + 0.5
@@ -219,7 +222,8 @@ def test_delay_runs_on_ros_time_with_use_sim_time(start_node, probe):
     )
 
     def at(now_ns: int, condition, what: str) -> None:
-        """Publish /clock = now_ns (again every 0.2 s: the link reads /clock best effort) until condition."""
+        """Publish /clock = now_ns (again every 0.2 s: the link reads /clock best effort) until
+        condition."""
         deadline = time.monotonic() + 5.0
         while not condition():
             assert time.monotonic() < deadline, f"timed out waiting for {what}"
@@ -260,7 +264,8 @@ def test_delay_runs_on_ros_time_with_use_sim_time(start_node, probe):
         "diagnostics counting the release",
     )
     print(
-        f"\ncommand_link on sim time: applied delay {diagnostics.get('applied_delay_last_ms')} ms of ROS time"
+        f"\ncommand_link on sim time: applied delay {diagnostics.get('applied_delay_last_ms')} ms "
+        f"of ROS time"
     )
     assert 500.0 <= float(diagnostics.get("applied_delay_last_ms")) <= 600.0
 

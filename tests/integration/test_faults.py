@@ -205,7 +205,8 @@ class ObserverRig:
 
 def nudge_diagnostics(rig, condition, what, timeout=15.0):
     """Wait for a diagnostics report that satisfies condition, advancing /clock in small steps
-    (``rig.nudge_ns``, crossing no sample) so that the node, which reports that often, reports again."""
+    (``rig.nudge_ns``, crossing no sample) so that the node, which reports that often, reports
+    again."""
     deadline = time.monotonic() + timeout
     base, step = LastStamp.value, 0
     rig.diagnostics.clear()
@@ -297,8 +298,9 @@ def test_late_duplicate_and_far_future_detections_follow_the_stated_rule(rig):
         ),
         "the far-future, late and duplicate counted",
     )
-    # The duplicate is dropped as a duplicate if its sample is still pending, or as late if sensor_2's
-    # detection (another topic, no order across topics) completed and released the sample first.
+    # The duplicate is dropped as a duplicate if its sample is still pending, or as late if
+    # sensor_2's detection (another topic, no order across topics) completed and released the
+    # sample first.
     assert int(diag["late_detections"]) + int(diag["duplicate_detections"]) == dropped_before + 3
 
 
@@ -557,7 +559,8 @@ def run_graph(tmp_path, domain_id, *options: str) -> tuple[dict, str]:
 
 def test_the_graph_captures_with_one_sensor_silent_for_5_s(tmp_path, domain_id):
     """Case 1 on the whole graph: sensor_2 publishes nothing for 5 s of scenario time (10
-    samples of 6.4); the observer fuses sensor_1 alone for them, says so, and the robot captures."""
+    samples of 6.4); the observer fuses sensor_1 alone for them, says so, and the robot
+    captures."""
     result, output = run_graph(tmp_path, domain_id, "--silence", "sensor_2:5:10")
     assert result["captured"], output
     silenced = int(result["sensors"]["sensor_2"]["silenced"])

@@ -121,7 +121,8 @@ def test_graph_6_2a_captures_and_agrees_with_offline(tmp_path, domain_id):
     assert not (tmp_path / "run" / "bag").exists() and "bag" not in result
     offline = simulate(scenario, delay_steps=1, predictor=False)
     print(
-        f"graph: capture {result['capture_time']:.3f} s; offline (n = 1 hold): {offline.capture_time:.3f} s; "
+        f"graph: capture {result['capture_time']:.3f} s; "
+        f"offline (n = 1 hold): {offline.capture_time:.3f} s; "
         f"offline n = 0: {simulate(scenario).capture_time:.3f} s"
     )
     max_age_ms = float(result["robot"]["max_command_age_ms"])

@@ -1,7 +1,6 @@
 """The observer node, fed recorded-style detections by a probe, reproduces the offline
 simulator's observer exactly (same inputs -> same fused estimates and commands)."""
 
-
 import numpy as np
 import pytest
 from geometry_msgs.msg import TwistStamped

@@ -4,10 +4,10 @@ estimates and commands.
 
 Stated tolerance: 1e-9 m on positions, 1e-9 m/s on velocities, 1e-12 rad on commanded
 headings and 1e-12 m/s on commanded speeds (read back from the command's velocity vector,
-whose last bit follows the heading's), at every recorded stamp; the same number of estimates and commands. The observer is
-deterministic given its inputs, so a difference means the filter, the fusion or the law
-changed (or a detection reached it later than its fusion timeout). This is how to check a
-change to the filter against recorded data: run this test, or do by hand what it does
+whose last bit follows the heading's), at every recorded stamp; the same number of estimates and
+commands. The observer is deterministic given its inputs, so a difference means the filter, the
+fusion or the law changed (or a detection reached it later than its fusion timeout). This is how to
+check a change to the filter against recorded data: run this test, or do by hand what it does
 (README, "Replay a run into a changed observer").
 """
 
@@ -148,5 +148,6 @@ def test_replayed_detections_reproduce_the_recorded_estimates_and_commands(
     assert worst_heading <= HEADING_TOL and worst_speed <= SPEED_TOL, (worst_heading, worst_speed)
     print(
         f"{scenario_bag}: {len(targets)} estimates, {len(commands)} commands; worst differences: "
-        f"position {worst_position:.3g} m, velocity {worst_velocity:.3g} m/s, heading {worst_heading:.3g} rad"
+        f"position {worst_position:.3g} m, velocity {worst_velocity:.3g} m/s, heading "
+        f"{worst_heading:.3g} rad"
     )

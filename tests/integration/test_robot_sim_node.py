@@ -117,7 +117,8 @@ def test_wall_time_past_command_starts_motion_on_the_grid(start_node, probe):
         )
     assert robot.truth[-1].header.frame_id == "map" and robot.truth[-1].child_frame_id == "robot"
 
-    # The diagnostics count one late command, its age = effect tick - stamp; a NaN command is rejected.
+    # The diagnostics count one late command, its age = effect tick - stamp; a NaN command is
+    # rejected.
     robot.cmd.publish(nan_command(sent_ns))
     probe.wait_for(
         lambda: robot.diagnostics.get("commands_rejected") == "1", 5.0, "the NaN command rejected"
@@ -125,7 +126,8 @@ def test_wall_time_past_command_starts_motion_on_the_grid(start_node, probe):
     v = robot.diagnostics.values
     print(
         f"\nrobot_sim wall time: command stamped 500 ms before sending took effect at tick "
-        f"{effect_ns / 1e9:.1f} s, {(effect_ns - sent_ns) / 1e6:.1f} ms after sending; diagnostics: {v}"
+        f"{effect_ns / 1e9:.1f} s, {(effect_ns - sent_ns) / 1e6:.1f} ms after sending; "
+        f"diagnostics: {v}"
     )
     assert (
         v["commands_received"],
@@ -161,7 +163,8 @@ class SimClock:
         self.pub.publish(clock_message(now_ns))
 
     def _until(self, condition, what: str, nudge) -> None:
-        """Wait for condition, nudging (re-sending the clock: best effort on the robot's side) every 0.2 s."""
+        """Wait for condition, nudging (re-sending the clock: best effort on the robot's side)
+        every 0.2 s."""
         deadline = time.monotonic() + 5.0
         while not condition():
             if time.monotonic() > deadline:
@@ -181,9 +184,9 @@ class SimClock:
         )
 
     def sync(self, key: str, value: str) -> None:
-        """Barrier: advance the clock in 1 ms steps (crossing no tick) until the robot's diagnostics
-        (published every 1 ms of ROS time) show ``key == value``, e.g. that it has received the
-        commands just sent, so the next tick is sure to see them."""
+        """Barrier: advance the clock in 1 ms steps (crossing no tick) until the robot's
+        diagnostics (published every 1 ms of ROS time) show ``key == value``, e.g. that it has
+        received the commands just sent, so the next tick is sure to see them."""
         base, steps = self.now_ns, iter(range(1, 90))
         self.robot.diagnostics.values = {}
         self._until(
@@ -196,7 +199,8 @@ class SimClock:
 def expected_positions(
     start, speed, commands: dict[int, float], ticks: int
 ) -> list[tuple[float, float]]:
-    """x(k) for k = 0..ticks of (27), the heading set at tick k by ``commands[k]``, still before the first."""
+    """x(k) for k = 0..ticks of (27), the heading set at tick k by ``commands[k]``, still before
+    the first."""
     x, y = start
     heading, out = None, []
     for k in range(ticks + 1):
@@ -260,7 +264,8 @@ def test_sim_time_commands_take_effect_at_their_stamps(start_node, probe):
     print("\nrobot_sim sim time, x(k) for k = 0..20:")
     for k, (p, e) in enumerate(zip(got, expected)):
         print(
-            f"  t = {k * TS:.1f} s  ({p[0]: .6f}, {p[1]: .6f})  expected ({e[0]: .6f}, {e[1]: .6f})"
+            f"  t = {k * TS:.1f} s  ({p[0]: .6f}, {p[1]: .6f})  "
+            f"expected ({e[0]: .6f}, {e[1]: .6f})"
         )
     assert len(got) == 21
     for p, e in zip(got, expected):

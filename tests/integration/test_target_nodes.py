@@ -48,7 +48,8 @@ class DiagnosticsLog(list):
 
 
 def diagnostics_of(probe, node_name: str) -> DiagnosticsLog:
-    """Every DiagnosticStatus named ``node_name`` that the probe receives, as a dict (+ 'stamp')."""
+    """Every DiagnosticStatus named ``node_name`` that the probe receives, as a dict
+    (+ 'stamp')."""
     seen = DiagnosticsLog()
 
     def on_message(msg: DiagnosticArray) -> None:
@@ -136,8 +137,9 @@ def test_sim_clock_runs_ten_times_faster_than_wall_time_monotonically(start_node
     sims = [s for _, s in received]
     steps = np.diff(sims) // (20 * MS)
     print(
-        f"\nsim_clock rate_factor 10, step 0.02: measured factor {factor:.3f} over {wall1 - wall0:.2f} wall s, "
-        f"{len(sims)} messages, {int(np.sum(steps > 1))} advanced more than one step (max {int(steps.max())})"
+        f"\nsim_clock rate_factor 10, step 0.02: measured factor {factor:.3f} over "
+        f"{wall1 - wall0:.2f} wall s, {len(sims)} messages, {int(np.sum(steps > 1))} advanced "
+        f"more than one step (max {int(steps.max())})"
     )
     assert 5.0 < factor < 15.0
     assert all(b > a for a, b in zip(sims, sims[1:])), "/clock went backwards or repeated"
@@ -196,7 +198,8 @@ def test_sim_clock_after_a_stall_slips_one_step_or_catches_up(start_node, probe,
     last = diagnostics[-1]
     print(
         f"\ncatch_up {catch_up}: after a 0.5 s stop /clock advanced {jump} step(s); slipped "
-        f"{last['slipped_steps']}, coalesced {last['coalesced_steps']}, achieved x{last['achieved_rate_factor']}"
+        f"{last['slipped_steps']}, coalesced {last['coalesced_steps']}, achieved "
+        f"x{last['achieved_rate_factor']}"
     )
     if catch_up:
         assert jump >= 30 and last["slipped_steps"] == "0"
@@ -227,7 +230,8 @@ def test_sim_clock_waits_for_subscribers_then_starts(start_node, probe):
         qos(topics.CLOCK_QOS),
     )
     probe.wait_for(lambda: first, 10.0, "the first /clock message")
-    # One subscriber: for a full wall second (10 s of sim time if it were running) the time stays put.
+    # One subscriber: for a full wall second (10 s of sim time if it were running) the time stays
+    # put.
     probe.wait_for(lambda: first[-1][0] - first[0][0] >= 1.0, 10.0, "1 wall second of held /clock")
     assert {s for _, s in first} == {5_000 * MS}
     held = len(first)
@@ -238,8 +242,8 @@ def test_sim_clock_waits_for_subscribers_then_starts(start_node, probe):
     )
     started = next(w for w, s in first if s > 5_000 * MS)
     print(
-        f"\nsim_clock held 5.0 s for {held} messages; advanced {started - second_subscribed:.3f} s after the "
-        f"second subscription"
+        f"\nsim_clock held 5.0 s for {held} messages; "
+        f"advanced {started - second_subscribed:.3f} s after the second subscription"
     )
     assert started > second_subscribed
     assert_clean_exit(node)
@@ -410,7 +414,8 @@ def test_target_truth_on_the_sample_grid_equals_the_motion_model(
                 int(round(float(d["last_stamp"]) * 1e9)) <= d["stamp"]
             )  # never ahead of its clock
     print(
-        f"\ntarget_sim {name} (origin {origin} s): {len(truths)} truths at k*T_s, equal to the motion model"
+        f"\ntarget_sim {name} (origin {origin} s): {len(truths)} truths at k*T_s, equal to the "
+        f"motion model"
     )
     assert_clean_exit(node)
 
@@ -568,7 +573,8 @@ def test_sensors_report_the_seeded_draws_target_then_robot(start_node, probe, tm
                     [detection.range, detection.bearing], reference.measure(position)
                 )
         print(
-            f"\n{name}: {len(received)} detections (every {period} sample), equal to the seeded draws"
+            f"\n{name}: {len(received)} detections (every {period} sample), equal to the seeded "
+            f"draws"
         )
     for node in nodes:
         assert_clean_exit(node)
@@ -661,7 +667,7 @@ def test_sensor_reports_target_alone_and_counts_rejected_truths(start_node, prob
     assert_clean_exit(node)
 
 
-# --------------------------------------------------------------------------- (d) invalid parameters
+# -------------------------------------------------------------------------- (d) invalid parameters
 @pytest.mark.parametrize(
     "exe, args, name",
     [

@@ -1,10 +1,10 @@
 """A backward jump of ROS time (issue 6, case 6): the sim clock restarted, or a bag looping.
 
 Every node of the 6.4 graph runs as its own process on the probe's /clock. The clock runs
-12 samples, jumps back to 0 and runs 12 samples again: each node must reset and say so (``time_resets`` in
-its diagnostics), and the second run must start over as a fresh one would: the target's truths
-from t = 0 again, equal to the first run's, the robot from its start state, the sensors'
-seeded draws from the start of their streams, the observer's tracks anew.
+12 samples, jumps back to 0 and runs 12 samples again: each node must reset and say so
+(``time_resets`` in its diagnostics), and the second run must start over as a fresh one would: the
+target's truths from t = 0 again, equal to the first run's, the robot from its start state, the
+sensors' seeded draws from the start of their streams, the observer's tracks anew.
 """
 
 from __future__ import annotations
@@ -104,8 +104,9 @@ class Graph:
         while not condition():
             if time.monotonic() > deadline:
                 pytest.fail(
-                    f"timed out after {timeout} s waiting for {what}: time_resets {self.resets()}, "
-                    f"estimates {self.estimates}, truths {len(self.target[0])}/{len(self.target[1])}"
+                    f"timed out after {timeout} s waiting for {what}: time_resets "
+                    f"{self.resets()}, estimates {self.estimates}, truths "
+                    f"{len(self.target[0])}/{len(self.target[1])}"
                 )
             self.probe.executor.spin_once(timeout_sec=0.05)
 
@@ -168,8 +169,8 @@ def test_every_node_resets_on_a_backward_time_jump_and_starts_over(start_node, p
     )
     print(
         f"\nfirst run: {len(graph.target[0])} target truths, {graph.estimates[0]} estimates; "
-        f"after the jump: time_resets {graph.resets()}; second run: {len(graph.target[1])} target truths, "
-        f"{len(graph.robot[1])} robot truths, {len(graph.detections[1])} detections, "
+        f"after the jump: time_resets {graph.resets()}; second run: {len(graph.target[1])} target "
+        f"truths, {len(graph.robot[1])} robot truths, {len(graph.detections[1])} detections, "
         f"{graph.estimates[1]} estimates"
     )
 

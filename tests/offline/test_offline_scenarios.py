@@ -17,8 +17,8 @@ def test_robot_captures_the_target_in_every_paper_scenario(name):
     scenario = scenarios.load(name)
     result = simulate(scenario)
     print(
-        f"\n{name}: captured={result.captured} t={result.capture_time} miss={result.miss_distance:.3f} m "
-        f"LOS dev rms={result.los_deviation_rms:.3f} m"
+        f"\n{name}: captured={result.captured} t={result.capture_time} "
+        f"miss={result.miss_distance:.3f} m LOS dev rms={result.los_deviation_rms:.3f} m"
     )
     assert result.captured
     assert result.miss_distance <= scenario.capture_radius
@@ -69,8 +69,8 @@ def test_predictor_gives_smaller_los_deviation_than_no_compensation_in_6_4():
     t_on = np.mean([r.capture_time for r in with_predictor if r.captured])
     t_off = np.mean([r.capture_time for r in without if r.captured])
     print(
-        f"\n6.4 over {MONTE_CARLO_RUNS} runs: LOS deviation rms {dev_on:.3f} m with the predictor, "
-        f"{dev_off:.3f} m without; capture time {t_on:.2f} s vs {t_off:.2f} s; "
+        f"\n6.4 over {MONTE_CARLO_RUNS} runs: LOS deviation rms {dev_on:.3f} m with the "
+        f"predictor, {dev_off:.3f} m without; capture time {t_on:.2f} s vs {t_off:.2f} s; "
         f"captured {sum(r.captured for r in with_predictor)} vs {sum(r.captured for r in without)}"
     )
     assert all(r.captured for r in with_predictor)
@@ -105,7 +105,8 @@ def test_command_delay_is_applied_n_steps_late():
 
 
 def test_paper_law_without_correction_drifts_more_than_with_it():
-    """k = 0 is the paper's law; in discrete time its LOS deviation grows (reported, not hidden)."""
+    """k = 0 is the paper's law; in discrete time its LOS deviation grows (reported, not
+    hidden)."""
     scenario = scenarios.load("6.2a")
     paper = simulate(
         scenario.with_overrides(guidance=scenarios.GuidanceSpec("truth", 0.0)),
@@ -116,8 +117,8 @@ def test_paper_law_without_correction_drifts_more_than_with_it():
         with_centralised=False,
     )
     print(
-        f"\n6.2a ideal state feedback: LOS deviation max {paper.los_deviation_max:.3f} m with k = 0, "
-        f"{corrected.los_deviation_max:.3f} m with k = 0.5"
+        f"\n6.2a ideal state feedback: LOS deviation max {paper.los_deviation_max:.3f} m "
+        f"with k = 0, {corrected.los_deviation_max:.3f} m with k = 0.5"
     )
     assert corrected.los_deviation_max < paper.los_deviation_max
 

@@ -1,4 +1,5 @@
-"""Reference: the scalar-weighted fusion (34)-(37) of one run (FusedEstimate, FusionError shared)."""
+"""Reference: the scalar-weighted fusion (34)-(37) of one run (FusedEstimate, FusionError
+shared)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""Reference: the per-run observer (38)-(43) as it was, on the reference trackers (Command, ObserverStep shared)."""
+"""Reference: the per-run observer (38)-(43) as it was, on the reference trackers (Command,
+ObserverStep shared)."""
 
 from __future__ import annotations
 
@@ -63,7 +64,8 @@ class Observer:
     def predict_target(
         self, target_state: ArrayLike, target_covariance: ArrayLike
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """X_T(k+n|k), P_T(k+n|k) of the n-step Kalman predictor (40)-(41), n = prediction_steps."""
+        """X_T(k+n|k), P_T(k+n|k) of the n-step Kalman predictor (40)-(41),
+        n = prediction_steps."""
         return predict_n_steps(
             target_state,
             target_covariance,

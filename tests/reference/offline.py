@@ -1,4 +1,5 @@
-"""Reference: the per-run offline simulator as it was (scalar loop; History, SimulationResult shared)."""
+"""Reference: the per-run offline simulator as it was (scalar loop; History, SimulationResult
+shared)."""
 
 from __future__ import annotations
 

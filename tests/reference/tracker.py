@@ -1,4 +1,5 @@
-"""Reference: one object's tracker of one run on filterpy EKFs, as it was (TrackEstimate shared)."""
+"""Reference: one object's tracker of one run on filterpy EKFs, as it was (TrackEstimate
+shared)."""
 
 from __future__ import annotations
 

@@ -130,7 +130,8 @@ def test_history_steps_truncates_the_record_but_not_the_runs():
 def test_effect_steps_with_jitter():
     ts = 0.5
     u = np.array([0.0, 0.2, 0.49, 0.5, 0.7, -0.3])
-    # n = 2: the link delays by T_s + u; the robot acts at its first tick after arrival, never before t_{k+2}.
+    # n = 2: the link delays by T_s + u; the robot acts at its first tick after arrival,
+    # never before t_{k+2}.
     assert effect_steps(10, 2, True, u, ts).tolist() == [12, 12, 12, 13, 13, 12]
     # without the predictor the stamp is t_k: an early arrival acts at the tick after it arrived
     assert effect_steps(10, 2, False, np.array([-0.3, -0.6]), ts).tolist() == [11, 11]

@@ -128,7 +128,8 @@ def test_rate_search_rejects_bad_settings():
         stats.RateSearch(rel_tol=0.0)
 
 
-# ------------------------------------------------------------------ latency matching (pure parts of the probe)
+# ------------------------------------------------------------------ latency matching
+# (pure parts of the probe)
 def test_header_stamp_from_cdr_bytes():
     little = (
         bytes([0, 1, 0, 0]) + (12).to_bytes(4, "little", signed=True) + (345).to_bytes(4, "little")

@@ -1,4 +1,5 @@
-"""los_observer.observer.core.coasting: when the observer coasts, when it withholds commands, when it stops."""
+"""los_observer.observer.core.coasting: when the observer coasts, when it withholds commands,
+when it stops."""
 
 from los_observer.observer.core.coasting import Coasting
 

@@ -112,7 +112,7 @@ def test_reject_counts_unreadable_messages_and_full_queue_rejects():
     assert (s.received, s.rejected, s.pending) == (4, 2, 2)
 
 
-# --------------------------------------------------------------------------- ScheduledRobot: the grid
+# ------------------------------------------------------------------------ ScheduledRobot: the grid
 def robot(speed=2.0, origin=0, start=(1.0, -1.0), **kwargs):
     return ScheduledRobot(RobotKinematics(start, speed), CommandSchedule(), T, origin, **kwargs)
 
@@ -152,7 +152,7 @@ def test_origin_far_in_the_past_skips_to_now():
     assert len(r2.advance(10 * S)) == 101 and r2.skipped_ticks == 0  # within the lag: catches up
 
 
-# --------------------------------------------------------------------------- ScheduledRobot: motion
+# -------------------------------------------------------------------------- ScheduledRobot: motion
 @pytest.mark.parametrize("speed", [2.0, -3.0])
 def test_robot_waits_then_moves_v_ts_per_tick_from_the_command_stamp(speed):
     """Early command stamped t_5: x(0..5) = start, then x(k+1) = x(k) + v_R T_s (cos, sin)."""

@@ -25,7 +25,8 @@ def joint_local_covariances(seed: int, n_sensors: int, dim: int = 4) -> np.ndarr
 
 
 def test_cross_covariance_hand_values():
-    # P12 = 0.5 I, F(1), no process noise, sensor 1 with I - K1 H1 = diag(0.5, 1, 0.5, 1), sensor 2 silent.
+    # P12 = 0.5 I, F(1), no process noise, sensor 1 with I - K1 H1 = diag(0.5, 1, 0.5, 1),
+    # sensor 2 silent.
     update_1 = np.diag([0.5, 1.0, 0.5, 1.0])
     result = propagate_cross_covariance(
         0.5 * np.eye(4), transition_matrix(1.0), np.zeros((4, 4)), update_1, np.eye(4)

@@ -149,7 +149,8 @@ def maybe(good: st.SearchStrategy, bad: st.SearchStrategy) -> st.SearchStrategy:
 
 
 def attempt(function, *args, **kwargs):
-    """function(...), or None when it raised ConversionError; any other exception fails the test."""
+    """function(...), or None when it raised ConversionError; any other exception fails the
+    test."""
     try:
         return function(*args, **kwargs)
     except ConversionError as error:
@@ -318,7 +319,7 @@ def test_odometry_round_trip_is_bit_exact(state, cov, stamp, yaw):
         assert bits(got_cov[np.ix_(block, block)]) == bits(cov[np.ix_(block, block)])
 
 
-# --------------------------------------------------------------------------- 1. builders: detections
+# ------------------------------------------------------------------------- 1. builders: detections
 good_detections = st.builds(
     Detection, st.sampled_from([cv.TARGET_ID, cv.ROBOT_ID]) | uint32, any_floats, any_floats
 )
@@ -1231,7 +1232,8 @@ def _check_loads_or_scenario_error(raw) -> None:
     )
 )
 def test_from_mapping_of_any_nested_mapping(raw):
-    """Property: any nested mapping (or non-mapping) loads or raises ScenarioError, nothing else."""
+    """Property: any nested mapping (or non-mapping) loads or raises ScenarioError, nothing
+    else."""
     _check_loads_or_scenario_error(raw)
 
 

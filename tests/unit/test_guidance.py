@@ -58,7 +58,8 @@ def test_saturation_flag_when_assumption_3_1_fails():
 def test_radial_speed_is_positive_and_los_rates_match(
     sigma, r_target, robot_fraction, v_target, speed_ratio, negative, theta_target
 ):
-    """Theorem 3.1's premise: on the LOS, both branches move the robot outward toward the target."""
+    """Theorem 3.1's premise: on the LOS, both branches move the robot outward toward the
+    target."""
     v_robot = (-1 if negative else 1) * speed_ratio * v_target
     direction = np.array([math.cos(sigma), math.sin(sigma)])
     r_robot = robot_fraction * r_target

@@ -15,7 +15,7 @@ DEG = PI / 180.0
 angles = st.floats(-PI, PI)
 
 
-# --------------------------------------------------------------------------- before the first command
+# ------------------------------------------------------------------------ before the first command
 def test_holds_still_until_first_command():
     """step() without a heading command keeps the start position and speed 0."""
     robot = RobotKinematics((2.0, -3.0), speed=5.0, initial_heading=0.7)
@@ -70,7 +70,8 @@ def test_step_is_equation_27(speed, heading, ts, x0, y0):
 
 
 def test_step_returns_and_stores_state():
-    """step() returns the new state, which is also robot.state; the heading persists between steps."""
+    """step() returns the new state, which is also robot.state; the heading persists between
+    steps."""
     robot = RobotKinematics((0.0, 0.0), speed=1.0)
     robot.apply_heading(PI, 1.0)
     returned = robot.step(1.0)
@@ -116,7 +117,8 @@ def test_turn_limit_wraps_across_pi():
 
 
 def test_turn_limit_wraps_across_pi_in_small_steps():
-    """At 5 deg per step, 170 deg -> -170 deg goes 175, 180, -175, -170 (always counter-clockwise)."""
+    """At 5 deg per step, 170 deg -> -170 deg goes 175, 180, -175, -170 (always
+    counter-clockwise)."""
     robot = RobotKinematics((0.0, 0.0), speed=1.0, max_turn_rate=50 * DEG)  # 5 deg per 0.1 s step
     robot.apply_heading(170 * DEG, 0.1)
     headings = [robot.apply_heading(-170 * DEG, 0.1) for _ in range(5)]
@@ -144,7 +146,8 @@ def test_turn_limit_scales_with_sample_time():
 @settings(max_examples=150)
 @given(angles, angles, st.floats(0.01, 5.0), st.floats(0.01, 1.0))
 def test_turn_limit_property(start, command, max_rate, ts):
-    """Property: the turn is along the shorter way, at most max_turn_rate * T_s, exact if within it."""
+    """Property: the turn is along the shorter way, at most max_turn_rate * T_s, exact if within
+    it."""
     robot = RobotKinematics((0.0, 0.0), speed=1.0, max_turn_rate=max_rate)
     robot.apply_heading(start, ts)
     before = robot.state.heading

@@ -125,7 +125,8 @@ def test_same_seed_same_decisions_other_seed_other_decisions():
 
 
 def test_drop_decisions_do_not_depend_on_the_jitter_setting():
-    """Each push draws (drop, jitter) whatever the settings: the same seed drops the same messages."""
+    """Each push draws (drop, jitter) whatever the settings: the same seed drops the same
+    messages."""
     a, b = DelayLine(0.1, 0.0, 0.3, seed=9), DelayLine(0.1, 0.05, 0.3, seed=9)
     dropped_a = [a.push(i, 0) is None for i in range(500)]
     dropped_b = [b.push(i, 0) is None for i in range(500)]

@@ -92,7 +92,8 @@ def test_range_bearing_from_origin_hand_value():
 
 
 def test_range_bearing_from_non_origin_sensor_hand_value():
-    """(4, 6) seen from (1, 2) is the same 3-4-5 triangle; (-2, -2) from (1, 2) is (5, atan2(-4, -3))."""
+    """(4, 6) seen from (1, 2) is the same 3-4-5 triangle; (-2, -2) from (1, 2) is
+    (5, atan2(-4, -3))."""
     np.testing.assert_allclose(
         range_bearing((4.0, 6.0), (1.0, 2.0)), [5.0, math.atan2(4.0, 3.0)], rtol=1e-15
     )
@@ -199,7 +200,7 @@ def test_residual_accepts_flat_vectors_and_does_not_modify_inputs():
     np.testing.assert_array_equal(predicted, before[1])
 
 
-# --------------------------------------------------------------------------- inverse and covariance
+# -------------------------------------------------------------------------- inverse and covariance
 @settings(max_examples=150)
 @given(coord, coord, coord, coord)
 def test_position_from_range_bearing_inverts_range_bearing(x, y, sx, sy):

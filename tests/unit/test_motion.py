@@ -46,7 +46,8 @@ def _circle(clockwise):
 
 
 def test_circle_quarter_period_counter_clockwise():
-    """ccw from (50, 50) about (40, 50): after a quarter period (pi r / 2v) it is at (40, 60), heading -x."""
+    """ccw from (50, 50) about (40, 50): after a quarter period (pi r / 2v) it is at (40, 60),
+    heading -x."""
     quarter = 2 * PI * 10.0 / 2.0 / 4.0
     s = _circle(False).state(quarter)
     assert (s.x, s.y) == pytest.approx((40.0, 60.0), abs=1e-9)
@@ -80,7 +81,8 @@ def test_circle_initial_phase_sets_start():
 @settings(max_examples=100)
 @given(st.floats(0.0, 500.0), st.booleans())
 def test_circle_on_circle_constant_speed_heading_perpendicular(t, clockwise):
-    """Property: on the circle, speed constant, velocity perpendicular to the radius, sense of turn."""
+    """Property: on the circle, speed constant, velocity perpendicular to the radius, sense of
+    turn."""
     motion = _circle(clockwise)
     s = motion.state(t)
     rx, ry = s.x - 40.0, s.y - 50.0
@@ -90,7 +92,8 @@ def test_circle_on_circle_constant_speed_heading_perpendicular(t, clockwise):
     assert (s.vx, s.vy) == pytest.approx(
         (2.0 * math.cos(s.heading), 2.0 * math.sin(s.heading)), abs=1e-12
     )
-    # z-component of r x v: positive for counter-clockwise, negative for clockwise (angular rate sign)
+    # z-component of r x v: positive for counter-clockwise, negative for clockwise (angular
+    # rate sign)
     cross = rx * s.vy - ry * s.vx
     assert cross == pytest.approx(-20.0 if clockwise else 20.0, rel=1e-9)
 
@@ -141,7 +144,8 @@ TVH = dict(
 
 @pytest.mark.parametrize("t", [0.0, 0.5, 3.0, 17.25, 123.4])
 def test_time_varying_heading_formula(t):
-    """theta(t) = heading0 + amplitude sin(w t) + heading_rate t, and the state's heading is theta(t)."""
+    """theta(t) = heading0 + amplitude sin(w t) + heading_rate t, and the state's heading is
+    theta(t)."""
     motion = TimeVaryingHeadingMotion(**TVH)
     expected = 1.2 + 0.8 * math.sin(0.1 * t) + 0.01 * t
     assert motion.heading(t) == pytest.approx(expected, abs=1e-12)
@@ -275,7 +279,7 @@ def test_waypoints_rejects_bad_points(points):
         WaypointMotion(points, speed=1.0)
 
 
-# --------------------------------------------------------------------------- make_motion and fields
+# -------------------------------------------------------------------------- make_motion and fields
 SPECS = {
     "circle": MotionSpec(
         "circle",
@@ -307,7 +311,8 @@ SPECS = {
 
 @pytest.mark.parametrize("kind", sorted(MOTION_FIELDS))
 def test_make_motion_builds_each_type(kind):
-    """make_motion builds the registered class, starting at the spec's start_position with its speed."""
+    """make_motion builds the registered class, starting at the spec's start_position with its
+    speed."""
     spec = SPECS[kind]
     motion = make_motion(spec)
     assert type(motion) is MOTION_MODELS[kind]

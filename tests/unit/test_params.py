@@ -54,7 +54,8 @@ def test_waypoints_travel_flattened():
 
 def test_observer_parameters_carry_the_estimator():
     """The node runs the scenario's estimator: the paper's on the paper's files, the default
-    estimator's settings otherwise (a node that fell back to its own defaults would run another)."""
+    estimator's settings otherwise (a node that fell back to its own defaults would run
+    another)."""
     paper = params.observer_parameters(scenarios.load("6.4"))
     assert (
         paper["fusion"],

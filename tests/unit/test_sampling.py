@@ -44,7 +44,8 @@ def test_negative_origin_is_the_first_grid_point_at_or_after_the_start():
 
 
 def test_scenario_time_equals_the_offline_simulators_k_times_ts():
-    """Bit for bit (k * ts, as los_observer.simulation.offline computes it), with the origin on the grid."""
+    """Bit for bit (k * ts, as los_observer.simulation.offline computes it), with the origin on the
+    grid."""
     grid = SampleGrid(0.1, 300 * MS)
     assert grid.first_index == 3
     for k in range(3, 200):
@@ -229,7 +230,10 @@ def test_stored_positions_are_copies():
 
 
 def test_sampling_is_pure():
-    code = "import sys, los_target_sim.core.sampling; assert 'rclpy' not in sys.modules, 'sampling imported rclpy'"
+    code = (
+        "import sys, los_target_sim.core.sampling; "
+        "assert 'rclpy' not in sys.modules, 'sampling imported rclpy'"
+    )
     subprocess.run([sys.executable, "-c", code], check=True)
 
 

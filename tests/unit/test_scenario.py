@@ -126,7 +126,8 @@ def test_paper_values_match_equations_table_and_are_marked_paper(
 
 @pytest.mark.parametrize("name", ["6.1cw", "6.1ccw"])
 def test_6_1_circle_starts_at_paper_target_start(name):
-    """6.1: the circle's start_position (centre + radius at initial_phase) is the paper's (50, 50)."""
+    """6.1: the circle's start_position (centre + radius at initial_phase) is the paper's
+    (50, 50)."""
     start = load(name).target.motion.start_position
     assert start == pytest.approx((50.0, 50.0), abs=1e-9)
 
@@ -348,7 +349,8 @@ def test_robot_farther_than_target_is_rejected():
 
 @pytest.mark.parametrize("index, rate", [(0, 3.0), (1, 3.0), (1, 20.0), (0, 7.0)])
 def test_sensor_rate_not_whole_multiple_of_sample_time_is_rejected(index, rate):
-    """With T_s = 0.1 s, periods 1/3 s, 1/7 s or 0.05 s are not whole multiples: error names sensors[i].rate."""
+    """With T_s = 0.1 s, periods 1/3 s, 1/7 s or 0.05 s are not whole multiples: error names
+    sensors[i].rate."""
     raw = raw_of("6.2a")
     raw["sensors"][index]["rate"] = rate
     with pytest.raises(ScenarioError) as error:

@@ -97,7 +97,8 @@ def test_zero_noise_hand_value():
 )
 def test_bearing_in_half_open_interval_and_range_non_negative(x, y, sigma_bearing, seed):
     """Property: bearing in (-pi, pi] and range >= 0 even with large noise, and with
-    sub-ulp bearing noise (see test_reflected_bearing_one_ulp_above_pi_is_not_reported_as_minus_pi)."""
+    sub-ulp bearing noise (see
+    test_reflected_bearing_one_ulp_above_pi_is_not_reported_as_minus_pi)."""
     sensor = _sensor(sigma_range=10.0, sigma_bearing=sigma_bearing, seed=seed, position=(0.0, 0.0))
     for _ in range(20):
         rng, bearing = sensor.measure((x, y))
@@ -125,7 +126,8 @@ def test_negative_range_draw_is_reflected_through_the_sensor():
     """Point 0.01 m east, sigma_range 5: negative draws become |r| at bearing + pi, same point.
 
     The reconstructed points lie on the x-axis and their x is N(0.01, 5^2) -- i.e. the reflected
-    measurement is the same point as the signed noisy range would give (plain |r| would bias x to ~+4).
+    measurement is the same point as the signed noisy range would give (plain |r| would bias
+    x to ~+4).
     """
     sensor = _sensor(sigma_range=5.0, sigma_bearing=0.0, seed=99, position=(0.0, 0.0))
     z = _draws(sensor, (0.01, 0.0), N_DRAWS)
@@ -175,7 +177,8 @@ def test_from_spec_without_run_seed_uses_spec_seed():
 
 
 def test_from_spec_run_seed_differs_and_is_reproducible():
-    """A run_seed changes the draws, the same run_seed repeats them, another run_seed differs again."""
+    """A run_seed changes the draws, the same run_seed repeats them, another run_seed differs
+    again."""
     base = _draws(RangeBearingSensor.from_spec(SPEC, 1), (0.0, 0.0), 20)
     run5 = _draws(RangeBearingSensor.from_spec(SPEC, 1, run_seed=5), (0.0, 0.0), 20)
     run5_again = _draws(RangeBearingSensor.from_spec(SPEC, 1, run_seed=5), (0.0, 0.0), 20)

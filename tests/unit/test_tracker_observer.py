@@ -156,7 +156,7 @@ def test_target_prediction_is_the_n_step_predictor_and_off_without_predictor():
     assert off.command(0.0, target, np.eye(4), np.zeros(4)).stamp == 0.0
 
 
-def test_adaptive_compensation_weighs_the_prediction_by_the_displacement_against_the_position_noise():
+def test_adaptive_compensation_weighs_prediction_by_displacement_against_position_noise():
     from los_observer.observer.core.commander import prediction_weight
 
     state = np.array([[0.0, 1.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0]])

@@ -47,10 +47,12 @@ class MessageDefinitions:
         self.prefixes = [Path(p) for p in ament_prefixes]
 
     def definition(self, msgtype: str) -> tuple[str, str]:
-        """(ros2msg definition text, RIHS01 hash) of ``pkg/msg/Type``. Raises BagError if unknown."""
+        """(ros2msg definition text, RIHS01 hash) of ``pkg/msg/Type``. Raises BagError if
+        unknown."""
         if not _TYPE_NAME.match(msgtype):
             raise BagError(
-                f"message type {msgtype!r}: not a pkg/msg/Type name (services and actions are not recorded)"
+                f"message type {msgtype!r}: not a pkg/msg/Type name "
+                f"(services and actions are not recorded)"
             )
         for _ in range(64):  # each round registers one missing (nested) type
             try:
@@ -80,7 +82,8 @@ def _missing_type(error: Exception, fallback: str) -> str:
 
 
 def qos_from_mapping(profile: Mapping[str, object]) -> Qos:
-    """A rosbags Qos from rosbag2's v9 mapping (names such as 'reliable', durations in sec/nsec)."""
+    """A rosbags Qos from rosbag2's v9 mapping (names such as 'reliable', durations in
+    sec/nsec)."""
     return parse_qos([dict(profile)])[0]
 
 
@@ -375,7 +378,8 @@ def format_info(bag: BagInfo) -> str:
             else "no QoS recorded"
         )
         lines.append(
-            f"{'Topic information: ' if i == 0 else ' ' * 19}Topic: {topic.name:<{width}} | Type: {topic.msgtype} | "
+            f"{'Topic information: ' if i == 0 else ' ' * 19}Topic: {topic.name:<{width}} | "
+            f"Type: {topic.msgtype} | "
             f"Count: {topic.count} | Serialization Format: {topic.serialization_format} | "
             f"QoS: {qos_text}"
         )

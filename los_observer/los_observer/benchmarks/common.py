@@ -41,7 +41,8 @@ def machine_line() -> str:
         if k in os.environ
     )
     return (
-        f"{datetime.now(UTC).strftime('%Y-%m-%d %H:%M UTC')}; {os.cpu_count()} cores, {cpu_model()}, "
+        f"{datetime.now(UTC).strftime('%Y-%m-%d %H:%M UTC')}; "
+        f"{os.cpu_count()} cores, {cpu_model()}, "
         f"Python {platform.python_version()}, numpy {numpy.__version__}{blas}{load}"
     )
 

@@ -1,7 +1,8 @@
 """``los_bench_latency``: wall-clock latency from a detection to its command on robot/cmd,
 through the real graph at zero injected delay, against the floor of one relay hop.
 
-    los_bench_latency                        # 6.2a, n = 0, rate x1, until capture (45 s sim at most)
+    los_bench_latency                        # 6.2a, n = 0, rate x1, until capture
+                                             # (45 s sim at most)
     los_bench_latency --scenario 6.4 --rate 2 --time-limit 30
 
 It runs ``los_graph SCENARIO --delay-steps 0 --no-record`` (every node its own process, sim time)
@@ -46,7 +47,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--time-limit",
         type=float,
         default=45.0,
-        help="sim seconds at most (6.2a captures at 41.1 s; a run that does not capture stops here)",
+        help=(
+            "sim seconds at most (6.2a captures at 41.1 s; a run that does not capture stops here)"
+        ),
     )
     parser.add_argument(
         "--idle-pings", type=float, default=3.0, help="wall seconds of pings before the graph"
@@ -97,7 +100,8 @@ def run(args: argparse.Namespace, argv) -> int:
     result = graph.result
     if result is None or result.get("failure"):
         print(
-            f"{PROG}: error: the graph failed: {result.get('failure') if result else graph.stderr[-2000:]}",
+            f"{PROG}: error: the graph failed: "
+            f"{result.get('failure') if result else graph.stderr[-2000:]}",
             file=sys.stderr,
         )
         probe.close()
@@ -129,12 +133,13 @@ def run(args: argparse.Namespace, argv) -> int:
     )
     first_samples = ", ".join(f"{v * 1e3:.1f}" for v in startup)
     summary = (
-        f"End to end / floor (during the run): p50 {common.fmt(ratio, 2)}x, p99 {common.fmt(ratio99, 2)}x. "
-        f"Samples without a command on robot/cmd: {unanswered}. Graph counters: robot commands_late "
-        f"{robot.get('commands_late', '-')} (n = 0: a command arriving after its stamp's /clock tick), "
-        f"max_command_age_ms {robot.get('max_command_age_ms', '-')}, observer fused_with_missing_sensor "
-        f"{observer.get('fused_with_missing_sensor', '-')}. The first three samples (left out above): "
-        f"{first_samples} ms end to end."
+        f"End to end / floor (during the run): p50 {common.fmt(ratio, 2)}x, p99 "
+        f"{common.fmt(ratio99, 2)}x. Samples without a command on robot/cmd: {unanswered}. Graph "
+        f"counters: robot commands_late {robot.get('commands_late', '-')} (n = 0: a command "
+        f"arriving after its stamp's /clock tick), max_command_age_ms "
+        f"{robot.get('max_command_age_ms', '-')}, observer fused_with_missing_sensor "
+        f"{observer.get('fused_with_missing_sensor', '-')}. The first three samples (left out "
+        f"above): {first_samples} ms end to end."
     )
     lines = [
         common.header(

@@ -3,8 +3,8 @@
     los_bench_observer                       # N = 1, 2, 4, 8, 16; 300 timed steps after 50 warm-up
     los_bench_observer --sizes 2 4 --steps 1000 --scenario 6.4
 
-One step is ``Observer.step`` (los_observer.observer.core.observer) as the observer node runs it per
-sample: the target and the robot tracker (N local EKFs, the cross-covariance of every pair
+One step is ``Observer.step`` (los_observer.observer.core.observer) as the observer node runs it
+per sample: the target and the robot tracker (N local EKFs, the cross-covariance of every pair
 (34), the scalar-weighted fusion (35)-(37)) and the LOS command, without and with the
 centralised EKF (the node runs without it; the offline simulator with it). The configuration
 is the scenario's (``ObserverConfig.from_scenario``) with its N sensors replaced by N sensors
@@ -269,14 +269,15 @@ def format_table(rows: list[dict], args: argparse.Namespace, argv) -> str:
     growth = (
         f"Growth t ~ N^a of the median (log-log least squares): without the centralised EKF a = "
         f"{growth_text(rows, 'fused')} over all N, {growth_text(rows, 'fused', 4)} over N >= 4, "
-        f"{growth_text(rows, 'fused', largest[0])} from N = {largest[0]} to {largest[-1]}; with it a = "
-        f"{growth_text(rows, 'central')}, {growth_text(rows, 'central', 4)}, "
+        f"{growth_text(rows, 'fused', largest[0])} from N = {largest[0]} to {largest[-1]}; with "
+        f"it a = {growth_text(rows, 'central')}, {growth_text(rows, 'central', 4)}, "
         f"{growth_text(rows, 'central', largest[0])}."
     )
     setup = (
-        f"Observer.step (target + robot trackers and the LOS command) on scenario {args.scenario}'s settings, "
-        f"N sensors on a {args.radius:g} m circle around the target's start, {args.steps} timed steps after "
-        f"{args.warmup} warm-up, measurements from default_rng({args.seed})."
+        f"Observer.step (target + robot trackers and the LOS command) on scenario "
+        f"{args.scenario}'s settings, N sensors on a {args.radius:g} m circle around the target's "
+        f"start, {args.steps} timed steps after {args.warmup} warm-up, measurements from "
+        f"default_rng({args.seed})."
     )
     return "\n".join(
         [

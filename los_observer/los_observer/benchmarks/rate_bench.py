@@ -11,11 +11,11 @@ fused_with_missing_sensor == 0``, the clock's achieved rate factor is at least 9
 (sim_clock slows down rather than jump when the machine falls behind), the run did not fail
 and the robot applied commands.
 The table also shows superseded commands, robot command timeouts and whether the capture
-equals the offline simulator's: the test is necessary for an exact run, not sufficient. With ``--repeats k`` a rate passes
-only if all k runs pass. The search (benchmarks.stats.RateSearch) doubles the rate while it
-passes, then bisects between the highest pass and the lowest fail until they are within
-``--tolerance`` of each other or ``--max-runs`` rates were tried. Printed: every tried rate with
-its counters, and the answer.
+equals the offline simulator's: the test is necessary for an exact run, not sufficient. With
+``--repeats k`` a rate passes only if all k runs pass. The search (benchmarks.stats.RateSearch)
+doubles the rate while it passes, then bisects between the highest pass and the lowest fail until
+they are within ``--tolerance`` of each other or ``--max-runs`` rates were tried. Printed: every
+tried rate with its counters, and the answer.
 """
 
 from __future__ import annotations
@@ -51,7 +51,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--time-limit",
         type=float,
         default=40.0,
-        help="sim seconds per run (6.4 captures at 23.84 s; a run that does not capture stops here)",
+        help=(
+            "sim seconds per run (6.4 captures at 23.84 s; a run that does not capture stops here)"
+        ),
     )
     parser.add_argument(
         "--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: the environment's)"
@@ -185,8 +187,8 @@ def main(argv: list[str] | None = None) -> int:
             ):
                 strict.append(rate)
             print(
-                f"  x{rate:g} run {repeat + 1}: {'pass' if ok else 'FAIL'} (late {c['late']}, missing "
-                f"{c['missing']})",
+                f"  x{rate:g} run {repeat + 1}: {'pass' if ok else 'FAIL'} (late {c['late']}, "
+                f"missing {c['missing']})",
                 file=sys.stderr,
                 flush=True,
             )
@@ -217,11 +219,11 @@ def main(argv: list[str] | None = None) -> int:
         rows,
     )
     exact_text = (
-        f" Also exact (capture at the offline simulator's {offline_capture:.2f} s, no superseded command, "
-        f"no command timeout) up to x{max(strict):g} among the rates tried."
+        f" Also exact (capture at the offline simulator's {offline_capture:.2f} s, no superseded "
+        f"command, no command timeout) up to x{max(strict):g} among the rates tried."
         if strict and offline_capture
-        else " No passing run was also exact (the offline simulator's capture, no superseded command, "
-        "no command timeout)."
+        else " No passing run was also exact (the offline simulator's capture, no superseded "
+        "command, no command timeout)."
     )
     bracket = (
         f"the lowest failing rate tried was x{search.lowest_fail:g}"
@@ -229,8 +231,9 @@ def main(argv: list[str] | None = None) -> int:
         else f"no rate up to x{args.max_rate:g} failed"
     )
     setup = (
-        f"Scenario {args.scenario} (n = 2, predictor) through `los_graph --no-record`; doubling from "
-        f"x{args.start:g}, then bisection to {args.tolerance:.0%}; {args.repeats} run(s) per rate."
+        f"Scenario {args.scenario} (n = 2, predictor) through `los_graph --no-record`; doubling "
+        f"from x{args.start:g}, then bisection to {args.tolerance:.0%}; {args.repeats} run(s) per "
+        f"rate."
     )
     lines = [
         common.header(

@@ -67,7 +67,10 @@ def build_parser() -> argparse.ArgumentParser:
         "--time-limit",
         type=float,
         default=45.0,
-        help="sim seconds at most (6.4 captures at 23.4 s with n = 0, 6.2a at 41.1 s; a run that does not capture stops here)",
+        help=(
+            "sim seconds at most (6.4 captures at 23.4 s with n = 0, 6.2a at 41.1 s; a run that "
+            "does not capture stops here)"
+        ),
     )
     parser.add_argument(
         "--no-probe", action="store_true", help="no latency probe (CPU and capture only)"
@@ -270,15 +273,17 @@ def format_tables(rows: list[dict], args, scenario, argv) -> str:
         )
     fits = [(r["k"], r["cpu_total"]) for r in rows if r["cpu_total"] > 0]
     growth = (
-        f"CPU of all processes grows as K^{stats.growth_exponent(*zip(*fits)):.2f} (log-log fit over K)."
+        f"CPU of all processes grows as K^{stats.growth_exponent(*zip(*fits)):.2f} "
+        f"(log-log fit over K)."
         if len({k for k, _ in fits}) >= 2
         else ""
     )
     setup = (
-        f"Scenario {scenario.name}, n = {args.delay_steps}, rate x{args.rate:g}, no bag; K groups of "
-        f"{len(scenario.sensors) + 4} nodes in /g1 ... /gK (K = 1: the root namespace), one sim_clock, the "
-        "launcher's monitors; per kind the mean over its processes of (CPU while the clock ran) / (that wall "
-        f"time), 100 % = one core of {os.cpu_count()}; the probe: its CPU over the launcher's whole wall time."
+        f"Scenario {scenario.name}, n = {args.delay_steps}, rate x{args.rate:g}, no bag; K groups "
+        f"of {len(scenario.sensors) + 4} nodes in /g1 ... /gK (K = 1: the root namespace), one "
+        "sim_clock, the launcher's monitors; per kind the mean over its processes of (CPU while "
+        f"the clock ran) / (that wall time), 100 % = one core of {os.cpu_count()}; the probe: its "
+        f"CPU over the launcher's whole wall time."
     )
     return "\n".join(
         [
@@ -311,7 +316,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     if args.delay_steps and not args.no_probe:
         print(
-            f"{PROG}: note: with n > 0 a command's stamp is not its sample's; latency needs --delay-steps 0",
+            f"{PROG}: note: with n > 0 a command's stamp is not its sample's; latency needs "
+            f"--delay-steps 0",
             file=sys.stderr,
         )
         args.no_probe = True

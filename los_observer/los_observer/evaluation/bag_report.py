@@ -1,6 +1,7 @@
 """``los_bag_report``: the result table and plots of a run, computed from its bag alone.
 
-    los_bag_report runs/graph_6.4_<time>/bag                 # table; report.png in runs/graph_6.4_<time>/
+    los_bag_report runs/graph_6.4_<time>/bag                 # table; report.png in
+                                                             # runs/graph_6.4_<time>/
     los_bag_report BAG --scenario 6.4 --out /tmp/r --json /tmp/r/result.json
 
 A bag of a ``los_graph`` run (rosbag2, MCAP, CDR) carries the scenario it ran in its
@@ -143,7 +144,8 @@ class RunSeries:
 
 # --------------------------------------------------------------------------- reading
 def load_scenario(scenario: scenarios.Scenario | str | Path) -> scenarios.Scenario:
-    """A Scenario as given, or loaded from a bundled name or a YAML path (ScenarioError if invalid)."""
+    """A Scenario as given, or loaded from a bundled name or a YAML path (ScenarioError if
+    invalid)."""
     return scenario if isinstance(scenario, scenarios.Scenario) else scenarios.load(scenario)
 
 
@@ -206,7 +208,10 @@ def read_bag(
             try:
                 if scenario is not None:
                     chosen = load_scenario(scenario)
-                    source = f"--scenario {chosen.name if isinstance(scenario, scenarios.Scenario) else scenario}"
+                    source = (
+                        f"--scenario "
+                        f"{chosen.name if isinstance(scenario, scenarios.Scenario) else scenario}"
+                    )
                 else:
                     chosen, source = (
                         run_info.scenario_from_custom_data(custom, f"bag {path}"),

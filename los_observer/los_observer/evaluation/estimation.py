@@ -1,5 +1,5 @@
-"""Evaluation of batched Monte Carlo runs (``los_observer.simulation.batch.BatchResult``): estimation
-accuracy against the posterior Cramer-Rao bound, filter consistency (NEES) and guidance.
+"""Evaluation of batched Monte Carlo runs (``los_observer.simulation.batch.BatchResult``):
+estimation accuracy against the posterior Cramer-Rao bound, filter consistency (NEES) and guidance.
 
 **PCRB.** For linear dynamics with additive Gaussian noise, X(k+1) = F X(k) + G w(k), the
 information matrix of the bound follows (Tichavsky et al. 1998)
@@ -472,7 +472,8 @@ class EstimationMetrics:
     intervals: dict[str, tuple[float, float]] = field(default_factory=dict)
 
     def summary(self, series: bool = False) -> dict[str, Any]:
-        """Nested JSON-serialisable dict (NaN -> None); ``series`` adds the (K,) arrays as lists."""
+        """Nested JSON-serialisable dict (NaN -> None); ``series`` adds the (K,) arrays as
+        lists."""
         return to_json(
             {
                 "runs": self.runs,

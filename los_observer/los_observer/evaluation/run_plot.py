@@ -1,8 +1,8 @@
 """Figures of a run: trajectories like the paper's Figures 2-7, and estimation errors.
 
 The drawing works on plain arrays (state rows [x, vx, y, vy], one per sample), so the offline
-simulator (``plot_trajectories``) and the bag report (``los_observer.evaluation.bag_report``) draw the
-same figure: ``draw_trajectory_axes`` and ``draw_error_axes`` fill one axes each, and
+simulator (``plot_trajectories``) and the bag report (``los_observer.evaluation.bag_report``) draw
+the same figure: ``draw_trajectory_axes`` and ``draw_error_axes`` fill one axes each, and
 ``plot_run`` puts both side by side in one PNG.
 """
 
@@ -29,7 +29,10 @@ LOS_LINES = 8  # about this many observer-target lines of sight are drawn
 def trajectory_title(scenario: Scenario, delay_steps: int, predictor: bool) -> str:
     """'Scenario 6.4: v_R = 8 m/s, delay n = 2 (predictor on)'."""
     delay = f", delay n = {delay_steps} ({'predictor on' if predictor else 'no compensation'})"
-    return f"Scenario {scenario.name}: v_R = {scenario.robot.speed:g} m/s{delay if delay_steps else ''}"
+    return (
+        f"Scenario {scenario.name}: v_R = {scenario.robot.speed:g} "
+        f"m/s{delay if delay_steps else ''}"
+    )
 
 
 def draw_trajectory_axes(

@@ -307,8 +307,9 @@ class ObserverNode(Node):
             "repeated_objects": 0,
             "output_errors": 0,
         }
-        # By default at least 1 s: a loaded machine can hold detections back for a few samples at a
-        # high clock rate, and a short wait would predict through samples whose detections are coming.
+        # By default at least 1 s: a loaded machine can hold detections back for a few
+        # samples at a high clock rate, and a short wait would predict through samples whose
+        # detections are coming.
         self.coast_after_ns = seconds_to_ns(p["coast_after"] or max(timeout + ts, 1.0))
         self.coasting = Coasting(seconds_to_ns(p["max_coast"]))
         self.max_future_ns = seconds_to_ns(p["max_future"])

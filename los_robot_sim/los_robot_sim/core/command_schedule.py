@@ -67,7 +67,8 @@ class CommandSchedule:
         lead_limit_ns: int | None = None,
     ) -> None:
         """``max_speed`` bounds |v_R| of a command; a command stamped more than ``age_limit_ns``
-        before its arrival, or more than ``lead_limit_ns`` after it, is rejected (None: no bound)."""
+        before its arrival, or more than ``lead_limit_ns`` after it, is rejected (None: no
+        bound)."""
         if max_pending < 1:
             raise ValueError(f"max_pending must be >= 1, got {max_pending!r}")
         if not max_speed > 0:

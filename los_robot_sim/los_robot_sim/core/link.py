@@ -88,7 +88,8 @@ class DelayLine:
         return self._queue[0][0] if self._queue else None
 
     def push(self, payload: Any, arrival_ns: int) -> int | None:
-        """Take one payload that arrived at ``arrival_ns``; its release time [ns], or None if dropped."""
+        """Take one payload that arrived at ``arrival_ns``; its release time [ns], or None if
+        dropped."""
         arrival_ns = int(arrival_ns)
         self.received += 1
         drop_draw, jitter_draw = self._rng.random(2)

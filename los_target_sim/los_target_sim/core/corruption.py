@@ -73,7 +73,9 @@ class CorruptionSpec:
         return any(start <= scenario_time < end for start, end in self.intervals)
 
 
-def corrupted_values(spec: CorruptionSpec, clean: Array, uniform: Array, stale: Array) -> Array:
+def corrupted_values(
+    spec: CorruptionSpec, clean: Array, uniform: Array | None, stale: Array | None
+) -> Array:
     """The corrupted [range, bearing] (..., 2) of clean ones (..., 2), from uniforms in [0, 1)
     (..., 2) (kind random) and the stale detections (..., 2) (kind stale)."""
     clean = np.asarray(clean, dtype=float)
@@ -81,8 +83,12 @@ def corrupted_values(spec: CorruptionSpec, clean: Array, uniform: Array, stale: 
         rng = np.maximum(clean[..., 0] + spec.offset[0], 0.0)
         bearing = clean[..., 1] + spec.offset[1]
     elif spec.kind == "random":
+        if uniform is None:
+            raise CorruptionError("corruption random: no uniform draws given")
         rng, bearing = spec.max_range * uniform[..., 0], -math.pi + 2.0 * math.pi * uniform[..., 1]
     else:
+        if stale is None:
+            raise CorruptionError("corruption stale: no stale detections given")
         rng, bearing = stale[..., 0], stale[..., 1]
     wrapped = np.asarray(wrap_angle(bearing), dtype=float).reshape(np.shape(rng))
     return np.stack([rng, wrapped], axis=-1)

@@ -21,7 +21,8 @@ from los_interfaces_py.scenario import MotionSpec
 
 @dataclass(frozen=True)
 class MotionState:
-    """Kinematic state at one instant: position (m), velocity (m/s), heading (rad, from +x, in (-pi, pi])."""
+    """Kinematic state at one instant: position (m), velocity (m/s), heading (rad, from +x, in
+    (-pi, pi])."""
 
     t: float
     x: float
@@ -73,7 +74,8 @@ def _constant_speed_state(
 
 
 class CircleMotion(TargetMotion):
-    """Uniform motion on a circle; clockwise or counter-clockwise, starting at ``initial_phase``."""
+    """Uniform motion on a circle; clockwise or counter-clockwise, starting at
+    ``initial_phase``."""
 
     def __init__(
         self,
@@ -121,7 +123,8 @@ class StraightMotion(TargetMotion):
 
 
 class TimeVaryingHeadingMotion(TargetMotion):
-    """Constant speed with heading theta(t) = heading0 + amplitude sin(angular_frequency t) + heading_rate t.
+    """Constant speed with heading
+    theta(t) = heading0 + amplitude sin(angular_frequency t) + heading_rate t.
 
     The paper's "nonlinear time-varying theta_T" (Example 6.2). Position is the integral of
     the velocity, computed with scipy's adaptive quadrature on a fixed grid of knots, so a

@@ -18,7 +18,8 @@ TARGET, ROBOT = "target", "robot"
 
 @dataclass(frozen=True)
 class TruthPair:
-    """The target's and the robot's truth of one stamp; ``robot`` None: it did not arrive in time."""
+    """The target's and the robot's truth of one stamp; ``robot`` None: it did not arrive in
+    time."""
 
     stamp_ns: int
     target: NDArray[np.float64]

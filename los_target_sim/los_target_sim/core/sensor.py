@@ -71,7 +71,8 @@ class RangeBearingSensor:
     def from_spec(
         cls, spec: SensorSpec, period_steps: int, run_seed: int | None = None
     ) -> RangeBearingSensor:
-        """Build from a scenario's sensor; ``run_seed`` makes the draws differ per Monte Carlo run."""
+        """Build from a scenario's sensor; ``run_seed`` makes the draws differ per Monte Carlo
+        run."""
         return cls(
             spec.name,
             spec.position,

@@ -29,7 +29,8 @@ class Coasting:
         return started, stamp_ns - since_ns < self.max_coast_ns
 
     def detections(self, stamp_ns: int) -> int | None:
-        """A sample with detections ends coasting; how long it lasted [ns], or None if it did not coast."""
+        """A sample with detections ends coasting; how long it lasted [ns], or None if it did not
+        coast."""
         if self.since_ns is None:
             return None
         lasted, self.since_ns = stamp_ns - self.since_ns, None

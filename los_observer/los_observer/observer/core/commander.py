@@ -2,8 +2,9 @@
 node runs one). With the predictor on (n = delay steps), the target is predicted by the
 n-step Kalman predictor (40)-(41) through its motion models and the robot by its kinematics
 (27)/(42) under the commands already sent, both to t_k + n T_s, the instant the command
-takes effect; then the LOS law (12)/(26) on those states (38)-(39), (42)-(43). With ``delay_compensation:
-adaptive`` the target's prediction is taken in part (``prediction_weight``).
+takes effect; then the LOS law (12)/(26) on those states (38)-(39), (42)-(43).
+With ``delay_compensation: adaptive`` the target's prediction is taken in part
+(``prediction_weight``).
 """
 
 from __future__ import annotations

@@ -11,7 +11,8 @@ which for N = 2 is (35). Fused estimate (36) and covariance (37):
 Diagonal-matrix-weighted: the scalar rule on each state component s on its own
 (Sigma^(s)_ij = P_ij(s, s)), A_i = diag(a_i^(1), ..., a_i^(n)), P_0 = sum_ij A_i P_ij A_j^T.
 Matrix-weighted, with Sigma = [P_ij] (nN x nN) and e = [I_n, ..., I_n]^T:
-    [A_1, ..., A_N] = (e^T Sigma^-1 e)^-1 e^T Sigma^-1,  X_0 = sum_i A_i X_i,  P_0 = (e^T Sigma^-1 e)^-1
+    [A_1, ..., A_N] = (e^T Sigma^-1 e)^-1 e^T Sigma^-1,  X_0 = sum_i A_i X_i,
+    P_0 = (e^T Sigma^-1 e)^-1
 Each rule is linear minimum variance within its class of weights: tr P_0 of the matrix rule
 is at most that of the other two, and its P_0 <= P_ii in the Loewner order.
 """

@@ -229,7 +229,7 @@ class HealthMonitor:
             self.reason_mean[m, i], self.reason_count[m, i] = mean, count
             self.changed_at[m, i] = t
             # Its reference test starts afresh; the others' references held it until now.
-            self.reference.clear(_run_mask(self.healthy.shape, m))
+            self.reference.clear(_run_mask(self.healthy.shape, int(m)))
 
     def _recover(self, t: float) -> None:
         """Take back every sensor left out whose last W reference innovations, all since it
@@ -245,7 +245,7 @@ class HealthMonitor:
         self.own.clear(back)  # its own filter coasted while out: start its test afresh
         self.reference.clear(back)
         for m in np.flatnonzero(back.any(axis=1)):  # the others' references now hold it
-            self.reference.clear(_run_mask(self.healthy.shape, m) & self.healthy & ~back)
+            self.reference.clear(_run_mask(self.healthy.shape, int(m)) & self.healthy & ~back)
 
     def disagreeing(self) -> NDArray[np.bool_]:
         """(M, N): sensors in whose reference window fails, whatever the reference's size: with

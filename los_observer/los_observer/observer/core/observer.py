@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -80,7 +81,7 @@ class Observer:
     ) -> None:
         self.config = config
         targets, robots = target_models(config), robot_models(config)
-        shared = dict(
+        shared: dict[str, Any] = dict(
             with_centralised=with_centralised,
             innovation_gate=config.innovation_gate,
             runs=runs,

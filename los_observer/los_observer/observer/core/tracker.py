@@ -130,8 +130,9 @@ class FusionTracker:
         self.nis = np.full((runs, n), np.nan)  # y^T S^-1 y of each sensor's last measurement
         # ... and against the fused prediction of the other sensors in (NaN without a monitor)
         self.reference_nis = np.full((runs, n), np.nan)
-        monitored = health is not None and health.enabled
-        self.health = HealthMonitor(n, runs, health) if monitored else None
+        self.health = (
+            HealthMonitor(n, runs, health) if health is not None and health.enabled else None
+        )
         self.started = np.zeros(n, dtype=bool)
         self.centralised = (
             CentralisedEKF(
@@ -285,7 +286,7 @@ class FusionTracker:
         """Start filter i again from its measurement in ``runs`` (M,): after it was left out,
         its prediction has drifted for as long; its errors are then independent of the
         others' (P_ij = 0)."""
-        state, cov = self._one_point_start(z, i)
+        state, cov = self._one_point_start(z, int(i))
         self.x[runs, i] = state[runs, None, :]
         self.p[runs, i] = cov[runs, None, :, :]
         self.mu[runs, i] = np.asarray(self.models.initial, dtype=float)[: self.models.r]
@@ -309,7 +310,7 @@ class FusionTracker:
         """The fusion of the last step's estimates of the filters ``active`` where ``chosen``
         (M, A), predicted over dt through the model set: (state (M, d), covariance (M, d, d)),
         NaN for runs that chose none."""
-        state, cov, weights, _ = self._fuse(active, *posterior, chosen)
+        state, cov, weights, _ = self._fuse(active, posterior[0], posterior[1], chosen)
         mode = _mode(weights[:, active], self.mu[:, active])
         r = self.models.r
         xs, ps, _, _ = self.models.predict(
@@ -349,7 +350,7 @@ class FusionTracker:
         starting = np.flatnonzero(reported & ~self.started)
         r = self.models.r
         for i in starting:
-            state, cov = self._one_point_start(z, i)
+            state, cov = self._one_point_start(z, int(i))
             self.x[:, i] = state[:, None, :]
             self.p[:, i] = cov[:, None, :, :]
             self.mu[:, i] = np.asarray(self.models.initial, dtype=float)[:r]
