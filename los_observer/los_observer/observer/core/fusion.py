@@ -172,9 +172,12 @@ def matrix_rule(states: NDArray[np.float64], blocks: NDArray[np.float64]) -> Fus
         sigma_inv_e[finite] = np.linalg.solve(
             big[finite], np.broadcast_to(e, (int(finite.sum()),) + e.shape)
         )
-    except np.linalg.LinAlgError:
-        for m in np.flatnonzero(finite):
-            sigma_inv_e[m] = np.linalg.pinv(big[m]) @ e
+    except np.linalg.LinAlgError:  # some run's Sigma is singular: each run on its own, so that a
+        for m in np.flatnonzero(finite):  # run's result never depends on the others in the batch
+            try:
+                sigma_inv_e[m] = np.linalg.solve(big[m], e)
+            except np.linalg.LinAlgError:
+                sigma_inv_e[m] = np.linalg.pinv(big[m]) @ e
     information = np.einsum("ka,mkb->mab", e, sigma_inv_e)  # e^T Sigma^-1 e
     usable = finite & np.all(np.isfinite(information), axis=(1, 2))
     usable &= (
