@@ -157,8 +157,13 @@ def test_jitter_is_seeded_and_changes_only_what_it_should():
 
 @pytest.mark.parametrize(
     "name, fusion",
-    [("6.3a", "matrix"), ("6.4", "diagonal"), ("hard_zigzag", None), ("hard_unequal_sensors", None),
-     ("hard_long_delay", None)],
+    [
+        ("6.3a", "matrix"),
+        ("6.4", "diagonal"),
+        ("hard_zigzag", None),
+        ("hard_unequal_sensors", None),
+        ("hard_long_delay", None),
+    ],
 )
 def test_batch_equals_one_run_at_a_time_with_the_default_estimators(name, fusion):
     """Beyond the paper's estimator (the reference covers that): IMM, commanded robot, gate,
