@@ -109,6 +109,18 @@ def test_every_node_started_bare_publishes_on_its_defaults(bare, probe, tmp_path
     started = time.monotonic()
     probe.wait_for(all_heard, DEADLINE, f"every bare node to publish (heard so far: {heard})")
     print(f"\nbare nodes publishing after {time.monotonic() - started:.1f} s: {heard}")
+    # The recorder subscribes to a topic once it has discovered it: wait until it reads the
+    # target's truths (the probe, the range_sensor and the recorder), then for a few more.
+    truth = "/" + topics.TARGET_TRUTH.name
+    probe.wait_for(
+        lambda: probe.node.count_subscribers(truth) >= 3,
+        DEADLINE,
+        "the recorder's subscription to the target's truths",
+    )
+    seen = heard["target_sim"]
+    probe.wait_for(
+        lambda: heard["target_sim"] >= seen + 3, DEADLINE, "truths after the recorder subscribed"
+    )
     for exe, process in reversed(processes.items()):
         code, err = process.stop()
         assert code == 0 and "Traceback" not in err, (exe, err[-3000:])
