@@ -98,6 +98,11 @@ def test_the_los_table_has_each_delay_with_and_without_the_predictor(two_scenari
     for row, los in zip(rows, data["los_deviation"]):
         assert row[3] == fmt(los["los_deviation_on"], 3)
         assert row[4] == fmt(los["los_deviation_off"], 3)
+        assert row[7] == fmt(los["to_no_delay"], 3)
+        n0 = next(g for g in data["guidance"] if g["case"] == "delay" and g["n"] == 0
+                  and (g["scenario"], g["fusion"]) == (los["scenario"], los["fusion"]))
+        expected = los["los_deviation_on"] / n0["los_deviation_rms"]
+        assert los["to_no_delay"] == pytest.approx(expected)
     delays = {(g["n"], g["predictor"]) for g in data["guidance"] if g["case"] == "delay"}
     assert delays == {(0, True), (1, True), (1, False)}
 

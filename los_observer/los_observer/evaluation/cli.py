@@ -5,7 +5,8 @@
     los_evaluate 6.4 --delays 1 2 3 5 10 --runs 100 --out /tmp/eval
     los_evaluate --quick                          # 50 runs per case, a smoke run
 
-It runs the batched simulator (``los_observer.simulation.batch``) on seeds 0 .. runs-1 and
+It runs the batched simulator (``los_observer.simulation.batch``) on seeds 0 .. runs-1 (or
+from ``--first-seed``) and
 prints, as markdown, then writes ``evaluation.md`` (or ``--markdown PATH``: when that file
 holds the lines BEGIN_MARK and END_MARK, only the text between them is replaced),
 ``evaluation.json`` and the PNG plots into ``--out``. Every table has above it the command that
@@ -132,9 +133,12 @@ def estimator_label(scenario: scenarios.Scenario) -> str:
     return f"{e.fusion} fusion, {e.target_model} target, {e.robot_model} robot, {gate}"
 
 
-def run(scenario: scenarios.Scenario, runs: int, **kwargs: Any) -> BatchResult:
+def run(scenario: scenarios.Scenario, runs: int, first_seed: int = 0, **kwargs: Any
+        ) -> BatchResult:
+    """``runs`` Monte Carlo runs of ``scenario`` on seeds first_seed .. first_seed + runs - 1."""
     history = int(math.ceil(HISTORY_SECONDS / scenario.sample_time))
-    return simulate_batch(scenario, list(range(runs)), history_steps=history, **kwargs)
+    return simulate_batch(scenario, list(range(first_seed, first_seed + runs)),
+                          history_steps=history, **kwargs)
 
 
 # ----------------------------------------------------------------------------------- speed
@@ -162,6 +166,7 @@ def speed(runs: int = 1000, per_run_samples: int = 5) -> dict[str, float]:
 class Settings:
     """What one evaluation runs, resolved from the command line."""
     runs: int
+    first_seed: int
     speed_runs: int
     delays: tuple[int, ...]
     rules: tuple[str | None, ...]          # None: the estimator's own rule
@@ -200,7 +205,7 @@ def estimation_case(scenario: scenarios.Scenario, settings: Settings
                     ) -> tuple[dict[str, Any], BatchResult, evaluation.EstimationMetrics]:
     """The estimation summary of one scenario with its estimator: ``summary()`` with the
     bound ratio of each track and the capture numbers of the same runs."""
-    result = run(scenario, settings.runs)
+    result = run(scenario, settings.runs, settings.first_seed)
     skip = int(round(SKIP_SECONDS / scenario.sample_time))
     metrics = evaluation.estimation_metrics(result, skip_steps=skip)
     case = metrics.summary()
@@ -235,7 +240,7 @@ def guidance_rows(scenario: scenarios.Scenario, rule: str, settings: Settings,
                   as_filed: BatchResult | None = None) -> list[dict[str, Any]]:
     """The guidance cases of one scenario and rule: no noise, as filed (``as_filed``: runs
     already made of it), each delay with the predictor on and off, the link's jitter."""
-    rows = []
+    rows, runs, seed = [], settings.runs, settings.first_seed
 
     def add(label: str, result: BatchResult, jitter: float = 0.0) -> None:
         delay = result.scenario.delay
@@ -243,15 +248,15 @@ def guidance_rows(scenario: scenarios.Scenario, rule: str, settings: Settings,
                      "predictor": delay.predictor, "jitter": jitter,
                      **evaluation.evaluate_guidance(result)})
 
-    add("no noise (no gate)", run(noise_free(scenario), min(settings.runs, NOISE_FREE_RUNS)))
-    add("noise (the file)", run(scenario, settings.runs) if as_filed is None else as_filed)
+    add("no noise (no gate)", run(noise_free(scenario), min(runs, NOISE_FREE_RUNS), seed))
+    add("noise (the file)", run(scenario, runs, seed) if as_filed is None else as_filed)
     for n in settings.delays:
         for predictor in (True, False) if n > 0 else (True,):
-            add("delay", run(scenario, settings.runs, delay_steps=n, predictor=predictor))
+            add("delay", run(scenario, runs, seed, delay_steps=n, predictor=predictor))
     for n in (n for n in JITTER_DELAYS if n in settings.delays):
         jitter = 0.5 * n * scenario.sample_time
         add("delay + link jitter",
-            run(scenario, settings.runs, delay_steps=n, predictor=True, jitter=jitter), jitter)
+            run(scenario, runs, seed, delay_steps=n, predictor=True, jitter=jitter), jitter)
     return rows
 
 
@@ -340,6 +345,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("scenarios", nargs="*", metavar="SCENARIO",
                         help="bundled scenario names or YAML files (none: the paper report)")
     parser.add_argument("--runs", type=int, default=200, help="Monte Carlo runs per case")
+    parser.add_argument("--first-seed", type=int, default=0,
+                        help="the runs' seeds are FIRST_SEED .. FIRST_SEED + RUNS - 1 (default 0)")
     parser.add_argument("--delays", type=int, nargs="+", default=list(DELAYS), metavar="N",
                         help=f"the delays n [samples] of the predictor sweep (default "
                              f"{' '.join(map(str, DELAYS))})")
@@ -366,6 +373,8 @@ def settings_from(args: argparse.Namespace, argv: list[str] | None) -> Settings:
         args.runs, args.speed_runs = 50, 200
     if args.runs < 2 or args.speed_runs < 1:
         raise EvaluationInputError("--runs must be >= 2 and --speed-runs >= 1")
+    if args.first_seed < 0:
+        raise EvaluationInputError(f"--first-seed must be >= 0, got {args.first_seed}")
     if any(n < 0 for n in args.delays):
         raise EvaluationInputError(f"--delays: every n must be >= 0, got {args.delays}")
     for path, option in ((args.out, "--out"), (args.markdown, "--markdown")):
@@ -377,7 +386,7 @@ def settings_from(args: argparse.Namespace, argv: list[str] | None) -> Settings:
     names = [s.name for s in loaded]
     unique = [s if names.count(s.name) == 1 else dataclasses.replace(s, name=f"{s.name}#{i + 1}")
               for i, s in enumerate(loaded)]
-    return Settings(runs=args.runs, speed_runs=args.speed_runs,
+    return Settings(runs=args.runs, first_seed=args.first_seed, speed_runs=args.speed_runs,
                     delays=tuple(dict.fromkeys(args.delays)), rules=rules,
                     estimator=args.estimator, out=args.out,
                     markdown=args.markdown or args.out / "evaluation.md",
@@ -398,13 +407,15 @@ def write(settings: Settings, out: Report, started: float) -> None:
     title = ("Monte Carlo evaluation: " + ", ".join(s.name for s in settings.scenarios)
              if settings.scenarios else "Monte Carlo evaluation")
     intro = (f"## {title}\n\n`{settings.command}` -- {machine_line()}\n\nEstimator: "
-             f"{settings.estimator} (--estimator); seeds 0 .. {settings.runs - 1}; took "
+             f"{settings.estimator} (--estimator); seeds {settings.first_seed} .. "
+             f"{settings.first_seed + settings.runs - 1}; took "
              f"{time.perf_counter() - started:.0f} s.")
     text = "\n\n".join([intro, *out.sections]) + "\n"
     settings.markdown.parent.mkdir(parents=True, exist_ok=True)
     existing = settings.markdown.read_text() if settings.markdown.is_file() else ""
     settings.markdown.write_text(splice(existing, text))
     data = {"command": settings.command, "machine": machine_line(), "runs": settings.runs,
+            "first_seed": settings.first_seed,
             "estimator": settings.estimator, "delays": list(settings.delays),
             "fusion": [r for r in settings.rules if r is not None], **out.data}
     (settings.out / "evaluation.json").write_text(json.dumps(evaluation.to_json(data), indent=2))

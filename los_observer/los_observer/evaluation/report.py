@@ -183,19 +183,21 @@ def delay_sweep(rows: Sequence[Mapping[str, Any]], scenario: str, fusion: str) -
 
 
 def los_rows(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
-    """Per scenario, rule and n > 0: LOS deviation and capture with the predictor and without."""
+    """Per scenario, rule and n > 0: LOS deviation and capture with the predictor and without,
+    and the predictor's LOS deviation over that of n = 0 (when n = 0 was run)."""
     out = []
     keys = dict.fromkeys((r["scenario"], r["fusion"]) for r in rows if r["case"] == "delay")
     for scenario, fusion in keys:
         sweep = delay_sweep(rows, scenario, fusion)
         on = {r["n"]: r for r in sweep if r["predictor"]}
         off = {r["n"]: r for r in sweep if not r["predictor"]}
+        no_delay = on[0]["los_deviation_rms"] if 0 in on else None
         for n in sorted(set(on) & set(off)):
             dev_on, dev_off = on[n]["los_deviation_rms"], off[n]["los_deviation_rms"]
             measured = dev_on is not None and dev_off is not None
             out.append({"scenario": scenario, "fusion": fusion, "n": n,
                         "los_deviation_on": dev_on, "los_deviation_off": dev_off,
-                        "ratio": _ratio(dev_on, dev_off),
+                        "ratio": _ratio(dev_on, dev_off), "to_no_delay": _ratio(dev_on, no_delay),
                         "never_worse": dev_on <= dev_off if measured else None,
                         "capture_on": on[n]["capture_rate"],
                         "capture_off": off[n]["capture_rate"]})
@@ -205,10 +207,11 @@ def los_rows(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
 def los_table(rows: Sequence[Mapping[str, Any]]) -> str:
     body = [[r["scenario"], r["fusion"], r["n"], fmt(r["los_deviation_on"], 3),
              fmt(r["los_deviation_off"], 3), fmt(r["ratio"], 3), mark(r["never_worse"]),
-             fmt(r["capture_on"], 3), fmt(r["capture_off"], 3)] for r in rows]
+             fmt(r["to_no_delay"], 3), fmt(r["capture_on"], 3), fmt(r["capture_off"], 3)]
+            for r in rows]
     return markdown_table(["scenario", "fusion", "n", "LOS dev rms, predictor [m]",
                            "LOS dev rms, none [m]", "predictor / none", "predictor no worse",
-                           "capture, predictor", "capture, none"], body)
+                           "predictor: n / n = 0", "capture, predictor", "capture, none"], body)
 
 
 def predictor_verdict(sweep: Sequence[Mapping[str, Any]], label: str, stop: int | None) -> str:
