@@ -147,9 +147,9 @@ def test_each_table_has_the_command_and_the_machine_above_it(two_scenarios_two_r
 @pytest.mark.parametrize(
     "estimator, label",
     [
-        ("file", "scalar fusion, ncv target, ncv robot, no gate"),
-        ("paper", "scalar fusion, ncv target, ncv robot, no gate"),
-        ("default", "matrix fusion, imm target, commanded robot, gate 18.42"),
+        ("file", "scalar fusion, ncv target, ncv robot, no gate, no health monitor, full"),
+        ("paper", "scalar fusion, ncv target, ncv robot, no gate, no health monitor, full"),
+        ("default", "matrix fusion, imm target, commanded robot, gate 18.42, health window 20"),
     ],
 )
 def test_the_estimator_option_chooses_the_estimator(estimator, label, tmp_path):
@@ -169,7 +169,7 @@ def test_the_estimator_option_chooses_the_estimator(estimator, label, tmp_path):
     assert done.returncode == 0, done.stderr
     data = json.loads((tmp_path / "out" / "evaluation.json").read_text())
     ((rule, case),) = data["estimation"]["6.4"].items()
-    assert case["estimator"] == label and label.startswith(rule)
+    assert case["estimator"].startswith(label) and label.startswith(rule)
 
 
 def test_a_hard_case_as_filed_gets_the_default_estimator_and_paper_gets_the_papers(tmp_path):

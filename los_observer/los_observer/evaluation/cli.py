@@ -67,12 +67,15 @@ CONSISTENT_TARGET_Q = 0.3  # m/s^2: the white-acceleration std that matches 6.3a
 SKIP_SECONDS = 2.0  # the one-point start transient left out of the overall numbers
 NOISE_FREE_RUNS = 2  # noise-free runs are all alike
 ESTIMATORS = ("file", "paper", "default")
-#: The paper's estimator (Feng et al. 2018): scalar-weighted fusion, NCV models, no gate.
+#: The paper's estimator (Feng et al. 2018): scalar-weighted fusion, NCV models, no gate, no
+#: health monitor, the full n-step prediction.
 PAPER_ESTIMATOR: dict[str, Any] = {
     "fusion": "scalar",
     "target_model": "ncv",
     "robot_model": "ncv",
     "innovation_gate": 0.0,
+    "health_window": 0,
+    "delay_compensation": "full",
 }
 #: A markdown file that holds these two lines gets the generated text between them; the rest
 #: of the file (hand-written text around the tables) is kept.
@@ -140,7 +143,11 @@ def with_estimator(scenario: scenarios.Scenario, estimator: str) -> scenarios.Sc
 def estimator_label(scenario: scenarios.Scenario) -> str:
     e = scenario.estimation
     gate = f"gate {e.innovation_gate:.2f}" if e.innovation_gate > 0 else "no gate"
-    return f"{e.fusion} fusion, {e.target_model} target, {e.robot_model} robot, {gate}"
+    health = f"health window {e.health_window}" if e.health_window else "no health monitor"
+    return (
+        f"{e.fusion} fusion, {e.target_model} target, {e.robot_model} robot, {gate}, {health}, "
+        f"{e.delay_compensation} delay compensation"
+    )
 
 
 def run(
