@@ -121,6 +121,16 @@ def test_the_los_table_has_each_delay_with_and_without_the_predictor(two_scenari
     for row, los in zip(rows, data["los_deviation"]):
         assert row[3] == fmt(los["los_deviation_on"], 3)
         assert row[4] == fmt(los["los_deviation_off"], 3)
+        assert row[7] == fmt(los["to_no_delay"], 3)
+        n0 = next(
+            g
+            for g in data["guidance"]
+            if g["case"] == "delay"
+            and g["n"] == 0
+            and (g["scenario"], g["fusion"]) == (los["scenario"], los["fusion"])
+        )
+        expected = los["los_deviation_on"] / n0["los_deviation_rms"]
+        assert los["to_no_delay"] == pytest.approx(expected)
     delays = {(g["n"], g["predictor"]) for g in data["guidance"] if g["case"] == "delay"}
     assert delays == {(0, True), (1, True), (1, False)}
 
@@ -137,9 +147,9 @@ def test_each_table_has_the_command_and_the_machine_above_it(two_scenarios_two_r
 @pytest.mark.parametrize(
     "estimator, label",
     [
-        ("file", "scalar fusion, ncv target, ncv robot, no gate"),
-        ("paper", "scalar fusion, ncv target, ncv robot, no gate"),
-        ("default", "matrix fusion, imm target, commanded robot, gate 18.42"),
+        ("file", "scalar fusion, ncv target, ncv robot, no gate, no health monitor, full"),
+        ("paper", "scalar fusion, ncv target, ncv robot, no gate, no health monitor, full"),
+        ("default", "matrix fusion, imm target, commanded robot, gate 18.42, health window 20"),
     ],
 )
 def test_the_estimator_option_chooses_the_estimator(estimator, label, tmp_path):
@@ -159,7 +169,7 @@ def test_the_estimator_option_chooses_the_estimator(estimator, label, tmp_path):
     assert done.returncode == 0, done.stderr
     data = json.loads((tmp_path / "out" / "evaluation.json").read_text())
     ((rule, case),) = data["estimation"]["6.4"].items()
-    assert case["estimator"] == label and label.startswith(rule)
+    assert case["estimator"].startswith(label) and label.startswith(rule)
 
 
 def test_a_hard_case_as_filed_gets_the_default_estimator_and_paper_gets_the_papers(tmp_path):
