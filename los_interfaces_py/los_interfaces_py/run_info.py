@@ -28,6 +28,7 @@ RECORDED_BEFORE_ESTIMATORS = {
     "target_model": "ncv",
     "robot_model": "ncv",
     "health_window": 0,
+    "delay_compensation": "full",
 }
 
 

@@ -54,6 +54,9 @@ ROBOT_MODELS = (
     "commanded",
 )  # NCV, or the robot's kinematics under the commands sent (known input)
 COMPENSATIONS = ("full", "adaptive")  # the target's n-step prediction (40)-(41) whole, or weighted
+#: The default estimator's delay compensation: the one that measures best over the bundled
+#: noisy scenarios at n in {1, 2, 3, 5, 10} (docs/evaluation.md); the paper's files pin full.
+DEFAULT_COMPENSATION = "adaptive"
 PROVENANCE_VALUES = ("paper", "chosen")
 
 
@@ -277,7 +280,7 @@ class EstimationSpec:
         None  # the IMM models' white acceleration [m/s^2]; None: target's
     )
     commanded_accel_std: float = 0.3  # the commanded robot model's white acceleration [m/s^2]
-    delay_compensation: str = "full"  # one of COMPENSATIONS
+    delay_compensation: str = DEFAULT_COMPENSATION  # one of COMPENSATIONS (the paper's: full)
     health_window: int = HEALTH_WINDOW  # reports per health window; 0 = no health monitor
     health_probability: float = HEALTH_PROBABILITY  # left out above this quantile
     health_recovery_probability: float = HEALTH_RECOVERY_PROBABILITY  # back at or below this
@@ -290,6 +293,7 @@ DEFAULT_ESTIMATOR: dict[str, Any] = {
     "robot_model": "commanded",
     "innovation_gate": DEFAULT_INNOVATION_GATE,
     "health_window": HEALTH_WINDOW,
+    "delay_compensation": DEFAULT_COMPENSATION,
 }
 
 
@@ -472,7 +476,7 @@ def _scenario_from_mapping(raw: Any) -> Scenario:
                 "initial_turn_rate_std": (_positive, 0.1),
                 "imm_accel_std": (_optional_positive, None),
                 "commanded_accel_std": (_positive, 0.3),
-                "delay_compensation": (_choice(*COMPENSATIONS), "full"),
+                "delay_compensation": (_choice(*COMPENSATIONS), DEFAULT_COMPENSATION),
                 "health_window": (_health_window, HEALTH_WINDOW),
                 "health_probability": (_open_probability, HEALTH_PROBABILITY),
                 "health_recovery_probability": (_open_probability, HEALTH_RECOVERY_PROBABILITY),

@@ -15,7 +15,7 @@ from support import find_executable
 
 from los_interfaces_py import scenario as scenarios
 from los_observer.benchmarks.common import fmt
-from los_observer.evaluation import cli
+from los_observer.evaluation import cli, report
 
 EXE = find_executable("los_evaluate")
 FAST = ["--runs", "2", "--delays", "0", "1"]
@@ -133,6 +133,35 @@ def test_the_los_table_has_each_delay_with_and_without_the_predictor(two_scenari
         assert los["to_no_delay"] == pytest.approx(expected)
     delays = {(g["n"], g["predictor"]) for g in data["guidance"] if g["case"] == "delay"}
     assert delays == {(0, True), (1, True), (1, False)}
+
+
+def test_the_los_table_sets_the_other_compensation_and_the_law_on_true_states_beside(
+    two_scenarios_two_rules,
+):
+    """Beside each delay: the other compensation (the default estimator's is adaptive, so the
+    other is full) over no compensation, and the law on the true states, the delay's floor."""
+    markdown, data = two_scenarios_two_rules
+    rows = table(markdown, "### LOS deviation")
+    for row, los in zip(rows, data["los_deviation"]):
+        assert los["compensation"] == scenarios.DEFAULT_COMPENSATION == "adaptive"
+        key = (los["scenario"], los["fusion"])
+        cases = {
+            (g["case"], g["n"]): g for g in data["guidance"] if (g["scenario"], g["fusion"]) == key
+        }
+        other = cases[(report.OTHER_CASE, 1)]
+        assert other["compensation"] == "full" and other["predictor"]
+        assert los["other_ratio"] == pytest.approx(
+            other["los_deviation_rms"] / los["los_deviation_off"]
+        )
+        truth = cases[(report.TRUTH_CASE, 1)]
+        assert los["truth_to_no_delay"] == pytest.approx(
+            truth["los_deviation_rms"] / cases[(report.TRUTH_CASE, 0)]["los_deviation_rms"]
+        )
+        assert row[10] == fmt(los["other_ratio"], 3)
+        assert row[12] == fmt(los["los_deviation_truth"], 3)
+        assert row[13] == fmt(los["truth_to_no_delay"], 3)
+        # the law on the true states leaves only the delay: far below the noisy runs' deviation
+        assert los["los_deviation_truth"] < los["los_deviation_on"]
 
 
 def test_each_table_has_the_command_and_the_machine_above_it(two_scenarios_two_rules):

@@ -140,6 +140,21 @@ def with_estimator(scenario: scenarios.Scenario, estimator: str) -> scenarios.Sc
     return scenario
 
 
+def other_compensation(scenario: scenarios.Scenario) -> scenarios.Scenario:
+    """The scenario with the delay compensation it does not use (full <-> adaptive)."""
+    used = scenario.estimation.delay_compensation
+    other = next(c for c in scenarios.COMPENSATIONS if c != used)
+    return scenario.with_estimation(delay_compensation=other)
+
+
+def truth_guided(scenario: scenarios.Scenario) -> scenarios.Scenario:
+    """The law on the true states, predicted as the estimates are (the delay's floor: what the
+    predictor leaves when the estimate is exact)."""
+    return dataclasses.replace(
+        scenario, guidance=dataclasses.replace(scenario.guidance, source="truth")
+    )
+
+
 def estimator_label(scenario: scenarios.Scenario) -> str:
     e = scenario.estimation
     gate = f"gate {e.innovation_gate:.2f}" if e.innovation_gate > 0 else "no gate"
@@ -290,6 +305,7 @@ def guidance_rows(
                 "case": label,
                 "n": delay.steps,
                 "predictor": delay.predictor,
+                "compensation": result.scenario.estimation.delay_compensation,
                 "jitter": jitter,
                 **evaluation.evaluate_guidance(result),
             }
@@ -297,9 +313,13 @@ def guidance_rows(
 
     add("no noise (no gate)", run(noise_free(scenario), min(runs, NOISE_FREE_RUNS), seed))
     add("noise (the file)", run(scenario, runs, seed) if as_filed is None else as_filed)
+    other = other_compensation(scenario)
     for n in settings.delays:
         for predictor in (True, False) if n > 0 else (True,):
             add("delay", run(scenario, runs, seed, delay_steps=n, predictor=predictor))
+        if n > 0:
+            add(report.OTHER_CASE, run(other, runs, seed, delay_steps=n, predictor=True))
+        add(report.TRUTH_CASE, run(truth_guided(scenario), NOISE_FREE_RUNS, seed, delay_steps=n))
     for n in (n for n in JITTER_DELAYS if n in settings.delays):
         jitter = 0.5 * n * scenario.sample_time
         add(

@@ -43,6 +43,10 @@ def _get(mapping: Mapping[str, Any] | None, *keys: str) -> Any:
     return value
 
 
+OTHER_CASE = "delay, the other compensation"  # the predictor with full <-> adaptive swapped
+TRUTH_CASE = "delay, law on the true states"  # the floor of the delay: no estimation error
+
+
 def _ratio(a: float | None, b: float | None) -> float | None:
     return a / b if a is not None and b is not None and b > 0 else None
 
@@ -223,7 +227,7 @@ def guidance_table(rows: Sequence[Mapping[str, Any]]) -> str:
                 r["fusion"],
                 r["case"],
                 r["n"],
-                "on" if r["predictor"] else "off",
+                ("on, " + str(r.get("compensation", "full"))) if r["predictor"] else "off",
                 fmt(r["jitter"], 2),
                 r["runs"],
                 fmt(r["capture_rate"], 3),
@@ -271,8 +275,13 @@ def los_rows(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
         on = {r["n"]: r for r in sweep if r["predictor"]}
         off = {r["n"]: r for r in sweep if not r["predictor"]}
         no_delay = on[0]["los_deviation_rms"] if 0 in on else None
+        other = _by_n(rows, scenario, fusion, OTHER_CASE)
+        truth = _by_n(rows, scenario, fusion, TRUTH_CASE)
+        truth_no_delay = truth[0]["los_deviation_rms"] if 0 in truth else None
         for n in sorted(set(on) & set(off)):
             dev_on, dev_off = on[n]["los_deviation_rms"], off[n]["los_deviation_rms"]
+            dev_other = other[n]["los_deviation_rms"] if n in other else None
+            dev_truth = truth[n]["los_deviation_rms"] if n in truth else None
             measured = dev_on is not None and dev_off is not None
             out.append(
                 {
@@ -286,9 +295,25 @@ def los_rows(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
                     "never_worse": dev_on <= dev_off if measured else None,
                     "capture_on": on[n]["capture_rate"],
                     "capture_off": off[n]["capture_rate"],
+                    "compensation": on[n].get("compensation"),
+                    "los_deviation_other": dev_other,
+                    "other_ratio": _ratio(dev_other, dev_off),
+                    "capture_other": other[n]["capture_rate"] if n in other else None,
+                    "los_deviation_truth": dev_truth,
+                    "truth_to_no_delay": _ratio(dev_truth, truth_no_delay),
                 }
             )
     return out
+
+
+def _by_n(
+    rows: Sequence[Mapping[str, Any]], scenario: str, fusion: str, case: str
+) -> dict[int, Mapping[str, Any]]:
+    return {
+        r["n"]: r
+        for r in rows
+        if r["scenario"] == scenario and r["fusion"] == fusion and r["case"] == case
+    }
 
 
 def los_table(rows: Sequence[Mapping[str, Any]]) -> str:
@@ -304,6 +329,10 @@ def los_table(rows: Sequence[Mapping[str, Any]]) -> str:
             fmt(r["to_no_delay"], 3),
             fmt(r["capture_on"], 3),
             fmt(r["capture_off"], 3),
+            fmt(r.get("other_ratio"), 3),
+            fmt(r.get("capture_other"), 3),
+            fmt(r.get("los_deviation_truth"), 3),
+            fmt(r.get("truth_to_no_delay"), 3),
         ]
         for r in rows
     ]
@@ -319,6 +348,10 @@ def los_table(rows: Sequence[Mapping[str, Any]]) -> str:
             "predictor: n / n = 0",
             "capture, predictor",
             "capture, none",
+            "other compensation / none",
+            "capture, other compensation",
+            "law on true states [m]",
+            "true states: n / n = 0",
         ],
         body,
     )

@@ -121,10 +121,10 @@ ESTIMATOR_PARAMETERS = [
     ),
     Param(
         "delay_compensation",
-        "full",
+        scenarios.DEFAULT_COMPENSATION,
         "full: the target's n-step prediction (40)-(41) as it "
-        "is; adaptive: weighted by how far the target moves against how well its position is "
-        "known",
+        "is (the paper's); adaptive: weighted by how far the target moves against how well its "
+        "position is known",
         choices=scenarios.COMPENSATIONS,
     ),
     Param(
