@@ -21,6 +21,7 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 # What mypy checks: the pure cores and the simulation (what they import is followed).
 MYPY_PATH  := los_interfaces_py:los_target_sim:los_robot_sim:los_observer
 MYPY_FILES := los_interfaces_py/los_interfaces_py/timebase.py \
+              los_interfaces_py/los_interfaces_py/lockstep.py \
               los_interfaces_py/los_interfaces_py/measurement.py \
               los_interfaces_py/los_interfaces_py/scenario.py \
               los_target_sim/los_target_sim/core los_robot_sim/los_robot_sim/core \
