@@ -31,6 +31,39 @@ class FusionError(ValueError):
     """The local covariances cannot be fused (not finite, or Sigma has no usable inverse)."""
 
 
+#: Sigma's eigenvalues at or below this fraction of its largest count as zero. Local filters
+#: started together share their velocity (and turn-rate) prior, so until their own
+#: measurements tell them apart their errors there are identical and Sigma is singular up to
+#: round-off; solving it as if regular returns weights of 1e10 and a P_0 that is not positive.
+RCOND = 1e-10
+
+
+def lmv_solve(sigma: NDArray[np.float64], rhs: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Sigma^-1 rhs for symmetric (M, K, K) and rhs (K, c), the runs whose Sigma is well
+    conditioned by ``np.linalg.solve``; the others by the pseudo-inverse of Sigma's positive
+    part (eigenvalues at or below RCOND x the largest, and negative ones, which only an
+    approximate cross-covariance gives, dropped). That is the linear-minimum-variance solution
+    of Sun & Deng when e lies in Sigma's range (the estimates agree exactly where Sigma is
+    singular, so any weighting of them there is as good). Each run is solved on its own."""
+    runs = sigma.shape[0]
+    out = np.full((runs,) + rhs.shape, np.nan)
+    eig, vec = np.linalg.eigh(0.5 * (sigma + np.swapaxes(sigma, -1, -2)))
+    cutoff = RCOND * np.max(np.abs(eig), axis=-1, keepdims=True)
+    well = np.all(eig > cutoff, axis=-1)
+    if well.any():
+        out[well] = np.linalg.solve(
+            sigma[well], np.broadcast_to(rhs, (int(well.sum()),) + rhs.shape)
+        )
+    poor = ~well
+    if poor.any():
+        inverse = np.where(
+            eig[poor] > cutoff[poor], 1.0 / np.where(eig[poor] > 0, eig[poor], 1.0), 0.0
+        )
+        v = vec[poor]
+        out[poor] = v @ (inverse[..., None] * (np.swapaxes(v, -1, -2) @ rhs))
+    return out
+
+
 def propagate_cross_covariance(
     cross_covariance: ArrayLike,
     transition: ArrayLike,
@@ -64,16 +97,10 @@ def scalar_weights_batch(sigma: ArrayLike) -> tuple[NDArray[np.float64], NDArray
     sum(lambda) = 1; a run whose Sigma is not finite or gives no weights is not usable."""
     sigma = np.asarray(sigma, dtype=float)
     runs, n = sigma.shape[0], sigma.shape[-1]
-    ones = np.ones(n)
     solved = np.full((runs, n), np.nan)
     finite = np.all(np.isfinite(sigma), axis=(1, 2))
-    regular = finite & (np.abs(np.linalg.det(np.where(finite[:, None, None], sigma, 0.0))) > 0.0)
-    if regular.any():
-        solved[regular] = np.linalg.solve(
-            sigma[regular], np.broadcast_to(ones, (int(regular.sum()), n))[..., None]
-        )[..., 0]
-    for m in np.flatnonzero(finite & ~regular):
-        solved[m] = np.linalg.pinv(sigma[m]) @ ones
+    if finite.any():
+        solved[finite] = lmv_solve(sigma[finite], np.ones((n, 1)))[..., 0]
     denominator = solved.sum(axis=1)
     usable = finite & np.isfinite(denominator) & (np.abs(denominator) >= np.finfo(float).tiny)
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -168,21 +195,12 @@ def matrix_rule(states: NDArray[np.float64], blocks: NDArray[np.float64]) -> Fus
     big = safe.transpose(0, 1, 3, 2, 4).reshape(runs, n_est * dim, n_est * dim)
     e = np.tile(np.eye(dim), (n_est, 1))  # (nN, n)
     sigma_inv_e = np.full((runs, n_est * dim, dim), np.nan)
-    try:
-        sigma_inv_e[finite] = np.linalg.solve(
-            big[finite], np.broadcast_to(e, (int(finite.sum()),) + e.shape)
-        )
-    except np.linalg.LinAlgError:  # some run's Sigma is singular: each run on its own, so that a
-        for m in np.flatnonzero(finite):  # run's result never depends on the others in the batch
-            try:
-                sigma_inv_e[m] = np.linalg.solve(big[m], e)
-            except np.linalg.LinAlgError:
-                sigma_inv_e[m] = np.linalg.pinv(big[m]) @ e
+    if finite.any():
+        sigma_inv_e[finite] = lmv_solve(big[finite], e)
     information = np.einsum("ka,mkb->mab", e, sigma_inv_e)  # e^T Sigma^-1 e
     usable = finite & np.all(np.isfinite(information), axis=(1, 2))
-    usable &= (
-        np.abs(np.linalg.det(np.where(usable[:, None, None], information, np.eye(dim)))) > 0.0
-    )
+    info_eig = np.linalg.eigvalsh(np.where(usable[:, None, None], information, np.eye(dim)))
+    usable &= info_eig[:, 0] > RCOND * np.abs(info_eig[:, -1])  # P_0 finite and positive
     cov = np.linalg.inv(np.where(usable[:, None, None], information, np.eye(dim)))
     gains = cov @ np.swapaxes(
         np.where(usable[:, None, None], sigma_inv_e, 0.0), -1, -2
