@@ -102,4 +102,3 @@ def test_unknown_rule_is_refused():
     states, blocks = random_blocks(1, 2, 2)
     with pytest.raises(ValueError, match="fusion rule must be one of scalar, diagonal, matrix"):
         fuse_batch(states[None], blocks[None], "median")
-

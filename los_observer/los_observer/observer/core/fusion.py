@@ -217,7 +217,41 @@ def matrix_rule(states: NDArray[np.float64], blocks: NDArray[np.float64]) -> Fus
     )
 
 
-_RULES = {"scalar": scalar_rule, "diagonal": diagonal_rule, "matrix": matrix_rule}
+def intersection_rule(states: NDArray[np.float64], blocks: NDArray[np.float64]) -> FusedBatch:
+    """Covariance intersection (Julier & Uhlmann 1997) with the fast weights omega_i ~ 1 /
+    tr P_ii (Niehsen 2002): P_0^-1 = sum_i omega_i P_ii^-1, X_0 = P_0 sum_i omega_i P_ii^-1 X_i.
+    It ignores the cross-covariances and is consistent whatever they are: the sensor health
+    monitor's reference (the fusion of the other sensors) uses it, since a reference more
+    confident than its errors would leave healthy sensors out. Not one of FUSION_RULES."""
+    runs, n_est, dim = states.shape
+    finite = _finite_runs(states, blocks)
+    own = np.diagonal(np.where(finite[:, None, None, None, None], blocks, 0.0), axis1=1, axis2=2)
+    own = np.moveaxis(own, -1, 1)  # (M, N, n, n): P_ii
+    own = np.where(finite[:, None, None, None], own, np.eye(dim))
+    inverse_trace = 1.0 / np.trace(own, axis1=-2, axis2=-1)
+    omega = inverse_trace / inverse_trace.sum(axis=1, keepdims=True)
+    information_i = np.linalg.inv(own)  # (M, N, n, n)
+    information = np.einsum("mi,miab->mab", omega, information_i)
+    usable = finite & np.all(np.isfinite(information), axis=(1, 2))
+    cov = np.linalg.inv(np.where(usable[:, None, None], information, np.eye(dim)))
+    projected = np.einsum(
+        "mi,miab,mib->ma", omega, information_i, np.where(finite[:, None, None], states, 0.0)
+    )
+    fused_state = np.einsum("mab,mb->ma", cov, projected)
+    return FusedBatch(
+        fused_state,
+        0.5 * (cov + np.swapaxes(cov, -1, -2)),
+        np.where(usable[:, None], omega, np.nan),
+        ~usable,
+    )
+
+
+_RULES = {
+    "scalar": scalar_rule,
+    "diagonal": diagonal_rule,
+    "matrix": matrix_rule,
+    "intersection": intersection_rule,
+}
 
 
 def fuse_batch(

@@ -31,7 +31,15 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from los_interfaces_py.measurement import STATE_DIM, VX, VY
+from los_interfaces_py.measurement import (
+    STATE_DIM,
+    VX,
+    VY,
+    X,
+    Y,
+    polar_to_cartesian_covariance,
+    position_from_range_bearing,
+)
 from los_observer.observer.core import ekf, imm
 from los_observer.observer.core.centralised import CentralisedEKF
 from los_observer.observer.core.config import SensorModel
@@ -310,7 +318,9 @@ class FusionTracker:
         """The fusion of the last step's estimates of the filters ``active`` where ``chosen``
         (M, A), predicted over dt through the model set: (state (M, d), covariance (M, d, d)),
         NaN for runs that chose none."""
-        state, cov, weights, _ = self._fuse(active, posterior[0], posterior[1], chosen)
+        state, cov, weights, _ = self._fuse(
+            active, posterior[0], posterior[1], chosen, REFERENCE_RULE
+        )
         mode = _mode(weights[:, active], self.mu[:, active])
         r = self.models.r
         xs, ps, _, _ = self.models.predict(
@@ -319,11 +329,34 @@ class FusionTracker:
         return imm.combine(mode @ self.models.markov(dt), xs, ps)
 
     def _reference_nis(self, i: int, z: Array, reference: tuple[Array, Array]) -> None:
-        """``reference_nis`` of sensor i: its measurement against the reference (M, d)."""
+        """``reference_nis`` of sensor i: its measurement against the reference (M, d), in
+        position: the detection converted to x, y with its own covariance (accurate where the
+        sensor's noise is small against its range) against the reference's position and
+        covariance (chi2, 2 dof). Linearised in range and bearing at the reference instead, the
+        test fails a precise sensor near the object whenever the reference is uncertain
+        against that range (a radar 14 m from the robot, a reference good to 5 m)."""
+        state, cov = reference
+        known = np.all(np.isfinite(state[:, [X, Y]]), axis=1)
+        position = position_from_range_bearing(z[:, i], self.positions[i])
+        own = polar_to_cartesian_covariance(z[:, i], *self.sigmas[i])
+        reference_cov = cov[:, [X, Y]][:, :, [X, Y]]
+        d = np.where(known[:, None], position - state[:, [X, Y]], 0.0)
+        solved = np.linalg.solve(
+            np.where(known[:, None, None], own + reference_cov, np.eye(2)), d[..., None]
+        )
+        # A sensor in is judged only by a reference much more precise than its detection
+        # (REFERENCE_PRECISION): the reference's own error varies slowly, so where it is a
+        # fair part of the innovation it fills the whole window alike, and the window's mean
+        # is no longer chi2(2W)/W.
         with np.errstate(invalid="ignore"):
-            self.reference_nis[:, i] = ekf.innovation_distance(
-                *reference, z[:, i], self.positions[i], self.noise[i]
+            coarse = np.trace(reference_cov, axis1=1, axis2=2) > REFERENCE_PRECISION * np.trace(
+                own, axis1=1, axis2=2
             )
+        healthy = self.health.healthy[:, i] if self.health is not None else True
+        judged = known & ~(coarse & healthy)
+        self.reference_nis[:, i] = np.where(
+            judged, np.einsum("ma,ma->m", d, solved[..., 0]), np.nan
+        )
 
     def _propagate_cross(
         self, active: NDArray[np.int64], f: Array, q: Array, factors: Array
@@ -384,10 +417,11 @@ class FusionTracker:
         states: Array,
         covariances: Array,
         chosen: NDArray[np.bool_],
+        rule: str | None = None,
     ):
-        """The fusion of each run's filters ``active`` where ``chosen`` (M, A), runs grouped by
-        that pattern: (state (M, d), covariance (M, d, d), weights (M, N), failed (M,)); NaN
-        state and covariance for a run that chose none."""
+        """The fusion (``rule``, default the tracker's) of each run's filters ``active`` where
+        ``chosen`` (M, A), runs grouped by that pattern: (state (M, d), covariance (M, d, d),
+        weights (M, N), failed (M,)); NaN state and covariance for a run that chose none."""
         runs, d = states.shape[0], states.shape[-1]
         state, cov = np.full((runs, d), np.nan), np.full((runs, d, d), np.nan)
         weights, failed = np.zeros((runs, self.n_sensors)), np.zeros(runs, dtype=bool)
@@ -396,7 +430,9 @@ class FusionTracker:
             if not len(picked):
                 continue
             blocks = _blocks(covariances[members][:, active], self.cross[members], picked, active)
-            fused = fuse_batch(states[members][:, active[picked]], blocks, self.fusion_rule)
+            fused = fuse_batch(
+                states[members][:, active[picked]], blocks, rule or self.fusion_rule
+            )
             state[members], cov[members] = fused.state, fused.covariance
             failed[members] = fused.failed
             rows = weights[members]
@@ -463,6 +499,15 @@ def _patterns(mask: NDArray[np.bool_]):
         return
     for pattern in unique:
         yield pattern, np.flatnonzero(np.all(mask == pattern, axis=1))
+
+
+#: The health reference's fusion of the other sensors: covariance intersection, consistent
+#: whatever their cross-covariance (the approximate one under IMM mixing is too small, and a
+#: reference more confident than its errors leaves healthy sensors out).
+REFERENCE_RULE = "intersection"
+#: ... and it judges a sensor in only where tr P_ref <= this times tr R (the detection's
+#: covariance in x, y).
+REFERENCE_PRECISION = 0.1
 
 
 def _mode(weights: Array, mu: Array) -> Array:
