@@ -18,7 +18,10 @@ waits for those reports). It then advances to the earliest ``next_ns`` after t
 A restarted node reports with a new ``incarnation``: its counts start again at 0. What its
 earlier incarnation sent stays counted as sent (``retired``); what was sent to it before the
 new one first reported is not awaited (``baseline``). A node that stops reporting holds the
-clock; ``Barrier.holders`` names each node that holds it and why, and ``since`` when.
+clock; ``Barrier.holders`` names each node that holds it and why, and ``since`` when. A node
+that leaves on purpose (stopped by its launcher) is reported ``left``: its counts are retired
+and it is no longer awaited. ``DepartureWatch`` tells how long a node that holds the clock has
+been gone from the graph (the clock ends the run after a stated timeout).
 """
 
 from __future__ import annotations
@@ -28,6 +31,8 @@ from dataclasses import dataclass, field
 
 #: The DiagnosticStatus key of each field; the counts are "sent:<topic>" and "taken:<topic>".
 DONE_KEY, NEXT_KEY, INCARNATION_KEY = "done_ns", "next_ns", "incarnation"
+NOT_STARTED = -1  # done_ns of a node that has not had a tick yet
+LEFT_KEY = "left"  # present (value "true") only in the report of a node that left on purpose
 SENT_PREFIX, TAKEN_PREFIX = "sent:", "taken:"
 
 
@@ -40,9 +45,16 @@ class StepReport:
     node: str  # fully qualified node name
     incarnation: str  # changes when the node's process restarts
     done_ns: int  # every message taken and every deadline up to this sim time is processed
+    # (NOT_STARTED: no step done yet, the node announces itself)
     next_ns: int | None  # its own next deadline (sim time), None: only messages wake it
     sent: Mapping[str, int] = field(default_factory=dict)  # topic -> cumulative count
     taken: Mapping[str, int] = field(default_factory=dict)  # topic -> cumulative count
+    left: bool = False  # the node left the graph on purpose: no longer awaited
+
+
+def left_report(node: str) -> StepReport:
+    """The report a launcher sends for a node it stopped on purpose."""
+    return StepReport(node, "", 0, None, left=True)
 
 
 def to_values(report: StepReport) -> list[tuple[str, str]]:
@@ -54,6 +66,8 @@ def to_values(report: StepReport) -> list[tuple[str, str]]:
     ]
     values += [(SENT_PREFIX + t, str(n)) for t, n in sorted(report.sent.items())]
     values += [(TAKEN_PREFIX + t, str(n)) for t, n in sorted(report.taken.items())]
+    if report.left:
+        values.append((LEFT_KEY, "true"))
     return values
 
 
@@ -72,6 +86,8 @@ def _count(node: str, key: str, text: str) -> int:
 def from_values(node: str, values: Iterable[tuple[str, str]]) -> StepReport:
     """The report of ``node`` from its key/values; LockstepError on a missing or bad key."""
     pairs = dict(values)
+    if pairs.get(LEFT_KEY) == "true":
+        return left_report(node)
     for key in (INCARNATION_KEY, DONE_KEY, NEXT_KEY):
         if key not in pairs:
             raise LockstepError(f"lockstep report of {node}: {key}: missing")
@@ -79,7 +95,9 @@ def from_values(node: str, values: Iterable[tuple[str, str]]) -> StepReport:
     return StepReport(
         node=node,
         incarnation=pairs[INCARNATION_KEY],
-        done_ns=_count(node, DONE_KEY, pairs[DONE_KEY]),
+        done_ns=NOT_STARTED
+        if pairs[DONE_KEY] == str(NOT_STARTED)
+        else _count(node, DONE_KEY, pairs[DONE_KEY]),
         next_ns=None if next_text == "" else _count(node, NEXT_KEY, next_text),
         sent={
             k[len(SENT_PREFIX) :]: _count(node, k, v)
@@ -118,6 +136,8 @@ class Barrier:
         self.baseline: dict[tuple[str, str], int] = {}  # (node, topic) -> not awaited
         self.restarts: dict[str, int] = {}
         self.started = False
+        self.departed: set[str] = set()  # nodes that left on purpose
+        self._gone: set[tuple[str, str]] = set()  # (node, incarnation) of those that left
         self._holding_since: dict[tuple[str, str], float] = {}
 
     @property
@@ -125,8 +145,19 @@ class Barrier:
         return self.expected + [n for n in self.latest if n not in self.expected]
 
     def report(self, report: StepReport) -> None:
-        """Take a node's report (a new incarnation retires the old one's counts)."""
+        """Take a node's report (a new incarnation retires the old one's counts; a ``left``
+        report retires the node)."""
         old = self.latest.get(report.node)
+        if report.left:
+            if old is not None:
+                self._gone.add((old.node, old.incarnation))
+                self._retire(old)
+            self.expected = [n for n in self.expected if n != report.node]
+            self.departed.add(report.node)
+            return
+        if (report.node, report.incarnation) in self._gone:
+            return  # a late report of an incarnation that left: it no longer takes part
+        self.departed.discard(report.node)
         restarted = old is not None and old.incarnation != report.incarnation
         if old is not None and restarted:
             self._retire(old)
@@ -205,3 +236,21 @@ class Barrier:
         return [
             Holder(node, reason, since) for (node, reason), since in self._holding_since.items()
         ]
+
+
+class DepartureWatch:
+    """How long each node that holds the clock has been gone from the graph (wall seconds,
+    passed in): ``gone(holding, present, now)`` -> [(node, seconds gone)] of the holders not in
+    ``present``, longest gone first. A node back in the graph starts afresh."""
+
+    def __init__(self) -> None:
+        self._absent_since: dict[str, float] = {}
+
+    def gone(
+        self, holding: Iterable[str], present: Iterable[str], now: float
+    ) -> list[tuple[str, float]]:
+        absent = set(holding) - set(present)
+        self._absent_since = {n: self._absent_since.get(n, now) for n in sorted(absent)}
+        return sorted(
+            ((n, now - since) for n, since in self._absent_since.items()), key=lambda x: -x[1]
+        )

@@ -63,6 +63,15 @@ class ParameterError(ValueError):
     """A node parameter is invalid; the message starts with the parameter's name."""
 
 
+class NodeExit(Exception):
+    """Raised from a node's callback to end the process with ``status`` and one line on stderr
+    (``<prog>: <message>``), e.g. the lockstep clock when a participant left for good."""
+
+    def __init__(self, status: int, message: str) -> None:
+        super().__init__(message)
+        self.status = int(status)
+
+
 @dataclass(frozen=True)
 class Param:
     """One node parameter: its default fixes its type; optional range, choices or check."""
@@ -445,6 +454,9 @@ def run_node(node_factory: Callable[[], Node], args: list[str] | None = None) ->
     except ParameterError as error:
         print(f"{prog}: invalid parameter {error}", file=sys.stderr)
         status = EXIT_INVALID_PARAMETER
+    except NodeExit as error:
+        print(f"{prog}: {error}", file=sys.stderr, flush=True)
+        status = error.status
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except _rclpy.RCLError:

@@ -23,6 +23,7 @@ class QosSpec:
 DATA_QOS = QosSpec()
 CLOCK_QOS = QosSpec(depth=10)
 DIAGNOSTICS_QOS = QosSpec(depth=20)
+LOCKSTEP_QOS = QosSpec(depth=100)
 
 
 @dataclass(frozen=True)
@@ -132,7 +133,8 @@ CLOCK = TopicSpec(
     "clock",
     "every node with use_sim_time",
     "simulated time, one step per message at rate_factor x wall time; never jumps (a busy machine "
-    "slows it, counted as slipped steps)",
+    "slows it, counted as slipped steps). In lockstep: the next time only once every "
+    "participant has finished the current one (/lockstep); nothing while held at the start",
 )
 DIAGNOSTICS = TopicSpec(
     "/diagnostics",
@@ -142,6 +144,19 @@ DIAGNOSTICS = TopicSpec(
     "launcher",
     "one DiagnosticStatus per node; values are key/value strings (fusion weights, tr P, missing "
     "sensors, law saturation, link delays, late and early commands, command age)",
+)
+
+LOCKSTEP = TopicSpec(
+    "/lockstep",
+    "diagnostic_msgs/msg/DiagnosticStatus",
+    LOCKSTEP_QOS,
+    "every node with lockstep:=true",
+    "sim_clock (lockstep)",
+    "one report after each callback that completed work: name = hardware_id = the node's fully "
+    "qualified name; values (los_interfaces_py.lockstep.to_values) incarnation, done_ns (the "
+    "last sim time whose work is done), next_ns (its next own deadline, empty: none), "
+    "sent:<topic> and taken:<topic> (cumulative counts per fully resolved topic name); left = "
+    "true: the node was stopped on purpose (sent by the launcher)",
 )
 
 TOPICS: tuple[TopicSpec, ...] = (
@@ -156,6 +171,7 @@ TOPICS: tuple[TopicSpec, ...] = (
     ROBOT_COMMAND,
     CLOCK,
     DIAGNOSTICS,
+    LOCKSTEP,
 )
 
 

@@ -18,6 +18,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
+from los_interfaces_py.lockstep_participant import LOCKSTEP_PARAMETER, LockstepParticipant
 from los_interfaces_py.params import LINK_NODE
 from los_interfaces_py.ros_params import (
     Param,
@@ -113,6 +114,7 @@ PARAMETERS = (
         min=0.0,
         check=_positive,
     ),
+    LOCKSTEP_PARAMETER,
 )
 
 
@@ -151,6 +153,11 @@ class CommandLinkNode(Node):
         self._summary_logged = False
         self._time_resets = 0
 
+        # Lockstep: held messages are released from the tick of their release time, which is
+        # the link's next deadline (a dropped one is taken and never sent: nothing awaits it).
+        self.lockstep = LockstepParticipant(
+            self, p["lockstep"], on_tick=self._release, next_deadline=self._line.next_release_ns
+        )
         self._diag_pub = self.create_publisher(
             DiagnosticArray, DIAGNOSTICS.name, qos_profile(DIAGNOSTICS_QOS)
         )
@@ -173,11 +180,12 @@ class CommandLinkNode(Node):
     def _connect(self, type_name: str, msg_type: Any) -> None:
         qos = qos_profile(DATA_QOS)
         self._type_name = type_name
-        self._pub = self.create_publisher(msg_type, self._output, qos)
-        self._sub = self.create_subscription(
+        self._pub = self.lockstep.publisher(msg_type, self._output, qos)
+        self._sub = self.lockstep.subscription(
             msg_type, self._input, self._on_message, qos, raw=True
         )
-        self._check_timer = self.create_timer(self._params["check_period"], self._on_check)
+        if not self.lockstep.enabled:
+            self._check_timer = self.create_timer(self._params["check_period"], self._on_check)
         self.get_logger().info(
             f"{self._input} -> {self._output} ({type_name}): delay {self._delay_s:.6g} s, jitter "
             f"{self._params['jitter']:.6g} s, drop probability "
@@ -203,7 +211,7 @@ class CommandLinkNode(Node):
 
     # ------------------------------------------------------------------ data path
     def _on_message(self, data: bytes) -> None:
-        now = self.get_clock().now().nanoseconds
+        now = self.lockstep.now_ns()
         if self._line.push(data, now) is None:
             self.get_logger().debug(
                 f"dropped message {self._line.received} ({self._line.dropped} dropped, "

@@ -22,6 +22,7 @@ from los_interfaces_py.conversions import (
     command_from_twist,
     odometry,
 )
+from los_interfaces_py.lockstep_participant import LOCKSTEP_PARAMETER, LockstepParticipant
 from los_interfaces_py.params import ROBOT_NODE
 from los_interfaces_py.ros_params import (
     GRID_PARAMETERS,
@@ -114,6 +115,7 @@ PARAMETERS = (
         min=0.0,
         check=_positive,
     ),
+    LOCKSTEP_PARAMETER,
 )
 
 
@@ -149,6 +151,7 @@ class RobotSimNode(Node):
             origin,
             seconds_to_ns(p["max_start_lag"]),
             seconds_to_ns(p["command_timeout"]) if p["command_timeout"] else None,
+            deferred=p["lockstep"],
         )
         self._was_stopped = False
         self._speed_mismatch = 0
@@ -157,15 +160,21 @@ class RobotSimNode(Node):
         self._skip_reported = False
 
         qos = qos_profile(DATA_QOS)
-        self._truth_pub = self.create_publisher(Odometry, ROBOT_TRUTH.name, qos)
+        # Lockstep: x(k) is published from the tick t_k and the step [t_k, t_k+1] integrated
+        # from the tick t_k + 1 ns, when every command sent at t_k has arrived.
+        self._lockstep = LockstepParticipant(
+            self, p["lockstep"], on_tick=self._advance, next_deadline=self._robot.next_tick_ns
+        )
+        self._truth_pub = self._lockstep.publisher(Odometry, ROBOT_TRUTH.name, qos)
         self._diag_pub = self.create_publisher(
             DiagnosticArray, DIAGNOSTICS.name, qos_profile(DIAGNOSTICS_QOS)
         )
-        self._cmd_sub = self.create_subscription(
+        self._cmd_sub = self._lockstep.subscription(
             TwistStamped, ROBOT_COMMAND.name, self._on_command, qos
         )
-        period = p["check_period"] or p["sample_time"] / 4.0
-        self._tick_timer = self.create_timer(period, self._on_timer)
+        if not self._lockstep.enabled:
+            period = p["check_period"] or p["sample_time"] / 4.0
+            self._tick_timer = self.create_timer(period, self._on_timer)
         self._diag_timer = self.create_timer(p["diagnostics_period"], self._publish_diagnostics)
         self._jump_handle = on_backward_time_jump(self, self._on_time_jump)
         report_matching_while_held(self, self._diag_pub)
@@ -176,7 +185,7 @@ class RobotSimNode(Node):
         )
 
     def _on_command(self, msg: TwistStamped) -> None:
-        now = self.get_clock().now().nanoseconds
+        now = self._lockstep.now_ns()
         try:
             # the velocity setpoint's heading: its direction, turned by pi when v_R < 0
             stamp, heading, speed = command_from_twist(msg, self._speed)
@@ -214,7 +223,9 @@ class RobotSimNode(Node):
         )
 
     def _on_timer(self) -> None:
-        now = self.get_clock().now().nanoseconds
+        self._advance(self.get_clock().now().nanoseconds)
+
+    def _advance(self, now: int) -> None:
         for tick in self._robot.advance(now):
             if self._robot.stopped != self._was_stopped:
                 self._was_stopped = self._robot.stopped

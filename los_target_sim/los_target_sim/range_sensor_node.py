@@ -46,6 +46,7 @@ from los_interfaces_py.conversions import (
     detections_cloud,
     state_from_odometry,
 )
+from los_interfaces_py.lockstep_participant import LOCKSTEP_PARAMETER, LockstepParticipant
 from los_interfaces_py.measurement import X, Y
 from los_interfaces_py.ros_params import (
     GRID_PARAMETERS,
@@ -160,6 +161,7 @@ PARAMETERS = (
         "sample_time and 2 robot_wait); must exceed robot_wait",
         min=0.0,
     ),
+    LOCKSTEP_PARAMETER,
 )
 
 
@@ -204,14 +206,17 @@ class RangeSensorNode(Node):
         self._reported_problems = 0
 
         qos = qos_profile(topics.DATA_QOS)
-        self.detections_pub = self.create_publisher(PointCloud2, "~/detections", qos)
+        # Lockstep: message-driven (no deadline of its own); a silent one still takes and
+        # reports, so its steps are done like any other's.
+        self.lockstep = LockstepParticipant(self, p["lockstep"])
+        self.detections_pub = self.lockstep.publisher(PointCloud2, "~/detections", qos)
         self.diag_pub = self.create_publisher(
             DiagnosticArray, topics.DIAGNOSTICS.name, qos_profile(topics.DIAGNOSTICS_QOS)
         )
-        self.create_subscription(
+        self.lockstep.subscription(
             Odometry, topics.TARGET_TRUTH.name, lambda m: self._on_truth(TARGET, m), qos
         )
-        self.create_subscription(
+        self.lockstep.subscription(
             Odometry, topics.ROBOT_TRUTH.name, lambda m: self._on_truth(ROBOT, m), qos
         )
         self.diag_timer = self.create_timer(1.0, self._publish_diagnostics)
@@ -260,9 +265,11 @@ class RangeSensorNode(Node):
 
     # ------------------------------------------------------------------ time
     def _now_ns(self) -> int:
-        return self.get_clock().now().nanoseconds
+        return self.lockstep.now_ns()
 
     def _clock_started(self, now: int) -> bool:
+        if self.lockstep.enabled:
+            return self.lockstep.done_ns is not None
         return now != 0 or not getattr(self.get_clock(), "ros_time_is_active", False)
 
     def _ensure_grid(self, now: int) -> SampleGrid | None:

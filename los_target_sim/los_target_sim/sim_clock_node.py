@@ -13,6 +13,11 @@ is start_time + floor(w rate_factor / step) step, and one message advances sever
 subscriptions to /clock exist, and with ``wait_for_start`` also until its ``~/start`` service
 (std_srvs/Trigger) is called; then it starts. At ``end_time`` (> 0) it stops advancing and keeps
 publishing end_time once per wall second.
+
+With ``lockstep`` true the clock is the lockstep barrier instead (``lockstep_clock``; docs/
+design.md, "Lockstep"): the time advances only when every participant has finished the
+current step, to the earliest deadline after it (at most ``step``), as fast as the graph can
+(``max_rate``) or at most ``rate_factor`` x real time.
 """
 
 from __future__ import annotations
@@ -36,6 +41,7 @@ from los_interfaces_py.ros_params import (
     run_node,
 )
 from los_interfaces_py.timebase import NS_PER_S, sample_time_problem, seconds_to_ns
+from los_target_sim.lockstep_clock import LockstepClock
 
 
 def _positive(value: float) -> str | None:
@@ -77,6 +83,38 @@ PARAMETERS = (
         False,
         "when behind schedule, jump several steps to keep the rate factor on average "
         "(false: one step per message, the rate falls instead)",
+    ),
+    Param(
+        "lockstep",
+        False,
+        "lockstep: advance to the next step only when every participant (its reports on "
+        "/lockstep) has finished the current one; step is then the largest step",
+    ),
+    Param(
+        "lockstep_nodes",
+        [],
+        "lockstep: fully qualified names of the nodes awaited from the first step (others "
+        "join by reporting)",
+    ),
+    Param(
+        "max_rate",
+        False,
+        "lockstep: step as fast as the graph can (rate_factor is ignored)",
+    ),
+    Param(
+        "lockstep_timeout",
+        10.0,
+        "lockstep: a participant holding the clock that has been gone from the graph this "
+        "long [wall s] ends the run (exit status 3)",
+        min=0.0,
+        check=_positive,
+    ),
+    Param(
+        "lockstep_warn_after",
+        2.0,
+        "lockstep: warn when a node has held the clock this long [wall s]",
+        min=0.0,
+        check=_positive,
     ),
 )
 
@@ -125,13 +163,28 @@ class SimClockNode(Node):
         )
         if not self.start_requested:
             self.create_service(Trigger, "~/start", self._on_start)
-        period = self.step_ns / NS_PER_S / self.rate_factor
-        self.timer = self.create_timer(
-            period, self._on_timer, clock=Clock(clock_type=ClockType.STEADY_TIME)
-        )
-        self.get_logger().info(
-            f"/clock from {p['start_time']} s, step {p['step']} s every {period:.6f} wall s "
-            f"(rate x{self.rate_factor:g}{', catching up' if self.catch_up else ''})"
+        self.lockstep: LockstepClock | None = None
+        if p["lockstep"]:
+            self.lockstep = LockstepClock(self, list(p["lockstep_nodes"]), p)
+        else:
+            period = self.step_ns / NS_PER_S / self.rate_factor
+            self.timer = self.create_timer(
+                period, self._on_timer, clock=Clock(clock_type=ClockType.STEADY_TIME)
+            )
+        self.get_logger().info(self._start_line(p))
+
+    def _start_line(self, p: dict) -> str:
+        if self.lockstep is not None:
+            pace = "as fast as the graph can" if p["max_rate"] else f"at most x{self.rate_factor:g}"
+            how = f"lockstep, steps of at most {p['step']} s, {pace}"
+        else:
+            period = self.step_ns / NS_PER_S / self.rate_factor
+            how = (
+                f"step {p['step']} s every {period:.6f} wall s "
+                f"(rate x{self.rate_factor:g}{', catching up' if self.catch_up else ''})"
+            )
+        return (
+            f"/clock from {p['start_time']} s, {how}"
             + (
                 f", waiting for {self.wait_for_subscribers} subscribers"
                 if self.wait_for_subscribers
@@ -141,29 +194,35 @@ class SimClockNode(Node):
             + (f", until {p['end_time']} s" if self.end_ns is not None else "")
         )
 
+    def ready_to_start(self) -> bool:
+        """The start was requested and the /clock subscriptions waited for are matched (the
+        graph's count and the publisher's own: a subscription can be in the graph a moment
+        before this publisher matches it; messages sent before are lost)."""
+        subscribers = min(
+            self.count_subscribers(topics.CLOCK.name), self.clock_pub.get_subscription_count()
+        )
+        if subscribers < self.wait_for_subscribers or not self.start_requested:
+            return False
+        self.get_logger().info(f"starting: {subscribers} subscriber(s) on {topics.CLOCK.name}")
+        return True
+
     # ------------------------------------------------------------------ timer
     def _on_timer(self) -> None:
         wall = time.monotonic()
         if self.running_since is None:
-            # The graph's count, and the publisher's own matched count (a subscription can be in
-            # the graph a moment before this publisher matches it; messages sent before are lost).
-            subscribers = min(
-                self.count_subscribers(topics.CLOCK.name), self.clock_pub.get_subscription_count()
-            )
-            if subscribers < self.wait_for_subscribers or not self.start_requested:
+            if not self.ready_to_start():
                 self._publish(self.start_ns)  # hold at start_time
-                self._maybe_diagnostics(wall)
+                self.maybe_diagnostics(wall)
                 return
             # Half a period back: the timer's ticks fall mid-step, so their jitter never crosses
             # a step boundary (which would count a slipped step on an idle machine).
             self.running_since = wall - 0.5 * self.step_ns / NS_PER_S / self.rate_factor
-            self.get_logger().info(f"starting: {subscribers} subscriber(s) on {topics.CLOCK.name}")
             self._publish(self.start_ns)
         if self.finished:
             if wall - self._last_end_publish >= 1.0:
                 self._publish(self.sim_ns)
                 self._last_end_publish = wall
-            self._maybe_diagnostics(wall)
+            self.maybe_diagnostics(wall)
             return
         scheduled = (
             self.start_ns
@@ -184,7 +243,7 @@ class SimClockNode(Node):
             self.coalesced_steps += max(advanced - 1, 0)
             self.sim_ns = target
             self._publish(target)
-        self._maybe_diagnostics(wall)
+        self.maybe_diagnostics(wall)
 
     def _on_start(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         self.start_requested = True
@@ -200,13 +259,18 @@ class SimClockNode(Node):
         self.clock_pub.publish(clock_message(stamp_ns))
         self.published += 1
 
+    def publish_time(self, stamp_ns: int) -> None:
+        """Lockstep: the time is now ``stamp_ns``."""
+        self.sim_ns = stamp_ns
+        self._publish(stamp_ns)
+
     # ------------------------------------------------------------------ diagnostics
     def achieved_rate(self, wall: float) -> float:
         if self.running_since is None or wall <= self.running_since:
             return 0.0
         return (self.sim_ns - self.start_ns) / NS_PER_S / (wall - self.running_since)
 
-    def _maybe_diagnostics(self, wall: float) -> None:
+    def maybe_diagnostics(self, wall: float) -> None:
         """About once per simulated second, and at least once per wall second."""
         if self.sim_ns - self._last_diag_sim_ns < NS_PER_S and wall - self._last_diag_wall < 1.0:
             return
@@ -230,6 +294,8 @@ class SimClockNode(Node):
             "catch_up": str(self.catch_up).lower(),
             "subscribers": str(self.count_subscribers(topics.CLOCK.name)),
         }
+        if self.lockstep is not None:
+            values.update(self.lockstep.values(wall))
         self.diag_pub.publish(
             diagnostics_message(
                 self.get_name(),

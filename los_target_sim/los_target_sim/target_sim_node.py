@@ -24,6 +24,7 @@ from los_interfaces_py.conversions import (
     ConversionError,
     odometry,
 )
+from los_interfaces_py.lockstep_participant import LOCKSTEP_PARAMETER, LockstepParticipant
 from los_interfaces_py.params import MOTION_PARAMETER_DEFAULTS
 from los_interfaces_py.ros_params import (
     GRID_PARAMETERS,
@@ -72,6 +73,7 @@ PARAMETERS = (
         "due samples is an invalid time_origin, later the oldest are skipped (counted)",
         min=1,
     ),
+    LOCKSTEP_PARAMETER,
 )
 
 
@@ -127,13 +129,18 @@ class TargetSimNode(Node):
         self.clock_backwards = 0
         self.time_resets = 0
 
-        self.truth_pub = self.create_publisher(
+        # Lockstep: every sample is published from the tick of its own time (no timer).
+        self.lockstep = LockstepParticipant(
+            self, p["lockstep"], on_tick=self._publish_due, next_deadline=self._next_sample
+        )
+        self.truth_pub = self.lockstep.publisher(
             Odometry, topics.TARGET_TRUTH.name, qos_profile(topics.DATA_QOS)
         )
         self.diag_pub = self.create_publisher(
             DiagnosticArray, topics.DIAGNOSTICS.name, qos_profile(topics.DIAGNOSTICS_QOS)
         )
-        self.timer = self.create_timer(self.sample_time / 4.0, self._on_timer)
+        if not self.lockstep.enabled:
+            self.timer = self.create_timer(self.sample_time / 4.0, self._on_timer)
         self.diag_timer = self.create_timer(1.0, self._publish_diagnostics)
         self._jump_handle = on_backward_time_jump(self, self._on_time_jump)
         report_matching_while_held(self, self.diag_pub)
@@ -149,10 +156,20 @@ class TargetSimNode(Node):
             return None
         return now
 
+    def _next_sample(self) -> int | None:
+        return (
+            None
+            if self.grid is None
+            else self.grid.stamp(max(self.next_index, self.grid.first_index))
+        )
+
     def _on_timer(self) -> None:
         now = self._now_ns()
-        if now is None:
-            return
+        if now is not None:
+            self._publish_due(now)
+
+    def _publish_due(self, now: int) -> None:
+        """Publish every sample due at ``now`` (ROS time) not published yet."""
         if self.grid is None:
             self.grid = SampleGrid.create(self.sample_time, self.time_origin, now)
             self.next_index = self.grid.first_index

@@ -66,7 +66,7 @@ def test_plan_modules_import_no_rclpy():
 
 def test_plan_of_one_group_lists_every_node_in_start_order(scenario_6_4, tmp_path):
     run_dir = tmp_path / "run"
-    plan = make_plan(scenario_6_4, "--rate", "4", run_dir=run_dir)
+    plan = make_plan(scenario_6_4, "--rate", "4", "--free-running", run_dir=run_dir)
     assert plan.labels == [
         "recorder",
         "robot_sim",
@@ -104,7 +104,9 @@ def test_plan_of_one_group_lists_every_node_in_start_order(scenario_6_4, tmp_pat
 
 
 def test_plan_holds_the_clock_until_every_subscription_and_ends_it_after_the_drain(scenario_6_4):
-    plan = make_plan(scenario_6_4, "--rate", "4", "--jitter", "0.25", "--time-limit", "30")
+    plan = make_plan(
+        scenario_6_4, "--rate", "4", "--jitter", "0.25", "--time-limit", "30", "--free-running"
+    )
     link = plan.parameters["command_link"]
     assert plan.drain_seconds == pytest.approx(link["delay"] + 0.25 + 0.5 / 4.0)
     # One group: its 6 nodes and its monitor, the recorder's node and its raw subscription.
@@ -181,7 +183,7 @@ def test_plan_applies_the_delay_overrides_to_the_scenario_and_its_bag_copy(scena
 
 
 def test_plan_without_a_recorder_has_no_recorder_node_nor_its_files(scenario_6_4):
-    plan = make_plan(scenario_6_4, "--no-record")
+    plan = make_plan(scenario_6_4, "--no-record", "--free-running")
     assert "recorder" not in plan.labels and "recorder" not in plan.parameters
     assert plan.clock_subscribers == 7 and plan.clock_wait == 7
     assert list(plan.files()) == [plan.params_file]
@@ -189,7 +191,7 @@ def test_plan_without_a_recorder_has_no_recorder_node_nor_its_files(scenario_6_4
 
 
 def test_plan_of_two_groups_puts_each_in_its_namespace(scenario_6_4):
-    plan = make_plan(scenario_6_4, "--groups", "2", "--kill-observer-at", "15")
+    plan = make_plan(scenario_6_4, "--groups", "2", "--kill-observer-at", "15", "--free-running")
     assert plan.grouped and plan.namespaces == ("/g1", "/g2")
     assert plan.labels[0] == "recorder" and plan.labels[-1] == "sim_clock"
     assert plan.labels[1:8] == [
@@ -214,6 +216,27 @@ def test_plan_of_two_groups_puts_each_in_its_namespace(scenario_6_4):
     assert "&id" not in plan.files()[plan.params_file]
 
 
+def test_a_lockstep_plan_makes_every_group_node_a_participant_of_the_clock(scenario_6_4):
+    plan = make_plan(scenario_6_4, "--rate", "max", "--no-record", "--groups", "2")
+    nodes = ["robot_sim", "target_sim", "sensor_1", "sensor_2", "observer", "command_link"]
+    assert plan.lockstep and plan.rate_text == "max"
+    assert plan.lockstep_nodes == tuple(f"/g{g}/{n}" for g in (1, 2) for n in nodes)
+    for node in plan.nodes[:-1]:
+        assert node.arguments()[-2:] == ["-p", "lockstep:=true"], node.label
+    values = dict(arg.split(":=", 1) for arg in plan.nodes[-1].arguments()[4::2])
+    assert values["lockstep"] == "true" and values["max_rate"] == "true"
+    assert values["step"] == "0.5" and values["rate_factor"] == "1.0"
+    assert values["lockstep_nodes"] == "[" + ", ".join(f"'{n}'" for n in plan.lockstep_nodes) + "]"
+    # Each participant's tick subscription on /clock is waited for too.
+    assert plan.clock_wait == 2 * 7 + 12
+    assert session.announcement(plan).startswith(
+        "los_graph: scenario 6.4, 2 groups, 13 processes, lockstep, rate max,"
+    )
+    paced = make_plan(scenario_6_4, "--rate", "3")
+    assert paced.nodes[-1].arguments()[4] == "rate_factor:=3.0" and paced.rate_text == "x3"
+    assert "max_rate:=false" in paced.nodes[-1].arguments()
+
+
 def test_plan_warns_when_localhost_discovery_cannot_join_every_participant(scenario_6_4):
     assert make_plan(scenario_6_4, "--groups", "4").warnings == ()  # 4 * 6 + 3 = 27
     crowded = make_plan(scenario_6_4, "--groups", "5")  # 5 * 6 + 3 = 33
@@ -223,7 +246,7 @@ def test_plan_warns_when_localhost_discovery_cannot_join_every_participant(scena
 
 
 def test_plan_sets_the_childrens_environment(scenario_6_4):
-    plan = make_plan(scenario_6_4, environ={"ROS_DOMAIN_ID": "61"})
+    plan = make_plan(scenario_6_4, "--free-running", environ={"ROS_DOMAIN_ID": "61"})
     assert plan.env == {
         "ROS_DOMAIN_ID": "61",
         "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
@@ -264,6 +287,15 @@ def test_an_invalid_option_is_one_argparse_line_and_exit_2(options, named, capsy
     lines = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
     assert len(lines) == 1 and lines[0].startswith("los_graph: error: "), lines
     assert named in lines[0]
+
+
+def test_rate_max_is_lockstep_only(scenario_6_4):
+    args = launcher.build_parser().parse_args(["6.4", "--rate", "max", "--free-running"])
+    assert launcher.check_options(args, scenario_6_4) == (
+        "--rate max: only in lockstep (leave out --free-running)"
+    )
+    args = launcher.build_parser().parse_args(["6.4", "--rate", "MAX"])
+    assert args.rate == float("inf") and launcher.check_options(args, scenario_6_4) == ""
 
 
 def test_the_option_types_accept_their_boundaries():

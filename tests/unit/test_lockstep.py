@@ -159,3 +159,33 @@ def test_holders_keep_the_wall_time_they_began_to_hold_the_clock():
     assert barrier.holders(T0, now=13.0) == []
     chain(barrier, truths=2, detections=2, taken_detections=1)
     assert [h.since for h in barrier.holders(T0, now=20.0)] == [20.0]
+
+
+def test_a_left_report_survives_its_key_values_and_retires_the_node():
+    from los_interfaces_py.lockstep import DepartureWatch, left_report
+
+    assert from_values("/observer", to_values(left_report("/observer"))) == left_report(
+        "/observer"
+    )
+    barrier = Barrier(NODES)
+    chain(barrier, truths=2, detections=2, taken_detections=1)
+    assert not barrier.may_advance(T0)
+    barrier.report(left_report("/observer"))  # stopped on purpose: no longer awaited
+    assert barrier.participants == ["/target_sim", "/sensor_1"]
+    assert barrier.may_advance(T0)
+    barrier.report(rep("/observer", T0, None, taken={DETECTIONS: 1}))  # a late report: ignored
+    assert barrier.participants == ["/target_sim", "/sensor_1"]
+    watch = DepartureWatch()
+    assert watch.gone(["/a", "/b"], ["/b"], now=1.0) == [("/a", 0.0)]
+    assert watch.gone(["/a", "/b"], [], now=3.0) == [("/a", 2.0), ("/b", 0.0)]
+    assert watch.gone(["/a"], ["/a"], now=4.0) == []
+    assert watch.gone(["/a"], [], now=5.0) == [("/a", 0.0)]
+
+
+def test_a_node_that_has_not_ticked_yet_announces_itself_with_done_minus_one():
+    from los_interfaces_py.lockstep import NOT_STARTED
+
+    hello = rep("/observer", NOT_STARTED, None, taken={DETECTIONS: 0})
+    assert from_values("/observer", to_values(hello)) == hello
+    with pytest.raises(LockstepError, match="done_ns: must be >= 0"):
+        from_values("/observer", [("incarnation", "a"), ("done_ns", "-2"), ("next_ns", "")])

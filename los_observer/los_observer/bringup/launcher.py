@@ -8,6 +8,12 @@
     los_graph 6.4 --silence sensor_2:5:10 --kill-observer-at 20   # fault injection
     los_graph 6.4 --corrupt sensor_2:5:25:offset   # plausible wrong detections for 20 s
 
+The clock is lockstep by default (docs/design.md, "Lockstep"): sim time advances to the next
+step only when every node has finished the current one, so the graph computes what the offline
+simulator computes on any machine load; ``--rate X`` is then at most X x real time and ``--rate
+max`` as fast as the graph can. ``--free-running`` gives the wall-time clock (the nodes keep
+up or not).
+
 Like ``ros2 launch``, it starts the recorder, target_sim, one range_sensor per sensor,
 observer, command_link, robot_sim and sim_clock as separate processes with a generated
 parameter file. sim_clock holds the time at 0 while the launcher waits until every data path
@@ -119,6 +125,13 @@ def positive_number(text: str) -> float:
     return value
 
 
+def rate_option(text: str) -> float:
+    """--rate: a finite number > 0, or max (lockstep as fast as the graph can: inf)."""
+    if text.strip().lower() == "max":
+        return math.inf
+    return positive_number(text)
+
+
 def nonnegative_seconds(text: str) -> float:
     """A finite time >= 0 [s] (--kill-observer-at, --jitter)."""
     value = _number(text)
@@ -188,7 +201,19 @@ def build_parser() -> argparse.ArgumentParser:
     parser = OneLineArgumentParser(prog="los_graph", description=__doc__.split("\n")[0])
     add = parser.add_argument
     add("scenario", nargs="?", default=scenarios.DEFAULT_SCENARIO)
-    add("--rate", type=positive_number, default=1.0, help="sim-time rate factor (1 = real time)")
+    add(
+        "--rate",
+        type=rate_option,
+        default=1.0,
+        help="sim-time rate factor: at most this x real time (1 = real time); max: as fast as "
+        "the graph can (lockstep only)",
+    )
+    add(
+        "--free-running",
+        action="store_true",
+        help="the clock runs at --rate on wall time whatever the nodes do (the default is "
+        "lockstep: the clock advances only when every node has finished the current step)",
+    )
     add(
         "--time-limit",
         type=positive_number,
@@ -258,6 +283,8 @@ def build_parser() -> argparse.ArgumentParser:
 def check_options(args: argparse.Namespace, scenario: scenarios.Scenario) -> str:
     """What is wrong with the options given this scenario ("" when nothing is): every
     --silence and --corrupt must name one of its sensors, --corrupt one kind per sensor."""
+    if args.free_running and math.isinf(args.rate):
+        return "--rate max: only in lockstep (leave out --free-running)"
     names = [s.name for s in scenario.sensors]
     for option, named in (
         ("--silence", {spec[0] for spec in args.silence}),

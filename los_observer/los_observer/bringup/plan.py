@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import copy
 import json
+import math
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
@@ -99,6 +100,16 @@ class LaunchPlan:
     run_settings: dict[str, Any]  # run.json (the bag's custom_data)
     env: dict[str, str] = field(default_factory=dict)  # the children's environment
     warnings: tuple[str, ...] = ()  # printed by the start phase
+    lockstep_nodes: tuple[str, ...] = ()  # fully qualified names; empty: free-running
+
+    @property
+    def lockstep(self) -> bool:
+        return bool(self.lockstep_nodes)
+
+    @property
+    def rate_text(self) -> str:
+        """x5, or max (lockstep as fast as the graph can)."""
+        return "max" if math.isinf(self.rate) else f"x{self.rate:g}"
 
     @property
     def grouped(self) -> bool:
@@ -238,8 +249,14 @@ def recorder_parameters(run_dir: Path, compression: str) -> dict[str, Any]:
     }
 
 
+def lockstep_nodes(scenario: scenarios.Scenario, namespaces: list[str]) -> tuple[str, ...]:
+    """The fully qualified names of the lockstep participants (every group's nodes; the
+    recorder and the launcher's monitors do not take part: docs/design.md, "Lockstep")."""
+    return tuple(f"{ns}/{name}" for ns in namespaces for name in group_node_names(scenario))
+
+
 def group_launches(
-    scenario: scenarios.Scenario, namespaces: list[str], common: list[str]
+    scenario: scenarios.Scenario, namespaces: list[str], common: list[str], lockstep: bool = False
 ) -> list[NodeLaunch]:
     """Every group's nodes, group by group, in start order. In a multi-group run each group's
     diagnostics go to its own topic (<ns>/diagnostics): see the launcher's docstring."""
@@ -247,7 +264,7 @@ def group_launches(
     grouped = len(namespaces) > 1
     for ns in namespaces:
         remap = ["-r", f"{topics.DIAGNOSTICS.name}:={ns}/diagnostics"] if grouped else []
-        ros_args = (*common, *remap)
+        ros_args = (*common, *remap, *(("-p", "lockstep:=true") if lockstep else ()))
         launches += [
             NodeLaunch(node_params.ROBOT_NODE, "robot_sim", ns, ros_args),
             NodeLaunch(node_params.TARGET_NODE, "target_sim", ns, ros_args),
@@ -259,18 +276,28 @@ def group_launches(
 
 
 def clock_launch(
-    scenario: scenarios.Scenario, rate: float, clock_wait: int, end_time: float
+    scenario: scenarios.Scenario,
+    rate: float,
+    clock_wait: int,
+    end_time: float,
+    participants: tuple[str, ...] = (),
 ) -> NodeLaunch:
     """sim_clock: it starts with the nodes (discovering a new participant can take a few
-    seconds) and holds the time at 0 until the connect phase calls its ~/start. Four /clock
-    ticks per sample: every node's sample timer (T_s / 4) sees each grid point."""
-    values = {
-        "rate_factor": rate,
-        "step": scenario.sample_time / 4.0,
+    seconds) and holds the time at 0 until the connect phase calls its ~/start. Free-running:
+    four /clock ticks per sample, so every node's sample timer (T_s / 4) sees each grid point.
+    Lockstep (``participants``): steps of at most one sample, to the earliest deadline, at
+    most ``rate`` x real time or as fast as the graph can (rate inf)."""
+    values: dict[str, Any] = {
+        "rate_factor": rate if math.isfinite(rate) else 1.0,
+        "step": scenario.sample_time if participants else scenario.sample_time / 4.0,
         "wait_for_subscribers": clock_wait,
         "wait_for_start": "true",
         "end_time": end_time,
     }
+    if participants:
+        values["lockstep"] = "true"
+        values["max_rate"] = str(math.isinf(rate)).lower()
+        values["lockstep_nodes"] = "[" + ", ".join(f"'{n}'" for n in participants) + "]"
     ros_args = [arg for key, value in values.items() for arg in ("-p", f"{key}:={value}")]
     return NodeLaunch(node_params.CLOCK_NODE, "sim_clock", "", tuple(ros_args))
 
@@ -306,7 +333,8 @@ def run_settings(args: argparse.Namespace, scenario: scenarios.Scenario, run_dir
     return {
         "tool": "los_graph",
         "scenario": scenario.name,
-        "rate_factor": args.rate,
+        "rate_factor": "max" if math.isinf(args.rate) else args.rate,
+        "lockstep": not args.free_running,
         "time_limit": args.time_limit,
         "jitter": args.jitter,
         "drop": args.drop,
@@ -340,10 +368,12 @@ def plan_launch(
     # sim_clock also counts its raw /clock subscription.
     recorder_clock = 1 if record else 0
     clock_subscribers = len(namespaces) * clock_subscribers_per_group(scenario) + recorder_clock
-    clock_wait = clock_subscribers + recorder_clock
+    participants = () if args.free_running else lockstep_nodes(scenario, namespaces)
+    # In lockstep each participant has a second /clock subscription: its ticks.
+    clock_wait = clock_subscribers + recorder_clock + len(participants)
     drain = group[node_params.LINK_NODE]["delay"] + args.jitter + scenario.sample_time / 4.0
     recorder = [NodeLaunch(RECORDER_NODE, "recorder", "", tuple(common))] if record else []
-    clock = clock_launch(scenario, args.rate, clock_wait, time_limit + 5.0 + drain)
+    clock = clock_launch(scenario, args.rate, clock_wait, time_limit + 5.0 + drain, participants)
     env = child_environment(os.environ if environ is None else environ)
     return LaunchPlan(
         scenario=scenario,
@@ -357,7 +387,11 @@ def plan_launch(
         record=record,
         compression=args.compression,
         parameters=parameters,
-        nodes=(*recorder, *group_launches(scenario, namespaces, common), clock),
+        nodes=(
+            *recorder,
+            *group_launches(scenario, namespaces, common, bool(participants)),
+            clock,
+        ),
         faults=FaultPlan(tuple(args.silence), args.kill_observer_at, tuple(args.corrupt)),
         clock_subscribers=clock_subscribers,
         recorder_clock_subscribers=recorder_clock,
@@ -366,4 +400,5 @@ def plan_launch(
         run_settings=run_settings(args, scenario, run_dir),
         env=env,
         warnings=participant_warnings(scenario, len(namespaces), record, env),
+        lockstep_nodes=participants,
     )

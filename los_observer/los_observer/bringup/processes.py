@@ -96,12 +96,27 @@ class Graph:
         return [name for name, _, _ in self.processes]
 
     def failed(self) -> list[str]:
-        """The processes that exited, but for those stopped on purpose (stop_nodes)."""
+        """The processes that exited, but for those stopped on purpose (stop_nodes), each with
+        its last error line when its log ends with one (``<executable>: ...``)."""
         return [
-            f"{name} exited with status {proc.returncode}"
+            f"{name} exited with status {proc.returncode}" + self.last_error(name)
             for name, proc, _ in self.processes
             if proc.poll() is not None and name not in self.stopped
         ]
+
+    def last_error(self, label: str) -> str:
+        """": <line>" when the process's log ends with a one-line error of its own (e.g. the
+        lockstep clock's line naming the node that left), else ""."""
+        executable = Path(self.commands[label][0]).name
+        log = next((f for name, _, f in self.processes if name == label), None)
+        try:
+            if log is not None:
+                log.flush()
+            lines = (self.run_dir / f"{label.replace('/', '_')}.log").read_text().splitlines()
+        except OSError:
+            return ""
+        mine = [line for line in lines if line.startswith(f"{executable}: ")]
+        return f": {mine[-1][len(executable) + 2 :]}" if mine else ""
 
     def running(self, labels: list[str]) -> bool:
         """True while any of the labelled processes is still alive."""

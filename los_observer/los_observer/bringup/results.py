@@ -72,6 +72,16 @@ class RunRecord:
     observations: list[GroupObservation] = field(default_factory=list)
 
 
+def rate_value(rate: float) -> float | str:
+    """result["rate_factor"]: the number, or "max" (lockstep as fast as the graph can)."""
+    return "max" if math.isinf(rate) else rate
+
+
+def rate_text(value: float | str) -> str:
+    """x5 or max."""
+    return "max" if value == "max" else f"x{float(value):g}"
+
+
 def summarise(
     scenario: scenarios.Scenario,
     seen: GroupObservation,
@@ -85,7 +95,7 @@ def summarise(
         "scenario": scenario.name,
         "delay_steps": scenario.delay.steps,
         "predictor": scenario.delay.predictor,
-        "rate_factor": rate,
+        "rate_factor": rate_value(rate),
         "captured": seen.captured,
         "capture_time": seen.capture_time,
         "miss_distance": seen.miss_distance if math.isfinite(seen.miss_distance) else None,
@@ -119,7 +129,7 @@ def summarise_groups(
         "scenario": scenario.name,
         "delay_steps": scenario.delay.steps,
         "predictor": scenario.delay.predictor,
-        "rate_factor": rate,
+        "rate_factor": rate_value(rate),
         "groups": len(seen),
         "captured": all(g["captured"] for g in groups.values()),
         "samples": min(g["samples"] for g in groups.values()),
@@ -256,7 +266,8 @@ def format_groups_result(result: dict) -> str:
     """The table of a multi-group run: one row per group."""
     header = (
         f"scenario {result['scenario']} (ROS 2 graph, {result['groups']} groups, "
-        f"rate x{result['rate_factor']:g}, {result['wall_seconds']:.1f} s wall)"
+        f"{clock_mode(result)}rate {rate_text(result['rate_factor'])}, "
+        f"{result['wall_seconds']:.1f} s wall)"
     )
     columns = (
         "  group  captured at  miss [m]  LOS rms/max [m]  fused RMSE [m]  late  early  "
@@ -298,7 +309,8 @@ def format_result(result: dict) -> str:
     else:
         delay = "none"
     lines = [
-        f"scenario {result['scenario']} (ROS 2 graph, rate x{result['rate_factor']:g}, "
+        f"scenario {result['scenario']} (ROS 2 graph, {clock_mode(result)}"
+        f"rate {rate_text(result['rate_factor'])}, "
         f"{result['wall_seconds']:.1f} s wall)",
         _row("command delay", delay),
         _row(
@@ -324,6 +336,14 @@ def format_result(result: dict) -> str:
     lines += health_rows(result.get("observer", {}))
     lines += fault_rows(result.get("faults"))
     return "\n".join(lines)
+
+
+def clock_mode(result: dict) -> str:
+    """"lockstep, " when the run's clock was lockstep (its diagnostics say so), else ""."""
+    clocks = [result.get("clock") or {}] + [
+        g.get("clock") or {} for g in result.get("group_results", {}).values()
+    ]
+    return "lockstep, " if any(c.get("mode") == "lockstep" for c in clocks) else ""
 
 
 def clock_rows(clock: dict) -> list[str]:

@@ -175,7 +175,7 @@ def announcement(plan: LaunchPlan) -> str:
     groups = f", {len(plan.namespaces)} groups" if plan.grouped else ""
     return (
         f"los_graph: scenario {plan.scenario.name}{groups}, {len(plan.nodes)} processes, "
-        f"rate x{plan.rate:g}, ROS_DOMAIN_ID={plan.env.get('ROS_DOMAIN_ID', '0')}, "
+        f"{'lockstep, ' if plan.lockstep else ''}rate {plan.rate_text}, ROS_DOMAIN_ID={plan.env.get('ROS_DOMAIN_ID', '0')}, "
         f"run folder {plan.run_dir}"
     )
 
@@ -297,6 +297,8 @@ def drain_links(session: Session) -> None:
     deadline = time.monotonic() + OBSERVER_STOP_WAIT
     while graph.running(observers) and time.monotonic() < deadline:
         session.spin()
+    if plan.lockstep:
+        announce_left(session, [n for n in plan.lockstep_nodes if n.endswith("/observer")])
     release = session.monitor.sim_time + plan.drain_seconds
     deadline = time.monotonic() + 5.0 + plan.drain_seconds / plan.rate
     while time.monotonic() < deadline and not (
@@ -304,6 +306,26 @@ def drain_links(session: Session) -> None:
         and all(m.robot_commands_seen >= m.commands_seen for m in monitors)
     ):
         session.spin()
+
+
+def announce_left(session: Session, nodes: list[str]) -> None:
+    """Lockstep: tell the clock that ``nodes`` were stopped on purpose (a ``left`` report for
+    each, from the first monitor), so that it no longer waits for them."""
+    from diagnostic_msgs.msg import DiagnosticStatus
+
+    from los_interfaces_py import lockstep
+    from los_interfaces_py.lockstep_participant import status_message
+    from los_interfaces_py.ros_params import qos_profile
+
+    monitor = session.monitor
+    pub = monitor.create_publisher(
+        DiagnosticStatus, topics.LOCKSTEP.name, qos_profile(topics.LOCKSTEP_QOS)
+    )
+    deadline = time.monotonic() + 2.0
+    while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
+        session.spin()
+    for node in nodes:
+        pub.publish(status_message(lockstep.left_report(node)))
 
 
 def finish(session: Session, record: RunRecord) -> None:

@@ -36,6 +36,7 @@ from los_interfaces_py.conversions import (
     detections_from_cloud,
     odometry,
 )
+from los_interfaces_py.lockstep_participant import LOCKSTEP_PARAMETER, LockstepParticipant
 from los_interfaces_py.ros_params import (
     SAMPLE_TIME,
     SENSORS,
@@ -231,6 +232,7 @@ PARAMETERS = [
         min=0.0,
     ),
     Param("diagnostics_period", 1.0, "diagnostics period [s of ROS time]", min=0.01),
+    LOCKSTEP_PARAMETER,
 ]
 
 
@@ -326,21 +328,23 @@ class ObserverNode(Node):
         self.health_reasons: dict[tuple[str, str], str] = {}  # (sensor, track): the last reason
 
         qos = qos_profile(topics.DATA_QOS)
-        self.pub_target = self.create_publisher(Odometry, "~/target", qos)
-        self.pub_robot = self.create_publisher(Odometry, "~/robot", qos)
-        self.pub_predicted = self.create_publisher(Odometry, "~/target_predicted", qos)
-        self.pub_local = [
-            self.create_publisher(Odometry, f"~/{name}/target", qos) for name in names
-        ]
-        self.pub_cmd = self.create_publisher(TwistStamped, "~/cmd", qos)
+        # Lockstep: message-driven; the fusion timeouts and coasting are checked on each tick.
+        self.lockstep = LockstepParticipant(self, p["lockstep"], on_tick=self.release_due)
+        pub = self.lockstep.publisher
+        self.pub_target = pub(Odometry, "~/target", qos)
+        self.pub_robot = pub(Odometry, "~/robot", qos)
+        self.pub_predicted = pub(Odometry, "~/target_predicted", qos)
+        self.pub_local = [pub(Odometry, f"~/{name}/target", qos) for name in names]
+        self.pub_cmd = pub(TwistStamped, "~/cmd", qos)
         self.pub_diag = self.create_publisher(
             DiagnosticArray, topics.DIAGNOSTICS.name, qos_profile(topics.DIAGNOSTICS_QOS)
         )
         for i, name in enumerate(names):
-            self.create_subscription(
+            self.lockstep.subscription(
                 PointCloud2, f"{name}/detections", lambda msg, i=i: self.on_detections(i, msg), qos
             )
-        self.create_timer(ts / 4.0, self.on_timer)
+        if not self.lockstep.enabled:
+            self.create_timer(ts / 4.0, self.on_timer)
         # A backward jump of ROS time (sim clock restarted, a bag looping) resets at once, before
         # the next detections of the new timeline are taken for late ones.
         self._jump_handle = on_backward_time_jump(self, self._on_time_jump)
@@ -352,7 +356,7 @@ class ObserverNode(Node):
         )
 
     def now_ns(self) -> int:
-        return self.get_clock().now().nanoseconds
+        return self.lockstep.now_ns()
 
     def on_detections(self, sensor: int, msg: PointCloud2) -> None:
         try:
@@ -399,7 +403,10 @@ class ObserverNode(Node):
             self.reset(f"ROS time jumped back by {-delta_ns / NS_PER_S:.3f} s")
 
     def on_timer(self) -> None:
-        now = self.now_ns()
+        self.release_due(self.now_ns())
+
+    def release_due(self, now: int) -> None:
+        """Fuse the samples whose fusion timeout passed; coast through silent ones."""
         for sample in self.assembler.release(now):
             self.fuse(sample)
         for stamp in self.assembler.silent_stamps(now, self.coast_after_ns):

@@ -12,6 +12,11 @@ each tick k in order:
    one already in effect; commands with stamp > t_k wait;
 3. turns to its heading (``RobotKinematics.apply_heading``) and integrates (27) to x(k+1).
 
+Lockstep (``deferred=True``): steps 2 and 3 of tick k wait for the first ``advance`` at a time
+after t_k (``pending_step_ns`` is t_k + 1 ns, the robot's next deadline): by then the lockstep
+barrier has made sure that every command sent at t_k has arrived, so a command computed from
+the sample at t_k and stamped t_k acts from t_k, as in the offline simulator.
+
 A command is *late* when it arrived after its stamp (it takes effect at the first tick after
 its arrival), *early* when it arrived before its stamp (it waits). Its *age* when applied is
 t_k - stamp: 0 for a command stamped on the tick it takes effect at.
@@ -214,9 +219,11 @@ class ScheduledRobot:
         time_origin_ns: int | None = None,
         max_start_lag_ns: int | None = None,
         command_timeout_ns: int | None = None,
+        deferred: bool = False,
     ) -> None:
         """``command_timeout_ns``: with no valid command received for longer than this, the
-        robot stops (speed 0) until the next command takes effect (None: never)."""
+        robot stops (speed 0) until the next command takes effect (None: never). ``deferred``:
+        the lockstep order (module docstring)."""
         if sample_time_ns <= 0:
             raise ValueError(f"sample_time_ns must be > 0, got {sample_time_ns!r}")
         if time_origin_ns is not None and time_origin_ns < 0:
@@ -233,6 +240,20 @@ class ScheduledRobot:
         self.command_timeout_ns = command_timeout_ns
         self.stopped = False
         self.timeouts = 0
+        self.deferred = bool(deferred)
+        self._pending_k: int | None = None  # deferred: tick reported, not yet integrated
+
+    @property
+    def pending_step_ns(self) -> int | None:
+        """Deferred: t_k + 1 ns of the tick reported and not yet integrated, else None."""
+        return None if self._pending_k is None else self._pending_k * self.sample_time_ns + 1
+
+    def next_tick_ns(self) -> int | None:
+        """The robot's next deadline: its pending step, else its next tick (None before the
+        first ``advance``)."""
+        if self._pending_k is not None:
+            return self.pending_step_ns
+        return None if self.next_index is None else self.next_index * self.sample_time_ns
 
     @property
     def state(self) -> RobotState:
@@ -244,6 +265,7 @@ class ScheduledRobot:
         self.kinematics = kinematics
         self.next_index = self.first_index = None
         self.stopped = False
+        self._pending_k = None
         return self.schedule.clear()
 
     def _timed_out(self, tick_ns: int) -> bool:
@@ -269,25 +291,51 @@ class ScheduledRobot:
         self.next_index = self.first_index = first
         return first
 
+    def _integrate(self, k: int) -> tuple[AppliedCommand | None, float | None]:
+        """Steps 2 and 3 of tick k: the command in effect at t_k, then x(k+1)."""
+        t_k = k * self.sample_time_ns
+        applied = self.schedule.take_effect(t_k)
+        heading = None
+        if applied is not None:
+            heading = self.kinematics.apply_heading(applied.command.heading, self.sample_time)
+            self.stopped = False
+        elif self._timed_out(t_k):
+            self.kinematics.stop()
+            self.stopped = True
+            self.timeouts += 1
+        self.kinematics.step(self.sample_time)  # x(k+1)
+        return applied, heading
+
     def advance(self, now_ns: int) -> list[Tick]:
         """Process every tick t_k <= ``now_ns`` not processed yet, in order."""
         k = self.next_index
         if k is None:
             k = self._start(int(now_ns))
+        if self.deferred:
+            return self._advance_deferred(int(now_ns), k)
         ticks: list[Tick] = []
         while k * self.sample_time_ns <= now_ns:
             t_k = k * self.sample_time_ns
             state = self.kinematics.state  # x(k), reported at t_k
-            applied = self.schedule.take_effect(t_k)
-            heading = None
-            if applied is not None:
-                heading = self.kinematics.apply_heading(applied.command.heading, self.sample_time)
-                self.stopped = False
-            elif self._timed_out(t_k):
-                self.kinematics.stop()
-                self.stopped = True
-                self.timeouts += 1
-            self.kinematics.step(self.sample_time)  # x(k+1)
+            applied, heading = self._integrate(k)
             ticks.append(Tick(k, t_k, state, applied, heading))
             k = self.next_index = k + 1
+        return ticks
+
+    def _advance_deferred(self, now_ns: int, k: int) -> list[Tick]:
+        """Lockstep: integrate the pending tick once the time is past it, then report every
+        tick due; the last one reported stays pending (its Tick carries no command)."""
+        ticks: list[Tick] = []
+        while True:
+            if self._pending_k is not None:
+                if now_ns <= self._pending_k * self.sample_time_ns:
+                    break
+                self._integrate(self._pending_k)
+                self._pending_k = None
+                k = self.next_index = k + 1
+            t_k = k * self.sample_time_ns
+            if t_k > now_ns:
+                break
+            ticks.append(Tick(k, t_k, self.kinematics.state, None, None))
+            self._pending_k = k
         return ticks
