@@ -12,7 +12,7 @@ for s in "${scenarios[@]}"; do
   name="paper_${s//./_}"
   run="runs/bags/$s"
   rm -rf "$run"
-  los_graph "$s" --rate "$rate" --quiet --run-dir "$run" || { echo "record.sh: $s did not capture" >&2; exit 1; }
+  los_graph "$s" --rate "$rate" --free-running --quiet --run-dir "$run" || { echo "record.sh: $s did not capture" >&2; exit 1; }
   rm -rf "bags/$name"
   mkdir -p "bags/$name"
   cp "$run"/bag/* "bags/$name/"

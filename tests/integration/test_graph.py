@@ -66,7 +66,7 @@ def test_graph_6_4_with_predictor_reproduces_offline_and_commands_arrive_on_time
     tmp_path, domain_id
 ):
     scenario = scenarios.load("6.4")
-    out, result = run_graph(tmp_path, domain_id, "6.4", "--rate", "5")
+    out, result = run_graph(tmp_path, domain_id, "6.4", "--rate", "5", "--free-running")
     assert out.returncode == 0, out.stderr
     offline = simulate(scenario)
     link, robot = result["link"], result["robot"]
@@ -116,7 +116,9 @@ def test_graph_6_4_with_predictor_reproduces_offline_and_commands_arrive_on_time
 
 def test_graph_6_2a_captures_and_agrees_with_offline(tmp_path, domain_id):
     scenario = scenarios.load("6.2a")
-    out, result = run_graph(tmp_path, domain_id, "6.2a", "--rate", "1.5", "--no-record")
+    out, result = run_graph(
+        tmp_path, domain_id, "6.2a", "--rate", "1.5", "--no-record", "--free-running"
+    )
     assert out.returncode == 0, out.stderr
     assert not (tmp_path / "run" / "bag").exists() and "bag" not in result
     offline = simulate(scenario, delay_steps=1, predictor=False)

@@ -50,7 +50,18 @@ def test_two_groups_capture_each_in_its_namespace(tmp_path, domain_id):
     assert exe, "los_graph is not installed"
     run_dir = tmp_path / "run"
     out = subprocess.run(
-        [exe, "6.4", "--groups", "2", "--rate", "3", "--run-dir", str(run_dir), "--quiet"],
+        [
+            exe,
+            "6.4",
+            "--groups",
+            "2",
+            "--rate",
+            "3",
+            "--free-running",
+            "--run-dir",
+            str(run_dir),
+            "--quiet",
+        ],
         env=ros_env(domain_id),
         capture_output=True,
         text=True,

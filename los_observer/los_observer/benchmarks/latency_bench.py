@@ -89,6 +89,7 @@ def run(args: argparse.Namespace, argv) -> int:
             "0",
             "--rate",
             f"{args.rate:g}",
+            "--free-running",
             "--no-record",
         ]
         if args.time_limit:

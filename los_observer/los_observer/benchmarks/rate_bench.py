@@ -149,6 +149,7 @@ def main(argv: list[str] | None = None) -> int:
                     args.scenario,
                     "--rate",
                     f"{rate:g}",
+                    "--free-running",
                     "--no-record",
                     "--time-limit",
                     f"{args.time_limit:g}",

@@ -122,6 +122,7 @@ def run_one(k: int, args: argparse.Namespace, scenario, env, domain: int, work: 
         str(args.delay_steps),
         "--rate",
         f"{args.rate:g}",
+        "--free-running",
         "--no-record",
         "--connect-timeout",
         str(60 + 20 * k),

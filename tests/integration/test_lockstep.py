@@ -1,0 +1,248 @@
+"""The lockstep graph (``los_graph``'s default clock) equals the offline simulator exactly: the
+capture time, the miss distance, the LOS deviation and the target RMSE to every digit
+``los_graph`` and ``los_offline_sim`` print (and the capture, miss and LOS numbers to 1e-9),
+whatever the machine does: at ``--rate max``, with two busy loops on the cores, with a node
+stopped (SIGSTOP) for 2 s mid-run. n = 0 included: a command computed from the sample at t_k
+acts from t_k (6.2a captures at the offline 40.90 s; the free-running graph's one-sample hold
+gave 41.10 s).
+
+The target RMSE is compared at the printed digits only: the monitor averages over the stamps
+up to the capture, the offline simulator over its recorded steps, which differ by the capture
+step (a few 1e-6 m).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from support import find_executable, ros_env
+
+from los_interfaces_py import scenario as scenarios
+from los_observer.simulation.offline import simulate
+
+DATA = Path(__file__).resolve().parents[1] / "data"
+THREE_SENSORS = DATA / "three_sensors_rates.yaml"
+PAPER = ["6.1ccw", "6.1cw", "6.2a", "6.2b", "6.3a", "6.3b", "6.4"]
+
+
+def graph_command(run_dir: Path, *args: str) -> list[str]:
+    exe = find_executable("los_graph")
+    assert exe, "los_graph is not installed"
+    return [exe, *args, "--run-dir", str(run_dir), "--quiet"]
+
+
+def read_result(run_dir: Path, out: str) -> dict:
+    result_file = run_dir / "result.json"
+    assert result_file.is_file(), out
+    return json.loads(result_file.read_text())
+
+
+def run_lockstep(tmp_path: Path, domain_id: int, scenario: str, *args: str, timeout=300):
+    run_dir = tmp_path / "run"
+    out = subprocess.run(
+        graph_command(run_dir, scenario, "--rate", "max", "--no-record", *args),
+        env=ros_env(domain_id),
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        cwd=tmp_path,
+    )
+    print(out.stdout)
+    return out, read_result(run_dir, out.stdout + out.stderr)
+
+
+def printed(capture, miss, rms, peak, rmse: dict) -> dict:
+    """The numbers as los_graph and los_offline_sim print them."""
+    return {
+        "capture": f"{capture:.2f}",
+        "miss": f"{miss:.3f}",
+        "los": f"{rms:.3f} / {peak:.3f}",
+        **{f"rmse {k}": f"{v:.3f}" for k, v in sorted(rmse.items())},
+    }
+
+
+def assert_equals_offline(result: dict, scenario: scenarios.Scenario) -> None:
+    offline = simulate(scenario, with_centralised=False)
+    assert result["captured"] and offline.captured, result.get("failure")
+    graph = printed(
+        result["capture_time"],
+        result["miss_distance"],
+        result["los_deviation_rms"],
+        result["los_deviation_max"],
+        result["target_rmse"],
+    )
+    reference = printed(
+        offline.capture_time,
+        offline.miss_distance,
+        offline.los_deviation_rms,
+        offline.los_deviation_max,
+        offline.target_rmse,
+    )
+    print(f"graph   {graph}\noffline {reference}")
+    assert graph == reference
+    assert result["capture_time"] == pytest.approx(offline.capture_time, abs=1e-9)
+    assert result["miss_distance"] == pytest.approx(offline.miss_distance, abs=1e-9)
+    assert result["los_deviation_rms"] == pytest.approx(offline.los_deviation_rms, abs=1e-9)
+    assert result["los_deviation_max"] == pytest.approx(offline.los_deviation_max, abs=1e-9)
+    robot, observer = result["robot"], result["observer"]
+    assert robot["commands_late"] == "0" and robot["commands_superseded"] == "0"
+    assert observer["fused_with_missing_sensor"] == "0"
+    assert result["clock"]["mode"] == "lockstep"
+
+
+@pytest.mark.parametrize("name", ["6.4", "6.2a"])
+def test_lockstep_at_max_rate_equals_the_offline_simulator(tmp_path, domain_id, name):
+    out, result = run_lockstep(tmp_path, domain_id, name)
+    assert out.returncode == 0, out.stderr
+    assert_equals_offline(result, scenarios.load(name))
+    if name == "6.2a":  # n = 0: each command acts at its own sample, as offline
+        assert f"{result['capture_time']:.2f}" == "40.90"
+        assert result["robot"]["max_command_age_ms"] == "0.000"
+    print(f"achieved rate x{float(result['clock']['achieved_rate_factor']):.2f}")
+
+
+@pytest.mark.parametrize("name", [s for s in PAPER if s not in ("6.4", "6.2a")])
+def test_every_paper_scenario_is_exact_in_lockstep(tmp_path, domain_id, name):
+    out, result = run_lockstep(tmp_path, domain_id, name)
+    assert out.returncode == 0, out.stderr
+    assert_equals_offline(result, scenarios.load(name))
+
+
+def test_three_sensors_at_different_rates_are_exact_in_lockstep(tmp_path, domain_id):
+    out, result = run_lockstep(tmp_path, domain_id, str(THREE_SENSORS))
+    assert out.returncode == 0, out.stderr
+    assert_equals_offline(result, scenarios.load(str(THREE_SENSORS)))
+
+
+# --------------------------------------------------------------------------- under load
+def child_pids(pid: int) -> list[int]:
+    """Every descendant of ``pid`` (from /proc/<pid>/task/*/children)."""
+    out = []
+    for task in Path(f"/proc/{pid}/task").glob("*"):
+        try:
+            out += [int(c) for c in (task / "children").read_text().split()]
+        except OSError:
+            continue
+    return out + [g for c in out for g in child_pids(c)]
+
+
+def node_pid(launcher_pid: int, node: str) -> int | None:
+    for pid in child_pids(launcher_pid):
+        try:
+            cmdline = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        if f"__node:={node}".encode() in cmdline:
+            return pid
+    return None
+
+
+def wait_until(condition, timeout: float, what: str) -> None:
+    deadline = time.monotonic() + timeout
+    while not condition():
+        if time.monotonic() > deadline:
+            pytest.fail(f"timed out after {timeout} s waiting for {what}")
+        time.sleep(0.05)
+
+
+def busy_loops(n: int) -> list[subprocess.Popen]:
+    return [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(n)]
+
+
+def sim_time_probe(probe) -> dict:
+    """The latest /clock time [s] the probe has seen, in ``seen["t"]``."""
+    from rosgraph_msgs.msg import Clock
+
+    seen = {"t": -1.0}
+
+    def on_clock(msg) -> None:
+        seen["t"] = msg.clock.sec + msg.clock.nanosec * 1e-9
+
+    probe.node.create_subscription(Clock, "/clock", on_clock, 10)
+    return seen
+
+
+@pytest.mark.parametrize("name", ["6.4", "6.2a"])
+def test_lockstep_is_exact_with_busy_cores_and_a_node_stopped_for_2_s(
+    tmp_path, domain_id, probe, name
+):
+    run_dir = tmp_path / "run"
+    seen = sim_time_probe(probe)
+    loops = busy_loops(2)
+    try:
+        graph = subprocess.Popen(
+            graph_command(run_dir, name, "--rate", "max", "--no-record"),
+            env=ros_env(domain_id),
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            cwd=tmp_path,
+        )
+        probe.wait_for(lambda: seen["t"] >= 10.0, 180.0, "sim time 10 s")
+        pid = node_pid(graph.pid, "observer")
+        assert pid is not None
+        os.kill(pid, signal.SIGSTOP)  # the fault: the observer stopped for 2 s of wall time
+        try:
+            stopped_at, until = seen["t"], time.monotonic() + 2.0
+            probe.wait_for(lambda: time.monotonic() >= until, 3.0, "the stop's end")
+            held = seen["t"] - stopped_at
+        finally:
+            os.kill(pid, signal.SIGCONT)
+        out, err = graph.communicate(timeout=400)
+    finally:
+        for loop in loops:
+            loop.kill()
+            loop.wait()
+    print(out)
+    print(f"sim time advanced {held:.3f} s while the observer was stopped")
+    assert held <= 1.0  # the clock waited (at most the step in flight and its deadlines)
+    assert graph.returncode == 0, err
+    result = read_result(run_dir, out + err)
+    assert_equals_offline(result, scenarios.load(name))
+
+
+# --------------------------------------------------------------------------- restart, leave
+def test_lockstep_observer_killed_at_15_s_and_restarted_captures_within_2_s(tmp_path, domain_id):
+    out, result = run_lockstep(tmp_path, domain_id, "6.4", "--kill-observer-at", "15")
+    assert out.returncode == 0, out.stderr
+    offline = simulate(scenarios.load("6.4"), with_centralised=False)
+    print(f"graph {result['capture_time']:.2f} s, uninterrupted {offline.capture_time:.2f} s")
+    assert result["faults"]["observer_killed_at"] == pytest.approx(15.0, abs=0.5)
+    assert result["captured"]
+    assert abs(result["capture_time"] - offline.capture_time) <= 2.0
+    assert "/observer:1" in result["clock"]["restarts"]
+    assert result["robot"]["command_timeouts"] == "0"  # the clock waited for the new observer
+
+
+def test_a_node_killed_for_good_ends_the_lockstep_run_with_status_3_and_one_line(
+    tmp_path, domain_id
+):
+    run_dir = tmp_path / "run"
+    graph = subprocess.Popen(
+        graph_command(run_dir, "6.4", "--rate", "2", "--no-record"),
+        env=ros_env(domain_id),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=tmp_path,
+    )
+    wait_until(
+        lambda: (run_dir / "sim_clock.log").exists()
+        and "starting" in (run_dir / "sim_clock.log").read_text(),
+        120.0,
+        "the clock's start",
+    )
+    pid = node_pid(graph.pid, "sensor_2")
+    assert pid is not None
+    os.kill(pid, signal.SIGKILL)
+    out, err = graph.communicate(timeout=120)
+    lines = [line for line in err.splitlines() if line.startswith("los_graph: error:")]
+    assert graph.returncode == 3, err
+    assert len(lines) == 1 and "sensor_2" in lines[0], err
