@@ -1,14 +1,13 @@
 """The lockstep graph (``los_graph``'s default clock) equals the offline simulator exactly: the
 capture time, the miss distance, the LOS deviation and the target RMSE to every digit
-``los_graph`` and ``los_offline_sim`` print (and the capture, miss and LOS numbers to 1e-9),
+``los_graph`` and ``los_offline_sim`` print (and to 1e-9),
 whatever the machine does: at ``--rate max``, with two busy loops on the cores, with a node
 stopped (SIGSTOP) for 2 s mid-run. n = 0 included: a command computed from the sample at t_k
 acts from t_k (6.2a captures at the offline 40.90 s; the free-running graph's one-sample hold
 gave 41.10 s).
 
-The target RMSE is compared at the printed digits only: the monitor averages over the stamps
-up to the capture, the offline simulator over its recorded steps, which differ by the capture
-step (a few 1e-6 m).
+The target RMSE is the launcher monitor's, over the samples t_0 ... t_k of a capture in
+(t_k, t_k+1], the offline simulator's steps.
 """
 
 from __future__ import annotations
@@ -91,6 +90,8 @@ def assert_equals_offline(result: dict, scenario: scenarios.Scenario) -> None:
     assert result["miss_distance"] == pytest.approx(offline.miss_distance, abs=1e-9)
     assert result["los_deviation_rms"] == pytest.approx(offline.los_deviation_rms, abs=1e-9)
     assert result["los_deviation_max"] == pytest.approx(offline.los_deviation_max, abs=1e-9)
+    for key, value in result["target_rmse"].items():
+        assert value == pytest.approx(offline.target_rmse[key], abs=1e-9), key
     robot, observer = result["robot"], result["observer"]
     assert robot["commands_late"] == "0" and robot["commands_superseded"] == "0"
     assert observer["fused_with_missing_sensor"] == "0"

@@ -270,3 +270,27 @@ def test_restart_puts_the_robot_back_at_its_start_and_drops_pending_commands():
     assert [t.k for t in ticks] == [0, 1, 2]
     assert all((t.state.x, t.state.y, t.state.speed) == (1.0, -1.0, 0.0) for t in ticks)
     assert not r.stopped
+
+
+# -------------------------------------------------------------------------- ScheduledRobot: lockstep
+def test_deferred_a_command_stamped_t_k_that_arrives_after_x_k_acts_from_t_k():
+    """Lockstep: x(k) is reported at t_k and [t_k, t_k+1] integrated at t_k + 1 ns, so the
+    command computed from x(k) (n = 0, stamped t_k, on time) acts from t_k, as offline."""
+    r, eager = robot(deferred=True), robot()
+    assert [t.k for t in r.advance(3 * T)] == [0, 1, 2, 3]  # x(0..3), x(3) not yet integrated
+    assert r.next_tick_ns() == 3 * T + 1 and r.pending_step_ns == 3 * T + 1
+    assert r.advance(3 * T) == []  # the same time again (a re-sent tick): nothing new
+    r.schedule.receive(3 * T, 0.5, 2.0, received_ns=3 * T)  # on time: arrived at t_3
+    assert r.advance(3 * T + 1) == [] and r.next_tick_ns() == 4 * T
+    assert r.schedule.applied == 1 and r.schedule.late == 0
+    (tick,) = r.advance(4 * T)
+    eager.advance(3 * T)
+    eager.schedule.receive(3 * T, 0.5, 2.0, received_ns=3 * T)
+    eager.advance(4 * T)  # the timer-driven robot had integrated x(3) already: one tick later
+    expected = (1.0 + 0.2 * math.cos(0.5), -1.0 + 0.2 * math.sin(0.5))
+    assert (tick.state.x, tick.state.y) == pytest.approx(expected, abs=1e-12)
+    assert (eager.state.x, eager.state.y) == pytest.approx(expected, abs=1e-12)  # x(5) there
+    ticks = r.advance(7 * T)  # a jump: every tick in between integrated and reported in order
+    assert [t.k for t in ticks] == [5, 6, 7] and r.pending_step_ns == 7 * T + 1
+    r.restart(RobotKinematics((0.0, 0.0), 2.0))
+    assert r.pending_step_ns is None and r.next_tick_ns() is None

@@ -63,6 +63,7 @@ class GraphMonitorNode(Node):
         self.diagnostics_stamp: dict[str, int] = {}
         self.rejected = 0
         self._fed_until = -1
+        self.counted_until: int | None = None  # the last sample stamp before the capture
         self.latest_distance = math.nan
         qos = qos_profile(topics.DATA_QOS)
         for topic, table in (
@@ -116,7 +117,9 @@ class GraphMonitorNode(Node):
         both = self.target_truth.keys() & self.robot_truth.keys()
         for stamp in sorted(s for s in both if s > self._fed_until):
             target, robot = self.target_truth[stamp], self.robot_truth[stamp]
-            self.capture.add((stamp - self.origin_ns) / NS_PER_S, target[[X, Y]], robot[[X, Y]])
+            t = (stamp - self.origin_ns) / NS_PER_S
+            if not self.capture.add(t, target[[X, Y]], robot[[X, Y]]):
+                self.counted_until = stamp  # a sample before the capture's segment ended
             self.latest_distance = math.hypot(target[X] - robot[X], target[Y] - robot[Y])
             self._fed_until = stamp
 
@@ -153,11 +156,12 @@ class GraphMonitorNode(Node):
         return all(self.diagnostics_stamp.get(name, -1) > limit for name in names)
 
     def rmse(self) -> dict[str, float]:
-        """Target position RMSE of the fused and of each local estimate, over the samples up to
-        the capture (the offline simulator's steps), or all samples when there was none."""
+        """Target position RMSE of the fused and of each local estimate, over the samples before
+        the one that ended the capture's segment (the offline simulator's steps: t_0 ... t_k
+        for a capture in (t_k, t_k+1]), or all samples when there was none."""
         truth = self.target_truth
-        if self.capture.captured:
-            last = self.origin_ns + int(self.capture.capture_time * NS_PER_S)
+        if self.capture.captured and self.counted_until is not None:
+            last = self.counted_until
             truth = {stamp: state for stamp, state in truth.items() if stamp <= last}
         table = {"fused": rmse_by_stamp(self.fused, truth)}
         for name in self.sensor_names:

@@ -132,7 +132,7 @@ class RunSeries:
 
     capture: CaptureMonitor
     samples: int  # stamps with both true target and robot
-    last_stamp_ns: int | None  # last stamp counted (capture time), None: all
+    last_stamp_ns: int | None  # last sample before the capture (its segment's start), None: all
     capture_point: tuple[float, float] | None  # robot position at the capture instant
     t: NDArray[np.float64]  # (K,) [s], samples up to the capture
     target_true: NDArray[np.float64]  # (K, 4)
@@ -327,7 +327,9 @@ def replay(data: BagData) -> RunSeries:
     last = None
     capture_point = None
     if capture.captured:
-        last = data.time_origin_ns + int(capture.capture_time * NS_PER_S)
+        # The samples before the one that ended the capture's segment, as the launcher's
+        # monitor and the offline simulator's steps (t_0 ... t_k for a capture in (t_k, t_k+1]).
+        last = fed[-2] if len(fed) >= 2 else fed[-1]
         if len(fed) >= 2:  # the capture is on the segment between the last two samples fed
             s0, s1 = fed[-2], fed[-1]
             fraction = ((capture.capture_time * NS_PER_S + data.time_origin_ns) - s0) / (s1 - s0)
