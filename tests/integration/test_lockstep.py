@@ -247,3 +247,50 @@ def test_a_node_killed_for_good_ends_the_lockstep_run_with_status_3_and_one_line
     lines = [line for line in err.splitlines() if line.startswith("los_graph: error:")]
     assert graph.returncode == 3, err
     assert len(lines) == 1 and "sensor_2" in lines[0], err
+
+
+def test_a_node_started_by_hand_joins_by_parameter_and_its_leaving_ends_the_clock(
+    start_node, probe
+):
+    """``ros2 run``-style: target_sim with ``lockstep:=true`` joins a lockstep sim_clock; the
+    clock publishes every sample's time and waits for it; when the node leaves the graph for
+    good the clock ends after lockstep_timeout with exit status 3 and one line naming it."""
+    from nav_msgs.msg import Odometry
+
+    stamps: list[int] = []
+    probe.node.create_subscription(
+        Odometry,
+        "/target/truth",
+        lambda m: stamps.append(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec),
+        50,
+    )
+    common = ["-p", "use_sim_time:=true", "-p", "sample_time:=0.5", "-p", "time_origin:=0.0"]
+    target = start_node("target_sim", [*common, "-p", "lockstep:=true"])
+    clock = start_node(
+        "sim_clock",
+        [
+            "-p",
+            "lockstep:=true",
+            "-p",
+            "max_rate:=true",
+            "-p",
+            "step:=0.5",
+            "-p",
+            "lockstep_timeout:=2.0",
+            "-p",
+            "lockstep_nodes:=['/target_sim']",
+            "-p",
+            "wait_for_subscribers:=2",
+        ],
+    )
+    probe.wait_for(lambda: len(stamps) >= 20, 60.0, "20 truths from the joined target_sim")
+    # Every sample in order (the probe takes no part: it may have matched after the first ones).
+    assert all(b - a == 500_000_000 for a, b in zip(stamps[:20], stamps[1:20])), stamps[:20]
+    code, _, _ = target.stop()  # leaves the graph (SIGINT) without a left report
+    assert code == 0
+    clock.proc.wait(timeout=30)
+    code, _, err = clock.stop()
+    lines = [line for line in err.splitlines() if line.startswith("sim_clock: ")]  # not logs
+    assert code == 3, err
+    assert len(lines) == 1 and lines[0].startswith("sim_clock: lockstep: /target_sim left"), err
+    assert "held the clock at" in lines[0]
