@@ -175,7 +175,9 @@ class SimClockNode(Node):
 
     def _start_line(self, p: dict) -> str:
         if self.lockstep is not None:
-            pace = "as fast as the graph can" if p["max_rate"] else f"at most x{self.rate_factor:g}"
+            pace = (
+                "as fast as the graph can" if p["max_rate"] else f"at most x{self.rate_factor:g}"
+            )
             how = f"lockstep, steps of at most {p['step']} s, {pace}"
         else:
             period = self.step_ns / NS_PER_S / self.rate_factor

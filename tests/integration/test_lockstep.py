@@ -235,8 +235,10 @@ def test_a_node_killed_for_good_ends_the_lockstep_run_with_status_3_and_one_line
         cwd=tmp_path,
     )
     wait_until(
-        lambda: (run_dir / "sim_clock.log").exists()
-        and "starting" in (run_dir / "sim_clock.log").read_text(),
+        lambda: (
+            (run_dir / "sim_clock.log").exists()
+            and "starting" in (run_dir / "sim_clock.log").read_text()
+        ),
         120.0,
         "the clock's start",
     )

@@ -272,7 +272,7 @@ def test_restart_puts_the_robot_back_at_its_start_and_drops_pending_commands():
     assert not r.stopped
 
 
-# -------------------------------------------------------------------------- ScheduledRobot: lockstep
+# ------------------------------------------------------------------ ScheduledRobot: lockstep
 def test_deferred_a_command_stamped_t_k_that_arrives_after_x_k_acts_from_t_k():
     """Lockstep: x(k) is reported at t_k and [t_k, t_k+1] integrated at t_k + 1 ns, so the
     command computed from x(k) (n = 0, stamped t_k, on time) acts from t_k, as offline."""

@@ -10,6 +10,10 @@ passes when result.json says ``robot commands_late == 0`` and ``observer
 fused_with_missing_sensor == 0``, the clock's achieved rate factor is at least 95 % of the rate
 (sim_clock slows down rather than jump when the machine falls behind), the run did not fail
 and the robot applied commands.
+Beside the search, the lockstep clock's real-time factor: one ``los_graph S --rate max`` run
+(lockstep, the default) of 6.4 and of 6.2a, its achieved rate and whether it equals the
+offline simulator (capture time, miss distance, LOS deviation and RMSE at the printed digits);
+printed, never asserted (``--no-lockstep`` leaves it out).
 The table also shows superseded commands, robot command timeouts and whether the capture
 equals the offline simulator's: the test is necessary for an exact run, not sufficient. With
 ``--repeats k`` a rate passes only if all k runs pass. The search (benchmarks.stats.RateSearch)
@@ -58,7 +62,83 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: the environment's)"
     )
+    parser.add_argument(
+        "--no-lockstep", action="store_true", help="leave out the lockstep --rate max runs"
+    )
     return parser
+
+
+LOCKSTEP_SCENARIOS = ("6.4", "6.2a")
+
+
+def _printed(capture, miss, rms, peak, rmse: dict) -> tuple:
+    return (f"{capture:.2f}", f"{miss:.3f}", f"{rms:.3f}", f"{peak:.3f}") + tuple(
+        f"{rmse[k]:.3f}" for k in sorted(rmse)
+    )
+
+
+def lockstep_lines(
+    env: dict, work: Path, time_limit: float, answer: float | None, strict: list[float]
+) -> list[str]:
+    """The lockstep part of the printout: a heading beside the free-running answer, the table."""
+    rows = lockstep_rows(env, work, max(time_limit, 60.0))
+    beside = (
+        f" beside the highest free-running rate above (x{answer:g}"
+        + (f", exact up to x{max(strict):g})" if strict else ", none exact)")
+        if answer is not None
+        else ""
+    )
+    return [
+        "",
+        f"Lockstep (the default clock) at `--rate max`: its real-time factor{beside}.",
+        "",
+        common.markdown_table(
+            ["scenario", "achieved rate", "captured", "= offline", "wall [s]", "failure"], rows
+        ),
+    ]
+
+
+def lockstep_rows(env: dict, work: Path, time_limit: float) -> list[list]:
+    """One lockstep ``--rate max`` run of each of LOCKSTEP_SCENARIOS: its achieved real-time
+    factor, capture, wall time and whether it equals the offline simulator."""
+    from los_observer.simulation.offline import simulate
+
+    rows = []
+    for name in LOCKSTEP_SCENARIOS:
+        offline = simulate(scenarios.load(name), with_centralised=False)
+        args = [name, "--rate", "max", "--no-record", "--time-limit", f"{time_limit:g}"]
+        run = common.run_graph(args, env, work / f"lockstep_{name}")
+        r = run.result or {}
+        exact = (
+            bool(r.get("captured"))
+            and offline.captured
+            and _printed(
+                r["capture_time"],
+                r["miss_distance"],
+                r["los_deviation_rms"],
+                r["los_deviation_max"],
+                r["target_rmse"],
+            )
+            == _printed(
+                offline.capture_time,
+                offline.miss_distance,
+                offline.los_deviation_rms,
+                offline.los_deviation_max,
+                {k: offline.target_rmse[k] for k in r["target_rmse"]},
+            )
+        )
+        achieved = float((r.get("clock") or {}).get("achieved_rate_factor", "nan"))
+        rows.append(
+            [
+                name,
+                common.fmt(achieved, 2),
+                f"{r['capture_time']:.2f} s" if r.get("captured") else "no",
+                "yes" if exact else "no",
+                common.fmt(r.get("wall_seconds", math.nan), 1),
+                r.get("failure") or (f"exit {run.returncode}" if run.returncode else ""),
+            ]
+        )
+    return rows
 
 
 #: The clock must have run at least this fraction of the asked rate (it slows down rather than
@@ -252,6 +332,8 @@ def main(argv: list[str] | None = None) -> int:
         )
         + exact_text,
     ]
+    if not args.no_lockstep:
+        lines += lockstep_lines(env, work, args.time_limit, answer, strict)
     print("\n".join(lines), flush=True)
     return 0
 

@@ -105,7 +105,7 @@ class Graph:
         ]
 
     def last_error(self, label: str) -> str:
-        """": <line>" when the process's log ends with a one-line error of its own (e.g. the
+        """ ": <line>" when the process's log ends with a one-line error of its own (e.g. the
         lockstep clock's line naming the node that left), else ""."""
         executable = Path(self.commands[label][0]).name
         log = next((f for name, _, f in self.processes if name == label), None)

@@ -339,7 +339,7 @@ def format_result(result: dict) -> str:
 
 
 def clock_mode(result: dict) -> str:
-    """"lockstep, " when the run's clock was lockstep (its diagnostics say so), else ""."""
+    """ "lockstep, " when the run's clock was lockstep (its diagnostics say so), else ""."""
     clocks = [result.get("clock") or {}] + [
         g.get("clock") or {} for g in result.get("group_results", {}).values()
     ]

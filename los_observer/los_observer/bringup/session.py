@@ -175,7 +175,8 @@ def announcement(plan: LaunchPlan) -> str:
     groups = f", {len(plan.namespaces)} groups" if plan.grouped else ""
     return (
         f"los_graph: scenario {plan.scenario.name}{groups}, {len(plan.nodes)} processes, "
-        f"{'lockstep, ' if plan.lockstep else ''}rate {plan.rate_text}, ROS_DOMAIN_ID={plan.env.get('ROS_DOMAIN_ID', '0')}, "
+        f"{'lockstep, ' if plan.lockstep else ''}rate {plan.rate_text}, "
+        f"ROS_DOMAIN_ID={plan.env.get('ROS_DOMAIN_ID', '0')}, "
         f"run folder {plan.run_dir}"
     )
 
