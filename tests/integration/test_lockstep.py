@@ -43,10 +43,14 @@ def read_result(run_dir: Path, out: str) -> dict:
     return json.loads(result_file.read_text())
 
 
-def run_lockstep(tmp_path: Path, domain_id: int, scenario: str, *args: str, timeout=300):
+def run_lockstep(
+    tmp_path: Path, domain_id: int, scenario: str, *args: str, record=False, timeout=300
+):
     run_dir = tmp_path / "run"
     out = subprocess.run(
-        graph_command(run_dir, scenario, "--rate", "max", "--no-record", *args),
+        graph_command(
+            run_dir, scenario, "--rate", "max", *args, *([] if record else ["--no-record"])
+        ),
         env=ros_env(domain_id),
         capture_output=True,
         text=True,
@@ -100,9 +104,17 @@ def assert_equals_offline(result: dict, scenario: scenarios.Scenario) -> None:
 
 @pytest.mark.parametrize("name", ["6.4", "6.2a"])
 def test_lockstep_at_max_rate_equals_the_offline_simulator(tmp_path, domain_id, name):
-    out, result = run_lockstep(tmp_path, domain_id, name)
+    out, result = run_lockstep(tmp_path, domain_id, name, record=name == "6.4")
     assert out.returncode == 0, out.stderr
     assert_equals_offline(result, scenarios.load(name))
+    if name == "6.4":  # recorded: the bag's report gives the same numbers, no command lost
+        from los_interfaces_py.bag import store
+
+        report = json.loads((tmp_path / "run" / "report.json").read_text())
+        assert report["capture_time"] == result["capture_time"]
+        assert report["target_rmse"] == pytest.approx(result["target_rmse"], rel=1e-12)
+        counts = {t.name: t.count for t in store.info(tmp_path / "run" / "bag").topics}
+        assert counts["/observer/cmd"] == counts["/robot/cmd"] > 0  # the drain released all
     if name == "6.2a":  # n = 0: each command acts at its own sample, as offline
         assert f"{result['capture_time']:.2f}" == "40.90"
         assert result["robot"]["max_command_age_ms"] == "0.000"
