@@ -308,3 +308,30 @@ def test_a_node_started_by_hand_joins_by_parameter_and_its_leaving_ends_the_cloc
     assert code == 3, err
     assert len(lines) == 1 and lines[0].startswith("sim_clock: lockstep: /target_sim left"), err
     assert "held the clock at" in lines[0]
+
+
+def test_faults_keep_their_meaning_in_lockstep(tmp_path, domain_id):
+    """A silent sensor still reports its steps (the clock goes on, the samples are fused
+    without it after the fusion timeout); a dropped command is taken and never sent, so
+    nothing awaits it; a jittered one is released at its own deadline."""
+    out, result = run_lockstep(
+        tmp_path,
+        domain_id,
+        "6.4",
+        "--silence",
+        "sensor_2:5:10",
+        "--drop",
+        "0.2",
+        "--jitter",
+        "0.5",
+        "--link-seed",
+        "3",
+    )
+    assert out.returncode == 0, out.stderr
+    assert result["sensors"]["sensor_2"]["silenced"] == "10"
+    assert result["observer"]["fused_with_missing_sensor"] == "10"
+    link = result["link"]
+    assert int(link["dropped"]) > 0 and int(link["pending"]) <= 3
+    assert int(link["received"]) == int(link["released"]) + int(link["dropped"]) + int(
+        link["pending"]
+    )
