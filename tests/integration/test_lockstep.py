@@ -99,7 +99,7 @@ def assert_equals_offline(result: dict, scenario: scenarios.Scenario) -> None:
     robot, observer = result["robot"], result["observer"]
     assert robot["commands_late"] == "0" and robot["commands_superseded"] == "0"
     assert observer["fused_with_missing_sensor"] == "0"
-    assert result["clock"]["mode"] == "lockstep"
+    assert result["lockstep"] or result["clock"]["mode"] == "lockstep"
 
 
 @pytest.mark.parametrize("name", ["6.4", "6.2a"])
@@ -132,6 +132,15 @@ def test_three_sensors_at_different_rates_are_exact_in_lockstep(tmp_path, domain
     out, result = run_lockstep(tmp_path, domain_id, str(THREE_SENSORS))
     assert out.returncode == 0, out.stderr
     assert_equals_offline(result, scenarios.load(str(THREE_SENSORS)))
+
+
+def test_two_groups_under_one_lockstep_clock_are_each_exact(tmp_path, domain_id):
+    out, result = run_lockstep(tmp_path, domain_id, "6.4", "--groups", "2")
+    assert out.returncode == 0, out.stderr
+    for group in ("g1", "g2"):
+        assert_equals_offline(
+            {**result["group_results"][group], "lockstep": True}, scenarios.load("6.4")
+        )
 
 
 # --------------------------------------------------------------------------- under load

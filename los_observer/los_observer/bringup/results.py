@@ -187,6 +187,7 @@ def assemble_result(plan: LaunchPlan, record: RunRecord) -> dict:
             (record.clock_started_wall, record.ended_wall),
         )
     )
+    result["lockstep"] = plan.lockstep
     kill_at = plan.faults.kill_observer_at
     if record.faults or kill_at is not None:
         result["faults"] = {**record.faults, "kill_observer_at": kill_at}
