@@ -49,6 +49,7 @@ class LockstepClock:
         self.ticked = False  # the first tick (start_time) is out
         self.bad_reports = 0
         self._last_warning = 0.0
+        self._last_warned: tuple[str, ...] = ()
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         node.create_subscription(
             DiagnosticStatus,
@@ -138,8 +139,10 @@ class LockstepClock:
         if not holders:
             return
         longest = min(holders, key=lambda h: h.since)
-        if wall - longest.since >= self.warn_after and wall - self._last_warning >= 5.0:
-            self._last_warning = wall
+        names = tuple(sorted({h.node for h in holders}))
+        repeat = names == self._last_warned and wall - self._last_warning < 5.0
+        if wall - longest.since >= self.warn_after and not repeat:
+            self._last_warning, self._last_warned = wall, names
             self.node.get_logger().warning(
                 f"lockstep: held at {self.node.sim_ns / NS_PER_S:.3f} s by "
                 + holders_text(holders, wall)

@@ -111,7 +111,7 @@ PARAMETERS = (
     ),
     Param(
         "lockstep_warn_after",
-        2.0,
+        1.0,
         "lockstep: warn when a node has held the clock this long [wall s]",
         min=0.0,
         check=_positive,

@@ -228,6 +228,11 @@ def test_lockstep_is_exact_with_busy_cores_and_a_node_stopped_for_2_s(
     assert graph.returncode == 0, err
     result = read_result(run_dir, out + err)
     assert_equals_offline(result, scenarios.load(name))
+    # The clock named the node that held it and for how long.
+    held = [
+        line for line in (run_dir / "sim_clock.log").read_text().splitlines() if "held at" in line
+    ]
+    assert any("/observer (" in line for line in held), held
 
 
 # --------------------------------------------------------------------------- restart, leave
