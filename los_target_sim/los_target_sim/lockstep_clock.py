@@ -29,11 +29,16 @@ PACE_PERIOD = 0.005  # [s, steady] finest pacing of a --rate X run
 
 
 def holders_text(holders: list[lockstep.Holder], now: float) -> str:
-    """``/observer (has not finished 15.000000 s) for 2.3 s; ...``, each node once."""
-    seen: dict[str, str] = {}
+    """``/observer (has not finished 15.000000 s) for 2.3 s; ...``: each node once, with its
+    reasons and the longest it has held the clock for one of them."""
+    reasons: dict[str, list[str]] = {}
+    since: dict[str, float] = {}
     for h in holders:
-        seen.setdefault(h.node, f"{h.node} ({h.reason}) for {now - h.since:.1f} s")
-    return "; ".join(seen.values())
+        reasons.setdefault(h.node, []).append(h.reason)
+        since[h.node] = min(since.get(h.node, h.since), h.since)
+    return "; ".join(
+        f"{node} ({', '.join(why)}) for {now - since[node]:.1f} s" for node, why in reasons.items()
+    )
 
 
 class LockstepClock:
