@@ -212,7 +212,11 @@ def test_lockstep_is_exact_with_busy_cores_and_a_node_stopped_for_2_s(
         assert pid is not None
         os.kill(pid, signal.SIGSTOP)  # the fault: the observer stopped for 2 s of wall time
         try:
-            stopped_at, until = seen["t"], time.monotonic() + 2.0
+            # The probe sees /clock late (it takes no part): let what was in flight arrive,
+            # then the time must stand still for the rest of the stop.
+            settled, until = time.monotonic() + 0.5, time.monotonic() + 2.0
+            probe.wait_for(lambda: time.monotonic() >= settled, 2.0, "the stop's first 0.5 s")
+            stopped_at = seen["t"]
             probe.wait_for(lambda: time.monotonic() >= until, 3.0, "the stop's end")
             held = seen["t"] - stopped_at
         finally:
@@ -223,8 +227,8 @@ def test_lockstep_is_exact_with_busy_cores_and_a_node_stopped_for_2_s(
             loop.kill()
             loop.wait()
     print(out)
-    print(f"sim time advanced {held:.3f} s while the observer was stopped")
-    assert held <= 1.0  # the clock waited (at most the step in flight and its deadlines)
+    print(f"sim time advanced {held:.3f} s in the last 1.5 s of the observer's stop")
+    assert held == 0.0  # the clock waited for it
     assert graph.returncode == 0, err
     result = read_result(run_dir, out + err)
     assert_equals_offline(result, scenarios.load(name))

@@ -219,16 +219,17 @@ def test_plan_of_two_groups_puts_each_in_its_namespace(scenario_6_4):
 def test_a_lockstep_plan_makes_every_group_node_a_participant_of_the_clock(scenario_6_4):
     plan = make_plan(scenario_6_4, "--rate", "max", "--no-record", "--groups", "2")
     nodes = ["robot_sim", "target_sim", "sensor_1", "sensor_2", "observer", "command_link"]
+    nodes.append("graph_monitor")  # the launcher's monitor of the group takes part too
     assert plan.lockstep and plan.rate_text == "max"
     assert plan.lockstep_nodes == tuple(f"/g{g}/{n}" for g in (1, 2) for n in nodes)
-    for node in plan.nodes[:-1]:
+    for node in plan.nodes[:-1]:  # every node process (the monitors are in the launcher)
         assert node.arguments()[-2:] == ["-p", "lockstep:=true"], node.label
     values = dict(arg.split(":=", 1) for arg in plan.nodes[-1].arguments()[4::2])
     assert values["lockstep"] == "true" and values["max_rate"] == "true"
     assert values["step"] == "0.5" and values["rate_factor"] == "1.0"
     assert values["lockstep_nodes"] == "[" + ", ".join(f"'{n}'" for n in plan.lockstep_nodes) + "]"
     # Each participant's tick subscription on /clock is waited for too.
-    assert plan.clock_wait == 2 * 7 + 12
+    assert plan.clock_wait == 2 * 7 + 14
     assert session.announcement(plan).startswith(
         "los_graph: scenario 6.4, 2 groups, 13 processes, lockstep, rate max,"
     )

@@ -27,6 +27,7 @@ from rclpy.parameter import Parameter
 
 from los_interfaces_py import topics
 from los_interfaces_py.conversions import NS_PER_S, ConversionError, state_from_odometry
+from los_interfaces_py.lockstep_participant import LockstepParticipant
 from los_interfaces_py.measurement import X, Y
 from los_interfaces_py.ros_params import MATCH_REPORT_SUFFIX, qos_profile
 from los_interfaces_py.scenario import Scenario
@@ -42,6 +43,7 @@ class GraphMonitorNode(Node):
         time_origin_ns: int = 0,
         namespace: str = "",
         diagnostics_topic: str = topics.DIAGNOSTICS.name,
+        lockstep: bool = False,
     ) -> None:
         super().__init__(
             "graph_monitor",
@@ -66,16 +68,19 @@ class GraphMonitorNode(Node):
         self.counted_until: int | None = None  # the last sample stamp before the capture
         self.latest_distance = math.nan
         qos = qos_profile(topics.DATA_QOS)
+        # Lockstep: the monitor takes part (what it reads is the run's result: a reader that
+        # lagged more than the topics' depth behind would lose samples, seen under load).
+        self.lockstep = LockstepParticipant(self, lockstep)
         for topic, table in (
             (topics.TARGET_TRUTH.name, self.target_truth),
             (topics.ROBOT_TRUTH.name, self.robot_truth),
             (topics.FUSED_TARGET.name, self.fused),
         ):
-            self.create_subscription(
+            self.lockstep.subscription(
                 Odometry, topic, lambda m, table=table: self._store(table, m), qos
             )
         for name in self.sensor_names:
-            self.create_subscription(
+            self.lockstep.subscription(
                 Odometry,
                 topics.local_estimate_topic(name),
                 lambda m, name=name: self._store(self.local[name], m),
@@ -91,10 +96,10 @@ class GraphMonitorNode(Node):
         # launcher can stop the graph once the link holds nothing.
         self.commands_seen = 0
         self.robot_commands_seen = 0
-        self.create_subscription(
+        self.lockstep.subscription(
             TwistStamped, topics.COMMAND.name, self._count_command, qos, raw=True
         )
-        self.create_subscription(
+        self.lockstep.subscription(
             TwistStamped, topics.ROBOT_COMMAND.name, self._count_robot_command, qos, raw=True
         )
 

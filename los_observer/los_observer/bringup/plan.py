@@ -249,10 +249,15 @@ def recorder_parameters(run_dir: Path, compression: str) -> dict[str, Any]:
     }
 
 
+MONITOR_NODE = "graph_monitor"  # the launcher's monitor of each group (graph_monitor_node)
+
+
 def lockstep_nodes(scenario: scenarios.Scenario, namespaces: list[str]) -> tuple[str, ...]:
-    """The fully qualified names of the lockstep participants (every group's nodes; the
-    recorder and the launcher's monitors do not take part: docs/design.md, "Lockstep")."""
-    return tuple(f"{ns}/{name}" for ns in namespaces for name in group_node_names(scenario))
+    """The fully qualified names of the lockstep participants: every group's nodes and its
+    monitor in the launcher (the recorder does not take part: docs/design.md, "Lockstep")."""
+    return tuple(
+        f"{ns}/{name}" for ns in namespaces for name in [*group_node_names(scenario), MONITOR_NODE]
+    )
 
 
 def group_launches(

@@ -91,6 +91,7 @@ def open_session(plan: LaunchPlan) -> Session:
             plan.scenario,
             namespace=ns,
             diagnostics_topic=(f"{ns}/diagnostics" if plan.grouped else topics.DIAGNOSTICS.name),
+            lockstep=plan.lockstep,
         )
         for ns in plan.namespaces
     ]
