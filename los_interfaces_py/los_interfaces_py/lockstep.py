@@ -174,16 +174,23 @@ class Barrier:
 
     def _retire(self, old: StepReport) -> None:
         """Count what a gone incarnation sent, also what it sent after its last report (the
-        messages its subscribers took beyond the counts it reported)."""
+        messages its subscribers took beyond the counts it reported). What it reported sent
+        and a subscriber has not taken by now is not awaited: a process killed while its
+        messages were on their way loses them (seen: an observer SIGKILLed at 15 s whose last
+        estimates never reached the launcher's monitor), and its successor reports seconds
+        later, long after anything still on its way would have arrived."""
         del self.latest[old.node]
         self.restarts[old.node] = self.restarts.get(old.node, 0) + 1
         for topic, n in old.sent.items():
             self.retired[topic] = self.retired.get(topic, 0) + n
-            unreported = max(
-                (-self.missing(r, topic) for r in self.latest.values() if topic in r.taken),
-                default=0,
-            )
+            takers = [r for r in self.latest.values() if topic in r.taken]
+            unreported = max((-self.missing(r, topic) for r in takers), default=0)
             self.retired[topic] += max(unreported, 0)
+            for r in takers:
+                lost = self.missing(r, topic)
+                if lost > 0:
+                    key = (r.node, topic)
+                    self.baseline[key] = self.baseline.get(key, 0) + lost
 
     def sent_total(self, topic: str) -> int:
         return self.retired.get(topic, 0) + sum(r.sent.get(topic, 0) for r in self.latest.values())

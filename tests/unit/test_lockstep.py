@@ -189,3 +189,19 @@ def test_a_node_that_has_not_ticked_yet_announces_itself_with_done_minus_one():
     assert from_values("/observer", to_values(hello)) == hello
     with pytest.raises(LockstepError, match="done_ns: must be >= 0"):
         from_values("/observer", [("incarnation", "a"), ("done_ns", "-2"), ("next_ns", "")])
+
+
+def test_what_a_killed_publisher_reported_sent_and_nobody_took_is_not_awaited():
+    """The observer reported 4 commands sent, the link took 3 and the 4th was lost with the
+    process: its successor's first report retires it and the link is not held for ever."""
+    link = "/command_link"
+    barrier = Barrier(["/observer", link])
+    barrier.report(rep("/observer", T0, None, sent={CMD: 4}))
+    barrier.report(rep(link, T0, None, taken={CMD: 3}))
+    assert barrier.reasons(T0) == [(link, f"1 message(s) on {CMD} not yet taken")]
+    barrier.report(rep("/observer", T0, None, incarnation="b"))
+    assert barrier.may_advance(T0)
+    barrier.report(rep("/observer", T0, None, sent={CMD: 1}, incarnation="b"))
+    assert barrier.reasons(T0) == [(link, f"1 message(s) on {CMD} not yet taken")]
+    barrier.report(rep(link, T0, None, taken={CMD: 4}))  # the successor's first command
+    assert barrier.may_advance(T0)
