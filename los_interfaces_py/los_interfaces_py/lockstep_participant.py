@@ -13,7 +13,8 @@ With ``enabled`` true:
   with it), and calls ``on_tick(t_ns)`` once per /clock message: the node's time-driven work
   at t (publish a sample, release a held command, integrate a step);
 - until its first tick it announces itself every 0.2 s of steady time (done_ns = -1,
-  ``lockstep.NOT_STARTED``), once each of its counted subscriptions has matched a publisher:
+  ``lockstep.NOT_STARTED``), once each of its counted endpoints has matched every peer the
+  graph shows (and a subscription at least one publisher) for two checks in a row:
   a node (re)started into a running graph is then not awaited for what was sent before, and
   the clock sends the current time again for it;
 - ``now_ns()`` is the time of the last tick (not the node clock: rclpy's own /clock
@@ -100,6 +101,8 @@ class LockstepParticipant:
             ClockMsg, topics.CLOCK.name, self._on_clock, qos_profile(topics.CLOCK_QOS)
         )
         self._subscriptions: list[Any] = []
+        self._publishers: list[Any] = []
+        self._last_connected = False
         self._hello_timer = node.create_timer(
             HELLO_PERIOD, self._hello, clock=Clock(clock_type=ClockType.STEADY_TIME)
         )
@@ -107,7 +110,10 @@ class LockstepParticipant:
     # ------------------------------------------------------------------ endpoints
     def publisher(self, msg_type: Any, topic: str, qos: Any) -> Any:
         publisher = self.node.create_publisher(msg_type, topic, qos)
-        return CountingPublisher(publisher, self.sent) if self.enabled else publisher
+        if not self.enabled:
+            return publisher
+        self._publishers.append(publisher)
+        return CountingPublisher(publisher, self.sent)
 
     def subscription(
         self, msg_type: Any, topic: str, callback: Callable[[Any], None], qos: Any, raw=False
@@ -145,10 +151,28 @@ class LockstepParticipant:
         self.report()
 
     # ------------------------------------------------------------------ report
+    def connected(self) -> bool:
+        """Every counted endpoint has matched the peers the graph shows (each subscription at
+        least one publisher): a message sent to or from an unmatched peer would be lost and
+        awaited for ever."""
+        node = self.node
+        subs = all(
+            0 < node.count_publishers(sub.topic_name) <= sub.get_publisher_count()
+            for sub in self._subscriptions
+        )
+        pubs = all(
+            node.count_subscribers(pub.topic_name) <= pub.get_subscription_count()
+            for pub in self._publishers
+        )
+        return subs and pubs
+
     def _hello(self) -> None:
-        """Before the first tick: announce this node once its inputs are connected."""
-        if all(sub.get_publisher_count() > 0 for sub in self._subscriptions):
+        """Before the first tick: announce this node once its endpoints have been connected
+        for two checks in a row (a reader may match a moment after its writer does)."""
+        connected = self.connected()
+        if connected and self._last_connected:
             self._report_pub.publish(status_message(self.step_report()))
+        self._last_connected = connected
 
     def step_report(self) -> lockstep.StepReport:
         return lockstep.StepReport(

@@ -47,18 +47,41 @@ def run_lockstep(
     tmp_path: Path, domain_id: int, scenario: str, *args: str, record=False, timeout=300
 ):
     run_dir = tmp_path / "run"
-    out = subprocess.run(
-        graph_command(
-            run_dir, scenario, "--rate", "max", *args, *([] if record else ["--no-record"])
-        ),
+    extra = [] if record else ["--no-record"]
+    graph = subprocess.Popen(
+        graph_command(run_dir, scenario, "--rate", "max", *args, *extra),
         env=ros_env(domain_id),
-        capture_output=True,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
         text=True,
-        timeout=timeout,
         cwd=tmp_path,
     )
-    print(out.stdout)
-    return out, read_result(run_dir, out.stdout + out.stderr)
+    out, err = finish(graph, timeout)
+    print(out)
+    return subprocess.CompletedProcess(graph.args, graph.returncode, out, err), read_result(
+        run_dir, out + err
+    )
+
+
+def finish(graph: subprocess.Popen, timeout: float) -> tuple[str, str]:
+    """The launcher's output once it ends; after ``timeout`` it is interrupted (SIGINT: it
+    stops its nodes) and the test fails, leaving no node process behind."""
+    try:
+        return graph.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        nodes = child_pids(graph.pid)
+        graph.send_signal(signal.SIGINT)
+        try:
+            out, err = graph.communicate(timeout=30)
+        except subprocess.TimeoutExpired:
+            graph.kill()
+            out, err = graph.communicate()
+        for pid in nodes:
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+        pytest.fail(f"los_graph did not end within {timeout} s:\n{out}\n{err}")
 
 
 def printed(capture, miss, rms, peak, rmse: dict) -> dict:
@@ -221,7 +244,7 @@ def test_lockstep_is_exact_with_busy_cores_and_a_node_stopped_for_2_s(
             held = seen["t"] - stopped_at
         finally:
             os.kill(pid, signal.SIGCONT)
-        out, err = graph.communicate(timeout=400)
+        out, err = finish(graph, 400)
     finally:
         for loop in loops:
             loop.kill()
@@ -275,7 +298,7 @@ def test_a_node_killed_for_good_ends_the_lockstep_run_with_status_3_and_one_line
     pid = node_pid(graph.pid, "sensor_2")
     assert pid is not None
     os.kill(pid, signal.SIGKILL)
-    out, err = graph.communicate(timeout=120)
+    out, err = finish(graph, 120)
     lines = [line for line in err.splitlines() if line.startswith("los_graph: error:")]
     assert graph.returncode == 3, err
     assert len(lines) == 1 and "sensor_2" in lines[0], err
