@@ -27,6 +27,7 @@ from rclpy.parameter import Parameter
 
 from los_interfaces_py import topics
 from los_interfaces_py.conversions import NS_PER_S, ConversionError, state_from_odometry
+from los_interfaces_py.lockstep_participant import LockstepParticipant
 from los_interfaces_py.measurement import X, Y
 from los_interfaces_py.ros_params import MATCH_REPORT_SUFFIX, qos_profile
 from los_interfaces_py.scenario import Scenario
@@ -42,6 +43,7 @@ class GraphMonitorNode(Node):
         time_origin_ns: int = 0,
         namespace: str = "",
         diagnostics_topic: str = topics.DIAGNOSTICS.name,
+        lockstep: bool = False,
     ) -> None:
         super().__init__(
             "graph_monitor",
@@ -63,18 +65,22 @@ class GraphMonitorNode(Node):
         self.diagnostics_stamp: dict[str, int] = {}
         self.rejected = 0
         self._fed_until = -1
+        self.counted_until: int | None = None  # the last sample stamp before the capture
         self.latest_distance = math.nan
         qos = qos_profile(topics.DATA_QOS)
+        # Lockstep: the monitor takes part (what it reads is the run's result: a reader that
+        # lagged more than the topics' depth behind would lose samples, seen under load).
+        self.lockstep = LockstepParticipant(self, lockstep)
         for topic, table in (
             (topics.TARGET_TRUTH.name, self.target_truth),
             (topics.ROBOT_TRUTH.name, self.robot_truth),
             (topics.FUSED_TARGET.name, self.fused),
         ):
-            self.create_subscription(
+            self.lockstep.subscription(
                 Odometry, topic, lambda m, table=table: self._store(table, m), qos
             )
         for name in self.sensor_names:
-            self.create_subscription(
+            self.lockstep.subscription(
                 Odometry,
                 topics.local_estimate_topic(name),
                 lambda m, name=name: self._store(self.local[name], m),
@@ -90,10 +96,10 @@ class GraphMonitorNode(Node):
         # launcher can stop the graph once the link holds nothing.
         self.commands_seen = 0
         self.robot_commands_seen = 0
-        self.create_subscription(
+        self.lockstep.subscription(
             TwistStamped, topics.COMMAND.name, self._count_command, qos, raw=True
         )
-        self.create_subscription(
+        self.lockstep.subscription(
             TwistStamped, topics.ROBOT_COMMAND.name, self._count_robot_command, qos, raw=True
         )
 
@@ -116,7 +122,9 @@ class GraphMonitorNode(Node):
         both = self.target_truth.keys() & self.robot_truth.keys()
         for stamp in sorted(s for s in both if s > self._fed_until):
             target, robot = self.target_truth[stamp], self.robot_truth[stamp]
-            self.capture.add((stamp - self.origin_ns) / NS_PER_S, target[[X, Y]], robot[[X, Y]])
+            t = (stamp - self.origin_ns) / NS_PER_S
+            if not self.capture.add(t, target[[X, Y]], robot[[X, Y]]):
+                self.counted_until = stamp  # a sample before the capture's segment ended
             self.latest_distance = math.hypot(target[X] - robot[X], target[Y] - robot[Y])
             self._fed_until = stamp
 
@@ -153,11 +161,12 @@ class GraphMonitorNode(Node):
         return all(self.diagnostics_stamp.get(name, -1) > limit for name in names)
 
     def rmse(self) -> dict[str, float]:
-        """Target position RMSE of the fused and of each local estimate, over the samples up to
-        the capture (the offline simulator's steps), or all samples when there was none."""
+        """Target position RMSE of the fused and of each local estimate, over the samples before
+        the one that ended the capture's segment (the offline simulator's steps: t_0 ... t_k
+        for a capture in (t_k, t_k+1]), or all samples when there was none."""
         truth = self.target_truth
-        if self.capture.captured:
-            last = self.origin_ns + int(self.capture.capture_time * NS_PER_S)
+        if self.capture.captured and self.counted_until is not None:
+            last = self.counted_until
             truth = {stamp: state for stamp, state in truth.items() if stamp <= last}
         table = {"fused": rmse_by_stamp(self.fused, truth)}
         for name in self.sensor_names:

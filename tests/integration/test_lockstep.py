@@ -1,0 +1,378 @@
+"""The lockstep graph (``los_graph``'s default clock) equals the offline simulator exactly: the
+capture time, the miss distance, the LOS deviation and the target RMSE to every digit
+``los_graph`` and ``los_offline_sim`` print (and to 1e-9),
+whatever the machine does: at ``--rate max``, with two busy loops on the cores, with a node
+stopped (SIGSTOP) for 2 s mid-run. n = 0 included: a command computed from the sample at t_k
+acts from t_k (6.2a captures at the offline 40.90 s; the free-running graph's one-sample hold
+gave 41.10 s).
+
+The target RMSE is the launcher monitor's, over the samples t_0 ... t_k of a capture in
+(t_k, t_k+1], the offline simulator's steps.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from support import find_executable, ros_env
+
+from los_interfaces_py import scenario as scenarios
+from los_observer.simulation.offline import simulate
+
+DATA = Path(__file__).resolve().parents[1] / "data"
+THREE_SENSORS = DATA / "three_sensors_rates.yaml"
+PAPER = ["6.1ccw", "6.1cw", "6.2a", "6.2b", "6.3a", "6.3b", "6.4"]
+
+
+def graph_command(run_dir: Path, *args: str) -> list[str]:
+    exe = find_executable("los_graph")
+    assert exe, "los_graph is not installed"
+    return [exe, *args, "--run-dir", str(run_dir), "--quiet"]
+
+
+def read_result(run_dir: Path, out: str) -> dict:
+    result_file = run_dir / "result.json"
+    assert result_file.is_file(), out
+    return json.loads(result_file.read_text())
+
+
+def run_lockstep(
+    tmp_path: Path, domain_id: int, scenario: str, *args: str, record=False, timeout=300
+):
+    run_dir = tmp_path / "run"
+    extra = [] if record else ["--no-record"]
+    graph = subprocess.Popen(
+        graph_command(run_dir, scenario, "--rate", "max", *args, *extra),
+        env=ros_env(domain_id),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=tmp_path,
+    )
+    out, err = finish(graph, timeout)
+    print(out)
+    return subprocess.CompletedProcess(graph.args, graph.returncode, out, err), read_result(
+        run_dir, out + err
+    )
+
+
+def finish(graph: subprocess.Popen, timeout: float) -> tuple[str, str]:
+    """The launcher's output once it ends; after ``timeout`` it is interrupted (SIGINT: it
+    stops its nodes) and the test fails, leaving no node process behind."""
+    try:
+        return graph.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        nodes = child_pids(graph.pid)
+        graph.send_signal(signal.SIGINT)
+        try:
+            out, err = graph.communicate(timeout=30)
+        except subprocess.TimeoutExpired:
+            graph.kill()
+            out, err = graph.communicate()
+        for pid in nodes:
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+        pytest.fail(f"los_graph did not end within {timeout} s:\n{out}\n{err}")
+
+
+def printed(capture, miss, rms, peak, rmse: dict) -> dict:
+    """The numbers as los_graph and los_offline_sim print them."""
+    return {
+        "capture": f"{capture:.2f}",
+        "miss": f"{miss:.3f}",
+        "los": f"{rms:.3f} / {peak:.3f}",
+        **{f"rmse {k}": f"{v:.3f}" for k, v in sorted(rmse.items())},
+    }
+
+
+def assert_equals_offline(result: dict, scenario: scenarios.Scenario) -> None:
+    offline = simulate(scenario, with_centralised=False)
+    assert result["captured"] and offline.captured, result.get("failure")
+    graph = printed(
+        result["capture_time"],
+        result["miss_distance"],
+        result["los_deviation_rms"],
+        result["los_deviation_max"],
+        result["target_rmse"],
+    )
+    reference = printed(
+        offline.capture_time,
+        offline.miss_distance,
+        offline.los_deviation_rms,
+        offline.los_deviation_max,
+        offline.target_rmse,
+    )
+    print(f"graph   {graph}\noffline {reference}")
+    assert graph == reference
+    assert result["capture_time"] == pytest.approx(offline.capture_time, abs=1e-9)
+    assert result["miss_distance"] == pytest.approx(offline.miss_distance, abs=1e-9)
+    assert result["los_deviation_rms"] == pytest.approx(offline.los_deviation_rms, abs=1e-9)
+    assert result["los_deviation_max"] == pytest.approx(offline.los_deviation_max, abs=1e-9)
+    for key, value in result["target_rmse"].items():
+        assert value == pytest.approx(offline.target_rmse[key], abs=1e-9), key
+    robot, observer = result["robot"], result["observer"]
+    assert robot["commands_late"] == "0" and robot["commands_superseded"] == "0"
+    assert observer["fused_with_missing_sensor"] == "0"
+    assert result["lockstep"] or result["clock"]["mode"] == "lockstep"
+
+
+@pytest.mark.parametrize("name", ["6.4", "6.2a"])
+def test_lockstep_at_max_rate_equals_the_offline_simulator(tmp_path, domain_id, name):
+    out, result = run_lockstep(tmp_path, domain_id, name, record=name == "6.4")
+    assert out.returncode == 0, out.stderr
+    assert_equals_offline(result, scenarios.load(name))
+    if name == "6.4":  # recorded: the bag's report gives the same numbers, no command lost
+        from los_interfaces_py.bag import store
+
+        report = json.loads((tmp_path / "run" / "report.json").read_text())
+        assert report["capture_time"] == result["capture_time"]
+        assert report["target_rmse"] == pytest.approx(result["target_rmse"], rel=1e-12)
+        counts = {t.name: t.count for t in store.info(tmp_path / "run" / "bag").topics}
+        assert counts["/observer/cmd"] == counts["/robot/cmd"] > 0  # the drain released all
+    if name == "6.2a":  # n = 0: each command acts at its own sample, as offline
+        assert f"{result['capture_time']:.2f}" == "40.90"
+        assert result["robot"]["max_command_age_ms"] == "0.000"
+    print(f"achieved rate x{float(result['clock']['achieved_rate_factor']):.2f}")
+
+
+@pytest.mark.parametrize("name", [s for s in PAPER if s not in ("6.4", "6.2a")])
+def test_every_paper_scenario_is_exact_in_lockstep(tmp_path, domain_id, name):
+    out, result = run_lockstep(tmp_path, domain_id, name)
+    assert out.returncode == 0, out.stderr
+    assert_equals_offline(result, scenarios.load(name))
+
+
+def test_three_sensors_at_different_rates_are_exact_in_lockstep(tmp_path, domain_id):
+    out, result = run_lockstep(tmp_path, domain_id, str(THREE_SENSORS))
+    assert out.returncode == 0, out.stderr
+    assert_equals_offline(result, scenarios.load(str(THREE_SENSORS)))
+
+
+def test_two_groups_under_one_lockstep_clock_are_each_exact(tmp_path, domain_id):
+    out, result = run_lockstep(tmp_path, domain_id, "6.4", "--groups", "2")
+    assert out.returncode == 0, out.stderr
+    for group in ("g1", "g2"):
+        assert_equals_offline(
+            {**result["group_results"][group], "lockstep": True}, scenarios.load("6.4")
+        )
+
+
+# --------------------------------------------------------------------------- under load
+def child_pids(pid: int) -> list[int]:
+    """Every descendant of ``pid`` (from /proc/<pid>/task/*/children)."""
+    out = []
+    for task in Path(f"/proc/{pid}/task").glob("*"):
+        try:
+            out += [int(c) for c in (task / "children").read_text().split()]
+        except OSError:
+            continue
+    return out + [g for c in out for g in child_pids(c)]
+
+
+def node_pid(launcher_pid: int, node: str) -> int | None:
+    for pid in child_pids(launcher_pid):
+        try:
+            cmdline = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        if f"__node:={node}".encode() in cmdline:
+            return pid
+    return None
+
+
+def wait_until(condition, timeout: float, what: str) -> None:
+    deadline = time.monotonic() + timeout
+    while not condition():
+        if time.monotonic() > deadline:
+            pytest.fail(f"timed out after {timeout} s waiting for {what}")
+        time.sleep(0.05)
+
+
+def busy_loops(n: int) -> list[subprocess.Popen]:
+    return [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(n)]
+
+
+def sim_time_probe(probe) -> dict:
+    """The latest /clock time [s] the probe has seen, in ``seen["t"]``."""
+    from rosgraph_msgs.msg import Clock
+
+    seen = {"t": -1.0}
+
+    def on_clock(msg) -> None:
+        seen["t"] = msg.clock.sec + msg.clock.nanosec * 1e-9
+
+    probe.node.create_subscription(Clock, "/clock", on_clock, 10)
+    return seen
+
+
+@pytest.mark.parametrize("name", ["6.4", "6.2a"])
+def test_lockstep_is_exact_with_busy_cores_and_a_node_stopped_for_2_s(
+    tmp_path, domain_id, probe, name
+):
+    run_dir = tmp_path / "run"
+    seen = sim_time_probe(probe)
+    loops = busy_loops(2)
+    try:
+        graph = subprocess.Popen(
+            graph_command(run_dir, name, "--rate", "max", "--no-record"),
+            env=ros_env(domain_id),
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            cwd=tmp_path,
+        )
+        probe.wait_for(lambda: seen["t"] >= 10.0, 180.0, "sim time 10 s")
+        pid = node_pid(graph.pid, "observer")
+        assert pid is not None
+        os.kill(pid, signal.SIGSTOP)  # the fault: the observer stopped for 2 s of wall time
+        try:
+            # The probe sees /clock late (it takes no part): let what was in flight arrive,
+            # then the time must stand still for the rest of the stop.
+            settled, until = time.monotonic() + 0.5, time.monotonic() + 2.0
+            probe.wait_for(lambda: time.monotonic() >= settled, 2.0, "the stop's first 0.5 s")
+            stopped_at = seen["t"]
+            probe.wait_for(lambda: time.monotonic() >= until, 3.0, "the stop's end")
+            held = seen["t"] - stopped_at
+        finally:
+            os.kill(pid, signal.SIGCONT)
+        out, err = finish(graph, 400)
+    finally:
+        for loop in loops:
+            loop.kill()
+            loop.wait()
+    print(out)
+    print(f"sim time advanced {held:.3f} s in the last 1.5 s of the observer's stop")
+    assert held == 0.0  # the clock waited for it
+    assert graph.returncode == 0, err
+    result = read_result(run_dir, out + err)
+    assert_equals_offline(result, scenarios.load(name))
+    # The clock named the node that held it and for how long.
+    held = [
+        line for line in (run_dir / "sim_clock.log").read_text().splitlines() if "held at" in line
+    ]
+    assert any("/observer (" in line for line in held), held
+
+
+# --------------------------------------------------------------------------- restart, leave
+def test_lockstep_observer_killed_at_15_s_and_restarted_captures_within_2_s(tmp_path, domain_id):
+    out, result = run_lockstep(tmp_path, domain_id, "6.4", "--kill-observer-at", "15")
+    assert out.returncode == 0, out.stderr
+    offline = simulate(scenarios.load("6.4"), with_centralised=False)
+    print(f"graph {result['capture_time']:.2f} s, uninterrupted {offline.capture_time:.2f} s")
+    assert result["faults"]["observer_killed_at"] == pytest.approx(15.0, abs=0.5)
+    assert result["captured"]
+    assert abs(result["capture_time"] - offline.capture_time) <= 2.0
+    assert "/observer:1" in result["clock"]["restarts"]
+    assert result["robot"]["command_timeouts"] == "0"  # the clock waited for the new observer
+
+
+def test_a_node_killed_for_good_ends_the_lockstep_run_with_status_3_and_one_line(
+    tmp_path, domain_id
+):
+    run_dir = tmp_path / "run"
+    graph = subprocess.Popen(
+        graph_command(run_dir, "6.4", "--rate", "2", "--no-record"),
+        env=ros_env(domain_id),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=tmp_path,
+    )
+    wait_until(
+        lambda: (
+            (run_dir / "sim_clock.log").exists()
+            and "starting" in (run_dir / "sim_clock.log").read_text()
+        ),
+        120.0,
+        "the clock's start",
+    )
+    pid = node_pid(graph.pid, "sensor_2")
+    assert pid is not None
+    os.kill(pid, signal.SIGKILL)
+    out, err = finish(graph, 120)
+    lines = [line for line in err.splitlines() if line.startswith("los_graph: error:")]
+    assert graph.returncode == 3, err
+    assert len(lines) == 1 and "sensor_2" in lines[0], err
+
+
+def test_a_node_started_by_hand_joins_by_parameter_and_its_leaving_ends_the_clock(
+    start_node, probe
+):
+    """``ros2 run``-style: target_sim with ``lockstep:=true`` joins a lockstep sim_clock; the
+    clock publishes every sample's time and waits for it; when the node leaves the graph for
+    good the clock ends after lockstep_timeout with exit status 3 and one line naming it."""
+    from nav_msgs.msg import Odometry
+
+    stamps: list[int] = []
+    probe.node.create_subscription(
+        Odometry,
+        "/target/truth",
+        lambda m: stamps.append(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec),
+        50,
+    )
+    common = ["-p", "use_sim_time:=true", "-p", "sample_time:=0.5", "-p", "time_origin:=0.0"]
+    target = start_node("target_sim", [*common, "-p", "lockstep:=true"])
+    clock = start_node(
+        "sim_clock",
+        [
+            "-p",
+            "lockstep:=true",
+            "-p",
+            "max_rate:=true",
+            "-p",
+            "step:=0.5",
+            "-p",
+            "lockstep_timeout:=2.0",
+            "-p",
+            "lockstep_nodes:=['/target_sim']",
+            "-p",
+            "wait_for_subscribers:=2",
+        ],
+    )
+    probe.wait_for(lambda: len(stamps) >= 20, 60.0, "20 truths from the joined target_sim")
+    # Every sample in order (the probe takes no part: it may have matched after the first ones).
+    assert all(b - a == 500_000_000 for a, b in zip(stamps[:20], stamps[1:20])), stamps[:20]
+    code, _, _ = target.stop()  # leaves the graph (SIGINT) without a left report
+    assert code == 0
+    clock.proc.wait(timeout=30)
+    code, _, err = clock.stop()
+    lines = [line for line in err.splitlines() if line.startswith("sim_clock: ")]  # not logs
+    assert code == 3, err
+    assert len(lines) == 1 and lines[0].startswith("sim_clock: lockstep: /target_sim left"), err
+    assert "held the clock at" in lines[0]
+
+
+def test_faults_keep_their_meaning_in_lockstep(tmp_path, domain_id):
+    """A silent sensor still reports its steps (the clock goes on, the samples are fused
+    without it after the fusion timeout); a dropped command is taken and never sent, so
+    nothing awaits it; a jittered one is released at its own deadline."""
+    out, result = run_lockstep(
+        tmp_path,
+        domain_id,
+        "6.4",
+        "--silence",
+        "sensor_2:5:10",
+        "--drop",
+        "0.2",
+        "--jitter",
+        "0.5",
+        "--link-seed",
+        "3",
+    )
+    assert out.returncode == 0, out.stderr
+    assert result["sensors"]["sensor_2"]["silenced"] == "10"
+    assert result["observer"]["fused_with_missing_sensor"] == "10"
+    link = result["link"]
+    assert int(link["dropped"]) > 0 and int(link["pending"]) <= 3
+    assert int(link["received"]) == int(link["released"]) + int(link["dropped"]) + int(
+        link["pending"]
+    )
