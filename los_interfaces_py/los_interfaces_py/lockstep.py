@@ -160,6 +160,7 @@ class Barrier:
         self.departed.discard(report.node)
         restarted = old is not None and old.incarnation != report.incarnation
         if old is not None and restarted:
+            self._gone.add((old.node, old.incarnation))  # its late reports are ignored
             self._retire(old)
         if restarted or (old is None and self.started):
             for topic in report.taken:  # what was sent before it came is not awaited

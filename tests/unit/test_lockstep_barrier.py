@@ -205,3 +205,18 @@ def test_what_a_killed_publisher_reported_sent_and_nobody_took_is_not_awaited():
     assert barrier.reasons(T0) == [(link, f"1 message(s) on {CMD} not yet taken")]
     barrier.report(rep(link, T0, None, taken={CMD: 4}))  # the successor's first command
     assert barrier.may_advance(T0)
+
+
+def test_a_late_report_of_a_restarted_nodes_old_incarnation_is_ignored():
+    """A killed process's last report can reach the clock after its successor's first one: it
+    must not retire the successor (its counts would be counted twice and awaited for ever)."""
+    barrier = Barrier(NODES)
+    chain(barrier, truths=5, detections=5, taken_detections=5)
+    late = rep("/observer", T0, None, sent={CMD: 3}, taken={DETECTIONS: 5})
+    barrier.report(rep("/observer", T0, None, taken={DETECTIONS: 0}, incarnation="b"))
+    total = barrier.sent_total(CMD)
+    barrier.report(late)  # incarnation "a", already retired
+    assert barrier.latest["/observer"].incarnation == "b"
+    assert barrier.restarts == {"/observer": 1}
+    assert barrier.sent_total(CMD) == total
+    assert barrier.may_advance(T0)
