@@ -131,6 +131,11 @@ class Param:
         return self.check(value) if self.check else None
 
 
+def positive_problem(value: float) -> str | None:
+    """A ``Param`` check: the value must be > 0."""
+    return None if value > 0.0 else f"must be > 0, got {value!r}"
+
+
 def point_problem(value: list[float]) -> str | None:
     """Param check for an [x, y] position: two finite numbers."""
     if len(value) != 2 or not all(math.isfinite(v) for v in value):

@@ -26,6 +26,7 @@ from los_interfaces_py.ros_params import (
     diagnostics_message,
     import_message_type,
     on_backward_time_jump,
+    positive_problem,
     qos_profile,
     report_matching_while_held,
     run_node,
@@ -51,10 +52,6 @@ def _message_type_problem(value: str) -> str | None:
     except ValueError as error:
         return str(error)
     return None
-
-
-def _positive(value: float) -> str | None:
-    return None if value > 0.0 else f"must be > 0, got {value!r}"
 
 
 def _topic_problem(value: str) -> str | None:
@@ -103,7 +100,7 @@ PARAMETERS = (
         0.002,
         "how often due messages are released [s of ROS time]",
         min=0.0,
-        check=_positive,
+        check=positive_problem,
     ),
     Param("max_pending", 10000, "most messages held at once; more are refused and counted", min=1),
     Param(
@@ -111,7 +108,7 @@ PARAMETERS = (
         1.0,
         "period of the /diagnostics status [s of ROS time]",
         min=0.0,
-        check=_positive,
+        check=positive_problem,
     ),
 )
 

@@ -30,6 +30,7 @@ from los_interfaces_py.ros_params import (
     diagnostics_message,
     on_backward_time_jump,
     point_problem,
+    positive_problem,
     qos_profile,
     report_matching_while_held,
     run_node,
@@ -50,10 +51,6 @@ from los_robot_sim.core.command_schedule import (
 from los_robot_sim.core.kinematics import RobotKinematics
 
 CHILD_FRAME = "robot"
-
-
-def _positive(value: float) -> str | None:
-    return None if value > 0.0 else f"must be > 0, got {value!r}"
 
 
 def _non_zero(value: float) -> str | None:
@@ -112,7 +109,7 @@ PARAMETERS = (
         1.0,
         "period of the /diagnostics status [s of ROS time]",
         min=0.0,
-        check=_positive,
+        check=positive_problem,
     ),
 )
 

@@ -32,15 +32,11 @@ from los_interfaces_py.ros_params import (
     ParameterError,
     declare_parameters,
     diagnostics_message,
+    positive_problem,
     qos_profile,
     run_node,
 )
 from los_interfaces_py.timebase import NS_PER_S, sample_time_problem, seconds_to_ns
-
-
-def _positive(value: float) -> str | None:
-    return None if value > 0.0 else f"must be > 0, got {value!r}"
-
 
 PARAMETERS = (
     Param(
@@ -48,7 +44,7 @@ PARAMETERS = (
         1.0,
         "simulated seconds per wall second (1 = real time, 10 = ten times faster)",
         min=0.0,
-        check=_positive,
+        check=positive_problem,
     ),
     Param(
         "step",

@@ -47,6 +47,7 @@ from los_interfaces_py.ros_params import (
     diagnostics_message,
     on_backward_time_jump,
     point_problem,
+    positive_problem,
     qos_profile,
     report_matching_while_held,
     run_node,
@@ -64,10 +65,6 @@ from los_observer.observer.core.sample_assembly import (
     SampleAssembler,
     select_measurements,
 )
-
-
-def _positive(value: float) -> str | None:
-    return None if value > 0.0 else f"must be > 0, got {value!r}"
 
 
 def _open_probability(value: float) -> str | None:
@@ -99,13 +96,19 @@ ESTIMATOR_PARAMETERS = [
         "turn_rate_std",
         0.05,
         "the coordinated-turn model's turn-rate random walk [rad/s^2]",
-        check=_positive,
+        check=positive_problem,
     ),
     Param(
-        "mode_sojourn", 10.0, "mean time the IMM's target stays in one model [s]", check=_positive
+        "mode_sojourn",
+        10.0,
+        "mean time the IMM's target stays in one model [s]",
+        check=positive_problem,
     ),
     Param(
-        "initial_turn_rate_std", 0.1, "the turn-rate prior of a new track [rad/s]", check=_positive
+        "initial_turn_rate_std",
+        0.1,
+        "the turn-rate prior of a new track [rad/s]",
+        check=positive_problem,
     ),
     Param(
         "imm_accel_std",
@@ -117,7 +120,7 @@ ESTIMATOR_PARAMETERS = [
         "commanded_accel_std",
         0.3,
         "the commanded robot model's white acceleration [m/s^2]",
-        check=_positive,
+        check=positive_problem,
     ),
     Param(
         "delay_compensation",
