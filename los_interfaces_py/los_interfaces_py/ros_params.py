@@ -29,6 +29,7 @@ from __future__ import annotations
 import importlib
 import math
 import re
+import signal
 import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
@@ -439,6 +440,10 @@ def init_rclpy(args: list[str] | None, prog: str) -> bool:
     return True
 
 
+def _sigint_left_to_rclpy(signum: int, frame: object) -> None:
+    """Python's part of SIGINT in a spinning node: nothing (see ``run_node``)."""
+
+
 def run_node(node_factory: Callable[[], Node], args: list[str] | None = None) -> int:
     """The Jazzy main(): init, build the node, spin until Ctrl-C or shutdown, clean up.
 
@@ -446,6 +451,11 @@ def run_node(node_factory: Callable[[], Node], args: list[str] | None = None) ->
     stderr and exit status 2.
     """
     prog = sys.argv[0].rsplit('/', 1)[-1]
+    # rclpy's SIGINT handler shuts the context down (spin then ends with
+    # ExternalShutdownException) and chains to Python's, whose KeyboardInterrupt can land in
+    # the middle of any statement: inside rclpy's Task.__init__ it left a half-built Task
+    # whose __del__ printed a traceback at exit. The context shutdown alone ends the spin.
+    signal.signal(signal.SIGINT, _sigint_left_to_rclpy)
     if not init_rclpy(args, prog):
         return EXIT_INVALID_PARAMETER
     node = None

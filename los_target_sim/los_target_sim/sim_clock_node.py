@@ -103,14 +103,14 @@ PARAMETERS = (
         "lockstep: a participant holding the clock that has been gone from the graph this "
         "long [wall s] ends the run (exit status 3)",
         min=0.0,
-        check=_positive,
+        check=positive_problem,
     ),
     Param(
         "lockstep_warn_after",
         1.0,
         "lockstep: warn when a node has held the clock this long [wall s]",
         min=0.0,
-        check=_positive,
+        check=positive_problem,
     ),
 )
 

@@ -289,6 +289,10 @@ def test_late_duplicate_and_far_future_detections_follow_the_stated_rule(rig):
         )
     )
     rig.send(6, sensors=(1,))
+    # Step 6 fused before step 7 is sent: /clock is another topic (no order across topics),
+    # and t_7 taken before sensor_2's detection of step 6 would time step 6 out without it
+    # (that detection then counted late: one more than the three below).
+    wait_with_clock(rig.probe, rig.clock, 6 * TS_NS, lambda: 6 * TS_NS in rig.fused, "step 6")
     rig.run(range(7, 9))
     assert max(rig.error(k) for k in range(6, 9)) < 0.5
     diag = rig.wait_diagnostics(

@@ -1,5 +1,7 @@
-"""The whole ROS 2 graph (every node its own process, real DDS, sim time at an accelerated
-rate) reproduces the offline simulator on the same scenario and seeds.
+"""The whole ROS 2 graph free-running (every node its own process, real DDS, sim time at an
+accelerated rate that waits for nobody) against the offline simulator on the same scenario
+and seeds. In lockstep (the default) the graph equals it exactly: tests/integration/
+test_lockstep.py. Free-running is exact only while the machine keeps up, hence the forms below.
 
 Stated tolerances. 6.4 (n = 2, predictor on): when the run is timing-exact (no late command,
 no step fused with a missing sensor), capture time within one sample time, target RMSE
@@ -55,8 +57,11 @@ def run_graph(tmp_path, domain_id, *args, timeout=240):
 
 
 def assert_matches_offline(result, offline, time_tolerance, rmse_tolerance=0.05):
+    """Capture within time_tolerance; each RMSE within rmse_tolerance (None: not compared)."""
     assert result["captured"] and offline.captured
     assert abs(result["capture_time"] - offline.capture_time) <= time_tolerance + 1e-9
+    if rmse_tolerance is None:
+        return
     for key, value in offline.target_rmse.items():
         if key in result["target_rmse"]:
             assert result["target_rmse"][key] == pytest.approx(value, rel=rmse_tolerance), key
@@ -133,7 +138,12 @@ def test_graph_6_2a_captures_and_agrees_with_offline(tmp_path, domain_id):
         f"robot: {result['robot']['commands_late']} commands late, max age {max_age_ms:.1f} ms"
         + ("" if exact else ": not timing-exact")
     )
-    assert_matches_offline(result, offline, 2 * scenario.sample_time if exact else 10.0)
+    print(f"graph RMSE {result['target_rmse']}; offline {offline.target_rmse}")
+    if exact:
+        assert_matches_offline(result, offline, 2 * scenario.sample_time)
+    else:  # a stalled run: only the capture is held (the lockstep tests hold the numbers)
+        assert int(result["robot"]["commands_late"]) > 0
+        assert_matches_offline(result, offline, STALLED_CAPTURE_TOLERANCE, rmse_tolerance=None)
 
 
 def test_launcher_rejects_invalid_arguments(tmp_path, domain_id):
