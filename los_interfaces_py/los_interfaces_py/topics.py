@@ -20,7 +20,16 @@ class QosSpec:
         return f"{self.reliability}, {self.durability}, keep last {self.depth}"
 
 
-DATA_QOS = QosSpec()
+# What every data publisher offers, and what a reader asks for that must see everything its
+# publishers sent since they started (the launcher's monitor, command_link): transient_local
+# sends a reader, once it has matched, what the publisher sent before (up to depth). Matching
+# is not symmetric: a new publisher (a restarted observer) may have matched its reader, and
+# sent, before the reader had matched it, and a volatile reader drops that message (seen: the
+# lockstep clock held for ever by the monitor awaiting a restarted observer's first outputs).
+DATA_QOS = QosSpec(durability="transient_local")
+# What a node that starts afresh reads with (observer, range_sensor, robot_sim): a restarted
+# node takes nothing that was sent to its predecessor.
+FRESH_READER_QOS = QosSpec()
 CLOCK_QOS = QosSpec(depth=10)
 DIAGNOSTICS_QOS = QosSpec(depth=20)
 LOCKSTEP_QOS = QosSpec(depth=100)

@@ -41,6 +41,7 @@ from los_interfaces_py.topics import (
     DATA_QOS,
     DIAGNOSTICS,
     DIAGNOSTICS_QOS,
+    FRESH_READER_QOS,
     ROBOT_COMMAND,
     ROBOT_TRUTH,
 )
@@ -167,7 +168,7 @@ class RobotSimNode(Node):
             DiagnosticArray, DIAGNOSTICS.name, qos_profile(DIAGNOSTICS_QOS)
         )
         self._cmd_sub = self._lockstep.subscription(
-            TwistStamped, ROBOT_COMMAND.name, self._on_command, qos
+            TwistStamped, ROBOT_COMMAND.name, self._on_command, qos_profile(FRESH_READER_QOS)
         )
         if not self._lockstep.enabled:
             period = p["check_period"] or p["sample_time"] / 4.0

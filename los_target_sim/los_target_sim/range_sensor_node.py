@@ -213,11 +213,12 @@ class RangeSensorNode(Node):
         self.diag_pub = self.create_publisher(
             DiagnosticArray, topics.DIAGNOSTICS.name, qos_profile(topics.DIAGNOSTICS_QOS)
         )
+        fresh = qos_profile(topics.FRESH_READER_QOS)
         self.lockstep.subscription(
-            Odometry, topics.TARGET_TRUTH.name, lambda m: self._on_truth(TARGET, m), qos
+            Odometry, topics.TARGET_TRUTH.name, lambda m: self._on_truth(TARGET, m), fresh
         )
         self.lockstep.subscription(
-            Odometry, topics.ROBOT_TRUTH.name, lambda m: self._on_truth(ROBOT, m), qos
+            Odometry, topics.ROBOT_TRUTH.name, lambda m: self._on_truth(ROBOT, m), fresh
         )
         self.diag_timer = self.create_timer(1.0, self._publish_diagnostics)
         self._jump_handle = on_backward_time_jump(self, self._on_time_jump)

@@ -19,7 +19,8 @@ from support import find_executable, ros_env
 
 from los_interfaces_py import shm_cleanup
 
-# Domain ids per test file range: 20-99 here; tests/test_* smoke tests use 10-19.
+# Domain ids from LOS_TEST_DOMAIN_BASE (20) up, one per test that asks; 232 is the last one
+# Fast DDS can map to ports. tests/test_* smoke tests use 10-19.
 _domain_ids = itertools.count(int(os.environ.get("LOS_TEST_DOMAIN_BASE", "20")))
 
 

@@ -344,7 +344,10 @@ class ObserverNode(Node):
         )
         for i, name in enumerate(names):
             self.lockstep.subscription(
-                PointCloud2, f"{name}/detections", lambda msg, i=i: self.on_detections(i, msg), qos
+                PointCloud2,
+                f"{name}/detections",
+                lambda msg, i=i: self.on_detections(i, msg),
+                qos_profile(topics.FRESH_READER_QOS),
             )
         if not self.lockstep.enabled:
             self.create_timer(ts / 4.0, self.on_timer)
