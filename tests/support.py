@@ -23,10 +23,10 @@ def ros_env(domain_id: int) -> dict[str, str]:
     return env
 
 
-#: Tolerances for a graph run that the machine stalled (not timing-exact): the capture still
+#: For a free-running graph run that the machine stalled (not timing-exact): the capture still
 #: comes, within this much of the offline one [s] (measured: a 0.3 s wall stall of the observer
-#: at x5 moved 6.4's capture by 6.7 s), and the target RMSE within this fraction.
-STALLED_CAPTURE_TOLERANCE, STALLED_RMSE_TOLERANCE = 10.0, 0.2
+#: at x5 moved 6.4's capture by 6.7 s). Lockstep runs are exact: no tolerance.
+STALLED_CAPTURE_TOLERANCE = 10.0
 
 
 def timing_exact(run: dict) -> bool:

@@ -440,8 +440,30 @@ def init_rclpy(args: list[str] | None, prog: str) -> bool:
     return True
 
 
-def _sigint_left_to_rclpy(signum: int, frame: object) -> None:
-    """Python's part of SIGINT in a spinning node: nothing (see ``run_node``)."""
+#: How often a spinning node checks whether its context was shut down [s] (see ``run_node``).
+SHUTDOWN_POLL_SECONDS = 0.1
+
+
+class _SigintLeftToRclpy:
+    """Python's part of SIGINT in a node process (see ``run_node``): KeyboardInterrupt until
+    rclpy has installed its own handler, nothing after."""
+
+    rclpy_handles_it = False
+
+    def __call__(self, signum: int, frame: object) -> None:
+        if not self.rclpy_handles_it:
+            raise KeyboardInterrupt
+
+
+def _spin(node: Node) -> None:
+    """``rclpy.spin``, waking at least every SHUTDOWN_POLL_SECONDS to check the context."""
+    executor = rclpy.get_global_executor()
+    executor.add_node(node)
+    try:
+        while executor.context.ok():
+            executor.spin_once(timeout_sec=SHUTDOWN_POLL_SECONDS)
+    finally:
+        executor.remove_node(node)
 
 
 def run_node(node_factory: Callable[[], Node], args: list[str] | None = None) -> int:
@@ -451,13 +473,18 @@ def run_node(node_factory: Callable[[], Node], args: list[str] | None = None) ->
     stderr and exit status 2.
     """
     prog = sys.argv[0].rsplit('/', 1)[-1]
-    # rclpy's SIGINT handler shuts the context down (spin then ends with
-    # ExternalShutdownException) and chains to Python's, whose KeyboardInterrupt can land in
-    # the middle of any statement: inside rclpy's Task.__init__ it left a half-built Task
-    # whose __del__ printed a traceback at exit. The context shutdown alone ends the spin.
-    signal.signal(signal.SIGINT, _sigint_left_to_rclpy)
+    # rclpy's SIGINT handler (installed by rclpy.init over the one set here, to which it
+    # chains) wakes the executor and shuts the context down from another thread. Python's
+    # default would also raise KeyboardInterrupt in the middle of any statement: inside rclpy's
+    # Task.__init__ it left a half-built Task whose __del__ printed a traceback at exit. So the
+    # Python part does nothing once rclpy handles the signal, and the spin checks the context
+    # every SHUTDOWN_POLL_SECONDS: the wake-up can come before the shutdown, and a node whose
+    # sim time stands still has nothing else to wake it (seen: SIGKILLed after 10 s).
+    on_sigint = _SigintLeftToRclpy()
+    signal.signal(signal.SIGINT, on_sigint)
     if not init_rclpy(args, prog):
         return EXIT_INVALID_PARAMETER
+    on_sigint.rclpy_handles_it = True
     node = None
     status = 0
     try:
@@ -465,7 +492,7 @@ def run_node(node_factory: Callable[[], Node], args: list[str] | None = None) ->
         ignored = ", ".join(undeclared_overrides(node))
         if ignored:
             node.get_logger().warning(f"ignored, not parameters of this node: {ignored}")
-        rclpy.spin(node)
+        _spin(node)
     except ParameterError as error:
         print(f"{prog}: invalid parameter {error}", file=sys.stderr)
         status = EXIT_INVALID_PARAMETER

@@ -21,8 +21,6 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import PointCloud2
 from support import (
     REDUNDANT_SCENARIO,
-    STALLED_CAPTURE_TOLERANCE,
-    STALLED_RMSE_TOLERANCE,
     find_executable,
     ros_env,
 )
@@ -601,7 +599,7 @@ def test_the_graph_leaves_a_corrupted_sensor_out_names_it_and_takes_it_back(tmp_
     random plausible detections (ranges within 500 m, any bearing) for 20 s. The observer leaves
     it out of the fusion and says why, takes it back once consistent, and the run stays within
     10 % of the clean run's fused RMSE and 0.5 s of its capture (the offline simulator's clean
-    run, which a timing-exact graph run equals)."""
+    run). In lockstep the graph equals the offline simulator's corrupted run exactly."""
     scenario = scenarios.load(REDUNDANT_SCENARIO)
     clean = simulate(scenario, with_centralised=False)
     offline = simulate(
@@ -615,8 +613,7 @@ def test_the_graph_leaves_a_corrupted_sensor_out_names_it_and_takes_it_back(tmp_
             find_executable("los_graph"),
             str(REDUNDANT_SCENARIO),
             "--rate",
-            "4",
-            "--free-running",
+            "max",
             "--no-record",
             "--quiet",
             "--run-dir",
@@ -651,20 +648,9 @@ def test_the_graph_leaves_a_corrupted_sensor_out_names_it_and_takes_it_back(tmp_
         f"corrupted {offline.target_rmse['fused']:.4f} m, {offline.capture_time:.2f} s; clean "
         f"{reference:.4f} m, {clean.capture_time:.2f} s"
     )
-    exact = (
-        result["robot"].get("commands_late") == "0"
-        and observer["fused_with_missing_sensor"] == "0"
-        and observer["coasted_samples"] == "0"
-    )
-    if exact:
-        assert abs(result["capture_time"] - clean.capture_time) <= 0.5
-        assert fused <= 1.10 * reference
-        # As in test_graph: the graph's RMSE also takes the sample stamped at the capture.
-        assert fused == pytest.approx(offline.target_rmse["fused"], rel=0.05)
-    else:
-        print(
-            "not timing-exact (late commands, missing sensors or coasted samples): the "
-            "stalled tolerances"
-        )
-        assert abs(result["capture_time"] - clean.capture_time) <= STALLED_CAPTURE_TOLERANCE
-        assert fused <= 1.10 * reference * (1.0 + STALLED_RMSE_TOLERANCE)
+    assert result["robot"]["commands_late"] == "0"
+    assert observer["fused_with_missing_sensor"] == "0" and observer["coasted_samples"] == "0"
+    assert abs(result["capture_time"] - clean.capture_time) <= 0.5
+    assert fused <= 1.10 * reference
+    assert result["capture_time"] == pytest.approx(offline.capture_time, abs=1e-9)
+    assert fused == pytest.approx(offline.target_rmse["fused"], abs=1e-9)

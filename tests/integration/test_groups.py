@@ -1,12 +1,10 @@
 """``los_graph --groups 2``: two independent groups of the scenario's nodes in one graph, each
 in its own namespace (/g1, /g2), with one sim_clock and one recorder.
 
-Stated expectations. Both groups run the same scenario with the same seeds, so each must
-capture like the offline simulator (6.4, n = 2 with the predictor: within one sample time,
-as in test_graph) and like the other group, when its run was timing-exact (no command late,
-no sample fused with a missing sensor: 14 node processes on 2 cores can hold a command past
-its tick, which the robot counts; then the capture must still come, within 10 s of the
-offline one, support.STALLED_CAPTURE_TOLERANCE). Every data topic of a group is published under
+Stated expectations. Both groups run the same scenario with the same seeds in lockstep (one
+clock for both), so each equals the offline simulator (6.4, n = 2 with the predictor: the
+capture time and the fused RMSE to 1e-9) and the other group, whatever the load of 14 node
+processes on 2 cores. Every data topic of a group is published under
 its namespace and none in the root namespace; each group's diagnostics (on /g<i>/diagnostics)
 reach its monitor, so the result has the robot's and the link's counters per group; the bag
 holds both groups' topics. The launcher's per-process CPU figures cover every process.
@@ -16,14 +14,7 @@ import json
 import subprocess
 
 import pytest
-from support import (
-    STALLED_CAPTURE_TOLERANCE,
-    STALLED_RMSE_TOLERANCE,
-    find_executable,
-    ros_env,
-    stall_description,
-    timing_exact,
-)
+from support import find_executable, ros_env
 
 from los_interfaces_py import scenario as scenarios
 from los_interfaces_py.bag import store
@@ -56,8 +47,7 @@ def test_two_groups_capture_each_in_its_namespace(tmp_path, domain_id):
             "--groups",
             "2",
             "--rate",
-            "3",
-            "--free-running",
+            "max",
             "--run-dir",
             str(run_dir),
             "--quiet",
@@ -76,26 +66,20 @@ def test_two_groups_capture_each_in_its_namespace(tmp_path, domain_id):
 
     scenario = scenarios.load("6.4")
     offline = simulate(scenario)
-    exact = {}
     for name, group in result["group_results"].items():
         assert group["captured"], name
-        exact[name] = timing_exact(group)
-        print(
-            f"{name}: capture {group['capture_time']:.2f} s (offline {offline.capture_time:.2f} s)"
-            + ("" if exact[name] else ", " + stall_description(group))
-        )
-        tolerance = scenario.sample_time + 1e-9 if exact[name] else STALLED_CAPTURE_TOLERANCE
-        assert abs(group["capture_time"] - offline.capture_time) <= tolerance, name
+        print(f"{name}: capture {group['capture_time']:.2f} s; offline {offline.capture_time:.2f}")
+        assert group["robot"]["commands_late"] == "0", name
+        assert group["capture_time"] == pytest.approx(offline.capture_time, abs=1e-9), name
         assert group["target_rmse"]["fused"] == pytest.approx(
-            offline.target_rmse["fused"], rel=0.05 if exact[name] else STALLED_RMSE_TOLERANCE
+            offline.target_rmse["fused"], abs=1e-9
         ), name
         # The group's own diagnostics reached its monitor: its robot and its link, not the other's.
         assert int(group["robot"]["commands_applied"]) > 0, name
         assert group["link"]["input_topic"] == f"/{name}/observer/cmd", name
         assert group["link"]["output_topic"] == f"/{name}/robot/cmd", name
     g1, g2 = result["group_results"]["g1"], result["group_results"]["g2"]
-    if all(exact.values()):
-        assert g1["capture_time"] == pytest.approx(g2["capture_time"], abs=scenario.sample_time)
+    assert g1["capture_time"] == g2["capture_time"] and g1["target_rmse"] == g2["target_rmse"]
 
     # Every group topic in its namespace, none in the root namespace: the bag saw them all.
     topics = {t.name: t.count for t in store.info(run_dir / "bag").topics}
