@@ -129,16 +129,23 @@ def test_graph_6_2a_captures_and_agrees_with_offline(tmp_path, domain_id):
         f"offline n = 0: {simulate(scenario).capture_time:.3f} s"
     )
     max_age_ms = float(result["robot"]["max_command_age_ms"])
-    exact = max_age_ms <= 1e3 * scenario.sample_time + 1e-6  # never more than the one-sample hold
+    # Timing-exact: no command older than the one-sample hold, none superseded (two acting in
+    # one sample), no sample fused without a sensor (seen on CI: 2, capture 0.5 s later).
+    exact = (
+        max_age_ms <= 1e3 * scenario.sample_time + 1e-6
+        and result["robot"]["commands_superseded"] == "0"
+        and result["observer"]["fused_with_missing_sensor"] == "0"
+    )
     print(
         f"robot: {result['robot']['commands_late']} commands late, max age {max_age_ms:.1f} ms"
+        + f", {result['robot']['commands_superseded']} superseded, "
+        f"{result['observer']['fused_with_missing_sensor']} samples fused with a missing sensor"
         + ("" if exact else ": not timing-exact")
     )
     print(f"graph RMSE {result['target_rmse']}; offline {offline.target_rmse}")
     if exact:
         assert_matches_offline(result, offline, 2 * scenario.sample_time)
     else:  # a stalled run: only the capture is held (the lockstep tests hold the numbers)
-        assert int(result["robot"]["commands_late"]) > 0
         assert_matches_offline(result, offline, STALLED_CAPTURE_TOLERANCE, rmse_tolerance=None)
 
 
