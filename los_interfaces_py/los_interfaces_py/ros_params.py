@@ -31,6 +31,7 @@ import math
 import re
 import signal
 import sys
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from typing import Any
@@ -42,6 +43,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.clock import Clock, ClockType, JumpHandle, JumpThreshold
 from rclpy.duration import Duration
 from rclpy.exceptions import (
+    InvalidHandle,
     InvalidParameterTypeException,
     InvalidParameterValueException,
     ParameterUninitializedException,
@@ -51,6 +53,7 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 from rclpy.type_support import check_is_valid_msg_type
 
 from los_interfaces_py import timebase
@@ -425,12 +428,15 @@ def report_matching_while_held(node: Node, diagnostics_pub) -> None:
     timer = node.create_timer(MATCH_REPORT_PERIOD, report, clock=steady)
 
 
-def init_rclpy(args: list[str] | None, prog: str) -> bool:
+def init_rclpy(args: list[str] | None, prog: str, install_signal_handlers: bool = True) -> bool:
     """``rclpy.init(args=args)``; False, after one line on stderr naming the problem, when rcl
     rejects the command line (a malformed ``--params-file`` or ``--ros-args``). rcl itself has
     then already logged ``[ERROR] [...] [rcl]: Failed to parse global arguments``."""
     try:
-        rclpy.init(args=args)
+        rclpy.init(
+            args=args,
+            signal_handler_options=None if install_signal_handlers else SignalHandlerOptions.NO,
+        )
     except _rclpy.RCLError as error:
         text = re.sub(
             r"\s*,?\s+at /\S+:\d+", "", " ".join(str(error).split())
@@ -440,30 +446,45 @@ def init_rclpy(args: list[str] | None, prog: str) -> bool:
     return True
 
 
-#: How often a spinning node checks whether its context was shut down [s] (see ``run_node``).
+#: How often a spinning node checks whether it was asked to stop [s] (see ``run_node``).
 SHUTDOWN_POLL_SECONDS = 0.1
+#: How long a stopping node waits, in all, for its reliable readers to acknowledge what it
+#: published [s] (see ``run_node``).
+FLUSH_SECONDS = 2.0
 
 
-class _SigintLeftToRclpy:
-    """Python's part of SIGINT in a node process (see ``run_node``): KeyboardInterrupt until
-    rclpy has installed its own handler, nothing after."""
+class _StopRequest:
+    """SIGINT or SIGTERM in a node process: a flag the spin checks (see ``run_node``)."""
 
-    rclpy_handles_it = False
+    requested = False
 
     def __call__(self, signum: int, frame: object) -> None:
-        if not self.rclpy_handles_it:
-            raise KeyboardInterrupt
+        self.requested = True
 
 
-def _spin(node: Node) -> None:
-    """``rclpy.spin``, waking at least every SHUTDOWN_POLL_SECONDS to check the context."""
+def _spin(node: Node, stop: _StopRequest) -> None:
+    """``rclpy.spin`` until ``stop`` is requested or the context is shut down."""
     executor = rclpy.get_global_executor()
     executor.add_node(node)
     try:
-        while executor.context.ok():
+        while executor.context.ok() and not stop.requested:
             executor.spin_once(timeout_sec=SHUTDOWN_POLL_SECONDS)
     finally:
         executor.remove_node(node)
+
+
+def _flush(node: Node) -> None:
+    """Wait, at most FLUSH_SECONDS in all, until every reliable reader has acknowledged what
+    the node published: a message sent just before the exit still reaches a reader that lags."""
+    deadline = time.monotonic() + FLUSH_SECONDS
+    for publisher in list(node.publishers):
+        left = deadline - time.monotonic()
+        if left <= 0.0:
+            return
+        try:
+            publisher.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9)))
+        except (_rclpy.RCLError, InvalidHandle):
+            return
 
 
 def run_node(node_factory: Callable[[], Node], args: list[str] | None = None) -> int:
@@ -473,18 +494,16 @@ def run_node(node_factory: Callable[[], Node], args: list[str] | None = None) ->
     stderr and exit status 2.
     """
     prog = sys.argv[0].rsplit('/', 1)[-1]
-    # rclpy's SIGINT handler (installed by rclpy.init over the one set here, to which it
-    # chains) wakes the executor and shuts the context down from another thread. Python's
-    # default would also raise KeyboardInterrupt in the middle of any statement: inside rclpy's
-    # Task.__init__ it left a half-built Task whose __del__ printed a traceback at exit. So the
-    # Python part does nothing once rclpy handles the signal, and the spin checks the context
-    # every SHUTDOWN_POLL_SECONDS: the wake-up can come before the shutdown, and a node whose
-    # sim time stands still has nothing else to wake it (seen: SIGKILLed after 10 s).
-    on_sigint = _SigintLeftToRclpy()
-    signal.signal(signal.SIGINT, on_sigint)
-    if not init_rclpy(args, prog):
+    # SIGINT and SIGTERM set a flag that the spin checks every SHUTDOWN_POLL_SECONDS (rclpy's
+    # own handlers are not installed). rclpy's would shut the context down at once, so that
+    # the node could no longer wait for its readers, and Python's default raises
+    # KeyboardInterrupt in the middle of any statement (inside rclpy's Task.__init__ it left a
+    # half-built Task whose __del__ printed a traceback at exit).
+    stop = _StopRequest()
+    signal.signal(signal.SIGINT, stop)
+    signal.signal(signal.SIGTERM, stop)
+    if not init_rclpy(args, prog, install_signal_handlers=False):
         return EXIT_INVALID_PARAMETER
-    on_sigint.rclpy_handles_it = True
     node = None
     status = 0
     try:
@@ -492,7 +511,9 @@ def run_node(node_factory: Callable[[], Node], args: list[str] | None = None) ->
         ignored = ", ".join(undeclared_overrides(node))
         if ignored:
             node.get_logger().warning(f"ignored, not parameters of this node: {ignored}")
-        _spin(node)
+        _spin(node, stop)
+        if rclpy.ok():
+            _flush(node)
     except ParameterError as error:
         print(f"{prog}: invalid parameter {error}", file=sys.stderr)
         status = EXIT_INVALID_PARAMETER
