@@ -523,8 +523,8 @@ def run_node(node_factory: Callable[[], Node], args: list[str] | None = None) ->
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except _rclpy.RCLError:
-        # SIGINT's handler shut the context down while the executor was making its wait set
-        # ("failed to initialize wait set: the given context is not valid", rclpy #1166).
+        # Other code shut the context down while the executor was making its wait set ("failed
+        # to initialize wait set: the given context is not valid", rclpy #1166).
         if rclpy.ok():
             raise
     finally:

@@ -104,17 +104,10 @@ def start_node(start_node, request):
 
 
 def assert_clean_exit(node) -> None:
-    """SIGINT ends the node with status 0 and no traceback (but rclpy's own "Exception ignored in"
-    reports from finalizers interrupted by the KeyboardInterrupt, rare and harmless)."""
+    """SIGINT ends the node with status 0 and no traceback, not even a finalizer's "Exception
+    ignored in" (run_node stops on a flag: no KeyboardInterrupt lands mid-statement)."""
     code, _, err = node.stop()
-    lines = err.splitlines()
-    tracebacks = [
-        i
-        for i, line in enumerate(lines)
-        if line.startswith("Traceback")
-        and not (i and lines[i - 1].startswith("Exception ignored in"))
-    ]
-    assert code == 0 and not tracebacks, err[-3000:]
+    assert code == 0 and "Traceback" not in err and "Exception ignored" not in err, err[-3000:]
 
 
 # --------------------------------------------------------------------------- (a) sim_clock
