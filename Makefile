@@ -22,6 +22,7 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 MYPY_PATH  := los_interfaces_py:los_target_sim:los_robot_sim:los_observer
 MYPY_FILES := los_interfaces_py/los_interfaces_py/timebase.py \
               los_interfaces_py/los_interfaces_py/lockstep.py \
+              los_interfaces_py/los_interfaces_py/allow_list.py \
               los_interfaces_py/los_interfaces_py/measurement.py \
               los_interfaces_py/los_interfaces_py/scenario.py \
               los_target_sim/los_target_sim/core los_robot_sim/los_robot_sim/core \

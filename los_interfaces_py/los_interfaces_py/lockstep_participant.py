@@ -3,8 +3,10 @@
 clock's ticks, and report after each callback that completed work.
 
 A node makes one ``LockstepParticipant`` before its data endpoints and creates them through
-it (``publisher``, ``subscription``). With ``enabled`` false (free-running) the participant
-only hands back plain rclpy endpoints and the node's clock; nothing is counted or reported.
+it (``publisher``, ``subscription``; a subscription with an allow-list gate takes messages
+only from its allowed publishers, ``allowed_publishers``). With ``enabled`` false
+(free-running) the participant only hands back plain rclpy endpoints and the node's clock;
+nothing is counted or reported.
 
 With ``enabled`` true:
 
@@ -41,6 +43,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from los_interfaces_py import lockstep, topics
+from los_interfaces_py.allowed_publishers import InputGate
 from los_interfaces_py.ros_params import Param, qos_profile
 
 HELLO_PERIOD = 0.2  # [s, steady] how often a node announces itself before its first tick
@@ -116,10 +119,17 @@ class LockstepParticipant:
         return CountingPublisher(publisher, self.sent)
 
     def subscription(
-        self, msg_type: Any, topic: str, callback: Callable[[Any], None], qos: Any, raw=False
+        self,
+        msg_type: Any,
+        topic: str,
+        callback: Callable[[Any], None],
+        qos: Any,
+        raw: bool = False,
+        gate: InputGate | None = None,
     ) -> Any:
-        if not self.enabled:
-            return self.node.create_subscription(msg_type, topic, callback, qos, raw=raw)
+        """A data subscription; with ``gate`` (``AllowedPublishers.gate``) it takes messages
+        only from the gate's allowed publishers: a dropped message is neither counted nor
+        awaited, a held one is counted when it is delivered."""
         holder: list[Any] = []
 
         def counted(msg: Any) -> None:
@@ -127,9 +137,14 @@ class LockstepParticipant:
             self.taken[holder[0].topic_name] += 1
             self.report()
 
-        holder.append(self.node.create_subscription(msg_type, topic, counted, qos, raw=raw))
-        self.taken[holder[0].topic_name] += 0  # reported (and awaited) from the start
-        self._subscriptions.append(holder[0])
+        deliver = counted if self.enabled else callback
+        handler = deliver if gate is None else gate.callback(deliver)
+        holder.append(self.node.create_subscription(msg_type, topic, handler, qos, raw=raw))
+        if gate is not None:
+            gate.attach(holder[0])
+        if self.enabled:
+            self.taken[holder[0].topic_name] += 0  # reported (and awaited) from the start
+            self._subscriptions.append(holder[0])
         return holder[0]
 
     # ------------------------------------------------------------------ time

@@ -34,7 +34,10 @@ from rosbags.interfaces import (
     QosTime,
 )
 
+from los_interfaces_py import topics
+from los_interfaces_py.allowed_publishers import PublisherCensus
 from los_interfaces_py.bag.store import COMPRESSIONS, BagError, BagWriter, MessageDefinitions
+from los_interfaces_py.publisher_gid import mark
 from los_interfaces_py.ros_params import (
     Param,
     ParameterError,
@@ -189,6 +192,7 @@ class RecorderNode(Node):
             raise ParameterError(f"output: {error}") from None
         self.subscriptions_by_topic: dict[str, object] = {}
         self.skipped: dict[str, str] = {}  # topic -> why it is not recorded
+        self.census: dict[str, PublisherCensus] = {}  # topic -> its publishers (topic table)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(p["discovery_period"], self.discover, clock=steady)
         self.create_timer(p["flush_period"], self._flush, clock=steady)
@@ -211,6 +215,9 @@ class RecorderNode(Node):
         return self.record_all or bool(self.regex and self.regex.fullmatch(topic))
 
     def discover(self) -> None:
+        for census in self.census.values():
+            if census.unresolved:
+                census.classify()
         for topic, types in self.get_topic_names_and_types():
             if (
                 topic in self.subscriptions_by_topic
@@ -238,14 +245,22 @@ class RecorderNode(Node):
             except (ValueError, BagError) as error:
                 self._skip(topic, str(error))
                 continue
+            handler = lambda data, topic=topic: self._on_message(topic, data)  # noqa: E731
+            expected = topics.expected_publisher(topic)
+            if expected is not None:  # say who else publishes on it (recorded all the same)
+                census = self.census[topic] = PublisherCensus(self, topic, expected)
+                handler = census.callback(handler)
             self.subscriptions_by_topic[topic] = self.create_subscription(
-                cls,
-                topic,
-                lambda data, topic=topic: self._on_message(topic, data),
-                subscription_qos(offered, self.queue_depth),
-                raw=True,
+                cls, topic, handler, subscription_qos(offered, self.queue_depth), raw=True
             )
+            if expected is not None:
+                mark(self.subscriptions_by_topic[topic])
             self.get_logger().info(f"recording {topic} ({msgtype})")
+
+    def foreign_summary(self) -> str:
+        """Which topics had publishers other than the topic table's, with their counts."""
+        parts = [f"{t}: {text}" for t, c in sorted(self.census.items()) if (text := c.summary())]
+        return "foreign publishers: " + ("; ".join(parts) if parts else "none")
 
     def _skip(self, topic: str, why: str) -> None:
         self.skipped[topic] = why
@@ -266,6 +281,7 @@ class RecorderNode(Node):
                 f"{counts}",
                 flush=True,
             )
+            print(f"recorder: {self.foreign_summary()}", flush=True)
         super().destroy_node()
 
 

@@ -57,6 +57,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.type_support import check_is_valid_msg_type
 
 from los_interfaces_py import timebase
+from los_interfaces_py.publisher_gid import GidExecutor
 from los_interfaces_py.scenario import SensorSpec
 from los_interfaces_py.topics import QosSpec
 
@@ -463,14 +464,16 @@ class _StopRequest:
 
 
 def _spin(node: Node, stop: _StopRequest) -> None:
-    """``rclpy.spin`` until ``stop`` is requested or the context is shut down."""
-    executor = rclpy.get_global_executor()
+    """``rclpy.spin`` until ``stop`` is requested or the context is shut down; the executor
+    gives allow-listed subscriptions their publisher's GID (``publisher_gid``)."""
+    executor = GidExecutor()
     executor.add_node(node)
     try:
         while executor.context.ok() and not stop.requested:
             executor.spin_once(timeout_sec=SHUTDOWN_POLL_SECONDS)
     finally:
         executor.remove_node(node)
+        executor.shutdown(timeout_sec=0.0)
 
 
 def _flush(node: Node) -> None:

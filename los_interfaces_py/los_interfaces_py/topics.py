@@ -7,6 +7,7 @@ are global, as ROS tools expect.
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 
 
@@ -43,6 +44,10 @@ class TopicSpec:
     publisher: str
     subscribers: str
     fields: str  # field meanings, SI units, REP-103 frames
+    # The node its subscribers take it from (allowed_publishers' default; "<sensor>": the
+    # sensor's name); "" where no allow-list applies.
+    publisher_node: str = ""
+    taken_from: str = ""  # who its subscribers take it from, when not one node ("": anyone)
 
 
 TARGET_TRUTH = TopicSpec(
@@ -54,6 +59,7 @@ TARGET_TRUTH = TopicSpec(
     "header.stamp = sample time t_k; header.frame_id = map; child_frame_id = target; "
     "pose.pose.position.x/y [m]; orientation = yaw theta_T; twist.twist.linear.x/y = world-frame "
     "velocity [m/s] (not body frame)",
+    publisher_node="target_sim",
 )
 ROBOT_TRUTH = TopicSpec(
     "robot/truth",
@@ -64,6 +70,7 @@ ROBOT_TRUTH = TopicSpec(
     "as target/truth, child_frame_id = robot; orientation = yaw theta_R (the commanded heading; "
     "with v_R < 0 the robot moves against it); twist = v_R (cos theta_R, sin theta_R), 0 while "
     "waiting",
+    publisher_node="robot_sim",
 )
 DETECTIONS = TopicSpec(
     "<sensor>/detections",
@@ -78,6 +85,7 @@ DETECTIONS = TopicSpec(
     "sensor_y (float64, the sensor's position [m]). The observer reads any valid layout: these "
     "fields in any order and at any offsets, among others, with padding, several rows, either "
     "byte order; range, bearing, sensor_x/y FLOAT32 or FLOAT64, object_id any integer type",
+    publisher_node="<sensor>",
 )
 FUSED_TARGET = TopicSpec(
     "observer/target",
@@ -87,6 +95,7 @@ FUSED_TARGET = TopicSpec(
     "launcher, recorder",
     "fused target estimate X_0 (36) at the sample stamp; pose.covariance / twist.covariance: the "
     "x, y blocks of P_0 (37) (row-major 6x6, x and y entries only)",
+    publisher_node="observer",
 )
 FUSED_ROBOT = TopicSpec(
     "observer/robot",
@@ -95,6 +104,7 @@ FUSED_ROBOT = TopicSpec(
     "observer",
     "launcher, recorder",
     "fused robot estimate, as observer/target",
+    publisher_node="observer",
 )
 LOCAL_ESTIMATE = TopicSpec(
     "observer/<sensor>/target",
@@ -103,6 +113,7 @@ LOCAL_ESTIMATE = TopicSpec(
     "observer",
     "launcher, recorder",
     "the local EKF estimate of one sensor for the target, with its covariance P_i",
+    publisher_node="observer",
 )
 PREDICTED_TARGET = TopicSpec(
     "observer/target_predicted",
@@ -111,6 +122,7 @@ PREDICTED_TARGET = TopicSpec(
     "observer",
     "launcher, recorder",
     "the n-step prediction X(k+n|k), P(k+n|k) (40)-(41); header.stamp = t_k + n T_s",
+    publisher_node="observer",
 )
 COMMAND = TopicSpec(
     "observer/cmd",
@@ -125,6 +137,7 @@ COMMAND = TopicSpec(
     "turn rate). The heading theta_R is the velocity's direction, turned by pi when v_R < 0 (the "
     "robot, knowing its v_R, moves against its heading); a zero velocity, a frame other than map "
     "or a non-zero linear.z or angular field is rejected",
+    publisher_node="observer",
 )
 ROBOT_COMMAND = TopicSpec(
     "robot/cmd",
@@ -134,6 +147,7 @@ ROBOT_COMMAND = TopicSpec(
     "robot_sim",
     "observer/cmd after the link's injected delay: the same serialized CDR message, never "
     "deserialized (Fast DDS may pad an odd-length payload with up to 3 zero bytes)",
+    publisher_node="command_link",
 )
 CLOCK = TopicSpec(
     "/clock",
@@ -166,6 +180,7 @@ LOCKSTEP = TopicSpec(
     "last sim time whose work is done), next_ns (its next own deadline, empty: none), "
     "sent:<topic> and taken:<topic> (cumulative counts per fully resolved topic name); left = "
     "true: the node was stopped on purpose (sent by the launcher)",
+    taken_from="the participants (sim_clock's `lockstep_nodes`)",
 )
 
 TOPICS: tuple[TopicSpec, ...] = (
@@ -184,6 +199,26 @@ TOPICS: tuple[TopicSpec, ...] = (
 )
 
 
+def allowed_publisher(spec: TopicSpec, sensor: str = "") -> str:
+    """The node a subscriber of ``spec`` takes it from by default (relative name)."""
+    return spec.publisher_node.replace("<sensor>", sensor)
+
+
+def expected_publisher(topic: str) -> str | None:
+    """The fully qualified node that publishes ``topic`` (a fully resolved name, in any
+    namespace: ``/g1/sensor_1/detections`` -> ``/g1/sensor_1``) by the table, or None for a
+    topic the table gives no publisher node (``/clock``, ``/diagnostics``, others')."""
+    for spec in TOPICS:
+        if not spec.publisher_node:
+            continue
+        pattern = re.escape(spec.name).replace(re.escape("<sensor>"), r"(?P<sensor>[^/]+)")
+        match = re.fullmatch(rf"(?P<ns>(?:/[^/]+)*)/{pattern}", topic)
+        if match:
+            sensor = match.groupdict().get("sensor") or ""
+            return f"{match['ns']}/{allowed_publisher(spec, sensor)}"
+    return None
+
+
 def detections_topic(sensor_name: str) -> str:
     return f"{sensor_name}/detections"
 
@@ -195,12 +230,13 @@ def local_estimate_topic(sensor_name: str) -> str:
 def markdown_table() -> str:
     """The topic table as markdown, for the README."""
     lines = [
-        "| topic | type | QoS | publisher | subscribers | fields |",
-        "|---|---|---|---|---|---|",
+        "| topic | type | QoS | publisher | taken only from node | subscribers | fields |",
+        "|---|---|---|---|---|---|---|",
     ]
     for t in TOPICS:
+        only = f"`{t.publisher_node}`" if t.publisher_node else (t.taken_from or "anyone")
         lines.append(
-            f"| `{t.name}` | `{t.type_name}` | {t.qos.describe()} | {t.publisher} | "
+            f"| `{t.name}` | `{t.type_name}` | {t.qos.describe()} | {t.publisher} | {only} | "
             f"{t.subscribers} | {t.fields} |"
         )
     return "\n".join(lines)

@@ -5,7 +5,8 @@ Every message on ``input_topic`` is taken as serialized bytes (``raw=True``), he
 dropped with ``drop_probability``, and republished byte for byte on ``output_topic``. It never
 deserializes, so it works for any message type (``message_type``; "" detects the type of the
 input topic from the graph, waiting until a publisher appears). The logic is
-``los_robot_sim.core.link.DelayLine``; this node only moves bytes and reads the clock.
+``los_robot_sim.core.link.DelayLine``; this node only moves bytes and reads the clock. The
+input is taken only from ``cmd.allowed_publishers`` (default: observer; README, "Trust").
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
+from los_interfaces_py.allowed_publishers import AllowedPublishers
 from los_interfaces_py.lockstep_participant import LOCKSTEP_PARAMETER, LockstepParticipant
 from los_interfaces_py.params import LINK_NODE
 from los_interfaces_py.ros_params import (
@@ -39,6 +41,7 @@ from los_interfaces_py.topics import (
     DIAGNOSTICS,
     DIAGNOSTICS_QOS,
     ROBOT_COMMAND,
+    allowed_publisher,
 )
 from los_robot_sim.core.link import DelayLine
 
@@ -155,6 +158,8 @@ class CommandLinkNode(Node):
         self.lockstep = LockstepParticipant(
             self, p["lockstep"], on_tick=self._release, next_deadline=self._line.next_release_ns
         )
+        # cmd.allowed_publishers: the input only from the observer by default.
+        self._allowed = AllowedPublishers(self, {"cmd": [allowed_publisher(COMMAND)]})
         self._diag_pub = self.create_publisher(
             DiagnosticArray, DIAGNOSTICS.name, qos_profile(DIAGNOSTICS_QOS)
         )
@@ -179,7 +184,7 @@ class CommandLinkNode(Node):
         self._type_name = type_name
         self._pub = self.lockstep.publisher(msg_type, self._output, qos)
         self._sub = self.lockstep.subscription(
-            msg_type, self._input, self._on_message, qos, raw=True
+            msg_type, self._input, self._on_message, qos, raw=True, gate=self._allowed.gate("cmd")
         )
         if not self.lockstep.enabled:
             self._check_timer = self.create_timer(self._params["check_period"], self._on_check)
@@ -263,6 +268,7 @@ class CommandLinkNode(Node):
             "applied_delay_max_ms": _ms(stats.max_ns),
             "applied_delay_last_ms": _ms(stats.last_ns),
             "max_release_lateness_ms": _ms(self._line.max_release_lateness_ns),
+            **{k: str(v) for k, v in self._allowed.values().items()},
         }
 
     def _publish_diagnostics(self) -> None:

@@ -5,6 +5,8 @@ child_frame_id "robot", stamped t_k), takes the command in effect (the received 
 robot/cmd with the latest stamp <= t_k) and integrates to x(k+1). Timing, command choice and
 the late/early/superseded/age bookkeeping are ``los_robot_sim.core.command_schedule``; this
 node converts messages and reads the clock (``get_clock()``, so use_sim_time is honoured).
+Commands are taken only from ``cmd.allowed_publishers`` (default: command_link; README,
+"Trust").
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 
+from los_interfaces_py.allowed_publishers import AllowedPublishers
 from los_interfaces_py.conversions import (
     ConversionError,
     command_from_twist,
@@ -44,6 +47,7 @@ from los_interfaces_py.topics import (
     FRESH_READER_QOS,
     ROBOT_COMMAND,
     ROBOT_TRUTH,
+    allowed_publisher,
 )
 from los_robot_sim.core.command_schedule import (
     REJECTED,
@@ -167,8 +171,14 @@ class RobotSimNode(Node):
         self._diag_pub = self.create_publisher(
             DiagnosticArray, DIAGNOSTICS.name, qos_profile(DIAGNOSTICS_QOS)
         )
+        # cmd.allowed_publishers: commands only from the command link by default.
+        self._allowed = AllowedPublishers(self, {"cmd": [allowed_publisher(ROBOT_COMMAND)]})
         self._cmd_sub = self._lockstep.subscription(
-            TwistStamped, ROBOT_COMMAND.name, self._on_command, qos_profile(FRESH_READER_QOS)
+            TwistStamped,
+            ROBOT_COMMAND.name,
+            self._on_command,
+            qos_profile(FRESH_READER_QOS),
+            gate=self._allowed.gate("cmd"),
         )
         if not self._lockstep.enabled:
             period = p["check_period"] or p["sample_time"] / 4.0
@@ -267,6 +277,7 @@ class RobotSimNode(Node):
             "commands_rejected": str(s.rejected),
             "commands_pending": str(s.pending),
             "speed_mismatch": str(self._speed_mismatch),
+            **{k: str(v) for k, v in self._allowed.values().items()},
             "last_command_age_ms": _ms(s.last_age_ns),
             "max_command_age_ms": _ms(s.max_age_ns),
             "max_command_lateness_ms": _ms(s.max_lateness_ns),

@@ -19,6 +19,8 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.clock import Clock, ClockType
 
 from los_interfaces_py import lockstep, topics
+from los_interfaces_py.allow_list import ANY
+from los_interfaces_py.allowed_publishers import AllowedPublishers
 from los_interfaces_py.lockstep_participant import report_from_message
 from los_interfaces_py.ros_params import NodeExit, qos_profile
 from los_interfaces_py.timebase import NS_PER_S
@@ -56,11 +58,18 @@ class LockstepClock:
         self._last_warning = 0.0
         self._last_warned: tuple[str, ...] = ()
         steady = Clock(clock_type=ClockType.STEADY_TIME)
-        node.create_subscription(
-            DiagnosticStatus,
-            topics.LOCKSTEP.name,
-            self._on_report,
-            qos_profile(topics.LOCKSTEP_QOS),
+        # reports.allowed_publishers: reports only from the participants (the launcher's
+        # "left" reports come from its monitor, a participant); without lockstep_nodes the
+        # nodes join as they come, from anyone.
+        self.allowed = AllowedPublishers(node, {"reports": expected or [ANY]})
+        gate = self.allowed.gate("reports")
+        gate.attach(
+            node.create_subscription(
+                DiagnosticStatus,
+                topics.LOCKSTEP.name,
+                gate.callback(self._on_report),
+                qos_profile(topics.LOCKSTEP_QOS),
+            )
         )
         period = CHECK_PERIOD if self.max_rate else min(CHECK_PERIOD, PACE_PERIOD)
         self._timer = node.create_timer(period, self._on_timer, clock=steady)
@@ -179,4 +188,5 @@ class LockstepClock:
             "restarts": ",".join(f"{n}:{k}" for n, k in sorted(self.barrier.restarts.items())),
             "departed": ",".join(sorted(self.barrier.departed)),
             "bad_reports": str(self.bad_reports),
+            **{k: str(v) for k, v in self.allowed.values().items()},
         }

@@ -10,7 +10,9 @@ and ``corruption``, ...) are the node's own parameters, not the sensor's. A corr
 (``core.corruption.Corruptor``, the offline simulator's too) replaces the detections of the
 stamps in its intervals by plausible wrong values after the clean draws are made.
 
-It subscribes target/truth and robot/truth and reports at the grid stamps whose scenario step
+It subscribes target/truth and robot/truth (only from ``target_truth.allowed_publishers`` and
+``robot_truth.allowed_publishers``: target_sim and robot_sim by default; README, "Trust") and
+reports at the grid stamps whose scenario step
 is a multiple of period_steps = 1 / (rate T_s). For each such stamp it waits for both truths
 of exactly that stamp (``core.sampling.TruthPairer``) and draws, in stamp order, the target's
 measurement first and then the robot's from one seeded ``RangeBearingSensor``: the offline
@@ -37,6 +39,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import PointCloud2
 
 from los_interfaces_py import topics
+from los_interfaces_py.allowed_publishers import AllowedPublishers
 from los_interfaces_py.conversions import (
     MAP_FRAME,
     ROBOT_ID,
@@ -214,11 +217,27 @@ class RangeSensorNode(Node):
             DiagnosticArray, topics.DIAGNOSTICS.name, qos_profile(topics.DIAGNOSTICS_QOS)
         )
         fresh = qos_profile(topics.FRESH_READER_QOS)
-        self.lockstep.subscription(
-            Odometry, topics.TARGET_TRUTH.name, lambda m: self._on_truth(TARGET, m), fresh
+        # target_truth / robot_truth.allowed_publishers: the two simulators by default.
+        self.allowed = AllowedPublishers(
+            self,
+            {
+                "target_truth": [topics.allowed_publisher(topics.TARGET_TRUTH)],
+                "robot_truth": [topics.allowed_publisher(topics.ROBOT_TRUTH)],
+            },
         )
         self.lockstep.subscription(
-            Odometry, topics.ROBOT_TRUTH.name, lambda m: self._on_truth(ROBOT, m), fresh
+            Odometry,
+            topics.TARGET_TRUTH.name,
+            lambda m: self._on_truth(TARGET, m),
+            fresh,
+            gate=self.allowed.gate("target_truth"),
+        )
+        self.lockstep.subscription(
+            Odometry,
+            topics.ROBOT_TRUTH.name,
+            lambda m: self._on_truth(ROBOT, m),
+            fresh,
+            gate=self.allowed.gate("robot_truth"),
         )
         self.diag_timer = self.create_timer(1.0, self._publish_diagnostics)
         self._jump_handle = on_backward_time_jump(self, self._on_time_jump)
@@ -395,6 +414,7 @@ class RangeSensorNode(Node):
             "corrupted": str(self.corrupted + (self.corruptor.corrupted if self.corruptor else 0)),
             "before_origin": str(self.before_origin),
             **{f"rejected_{reason}": str(count) for reason, count in rejected.items()},
+            **{k: str(v) for k, v in self.allowed.values().items()},
         }
         problems = (
             sum(rejected.values())

@@ -70,12 +70,27 @@ class NodeProcess:
         return self.proc.returncode, out, err
 
 
+#: The nodes with publisher allow-lists (allowed_publishers): a test feeds them from its probe.
+GATED_NODES = ("observer", "range_sensor", "command_link", "robot_sim")
+PROBE_NAME = "test_probe"
+
+
 @pytest.fixture
 def start_node(domain_id):
-    """start_node(exe, ros_args) -> NodeProcess; every process is stopped at teardown."""
+    """start_node(exe, ros_args) -> NodeProcess; every process is stopped at teardown. A node
+    with allow-lists also takes data from the test's probe (``extra_allowed_publishers``),
+    unless ``trust_probe=False``."""
     started: list[NodeProcess] = []
 
-    def start(exe: str, ros_args: list[str], extra_args: list[str] | None = None) -> NodeProcess:
+    def start(
+        exe: str,
+        ros_args: list[str],
+        extra_args: list[str] | None = None,
+        trust_probe: bool = True,
+    ) -> NodeProcess:
+        own = any(a.startswith("extra_allowed_publishers:=") for a in ros_args)
+        if trust_probe and exe in GATED_NODES and not own:
+            ros_args = [*ros_args, "-p", f"extra_allowed_publishers:=['{PROBE_NAME}']"]
         node = NodeProcess(exe, ros_args, domain_id, extra_args)
         started.append(node)
         return node
@@ -88,7 +103,7 @@ def start_node(domain_id):
 class Probe:
     """An rclpy node inside the test process, in the test's own context and domain."""
 
-    def __init__(self, domain_id: int, name: str = "test_probe"):
+    def __init__(self, domain_id: int, name: str = PROBE_NAME):
         self.context = Context()
         rclpy.init(context=self.context, domain_id=domain_id)
         self.node = rclpy.create_node(name, context=self.context)

@@ -131,7 +131,8 @@ def test_delay_of_0_2_s_is_applied_and_bytes_are_identical(start_node, probe):
         v["configured_delay_ms"] == "200.000"
         and v["message_type"] == "geometry_msgs/msg/TwistStamped"
     )
-    assert 200.0 <= float(v["applied_delay_min_ms"]) <= float(v["applied_delay_max_ms"]) < 700.0
+    # Never below the delay; above it only a release held for good fails (wall time, as above).
+    assert 200.0 <= float(v["applied_delay_min_ms"]) <= float(v["applied_delay_max_ms"]) <= 2200.0
 
     code, out, err = link_proc.stop()
     assert code == 0, err

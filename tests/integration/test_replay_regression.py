@@ -95,6 +95,8 @@ def test_replayed_detections_reproduce_the_recorded_estimates_and_commands(
             "fusion_timeout:=5.0",
             "-p",
             "coast_after:=30.0",
+            "-p",  # replay by intent: the detections come from the bag's player
+            "extra_allowed_publishers:=['player']",
         ],
     )
     sensor_topics = ["/" + topics.detections_topic(s.name) for s in scenario.sensors]

@@ -26,6 +26,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from los_interfaces_py import topics
+from los_interfaces_py.allowed_publishers import AllowedPublishers
 from los_interfaces_py.conversions import NS_PER_S, ConversionError, state_from_odometry
 from los_interfaces_py.lockstep_participant import LockstepParticipant
 from los_interfaces_py.measurement import X, Y
@@ -71,13 +72,30 @@ class GraphMonitorNode(Node):
         # Lockstep: the monitor takes part (what it reads is the run's result: a reader that
         # lagged more than the topics' depth behind would lose samples, seen under load).
         self.lockstep = LockstepParticipant(self, lockstep)
-        for topic, table in (
-            (topics.TARGET_TRUTH.name, self.target_truth),
-            (topics.ROBOT_TRUTH.name, self.robot_truth),
-            (topics.FUSED_TARGET.name, self.fused),
+        # Each input only from the node the topic table names (what it reads is the result).
+        specs = {
+            "target_truth": topics.TARGET_TRUTH,
+            "robot_truth": topics.ROBOT_TRUTH,
+            "fused_target": topics.FUSED_TARGET,
+            "local_estimates": topics.LOCAL_ESTIMATE,
+            "observer_cmd": topics.COMMAND,
+            "robot_cmd": topics.ROBOT_COMMAND,
+        }
+        self.allowed = AllowedPublishers(
+            self, {key: [topics.allowed_publisher(spec)] for key, spec in specs.items()}
+        )
+        gate = self.allowed.gate
+        for key, table in (
+            ("target_truth", self.target_truth),
+            ("robot_truth", self.robot_truth),
+            ("fused_target", self.fused),
         ):
             self.lockstep.subscription(
-                Odometry, topic, lambda m, table=table: self._store(table, m), qos
+                Odometry,
+                specs[key].name,
+                lambda m, table=table: self._store(table, m),
+                qos,
+                gate=gate(key),
             )
         for name in self.sensor_names:
             self.lockstep.subscription(
@@ -85,6 +103,7 @@ class GraphMonitorNode(Node):
                 topics.local_estimate_topic(name),
                 lambda m, name=name: self._store(self.local[name], m),
                 qos,
+                gate=gate("local_estimates"),
             )
         self.create_subscription(
             DiagnosticArray,
@@ -96,12 +115,13 @@ class GraphMonitorNode(Node):
         # launcher can stop the graph once the link holds nothing.
         self.commands_seen = 0
         self.robot_commands_seen = 0
-        self.lockstep.subscription(
-            TwistStamped, topics.COMMAND.name, self._count_command, qos, raw=True
-        )
-        self.lockstep.subscription(
-            TwistStamped, topics.ROBOT_COMMAND.name, self._count_robot_command, qos, raw=True
-        )
+        for key, count in (
+            ("observer_cmd", self._count_command),
+            ("robot_cmd", self._count_robot_command),
+        ):
+            self.lockstep.subscription(
+                TwistStamped, specs[key].name, count, qos, raw=True, gate=gate(key)
+            )
 
     def _store(self, table: dict, msg: Odometry) -> None:
         try:

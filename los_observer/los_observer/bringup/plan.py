@@ -249,6 +249,12 @@ def recorder_parameters(run_dir: Path, compression: str) -> dict[str, Any]:
     }
 
 
+def checkpoint_file(run_dir: Path, namespace: str) -> Path:
+    """The observer's checkpoint of a group: <run>/observer_checkpoint.npz (g1_... in groups)."""
+    prefix = f"{namespace.strip('/')}_" if namespace else ""
+    return (run_dir / f"{prefix}observer_checkpoint.npz").resolve()
+
+
 MONITOR_NODE = "graph_monitor"  # the launcher's monitor of each group (graph_monitor_node)
 
 
@@ -366,6 +372,9 @@ def plan_launch(
     record = not args.no_record
     group = group_parameters(scenario, args)
     parameters = qualified_parameters(group, namespaces)
+    for ns in namespaces:  # a restarted observer (--kill-observer-at) resumes from it
+        observer = f"{ns}/{node_params.OBSERVER_NODE}" if ns else node_params.OBSERVER_NODE
+        parameters[observer]["checkpoint_file"] = str(checkpoint_file(run_dir, ns))
     if record:
         parameters[RECORDER_NODE] = recorder_parameters(run_dir, args.compression)
     common = ["--params-file", str(run_dir / "params.yaml"), "-p", "use_sim_time:=true"]

@@ -19,12 +19,15 @@ from typing import Any
 
 from los_interfaces_py import params as node_params
 from los_interfaces_py import shm_cleanup, topics
-from los_observer.bringup.plan import RECORDER_NODE, LaunchPlan
+from los_observer.bringup.plan import MONITOR_NODE, RECORDER_NODE, LaunchPlan
 from los_observer.bringup.processes import Graph, LaunchError
 from los_observer.bringup.results import LAUNCHER_PROCESS, GroupObservation, RunRecord
 
 SPIN_SECONDS = 0.05  # one executor turn while supervising, collecting, draining
 CONNECT_SPIN_SECONDS = 0.1  # one turn while waiting for the graph to connect
+# [s, wall] how long the launcher looks for another graph with its node names in the domain
+# before it starts a process (discovery on the local host took 0.1-0.6 s here)
+DISCOVERY_SECONDS = 1.0
 PROGRESS_PERIOD = 2.0  # wall seconds between progress lines
 REPORT_WAIT = 10.0  # wall seconds for the nodes' reports after the end
 OBSERVER_STOP_WAIT = 10.0  # wall seconds for the observers to exit in the drain
@@ -41,6 +44,7 @@ class Session:
     monitors: list[Any]
     executor: Any
     wall_start: float
+    conflict: str = ""  # another graph of these node names runs in the domain (look_for_...)
 
     @property
     def monitor(self) -> Any:
@@ -81,29 +85,36 @@ def open_session(plan: LaunchPlan) -> Session:
         print(f"los_graph: warning: {warning}", file=sys.stderr)
 
     import rclpy  # after the environment is set
-    from rclpy.executors import SingleThreadedExecutor
 
+    from los_interfaces_py.publisher_gid import GidExecutor
     from los_observer.bringup.graph_monitor_node import GraphMonitorNode
 
     rclpy.init()
+    # Another graph of these node names must not see this one's monitors either (in lockstep
+    # they would report to its clock): with one, they stay out of the lockstep.
+    conflict = look_for_another_graph(plan)
     monitors = [
         GraphMonitorNode(
             plan.scenario,
             namespace=ns,
             diagnostics_topic=(f"{ns}/diagnostics" if plan.grouped else topics.DIAGNOSTICS.name),
-            lockstep=plan.lockstep,
+            lockstep=plan.lockstep and not conflict,
         )
         for ns in plan.namespaces
     ]
-    executor = SingleThreadedExecutor()
+    executor = GidExecutor()  # the monitors' allow-lists need each message's publisher GID
     for node in monitors:
         executor.add_node(node)
-    return Session(plan, Graph(plan.run_dir, plan.env), monitors, executor, time.monotonic())
+    graph = Graph(plan.run_dir, plan.env)
+    return Session(plan, graph, monitors, executor, time.monotonic(), conflict)
 
 
 def start_processes(session: Session) -> str:
     """Start every node process of the plan in order (sim_clock last, holding the time at 0).
-    Returns "" or why a process could not be started."""
+    Returns "" or why a process could not be started, or why none was: another graph with
+    this graph's node names already runs in the domain (``open_session`` looked)."""
+    if session.conflict:
+        return session.conflict
     try:
         for launch in session.plan.nodes:
             session.graph.start(launch)
@@ -149,7 +160,48 @@ def connect(session: Session) -> str:
         missing = not_ready(session)
     if graph.failed():
         failure = "; ".join(graph.failed())
-    return failure or start_clock(session, deadline)
+    return failure or another_graph(session) or start_clock(session, deadline)
+
+
+def another_graph(session: Session) -> str:
+    """ "" or why the run must not go on: a node name of this graph runs in the domain more
+    often than this run has started it. Two graphs with the same node names cannot be told
+    apart by the allow-lists (README, "Trust"), and each would take the other's data."""
+    plan = session.plan
+    ours = {f"/{launch.label}": 1 for launch in plan.nodes}
+    ours.update({m.get_fully_qualified_name(): 1 for m in session.monitors})
+    return _conflict(session.monitor, plan, ours)
+
+
+def _conflict(node: Any, plan: LaunchPlan, ours: dict[str, int]) -> str:
+    """Why ``node`` sees one of ``ours`` (name -> how many this run runs) more often."""
+    seen = [f"{ns.rstrip('/')}/{name}" for name, ns in node.get_node_names_and_namespaces()]
+    twice = sorted(name for name, mine in ours.items() if seen.count(name) > mine)
+    if not twice:
+        return ""
+    return (
+        f"another graph runs in ROS_DOMAIN_ID={plan.env.get('ROS_DOMAIN_ID', '0')}: "
+        f"{', '.join(twice)} already there (or the remains of a killed run, gone within "
+        "about 20 s); use another ROS_DOMAIN_ID"
+    )
+
+
+def look_for_another_graph(plan: LaunchPlan) -> str:
+    """Before this run starts anything that takes part in the graph: "" or why it must not
+    start (``_conflict``), from a plain node that looks for DISCOVERY_SECONDS."""
+    import rclpy
+
+    node = rclpy.create_node("los_graph_discovery")
+    names = [f"/{launch.label}" for launch in plan.nodes]
+    names += [f"{ns}/{MONITOR_NODE}" for ns in plan.namespaces]
+    ours = dict.fromkeys(names, 0)
+    until = time.monotonic() + DISCOVERY_SECONDS
+    try:
+        while time.monotonic() < until and not _conflict(node, plan, ours):
+            rclpy.spin_once(node, timeout_sec=CONNECT_SPIN_SECONDS)
+        return _conflict(node, plan, ours)
+    finally:
+        node.destroy_node()
 
 
 def start_clock(session: Session, deadline: float) -> str:

@@ -10,11 +10,18 @@ Subscribes ``<sensor>/detections`` of every sensor; publishes ``~/target``, ``~/
 ``~/<sensor>/target``, ``~/target_predicted`` (nav_msgs/Odometry) and ``~/cmd``
 (geometry_msgs/TwistStamped, stamped with the instant the command takes effect), and its
 diagnostics on /diagnostics. See los_interfaces_py.topics for every field.
+
+Each sensor's detections are taken only from the nodes in ``<sensor>.allowed_publishers``
+(default: the sensor's node) and ``extra_allowed_publishers`` (README, "Trust"). With
+``checkpoint_file`` it writes its tracks' state after every fused sample and, started again,
+continues them from that file (``observer.core.checkpoint``).
 """
 
 from __future__ import annotations
 
-from dataclasses import replace
+import math
+from dataclasses import dataclass, replace
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -26,6 +33,7 @@ from sensor_msgs.msg import PointCloud2
 
 from los_interfaces_py import scenario as scenarios
 from los_interfaces_py import topics
+from los_interfaces_py.allowed_publishers import AllowedPublishers
 from los_interfaces_py.conversions import (
     MAP_FRAME,
     NS_PER_S,
@@ -55,6 +63,7 @@ from los_interfaces_py.ros_params import (
 )
 from los_interfaces_py.scenario import DEFAULT_INNOVATION_GATE, DelaySpec, EstimationSpec
 from los_interfaces_py.timebase import sample_period_ns, seconds_to_ns
+from los_observer.observer.core import checkpoint as checkpoints
 from los_observer.observer.core.coasting import Coasting
 from los_observer.observer.core.config import ObserverConfig
 from los_observer.observer.core.fusion import FusionError
@@ -66,6 +75,24 @@ from los_observer.observer.core.sample_assembly import (
     SampleAssembler,
     select_measurements,
 )
+
+
+@dataclass(frozen=True)
+class ResumeState:
+    """Whether this observer resumed from a checkpoint, for the diagnostics."""
+
+    resumed: bool = False
+    checkpoint_t: float = math.nan  # [s] the checkpoint's last sample
+    age: float = math.nan  # [s] from it to the first detection
+    refused: str = ""  # why a checkpoint found was not used
+
+    def values(self) -> dict[str, Any]:
+        return {
+            "resumed_from_checkpoint": str(self.resumed).lower(),
+            "checkpoint_t": self.checkpoint_t,
+            "checkpoint_age": self.age,
+            "checkpoint_refused": self.refused,
+        }
 
 
 def _open_probability(value: float) -> str | None:
@@ -235,6 +262,19 @@ PARAMETERS = [
         min=0.0,
     ),
     Param("diagnostics_period", 1.0, "diagnostics period [s of ROS time]", min=0.01),
+    Param(
+        "checkpoint_file",
+        "",
+        "write the tracks' state here after every fused sample, and resume from it at start "
+        "(a restarted observer continues its tracks); empty: no checkpoint",
+    ),
+    Param(
+        "checkpoint_max_age",
+        10.0,
+        "resume only from a checkpoint at most this far [s of sim time] before the first "
+        "detection",
+        check=positive_problem,
+    ),
     LOCKSTEP_PARAMETER,
 ]
 
@@ -282,6 +322,10 @@ class ObserverNode(Node):
         p, self.config = declare_observer_parameters(self)
         ts = p["sample_time"]
         names = list(p["sensors"])
+        # <sensor>.allowed_publishers: detections only from that sensor's node by default.
+        self.allowed = AllowedPublishers(
+            self, {name: [topics.allowed_publisher(topics.DETECTIONS, name)] for name in names}
+        )
         n = len(names)
         periods = [s.period_steps for s in self.config.sensors]
         self.names = names
@@ -311,6 +355,7 @@ class ObserverNode(Node):
             "unknown_objects": 0,
             "repeated_objects": 0,
             "output_errors": 0,
+            "checkpoint_errors": 0,
         }
         # By default at least 1 s: a loaded machine can hold detections back for a few
         # samples at a high clock rate, and a short wait would predict through samples whose
@@ -319,6 +364,10 @@ class ObserverNode(Node):
         self.coasting = Coasting(seconds_to_ns(p["max_coast"]))
         self.max_future_ns = seconds_to_ns(p["max_future"])
         self.max_range = float(p["max_range"])
+        self.checkpoint_path = Path(p["checkpoint_file"]) if p["checkpoint_file"] else None
+        self.checkpoint_max_age_ns = seconds_to_ns(p["checkpoint_max_age"])
+        self.resume = ResumeState()
+        self._to_resume = self._read_checkpoint()
         self.last_missing: list[str] = []
         self.rejection_reasons: dict[str, int] = {}
         self.last_weights = np.full(n, np.nan)
@@ -348,6 +397,7 @@ class ObserverNode(Node):
                 f"{name}/detections",
                 lambda msg, i=i: self.on_detections(i, msg),
                 qos_profile(topics.FRESH_READER_QOS),
+                gate=self.allowed.gate(name),
             )
         if not self.lockstep.enabled:
             self.create_timer(ts / 4.0, self.on_timer)
@@ -401,8 +451,67 @@ class ObserverNode(Node):
                     f"(range {d.range!r}, bearing {d.bearing!r})",
                     throttle_duration_sec=5.0,
                 )
+        if self._to_resume is not None:
+            self._resume(self._to_resume, stamp)
         for sample in self.assembler.add(sensor, stamp, objects, self.now_ns()):
             self.fuse(sample)
+
+    # ------------------------------------------------------------------ checkpoint
+    def _read_checkpoint(self) -> checkpoints.Checkpoint | None:
+        """The checkpoint a previous observer left (resumed from at the first detection)."""
+        if self.checkpoint_path is None or not self.checkpoint_path.exists():
+            return None
+        try:
+            return checkpoints.read(self.checkpoint_path)
+        except checkpoints.CheckpointError as error:
+            self.resume = ResumeState(refused=str(error))
+            self.get_logger().warning(f"not resuming: {error}")
+            return None
+
+    def _resume(self, checkpoint: checkpoints.Checkpoint, first_stamp: int) -> None:
+        """Continue the checkpoint's tracks, or say why not (then they start again)."""
+        self._to_resume = None
+        problem = checkpoints.resume_problem(
+            checkpoint, self.config, first_stamp, self.checkpoint_max_age_ns
+        )
+        origin = self.assembler.origin_ns
+        if problem is None and origin is not None and origin != checkpoint.origin_ns:
+            problem = "its time_origin differs from this observer's"
+        if problem is None:
+            try:
+                checkpoints.restore(self.observer, checkpoint)
+            except checkpoints.CheckpointError as error:
+                self.observer = self._new_observer()
+                problem = str(error)
+        if problem is not None:
+            self.resume = ResumeState(refused=problem)
+            self.get_logger().warning(
+                f"not resuming from {self.checkpoint_path}: {problem}; tracks start again"
+            )
+            return
+        self.assembler.origin_ns = checkpoint.origin_ns
+        self.assembler.last_released_ns = checkpoint.stamp_ns
+        t_c = (checkpoint.stamp_ns - checkpoint.origin_ns) / NS_PER_S
+        age = (first_stamp - checkpoint.stamp_ns) / NS_PER_S
+        self.resume = ResumeState(True, t_c, age)
+        self.get_logger().info(
+            f"resumed the tracks of t = {t_c:.3f} s from {self.checkpoint_path} ({age:.3f} s "
+            "before the first detection): local filters, cross-covariances, fusion and health "
+            "state, the commands sent; not restored: detections the previous observer had "
+            "taken for samples it had not fused, its counters"
+        )
+
+    def _write_checkpoint(self, stamp: int) -> None:
+        if self.checkpoint_path is None or self.assembler.origin_ns is None:
+            return
+        try:
+            checkpoints.write(
+                self.checkpoint_path,
+                checkpoints.capture(self.observer, self.assembler.origin_ns, stamp),
+            )
+        except OSError as error:
+            self.counters["checkpoint_errors"] += 1
+            self.get_logger().error(f"checkpoint not written: {error}", throttle_duration_sec=5.0)
 
     def _on_time_jump(self, delta_ns: int) -> None:
         if self.assembler.last_released_ns is not None:
@@ -476,6 +585,8 @@ class ObserverNode(Node):
             self.publish_step(step, sample.stamp_ns, origin)
         except ConversionError as error:  # a non-finite estimate or a stamp out of range
             self.reset(f"t = {t:.3f} s: estimate not publishable ({error})", "output_errors")
+            return
+        self._write_checkpoint(sample.stamp_ns)
 
     def trackers(self):
         return (("target", self.observer.target_tracker), ("robot", self.observer.robot_tracker))
@@ -604,6 +715,8 @@ class ObserverNode(Node):
             }
         )
         values["missing_sensors"] = ",".join(self.last_missing)
+        values.update(self.allowed.values())
+        values.update(self.resume.values())
         health, left_out = self.health_values()
         values.update(health)
         values["coasting"] = str(self.coasting.active).lower()

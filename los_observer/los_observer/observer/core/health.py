@@ -129,6 +129,8 @@ class NisWindows:
     """The last W values per (run, sensor), NaN where none; each sensor's slot advances with
     its reports (the same in every run), a clear empties one run's window."""
 
+    STATE = ("values", "slot")  # its state arrays
+
     def __init__(self, runs: int, n_sensors: int, window: int) -> None:
         self.values = np.full((runs, n_sensors, window), np.nan)
         self.slot = np.zeros(n_sensors, dtype=np.int64)
@@ -156,6 +158,17 @@ class NisWindows:
 
 
 class HealthMonitor:
+    #: The arrays of its state over the runs axis (with ``own`` and ``reference``'s).
+    STATE = (
+        "healthy",
+        "exclusions",
+        "recoveries",
+        "reason_test",
+        "reason_mean",
+        "reason_count",
+        "changed_at",
+    )
+
     """Which sensors are in the fusion, per run (``healthy`` (M, N)), from their windows of
     own and reference normalised innovations; counters and the last reason per sensor."""
 
@@ -269,15 +282,7 @@ class HealthMonitor:
         """Drop the runs where ``mask`` is False."""
         self.own.keep(mask)
         self.reference.keep(mask)
-        for name in (
-            "healthy",
-            "exclusions",
-            "recoveries",
-            "reason_test",
-            "reason_mean",
-            "reason_count",
-            "changed_at",
-        ):
+        for name in self.STATE:
             setattr(self, name, getattr(self, name)[mask])
 
 

@@ -105,6 +105,21 @@ class TrackStep:
 class FusionTracker:
     """N local filters + cross-covariances + fusion for one tracked object, over M runs."""
 
+    #: The arrays of its state (besides ``last_time``, the health monitor's and the
+    #: centralised reference's): what a checkpoint keeps (``checkpoint``).
+    STATE = (
+        "x",
+        "p",
+        "mu",
+        "cross",
+        "factors",
+        "nis",
+        "reference_nis",
+        "started",
+        "local_gated",
+        "fusion_failures",
+    )
+
     def __init__(
         self,
         sensors: Sequence[SensorModel],

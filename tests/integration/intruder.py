@@ -1,0 +1,106 @@
+"""An intruder for the trust tests: one more node in the graph's domain that publishes on a
+data topic of the graph, a mix of junk and well-formed wrong messages.
+
+    python intruder.py detections sensor_1/detections --count 200 --subscribers 1
+    python intruder.py cmd robot/cmd --count 200 --subscribers 2
+
+It waits until the topic's readers (``--subscribers``) have matched its writer, publishes
+``--count`` messages every ``--period`` wall seconds (stamped on the graph's /clock: stale,
+repeated, far-future and off-grid stamps, wrong positions or a command pointing away, and
+NaN / inf / negative junk), waits until every reader has acknowledged them, and prints
+``{"sent": N}`` as its last line. Its writer is reliable with a history deeper than
+``--count``: nothing it sends is lost on its side.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import math
+import time
+
+import rclpy
+from geometry_msgs.msg import TwistStamped
+from rclpy.duration import Duration
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import PointCloud2
+
+from los_interfaces_py.conversions import Detection, command_twist, detections_cloud
+
+SAMPLE_NS = 500_000_000  # 6.4's sample time
+
+
+def detections(k: int, now_ns: int) -> PointCloud2:
+    """The k-th wrong detection message."""
+    on_grid = now_ns - now_ns % SAMPLE_NS
+    stamps = [on_grid, on_grid - 5 * SAMPLE_NS, on_grid + 100 * 10**9, on_grid + 123_456_789]
+    stamp = max(0, stamps[k % len(stamps)])
+    ranges = [120.0, math.nan, math.inf, -5.0, 1e9]
+    target = Detection(0, ranges[k % len(ranges)], 0.3 * (k % 7))
+    robot = Detection(1, 60.0 + k, -1.0)
+    return detections_cloud(stamp, (0.0, 0.0), [target, robot])
+
+
+def command(k: int, now_ns: int) -> TwistStamped:
+    """The k-th wrong command: well-formed away from the target, or junk."""
+    if k % 5 == 4:
+        msg = command_twist(now_ns, 0.0, 8.0)
+        msg.twist.linear.x = math.nan  # junk
+        return msg
+    if k % 5 == 3:
+        return command_twist(now_ns, 1.0, 8.0, frame_id="odom")  # wrong frame
+    return command_twist(now_ns + (k % 3) * SAMPLE_NS, math.pi + 0.1 * k, 8.0)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("kind", choices=["detections", "cmd"])
+    parser.add_argument("topic")
+    parser.add_argument("--count", type=int, default=200)
+    parser.add_argument("--period", type=float, default=0.01)
+    parser.add_argument("--subscribers", type=int, default=1)
+    parser.add_argument("--match-timeout", type=float, default=120.0)
+    args = parser.parse_args()
+    rclpy.init()
+    node = rclpy.create_node("intruder")
+    now = [0]
+    node.create_subscription(
+        Clock, "/clock", lambda m: now.__setitem__(0, m.clock.sec * 10**9 + m.clock.nanosec), 10
+    )
+    qos = QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=args.count + 10,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL,  # matches volatile and transient readers
+    )
+    msg_type, make = (
+        (PointCloud2, detections)
+        if args.kind == "detections"
+        else (
+            TwistStamped,
+            command,
+        )
+    )
+    pub = node.create_publisher(msg_type, args.topic, qos)
+    deadline = time.monotonic() + args.match_timeout
+    while pub.get_subscription_count() < args.subscribers:
+        if time.monotonic() > deadline:
+            raise SystemExit(f"intruder: {args.topic} not matched by {args.subscribers} readers")
+        rclpy.spin_once(node, timeout_sec=0.05)
+    sent = 0
+    for k in itertools.islice(itertools.count(), args.count):
+        pub.publish(make(k, now[0]))
+        sent += 1
+        end = time.monotonic() + args.period
+        while time.monotonic() < end:
+            rclpy.spin_once(node, timeout_sec=max(0.0, end - time.monotonic()))
+    pub.wait_for_all_acked(Duration(seconds=30))
+    print(json.dumps({"sent": sent}), flush=True)
+    node.destroy_node()
+    rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()
