@@ -28,10 +28,13 @@ def wrap_angle(angle: ArrayLike) -> NDArray[np.float64] | float:
     """Wrap angles to the half-open interval (-pi, pi]; angles already inside are returned
     unchanged."""
     angle = np.asarray(angle, dtype=float)
+    inside = (angle > -math.pi) & (angle <= math.pi)
+    if inside.all():  # the usual case (a residual, a heading): the angles as they are
+        return float(angle) if angle.ndim == 0 else angle.copy()
     wrapped = math.pi - np.remainder(math.pi - angle, 2.0 * math.pi)
     # np.remainder of a tiny negative number can round to 2 pi itself, giving exactly -pi.
     wrapped = np.where(wrapped <= -math.pi, wrapped + 2.0 * math.pi, wrapped)
-    wrapped = np.where((angle > -math.pi) & (angle <= math.pi), angle, wrapped)
+    wrapped = np.where(inside, angle, wrapped)
     return float(wrapped) if np.ndim(wrapped) == 0 else wrapped
 
 
@@ -68,7 +71,10 @@ def range_bearing_h(states: ArrayLike, sensor_positions: ArrayLike) -> NDArray[n
     sensor_positions = np.asarray(sensor_positions, dtype=float)
     dx = states[..., X] - sensor_positions[..., 0]
     dy = states[..., Y] - sensor_positions[..., 1]
-    return np.stack([np.hypot(dx, dy), np.arctan2(dy, dx)], axis=-1)
+    h = np.empty(dx.shape + (MEASUREMENT_DIM,))
+    np.hypot(dx, dy, out=h[..., RANGE])
+    np.arctan2(dy, dx, out=h[..., BEARING])
+    return h
 
 
 def range_bearing_jacobian(

@@ -100,7 +100,7 @@ class Commander:
             self.issued.popleft()  # superseded before t0: no longer moves the robot
         runs = len(self.issued[0][1]) if self.issued else None
         displacement = np.zeros((runs or 1, 2))
-        velocity = np.zeros((runs or 1, 2))
+        in_force = None  # the heading in force at t1
         speed = self.config.robot_speed
         for i, (stamp, heading) in enumerate(self.issued):
             begin = max(stamp, t0)
@@ -110,7 +110,12 @@ class Commander:
                 displacement[:, 0] += speed * duration * np.cos(heading)
                 displacement[:, 1] += speed * duration * np.sin(heading)
             if stamp <= t1 + STAMP_TOLERANCE:
-                velocity = speed * np.stack([np.cos(heading), np.sin(heading)], axis=-1)
+                in_force = heading
+        velocity = (
+            np.zeros((runs or 1, 2))
+            if in_force is None
+            else speed * np.stack([np.cos(in_force), np.sin(in_force)], axis=-1)
+        )
         return KnownMotion(displacement, velocity)
 
     def predict_robot_position(self, t: float, robot_position: Array) -> Array:

@@ -30,6 +30,7 @@ from los_interfaces_py.measurement import (
     range_bearing_jacobian,
     range_bearing_residual,
 )
+from los_observer.observer.core import linalg
 from los_observer.observer.core.ncv import process_noise, transition_matrix
 
 Array = NDArray[np.float64]
@@ -50,6 +51,30 @@ def stacked_h_and_jacobian(x: Array, sensor_positions: Array) -> tuple[Array, Ar
 
 
 @dataclass(frozen=True)
+class Linearisation:
+    """h(x), H = dh/dx and the residual z - h(x) (bearings wrapped) at states x: (..., m),
+    (..., m, d), (..., m) for m measurement components (2 per sensor)."""
+
+    h: Array
+    jac: Array
+    residual: Array
+
+    def with_models_axis(self) -> Linearisation:
+        """The same with an axis of one before the measurement's: of an IMM's one model."""
+        return Linearisation(
+            self.h[..., None, :], self.jac[..., None, :, :], self.residual[..., None, :]
+        )
+
+
+def linearise(x: Array, z: Array, sensor_position: Array) -> Linearisation:
+    """h, H and z - h of one sensor's [range, bearing] (..., 2) at states (..., d) seen from
+    (..., 2)."""
+    hx = range_bearing_h(x, sensor_position)
+    jac = range_bearing_jacobian(x, sensor_position)
+    return Linearisation(hx, jac, range_bearing_residual(z, hx))
+
+
+@dataclass(frozen=True)
 class Update:
     """One measurement update: the posterior, I - K H (what the cross-covariance recursion
     (34) needs), and the innovation y with its covariance S (for gates, likelihoods and the
@@ -62,17 +87,27 @@ class Update:
     s: Array
 
 
-def update_full(x: Array, p: Array, z: Array, sensor_positions: Array, noise: Array) -> Update:
-    """Measurement update (32)-(33) with stacked measurements, Joseph form."""
-    hx, jac = stacked_h_and_jacobian(x, sensor_positions)
-    jac_t = np.swapaxes(jac, -1, -2)
-    pht = p @ jac_t
+def update_full(
+    x: Array,
+    p: Array,
+    z: Array,
+    sensor_positions: Array,
+    noise: Array,
+    linearised: Linearisation | None = None,
+) -> Update:
+    """Measurement update (32)-(33) with stacked measurements, Joseph form. ``linearised``:
+    h, H and the residual at x, when the caller has them (they are computed otherwise)."""
+    if linearised is None:
+        hx, jac = stacked_h_and_jacobian(x, sensor_positions)
+        residual = range_bearing_residual(z, hx)
+    else:
+        jac, residual = linearised.jac, linearised.residual
+    pht = p @ jac.mT
     s = jac @ pht + noise
-    gain = pht @ np.linalg.inv(s)
-    residual = range_bearing_residual(z, hx)
+    gain = pht @ linalg.inv(s)
     x_new = x + (gain @ residual[..., None])[..., 0]
-    i_kh = np.eye(x.shape[-1]) - gain @ jac
-    p_new = i_kh @ p @ np.swapaxes(i_kh, -1, -2) + gain @ noise @ np.swapaxes(gain, -1, -2)
+    i_kh = linalg.identity(x.shape[-1]) - gain @ jac
+    p_new = i_kh @ p @ i_kh.mT + gain @ noise @ gain.mT
     return Update(x_new, p_new, i_kh, residual, s)
 
 
@@ -86,7 +121,7 @@ def update(
 
 def normalised_innovation(residual: Array, s: Array) -> Array:
     """y^T S^-1 y (...,): chi-square with dim(y) degrees of freedom for a consistent filter."""
-    return np.einsum("...i,...i->...", residual, np.linalg.solve(s, residual[..., None])[..., 0])
+    return np.einsum("...i,...i->...", residual, linalg.solve(s, residual[..., None])[..., 0])
 
 
 def innovation_distance(
@@ -94,10 +129,13 @@ def innovation_distance(
 ) -> Array:
     """y^T S^-1 y (...,) of one sensor's [range, bearing] (..., 2) against the prediction:
     chi-square with 2 degrees of freedom for a consistent filter."""
-    hx = range_bearing_h(x, sensor_position)
-    jac = range_bearing_jacobian(x, sensor_position)
-    residual = range_bearing_residual(z, hx)
-    return normalised_innovation(residual, jac @ p @ np.swapaxes(jac, -1, -2) + noise)
+    return linearised_distance(linearise(x, z, sensor_position), p, noise)
+
+
+def linearised_distance(linearised: Linearisation, p: Array, noise: Array) -> Array:
+    """``innovation_distance`` from the linearisation at the prediction."""
+    jac = linearised.jac
+    return normalised_innovation(linearised.residual, jac @ p @ jac.mT + noise)
 
 
 def one_point_start(

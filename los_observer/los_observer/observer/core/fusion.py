@@ -25,6 +25,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from los_interfaces_py.scenario import FUSION_RULES
+from los_observer.observer.core import linalg
 
 
 class FusionError(ValueError):
@@ -36,6 +37,15 @@ class FusionError(ValueError):
 #: measurements tell them apart their errors there are identical and Sigma is singular up to
 #: round-off; solving it as if regular returns weights of 1e10 and a P_0 that is not positive.
 RCOND = 1e-10
+_TINY = np.finfo(float).tiny
+
+
+def where_runs(keep: NDArray[np.bool_], values: NDArray, fill: float) -> NDArray:
+    """``np.where(keep, values, fill)`` with ``keep`` (M,) over the leading runs axis of
+    ``values``; ``values`` itself (not a copy: read it only) when every run is kept."""
+    if keep.all():
+        return values
+    return np.where(keep.reshape(keep.shape + (1,) * (values.ndim - 1)), values, fill)
 
 
 def lmv_solve(sigma: NDArray[np.float64], rhs: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -46,14 +56,14 @@ def lmv_solve(sigma: NDArray[np.float64], rhs: NDArray[np.float64]) -> NDArray[n
     of Sun & Deng when e lies in Sigma's range (the estimates agree exactly where Sigma is
     singular, so any weighting of them there is as good). Each run is solved on its own."""
     runs = sigma.shape[0]
+    eig, vec = linalg.eigh(0.5 * (sigma + sigma.mT))
+    cutoff = RCOND * np.abs(eig).max(axis=-1, keepdims=True)
+    well = (eig > cutoff).all(axis=-1)
+    if well.all():  # the usual case: every run solved at once
+        return linalg.solve(sigma, linalg.repeated(rhs, (runs,)))
     out = np.full((runs,) + rhs.shape, np.nan)
-    eig, vec = np.linalg.eigh(0.5 * (sigma + np.swapaxes(sigma, -1, -2)))
-    cutoff = RCOND * np.max(np.abs(eig), axis=-1, keepdims=True)
-    well = np.all(eig > cutoff, axis=-1)
     if well.any():
-        out[well] = np.linalg.solve(
-            sigma[well], np.broadcast_to(rhs, (int(well.sum()),) + rhs.shape)
-        )
+        out[well] = linalg.solve(sigma[well], linalg.repeated(rhs, (int(well.sum()),)))
     poor = ~well
     if poor.any():
         inverse = np.where(
@@ -87,7 +97,7 @@ def propagate_cross_covariance(
 def trace_matrix(covariance_blocks: ArrayLike) -> NDArray[np.float64]:
     """Sigma_ij = tr P_ij (..., N, N) from (..., N, N, n, n) covariance blocks."""
     blocks = np.asarray(covariance_blocks, dtype=float)
-    return np.trace(blocks, axis1=-2, axis2=-1)
+    return blocks.trace(axis1=-2, axis2=-1)
 
 
 def scalar_weights_batch(sigma: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
@@ -97,15 +107,18 @@ def scalar_weights_batch(sigma: ArrayLike) -> tuple[NDArray[np.float64], NDArray
     sum(lambda) = 1; a run whose Sigma is not finite or gives no weights is not usable."""
     sigma = np.asarray(sigma, dtype=float)
     runs, n = sigma.shape[0], sigma.shape[-1]
-    solved = np.full((runs, n), np.nan)
-    finite = np.all(np.isfinite(sigma), axis=(1, 2))
-    if finite.any():
-        solved[finite] = lmv_solve(sigma[finite], np.ones((n, 1)))[..., 0]
+    finite = np.isfinite(sigma).all(axis=(1, 2))
+    if finite.all():
+        solved = lmv_solve(sigma, np.ones((n, 1)))[..., 0]
+    else:
+        solved = np.full((runs, n), np.nan)
+        if finite.any():
+            solved[finite] = lmv_solve(sigma[finite], np.ones((n, 1)))[..., 0]
     denominator = solved.sum(axis=1)
-    usable = finite & np.isfinite(denominator) & (np.abs(denominator) >= np.finfo(float).tiny)
+    usable = finite & np.isfinite(denominator) & (np.abs(denominator) >= _TINY)
     with np.errstate(invalid="ignore", divide="ignore"):
         weights = solved / denominator[:, None]
-    return np.where(usable[:, None], weights, np.nan), usable
+    return where_runs(usable, weights, np.nan), usable
 
 
 def scalar_weights(sigma: ArrayLike) -> NDArray[np.float64]:
@@ -157,15 +170,13 @@ def _finite_runs(states: NDArray[np.float64], blocks: NDArray[np.float64]) -> ND
 def scalar_rule(states: NDArray[np.float64], blocks: NDArray[np.float64]) -> FusedBatch:
     """(35)-(37): one weight per sensor from Sigma_ij = tr P_ij."""
     finite = _finite_runs(states, blocks)
-    safe = np.where(finite[:, None, None, None, None], blocks, 0.0)
-    weights, usable = scalar_weights_batch(
-        np.where(finite[:, None, None], trace_matrix(safe), np.nan)
-    )
+    safe = where_runs(finite, blocks, 0.0)
+    weights, usable = scalar_weights_batch(where_runs(finite, trace_matrix(safe), np.nan))
     usable &= finite
-    w = np.where(usable[:, None], weights, 0.0)
-    fused_state = np.einsum("ma,mab->mb", w, np.where(finite[:, None, None], states, 0.0))
+    w = where_runs(usable, weights, 0.0)
+    fused_state = np.einsum("ma,mab->mb", w, where_runs(finite, states, 0.0))
     cov = np.einsum("mi,mj,mijab->mab", w, w, safe)
-    return FusedBatch(fused_state, 0.5 * (cov + np.swapaxes(cov, -1, -2)), weights, ~usable)
+    return FusedBatch(fused_state, 0.5 * (cov + cov.mT), weights, ~usable)
 
 
 def diagonal_rule(states: NDArray[np.float64], blocks: NDArray[np.float64]) -> FusedBatch:

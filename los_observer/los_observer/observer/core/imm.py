@@ -13,6 +13,7 @@ moment-matched combination (``combine``) that the fusion and the law use.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -28,10 +29,51 @@ from los_observer.observer.core.ct import (
     ncv5_process_noise,
     ncv5_transition_matrix,
 )
+from los_observer.observer.core.linalg import frozen
 from los_observer.observer.core.ncv import process_noise, transition_matrix
-from los_observer.observer.core.predictor import predict_n_steps
+from los_observer.observer.core.predictor import apply_n_step, n_step_matrices
 
 Array = NDArray[np.float64]
+#: Time steps whose model matrices are kept (``ncv_matrices`` and the like): a fixed T_s has
+#: one, a step time measured on a clock a few (t_k - t_{k-1} varies in its last bits).
+MATRIX_CACHE = 256
+
+
+@functools.lru_cache(maxsize=MATRIX_CACHE)
+def ncv_matrices(dt: float, accel_std: float, dim: int = 4) -> tuple[Array, Array]:
+    """F and Q of the NCV model (29) over dt, in 4 states or in 5 with omega' = 0: read-only
+    and kept per (dt, q, d), since a fixed sample time asks for the same ones every step."""
+    if dim == 4:
+        return frozen(transition_matrix(dt)), frozen(process_noise(dt, accel_std))
+    return frozen(ncv5_transition_matrix(dt)), frozen(ncv5_process_noise(dt, accel_std))
+
+
+@functools.lru_cache(maxsize=MATRIX_CACHE)
+def ncv_n_step_matrices(dt: float, accel_std: float, dim: int, n: int) -> tuple[Array, Array]:
+    """F^n and the accumulated noise of the n-step predictor (40)-(41) on the NCV model,
+    read-only and kept like ``ncv_matrices``."""
+    f_n, accumulated = n_step_matrices(*ncv_matrices(dt, accel_std, dim), n)
+    return frozen(f_n), frozen(accumulated)
+
+
+@functools.lru_cache(maxsize=MATRIX_CACHE)
+def _ct_process_noise(dt: float, accel_std: float, turn_rate_std: float) -> Array:
+    return frozen(ct_process_noise(dt, accel_std, turn_rate_std))
+
+
+@functools.lru_cache(maxsize=MATRIX_CACHE)
+def _markov(sojourn: tuple[float, ...], r: int, dt: float) -> Array:
+    if r == 1:
+        return frozen(np.ones((1, 1)))
+    stay = np.exp(-dt / np.asarray(sojourn, dtype=float))
+    pi = np.repeat(((1.0 - stay) / (r - 1))[:, None], r, axis=1)
+    np.fill_diagonal(pi, stay)
+    return frozen(pi)
+
+
+#: The commanded model's transition: position kept (the known displacement is added),
+#: velocity replaced by the commanded one.
+_COMMANDED_TRANSITION = frozen(np.diag([1.0, 0.0, 1.0, 0.0]))
 
 
 @dataclass(frozen=True)
@@ -42,9 +84,8 @@ class NcvModel:
     dim: int = 4
 
     def matrices(self, dt: float) -> tuple[Array, Array]:
-        if self.dim == 4:
-            return transition_matrix(dt), process_noise(dt, self.accel_std)
-        return ncv5_transition_matrix(dt), ncv5_process_noise(dt, self.accel_std)
+        """F and Q over dt (read-only, ``ncv_matrices``)."""
+        return ncv_matrices(dt, self.accel_std, self.dim)
 
     def predict(self, x: Array, p: Array, dt: float) -> tuple[Array, Array, Array, Array]:
         """(x, P, F, Q) of the time update (30)-(31)."""
@@ -62,7 +103,7 @@ class CtModel:
 
     def predict(self, x: Array, p: Array, dt: float) -> tuple[Array, Array, Array, Array]:
         f = ct_jacobian(x, dt)
-        q = ct_process_noise(dt, self.accel_std, self.turn_rate_std)
+        q = _ct_process_noise(dt, self.accel_std, self.turn_rate_std)
         return ct_transition(x, dt), f @ p @ np.swapaxes(f, -1, -2) + q, f, q
 
 
@@ -90,8 +131,8 @@ class CommandedModel:
     ) -> tuple[Array, Array, Array, Array]:
         if known is None:
             return NcvModel(self.accel_std).predict(x, p, dt)
-        a = np.diag([1.0, 0.0, 1.0, 0.0])
-        q = process_noise(dt, self.accel_std)
+        a = _COMMANDED_TRANSITION
+        q = ncv_matrices(dt, self.accel_std)[1]
         out = x @ a.T
         displacement = known.displacement.reshape(
             known.displacement.shape[:1] + (1,) * (x.ndim - 2) + (2,)
@@ -122,13 +163,8 @@ class ModelSet:
         return self.models[0].dim
 
     def markov(self, dt: float) -> Array:
-        """pi (r, r): pi[i, j] = P(model j at k | model i at k - 1) over dt seconds."""
-        if self.r == 1:
-            return np.ones((1, 1))
-        stay = np.exp(-dt / np.asarray(self.sojourn, dtype=float))
-        pi = np.repeat(((1.0 - stay) / (self.r - 1))[:, None], self.r, axis=1)
-        np.fill_diagonal(pi, stay)
-        return pi
+        """pi (r, r): pi[i, j] = P(model j at k | model i at k - 1) over dt seconds (read-only)."""
+        return _markov(tuple(self.sojourn), self.r, dt)
 
     def embed_start(self, state: Array, cov: Array) -> tuple[Array, Array]:
         """A one-point start (..., 4) in the set's d states (omega 0 +- initial_turn_rate_std)."""
@@ -151,20 +187,19 @@ class ModelSet:
             else model.predict(x[..., j, :], p[..., j, :, :], dt)
             for j, model in enumerate(self.models)
         ]
-        lead = x.shape[:-2]
-        return (
-            np.stack([o[0] for o in out], axis=-2),
-            np.stack([o[1] for o in out], axis=-3),
-            np.stack([np.broadcast_to(o[2], lead + o[2].shape[-2:]) for o in out], axis=-3),
-            np.stack([np.broadcast_to(o[3], lead + o[3].shape[-2:]) for o in out], axis=-3),
-        )
+        lead, d = x.shape[:-2], x.shape[-1]
+        xs, ps = np.empty(lead + (self.r, d)), np.empty(lead + (self.r, d, d))
+        fs, qs = np.empty(ps.shape), np.empty(ps.shape)
+        for j, (xj, pj, fj, qj) in enumerate(out):  # stacked on axis r (F, Q broadcast)
+            xs[..., j, :], ps[..., j, :, :], fs[..., j, :, :], qs[..., j, :, :] = xj, pj, fj, qj
+        return xs, ps, fs, qs
 
     def predict_n(self, x: Array, p: Array, mu: Array, dt: float, n: int) -> tuple[Array, Array]:
         """The n-step prediction (40)-(41) of combined estimates (..., d) through the set:
         each model from the same start, combined with the mode probabilities mu pi^n."""
         if self.r == 1 and isinstance(self.models[0], NcvModel):
-            f, q = self.models[0].matrices(dt)
-            return predict_n_steps(x, p, f, q, n)
+            model = self.models[0]
+            return apply_n_step(x, p, *ncv_n_step_matrices(dt, model.accel_std, model.dim, n))
         xs = np.repeat(x[..., None, :], self.r, axis=-2)
         ps = np.repeat(p[..., None, :, :], self.r, axis=-3)
         for _ in range(n):

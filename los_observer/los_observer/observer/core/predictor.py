@@ -20,10 +20,16 @@ def predict_n_steps(
     n: int,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """(X(k+n|k), P(k+n|k)) from (X(k|k), P(k|k)), F and G Q G^T; n = 0 returns the input."""
+    f_n, accumulated = n_step_matrices(transition, process_noise, n)
+    return apply_n_step(state, covariance, f_n, accumulated)
+
+
+def n_step_matrices(
+    transition: ArrayLike, process_noise: ArrayLike, n: int
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """F^n and sum_{j=0}^{n-1} F^j G Q G^T (F^j)^T of (40)-(41): constant for a fixed T_s."""
     if n < 0:
         raise ValueError(f"prediction horizon n must be >= 0, got {n}")
-    state = np.asarray(state, dtype=float)
-    covariance = np.asarray(covariance, dtype=float)
     transition = np.asarray(transition, dtype=float)
     process_noise = np.asarray(process_noise, dtype=float)
     f_n = np.linalg.matrix_power(transition, n)
@@ -32,4 +38,16 @@ def predict_n_steps(
     for _ in range(n):
         accumulated += f_j @ process_noise @ f_j.T
         f_j = transition @ f_j
+    return f_n, accumulated
+
+
+def apply_n_step(
+    state: ArrayLike,
+    covariance: ArrayLike,
+    f_n: NDArray[np.float64],
+    accumulated: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """(40)-(41) with the matrices of ``n_step_matrices``."""
+    state = np.asarray(state, dtype=float)
+    covariance = np.asarray(covariance, dtype=float)
     return state @ f_n.T, f_n @ covariance @ f_n.T + accumulated

@@ -40,7 +40,7 @@ from los_interfaces_py.measurement import (
     polar_to_cartesian_covariance,
     position_from_range_bearing,
 )
-from los_observer.observer.core import ekf, imm
+from los_observer.observer.core import ekf, imm, linalg
 from los_observer.observer.core.centralised import CentralisedEKF
 from los_observer.observer.core.config import SensorModel
 from los_observer.observer.core.ct import OMEGA
@@ -224,39 +224,40 @@ class FusionTracker:
         """Time update of every started filter, the health check of the sensors that reported,
         measurement update of each that reported and is in, and the cross-covariances (34) of
         every started pair."""
-        active = np.flatnonzero(self.started)
-        c, x0, p0 = imm.mix(
-            self.mu[:, active], self.models.markov(dt), self.x[:, active], self.p[:, active]
-        )
+        active = self.started.nonzero()[0]
+        on = linalg.whole(active, self.n_sensors)  # a view of the filters when all started
+        c, x0, p0 = imm.mix(self.mu[:, on], self.models.markov(dt), self.x[:, on], self.p[:, on])
         x, p, f, q = self.models.predict(x0, p0, dt, known)
-        mu, factors = (
-            c,
-            np.broadcast_to(np.eye(self.models.dim), x.shape[:-2] + (x.shape[-1],) * 2).copy(),
-        )
-        self.nis[:, active] = np.nan
-        self.reference_nis[:, active] = np.nan
-        updated = np.flatnonzero(reported[active])
+        f, q = imm.effective(c, f), imm.effective(c, q)  # before self.mu changes (c may view it)
+        mu, factors = c, linalg.repeated(linalg.identity(self.models.dim), x.shape[:-2])
+        self.nis[:, on] = np.nan
+        self.reference_nis[:, on] = np.nan
+        updated = reported[on].nonzero()[0]
         restart = np.zeros((x.shape[0], len(updated)), dtype=bool)
         if len(updated):
-            usable, restart = self._check_health(t, dt, known, active, updated, z, (x, p, c))
+            usable, restart, own = self._check_health(t, dt, known, active, updated, z, (x, p, c))
+            # one model: the combined prediction is the model's, linearised once for both
+            at_model = own.with_models_axis() if self.models.r == 1 else None
             x, p, mu, factors = self._measurement_updates(
-                active, updated, z, x, p, mu, factors, usable & ~restart
+                active, updated, z, x, p, mu, factors, usable & ~restart, at_model
             )
-        self.x[:, active], self.p[:, active], self.mu[:, active] = x, p, mu
-        self.factors[:, active] = factors
-        self._propagate_cross(active, imm.effective(c, f), imm.effective(c, q), factors)
+        self.x[:, on], self.p[:, on], self.mu[:, on] = x, p, mu
+        self.factors[:, on] = factors
+        self._propagate_cross(active, f, q, factors)
         for u in np.flatnonzero(restart.any(axis=0)):
             self._restart_filter(active[updated[u]], z, restart[:, u])
 
-    def _measurement_updates(self, active, updated, z, x, p, c, factors, usable):
+    def _measurement_updates(self, active, updated, z, x, p, c, factors, usable, linearised):
         """The update of the filters ``active[updated]`` that are ``usable`` (M, U) (in the
-        fusion): each model's EKF, the gate on the combined prediction, the mode
-        probabilities from the models' likelihoods."""
+        fusion): each model's EKF (at ``linearised``, each model's h, H and residual, when
+        given), the gate on the combined prediction, the mode probabilities from the models'
+        likelihoods."""
         sensors = active[updated]
-        xu, pu, cu = x[:, updated], p[:, updated], c[:, updated]
-        positions, noise = self.positions[sensors][:, None, None, :], self.noise[sensors][:, None]
-        out = ekf.update_full(xu, pu, z[:, sensors][:, :, None, :], positions, noise)
-        nis = self.nis[:, sensors]
+        up, at = linalg.whole(updated, len(active)), linalg.whole(sensors, self.n_sensors)
+        xu, pu, cu = x[:, up], p[:, up], c[:, up]
+        positions, noise = self.positions[at][:, None, None, :], self.noise[at][:, None]
+        out = ekf.update_full(xu, pu, z[:, at][:, :, None, :], positions, noise, linearised)
+        nis = self.nis[:, at]
         passed = nis <= self.gate if self.gate > 0.0 else np.ones(nis.shape, dtype=bool)
         self.local_gated += np.sum(usable & ~passed, axis=1)
         accept = passed & usable
@@ -269,12 +270,10 @@ class FusionTracker:
             )
         )
         x, p, c, factors = x.copy(), p.copy(), c.copy(), factors.copy()
-        x[:, updated] = np.where(accept[..., None, None], out.x, xu)
-        p[:, updated] = np.where(accept[..., None, None, None], out.p, pu)
-        c[:, updated] = np.where(accept[..., None], mu_post, cu)
-        factors[:, updated] = np.where(
-            accept[..., None, None], imm.effective(mu_post, out.factor), factors[:, updated]
-        )
+        x[:, up] = _where(accept, out.x, xu)
+        p[:, up] = _where(accept, out.p, pu)
+        c[:, up] = _where(accept, mu_post, cu)
+        factors[:, up] = _where(accept, imm.effective(mu_post, out.factor), factors[:, up])
         return x, p, c, factors
 
     def _check_health(self, t, dt, known, active, updated, z, predicted):
@@ -282,16 +281,17 @@ class FusionTracker:
         for the gate too) and, with a monitor, against the fused prediction of the other
         sensors in (``reference_nis``); the monitor's verdict. Returns two (M, U): which of the
         filters ``active[updated]`` are in, and which were taken back at this step (their
-        filters, not updated while out, start again from this measurement)."""
+        filters, not updated while out, start again from this measurement); and the
+        linearisation at the combined predictions (``ekf.Linearisation``)."""
         x, p, c = predicted
         sensors = active[updated]
-        mean, cov = imm.combine(c[:, updated], x[:, updated], p[:, updated])
-        self.nis[:, sensors] = ekf.innovation_distance(
-            mean, cov, z[:, sensors], self.positions[sensors], self.noise[sensors]
-        )
+        up, at = linalg.whole(updated, len(active)), linalg.whole(sensors, self.n_sensors)
+        mean, cov = imm.combine(c[:, up], x[:, up], p[:, up])
+        own = ekf.linearise(mean, z[:, at], self.positions[at])
+        self.nis[:, at] = ekf.linearised_distance(own, cov, self.noise[at])
         if self.health is None:
             everyone = np.ones((x.shape[0], len(updated)), dtype=bool)
-            return everyone, ~everyone
+            return everyone, ~everyone, own
         was_in = self.health.healthy[:, sensors].copy()
         posterior = self.combined()  # of the last step: the updates of this one come after
         size = np.zeros(self.nis.shape, dtype=np.int64)
@@ -303,7 +303,7 @@ class FusionTracker:
         reporting = np.isin(np.arange(self.n_sensors), sensors)
         self.health.observe(t, reporting, self.nis, self.reference_nis, size, self.started)
         now_in = self.health.healthy[:, sensors]
-        return now_in, now_in & ~was_in
+        return now_in, now_in & ~was_in, own
 
     def _restart_filter(self, i: int, z: Array, runs: NDArray[np.bool_]) -> None:
         """Start filter i again from its measurement in ``runs`` (M,): after it was left out,
@@ -396,6 +396,8 @@ class FusionTracker:
         filter started later than others gets P_ij = 0 with them (an approximation).
         """
         starting = np.flatnonzero(reported & ~self.started)
+        if not len(starting):
+            return
         r = self.models.r
         for i in starting:
             state, cov = self._one_point_start(z, int(i))
@@ -438,13 +440,20 @@ class FusionTracker:
         ``chosen`` (M, A), runs grouped by that pattern: (state (M, d), covariance (M, d, d),
         weights (M, N), failed (M,)); NaN state and covariance for a run that chose none."""
         runs, d = states.shape[0], states.shape[-1]
+        on = linalg.whole(active, self.n_sensors)
+        patterns = list(_patterns(chosen))
+        if len(patterns) == 1 and patterns[0][0].all() and isinstance(on, slice):
+            # every run fuses every filter (the usual step): the fusion's arrays as they are
+            blocks = _blocks(covariances, self.cross, active, active)
+            fused = fuse_batch(states, blocks, rule or self.fusion_rule)
+            return fused.state, fused.covariance, fused.weights, fused.failed
         state, cov = np.full((runs, d), np.nan), np.full((runs, d, d), np.nan)
         weights, failed = np.zeros((runs, self.n_sensors)), np.zeros(runs, dtype=bool)
-        for pattern, members in _patterns(chosen):
+        for pattern, members in patterns:
             picked = np.flatnonzero(pattern)
             if not len(picked):
                 continue
-            blocks = _blocks(covariances[members][:, active], self.cross[members], picked, active)
+            blocks = _blocks(covariances[members][:, on], self.cross[members], picked, active)
             fused = fuse_batch(
                 states[members][:, active[picked]], blocks, rule or self.fusion_rule
             )
@@ -456,15 +465,19 @@ class FusionTracker:
         return state, cov, weights, failed
 
     def _estimate(self, t: float, reported: NDArray[np.bool_]) -> TrackStep:
-        active = np.flatnonzero(self.started)
+        active = self.started.nonzero()[0]
+        on = linalg.whole(active, self.n_sensors)
         states, covariances = self.combined()
         fused_state, fused_cov, weights, failed = self._fuse(
-            active, states, covariances, self.in_fusion[:, active]
+            active, states, covariances, self.in_fusion[:, on]
         )
         self.fusion_failures += failed
-        mode = _mode(weights[:, active], self.mu[:, active])
-        states = np.where(self.started[None, :, None], states, np.nan)
-        covariances = np.where(self.started[None, :, None, None], covariances, np.nan)
+        mode = _mode(weights[:, on], self.mu[:, on])
+        if self.started.all():  # nothing to mask: copies, the filters' own arrays go on
+            states, covariances = states.copy(), covariances.copy()
+        else:
+            states = np.where(self.started[None, :, None], states, np.nan)
+            covariances = np.where(self.started[None, :, None, None], covariances, np.nan)
         central = (
             self.centralised
             if self.centralised is not None and self.centralised.initialised
@@ -508,11 +521,10 @@ class FusionTracker:
 def _patterns(mask: NDArray[np.bool_]):
     """(pattern, members) for each distinct row of ``mask`` (M, K): members indexes the runs
     with that row (``slice(None)`` when every run has it, the usual case)."""
-    unique = np.unique(mask, axis=0)
-    if len(unique) == 1:
-        yield unique[0], slice(None)
+    if len(mask) and (mask == mask[0]).all():
+        yield mask[0], slice(None)
         return
-    for pattern in unique:
+    for pattern in np.unique(mask, axis=0):
         yield pattern, np.flatnonzero(np.all(mask == pattern, axis=1))
 
 
@@ -529,6 +541,13 @@ def _mode(weights: Array, mu: Array) -> Array:
     """The mode probabilities (M, r) of a fusion: the filters' (M, A, r) by their weights."""
     mode = np.einsum("mi,mir->mr", np.clip(weights, 0.0, None), mu)
     return mode / np.maximum(mode.sum(axis=1, keepdims=True), 1e-300)
+
+
+def _where(keep: NDArray[np.bool_], new: Array, old: Array) -> Array:
+    """``new`` where ``keep`` (its leading axes), else ``old``; ``new`` itself when all kept."""
+    if keep.all():
+        return new
+    return np.where(keep.reshape(keep.shape + (1,) * (new.ndim - keep.ndim)), new, old)
 
 
 def _blocks(
