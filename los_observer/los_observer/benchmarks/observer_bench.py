@@ -12,7 +12,10 @@ evenly spaced on a circle around the target's start, each with the scenario's fi
 noise. Target and robot move on straight lines; the measurements are drawn beforehand from
 ``numpy.random.default_rng(seed)``, so only the observer is timed (``time.perf_counter`` around
 each step). Printed: median and p90 per step, steps per second, and the growth exponent a of
-t ~ N^a (least squares in log-log, over all N and over N >= 4).
+t ~ N^a (least squares in log-log, over all N and over N >= 4); then, measured in the same
+process, one EKF step (predict + range-bearing update) of filterpy, of Stone Soup (an optional
+benchmark extra, ``requirements-bench.txt``; "Stone Soup not installed" without it) and of the
+core's ``ekf`` functions, and the observer's step at N = 2 as a multiple of each.
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ import math
 import sys
 import time
 from dataclasses import replace
+from datetime import datetime, timedelta
 
 import numpy as np
 
@@ -131,10 +135,24 @@ def _ekf_samples(steps: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
     return truth, np.array(z)
 
 
-def time_ekf_engines(steps: int, seed: int, runs: int = 1000) -> dict[str, float]:
-    """Seconds per EKF step (predict + range-bearing update, one filter) of filterpy's
-    ExtendedKalmanFilter, of the core's functions for one run (``ekf.LocalEKF``) and of the
-    core's functions over ``runs`` runs at once (per run), measured in this process."""
+def _timed(step, inputs) -> list[float]:
+    """Seconds of each ``step(input)``, the garbage collector off (as ``time_steps``)."""
+    times = []
+    gc_was_enabled = gc.isenabled()
+    gc.disable()
+    try:
+        for item in inputs:
+            start = time.perf_counter()
+            step(item)
+            times.append(time.perf_counter() - start)
+    finally:
+        if gc_was_enabled:
+            gc.enable()
+    return times
+
+
+def _filterpy_steps(x0, p0, f, q, r, z) -> list[float]:
+    """filterpy's ExtendedKalmanFilter: predict + update per measurement, one run."""
     from filterpy.kalman import ExtendedKalmanFilter
 
     from los_interfaces_py.measurement import (
@@ -142,13 +160,8 @@ def time_ekf_engines(steps: int, seed: int, runs: int = 1000) -> dict[str, float
         state_range_bearing,
         state_range_bearing_jacobian,
     )
-    from los_observer.observer.core import ekf
-    from los_observer.observer.core.ncv import process_noise, transition_matrix
 
-    x0, z = _ekf_samples(steps, seed)
-    p0, r = np.diag([1.0, 4.0, 1.0, 4.0]), np.diag([1.0, 1e-4])
-    f, q, sensor = transition_matrix(0.1), process_noise(0.1, 0.5), np.zeros(2)
-    reference = ExtendedKalmanFilter(dim_x=4, dim_z=2)
+    reference, sensor = ExtendedKalmanFilter(dim_x=4, dim_z=2), np.zeros(2)
     reference.x, reference.P, reference.F, reference.Q, reference.R = (
         x0.reshape(4, 1),
         p0.copy(),
@@ -156,8 +169,8 @@ def time_ekf_engines(steps: int, seed: int, runs: int = 1000) -> dict[str, float
         q,
         r,
     )
-    start = time.perf_counter()
-    for zk in z:
+
+    def step(zk):
         reference.predict()
         reference.update(
             zk.reshape(2, 1),
@@ -167,14 +180,72 @@ def time_ekf_engines(steps: int, seed: int, runs: int = 1000) -> dict[str, float
             hx_args=(sensor,),
             residual=range_bearing_residual,
         )
-    filterpy_step = (time.perf_counter() - start) / steps
+
+    return _timed(step, z)
+
+
+def _stonesoup_steps(x0, p0, f, q, r, z) -> list[float] | None:
+    """Stone Soup's ExtendedKalmanPredictor + ExtendedKalmanUpdater on the same model (F and Q
+    time-invariant, the sensor at the origin measuring [bearing, range]), one run; None when
+    Stone Soup is not installed (``requirements-bench.txt``)."""
+    try:
+        from stonesoup.models.measurement.nonlinear import CartesianToBearingRange
+        from stonesoup.models.transition.linear import (
+            LinearGaussianTimeInvariantTransitionModel,
+        )
+        from stonesoup.predictor.kalman import ExtendedKalmanPredictor
+        from stonesoup.types.detection import Detection
+        from stonesoup.types.hypothesis import SingleHypothesis
+        from stonesoup.types.state import GaussianState
+        from stonesoup.updater.kalman import ExtendedKalmanUpdater
+    except ImportError:
+        return None
+    transition = LinearGaussianTimeInvariantTransitionModel(
+        transition_matrix=f, covariance_matrix=q
+    )
+    sensor = CartesianToBearingRange(
+        ndim_state=4, mapping=(0, 2), noise_covar=np.diag([r[1, 1], r[0, 0]])
+    )
+    predictor, updater = ExtendedKalmanPredictor(transition), ExtendedKalmanUpdater(sensor)
+    start = datetime(2000, 1, 1)
+    state = [GaussianState(x0.reshape(4, 1), p0.copy(), timestamp=start)]
+    detections = [
+        Detection(
+            np.array([[zk[1]], [zk[0]]]),
+            timestamp=start + timedelta(seconds=0.1 * (k + 1)),
+            measurement_model=sensor,
+        )
+        for k, zk in enumerate(z)
+    ]
+
+    def step(detection):
+        prediction = predictor.predict(state[0], timestamp=detection.timestamp)
+        state[0] = updater.update(SingleHypothesis(prediction, detection))
+
+    return _timed(step, detections)
+
+
+def time_ekf_engines(steps: int, seed: int, runs: int = 1000) -> dict:
+    """The median seconds per EKF step (predict + range-bearing update, one filter, one run)
+    of filterpy's ExtendedKalmanFilter, of Stone Soup's EKF (None when not installed) and of
+    the core's functions (``ekf.LocalEKF``), and the mean per run of the core's functions over
+    ``runs`` runs at once, all measured in this process."""
+    from los_observer.observer.core import ekf
+    from los_observer.observer.core.ncv import process_noise, transition_matrix
+
+    x0, z = _ekf_samples(steps, seed)
+    p0, r = np.diag([1.0, 4.0, 1.0, 4.0]), np.diag([1.0, 1e-4])
+    f, q = transition_matrix(0.1), process_noise(0.1, 0.5)
+    filterpy_steps = _filterpy_steps(x0, p0, f, q, r, z)
+    stonesoup_steps = _stonesoup_steps(x0, p0, f, q, r, z)
     one = ekf.LocalEKF((0.0, 0.0), 1.0, 0.01, 0.5)
     one.initialise(x0, p0)
-    start = time.perf_counter()
-    for zk in z:
+
+    def core_step(zk):
         one.predict(0.1)
         one.update(zk)
-    core_step = (time.perf_counter() - start) / steps
+
+    core_steps = _timed(core_step, z)
     x, p = np.tile(x0, (runs, 1)), np.tile(p0, (runs, 1, 1))
     positions, batch_steps = np.zeros((runs, 1, 2)), max(steps // 20, 1)
     start = time.perf_counter()
@@ -182,27 +253,62 @@ def time_ekf_engines(steps: int, seed: int, runs: int = 1000) -> dict[str, float
         x, p = ekf.predict(x, p, f, q)
         x, p, _ = ekf.update(x, p, np.tile(zk, (runs, 1)), positions, r)
     batched_step = (time.perf_counter() - start) / batch_steps / runs
-    return {"filterpy": filterpy_step, "core": core_step, "batched": batched_step, "runs": runs}
+    return {
+        "filterpy": float(np.median(filterpy_steps)),
+        "stonesoup": None if stonesoup_steps is None else float(np.median(stonesoup_steps)),
+        "core": float(np.median(core_steps)),
+        "batched": batched_step,
+        "runs": runs,
+    }
 
 
-def engine_table(steps: int, seed: int) -> str:
-    t = time_ekf_engines(steps, seed)
-    rows = [
-        ["filterpy ExtendedKalmanFilter, one run", f"{t['filterpy'] * 1e6:.1f}", "1.00"],
+def engine_table(t: dict) -> str:
+    rows = [["filterpy ExtendedKalmanFilter, one run", f"{t['filterpy'] * 1e6:.1f}", "1.00"]]
+    if t["stonesoup"] is not None:
+        rows.append(
+            [
+                "Stone Soup ExtendedKalmanPredictor + ExtendedKalmanUpdater, one run",
+                f"{t['stonesoup'] * 1e6:.1f}",
+                f"{t['stonesoup'] / t['filterpy']:.2f}",
+            ]
+        )
+    rows += [
         [
             "core (ekf.predict + ekf.update), one run",
             f"{t['core'] * 1e6:.1f}",
             f"{t['core'] / t['filterpy']:.2f}",
         ],
         [
-            f"core, {t['runs']} runs at once (per run)",
+            f"core, {t['runs']} runs at once (mean per run)",
             f"{t['batched'] * 1e6:.2f}",
             f"{t['batched'] / t['filterpy']:.3f}",
         ],
     ]
+    missing = (
+        ""
+        if t["stonesoup"] is not None
+        else "\n\nStone Soup not installed (`.venv/bin/pip install -r requirements-bench.txt`)."
+    )
     return (
-        "One EKF step (predict + range-bearing update), same process:\n\n"
+        "One EKF step (predict + range-bearing update), same process, median per step:\n\n"
         + common.markdown_table(["engine", "time per step [us]", "ratio to filterpy"], rows)
+        + missing
+    )
+
+
+def comparison_text(rows: list[dict], engines: dict) -> str:
+    """The observer's step (N = 2 if measured, else the smallest N; without the centralised
+    EKF, as the node runs it) against one EKF step of filterpy and of Stone Soup."""
+    row = next((r for r in rows if r["n"] == 2), min(rows, key=lambda r: r["n"]))
+    step = row["fused"].p50
+    parts = [f"{step / engines['filterpy']:.1f} x one filterpy EKF step"]
+    if engines["stonesoup"] is not None:
+        parts.append(f"{step / engines['stonesoup']:.2f} x one Stone Soup EKF step")
+    else:
+        parts.append("Stone Soup not installed")
+    return (
+        f"Observer core step, N = {row['n']}, without the centralised EKF (the node's step): "
+        f"p50 {step * 1e3:.3f} ms = " + ", ".join(parts) + " (medians, this process, this run)."
     )
 
 
@@ -239,6 +345,7 @@ def growth_text(rows: list[dict], key: str, smallest: int = 1) -> str:
 
 
 def format_table(rows: list[dict], args: argparse.Namespace, argv) -> str:
+    engines = time_ekf_engines(args.steps + args.warmup, args.seed)
     table_rows = []
     for r in rows:
         f, c = r["fused"], r["central"]
@@ -290,7 +397,9 @@ def format_table(rows: list[dict], args: argparse.Namespace, argv) -> str:
             "",
             growth,
             "",
-            engine_table(args.steps + args.warmup, args.seed),
+            engine_table(engines),
+            "",
+            comparison_text(rows, engines),
         ]
     )
 
