@@ -67,14 +67,8 @@ MIN_RANGE = 1e-6  # [m] below this range the bearing Jacobian is clamped (at the
 def range_bearing_h(states: ArrayLike, sensor_positions: ArrayLike) -> NDArray[np.float64]:
     """h(X): [range, bearing] (..., 2) of states (..., 4) = [x, vx, y, vy] seen from sensor
     positions (..., 2); leading axes broadcast (runs, sensors)."""
-    states = np.asarray(states, dtype=float)
-    sensor_positions = np.asarray(sensor_positions, dtype=float)
-    dx = states[..., X] - sensor_positions[..., 0]
-    dy = states[..., Y] - sensor_positions[..., 1]
-    h = np.empty(dx.shape + (MEASUREMENT_DIM,))
-    np.hypot(dx, dy, out=h[..., RANGE])
-    np.arctan2(dy, dx, out=h[..., BEARING])
-    return h
+    _, dx, dy = _offsets(states, sensor_positions)
+    return _h(np.hypot(dx, dy), dx, dy)
 
 
 def range_bearing_jacobian(
@@ -87,14 +81,49 @@ def range_bearing_jacobian(
         is clamped there so that the Jacobian stays finite (and it stays finite for ranges far
         beyond any physical scene: the squared range overflows to inf, not to an error).
     """
+    d, dx, dy = _offsets(states, sensor_positions)
+    return _jacobian(np.hypot(dx, dy), dx, dy, d, min_range)
+
+
+def range_bearing_h_and_jacobian(
+    states: ArrayLike, sensor_positions: ArrayLike, min_range: float = MIN_RANGE
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """:func:`range_bearing_h` and :func:`range_bearing_jacobian` at once (the offsets and
+    the range computed once for both)."""
+    d, dx, dy = _offsets(states, sensor_positions)
+    distance = np.hypot(dx, dy)
+    return _h(distance, dx, dy), _jacobian(distance, dx, dy, d, min_range)
+
+
+def _offsets(
+    states: ArrayLike, sensor_positions: ArrayLike
+) -> tuple[int, NDArray[np.float64], NDArray[np.float64]]:
+    """(d, x - x_s, y - y_s) of states (..., d) and sensor positions (..., 2)."""
     states = np.asarray(states, dtype=float)
     sensor_positions = np.asarray(sensor_positions, dtype=float)
     dx = states[..., X] - sensor_positions[..., 0]
     dy = states[..., Y] - sensor_positions[..., 1]
-    rng = np.maximum(np.hypot(dx, dy), min_range)
+    return states.shape[-1], dx, dy
+
+
+def _h(distance: NDArray[np.float64], dx: NDArray[np.float64], dy: NDArray[np.float64]):
+    h = np.empty(dx.shape + (MEASUREMENT_DIM,))
+    h[..., RANGE] = distance
+    np.arctan2(dy, dx, out=h[..., BEARING])
+    return h
+
+
+def _jacobian(
+    distance: NDArray[np.float64],
+    dx: NDArray[np.float64],
+    dy: NDArray[np.float64],
+    d: int,
+    min_range: float,
+) -> NDArray[np.float64]:
+    rng = np.maximum(distance, min_range)
     with np.errstate(over="ignore"):
         rng2 = rng**2
-    jac = np.zeros(dx.shape + (MEASUREMENT_DIM, states.shape[-1]))
+    jac = np.zeros(dx.shape + (MEASUREMENT_DIM, d))
     jac[..., RANGE, X] = dx / rng
     jac[..., RANGE, Y] = dy / rng
     jac[..., BEARING, X] = -dy / rng2

@@ -26,8 +26,7 @@ from los_interfaces_py.measurement import (
     Y,
     polar_to_cartesian_covariance,
     position_from_range_bearing,
-    range_bearing_h,
-    range_bearing_jacobian,
+    range_bearing_h_and_jacobian,
     range_bearing_residual,
 )
 from los_observer.observer.core import linalg
@@ -45,8 +44,7 @@ def predict(x: Array, p: Array, transition: Array, process_noise: Array) -> tupl
 
 def stacked_h_and_jacobian(x: Array, sensor_positions: Array) -> tuple[Array, Array]:
     """h (..., 2 s) and H (..., 2 s, d) of states (..., d) seen from (..., s, 2) sensors."""
-    hx = range_bearing_h(x[..., None, :], sensor_positions)
-    jac = range_bearing_jacobian(x[..., None, :], sensor_positions)
+    hx, jac = range_bearing_h_and_jacobian(x[..., None, :], sensor_positions)
     return hx.reshape(x.shape[:-1] + (-1,)), jac.reshape(x.shape[:-1] + (-1, x.shape[-1]))
 
 
@@ -69,8 +67,7 @@ class Linearisation:
 def linearise(x: Array, z: Array, sensor_position: Array) -> Linearisation:
     """h, H and z - h of one sensor's [range, bearing] (..., 2) at states (..., d) seen from
     (..., 2)."""
-    hx = range_bearing_h(x, sensor_position)
-    jac = range_bearing_jacobian(x, sensor_position)
+    hx, jac = range_bearing_h_and_jacobian(x, sensor_position)
     return Linearisation(hx, jac, range_bearing_residual(z, hx))
 
 

@@ -107,7 +107,7 @@ def los_heading_batch(
         target_los_rate = target_speed * np.sin(target_heading - sigma_target) / range_target
         los_offset = wrap_angle(sigma_target - sigma_robot)
         argument = range_robot * (target_los_rate + correction_gain * los_offset) / robot_speed
-    clipped = np.clip(argument, -1.0, 1.0)
+    clipped = np.minimum(np.maximum(argument, -1.0), 1.0)  # np.clip, without its wrappers
     if robot_speed > 0.0:
         heading = sigma_robot + np.arcsin(clipped)  # (12)
     else:

@@ -381,11 +381,9 @@ class FusionTracker:
             for b in range(a + 1, len(active)):
                 j = active[b]
                 shared_q = q[:, a] if self.models.r == 1 else 0.5 * (q[:, a] + q[:, b])
-                predicted = f[:, a] @ self.cross[:, i, j] @ np.swapaxes(f[:, b], -1, -2) + shared_q
-                self.cross[:, i, j] = (
-                    factors[:, a] @ predicted @ np.swapaxes(factors[:, b], -1, -2)
-                )
-                self.cross[:, j, i] = np.swapaxes(self.cross[:, i, j], -1, -2)
+                predicted = f[:, a] @ self.cross[:, i, j] @ f[:, b].mT + shared_q
+                self.cross[:, i, j] = factors[:, a] @ predicted @ factors[:, b].mT
+                self.cross[:, j, i] = self.cross[:, i, j].mT
 
     def _start_filters(self, z: Array, reported: NDArray[np.bool_]) -> None:
         """Start the filters of sensors reporting for the first time.
