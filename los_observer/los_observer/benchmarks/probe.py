@@ -21,6 +21,7 @@ from los_observer.benchmarks import common
 PING_TOPIC = "/los_bench/ping"
 PONG_TOPIC = "/los_bench/pong"
 RELAY_NODE = "los_bench_relay"
+PROBE_NODE = "los_bench_probe"  # the benchmark's own node (pings, and listens to the graph)
 
 
 def header_stamp_ns(data: bytes) -> int:
@@ -96,7 +97,7 @@ class LatencyProbe:
         self._rclpy = rclpy
         self.context = Context()
         rclpy.init(context=self.context, domain_id=domain_id)
-        self.node = rclpy.create_node("los_bench_probe", context=self.context)
+        self.node = rclpy.create_node(PROBE_NODE, context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         qos = qos_profile(topics.DATA_QOS)
@@ -216,6 +217,8 @@ def start_relay(env: dict[str, str], log_path) -> subprocess.Popen:
             "delay:=0.0",
             "-p",
             "use_sim_time:=false",
+            "-p",  # the pings come from the probe, not from an observer (README "Trust")
+            f"cmd.allowed_publishers:=['{PROBE_NODE}']",
         ],
         env=env,
         stdout=log,

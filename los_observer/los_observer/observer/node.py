@@ -659,40 +659,38 @@ class ObserverNode(Node):
         return "; ".join(parts)
 
     def publish_step(self, step, stamp: int, origin: int) -> None:
-        """The estimates, the prediction and the command of one fused sample."""
+        """The command of one fused sample first (what the robot waits for), then its
+        prediction and the estimates."""
+        command = step.command
+        if command is not None:
+            effect_ns = origin + int(round(command.stamp * NS_PER_S))
+            self.pub_cmd.publish(command_twist(effect_ns, command.heading, command.speed))
+            self.counters["commands_sent"] += 1
+            self.counters["law_saturated"] += int(command.guidance.saturated)
+            self.pub_predicted.publish(
+                odometry(command.target_state, command.target_covariance, effect_ns, "target")
+            )
         if step.target is not None:
-            est = step.target
-            self.pub_target.publish(
-                odometry(est.fused.state, est.fused.covariance, stamp, "target")
-            )
-            for i, publisher in enumerate(self.pub_local):
-                if np.all(np.isfinite(est.local_states[i])):
-                    publisher.publish(
-                        odometry(est.local_states[i], est.local_covariances[i], stamp, "target")
-                    )
-            self.last_weights = est.fused.weights
-            self.last_traces = {
-                name: float(np.trace(est.local_covariances[i]))
-                for i, name in enumerate(self.names)
-            }
-            self.last_traces["fused"] = float(np.trace(est.fused.covariance))
-            self.counters["fusion_fallbacks"] = int(
-                self.observer.target_tracker.fusion_failures[0]
-            )
+            self.publish_target(step.target, stamp)
         if step.robot is not None:
             self.pub_robot.publish(
                 odometry(step.robot.fused.state, step.robot.fused.covariance, stamp, "robot")
             )
-        command = step.command
-        if command is not None:
-            effect_ns = origin + int(round(command.stamp * NS_PER_S))
-            predicted_cov = command.target_covariance
-            self.pub_predicted.publish(
-                odometry(command.target_state, predicted_cov, effect_ns, "target")
-            )
-            self.pub_cmd.publish(command_twist(effect_ns, command.heading, command.speed))
-            self.counters["commands_sent"] += 1
-            self.counters["law_saturated"] += int(command.guidance.saturated)
+
+    def publish_target(self, est, stamp: int) -> None:
+        """The fused and the local target estimates; the weights and traces for diagnostics."""
+        self.pub_target.publish(odometry(est.fused.state, est.fused.covariance, stamp, "target"))
+        for i, publisher in enumerate(self.pub_local):
+            if np.all(np.isfinite(est.local_states[i])):
+                publisher.publish(
+                    odometry(est.local_states[i], est.local_covariances[i], stamp, "target")
+                )
+        self.last_weights = est.fused.weights
+        self.last_traces = {
+            name: float(np.trace(est.local_covariances[i])) for i, name in enumerate(self.names)
+        }
+        self.last_traces["fused"] = float(np.trace(est.fused.covariance))
+        self.counters["fusion_fallbacks"] = int(self.observer.target_tracker.fusion_failures[0])
 
     def publish_diagnostics(self) -> None:
         values = dict(self.counters)
