@@ -29,6 +29,7 @@ setup(
             'los_graph = los_observer.bringup.launcher:main',
             'los_bag_report = los_observer.evaluation.bag_report:main',
             'los_evaluate = los_observer.evaluation.cli:main',
+            'los_sweep = los_observer.evaluation.sweep_cli:main',
             'los_bench_observer = los_observer.benchmarks.observer_bench:main',
             'los_bench_latency = los_observer.benchmarks.latency_bench:main',
             'los_bench_rate = los_observer.benchmarks.rate_bench:main',

@@ -174,3 +174,33 @@ def test_batch_equals_one_run_at_a_time_with_the_default_estimators(name, fusion
     seeds = [0, 5]
     batch = simulate_batch(scenario, seeds)
     _assert_runs_equal(batch, scenario, seeds, simulate, 1e-9, None)
+
+
+@pytest.mark.parametrize("name", ["6.3a", "6.4"])
+def test_paired_runs_are_the_same_bit_for_bit_whatever_batch_they_share(name):
+    """``paired``: a run alone (with its twin), in a batch of two, or of all the seeds gets the
+    same numbers bit for bit, with the default estimator, a delay with the predictor and the
+    link's jitter; the twin and passenger rows are left out of the result. (Unpaired, a run
+    computed alone goes through numpy's single-row BLAS path: here 6.3a seed 9 alone differs
+    from seed 9 in this batch in the last bits of its robot track and path.)"""
+    scenario = scenarios.load(name).with_default_estimator()
+    seeds = [9, 4, 5, 6, 7]
+    options = dict(delay_steps=2, predictor=True, jitter=0.1, history_steps=250, paired=True)
+    whole = simulate_batch(scenario, seeds, **options)
+    assert whole.runs == len(seeds) and whole.history.active.shape[0] == len(seeds)
+    start = 0
+    for part in ([9], [4, 5], [6, 7]):
+        alone = simulate_batch(scenario, part, **options)
+        steps = alone.history.active.shape[1]
+        assert not whole.history.active[start : start + len(part), steps:].any()
+        for name_ in [*FIELDS, "active", "target_fused_cov", "robot_fused_cov"]:
+            np.testing.assert_array_equal(
+                getattr(alone.history, name_),
+                getattr(whole.history, name_)[start : start + len(part), :steps],
+                err_msg=name_,
+            )
+        for field in ("captured", "capture_time", "miss_distance", "los_deviation_rms"):
+            np.testing.assert_array_equal(
+                getattr(alone, field), getattr(whole, field)[start : start + len(part)]
+            )
+        start += len(part)

@@ -25,8 +25,9 @@ and each ``--fusion`` rule:
    each delay n with the predictor on and off, and the link's jitter (half the delay) at n = 2
    and 5.
 
-Without scenarios, the paper report: a speed comparison (1,000 runs of 6.3a batched against
-the per-run core looped), estimation on 6.3a and on 6.3a with equal sensors and a matched
+Without scenarios, the paper report: a speed comparison (1,000 runs of 6.3a batched in one
+process and in chunks on a dask LocalCluster of ``--speed-workers`` processes, against the
+per-run core looped), estimation on 6.3a and on 6.3a with equal sensors and a matched
 process noise (``consistent_6_3a``), guidance on 6.4 and 6.3a.
 
 ``--estimator`` chooses what estimates: ``file`` (the default) what each scenario file says
@@ -45,38 +46,34 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import math
 import os
 import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import Any
 
 from los_interfaces_py import scenario as scenarios
 from los_observer.benchmarks.common import command_line, header, machine_line
 from los_observer.evaluation import estimation as evaluation
-from los_observer.evaluation import report
-from los_observer.simulation.batch import BatchResult, simulate_batch
+from los_observer.evaluation import report, sweep
+from los_observer.evaluation.cases import (
+    ESTIMATORS,
+    SKIP_SECONDS,
+    EvaluationInputError,
+    OneLineParser,
+    load_scenarios,
+    run,
+    skip_steps,
+    with_estimator,
+)
+from los_observer.simulation.batch import BatchResult
 
 PROG = "los_evaluate"
 DELAYS = (0, 1, 2, 3, 5, 10)
 JITTER_DELAYS = (2, 5)  # the delays also run with the link's jitter of half the delay
-HISTORY_SECONDS = 60.0  # history kept per run (the runs go on to the scenario's duration)
 CONSISTENT_TARGET_Q = 0.3  # m/s^2: the white-acceleration std that matches 6.3a's manoeuvre
-SKIP_SECONDS = 2.0  # the one-point start transient left out of the overall numbers
 NOISE_FREE_RUNS = 2  # noise-free runs are all alike
-ESTIMATORS = ("file", "paper", "default")
-#: The paper's estimator (Feng et al. 2018): scalar-weighted fusion, NCV models, no gate, no
-#: health monitor, the full n-step prediction.
-PAPER_ESTIMATOR: dict[str, Any] = {
-    "fusion": "scalar",
-    "target_model": "ncv",
-    "robot_model": "ncv",
-    "innovation_gate": 0.0,
-    "health_window": 0,
-    "delay_compensation": "full",
-}
 #: A markdown file that holds these two lines gets the generated text between them; the rest
 #: of the file (hand-written text around the tables) is kept.
 BEGIN_MARK = "<!-- los_evaluate: generated text begins; it is replaced when the command runs -->"
@@ -95,16 +92,6 @@ DOMINANCE_NOTE = (
     f"above {report.DOMINANCE_BOUND_RATIO} of the best single sensor's own bound (column "
     f"'bound all / best sensor'): then no fusion can gain 15 %."
 )
-
-
-class EvaluationInputError(ValueError):
-    """An option of ``los_evaluate`` is invalid; the message names it."""
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> NoReturn:
-        """argparse's own errors on one line (no usage block), exit status 2."""
-        self.exit(2, f"{self.prog}: error: {message}\n")
 
 
 # ------------------------------------------------------------------------------ scenarios
@@ -129,15 +116,6 @@ def noise_free(scenario: scenarios.Scenario) -> scenarios.Scenario:
     )
     quiet = dataclasses.replace(scenario, name=f"{scenario.name} no noise", sensors=sensors)
     return quiet.with_estimation(innovation_gate=0.0)
-
-
-def with_estimator(scenario: scenarios.Scenario, estimator: str) -> scenarios.Scenario:
-    """The scenario with the estimator ``--estimator`` names (``file``: its own)."""
-    if estimator == "paper":
-        return scenario.with_estimation(**PAPER_ESTIMATOR)
-    if estimator == "default":
-        return scenario.with_default_estimator()
-    return scenario
 
 
 def other_compensation(scenario: scenarios.Scenario) -> scenarios.Scenario:
@@ -165,27 +143,32 @@ def estimator_label(scenario: scenarios.Scenario) -> str:
     )
 
 
-def run(
-    scenario: scenarios.Scenario, runs: int, first_seed: int = 0, **kwargs: Any
-) -> BatchResult:
-    """``runs`` Monte Carlo runs of ``scenario`` on seeds first_seed .. first_seed + runs - 1."""
-    history = int(math.ceil(HISTORY_SECONDS / scenario.sample_time))
-    return simulate_batch(
-        scenario, list(range(first_seed, first_seed + runs)), history_steps=history, **kwargs
-    )
-
-
 # ----------------------------------------------------------------------------------- speed
 
 
-def speed(runs: int = 1000, per_run_samples: int = 5) -> dict[str, float]:
-    """Wall time of a ``runs``-run study of 6.3a: batched, and the per-run core looped."""
+def speed(
+    runs: int = 1000,
+    per_run_samples: int = 5,
+    workers: int | None = None,
+    chunk: int = sweep.DEFAULT_CHUNK,
+) -> dict[str, float]:
+    """Wall time of a ``runs``-run study of 6.3a, all in this run: batched in this process
+    (one core); batched in chunks of ``chunk`` seeds on a LocalCluster of ``workers`` worker
+    processes (default one per core), the tasks of ``los_sweep`` (the cluster's start timed
+    apart); and the per-run core looped (``per_run_samples`` runs timed, times ``runs``)."""
     from los_observer.simulation.offline import simulate
 
     scenario = scenarios.load("6.3a")
     start = time.perf_counter()
     run(scenario, runs)
     batched = time.perf_counter() - start
+    start = time.perf_counter()
+    with sweep.cluster_client(workers=workers) as client:
+        cluster_start = time.perf_counter() - start
+        started = time.perf_counter()
+        sweep.sweep([sweep.Case(scenario, "file")], runs, 0, chunk, client)
+        parallel = time.perf_counter() - started
+        cores = len(client.scheduler_info()["workers"])
     start = time.perf_counter()
     for seed in range(per_run_samples):
         simulate(scenario, run_seed=seed)
@@ -197,6 +180,12 @@ def speed(runs: int = 1000, per_run_samples: int = 5) -> dict[str, float]:
         "looped_s": per_run * runs,
         "speed_up": per_run * runs / batched,
         "per_run_samples": per_run_samples,
+        "workers": cores,
+        "chunk": chunk,
+        "cluster_start_s": cluster_start,
+        "parallel_s": parallel,
+        "parallel_speed_up": per_run * runs / parallel,
+        "parallel_over_batched": batched / parallel,
     }
 
 
@@ -210,6 +199,7 @@ class Settings:
     runs: int
     first_seed: int
     speed_runs: int
+    speed_workers: int
     delays: tuple[int, ...]
     rules: tuple[str | None, ...]  # None: the estimator's own rule
     estimator: str
@@ -251,7 +241,7 @@ def estimation_case(
     """The estimation summary of one scenario with its estimator: ``summary()`` with the
     bound ratio of each track and the capture numbers of the same runs."""
     result = run(scenario, settings.runs, settings.first_seed)
-    skip = int(round(SKIP_SECONDS / scenario.sample_time))
+    skip = skip_steps(scenario)
     metrics = evaluation.estimation_metrics(result, skip_steps=skip)
     case = metrics.summary()
     names = list(result.sensor_names)
@@ -398,13 +388,18 @@ def scenario_report(settings: Settings, out: Report) -> None:
 
 
 def speed_section(settings: Settings, out: Report) -> None:
-    timing = speed(settings.speed_runs)
+    timing = speed(settings.speed_runs, workers=settings.speed_workers)
     out.data["speed"] = timing
     out.sections.append(
         header("Speed", settings.command)
-        + f"\n{timing['runs']} runs of 6.3a: batched {timing['batched_s']:.1f} s; the per-run "
-        f"core {timing['per_run_s']:.2f} s a run (mean of {timing['per_run_samples']}), "
-        f"{timing['looped_s']:.0f} s looped: x{timing['speed_up']:.0f}."
+        + f"\n{timing['runs']} runs of 6.3a: batched in one process {timing['batched_s']:.1f} s;"
+        f" batched in chunks of {timing['chunk']} seeds on a dask LocalCluster of "
+        f"{timing['workers']} worker processes (los_sweep's tasks) {timing['parallel_s']:.1f} s "
+        f"(x{timing['parallel_over_batched']:.2f} over one process; the cluster's start, "
+        f"{timing['cluster_start_s']:.1f} s, not counted); the per-run core "
+        f"{timing['per_run_s']:.2f} s a run (mean of {timing['per_run_samples']}), "
+        f"{timing['looped_s']:.0f} s looped: batched x{timing['speed_up']:.0f}, on "
+        f"{timing['workers']} workers x{timing['parallel_speed_up']:.0f}."
     )
 
 
@@ -433,7 +428,7 @@ def paper_report(settings: Settings, out: Report) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog=PROG, description=__doc__.split("\n")[0])
+    parser = OneLineParser(prog=PROG, description=__doc__.split("\n")[0])
     parser.add_argument(
         "scenarios",
         nargs="*",
@@ -474,6 +469,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--speed-runs", type=int, default=1000, help="runs of the speed comparison (paper report)"
     )
     parser.add_argument(
+        "--speed-workers",
+        type=int,
+        default=os.cpu_count() or 1,
+        help="worker processes of the speed comparison's LocalCluster (default: one per core)",
+    )
+    parser.add_argument(
         "--out",
         type=Path,
         default=Path("runs") / "evaluation",
@@ -498,6 +499,8 @@ def settings_from(args: argparse.Namespace, argv: list[str] | None) -> Settings:
         args.runs, args.speed_runs = 50, 200
     if args.runs < 2 or args.speed_runs < 1:
         raise EvaluationInputError("--runs must be >= 2 and --speed-runs >= 1")
+    if args.speed_workers < 1:
+        raise EvaluationInputError(f"--speed-workers must be >= 1, got {args.speed_workers}")
     if args.first_seed < 0:
         raise EvaluationInputError(f"--first-seed must be >= 0, got {args.first_seed}")
     if any(n < 0 for n in args.delays):
@@ -507,16 +510,12 @@ def settings_from(args: argparse.Namespace, argv: list[str] | None) -> Settings:
             kind = "a file" if option == "--out" else "a folder"
             raise EvaluationInputError(f"{option}: {path} is {kind}")
     rules = tuple(dict.fromkeys(args.fusion)) if args.fusion else (None,)
-    loaded = [scenarios.load(name) for name in args.scenarios]
-    names = [s.name for s in loaded]
-    unique = [
-        s if names.count(s.name) == 1 else dataclasses.replace(s, name=f"{s.name}#{i + 1}")
-        for i, s in enumerate(loaded)
-    ]
+    unique = load_scenarios(args.scenarios)
     return Settings(
         runs=args.runs,
         first_seed=args.first_seed,
         speed_runs=args.speed_runs,
+        speed_workers=args.speed_workers,
         delays=tuple(dict.fromkeys(args.delays)),
         rules=rules,
         estimator=args.estimator,

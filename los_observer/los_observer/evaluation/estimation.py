@@ -644,15 +644,37 @@ def evaluate_estimation(result: BatchResult, skip_steps: int = 0) -> dict[str, A
 
 
 def evaluate_guidance(result: BatchResult) -> dict[str, Any]:
+    """``guidance_summary`` of a batch's runs."""
+    return guidance_summary(
+        result.captured,
+        result.capture_time,
+        result.miss_distance,
+        result.los_deviation_rms,
+        result.los_deviation_max,
+        result.history.saturated,
+        result.history.active,
+    )
+
+
+def guidance_summary(
+    captured: ArrayLike,
+    capture_time: ArrayLike,
+    miss_distance: ArrayLike,
+    los_deviation_rms: ArrayLike,
+    los_deviation_max: ArrayLike,
+    saturated: ArrayLike,
+    active: ArrayLike,
+) -> dict[str, Any]:
     """Capture rate, capture time (over captured runs; std with ddof = 1, None below two),
     miss distance (closest approach, all runs), LOS deviation: ``los_deviation_rms`` is the mean
     over runs of each run's rms, ``los_deviation_max`` the largest over all runs; and the
-    fraction of active steps where the law clipped its argument."""
-    captured = np.asarray(result.captured, dtype=bool)
-    times = np.asarray(result.capture_time, dtype=float)[captured]
-    miss = np.asarray(result.miss_distance, dtype=float)
-    rms = np.asarray(result.los_deviation_rms, dtype=float)
-    peak = np.asarray(result.los_deviation_max, dtype=float)
+    fraction of active steps where the law clipped its argument. Per run (M,), and per run
+    and step (M, K) for ``saturated`` and ``active``."""
+    captured = np.asarray(captured, dtype=bool)
+    times = np.asarray(capture_time, dtype=float)[captured]
+    miss = np.asarray(miss_distance, dtype=float)
+    rms = np.asarray(los_deviation_rms, dtype=float)
+    peak = np.asarray(los_deviation_max, dtype=float)
 
     def stat(fn: Any, values: Array, least: int = 1) -> float:
         values = values[np.isfinite(values)]
@@ -672,8 +694,7 @@ def evaluate_guidance(result: BatchResult) -> dict[str, Any]:
             "los_deviation_rms": stat(np.mean, rms),
             "los_deviation_max": stat(np.max, peak),
             "saturated_fraction": _mean(
-                np.asarray(result.history.saturated, dtype=float),
-                np.asarray(result.history.active, dtype=bool),
+                np.asarray(saturated, dtype=float), np.asarray(active, dtype=bool)
             ),
         }
     )

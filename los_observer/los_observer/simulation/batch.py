@@ -306,8 +306,16 @@ def _with_delay(scenario: Scenario, delay_steps: int | None, predictor: bool | N
     )
 
 
-def _step(runs: _Runs, rows: dict, capture: CaptureBatch, k: int, jitter: float, motion) -> None:
-    """One sample step of every running run."""
+def _step(
+    runs: _Runs,
+    rows: dict,
+    capture: CaptureBatch,
+    k: int,
+    jitter: float,
+    motion,
+    sink: int | None = None,
+) -> None:
+    """One sample step of every running run (``sink``: see ``_kept``)."""
     scenario = runs.scenario
     t, ts, live = k * scenario.sample_time, scenario.sample_time, runs.live
     rows["active"][live, k] = True
@@ -336,7 +344,23 @@ def _step(runs: _Runs, rows: dict, capture: CaptureBatch, k: int, jitter: float,
         capture.add(t, target_xy, runs.xy, live)
     now = _advance_and_capture(runs, capture, t, motion.state(t + ts).as_state_vector()[[X, Y]])
     if now.any():
-        runs.keep(~now)
+        runs.keep(_kept(runs, now, sink))
+
+
+def _kept(runs: _Runs, now: NDArray[np.bool_], sink: int | None) -> NDArray[np.bool_]:
+    """Which rows go on after the captures ``now``. With a ``sink`` row (``paired``), one run
+    never goes on alone: when one real run would be left, a row that stops now goes along as
+    a passenger, recorded into the sink row (dropped from the result), until the real run
+    stops too."""
+    keep = ~now
+    if sink is None:
+        return keep
+    keep &= runs.live != sink  # the passenger goes along only while it is needed
+    if keep.sum() == 1 and len(keep) >= 2:
+        passenger = int(np.flatnonzero(~keep)[0])
+        keep[passenger] = True
+        runs.live[passenger] = sink
+    return keep
 
 
 def simulate_batch(
@@ -349,6 +373,7 @@ def simulate_batch(
     link_seed: int = 0,
     history_steps: int | None = None,
     corruptions: Mapping[str, CorruptionSpec] | None = None,
+    paired: bool = False,
 ) -> BatchResult:
     """The offline simulation for every seed of ``run_seeds`` at once.
 
@@ -364,20 +389,31 @@ def simulate_batch(
 
     ``corruptions`` (sensor name -> ``CorruptionSpec``) replaces those sensors' detections in
     the spec's intervals as the range_sensor node does (``Corruptor``, seeded per run alike).
+
+    ``paired`` makes each run's numbers independent of how many runs share the batch, bit for
+    bit: numpy multiplies a (1, d) row by a (d, d) matrix through BLAS's matrix-vector
+    kernel and (M >= 2, d) rows through its matrix-matrix one, which round differently. So no
+    run is ever computed alone: a single seed runs with a twin, and the last run still going
+    keeps a finished one alongside (``_kept``); their extra rows are left out of the result.
+    A study split into chunks of seeds then gives every run the numbers it gets unsplit.
+    Without it (the default) one run is computed as the node and ``simulate`` compute it.
     """
     scenario = _with_delay(scenario, delay_steps, predictor)
     if jitter < 0 or not math.isfinite(jitter):
         raise ValueError(f"jitter must be finite and >= 0, got {jitter!r}")
     seeds = tuple(run_seeds)
-    runs = _Runs(scenario, seeds, with_centralised, link_seed, corruptions)
+    sink = len(seeds) if paired and seeds else None  # the extra row of twins and passengers
+    rows_seeds = seeds + seeds[-1:] if sink is not None and len(seeds) == 1 else seeds
+    runs = _Runs(scenario, rows_seeds, with_centralised, link_seed, corruptions)
+    width = len(seeds) + (sink is not None)
     motion = make_motion(scenario.target.motion)
     history_limit = None if history_steps is None else max(int(history_steps), 1)
     buffers = _HistoryBuffers(
-        len(seeds),
+        width,
         len(scenario.sensors),
         capacity=min(scenario.steps, history_limit or scenario.steps, 256),
     )
-    capture = CaptureBatch(scenario.observer, scenario.capture_radius, len(seeds))
+    capture = CaptureBatch(scenario.observer, scenario.capture_radius, width)
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         for k in range(scenario.steps):
             if not len(runs.live):
@@ -387,7 +423,7 @@ def simulate_batch(
                 rows = buffers.arrays
             else:
                 rows = buffers.discard
-            _step(runs, rows, capture, k, jitter, motion)
+            _step(runs, rows, capture, k, jitter, motion, sink)
     return _result(scenario, seeds, buffers, capture)
 
 
@@ -398,16 +434,17 @@ def _result(
     capture: CaptureBatch,
 ) -> BatchResult:
     t = np.asarray(np.arange(buffers.used) * scenario.sample_time, dtype=np.float64)  # no copy
-    history = BatchHistory(t=t, **buffers.trimmed())
+    m = len(seeds)  # the rows of the seeds; a paired batch's sink row after them is dropped
+    history = BatchHistory(t=t, **buffers.trimmed(m))
     return BatchResult(
         scenario=scenario,
         run_seeds=seeds,
         sensor_names=tuple(s.name for s in scenario.sensors),
-        captured=capture.captured,
-        capture_time=capture.capture_time,
-        miss_distance=capture.miss_distance,
-        los_deviation_rms=capture.los_deviation_rms,
-        los_deviation_max=capture.los_deviation_max,
+        captured=capture.captured[:m],
+        capture_time=capture.capture_time[:m],
+        miss_distance=capture.miss_distance[:m],
+        los_deviation_rms=capture.los_deviation_rms[:m],
+        los_deviation_max=capture.los_deviation_max[:m],
         history=history,
     )
 
@@ -476,9 +513,10 @@ class _HistoryBuffers:
             self._grow(2 * self.capacity)
         self.used = max(self.used, k + 1)
 
-    def trimmed(self) -> dict[str, np.ndarray]:
+    def trimmed(self, runs: int) -> dict[str, np.ndarray]:
+        """The recorded steps of the first ``runs`` rows."""
         return {
-            name: (a[:, : self.used] if self.trailing[name][2] else a[: self.used]).copy()
+            name: (a[:runs, : self.used] if self.trailing[name][2] else a[: self.used]).copy()
             for name, a in self.arrays.items()
         }
 

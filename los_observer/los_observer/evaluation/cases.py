@@ -1,0 +1,80 @@
+"""What the Monte Carlo commands (``los_evaluate``, ``los_sweep``) share (pure): the
+scenarios named on the command line, the estimator choice, the runs of one case, and their
+one-line input errors."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+from collections.abc import Sequence
+from typing import Any, NoReturn
+
+from los_interfaces_py import scenario as scenarios
+from los_observer.simulation.batch import BatchResult, simulate_batch
+
+HISTORY_SECONDS = 60.0  # history kept per run (the runs go on to the scenario's duration)
+SKIP_SECONDS = 2.0  # the one-point start transient left out of the overall numbers
+ESTIMATORS = ("file", "paper", "default")
+#: The paper's estimator (Feng et al. 2018): scalar-weighted fusion, NCV models, no gate, no
+#: health monitor, the full n-step prediction.
+PAPER_ESTIMATOR: dict[str, Any] = {
+    "fusion": "scalar",
+    "target_model": "ncv",
+    "robot_model": "ncv",
+    "innovation_gate": 0.0,
+    "health_window": 0,
+    "delay_compensation": "full",
+}
+
+
+class EvaluationInputError(ValueError):
+    """An option of a Monte Carlo command is invalid; the message names it."""
+
+
+class OneLineParser(argparse.ArgumentParser):
+    def error(self, message: str) -> NoReturn:
+        """argparse's own errors on one line (no usage block), exit status 2."""
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def load_scenarios(names: Sequence[str]) -> list[scenarios.Scenario]:
+    """The scenarios named (bundled names or YAML files; ``ScenarioError`` naming the file and
+    key), a name given twice made unique as NAME#1, NAME#2 (by position)."""
+    loaded = [scenarios.load(name) for name in names]
+    seen = [s.name for s in loaded]
+    return [
+        s if seen.count(s.name) == 1 else dataclasses.replace(s, name=f"{s.name}#{i + 1}")
+        for i, s in enumerate(loaded)
+    ]
+
+
+def with_estimator(scenario: scenarios.Scenario, estimator: str) -> scenarios.Scenario:
+    """The scenario with the estimator ``--estimator`` names (``file``: its own)."""
+    if estimator == "paper":
+        return scenario.with_estimation(**PAPER_ESTIMATOR)
+    if estimator == "default":
+        return scenario.with_default_estimator()
+    return scenario
+
+
+def history_steps(scenario: scenarios.Scenario) -> int:
+    """The steps of history kept per run (``HISTORY_SECONDS``)."""
+    return int(math.ceil(HISTORY_SECONDS / scenario.sample_time))
+
+
+def skip_steps(scenario: scenarios.Scenario) -> int:
+    """The start steps left out of the overall numbers (``SKIP_SECONDS``)."""
+    return int(round(SKIP_SECONDS / scenario.sample_time))
+
+
+def run(
+    scenario: scenarios.Scenario, runs: int, first_seed: int = 0, **kwargs: Any
+) -> BatchResult:
+    """``runs`` Monte Carlo runs of ``scenario`` on seeds first_seed .. first_seed + runs - 1."""
+    return simulate_batch(
+        scenario,
+        list(range(first_seed, first_seed + runs)),
+        history_steps=history_steps(scenario),
+        **kwargs,
+    )
