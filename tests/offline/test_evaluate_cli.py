@@ -300,6 +300,32 @@ def test_without_scenarios_the_paper_report(tmp_path):
     assert set(data["estimation"]) == {"6.3a", "6.3a-equal"}
 
 
+def test_the_speed_comparison_runs_the_chunked_tasks_on_a_local_cluster(tmp_path):
+    """--speed-only: the batched runs in one process, the same runs in chunks on a
+    LocalCluster of --speed-workers processes, the per-run core looped, one run each way."""
+    out = tmp_path / "out"
+    done = run(
+        "--speed-only",
+        "--speed-runs",
+        "3",
+        "--speed-workers",
+        "2",
+        "--out",
+        out,
+        "--no-plots",
+        cwd=tmp_path,
+    )
+    assert done.returncode == 0, done.stderr
+    speed = json.loads((out / "evaluation.json").read_text())["speed"]
+    assert speed["runs"] == 3 and speed["workers"] == 2 and speed["chunk"] == 2
+    for key in ("batched_s", "parallel_s", "cluster_start_s", "per_run_s"):
+        assert speed[key] > 0, key
+    assert speed["parallel_speed_up"] == pytest.approx(speed["looped_s"] / speed["parallel_s"])
+    markdown = (out / "evaluation.md").read_text()
+    assert "### Speed" in markdown and "LocalCluster of 2 worker processes" in markdown
+    assert "### Estimation" not in markdown
+
+
 BAD_INPUT = [  # (id, args, what the one line names)
     ("unknown-name", ["9.9"], "not a file and not a bundled scenario"),
     ("unknown-option", ["6.4", "--no-such-option"], "unrecognized arguments"),
@@ -309,6 +335,8 @@ BAD_INPUT = [  # (id, args, what the one line names)
     ("delays-type", ["6.4", "--delays", "two"], "argument --delays"),
     ("runs", ["6.4", "--runs", "1"], "--runs"),
     ("runs-type", ["6.4", "--runs", "many"], "argument --runs"),
+    ("speed-workers", ["--speed-workers", "0"], "--speed-workers"),
+    ("speed-only-scenario", ["6.4", "--speed-only"], "--speed-only"),
 ]
 
 

@@ -74,6 +74,22 @@ def test_a_chunk_gives_each_run_what_the_whole_batch_gives_it(cases, serial):
     assert serial[2].summary()["capture_rate"] == 1.0
 
 
+def test_by_default_a_case_is_spread_over_the_workers_in_chunks_of_at_most_500():
+    assert [sweep.auto_chunk(r, w) for r, w in ((1000, 2), (7, 2), (5000, 2), (1, 4))] == [
+        500,
+        4,
+        500,
+        1,
+    ]
+    tasks = sweep.plan(sweep.grid([scenarios.load("6.4")], delays=(0, 1)), 7, 10, 4)
+    assert [(t.case, t.seeds) for t in tasks] == [
+        (0, (10, 11, 12, 13)),
+        (0, (14, 15, 16)),
+        (1, (10, 11, 12, 13)),
+        (1, (14, 15, 16)),
+    ]
+
+
 def test_the_sweep_modules_import_neither_rclpy_nor_dask():
     code = (
         "import sys\n"

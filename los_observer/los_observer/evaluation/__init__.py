@@ -1,2 +1,3 @@
 """Evaluation: run metrics (capture, LOS deviation, RMSE), estimation quality against the
-PCRB and NEES, the ``los_evaluate`` and ``los_bag_report`` tools and their plots."""
+PCRB and NEES, the ``los_evaluate``, ``los_sweep`` and ``los_bag_report`` tools and their
+plots."""

@@ -4,6 +4,7 @@
     los_evaluate 6.3a hard_zigzag my.yaml --estimator default --fusion matrix scalar
     los_evaluate 6.4 --delays 1 2 3 5 10 --runs 100 --out /tmp/eval
     los_evaluate --quick                          # 50 runs per case, a smoke run
+    los_evaluate --speed-only --no-plots          # the speed comparison alone
 
 It runs the batched simulator (``los_observer.simulation.batch``) on seeds 0 .. runs-1 (or
 from ``--first-seed``) and
@@ -150,12 +151,13 @@ def speed(
     runs: int = 1000,
     per_run_samples: int = 5,
     workers: int | None = None,
-    chunk: int = sweep.DEFAULT_CHUNK,
+    chunk: int | None = None,
 ) -> dict[str, float]:
     """Wall time of a ``runs``-run study of 6.3a, all in this run: batched in this process
     (one core); batched in chunks of ``chunk`` seeds on a LocalCluster of ``workers`` worker
-    processes (default one per core), the tasks of ``los_sweep`` (the cluster's start timed
-    apart); and the per-run core looped (``per_run_samples`` runs timed, times ``runs``)."""
+    processes (default one per core; ``chunk`` default ``sweep.auto_chunk``), the tasks of
+    ``los_sweep`` (the cluster's start timed apart); and the per-run core looped
+    (``per_run_samples`` runs timed, times ``runs``)."""
     from los_observer.simulation.offline import simulate
 
     scenario = scenarios.load("6.3a")
@@ -165,10 +167,11 @@ def speed(
     start = time.perf_counter()
     with sweep.cluster_client(workers=workers) as client:
         cluster_start = time.perf_counter() - start
+        cores = sweep.threads(client)
+        chunk = chunk or sweep.auto_chunk(runs, cores)
         started = time.perf_counter()
         sweep.sweep([sweep.Case(scenario, "file")], runs, 0, chunk, client)
         parallel = time.perf_counter() - started
-        cores = len(client.scheduler_info()["workers"])
     start = time.perf_counter()
     for seed in range(per_run_samples):
         simulate(scenario, run_seed=seed)
@@ -200,6 +203,7 @@ class Settings:
     first_seed: int
     speed_runs: int
     speed_workers: int
+    speed_only: bool
     delays: tuple[int, ...]
     rules: tuple[str | None, ...]  # None: the estimator's own rule
     estimator: str
@@ -490,6 +494,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--quick", action="store_true", help="50 runs per case, 200 for the speed comparison"
     )
+    parser.add_argument(
+        "--speed-only", action="store_true", help="only the speed comparison (no scenarios)"
+    )
     return parser
 
 
@@ -501,6 +508,8 @@ def settings_from(args: argparse.Namespace, argv: list[str] | None) -> Settings:
         raise EvaluationInputError("--runs must be >= 2 and --speed-runs >= 1")
     if args.speed_workers < 1:
         raise EvaluationInputError(f"--speed-workers must be >= 1, got {args.speed_workers}")
+    if args.speed_only and args.scenarios:
+        raise EvaluationInputError("--speed-only takes no scenarios")
     if args.first_seed < 0:
         raise EvaluationInputError(f"--first-seed must be >= 0, got {args.first_seed}")
     if any(n < 0 for n in args.delays):
@@ -516,6 +525,7 @@ def settings_from(args: argparse.Namespace, argv: list[str] | None) -> Settings:
         first_seed=args.first_seed,
         speed_runs=args.speed_runs,
         speed_workers=args.speed_workers,
+        speed_only=args.speed_only,
         delays=tuple(dict.fromkeys(args.delays)),
         rules=rules,
         estimator=args.estimator,
@@ -577,7 +587,10 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     started = time.perf_counter()
     out = Report()
-    (scenario_report if settings.scenarios else paper_report)(settings, out)
+    if settings.speed_only:
+        speed_section(settings, out)
+    else:
+        (scenario_report if settings.scenarios else paper_report)(settings, out)
     write(settings, out, started)
     return 0
 

@@ -22,6 +22,7 @@ same numpy on the same kind of CPU.
 from __future__ import annotations
 
 import logging
+import math
 import os
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
@@ -46,7 +47,7 @@ if TYPE_CHECKING:
     from distributed import Client
 
 Array = NDArray[np.float64]
-DEFAULT_CHUNK = 50  # seeds per task: large enough that numpy's per-step overhead is shared
+MAX_CHUNK = 500  # seeds per task at most: a task holds its runs' history (6.3a: ~1 MB a run)
 CONNECT_TIMEOUT = 30.0  # [s] to reach a --scheduler and for its first worker
 #: Each run's position RMSE of an estimate from t = SKIP_SECONDS (``RunRecords.of``).
 RMSE_FIELDS = ("target_fused_rmse", "target_centralised_rmse", "robot_fused_rmse")
@@ -107,9 +108,22 @@ class Task:
     seeds: tuple[int, ...]
 
 
-def plan(
-    cases: Sequence[Case], runs: int, first_seed: int = 0, chunk: int = DEFAULT_CHUNK
-) -> list[Task]:
+def auto_chunk(runs: int, workers: int) -> int:
+    """Seeds per task unless chosen: a case's runs over the workers, one chunk each, at most
+    ``MAX_CHUNK``. Numpy's cost of a step is mostly per operation, shared by the runs of a
+    batch, so few large chunks beat many small ones (docs/evaluation.md, "Sweeps")."""
+    return max(1, min(MAX_CHUNK, math.ceil(runs / max(workers, 1))))
+
+
+def threads(client: Client | None) -> int:
+    """The worker threads of the client's cluster (1: this process)."""
+    if client is None:
+        return 1
+    workers = client.scheduler_info().get("workers", {}).values()
+    return max(1, sum(int(w.get("nthreads", 0)) for w in workers))
+
+
+def plan(cases: Sequence[Case], runs: int, first_seed: int, chunk: int) -> list[Task]:
     """The tasks: each case's seeds first_seed .. first_seed + runs - 1 in chunks of
     ``chunk`` (the last one shorter)."""
     seeds = range(first_seed, first_seed + runs)
@@ -214,12 +228,14 @@ def sweep(
     cases: Sequence[Case],
     runs: int,
     first_seed: int = 0,
-    chunk: int = DEFAULT_CHUNK,
+    chunk: int | None = None,
     client: Client | None = None,
     progress: Progress | None = None,
 ) -> list[RunRecords]:
     """The records of every case (in the order of ``cases``), its runs in seed order; the
-    tasks in this process (``client`` None) or on the client's cluster."""
+    tasks (``chunk`` seeds each, default ``auto_chunk``) in this process (``client`` None) or
+    on the client's cluster."""
+    chunk = chunk or auto_chunk(runs, threads(client))
     tasks = plan(cases, runs, first_seed, chunk)
     done = _serial(cases, tasks) if client is None else _on_cluster(client, cases, tasks)
     parts: list[RunRecords | None] = [None] * len(tasks)
@@ -267,17 +283,17 @@ def cluster_client(
     from distributed import Client, LocalCluster
 
     if scheduler is None:
-        with (
-            LocalCluster(
-                n_workers=workers or os.cpu_count() or 1,
-                threads_per_worker=1,
-                processes=True,
-                dashboard_address="127.0.0.1:0",
-                silence_logs=logging.ERROR,
-            ) as cluster,
-            Client(cluster) as client,
-        ):
-            yield client
+        environ = dict(os.environ)
+        with LocalCluster(
+            n_workers=workers or os.cpu_count() or 1,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address="127.0.0.1:0",
+            silence_logs=logging.ERROR,
+        ) as cluster:
+            _restore_environ(environ)
+            with Client(cluster) as client:
+                yield client
         return
     try:
         client = Client(scheduler, timeout=timeout)
@@ -297,11 +313,23 @@ def cluster_client(
         client.close()
 
 
+def _restore_environ(before: dict[str, str]) -> None:
+    """Undo what dask's nanny set in this process's environment to spawn its workers (one
+    thread for OpenMP, MKL and OpenBLAS, a malloc setting): it holds for the workers, not for
+    this process, whose BLAS had started already (its machine line would report them)."""
+    import dask
+
+    for name in dask.config.get("distributed.nanny.pre-spawn-environ", {}):
+        if name in before:
+            os.environ[name] = before[name]
+        else:
+            os.environ.pop(name, None)
+
+
 def describe(client: Client | None, scheduler: str | None = None) -> str:
     """Where the tasks ran, in words."""
     if client is None:
         return "serially in this process"
-    workers = client.scheduler_info().get("workers", {}).values()
-    threads = sum(int(w.get("nthreads", 0)) for w in workers)
-    kind = f"the dask scheduler {scheduler}" if scheduler else "a dask LocalCluster"
-    return f"{kind}: {len(workers)} worker processes, {threads} threads in all"
+    workers = client.scheduler_info().get("workers", {})
+    kind = f"on the dask scheduler {scheduler}" if scheduler else "on a dask LocalCluster"
+    return f"{kind}: {len(workers)} worker processes, {threads(client)} threads in all"

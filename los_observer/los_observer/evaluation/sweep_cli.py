@@ -7,7 +7,8 @@
 
 The grid is every scenario x ``--estimator`` x ``--fusion`` rule x ``--delays`` n; each case
 runs ``--runs`` seeds from ``--first-seed``, in chunks of ``--chunk`` seeds, one task each
-(``los_observer.evaluation.sweep``). A run's numbers are the same bit for bit whatever the
+(``los_observer.evaluation.sweep``; by default a case's runs spread over the workers, one
+chunk each, at most 500 seeds). A run's numbers are the same bit for bit whatever the
 chunks and wherever they run. It prints a markdown table of each case (capture rate and
 time, miss distance, LOS deviation, each run's position RMSE of the fused and centralised
 target track and of the fused robot track, averaged over runs) with the command, the date and
@@ -75,7 +76,7 @@ class Options:
     cases: list[engine.Case]
     runs: int
     first_seed: int
-    chunk: int
+    chunk: int | None  # None: engine.auto_chunk
     workers: int
     scheduler: str | None
     serial: bool
@@ -94,7 +95,9 @@ def build_parser() -> argparse.ArgumentParser:
     add("--fusion", nargs="+", choices=scenarios.FUSION_RULES, help="default: the estimator's")
     add("--delays", type=int, nargs="+", metavar="N", help="delays n [samples]; default: files'")
     add("--no-predictor", action="store_true", help="run the delays without the predictor")
-    add("--chunk", type=int, default=engine.DEFAULT_CHUNK, help="seeds per task (default 50)")
+    add(
+        "--chunk", type=int, help="seeds per task; default: a case's runs over the workers, <= 500"
+    )
     add("--workers", type=int, default=os.cpu_count() or 1, help="LocalCluster worker processes")
     where = parser.add_mutually_exclusive_group()
     where.add_argument("--scheduler", metavar="ADDRESS", help="an existing dask scheduler")
@@ -107,7 +110,7 @@ def build_parser() -> argparse.ArgumentParser:
 def options_from(args: argparse.Namespace, argv: list[str] | None) -> Options:
     """Check the options and build the grid (EvaluationInputError, ScenarioError)."""
     for name, least in (("runs", 1), ("first_seed", 0), ("chunk", 1), ("workers", 1)):
-        if getattr(args, name) < least:
+        if getattr(args, name) is not None and getattr(args, name) < least:
             option = "--" + name.replace("_", "-")
             raise EvaluationInputError(f"{option} must be >= {least}, got {getattr(args, name)}")
     if args.delays is not None and any(n < 0 for n in args.delays):
@@ -150,19 +153,31 @@ def progress_line(cases: list[engine.Case], started: float) -> engine.Progress:
     return show
 
 
-def execute(options: Options) -> tuple[list[engine.RunRecords], str, float]:
-    """The records of every case, where they ran, and the wall time [s] (from the start of
-    the cluster)."""
+@dataclass(frozen=True)
+class Outcome:
+    records: list[engine.RunRecords]  # per case
+    where: str  # where the tasks ran, in words
+    chunk: int  # seeds per task
+    took: float  # [s] wall time, the cluster's start included
+
+
+def execute(options: Options) -> Outcome:
+    """Run the sweep where the options say."""
     started = time.perf_counter()
     progress = None if options.quiet else progress_line(options.cases, started)
-    run = (options.runs, options.first_seed, options.chunk)
     if options.serial:
-        records = engine.sweep(options.cases, *run, progress=progress)
-        return records, engine.describe(None), time.perf_counter() - started
+        chunk = options.chunk or engine.auto_chunk(options.runs, 1)
+        records = engine.sweep(
+            options.cases, options.runs, options.first_seed, chunk, None, progress
+        )
+        return Outcome(records, engine.describe(None), chunk, time.perf_counter() - started)
     with engine.cluster_client(options.scheduler, options.workers) as client:
         where = engine.describe(client, options.scheduler)
-        records = engine.sweep(options.cases, *run, client=client, progress=progress)
-    return records, where, time.perf_counter() - started
+        chunk = options.chunk or engine.auto_chunk(options.runs, engine.threads(client))
+        records = engine.sweep(
+            options.cases, options.runs, options.first_seed, chunk, client, progress
+        )
+    return Outcome(records, where, chunk, time.perf_counter() - started)
 
 
 def case_row(case: engine.Case, summary: dict[str, Any]) -> list[object]:
@@ -185,29 +200,35 @@ def case_row(case: engine.Case, summary: dict[str, Any]) -> list[object]:
     ]
 
 
-def render(options: Options, summaries: list[dict[str, Any]], where: str, took: float) -> str:
+def render(options: Options, outcome: Outcome) -> str:
     names = ", ".join(dict.fromkeys(c.scenario.name for c in options.cases))
-    tasks = len(engine.plan(options.cases, options.runs, options.first_seed, options.chunk))
+    tasks = len(engine.plan(options.cases, options.runs, options.first_seed, outcome.chunk))
+    summaries = [r.summary() for r in outcome.records]
     rows = [case_row(c, s) for c, s in zip(options.cases, summaries, strict=True)]
     return (
         header(f"Monte Carlo sweep: {names}", options.command)
         + f"\n{len(options.cases)} cases of {options.runs} runs, seeds {options.first_seed} .. "
-        f"{options.first_seed + options.runs - 1}, in chunks of {options.chunk} ({tasks} "
-        f"tasks) on {where}; took {took:.1f} s.\n\n"
+        f"{options.first_seed + options.runs - 1}, in chunks of {outcome.chunk} seeds "
+        f"({tasks} tasks), {outcome.where}; took {outcome.took:.1f} s.\n\n"
         + markdown_table(COLUMNS, rows)
         + f"\n\n{NOTE}\n"
     )
 
 
-def write_json(options: Options, records: list[engine.RunRecords], text: str) -> None:
-    assert options.json is not None
+def write_json(path: Path, options: Options, outcome: Outcome, text: str) -> None:
     cases = [
         {"case": c.label(), **r.summary(), "per_run": r.per_run()}
-        for c, r in zip(options.cases, records, strict=True)
+        for c, r in zip(options.cases, outcome.records, strict=True)
     ]
-    options.json.parent.mkdir(parents=True, exist_ok=True)
-    data = {"command": options.command, "report": text, "chunk": options.chunk, "cases": cases}
-    options.json.write_text(json.dumps(to_json(data), indent=2))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    data = {
+        "command": options.command,
+        "report": text,
+        "chunk": outcome.chunk,
+        "took_s": outcome.took,
+        "cases": cases,
+    }
+    path.write_text(json.dumps(to_json(data), indent=2))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -218,14 +239,14 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{PROG}: error: {error}", file=sys.stderr)
         return 2
     try:
-        records, where, took = execute(options)
+        outcome = execute(options)
     except (EvaluationInputError, engine.ClusterError) as error:  # a bad or useless address
         print(f"{PROG}: error: {error}", file=sys.stderr)
         return 2 if isinstance(error, EvaluationInputError) else 3
-    text = render(options, [r.summary() for r in records], where, took)
+    text = render(options, outcome)
     print(text)
     if options.json is not None:
-        write_json(options, records, text)
+        write_json(options.json, options, outcome, text)
     return 0
 
 
