@@ -29,7 +29,9 @@ MYPY_FILES := los_interfaces_py/los_interfaces_py/timebase.py \
               los_observer/los_observer/observer/core los_observer/los_observer/simulation \
               los_observer/los_observer/evaluation/metrics.py \
               los_observer/los_observer/evaluation/capture.py \
-              los_observer/los_observer/evaluation/estimation.py
+              los_observer/los_observer/evaluation/estimation.py \
+              los_observer/los_observer/evaluation/cases.py \
+              los_observer/los_observer/evaluation/sweep.py
 
 offline: install
 	$(VENV)/bin/los_offline_sim $(SCENARIO)
