@@ -17,8 +17,10 @@ gate=allowed.gate(key))``; the node must be spun by ``publisher_gid.GidExecutor`
 does), which gives each message its publisher's GID. A message whose GID the graph cannot name
 yet is held (not taken: in lockstep it holds the clock) and looked up again every 20 ms
 (every 0.5 s after UNRESOLVED_WARN, when it is named in the log once); messages of known
-publishers do not wait. There is no timeout (``allow_list``): at most MAX_HELD messages are
-held per publisher, the oldest are dropped and counted as foreign.
+publishers do not wait. There is no timeout (``allow_list``) while the publisher is in the
+graph: at most MAX_HELD messages are held per publisher, the oldest are dropped and counted as
+foreign; a publisher gone from the graph unnamed (UNRESOLVED_WARN after its first message) has
+its held messages dropped and counted as foreign.
 """
 
 from __future__ import annotations
@@ -154,8 +156,11 @@ class InputGate:
         if waited > UNRESOLVED_WARN and now - self._last_refresh < SLOW_RESOLVE_PERIOD:
             return True
         endpoints = self.refresh()
+        present = {g for g, _ in endpoints}
         for gid in list(self.held):
             verdict = self.gate.verdict(gid, now)
+            if verdict is Verdict.UNKNOWN and self._gone(gid, now, present):
+                verdict = Verdict.FOREIGN  # left the graph unnamed: nothing to check it by
             if verdict is Verdict.UNKNOWN:
                 self._warn_unresolved(gid, now, endpoints)
                 continue
@@ -165,6 +170,12 @@ class InputGate:
                 else:
                     self._drop(gid)
         return bool(self.held)
+
+    def _gone(self, gid: bytes, now: float, present: set[bytes]) -> bool:
+        """An unnamed publisher no longer (or never) in the graph's list of the topic's
+        publishers, UNRESOLVED_WARN after its first message: it left (a process that sent and
+        exited, or was killed) before the graph named it."""
+        return gid not in present and self.gate.unknown_for(gid, now) >= UNRESOLVED_WARN
 
     def _warn_unresolved(self, gid: bytes, now: float, endpoints: list) -> None:
         if gid in self.warned or self.gate.unknown_for(gid, now) < UNRESOLVED_WARN:

@@ -7,9 +7,9 @@ data topic of the graph, a mix of junk and well-formed wrong messages.
 It waits until the topic's readers (``--subscribers``) have matched its writer, publishes
 ``--count`` messages every ``--period`` wall seconds (stamped on the graph's /clock: stale,
 repeated, far-future and off-grid stamps, wrong positions or a command pointing away, and
-NaN / inf / negative junk), waits until every reader has acknowledged them, and prints
-``{"sent": N}`` as its last line. Its writer is reliable with a history deeper than
-``--count``: nothing it sends is lost on its side.
+NaN / inf / negative junk), waits until every reader has acknowledged them, prints
+``{"sent": N}`` and stays in the graph until SIGINT. Its writer is reliable with a history
+deeper than ``--count``: nothing it sends is lost on its side.
 """
 
 from __future__ import annotations
@@ -23,6 +23,7 @@ import time
 import rclpy
 from geometry_msgs.msg import TwistStamped
 from rclpy.duration import Duration
+from rclpy.executors import ExternalShutdownException
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import PointCloud2
@@ -98,6 +99,13 @@ def main() -> None:
             rclpy.spin_once(node, timeout_sec=max(0.0, end - time.monotonic()))
     pub.wait_for_all_acked(Duration(seconds=30))
     print(json.dumps({"sent": sent}), flush=True)
+    # Stay in the graph until SIGINT: the readers name this node from the graph, which a
+    # process that left may not have told them yet.
+    try:
+        while rclpy.ok():
+            rclpy.spin_once(node, timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
     node.destroy_node()
     rclpy.try_shutdown()
 

@@ -208,7 +208,8 @@ def test_any_type_passes_unchanged_with_detected_type_and_delay_steps(start_node
 
 def test_delay_runs_on_ros_time_with_use_sim_time(start_node, probe):
     """use_sim_time: a message that arrives at 1.0 s of /clock is held at 1.49 s however long the
-    wall clock runs, and released once /clock passes 1.5 s."""
+    wall clock runs, and released once /clock passes 1.5 s (a first message, taken before
+    0.9 s, is released by 1.4 s)."""
     start_node(
         "command_link",
         ["-p", "use_sim_time:=true", "-p", "delay:=0.5", "-p", "diagnostics_period:=0.001"],
@@ -233,34 +234,38 @@ def test_delay_runs_on_ros_time_with_use_sim_time(start_node, probe):
                 lambda resend=resend: condition() or time.monotonic() > resend, 1.0, what
             )
 
+    def step_until(start_ms: int, stop_ms: int, condition, what: str) -> None:
+        """1 ms steps of /clock from start_ms until condition (before stop_ms)."""
+        for ms in range(start_ms, stop_ms):
+            if condition():
+                return
+            count = diagnostics.count
+            at(ms * MS_NS, lambda count=count: diagnostics.count > count, "fresh diagnostics")
+        assert condition(), what
+
+    # A first message, whenever it is taken: the link holds a message of a publisher the graph
+    # has not named yet (allow-lists), so the measured one comes from a publisher it knows.
+    at(100 * MS_NS, lambda: diagnostics.stamp_ns >= 100 * MS_NS, "the link at 0.1 s")
+    link.pub.publish(commands(2)[0])
+    step_until(101, 900, lambda: diagnostics.get("received") == "1", "the first message taken")
     at(
         1000 * MS_NS,
         lambda: diagnostics.stamp_ns >= 1000 * MS_NS,
-        "the link to be at 1.0 s of ROS time",
+        "the link at 1.0 s of ROS time",
     )
-    link.pub.publish(commands(1)[0])
-    for step in range(
-        1, 50
-    ):  # 1 ms steps until the link has counted it: it arrived in [1.000, 1.049] s
-        if diagnostics.get("received") == "1":
-            break
-        count = diagnostics.count
-        at(
-            (1000 + step) * MS_NS,
-            lambda count=count: diagnostics.count > count,
-            "a fresh diagnostics message",
-        )
-    assert diagnostics.get("received") == "1"
+    link.pub.publish(commands(2)[1])
+    # 1 ms steps until the link has counted it: it arrived in [1.000, 1.049] s
+    step_until(1001, 1050, lambda: diagnostics.get("received") == "2", "the message taken")
     at(1490 * MS_NS, lambda: diagnostics.stamp_ns >= 1490 * MS_NS, "the link at 1.49 s")
-    assert (diagnostics.get("released"), diagnostics.get("pending"), link.arrivals) == (
-        "0",
+    assert (diagnostics.get("released"), diagnostics.get("pending"), len(link.arrivals)) == (
         "1",
-        [],
+        "1",
+        1,
     )
-    at(1600 * MS_NS, lambda: len(link.arrivals) == 1, "the release after 1.5 s of ROS time")
+    at(1600 * MS_NS, lambda: len(link.arrivals) == 2, "the release after 1.5 s of ROS time")
     at(
         1601 * MS_NS,
-        lambda: diagnostics.get("released") == "1",
+        lambda: diagnostics.get("released") == "2",
         "diagnostics counting the release",
     )
     print(

@@ -180,6 +180,9 @@ def test_sim_clock_after_a_stall_slips_one_step_or_catches_up(start_node, probe,
     probe.wait_for(lambda: received[-1][1] > before, 5.0, "/clock after the stop")
     after = next(s for _, s in received if s > before)
     jump = (after - before) // (100 * MS)
+    if catch_up:  # the jump wherever it lands: a loaded probe may read `before` too early
+        stamps = [s for _, s in received]
+        jump = max((b - a) // (100 * MS) for a, b in zip(stamps, stamps[1:]))
     probe.wait_for(
         lambda: (
             diagnostics

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import re
+import signal
 import subprocess
 import sys
 import time
@@ -50,6 +51,9 @@ def start_intruder(domain_id: int, kind: str, topic: str, subscribers: int) -> s
 
 
 def intruder_sent(intruder: subprocess.Popen) -> int:
+    """What the intruder sent, once it is stopped (SIGINT: it stays in the graph till then)."""
+    if intruder.poll() is None:
+        intruder.send_signal(signal.SIGINT)
     try:
         out, err = intruder.communicate(timeout=60)
     except subprocess.TimeoutExpired:
