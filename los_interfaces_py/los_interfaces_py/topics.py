@@ -30,7 +30,10 @@ class QosSpec:
 DATA_QOS = QosSpec(durability="transient_local")
 # What a node that starts afresh reads with (observer, range_sensor, robot_sim): a restarted
 # node takes nothing that was sent to its predecessor.
-FRESH_READER_QOS = QosSpec()
+# Deep: a reader's KEEP_LAST history is shared by every writer of a (keyless) topic, so a
+# flood from a foreign publisher, or a backlog before the node spins, would push out samples
+# before the allow-list sees them (seen: 25 of an intruder's 200 never reached the observer).
+FRESH_READER_QOS = QosSpec(depth=1000)
 CLOCK_QOS = QosSpec(depth=10)
 DIAGNOSTICS_QOS = QosSpec(depth=20)
 LOCKSTEP_QOS = QosSpec(depth=100)

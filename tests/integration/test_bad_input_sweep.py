@@ -48,6 +48,7 @@ SCENARIO_CLIS = [
     "los_bench_rate",
     "los_bench_scale",
     "los_evaluate",
+    "los_sweep",
 ]
 OTHER_CLIS = ["los_bag"]
 
@@ -216,6 +217,8 @@ def scenario_args(exe: str, path: Path, out: Path) -> list[str]:
         return [str(BAG), "--scenario", str(path), "--out", str(out)]
     if exe == "los_evaluate":
         return [str(path), "--out", str(out)]
+    if exe == "los_sweep":
+        return [str(path), "--serial", "--quiet"]
     return ["--scenario", str(path)]
 
 
