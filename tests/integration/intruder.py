@@ -4,18 +4,22 @@ data topic of the graph, a mix of junk and well-formed wrong messages.
     python intruder.py detections sensor_1/detections --count 200 --subscribers 1
     python intruder.py cmd robot/cmd --count 200 --subscribers 2
 
-It waits until the topic's readers (``--subscribers``) have matched its writer, publishes
-``--count`` messages every ``--period`` wall seconds (stamped on the graph's /clock: stale,
+It waits until the topic's readers (``--subscribers``) have matched its writer and publishes
+``--count`` messages at once, before the graph's clock runs (stamped on /clock: stale,
 repeated, far-future and off-grid stamps, wrong positions or a command pointing away, and
-NaN / inf / negative junk), waits until every reader has acknowledged them, prints
-``{"sent": N}`` and stays in the graph until SIGINT. Its writer is reliable with a history
-deeper than ``--count``: nothing it sends is lost on its side.
+NaN / inf / negative junk). Once every reader has acknowledged them it adds the node
+``intruder_sent`` to the graph: ``los_graph --wait-for-node intruder_sent`` starts its clock
+only then, so every one of these messages is in the readers' queues before the run begins
+and must be counted, however loaded the machine. While the clock runs it goes on publishing
+one message every ``--period`` wall seconds (those race the run's end: a test can only bound
+their count). On SIGINT it prints ``{"before_start": N, "sent": M}`` (M >= N: all it sent)
+and leaves. Its writer is reliable with a history deeper than ``--count``: nothing it sends
+before the start is lost on its side.
 """
 
 from __future__ import annotations
 
 import argparse
-import itertools
 import json
 import math
 import time
@@ -55,12 +59,20 @@ def command(k: int, now_ns: int) -> TwistStamped:
     return command_twist(now_ns + (k % 3) * SAMPLE_NS, math.pi + 0.1 * k, 8.0)
 
 
+def wait_for_readers(node, pub, args: argparse.Namespace) -> None:
+    deadline = time.monotonic() + args.match_timeout
+    while pub.get_subscription_count() < args.subscribers:
+        if time.monotonic() > deadline:
+            raise SystemExit(f"intruder: {args.topic} not matched by {args.subscribers} readers")
+        rclpy.spin_once(node, timeout_sec=0.05)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("kind", choices=["detections", "cmd"])
     parser.add_argument("topic")
     parser.add_argument("--count", type=int, default=200)
-    parser.add_argument("--period", type=float, default=0.01)
+    parser.add_argument("--period", type=float, default=0.02)
     parser.add_argument("--subscribers", type=int, default=1)
     parser.add_argument("--match-timeout", type=float, default=120.0)
     args = parser.parse_args()
@@ -85,27 +97,25 @@ def main() -> None:
         )
     )
     pub = node.create_publisher(msg_type, args.topic, qos)
-    deadline = time.monotonic() + args.match_timeout
-    while pub.get_subscription_count() < args.subscribers:
-        if time.monotonic() > deadline:
-            raise SystemExit(f"intruder: {args.topic} not matched by {args.subscribers} readers")
-        rclpy.spin_once(node, timeout_sec=0.05)
-    sent = 0
-    for k in itertools.islice(itertools.count(), args.count):
+    wait_for_readers(node, pub, args)
+    for k in range(args.count):
         pub.publish(make(k, now[0]))
-        sent += 1
-        end = time.monotonic() + args.period
-        while time.monotonic() < end:
-            rclpy.spin_once(node, timeout_sec=max(0.0, end - time.monotonic()))
-    pub.wait_for_all_acked(Duration(seconds=30))
-    print(json.dumps({"sent": sent}), flush=True)
-    # Stay in the graph until SIGINT: the readers name this node from the graph, which a
-    # process that left may not have told them yet.
+    if not pub.wait_for_all_acked(Duration(seconds=args.match_timeout)):
+        raise SystemExit(f"intruder: {args.topic}: the readers did not acknowledge the burst")
+    sent = args.count
+    signal_node = rclpy.create_node("intruder_sent")  # los_graph --wait-for-node starts now
     try:
         while rclpy.ok():
-            rclpy.spin_once(node, timeout_sec=0.1)
+            if now[0] > 0:  # the clock runs: one more message per period
+                pub.publish(make(sent, now[0]))
+                sent += 1
+            end = time.monotonic() + args.period
+            while time.monotonic() < end:
+                rclpy.spin_once(node, timeout_sec=max(0.0, end - time.monotonic()))
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    print(json.dumps({"before_start": args.count, "sent": sent}), flush=True)
+    signal_node.destroy_node()
     node.destroy_node()
     rclpy.try_shutdown()
 

@@ -50,8 +50,9 @@ def start_intruder(domain_id: int, kind: str, topic: str, subscribers: int) -> s
     )
 
 
-def intruder_sent(intruder: subprocess.Popen) -> int:
-    """What the intruder sent, once it is stopped (SIGINT: it stays in the graph till then)."""
+def intruder_sent(intruder: subprocess.Popen) -> dict:
+    """What the intruder sent (``before_start``, ``sent`` in all), once it is stopped (SIGINT:
+    it stays in the graph till then)."""
     if intruder.poll() is None:
         intruder.send_signal(signal.SIGINT)
     try:
@@ -60,7 +61,7 @@ def intruder_sent(intruder: subprocess.Popen) -> int:
         intruder.kill()
         out, err = intruder.communicate()
     assert intruder.returncode == 0, err
-    return json.loads(out.strip().splitlines()[-1])["sent"]
+    return json.loads(out.strip().splitlines()[-1])
 
 
 @pytest.mark.parametrize(
@@ -74,22 +75,35 @@ def intruder_sent(intruder: subprocess.Popen) -> int:
 def test_an_intruder_changes_nothing_and_is_counted_and_named(
     tmp_path, domain_id, kind, topic, readers
 ):
+    """COUNT messages reach the readers before the clock starts (--wait-for-node): each is
+    counted, whatever the load. The intruder goes on publishing while the run goes: those
+    are counted too, except the ones that arrive after a node's last diagnostics."""
     intruder = start_intruder(domain_id, kind, topic, len(readers))
     try:
-        out, result = run_lockstep(tmp_path, domain_id, "6.4", record=kind == "detections")
+        out, result = run_lockstep(
+            tmp_path,
+            domain_id,
+            "6.4",
+            "--wait-for-node",
+            "intruder_sent",
+            record=kind == "detections",
+        )
     finally:
         sent = intruder_sent(intruder)
     assert out.returncode == 0, out.stderr
     assert_equals_offline(result, scenarios.load("6.4"))
-    assert sent == COUNT
+    print(f"intruder: {sent}")
+    assert sent["before_start"] == COUNT
     for section in (key for key, node in readers.items() if node):
         values = result[section]
         print(
             f"{section}: foreign_messages {values['foreign_messages']}, "
             f"foreign_publishers {values['foreign_publishers']!r}"
         )
-        assert values["foreign_messages"] == str(COUNT)
-        assert values["foreign_publishers"] == f"/{topic}: /intruder ({COUNT})"
+        counted = int(values["foreign_messages"])
+        assert COUNT <= counted <= sent["sent"]
+        assert values["foreign_publishers"] == f"/{topic}: /intruder ({counted})"
+        assert values["held_unresolved"] == "0"
         log = (tmp_path / "run" / f"{readers[section]}.log").read_text()
         named = [line for line in log.splitlines() if "dropping messages from /intruder" in line]
         assert len(named) == 1, named  # named once

@@ -276,6 +276,8 @@ BAD_OPTIONS = [
     (["--silence", "sensor_2:10:5"], "--silence"),
     (["--silence", "sensor_2:5"], "--silence"),
     (["--compression", "lzma"], "--compression"),
+    (["--wait-for-node", "my-viewer"], "--wait-for-node"),
+    (["--wait-for-node", "*"], "--wait-for-node"),
     (["--no-such-option"], "--no-such-option"),
 ]
 
@@ -362,6 +364,7 @@ class FakeMonitor:
         self.target_truth = {0: None}
         self.latest_distance = 12.5
         self.missing: list[str] = []  # what graph_ready answers
+        self.nodes: list[str] = []  # the graph's nodes, fully qualified
 
     @property
     def capture(self) -> SimpleNamespace:
@@ -379,6 +382,9 @@ class FakeMonitor:
 
     def endpoints_matched(self, nodes):
         return []
+
+    def get_node_names_and_namespaces(self):
+        return [(name.rsplit("/", 1)[1], name.rsplit("/", 1)[0] or "/") for name in self.nodes]
 
     def count_subscribers(self, topic):
         return 3
@@ -468,6 +474,23 @@ def test_connect_names_what_is_missing_when_the_graph_does_not_connect(scenario_
     monitor.missing = ["/target/truth: 0/1 publishers"]
     failure = session.connect(fake_session(plan, clock, [monitor]))
     assert failure == "graph did not connect: /target/truth: 0/1 publishers"
+
+
+def test_the_clock_start_waits_for_the_nodes_of_wait_for_node(scenario_6_4):
+    plan = make_plan(scenario_6_4, "--wait-for-node", "viewer", "--wait-for-node", "/lab/logger")
+    assert plan.wait_for_nodes == ("/viewer", "/lab/logger")
+    clock = FakeClock(step=0.1)
+    monitor = FakeMonitor(clock)
+    fake = fake_session(plan, clock, [monitor])
+    monitor.nodes = ["/observer", "/lab/viewer"]  # not the root's viewer
+    assert session.not_ready(fake) == [
+        "node /viewer (--wait-for-node) not in the graph",
+        "node /lab/logger (--wait-for-node) not in the graph",
+    ]
+    monitor.nodes += ["/viewer", "/lab/logger"]
+    assert session.not_ready(fake) == []
+    monitor.missing = ["/target/truth: 0/1 publishers"]  # the graph's own paths come first
+    assert session.not_ready(fake) == ["/target/truth: 0/1 publishers"]
 
 
 def test_not_ready_reports_the_clock_line_of_many_groups_once(scenario_6_4):

@@ -67,6 +67,7 @@ from pathlib import Path
 from typing import NoReturn
 
 from los_interfaces_py import scenario as scenarios
+from los_interfaces_py.allow_list import AllowListError, qualified_names
 from los_observer.bringup import session as phases
 
 # Some names are imported for los_graph's users (benchmarks.scale_bench) and not used here.
@@ -159,6 +160,19 @@ def nonnegative_int(text: str) -> int:
     return value
 
 
+def node_name_option(text: str) -> str:
+    """A node name, fully qualified (``/g1/viewer``; a bare name is in the root namespace)
+    (--wait-for-node)."""
+    try:
+        names = qualified_names([text], "/")
+    except AllowListError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
+    if names is None:
+        raise argparse.ArgumentTypeError("expected a node name, got '*'")
+    (name,) = names
+    return name
+
+
 def group_count(text: str) -> int:
     """The number of groups, in [1, MAX_GROUPS] (--groups)."""
     try:
@@ -241,6 +255,16 @@ def build_parser() -> argparse.ArgumentParser:
         type=positive_number,
         default=60.0,
         help="wall seconds to connect the graph",
+    )
+    add(
+        "--wait-for-node",
+        type=node_name_option,
+        action="append",
+        default=[],
+        metavar="NODE",
+        help="the clock starts only once NODE (a fully qualified or root-namespace name) is in "
+        "the graph: your own node that must see the run from its start, a viewer, a logger, a "
+        "controller under test (repeatable; --connect-timeout bounds the wait)",
     )
     add("--no-record", action="store_true", help="do not record a bag of the run")
     add("--compression", choices=("zstd", "none"), default="zstd", help="bag chunk compression")

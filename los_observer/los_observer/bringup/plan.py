@@ -101,6 +101,7 @@ class LaunchPlan:
     env: dict[str, str] = field(default_factory=dict)  # the children's environment
     warnings: tuple[str, ...] = ()  # printed by the start phase
     lockstep_nodes: tuple[str, ...] = ()  # fully qualified names; empty: free-running
+    wait_for_nodes: tuple[str, ...] = ()  # fully qualified names the clock start waits for
 
     @property
     def lockstep(self) -> bool:
@@ -415,4 +416,5 @@ def plan_launch(
         env=env,
         warnings=participant_warnings(scenario, len(namespaces), record, env),
         lockstep_nodes=participants,
+        wait_for_nodes=tuple(args.wait_for_node),
     )

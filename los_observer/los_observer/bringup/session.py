@@ -19,6 +19,7 @@ from typing import Any
 
 from los_interfaces_py import params as node_params
 from los_interfaces_py import shm_cleanup, topics
+from los_interfaces_py.allow_list import qualify
 from los_observer.bringup.plan import MONITOR_NODE, RECORDER_NODE, LaunchPlan
 from los_observer.bringup.processes import Graph, LaunchError
 from los_observer.bringup.results import LAUNCHER_PROCESS, GroupObservation, RunRecord
@@ -142,7 +143,18 @@ def not_ready(session: Session) -> list[str]:
     # The graph shows an endpoint before its peers have matched it: a sample sent then is
     # lost (seen: an observer that never got the first two samples of a run).
     matched = plan.matched_nodes()
-    return missing or [item for m in monitors for item in m.endpoints_matched(matched)]
+    missing = missing or [item for m in monitors for item in m.endpoints_matched(matched)]
+    return missing or absent_nodes(session.monitor, plan.wait_for_nodes)
+
+
+def absent_nodes(node: Any, names: tuple[str, ...]) -> list[str]:
+    """The nodes of --wait-for-node that ``node``'s graph does not show yet."""
+    if not names:
+        return []
+    seen = {qualify(ns, name) for name, ns in node.get_node_names_and_namespaces()}
+    return [
+        f"node {name} (--wait-for-node) not in the graph" for name in names if name not in seen
+    ]
 
 
 def connect(session: Session) -> str:
