@@ -27,6 +27,7 @@ setup(
             'los_offline_sim = los_observer.simulation.cli:main',
             'observer = los_observer.observer.node:main',
             'los_graph = los_observer.bringup.launcher:main',
+            'group_host = los_observer.bringup.group_host:main',
             'los_bag_report = los_observer.evaluation.bag_report:main',
             'los_evaluate = los_observer.evaluation.cli:main',
             'los_sweep = los_observer.evaluation.sweep_cli:main',

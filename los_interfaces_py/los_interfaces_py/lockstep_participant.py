@@ -46,7 +46,7 @@ from los_interfaces_py import lockstep, topics
 from los_interfaces_py.allowed_publishers import InputGate
 from los_interfaces_py.ros_params import Param, qos_profile
 
-HELLO_PERIOD = 0.2  # [s, steady] how often a node announces itself before its first tick
+HELLO_PERIOD = 0.5  # [s, steady] how often a node announces itself before its first tick
 
 LOCKSTEP_PARAMETER = Param(
     "lockstep",

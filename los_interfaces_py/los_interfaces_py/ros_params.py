@@ -384,7 +384,9 @@ def on_backward_time_jump(node: Node, callback: Callable[[int], None]) -> JumpHa
 #: the infrastructure every node has.
 UNREPORTED_TOPICS = ("/clock", "/diagnostics", "/parameter_events", "/rosout")
 MATCH_REPORT_SUFFIX = ": matching"  # a match report's status name: "<node>: matching"
-MATCH_REPORT_PERIOD = 0.2  # [s, steady clock]
+MATCH_REPORT_PERIOD = (
+    0.5  # [s, steady clock]; each report wakes the executor of every node in the process
+)
 
 
 def match_report_values(node: Node) -> dict[str, str]:
@@ -455,32 +457,51 @@ FLUSH_SECONDS = 2.0
 
 
 class _StopRequest:
-    """SIGINT or SIGTERM in a node process: a flag the spin checks (see ``run_node``)."""
+    """SIGINT or SIGTERM in a node process: a flag the spin checks (see ``run_node``); SIGUSR1
+    (``run_nodes`` with ``detachable``): stop only those nodes."""
 
     requested = False
+    detach = False
 
     def __call__(self, signum: int, frame: object) -> None:
-        self.requested = True
+        if signum == signal.SIGUSR1:
+            self.detach = True
+        else:
+            self.requested = True
 
 
-def _spin(node: Node, stop: _StopRequest) -> None:
-    """``rclpy.spin`` until ``stop`` is requested or the context is shut down; the executor
-    gives allow-listed subscriptions their publisher's GID (``publisher_gid``)."""
+def _spin(
+    nodes: list[Node], stop: _StopRequest, detachable: Callable[[Node], bool] | None = None
+) -> None:
+    """``rclpy.spin`` of the nodes on one executor until ``stop`` is requested or the context
+    is shut down; the executor gives allow-listed subscriptions their publisher's GID
+    (``publisher_gid``). On ``stop.detach`` the ``detachable`` nodes are flushed, destroyed
+    and taken out of ``nodes``; the others spin on."""
     executor = GidExecutor()
-    executor.add_node(node)
+    for node in nodes:
+        executor.add_node(node)
     try:
         while executor.context.ok() and not stop.requested:
             executor.spin_once(timeout_sec=SHUTDOWN_POLL_SECONDS)
+            if stop.detach and detachable is not None:
+                stop.detach = False
+                for node in [n for n in nodes if detachable(n)]:
+                    executor.remove_node(node)
+                    _flush([node])
+                    nodes.remove(node)
+                    node.destroy_node()
     finally:
-        executor.remove_node(node)
+        for node in nodes:
+            executor.remove_node(node)
         executor.shutdown(timeout_sec=0.0)
 
 
-def _flush(node: Node) -> None:
+def _flush(nodes: Sequence[Node]) -> None:
     """Wait, at most FLUSH_SECONDS in all, until every reliable reader has acknowledged what
-    the node published: a message sent just before the exit still reaches a reader that lags."""
+    the nodes published: a message sent just before the exit still reaches a reader that
+    lags."""
     deadline = time.monotonic() + FLUSH_SECONDS
-    for publisher in list(node.publishers):
+    for publisher in [p for node in nodes for p in node.publishers]:
         left = deadline - time.monotonic()
         if left <= 0.0:
             return
@@ -490,12 +511,34 @@ def _flush(node: Node) -> None:
             return
 
 
+def _build(node_factory: Callable[[], Node]) -> Node:
+    """One node, with a warning for the overrides given to it that it does not declare."""
+    node = node_factory()
+    ignored = ", ".join(undeclared_overrides(node))
+    if ignored:
+        node.get_logger().warning(f"ignored, not parameters of this node: {ignored}")
+    return node
+
+
 def run_node(node_factory: Callable[[], Node], args: list[str] | None = None) -> int:
     """The Jazzy main(): init, build the node, spin until Ctrl-C or shutdown, clean up.
 
     An invalid parameter, or a command line rcl rejects, ends the process with one line on
     stderr and exit status 2.
     """
+    return run_nodes([node_factory], args)
+
+
+def run_nodes(
+    node_factories: Sequence[Callable[[], Node]],
+    args: list[str] | None = None,
+    detachable: Callable[[Node], bool] | None = None,
+) -> int:
+    """``run_node`` for several nodes in one process (one DDS participant), built in order
+    and spun on one executor: still separate nodes, each with its name, parameters and
+    endpoints. An invalid parameter of any of them ends the process (exit status 2). With
+    ``detachable``, SIGUSR1 stops the nodes it picks (flushed, destroyed) and the others run
+    on."""
     prog = sys.argv[0].rsplit('/', 1)[-1]
     # SIGINT and SIGTERM set a flag that the spin checks every SHUTDOWN_POLL_SECONDS (rclpy's
     # own handlers are not installed). rclpy's would shut the context down at once, so that
@@ -505,18 +548,18 @@ def run_node(node_factory: Callable[[], Node], args: list[str] | None = None) ->
     stop = _StopRequest()
     signal.signal(signal.SIGINT, stop)
     signal.signal(signal.SIGTERM, stop)
+    if detachable is not None:
+        signal.signal(signal.SIGUSR1, stop)
     if not init_rclpy(args, prog, install_signal_handlers=False):
         return EXIT_INVALID_PARAMETER
-    node = None
+    nodes: list[Node] = []
     status = 0
     try:
-        node = node_factory()
-        ignored = ", ".join(undeclared_overrides(node))
-        if ignored:
-            node.get_logger().warning(f"ignored, not parameters of this node: {ignored}")
-        _spin(node, stop)
+        for factory in node_factories:
+            nodes.append(_build(factory))
+        _spin(nodes, stop, detachable)
         if rclpy.ok():
-            _flush(node)
+            _flush(nodes)
     except ParameterError as error:
         print(f"{prog}: invalid parameter {error}", file=sys.stderr)
         status = EXIT_INVALID_PARAMETER
@@ -531,7 +574,7 @@ def run_node(node_factory: Callable[[], Node], args: list[str] | None = None) ->
         if rclpy.ok():
             raise
     finally:
-        if node is not None:
+        for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown()
     return status

@@ -13,6 +13,7 @@ wall seconds ends the process with exit status 3 and one line naming it.
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -43,6 +44,24 @@ def holders_text(holders: list[lockstep.Holder], now: float) -> str:
     )
 
 
+#: Reports one participant can send within one step, bounded from above: one after each
+#: callback that completed work, and in one step a node takes its tick and the messages of
+#: that step (a group node takes at most a dozen).
+REPORTS_PER_STEP = 50
+#: The reader's depth without lockstep_nodes (the nodes join as they come).
+UNKNOWN_PARTICIPANTS_DEPTH = 1000
+
+
+def reports_qos(participants: int) -> topics.QosSpec:
+    """The QoS of the clock's report reader. The topic is keyless: its KEEP_LAST history is
+    shared by every participant, and a report pushed out before it was taken can be a node's
+    last of the step, which the clock would then wait for for ever (seen: 56 participants at
+    a depth of 100 held the first step). The clock takes every report of a step before it
+    ticks the next, so a step's reports of all participants must fit."""
+    depth = REPORTS_PER_STEP * participants if participants else UNKNOWN_PARTICIPANTS_DEPTH
+    return replace(topics.LOCKSTEP_QOS, depth=max(topics.LOCKSTEP_QOS.depth, depth))
+
+
 class LockstepClock:
     """The lockstep side of a SimClockNode (``node``): its publish, its clock state."""
 
@@ -68,7 +87,7 @@ class LockstepClock:
                 DiagnosticStatus,
                 topics.LOCKSTEP.name,
                 gate.callback(self._on_report),
-                qos_profile(topics.LOCKSTEP_QOS),
+                qos_profile(reports_qos(len(expected))),
             )
         )
         period = CHECK_PERIOD if self.max_rate else min(CHECK_PERIOD, PACE_PERIOD)

@@ -31,6 +31,7 @@ restarted run draws what the first one drew) and the grid is resolved again (``t
 from __future__ import annotations
 
 from collections import Counter
+from typing import Any
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -171,8 +172,8 @@ PARAMETERS = (
 class RangeSensorNode(Node):
     """Publishes sensor_msgs/PointCloud2 detections (target, then robot) on ~/detections."""
 
-    def __init__(self) -> None:
-        super().__init__("range_sensor")
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__("range_sensor", **kwargs)
         p = declare_parameters(self, PARAMETERS)
         self.sample_time = float(p["sample_time"])
         self.time_origin = float(p["time_origin"])

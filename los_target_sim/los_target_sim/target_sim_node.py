@@ -111,8 +111,8 @@ def motion_from_parameters(values: dict[str, Any]) -> TargetMotion:
 class TargetSimNode(Node):
     """Publishes nav_msgs/Odometry of the target's true state on target/truth, one per sample."""
 
-    def __init__(self) -> None:
-        super().__init__("target_sim")
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__("target_sim", **kwargs)
         p = declare_parameters(self, PARAMETERS)
         self.sample_time = float(p["sample_time"])
         self.time_origin = float(p["time_origin"])

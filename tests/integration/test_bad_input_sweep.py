@@ -51,7 +51,9 @@ SCENARIO_CLIS = [
     "los_sweep",
 ]
 OTHER_CLIS = ["los_bag"]
+HOSTS = ["group_host"]  # the nodes of one group in one process (test_group_host_*)
 
+ROS_LOG_LINE = re.compile(r"^\[(DEBUG|INFO|WARN|ERROR|FATAL)\] \[\d+\.\d+\] \[")
 # rcl's own log line, printed before rclpy.init raises (a malformed --params-file).
 RCL_LOG_LINE = re.compile(r"^\[(DEBUG|INFO|WARN|ERROR|FATAL)\] \[\d+\.\d+\] \[rcl\]: ")
 
@@ -104,7 +106,7 @@ def test_every_entry_point_is_swept():
     scripts = set()
     for setup in WORKSPACE.glob("los_*/setup.py"):
         scripts |= set(re.findall(r"'(\w+) = [\w.]+:main'", setup.read_text()))
-    assert scripts == set(NODES + SCENARIO_CLIS + OTHER_CLIS)
+    assert scripts == set(NODES + SCENARIO_CLIS + OTHER_CLIS + HOSTS)
 
 
 # --------------------------------------------------------------- nodes: one invalid parameter each
@@ -135,6 +137,52 @@ def test_node_with_an_invalid_parameter_exits_2_naming_it(
         code, lines, err, exe, f"invalid parameter {name}:", status=EXIT_INVALID_PARAMETER
     )
     assert not list(tmp_path.iterdir())  # the recorder created no bag
+
+
+# --------------------------------------------------------------- group_host: its nodes' inputs
+GROUP = ["robot_sim:robot_sim", "observer:observer", "command_link:command_link"]
+
+
+@pytest.mark.parametrize(
+    "specs, says",
+    [
+        ([], "no EXECUTABLE:NAME given"),
+        (["player:player"], "'player:player': expected EXECUTABLE:NAME with EXECUTABLE one of"),
+        (["observer:my-observer"], "'my-observer' is not a node name"),
+    ],
+)
+def test_group_host_with_a_bad_node_spec_exits_2_in_one_line(specs, says, domain_id, tmp_path):
+    code, lines, err = run("group_host", [*specs, "--ros-args"], domain_id, tmp_path)
+    assert_one_line(code, lines, err, "group_host", says, status=EXIT_INVALID_PARAMETER)
+
+
+def test_group_host_with_an_invalid_parameter_names_it_and_its_node(domain_id, tmp_path):
+    """The nodes before command_link start (their INFO lines), then its invalid parameter
+    (from its own section of the parameter file) ends the process in one line."""
+    params = tmp_path / "params.yaml"
+    params.write_text("/command_link:\n  ros__parameters:\n    drop_probability: 1.5\n")
+    args = [*GROUP, "--ros-args", "--params-file", str(params)]
+    code, lines, err = run("group_host", args, domain_id, tmp_path)
+    ours = [line for line in lines if not ROS_LOG_LINE.match(line)]
+    assert "WARN" not in err, err  # the others were given nothing of command_link's
+    assert_one_line(
+        code,
+        ours,
+        err,
+        "group_host",
+        "invalid parameter drop_probability:",
+        "(node command_link)",
+        status=EXIT_INVALID_PARAMETER,
+    )
+
+
+def test_group_host_with_a_malformed_params_file_exits_2_without_traceback(domain_id, tmp_path):
+    params = tmp_path / "params.yaml"
+    params.write_text("/**:\n  ros__parameters:\n    sample_time: [0.1, 0.2\n")
+    args = [*GROUP, "--ros-args", "--params-file", str(params)]
+    code, lines, err = run("group_host", args, domain_id, tmp_path)
+    ours = [line for line in lines if not RCL_LOG_LINE.match(line)]
+    assert_one_line(code, ours, err, "group_host", "invalid arguments:", str(params), status=2)
 
 
 # ------------------------------------------------------------------ nodes: a malformed params file

@@ -105,3 +105,46 @@ def test_two_groups_capture_each_in_its_namespace(tmp_path, domain_id):
         assert processes[name]["cpu_seconds"] > 0, name
         assert processes[name]["run_cpu_seconds"] >= 0, name
     assert result["run_wall_seconds"] > 0
+
+
+def test_eight_groups_run_one_process_each_and_all_capture(tmp_path, domain_id):
+    """K = 8 is 51 DDS participants with one process per node, past the 32 that LOCALHOST
+    discovery joins; los_graph then starts one group_host per group (10 processes). Still in
+    lockstep, every group equals the offline simulator, and each group's nodes are separate
+    nodes in its namespace (each logs under its own name)."""
+    exe = find_executable("los_graph")
+    assert exe, "los_graph is not installed"
+    run_dir = tmp_path / "run"
+    out = subprocess.run(
+        [exe, "6.4", "--groups", "8", "--rate", "max", "--no-record"]
+        + ["--run-dir", str(run_dir), "--quiet"],
+        env=ros_env(domain_id),
+        capture_output=True,
+        text=True,
+        timeout=600,
+        cwd=tmp_path,
+    )
+    print(out.stdout)
+    assert (run_dir / "result.json").is_file(), out.stdout + out.stderr
+    result = json.loads((run_dir / "result.json").read_text())
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "8 groups, 9 processes, lockstep" in out.stdout
+    hosts = [f"g{i}/group_host" for i in range(1, 9)]
+    assert sorted(result["processes"]) == sorted([*hosts, "sim_clock", "los_graph"])
+    offline = simulate(scenarios.load("6.4"))
+    for name, group in result["group_results"].items():
+        assert group["captured"], name
+        assert group["capture_time"] == pytest.approx(offline.capture_time, abs=1e-9), name
+        assert group["target_rmse"]["fused"] == pytest.approx(
+            offline.target_rmse["fused"], abs=1e-9
+        ), name
+        assert group["robot"]["commands_late"] == "0", name
+        assert group["link"]["input_topic"] == f"/{name}/observer/cmd", name
+        assert int(group["observer"]["samples_fused"]) > 0, name
+    assert len(result["group_results"]) == 8
+    for host in hosts:  # one log per host, each of its six nodes logging under its own name
+        log = (run_dir / f"{host.replace('/', '_')}.log").read_text()
+        ns = host.split("/")[0]
+        for node in ["robot_sim", "target_sim", "sensor_1", "sensor_2", "observer"]:
+            assert f"[{ns}.{node}]" in log, (host, node)
+        assert "Traceback" not in log, log

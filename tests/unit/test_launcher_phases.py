@@ -240,10 +240,62 @@ def test_a_lockstep_plan_makes_every_group_node_a_participant_of_the_clock(scena
 
 def test_plan_warns_when_localhost_discovery_cannot_join_every_participant(scenario_6_4):
     assert make_plan(scenario_6_4, "--groups", "4").warnings == ()  # 4 * 6 + 3 = 27
-    crowded = make_plan(scenario_6_4, "--groups", "5")  # 5 * 6 + 3 = 33
+    crowded = make_plan(scenario_6_4, "--groups", "5", "--processes", "node")  # 5 * 6 + 3
     assert len(crowded.warnings) == 1 and "33 processes" in crowded.warnings[0]
     subnet = {"ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET"}
-    assert make_plan(scenario_6_4, "--groups", "5", environ=subnet).warnings == ()
+    assert (
+        make_plan(scenario_6_4, "--groups", "5", "--processes", "node", environ=subnet).warnings
+        == ()
+    )
+    assert make_plan(scenario_6_4, "--groups", "29").warnings == ()  # 29 hosts + 3 = 32
+    assert "33 processes" in make_plan(scenario_6_4, "--groups", "30").warnings[0]
+
+
+def test_past_32_participants_each_group_runs_in_one_group_host(scenario_6_4, tmp_path):
+    assert not make_plan(scenario_6_4, "--groups", "4").hosted  # auto: 27 participants
+    assert not make_plan(scenario_6_4, "--groups", "5", "--no-record").hosted  # 32
+    plan = make_plan(scenario_6_4, "--groups", "6", "--no-record", run_dir=tmp_path)
+    assert plan.hosted and [n.label for n in plan.nodes] == [
+        *(f"g{i}/group_host" for i in range(1, 7)),
+        "sim_clock",
+    ]
+    host = plan.nodes[1]
+    assert host.node_names == [
+        f"/g2/{name}"
+        for name in ["robot_sim", "target_sim", "sensor_1", "sensor_2", "observer", "command_link"]
+    ]
+    args = host.arguments()
+    assert args[: args.index("--ros-args")] == [
+        "robot_sim:robot_sim",
+        "target_sim:target_sim",
+        "range_sensor:sensor_1",
+        "range_sensor:sensor_2",
+        "observer:observer",
+        "command_link:command_link",
+    ]
+    assert ["-r", "__ns:=/g2"] == args[args.index("--ros-args") + 1 :][:2]
+    assert "__node:=" not in " ".join(args)  # each hosted node names itself
+    assert plan.observer_labels == [f"g{i}/group_host" for i in range(1, 7)]
+    assert plan.observer_nodes == [f"/g{i}/observer" for i in range(1, 7)]
+    # The same nodes, parameters and lockstep participants as one process per node.
+    per_node = make_plan(
+        scenario_6_4, "--groups", "6", "--no-record", "--processes", "node", run_dir=tmp_path
+    )
+    assert per_node.parameters == plan.parameters
+    assert per_node.lockstep_nodes == plan.lockstep_nodes
+    assert sorted(n for launch in per_node.nodes for n in launch.node_names) == sorted(
+        n for launch in plan.nodes for n in launch.node_names
+    )
+    assert make_plan(scenario_6_4, "--processes", "group").hosted  # also for one group
+
+
+def test_killing_a_hosted_observer_is_an_option_error(scenario_6_4):
+    args = launcher.build_parser().parse_args(["6.4", "--groups", "8", "--kill-observer-at", "5"])
+    assert launcher.check_options(args, scenario_6_4).startswith(
+        "--kill-observer-at: needs the observer in a process of its own (--processes node;"
+    )
+    args = launcher.build_parser().parse_args(["6.4", "--groups", "2", "--kill-observer-at", "5"])
+    assert launcher.check_options(args, scenario_6_4) == ""
 
 
 def test_plan_sets_the_childrens_environment(scenario_6_4):
@@ -347,13 +399,18 @@ def test_a_bad_scenario_file_stays_a_scenario_error_line(tmp_path, capsys):
 
 # --------------------------------------------------------------------------- supervise, connect
 class FakeClock:
+    """Sim time (``now``) that advances by ``step`` per executor turn, which takes
+    SPIN_SECONDS of steady time (``steady``)."""
+
     def __init__(self, step: float) -> None:
         self.now, self.step = 0.0, step
+        self.steady = 0.0
         self.spins = 0
 
     def spin_once(self, timeout_sec: float) -> None:
         self.spins += 1
         self.now += self.step
+        self.steady += session.SPIN_SECONDS
 
 
 class FakeMonitor:
@@ -408,7 +465,9 @@ class FakeGraph:
 
 
 def fake_session(plan, clock, monitors, graph=None) -> session.Session:
-    return session.Session(plan, graph or FakeGraph(), monitors, clock, wall_start=0.0)
+    return session.Session(
+        plan, graph or FakeGraph(), monitors, clock, wall_start=0.0, steady=lambda: clock.steady
+    )
 
 
 def test_supervise_kills_every_observer_once_at_the_time_and_stops_at_the_limit(

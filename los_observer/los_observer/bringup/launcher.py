@@ -77,6 +77,7 @@ from los_observer.bringup.plan import (  # noqa: F401
     LaunchPlan,
     graph_participants,
     group_namespaces,
+    hosted_groups,
     plan_launch,
 )
 from los_observer.bringup.results import (  # noqa: F401
@@ -266,6 +267,15 @@ def build_parser() -> argparse.ArgumentParser:
         "the graph: your own node that must see the run from its start, a viewer, a logger, a "
         "controller under test (repeatable; --connect-timeout bounds the wait)",
     )
+    add(
+        "--processes",
+        choices=("auto", "node", "group"),
+        default="auto",
+        help="node: one process per node; group: one process per group (group_host: the "
+        "group's nodes, still separate nodes, on one executor); auto (default): node, unless "
+        f"the graph would have more than {LOCALHOST_PARTICIPANTS} DDS participants (LOCALHOST "
+        "discovery finds no more)",
+    )
     add("--no-record", action="store_true", help="do not record a bag of the run")
     add("--compression", choices=("zstd", "none"), default="zstd", help="bag chunk compression")
     add("--quiet", action="store_true", help="no progress lines")
@@ -324,6 +334,12 @@ def check_options(args: argparse.Namespace, scenario: scenarios.Scenario) -> str
         corruption_specs(args.corrupt)
     except CorruptionError as error:
         return f"--corrupt: {error}"
+    hosted = hosted_groups(args.processes, scenario, args.groups, not args.no_record)
+    if hosted and args.kill_observer_at is not None:
+        return (
+            "--kill-observer-at: needs the observer in a process of its own (--processes node; "
+            f"{args.groups} groups run one process per group)"
+        )
     return ""
 
 

@@ -26,6 +26,7 @@ from los_interfaces_py import run_info, topics
 from los_interfaces_py import scenario as scenarios
 
 RECORDER_NODE = "recorder"
+GROUP_HOST = "group_host"  # the executable (and process name) of one group's nodes
 BAG_FOLDER = "bag"
 MAX_GROUPS = 32
 # With ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, Fast DDS (rmw_fastrtps, Jazzy) finds peers
@@ -36,12 +37,15 @@ LOCALHOST_PARTICIPANTS = 32
 
 @dataclass(frozen=True)
 class NodeLaunch:
-    """One node process: ``executable --ros-args -r __node:=<name> [-r __ns:=<ns>] ...``."""
+    """One node process: ``executable --ros-args -r __node:=<name> [-r __ns:=<ns>] ...``; or,
+    with ``hosted``, one ``group_host`` process of several nodes: ``group_host EXE:NAME ...
+    --ros-args [-r __ns:=<ns>] ...``."""
 
-    name: str  # the node's name (observer, sensor_1, ...)
-    executable: str  # the console script (observer, range_sensor, ...)
+    name: str  # the node's name (observer, sensor_1, ...); a group host's: group_host
+    executable: str  # the console script (observer, range_sensor, ..., group_host)
     namespace: str = ""  # "" (root) or /g<i>
     ros_args: tuple[str, ...] = ()  # what follows the __node and __ns remaps
+    hosted: tuple[tuple[str, str], ...] = ()  # a group host's nodes: (executable, name)
 
     @property
     def label(self) -> str:
@@ -52,9 +56,21 @@ class NodeLaunch:
     def log_name(self) -> str:
         return f"{self.label.replace('/', '_')}.log"
 
+    @property
+    def node_names(self) -> list[str]:
+        """The fully qualified names of the nodes this process runs."""
+        names = [name for _, name in self.hosted] if self.hosted else [self.name]
+        return [f"{self.namespace}/{name}" for name in names]
+
+    def runs(self, executable: str) -> bool:
+        """Whether this process runs a node of ``executable`` (itself or hosted)."""
+        return self.executable == executable or any(e == executable for e, _ in self.hosted)
+
     def arguments(self) -> list[str]:
         """The command line after the executable."""
         where = ["-r", f"__ns:={self.namespace}"] if self.namespace else []
+        if self.hosted:
+            return [*(f"{e}:{n}" for e, n in self.hosted), "--ros-args", *where, *self.ros_args]
         return ["--ros-args", "-r", f"__node:={self.name}", *where, *self.ros_args]
 
 
@@ -101,6 +117,7 @@ class LaunchPlan:
     env: dict[str, str] = field(default_factory=dict)  # the children's environment
     warnings: tuple[str, ...] = ()  # printed by the start phase
     lockstep_nodes: tuple[str, ...] = ()  # fully qualified names; empty: free-running
+    hosted: bool = False  # one group_host process per group (--processes group)
     wait_for_nodes: tuple[str, ...] = ()  # fully qualified names the clock start waits for
 
     @property
@@ -142,8 +159,14 @@ class LaunchPlan:
 
     @property
     def observer_labels(self) -> list[str]:
-        """The observer of every group (what --kill-observer-at kills, the drain stops)."""
-        return [node.label for node in self.nodes if node.executable == "observer"]
+        """The processes that run an observer (what --kill-observer-at kills, the drain stops:
+        a group host stops its observer node on SIGUSR1, ``group_host``)."""
+        return [node.label for node in self.nodes if node.runs("observer")]
+
+    @property
+    def observer_nodes(self) -> list[str]:
+        """The fully qualified name of every group's observer."""
+        return [f"{ns}/{node_params.OBSERVER_NODE}" for ns in self.namespaces]
 
     def matched_nodes(self) -> list[str]:
         """The nodes of one group whose match reports (``ros_params.report_matching_while_held``)
@@ -190,9 +213,21 @@ def clock_subscribers_per_group(scenario: scenarios.Scenario) -> int:
     return len(group_node_names(scenario)) + 1
 
 
-def graph_participants(scenario: scenarios.Scenario, groups: int, record: bool) -> int:
-    """DDS participants of a run: every node process, sim_clock, the launcher and the recorder."""
-    return groups * len(group_node_names(scenario)) + 2 + int(record)
+def graph_participants(
+    scenario: scenarios.Scenario, groups: int, record: bool, hosted: bool = False
+) -> int:
+    """DDS participants of a run: every node process (one per group when ``hosted``),
+    sim_clock, the launcher and the recorder."""
+    per_group = 1 if hosted else len(group_node_names(scenario))
+    return groups * per_group + 2 + int(record)
+
+
+def hosted_groups(processes: str, scenario: scenarios.Scenario, groups: int, record: bool) -> bool:
+    """--processes: ``group`` one process per group, ``node`` one per node, ``auto`` one per
+    node unless that is more participants than LOCALHOST discovery joins."""
+    if processes != "auto":
+        return processes == "group"
+    return graph_participants(scenario, groups, record) > LOCALHOST_PARTICIPANTS
 
 
 def apply_overrides(scenario: scenarios.Scenario, args: argparse.Namespace) -> scenarios.Scenario:
@@ -268,22 +303,31 @@ def lockstep_nodes(scenario: scenarios.Scenario, namespaces: list[str]) -> tuple
 
 
 def group_launches(
-    scenario: scenarios.Scenario, namespaces: list[str], common: list[str], lockstep: bool = False
+    scenario: scenarios.Scenario,
+    namespaces: list[str],
+    common: list[str],
+    lockstep: bool = False,
+    hosted: bool = False,
 ) -> list[NodeLaunch]:
-    """Every group's nodes, group by group, in start order. In a multi-group run each group's
-    diagnostics go to its own topic (<ns>/diagnostics): see the launcher's docstring."""
+    """Every group's nodes, group by group, in start order; ``hosted``: one group_host process
+    per group. In a multi-group run each group's diagnostics go to its own topic
+    (<ns>/diagnostics): see the launcher's docstring."""
     launches = []
     grouped = len(namespaces) > 1
     for ns in namespaces:
         remap = ["-r", f"{topics.DIAGNOSTICS.name}:={ns}/diagnostics"] if grouped else []
         ros_args = (*common, *remap, *(("-p", "lockstep:=true") if lockstep else ()))
-        launches += [
+        nodes = [
             NodeLaunch(node_params.ROBOT_NODE, "robot_sim", ns, ros_args),
             NodeLaunch(node_params.TARGET_NODE, "target_sim", ns, ros_args),
             *(NodeLaunch(s.name, "range_sensor", ns, ros_args) for s in scenario.sensors),
             NodeLaunch(node_params.OBSERVER_NODE, "observer", ns, ros_args),
             NodeLaunch(node_params.LINK_NODE, "command_link", ns, ros_args),
         ]
+        if hosted:
+            hosted_nodes = tuple((n.executable, n.name) for n in nodes)
+            nodes = [NodeLaunch(GROUP_HOST, GROUP_HOST, ns, ros_args, hosted_nodes)]
+        launches += nodes
     return launches
 
 
@@ -324,10 +368,14 @@ def child_environment(environ: Mapping[str, str]) -> dict[str, str]:
 
 
 def participant_warnings(
-    scenario: scenarios.Scenario, groups: int, record: bool, env: Mapping[str, str]
+    scenario: scenarios.Scenario,
+    groups: int,
+    record: bool,
+    env: Mapping[str, str],
+    hosted: bool = False,
 ) -> tuple[str, ...]:
     """A warning when the graph has more DDS participants than LOCALHOST discovery can join."""
-    participants = graph_participants(scenario, groups, record)
+    participants = graph_participants(scenario, groups, record, hosted)
     if env["ROS_AUTOMATIC_DISCOVERY_RANGE"].upper() != "LOCALHOST":
         return ()
     if participants <= LOCALHOST_PARTICIPANTS:
@@ -384,6 +432,7 @@ def plan_launch(
     recorder_clock = 1 if record else 0
     clock_subscribers = len(namespaces) * clock_subscribers_per_group(scenario) + recorder_clock
     participants = () if args.free_running else lockstep_nodes(scenario, namespaces)
+    hosted = hosted_groups(args.processes, scenario, len(namespaces), record)
     # In lockstep each participant has a second /clock subscription: its ticks.
     clock_wait = clock_subscribers + recorder_clock + len(participants)
     drain = group[node_params.LINK_NODE]["delay"] + args.jitter + scenario.sample_time / 4.0
@@ -404,7 +453,7 @@ def plan_launch(
         parameters=parameters,
         nodes=(
             *recorder,
-            *group_launches(scenario, namespaces, common, bool(participants)),
+            *group_launches(scenario, namespaces, common, bool(participants), hosted),
             clock,
         ),
         faults=FaultPlan(tuple(args.silence), args.kill_observer_at, tuple(args.corrupt)),
@@ -414,7 +463,8 @@ def plan_launch(
         drain_seconds=drain,
         run_settings=run_settings(args, scenario, run_dir),
         env=env,
-        warnings=participant_warnings(scenario, len(namespaces), record, env),
+        warnings=participant_warnings(scenario, len(namespaces), record, env, hosted),
         lockstep_nodes=participants,
         wait_for_nodes=tuple(args.wait_for_node),
+        hosted=hosted,
     )

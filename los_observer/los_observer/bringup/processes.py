@@ -130,6 +130,13 @@ class Graph:
                 if proc.poll() is None:
                     proc.send_signal(signal.SIGINT)
 
+    def detach_observers(self, labels: list[str]) -> None:
+        """Send SIGUSR1 to some group hosts now: each stops its observer node, the rest of
+        the group runs on (``group_host``)."""
+        for name, proc, _ in self.processes:
+            if name in labels and proc.poll() is None:
+                proc.send_signal(signal.SIGUSR1)
+
     def stop(self, timeout: float = 10.0) -> None:
         """SIGINT to every process, newest first; wait for them all within ``timeout``."""
         for _, proc, _ in reversed(self.processes):

@@ -14,6 +14,7 @@ import copy
 import os
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -26,6 +27,9 @@ from los_observer.bringup.results import LAUNCHER_PROCESS, GroupObservation, Run
 
 SPIN_SECONDS = 0.05  # one executor turn while supervising, collecting, draining
 CONNECT_SPIN_SECONDS = 0.1  # one turn while waiting for the graph to connect
+# How often the connect phase looks at the graph: a look costs a graph query per endpoint
+# (about a second for 16 groups), the callbacks run between the looks.
+CONNECT_CHECK_SECONDS = 0.5
 # [s, wall] how long the launcher looks for another graph with its node names in the domain
 # before it starts a process (discovery on the local host took 0.1-0.6 s here)
 DISCOVERY_SECONDS = 1.0
@@ -46,6 +50,7 @@ class Session:
     executor: Any
     wall_start: float
     conflict: str = ""  # another graph of these node names runs in the domain (look_for_...)
+    steady: Callable[[], float] = time.monotonic  # what ``spin`` times its turns by
 
     @property
     def monitor(self) -> Any:
@@ -53,7 +58,18 @@ class Session:
         return self.monitors[0]
 
     def spin(self, seconds: float = SPIN_SECONDS) -> None:
-        self.executor.spin_once(timeout_sec=seconds)
+        """Run the monitors' callbacks for ``seconds``: every one that is ready, not only the
+        first (one spin_once runs one callback; 16 monitors fed a dozen reports a second each
+        fell behind, their readers dropped reports and the graph never looked connected)."""
+        # Always the same timeout: rclpy's executor serves the ready callbacks of one wait in
+        # turn only while spin_once's arguments stay the same; a new timeout makes a new wait,
+        # whose first ready callback (the first monitor's) wins again, and the later monitors
+        # starve (seen: 16 groups, half the monitors never took a report).
+        deadline = self.steady() + seconds
+        while True:
+            self.executor.spin_once(timeout_sec=min(seconds, SPIN_SECONDS))
+            if self.steady() >= deadline:
+                return
 
     def sample_cpu(self) -> dict[str, float | None]:
         """CPU seconds so far of every node process and of the launcher itself."""
@@ -168,7 +184,7 @@ def connect(session: Session) -> str:
         if time.monotonic() > deadline:
             failure = "graph did not connect: " + "; ".join(missing)
             break
-        session.spin(CONNECT_SPIN_SECONDS)
+        session.spin(CONNECT_CHECK_SECONDS)
         missing = not_ready(session)
     if graph.failed():
         failure = "; ".join(graph.failed())
@@ -180,7 +196,7 @@ def another_graph(session: Session) -> str:
     often than this run has started it. Two graphs with the same node names cannot be told
     apart by the allow-lists (README, "Trust"), and each would take the other's data."""
     plan = session.plan
-    ours = {f"/{launch.label}": 1 for launch in plan.nodes}
+    ours = {name: 1 for launch in plan.nodes for name in launch.node_names}
     ours.update({m.get_fully_qualified_name(): 1 for m in session.monitors})
     return _conflict(session.monitor, plan, ours)
 
@@ -204,7 +220,7 @@ def look_for_another_graph(plan: LaunchPlan) -> str:
     import rclpy
 
     node = rclpy.create_node("los_graph_discovery")
-    names = [f"/{launch.label}" for launch in plan.nodes]
+    names = [name for launch in plan.nodes for name in launch.node_names]
     names += [f"{ns}/{MONITOR_NODE}" for ns in plan.namespaces]
     ours = dict.fromkeys(names, 0)
     until = time.monotonic() + DISCOVERY_SECONDS
@@ -359,10 +375,19 @@ def drain_links(session: Session) -> None:
     then)."""
     graph, plan, monitors = session.graph, session.plan, session.monitors
     observers = plan.observer_labels
-    graph.stop_nodes(observers)
     deadline = time.monotonic() + OBSERVER_STOP_WAIT
-    while graph.running(observers) and time.monotonic() < deadline:
-        session.spin()
+    if plan.hosted:  # the group hosts run on without their observer nodes
+        graph.detach_observers(observers)
+        while (
+            len(absent_nodes(session.monitor, tuple(plan.observer_nodes)))
+            < len(plan.observer_nodes)
+            and time.monotonic() < deadline
+        ):
+            session.spin()
+    else:
+        graph.stop_nodes(observers)
+        while graph.running(observers) and time.monotonic() < deadline:
+            session.spin()
     if plan.lockstep:
         announce_left(session, [n for n in plan.lockstep_nodes if n.endswith("/observer")])
     release = session.monitor.sim_time + plan.drain_seconds

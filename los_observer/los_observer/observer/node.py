@@ -317,8 +317,8 @@ def declare_observer_parameters(node: Node) -> tuple[dict[str, Any], ObserverCon
 class ObserverNode(Node):
     """Thin wrapper: detections -> SampleAssembler -> Observer.step -> estimates and commands."""
 
-    def __init__(self) -> None:
-        super().__init__("observer")
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__("observer", **kwargs)
         p, self.config = declare_observer_parameters(self)
         ts = p["sample_time"]
         names = list(p["sensors"])
