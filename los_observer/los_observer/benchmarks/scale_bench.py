@@ -1,8 +1,8 @@
 """``los_bench_scale``: K independent groups (target, sensors, observer, link, robot; group i in
 the namespace /g<i>) in one graph with one sim_clock: capture, CPU per node and latency.
 
-    los_bench_scale                          # K = 1, 2, 4, 8 on 6.4 with n = 0, at rate x2
-    los_bench_scale --groups 1 2 4 --scenario 6.2a --rate 1
+    los_bench_scale                          # K = 1, 2, 4, 8, 16 on 6.4 with n = 0, at x1
+    los_bench_scale --groups 1 2 4 --scenario 6.2a --rate 2
 
 Each K is one ``los_graph SCENARIO --groups K --delay-steps 0 --no-record`` run (K = 1 runs in
 the root namespace, as ``los_graph`` does by default). From result.json: whether every group
@@ -15,9 +15,10 @@ this process (benchmarks.probe) measures every group's detection -> robot/cmd la
 groups, and pings a zero-delay command_link relay for the floor; its own CPU is shown too.
 
 With ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST a DDS participant finds at most 32 others on the
-host (launcher.LOCALHOST_PARTICIPANTS), and a graph of K groups has 6 K + 2 participants, + 2
-for the probe and its relay: K = 8 cannot connect, so such a K is listed as not run (``--force``
-tries it; it ends when sim_clock has not started within the connect timeout).
+host (launcher.LOCALHOST_PARTICIPANTS). A graph of K groups with one process per node has
+6 K + 2 participants, + 2 for the probe and its relay; past 32 the run is
+``los_graph --processes group`` (one group_host per group: K + 4), the column "processes per"
+says which. CPU per group is the CPU of all processes over K.
 """
 
 from __future__ import annotations
@@ -43,6 +44,7 @@ from los_observer.bringup.launcher import (
 
 PROG = "los_bench_scale"
 KINDS = [
+    "group_host",
     "observer",
     "sensor",
     "target_sim",
@@ -55,14 +57,16 @@ KINDS = [
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n")[0])
-    parser.add_argument("--groups", type=int, nargs="+", default=[1, 2, 4, 8], help="values of K")
+    parser.add_argument(
+        "--groups", type=int, nargs="+", default=[1, 2, 4, 8, 16], help="values of K"
+    )
     parser.add_argument(
         "--scenario", default="6.4", help="every group's scenario (6.4: T_s = 0.5 s)"
     )
     parser.add_argument(
         "--delay-steps", type=int, default=0, help="n of every group (0: latency by stamp)"
     )
-    parser.add_argument("--rate", type=float, default=2.0, help="sim-clock rate factor")
+    parser.add_argument("--rate", type=float, default=1.0, help="sim-clock rate factor")
     parser.add_argument(
         "--time-limit",
         type=float,
@@ -79,7 +83,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--force",
         action="store_true",
         help=f"also run a K whose graph has more than {LOCALHOST_PARTICIPANTS} DDS participants "
-        "under LOCALHOST discovery (it cannot connect there)",
+        "under LOCALHOST discovery even with one process per group (it cannot connect there)",
     )
     parser.add_argument(
         "--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: the environment's)"
@@ -105,6 +109,13 @@ def cpu_by_kind(processes: dict, sensor_names: set[str]) -> tuple[dict[str, floa
     return {kind: sum(v) / len(v) for kind, v in shares.items()}, total
 
 
+def processes_option(k: int, scenario, extra: int) -> str:
+    """los_graph --processes for K groups and ``extra`` participants of this bench: one process
+    per node while the whole graph stays within LOCALHOST discovery, else one per group."""
+    per_node = graph_participants(scenario, k, record=False) + extra
+    return "node" if per_node <= LOCALHOST_PARTICIPANTS else "group"
+
+
 def run_one(k: int, args: argparse.Namespace, scenario, env, domain: int, work: Path) -> dict:
     namespaces = group_namespaces(k)
     sensor_names = [s.name for s in scenario.sensors]
@@ -124,6 +135,8 @@ def run_one(k: int, args: argparse.Namespace, scenario, env, domain: int, work: 
         f"{args.rate:g}",
         "--free-running",
         "--no-record",
+        "--processes",
+        processes_option(k, scenario, 0 if args.no_probe else 2),
         "--connect-timeout",
         str(60 + 20 * k),
     ]
@@ -156,6 +169,7 @@ def run_one(k: int, args: argparse.Namespace, scenario, env, domain: int, work: 
         "returncode": run.returncode,
         "failure": result.get("failure") or (None if run.result else run.stderr[-300:]),
         "processes": len(result.get("processes", {})) - 1 if result else 0,
+        "per": processes_option(k, scenario, 0 if args.no_probe else 2),
         "captured": sum(1 for g in groups.values() if g.get("captured")),
         "capture_times": [g["capture_time"] for g in groups.values() if g.get("captured")],
         "missing": sum(
@@ -199,6 +213,7 @@ def skipped_row(k: int, reason: str) -> dict:
         "returncode": None,
         "failure": reason,
         "processes": 0,
+        "per": "group",
         "captured": 0,
         "capture_times": [],
         "missing": "-",
@@ -216,6 +231,7 @@ def format_tables(rows: list[dict], args, scenario, argv) -> str:
         [
             "K",
             "processes",
+            "processes per",
             "groups captured",
             "capture t [s] min / max",
             "missing-sensor fusions (sum)",
@@ -237,6 +253,7 @@ def format_tables(rows: list[dict], args, scenario, argv) -> str:
             [
                 r["k"],
                 r["processes"] or "-",
+                r["per"],
                 f"{r['captured']}/{r['k']}" if r["processes"] else "-",
                 span,
                 r["missing"],
@@ -255,6 +272,7 @@ def format_tables(rows: list[dict], args, scenario, argv) -> str:
             "K",
             "clock ran [s wall]",
             "CPU all processes [cores]",
+            "CPU per group [% core]",
             *(f"{kind} [% core]" for kind in KINDS),
             "probe [% core]",
         ]
@@ -265,6 +283,7 @@ def format_tables(rows: list[dict], args, scenario, argv) -> str:
                 r["k"],
                 common.fmt(r["run_wall"], 1),
                 common.fmt(r["cpu_total"], 2) if r["cpu"] else "-",
+                common.fmt(100 * r["cpu_total"] / r["k"], 1) if r["cpu"] else "-",
                 *(
                     common.fmt(100 * r["cpu"][kind], 1) if kind in r["cpu"] else "-"
                     for kind in KINDS
@@ -328,7 +347,9 @@ def main(argv: list[str] | None = None) -> int:
     rows = []
     localhost = env.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "").upper() == "LOCALHOST"
     for k in args.groups:
-        participants = graph_participants(scenario, k, record=False) + (0 if args.no_probe else 2)
+        extra = 0 if args.no_probe else 2
+        hosted = processes_option(k, scenario, extra) == "group"
+        participants = graph_participants(scenario, k, record=False, hosted=hosted) + extra
         if localhost and participants > LOCALHOST_PARTICIPANTS and not args.force:
             print(
                 f"  K = {k}: skipped ({participants} DDS participants)",
