@@ -43,6 +43,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from los_interfaces_py import lockstep, topics
+from los_interfaces_py.allow_list import qualify
 from los_interfaces_py.allowed_publishers import InputGate
 from los_interfaces_py.ros_params import Param, qos_profile
 
@@ -104,6 +105,7 @@ class LockstepParticipant:
             ClockMsg, topics.CLOCK.name, self._on_clock, qos_profile(topics.CLOCK_QOS)
         )
         self._subscriptions: list[Any] = []
+        self._allowed: dict[str, frozenset[str] | None] = {}  # topic -> its allow-list
         self._publishers: list[Any] = []
         self._last_connected = False
         self._hello_timer = node.create_timer(
@@ -145,6 +147,7 @@ class LockstepParticipant:
         if self.enabled:
             self.taken[holder[0].topic_name] += 0  # reported (and awaited) from the start
             self._subscriptions.append(holder[0])
+            self._allowed[holder[0].topic_name] = None if gate is None else gate.gate.allowed
         return holder[0]
 
     # ------------------------------------------------------------------ time
@@ -169,10 +172,12 @@ class LockstepParticipant:
     def connected(self) -> bool:
         """Every counted endpoint has matched the peers the graph shows (each subscription at
         least one publisher): a message sent to or from an unmatched peer would be lost and
-        awaited for ever."""
+        awaited for ever. A subscription with an allow-list counts only its allowed
+        publishers: a foreign one that never matches (incompatible QoS) must not hold the
+        start."""
         node = self.node
         subs = all(
-            0 < node.count_publishers(sub.topic_name) <= sub.get_publisher_count()
+            0 < self._expected_publishers(sub.topic_name) <= sub.get_publisher_count()
             for sub in self._subscriptions
         )
         pubs = all(
@@ -180,6 +185,17 @@ class LockstepParticipant:
             for pub in self._publishers
         )
         return subs and pubs
+
+    def _expected_publishers(self, topic: str) -> int:
+        """The graph's publishers of ``topic`` that this node takes messages from."""
+        every = self.node.count_publishers(topic)
+        allowed = self._allowed.get(topic)
+        if allowed is None or every <= 1:  # the common case, without a list of endpoints
+            return every
+        return sum(
+            qualify(info.node_namespace, info.node_name) in allowed
+            for info in self.node.get_publishers_info_by_topic(topic)
+        )
 
     def _hello(self) -> None:
         """Before the first tick: announce this node once its endpoints have been connected

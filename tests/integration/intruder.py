@@ -15,6 +15,9 @@ one message every ``--period`` wall seconds (those race the run's end: a test ca
 their count). On SIGINT it prints ``{"before_start": N, "sent": M}`` (M >= N: all it sent)
 and leaves. Its writer is reliable with a history deeper than ``--count``: nothing it sends
 before the start is lost on its side.
+
+``--best-effort``: a best-effort writer instead, which the graph's reliable readers never
+match (incompatible QoS); it sends nothing before the start and adds ``intruder_sent`` at once.
 """
 
 from __future__ import annotations
@@ -75,6 +78,7 @@ def main() -> None:
     parser.add_argument("--period", type=float, default=0.02)
     parser.add_argument("--subscribers", type=int, default=1)
     parser.add_argument("--match-timeout", type=float, default=120.0)
+    parser.add_argument("--best-effort", action="store_true")
     args = parser.parse_args()
     rclpy.init()
     node = rclpy.create_node("intruder")
@@ -85,7 +89,9 @@ def main() -> None:
     qos = QoSProfile(
         history=HistoryPolicy.KEEP_LAST,
         depth=args.count + 10,
-        reliability=ReliabilityPolicy.RELIABLE,
+        reliability=ReliabilityPolicy.BEST_EFFORT
+        if args.best_effort
+        else ReliabilityPolicy.RELIABLE,
         durability=DurabilityPolicy.TRANSIENT_LOCAL,  # matches volatile and transient readers
     )
     msg_type, make = (
@@ -97,12 +103,13 @@ def main() -> None:
         )
     )
     pub = node.create_publisher(msg_type, args.topic, qos)
-    wait_for_readers(node, pub, args)
-    for k in range(args.count):
-        pub.publish(make(k, now[0]))
-    if not pub.wait_for_all_acked(Duration(seconds=args.match_timeout)):
-        raise SystemExit(f"intruder: {args.topic}: the readers did not acknowledge the burst")
-    sent = args.count
+    if not args.best_effort:
+        wait_for_readers(node, pub, args)
+        for k in range(args.count):
+            pub.publish(make(k, now[0]))
+        if not pub.wait_for_all_acked(Duration(seconds=args.match_timeout)):
+            raise SystemExit(f"intruder: {args.topic}: the readers did not acknowledge them")
+    sent = 0 if args.best_effort else args.count
     signal_node = rclpy.create_node("intruder_sent")  # los_graph --wait-for-node starts now
     try:
         while rclpy.ok():
@@ -114,7 +121,8 @@ def main() -> None:
                 rclpy.spin_once(node, timeout_sec=max(0.0, end - time.monotonic()))
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    print(json.dumps({"before_start": args.count, "sent": sent}), flush=True)
+    before = 0 if args.best_effort else args.count
+    print(json.dumps({"before_start": before, "sent": sent}), flush=True)
     signal_node.destroy_node()
     node.destroy_node()
     rclpy.try_shutdown()

@@ -39,10 +39,12 @@ INTRUDER = Path(__file__).with_name("intruder.py")
 COUNT = 200
 
 
-def start_intruder(domain_id: int, kind: str, topic: str, subscribers: int) -> subprocess.Popen:
+def start_intruder(
+    domain_id: int, kind: str, topic: str, subscribers: int, *extra: str
+) -> subprocess.Popen:
     return subprocess.Popen(
         [sys.executable, str(INTRUDER), kind, topic, "--count", str(COUNT)]
-        + ["--subscribers", str(subscribers)],
+        + ["--subscribers", str(subscribers), *extra],
         env=ros_env(domain_id),
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
@@ -117,6 +119,22 @@ def test_an_intruder_changes_nothing_and_is_counted_and_named(
     else:
         assert result["robot"]["commands_rejected"] == "0"
         assert result["robot"]["commands_superseded"] == "0"
+
+
+def test_an_intruder_that_never_matches_does_not_hold_the_start(tmp_path, domain_id):
+    """A best-effort publisher on sensor_1/detections is in the graph but never matches the
+    observer's reliable reader. The observer counts only its allowed publishers when it
+    checks that its inputs are matched, so it announces itself and the run starts and ends
+    as offline (before, it waited for the intruder's match for ever)."""
+    intruder = start_intruder(domain_id, "detections", "sensor_1/detections", 1, "--best-effort")
+    try:
+        out, result = run_lockstep(tmp_path, domain_id, "6.4", "--wait-for-node", "intruder_sent")
+    finally:
+        sent = intruder_sent(intruder)
+    assert out.returncode == 0, out.stderr
+    assert_equals_offline(result, scenarios.load("6.4"))
+    print(f"intruder: {sent}; observer foreign_messages {result['observer']['foreign_messages']}")
+    assert sent["sent"] > 0 and result["observer"]["foreign_messages"] == "0"
 
 
 def observer_params_file(tmp_path: Path) -> str:
@@ -249,8 +267,10 @@ def test_a_second_graph_with_the_same_node_names_is_refused_before_it_starts(
     tmp_path, domain_id, probe
 ):
     """Two graphs with the same node names in one domain cannot be told apart by name: the
-    second los_graph sees the first one's nodes and starts none of its own (one line, exit
-    status not 0); the first run is undisturbed (equal to the offline simulator)."""
+    second los_graph finds the domain's lock of the first on this host and starts none of
+    its nodes (one line, exit status not 0); the first run is undisturbed (equal to the
+    offline simulator). (Nodes of these names started otherwise are looked for in the graph:
+    test_launcher_phases.)"""
     from rosgraph_msgs.msg import Clock
 
     seen = {"t": -1.0}
@@ -279,10 +299,9 @@ def test_a_second_graph_with_the_same_node_names_is_refused_before_it_starts(
         out, err = finish(first, 300)
     print(second.stderr)
     assert second.returncode != 0
-    # The nodes of the first graph it saw first (its monitor, its processes), named.
-    assert re.search(
-        r"another graph runs in ROS_DOMAIN_ID=\d+: /\w+.* already there", second.stderr
-    )
+    # The first launcher holds the domain's lock on this host: refused at once, whatever the
+    # load (discovery need not have shown the first graph's nodes yet).
+    assert re.search(r"another los_graph runs in ROS_DOMAIN_ID=\d+ on this host", second.stderr)
     assert not (tmp_path / "second" / "observer.log").exists()  # no process was started
     assert first.returncode == 0, err
     assert_equals_offline(read_result(tmp_path / "first", out + err), scenarios.load("6.4"))

@@ -785,3 +785,36 @@ def test_the_table_names_the_corruption_and_the_sensor_left_out(scenario_6_4):
     assert "health sensor_1" not in table
     assert "  observer sensors disagreeing        target: sensor_1, sensor_2" in table
     assert "faults injected                     sensor_2 corrupted (offset) 5-25 s" in table
+
+
+def test_a_second_launcher_in_the_same_domain_is_refused_by_the_domain_lock(
+    scenario_6_4, tmp_path, monkeypatch
+):
+    import tempfile
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    plan = make_plan(scenario_6_4)  # ROS_DOMAIN_ID=61 (LOCAL)
+    held = len(session._HELD)
+    try:
+        assert session.hold_domain(plan) == ""
+        assert session.hold_domain(plan) == (
+            "another los_graph runs in ROS_DOMAIN_ID=61 on this host (it holds "
+            f"{tmp_path / 'los_graph_domain_61.lock'}); use another ROS_DOMAIN_ID"
+        )
+        other = make_plan(scenario_6_4, environ={**LOCAL, "ROS_DOMAIN_ID": "62"})
+        assert session.hold_domain(other) == ""  # another domain is free
+    finally:
+        while len(session._HELD) > held:
+            session._HELD.pop().close()
+
+
+def test_nodes_of_these_names_in_the_graph_are_a_conflict(scenario_6_4):
+    plan = make_plan(scenario_6_4, "--no-record")
+    monitor = FakeMonitor(FakeClock(step=0.1))
+    ours = {name: 0 for launch in plan.nodes for name in launch.node_names}
+    monitor.nodes = ["/viewer"]
+    assert session._conflict(monitor, plan, ours) == ""
+    monitor.nodes = ["/viewer", "/observer", "/sensor_1"]
+    assert session._conflict(monitor, plan, ours).startswith(
+        "another graph runs in ROS_DOMAIN_ID=61: /observer, /sensor_1 already there"
+    )

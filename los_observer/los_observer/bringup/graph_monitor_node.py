@@ -26,6 +26,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from los_interfaces_py import topics
+from los_interfaces_py.allow_list import qualify
 from los_interfaces_py.allowed_publishers import AllowedPublishers
 from los_interfaces_py.conversions import NS_PER_S, ConversionError, state_from_odometry
 from los_interfaces_py.lockstep_participant import LockstepParticipant
@@ -216,7 +217,7 @@ class GraphMonitorNode(Node):
                 continue
             for key, value in report.items():
                 kind, _, topic = key.partition(" ")
-                count = self.count_subscribers if kind == "pub" else self.count_publishers
+                count = self.count_subscribers if kind == "pub" else self._table_publishers
                 seen = count(topic)
                 if int(value) < seen:
                     missing.append(
@@ -224,6 +225,19 @@ class GraphMonitorNode(Node):
                         + ("readers" if kind == "pub" else "writers")
                     )
         return missing
+
+    def _table_publishers(self, topic: str) -> int:
+        """The graph's publishers of ``topic`` that its readers take messages from: the
+        topic table's publisher node (the default allow-lists), else every publisher. A
+        foreign publisher that never matches (incompatible QoS) must not hold the start."""
+        every = self.count_publishers(topic)
+        expected = topics.expected_publisher(topic)
+        if expected is None or every <= 1:  # the common case, without a list of endpoints
+            return every
+        return sum(
+            qualify(info.node_namespace, info.node_name) == expected
+            for info in self.get_publishers_info_by_topic(topic)
+        )
 
     def graph_ready(
         self, extra_clock_subscribers: int = 0, clock_subscribers: int | None = None

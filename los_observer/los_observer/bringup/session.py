@@ -109,7 +109,7 @@ def open_session(plan: LaunchPlan) -> Session:
     rclpy.init()
     # Another graph of these node names must not see this one's monitors either (in lockstep
     # they would report to its clock): with one, they stay out of the lockstep.
-    conflict = look_for_another_graph(plan)
+    conflict = hold_domain(plan) or look_for_another_graph(plan)
     monitors = [
         GraphMonitorNode(
             plan.scenario,
@@ -212,6 +212,33 @@ def _conflict(node: Any, plan: LaunchPlan, ours: dict[str, int]) -> str:
         f"{', '.join(twice)} already there (or the remains of a killed run, gone within "
         "about 20 s); use another ROS_DOMAIN_ID"
     )
+
+
+_HELD: list[Any] = []  # the domain lock files this launcher holds, open for its whole life
+
+
+def hold_domain(plan: LaunchPlan) -> str:
+    """ "" once this launcher holds its domain's lock on this host, else why not: another
+    los_graph on this host runs in the domain. Exact, unlike looking at the graph (discovery
+    takes its time; seen: a loaded machine's second launcher saw none of the first's nodes
+    within a second). The lock goes with the process, however it ends."""
+    import fcntl
+    import tempfile
+    from pathlib import Path
+
+    domain = plan.env.get("ROS_DOMAIN_ID", "0")
+    path = Path(tempfile.gettempdir()) / f"los_graph_domain_{domain}.lock"
+    lock = path.open("a")
+    try:
+        fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        lock.close()
+        return (
+            f"another los_graph runs in ROS_DOMAIN_ID={domain} on this host (it holds "
+            f"{path}); use another ROS_DOMAIN_ID"
+        )
+    _HELD.append(lock)
+    return ""
 
 
 def look_for_another_graph(plan: LaunchPlan) -> str:
