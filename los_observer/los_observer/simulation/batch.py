@@ -408,10 +408,9 @@ def simulate_batch(
     width = len(seeds) + (sink is not None)
     motion = make_motion(scenario.target.motion)
     history_limit = None if history_steps is None else max(int(history_steps), 1)
+    recorded = min(scenario.steps, history_limit or scenario.steps)
     buffers = _HistoryBuffers(
-        width,
-        len(scenario.sensors),
-        capacity=min(scenario.steps, history_limit or scenario.steps, 256),
+        width, len(scenario.sensors), capacity=min(recorded, 256), limit=recorded
     )
     capture = CaptureBatch(scenario.observer, scenario.capture_radius, width)
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
@@ -451,9 +450,10 @@ def _result(
 
 class _HistoryBuffers:
     """The BatchHistory arrays, grown along the steps axis as the runs go on (a study whose
-    runs all capture early never holds the scenario's whole duration)."""
+    runs all capture early never holds the scenario's whole duration), to at most ``limit``
+    steps (the steps recorded at most)."""
 
-    def __init__(self, runs: int, n_sensors: int, capacity: int) -> None:
+    def __init__(self, runs: int, n_sensors: int, capacity: int, limit: int) -> None:
         vec, cov = (STATE_DIM,), (STATE_DIM, STATE_DIM)
         self.trailing: dict[
             str, tuple[tuple[int, ...], object, bool]
@@ -487,7 +487,7 @@ class _HistoryBuffers:
         for track in ("target", "robot"):
             self.trailing[f"{track}_local"] = ((n_sensors, *vec), np.nan, True)
             self.trailing[f"{track}_local_cov"] = ((n_sensors, *cov), np.nan, True)
-        self.runs, self.capacity, self.used = runs, 0, 0
+        self.runs, self.capacity, self.used, self.limit = runs, 0, 0, max(limit, 1)
         self.arrays: dict[str, np.ndarray] = {}
         self._grow(max(capacity, 1))
 
@@ -510,13 +510,17 @@ class _HistoryBuffers:
     def reserve(self, k: int) -> None:
         """Make room for step k."""
         if k >= self.capacity:
-            self._grow(2 * self.capacity)
+            self._grow(max(min(2 * self.capacity, self.limit), k + 1))
         self.used = max(self.used, k + 1)
 
     def trimmed(self, runs: int) -> dict[str, np.ndarray]:
-        """The recorded steps of the first ``runs`` rows."""
+        """The recorded steps of the first ``runs`` rows: the arrays themselves where they
+        are all recorded (the buffers are not used after), else copies of their parts."""
+        whole = self.used == self.capacity and runs == self.runs
         return {
-            name: (a[:runs, : self.used] if self.trailing[name][2] else a[: self.used]).copy()
+            name: a
+            if whole
+            else (a[:runs, : self.used] if self.trailing[name][2] else a[: self.used]).copy()
             for name, a in self.arrays.items()
         }
 

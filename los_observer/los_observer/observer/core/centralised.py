@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from los_observer.observer.core import ekf, imm
+from los_observer.observer.core import ekf, imm, linalg
 from los_observer.observer.core.imm import KnownMotion, ModelSet, NcvModel
 
 Array = NDArray[np.float64]
@@ -104,18 +104,18 @@ class CentralisedEKF:
                 )
                 accept[:, a] &= distance <= self.gate
             self.gated += np.sum(usable & ~accept, axis=1)
-        for pattern in np.unique(accept, axis=0):
-            members = np.flatnonzero(np.all(accept == pattern, axis=1))
+        for pattern, members in linalg.patterns(accept):
             if pattern.any():
                 self._stacked_update(members, order[pattern], z)
 
     def _stacked_update(
-        self, members: NDArray[np.int64], sensors: NDArray[np.int64], z: Array
+        self, members: NDArray[np.int64] | slice, sensors: NDArray[np.int64], z: Array
     ) -> None:
         r = np.zeros((2 * len(sensors), 2 * len(sensors)))
         for a, i in enumerate(sensors):
             r[2 * a : 2 * a + 2, 2 * a : 2 * a + 2] = self.noise[i]
-        stacked = z[members][:, sensors].reshape(len(members), 1, -1)
+        picked = z[members][:, sensors]
+        stacked = picked.reshape(picked.shape[0], 1, -1)
         out = ekf.update_full(
             self.xs[members], self.ps[members], stacked, self.positions[sensors], r
         )

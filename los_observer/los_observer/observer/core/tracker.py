@@ -233,34 +233,44 @@ class FusionTracker:
         self.nis[:, on] = np.nan
         self.reference_nis[:, on] = np.nan
         updated = reported[on].nonzero()[0]
-        restart = np.zeros((x.shape[0], len(updated)), dtype=bool)
+        restart = None  # (M, U) the filters taken back at this step; None without a monitor
         if len(updated):
             usable, restart, own = self._check_health(t, dt, known, active, updated, z, (x, p, c))
             # one model: the combined prediction is the model's, linearised once for both
             at_model = own.with_models_axis() if self.models.r == 1 else None
             x, p, mu, factors = self._measurement_updates(
-                active, updated, z, x, p, mu, factors, usable & ~restart, at_model
+                active,
+                updated,
+                z,
+                (x, p, mu, factors),
+                usable if restart is None else usable & ~restart,
+                at_model,
             )
         self.x[:, on], self.p[:, on], self.mu[:, on] = x, p, mu
         self.factors[:, on] = factors
-        self._propagate_cross(active, f, q, factors)
-        for u in np.flatnonzero(restart.any(axis=0)):
-            self._restart_filter(active[updated[u]], z, restart[:, u])
+        self._propagate_cross(active, f, q, self.factors[:, on])
+        if restart is not None:
+            for u in np.flatnonzero(restart.any(axis=0)):
+                self._restart_filter(active[updated[u]], z, restart[:, u])
 
-    def _measurement_updates(self, active, updated, z, x, p, c, factors, usable, linearised):
+    def _measurement_updates(self, active, updated, z, predicted, usable, linearised):
         """The update of the filters ``active[updated]`` that are ``usable`` (M, U) (in the
         fusion): each model's EKF (at ``linearised``, each model's h, H and residual, when
         given), the gate on the combined prediction, the mode probabilities from the models'
-        likelihoods."""
+        likelihoods. ``predicted``: (x, P, mode probabilities, factors) of the filters
+        ``active``; returns them updated (the posterior arrays themselves when every filter
+        was updated in every run)."""
+        x, p, c, factors = predicted
         sensors = active[updated]
         up, at = linalg.whole(updated, len(active)), linalg.whole(sensors, self.n_sensors)
         xu, pu, cu = x[:, up], p[:, up], c[:, up]
         positions, noise = self.positions[at][:, None, None, :], self.noise[at][:, None]
         out = ekf.update_full(xu, pu, z[:, at][:, :, None, :], positions, noise, linearised)
-        nis = self.nis[:, at]
-        passed = nis <= self.gate if self.gate > 0.0 else np.ones(nis.shape, dtype=bool)
-        self.local_gated += np.sum(usable & ~passed, axis=1)
-        accept = passed & usable
+        accept = usable
+        if self.gate > 0.0:
+            passed = self.nis[:, at] <= self.gate
+            self.local_gated += np.sum(usable & ~passed, axis=1)
+            accept = passed & usable
         mu_post = (
             cu
             if self.models.r == 1
@@ -269,6 +279,8 @@ class FusionTracker:
                 imm.gaussian_log_likelihood(ekf.normalised_innovation(out.residual, out.s), out.s),
             )
         )
+        if isinstance(up, slice) and accept.all():
+            return out.x, out.p, mu_post, imm.effective(mu_post, out.factor)
         x, p, c, factors = x.copy(), p.copy(), c.copy(), factors.copy()
         x[:, up] = _where(accept, out.x, xu)
         p[:, up] = _where(accept, out.p, pu)
@@ -281,7 +293,8 @@ class FusionTracker:
         for the gate too) and, with a monitor, against the fused prediction of the other
         sensors in (``reference_nis``); the monitor's verdict. Returns two (M, U): which of the
         filters ``active[updated]`` are in, and which were taken back at this step (their
-        filters, not updated while out, start again from this measurement); and the
+        filters, not updated while out, start again from this measurement; None without a
+        monitor); and the
         linearisation at the combined predictions (``ekf.Linearisation``)."""
         x, p, c = predicted
         sensors = active[updated]
@@ -290,8 +303,7 @@ class FusionTracker:
         own = ekf.linearise(mean, z[:, at], self.positions[at])
         self.nis[:, at] = ekf.linearised_distance(own, cov, self.noise[at])
         if self.health is None:
-            everyone = np.ones((x.shape[0], len(updated)), dtype=bool)
-            return everyone, ~everyone, own
+            return np.ones((x.shape[0], len(updated)), dtype=bool), None, own
         was_in = self.health.healthy[:, sensors].copy()
         posterior = self.combined()  # of the last step: the updates of this one come after
         size = np.zeros(self.nis.shape, dtype=np.int64)
@@ -439,7 +451,7 @@ class FusionTracker:
         weights (M, N), failed (M,)); NaN state and covariance for a run that chose none."""
         runs, d = states.shape[0], states.shape[-1]
         on = linalg.whole(active, self.n_sensors)
-        patterns = list(_patterns(chosen))
+        patterns = list(linalg.patterns(chosen))
         if len(patterns) == 1 and patterns[0][0].all() and isinstance(on, slice):
             # every run fuses every filter (the usual step): the fusion's arrays as they are
             blocks = _blocks(covariances, self.cross, active, active)
@@ -516,16 +528,6 @@ class FusionTracker:
             self.centralised.keep(mask)
 
 
-def _patterns(mask: NDArray[np.bool_]):
-    """(pattern, members) for each distinct row of ``mask`` (M, K): members indexes the runs
-    with that row (``slice(None)`` when every run has it, the usual case)."""
-    if len(mask) and (mask == mask[0]).all():
-        yield mask[0], slice(None)
-        return
-    for pattern in np.unique(mask, axis=0):
-        yield pattern, np.flatnonzero(np.all(mask == pattern, axis=1))
-
-
 #: The health reference's fusion of the other sensors: covariance intersection, consistent
 #: whatever their cross-covariance (the approximate one under IMM mixing is too small, and a
 #: reference more confident than its errors leaves healthy sensors out).
@@ -553,8 +555,8 @@ def _blocks(
 ) -> Array:
     """The block matrix (M, S, S, d, d) of the filters ``chosen`` among ``index``: P_ii from
     ``covariances`` (M, len(index), d, d), P_ij from ``cross`` (M, N, N, d, d)."""
-    sensors = index[chosen]
-    blocks = cross[:, sensors][:, :, sensors].copy()
+    sensors = linalg.whole(index[chosen], cross.shape[1])
+    blocks = cross.copy() if isinstance(sensors, slice) else cross[:, sensors][:, :, sensors]
     for a, c in enumerate(chosen):
         blocks[:, a, a] = covariances[:, c]
     return blocks
