@@ -118,7 +118,7 @@ def update(
 
 def normalised_innovation(residual: Array, s: Array) -> Array:
     """y^T S^-1 y (...,): chi-square with dim(y) degrees of freedom for a consistent filter."""
-    return np.einsum("...i,...i->...", residual, linalg.solve(s, residual[..., None])[..., 0])
+    return linalg.einsum("...i,...i->...", residual, linalg.solve(s, residual[..., None])[..., 0])
 
 
 def innovation_distance(

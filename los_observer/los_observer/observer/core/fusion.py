@@ -57,8 +57,9 @@ def lmv_solve(sigma: NDArray[np.float64], rhs: NDArray[np.float64]) -> NDArray[n
     singular, so any weighting of them there is as good). Each run is solved on its own."""
     runs = sigma.shape[0]
     eig, vec = linalg.eigh(0.5 * (sigma + sigma.mT))
-    cutoff = RCOND * np.abs(eig).max(axis=-1, keepdims=True)
-    well = (eig > cutoff).all(axis=-1)
+    # the reductions of ndarray.max and .all, without their Python wrappers
+    cutoff = RCOND * np.maximum.reduce(np.abs(eig), axis=-1, keepdims=True)
+    well = np.logical_and.reduce(eig > cutoff, axis=-1)
     if well.all():  # the usual case: every run solved at once
         return linalg.solve(sigma, linalg.repeated(rhs, (runs,)))
     out = np.full((runs,) + rhs.shape, np.nan)
@@ -114,7 +115,7 @@ def scalar_weights_batch(sigma: ArrayLike) -> tuple[NDArray[np.float64], NDArray
         solved = np.full((runs, n), np.nan)
         if finite.any():
             solved[finite] = lmv_solve(sigma[finite], np.ones((n, 1)))[..., 0]
-    denominator = solved.sum(axis=1)
+    denominator = np.add.reduce(solved, axis=1)  # solved.sum(axis=1)
     usable = finite & np.isfinite(denominator) & (np.abs(denominator) >= _TINY)
     with np.errstate(invalid="ignore", divide="ignore"):
         weights = solved / denominator[:, None]
@@ -162,7 +163,7 @@ class FusedBatch:
 
 
 def _finite_runs(states: NDArray[np.float64], blocks: NDArray[np.float64]) -> NDArray[np.bool_]:
-    return np.all(np.isfinite(states), axis=(1, 2)) & np.all(
+    return np.logical_and.reduce(np.isfinite(states), axis=(1, 2)) & np.logical_and.reduce(
         np.isfinite(blocks), axis=(1, 2, 3, 4)
     )
 
@@ -174,8 +175,8 @@ def scalar_rule(states: NDArray[np.float64], blocks: NDArray[np.float64]) -> Fus
     weights, usable = scalar_weights_batch(where_runs(finite, trace_matrix(safe), np.nan))
     usable &= finite
     w = where_runs(usable, weights, 0.0)
-    fused_state = np.einsum("ma,mab->mb", w, where_runs(finite, states, 0.0))
-    cov = np.einsum("mi,mj,mijab->mab", w, w, safe)
+    fused_state = linalg.einsum("ma,mab->mb", w, where_runs(finite, states, 0.0))
+    cov = linalg.einsum("mi,mj,mijab->mab", w, w, safe)
     return FusedBatch(fused_state, 0.5 * (cov + cov.mT), weights, ~usable)
 
 

@@ -16,7 +16,7 @@ keeps the buffer size of import time, which float64 gufuncs without casts do not
 from __future__ import annotations
 
 import functools
-from typing import Any, cast
+from typing import Any, TypeVar, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -28,6 +28,11 @@ except ImportError:  # pragma: no cover - another numpy layout: the public funct
     _umath_linalg = None
 _extobj_contextvar: Any
 _make_extobj: Any
+einsum: Any
+try:  # what np.einsum calls without ``optimize`` (the same C function, without the wrappers)
+    from numpy._core.multiarray import c_einsum as einsum
+except ImportError:  # pragma: no cover - another numpy layout: np.einsum itself
+    einsum = np.einsum
 try:  # what np.errstate sets: numpy's error state in a context variable
     from numpy._core.umath import _extobj_contextvar, _make_extobj
 except ImportError:  # pragma: no cover - another numpy layout: np.errstate itself
@@ -97,7 +102,10 @@ def eigh(a: Array) -> tuple[Array, Array]:
     )
 
 
-def frozen(a: Array) -> Array:
+_Frozen = TypeVar("_Frozen", bound=np.ndarray)
+
+
+def frozen(a: _Frozen) -> _Frozen:
     """``a`` made read-only: a constant kept across steps (a model's matrices, an identity)."""
     a.setflags(write=False)
     return a

@@ -167,6 +167,7 @@ class FusionTracker:
         self.last_time: float | None = None
         self.local_gated = np.zeros(runs, dtype=np.int64)
         self.fusion_failures = np.zeros(runs, dtype=np.int64)
+        self._everyone = linalg.frozen(np.ones((runs, n), dtype=bool))  # ``in_fusion``
 
     @property
     def n_sensors(self) -> int:
@@ -183,9 +184,12 @@ class FusionTracker:
 
     @property
     def in_fusion(self) -> NDArray[np.bool_]:
-        """(M, N): the sensors each run fuses (all without a health monitor)."""
+        """(M, N): the sensors each run fuses (all without a health monitor: then one read-only
+        array, kept while the runs stay)."""
         if self.health is None:
-            return np.ones(self.nis.shape, dtype=bool)
+            if self._everyone.shape != self.nis.shape:
+                self._everyone = linalg.frozen(np.ones(self.nis.shape, dtype=bool))
+            return self._everyone
         return self.health.healthy
 
     def combined(self) -> tuple[Array, Array]:
@@ -539,8 +543,9 @@ REFERENCE_PRECISION = 0.1
 
 def _mode(weights: Array, mu: Array) -> Array:
     """The mode probabilities (M, r) of a fusion: the filters' (M, A, r) by their weights."""
-    mode = np.einsum("mi,mir->mr", np.clip(weights, 0.0, None), mu)
-    return mode / np.maximum(mode.sum(axis=1, keepdims=True), 1e-300)
+    # np.clip(weights, 0, None) and mode.sum(...) as the ufuncs they call
+    mode = linalg.einsum("mi,mir->mr", np.maximum(weights, 0.0), mu)
+    return mode / np.maximum(np.add.reduce(mode, axis=1, keepdims=True), 1e-300)
 
 
 def _where(keep: NDArray[np.bool_], new: Array, old: Array) -> Array:
