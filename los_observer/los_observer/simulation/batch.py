@@ -108,19 +108,34 @@ def effect_steps(
     )
 
 
-def _sensor_noise(scenario: Scenario, run_seeds: Sequence[int | None], steps: int) -> list[Array]:
-    """Per sensor, (M, reports, 2 objects, 2) standard normals: the draws each run's
-    RangeBearingSensor makes, in its order (target then robot at every report)."""
-    noise = []
-    for spec in scenario.sensors:
-        reports = len(range(0, steps, scenario.sensor_period_steps(spec)))
-        draws = np.empty((len(run_seeds), reports, 2, 2))
-        for m, run_seed in enumerate(run_seeds):
-            draws[m] = np.random.default_rng(sensor_seed(spec.seed, run_seed)).standard_normal(
-                (reports, 2, 2)
+class _SensorNoise:
+    """Per sensor, the standard normals (2 objects, 2) of each report that every run's
+    RangeBearingSensor draws, in its order (target then robot at every report), drawn in
+    blocks of ``BLOCK`` reports as the runs reach them: a generator's draws in blocks are its
+    draws at once, bit for bit, and runs that stop early never draw the rest."""
+
+    BLOCK = 256
+
+    def __init__(self, scenario: Scenario, run_seeds: Sequence[int | None]) -> None:
+        self.generators = [
+            [np.random.default_rng(sensor_seed(spec.seed, s)) for s in run_seeds]
+            for spec in scenario.sensors
+        ]
+        self.blocks: list[list[Array]] = [[] for _ in scenario.sensors]
+
+    def draw(self, i: int, report: int) -> Array:
+        """(M, 2, 2): sensor i's normals of its report ``report`` for every running run."""
+        block, within = divmod(report, self.BLOCK)
+        blocks = self.blocks[i]
+        while len(blocks) <= block:
+            blocks.append(
+                np.stack([g.standard_normal((self.BLOCK, 2, 2)) for g in self.generators[i]])
             )
-        noise.append(draws)
-    return noise
+        return blocks[block][:, within]
+
+    def keep(self, mask: NDArray[np.bool_]) -> None:
+        self.generators = [[g for g, kept in zip(gs, mask) if kept] for gs in self.generators]
+        self.blocks = [[b[mask] for b in blocks] for blocks in self.blocks]
 
 
 class _Runs:
@@ -137,8 +152,9 @@ class _Runs:
         runs = len(seeds)
         self.scenario = scenario
         self.live = np.arange(runs)  # original indices of the running runs
+        self.whole = True  # live is still arange(runs): its rows are a slice
         self.observer = Observer(ObserverConfig.from_scenario(scenario), with_centralised, runs)
-        self.noise = _sensor_noise(scenario, seeds, scenario.steps)
+        self.noise = _SensorNoise(scenario, seeds)
         self.jitter_rng = [
             np.random.default_rng([0 if s is None else int(s), int(link_seed)]) for s in seeds
         ]
@@ -150,11 +166,17 @@ class _Runs:
         self.periods = [scenario.sensor_period_steps(s) for s in scenario.sensors]
         self.corruptors = _corruptors(scenario, seeds, corruptions or {})
 
+    @property
+    def rows(self) -> slice | NDArray[np.int64]:
+        """What selects the running runs' rows of the history: ``live``, as a slice while
+        that is every run (a slice writes without fancy indexing)."""
+        return slice(0, len(self.live)) if self.whole else self.live
+
     def keep(self, mask: NDArray[np.bool_]) -> None:
-        self.live = self.live[mask]
+        self.live, self.whole = self.live[mask], False
         self.xy, self.heading = self.xy[mask], self.heading[mask]
         self.has_command, self.applied_from = self.has_command[mask], self.applied_from[mask]
-        self.noise = [draws[mask] for draws in self.noise]
+        self.noise.keep(mask)
         for corruptor in self.corruptors.values():
             corruptor.keep(mask)
         self.jitter_rng = [g for g, kept in zip(self.jitter_rng, mask) if kept]
@@ -185,7 +207,7 @@ def _detections(
     z_target, z_robot = np.zeros((m, n, 2)), np.zeros((m, n, 2))
     for i, spec in enumerate(scenario.sensors):
         if reported[i]:
-            draw = runs.noise[i][:, k // periods[i]]
+            draw = runs.noise.draw(i, k // periods[i])
             truth = np.broadcast_to(range_bearing(target_true[[X, Y]], spec.position), (m, 2))
             z_target[:, i] = noisy_range_bearing(
                 truth, draw[:, 0], spec.sigma_range, spec.sigma_bearing
@@ -258,7 +280,7 @@ def _apply_due(runs: _Runs, k: int) -> None:
 
 
 def _record(rows: dict, runs: _Runs, k: int, step: ObserverBatchStep, target_xy: Array) -> None:
-    live = runs.live
+    live = runs.rows
     for name, estimate in (("target", step.target), ("robot", step.robot)):
         if estimate is None:
             continue
@@ -317,7 +339,7 @@ def _step(
 ) -> None:
     """One sample step of every running run (``sink``: see ``_kept``)."""
     scenario = runs.scenario
-    t, ts, live = k * scenario.sample_time, scenario.sample_time, runs.live
+    t, ts, live = k * scenario.sample_time, scenario.sample_time, runs.rows
     rows["active"][live, k] = True
     target_true = motion.state(t).as_state_vector()
     rows["target_true"][k] = target_true
@@ -327,7 +349,7 @@ def _step(
     step = runs.observer.step(t, z_target, z_robot, reported, reported)
     commanded = _command(runs, t, target_true, robot_true, step)
     if commanded is not None:
-        n_delay, m = scenario.delay.steps, len(live)
+        n_delay, m = scenario.delay.steps, len(runs.live)
         u = (
             np.array([g.uniform(-jitter, jitter) for g in runs.jitter_rng])
             if jitter > 0.0 and n_delay > 0
@@ -341,7 +363,7 @@ def _step(
     target_xy = target_true[[X, Y]]
     _record(rows, runs, k, step, target_xy)
     if k == 0:
-        capture.add(t, target_xy, runs.xy, live)
+        capture.add(t, target_xy, runs.xy, runs.live)
     now = _advance_and_capture(runs, capture, t, motion.state(t + ts).as_state_vector()[[X, Y]])
     if now.any():
         runs.keep(_kept(runs, now, sink))
@@ -448,6 +470,11 @@ def _result(
     )
 
 
+#: The history buffers' growth factor: each growth fills the new arrays and copies the old, so
+#: few large steps cost less (6.3a's 600 steps of history: 256 -> 600, not 256 -> 512 -> 600).
+GROWTH = 4
+
+
 class _HistoryBuffers:
     """The BatchHistory arrays, grown along the steps axis as the runs go on (a study whose
     runs all capture early never holds the scenario's whole duration), to at most ``limit``
@@ -510,7 +537,7 @@ class _HistoryBuffers:
     def reserve(self, k: int) -> None:
         """Make room for step k."""
         if k >= self.capacity:
-            self._grow(max(min(2 * self.capacity, self.limit), k + 1))
+            self._grow(max(min(GROWTH * self.capacity, self.limit), k + 1))
         self.used = max(self.used, k + 1)
 
     def trimmed(self, runs: int) -> dict[str, np.ndarray]:
