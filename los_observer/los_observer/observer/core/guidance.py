@@ -113,8 +113,8 @@ def los_heading_batch(
     else:
         heading = sigma_robot + math.pi - np.arcsin(clipped)  # (26)
     valid = (
-        np.all(np.isfinite(target), axis=1)
-        & np.all(np.isfinite(robot), axis=1)
+        np.logical_and.reduce(np.isfinite(target), axis=1)  # np.all, without its wrappers
+        & np.logical_and.reduce(np.isfinite(robot), axis=1)
         & (range_target > AT_OBSERVER_RADIUS)
         & bool(math.isfinite(correction_gain))
     )

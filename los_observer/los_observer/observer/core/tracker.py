@@ -233,7 +233,7 @@ class FusionTracker:
         c, x0, p0 = imm.mix(self.mu[:, on], self.models.markov(dt), self.x[:, on], self.p[:, on])
         x, p, f, q = self.models.predict(x0, p0, dt, known)
         f, q = imm.effective(c, f), imm.effective(c, q)  # before self.mu changes (c may view it)
-        mu, factors = c, linalg.repeated(linalg.identity(self.models.dim), x.shape[:-2])
+        mu, factors = c, linalg.identity(self.models.dim)  # I - K H of a filter not updated
         self.nis[:, on] = np.nan
         self.reference_nis[:, on] = np.nan
         updated = reported[on].nonzero()[0]
@@ -246,7 +246,7 @@ class FusionTracker:
                 active,
                 updated,
                 z,
-                (x, p, mu, factors),
+                (x, p, mu),
                 usable if restart is None else usable & ~restart,
                 at_model,
             )
@@ -261,10 +261,10 @@ class FusionTracker:
         """The update of the filters ``active[updated]`` that are ``usable`` (M, U) (in the
         fusion): each model's EKF (at ``linearised``, each model's h, H and residual, when
         given), the gate on the combined prediction, the mode probabilities from the models'
-        likelihoods. ``predicted``: (x, P, mode probabilities, factors) of the filters
-        ``active``; returns them updated (the posterior arrays themselves when every filter
-        was updated in every run)."""
-        x, p, c, factors = predicted
+        likelihoods. ``predicted``: (x, P, mode probabilities) of the filters ``active``;
+        returns them updated and the factors I - K H (the posterior arrays themselves when
+        every filter was updated in every run)."""
+        x, p, c = predicted
         sensors = active[updated]
         up, at = linalg.whole(updated, len(active)), linalg.whole(sensors, self.n_sensors)
         xu, pu, cu = x[:, up], p[:, up], c[:, up]
@@ -285,7 +285,8 @@ class FusionTracker:
         )
         if isinstance(up, slice) and accept.all():
             return out.x, out.p, mu_post, imm.effective(mu_post, out.factor)
-        x, p, c, factors = x.copy(), p.copy(), c.copy(), factors.copy()
+        x, p, c = x.copy(), p.copy(), c.copy()
+        factors = linalg.repeated(linalg.identity(x.shape[-1]), x.shape[:-2])
         x[:, up] = _where(accept, out.x, xu)
         p[:, up] = _where(accept, out.p, pu)
         c[:, up] = _where(accept, mu_post, cu)
@@ -409,6 +410,8 @@ class FusionTracker:
         v0^2). The position errors come from independent sensor noise and are uncorrelated. A
         filter started later than others gets P_ij = 0 with them (an approximation).
         """
+        if self.started.all():  # the usual step: every filter runs
+            return
         starting = np.flatnonzero(reported & ~self.started)
         if not len(starting):
             return
