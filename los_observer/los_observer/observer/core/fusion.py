@@ -108,13 +108,14 @@ def scalar_weights_batch(sigma: ArrayLike) -> tuple[NDArray[np.float64], NDArray
     sum(lambda) = 1; a run whose Sigma is not finite or gives no weights is not usable."""
     sigma = np.asarray(sigma, dtype=float)
     runs, n = sigma.shape[0], sigma.shape[-1]
-    finite = np.isfinite(sigma).all(axis=(1, 2))
+    finite = np.logical_and.reduce(np.isfinite(sigma), axis=(1, 2))  # .all(axis=(1, 2))
+    e = linalg.ones_column(n)
     if finite.all():
-        solved = lmv_solve(sigma, np.ones((n, 1)))[..., 0]
+        solved = lmv_solve(sigma, e)[..., 0]
     else:
         solved = np.full((runs, n), np.nan)
         if finite.any():
-            solved[finite] = lmv_solve(sigma[finite], np.ones((n, 1)))[..., 0]
+            solved[finite] = lmv_solve(sigma[finite], e)[..., 0]
     denominator = np.add.reduce(solved, axis=1)  # solved.sum(axis=1)
     usable = finite & np.isfinite(denominator) & (np.abs(denominator) >= _TINY)
     with np.errstate(invalid="ignore", divide="ignore"):

@@ -117,6 +117,12 @@ def identity(d: int) -> Array:
     return frozen(np.eye(d))
 
 
+@functools.lru_cache(maxsize=16)
+def ones_column(n: int) -> Array:
+    """The n x 1 column of ones, read-only."""
+    return frozen(np.ones((n, 1)))
+
+
 def repeated(a: Array, lead: tuple[int, ...]) -> Array:
     """A new (lead..., *a.shape) array of copies of ``a`` (``np.broadcast_to(a, ...).copy()``
     without broadcast_to's iterator set-up)."""
