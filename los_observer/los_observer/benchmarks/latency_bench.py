@@ -4,6 +4,7 @@ through the real graph at zero injected delay, against the floor of one relay ho
     los_bench_latency                        # 6.2a, n = 0, rate x1, until capture
                                              # (45 s sim at most)
     los_bench_latency --scenario 6.4 --rate 2 --time-limit 30
+    los_bench_latency --executors            # one relay hop per rclpy executor (no graph)
 
 It runs ``los_graph SCENARIO --delay-steps 0 --no-record`` (every node its own process, sim time)
 and, in this process, a probe node (benchmarks.probe) that notes the wall-clock arrival
@@ -59,7 +60,41 @@ def build_parser() -> argparse.ArgumentParser:
         "--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: the environment's)"
     )
     parser.add_argument("--keep", type=Path, default=None, help="keep the run folder here")
+    parser.add_argument(
+        "--executors",
+        action="store_true",
+        help="instead of the graph: one relay hop spun by each rclpy executor, side by side "
+        "(benchmarks.executor_bench)",
+    )
+    parser.add_argument(
+        "--pings", type=int, default=300, help="--executors: pings per executor and round"
+    )
     return parser
+
+
+def run_executors(args: argparse.Namespace, argv) -> int:
+    """--executors: the relay hop per executor (executor_bench), printed as one table."""
+    from los_observer.benchmarks import executor_bench
+
+    env = common.ros_environment(args.domain_id)
+    domain = int(env.get("ROS_DOMAIN_ID", "0"))
+    try:
+        times = executor_bench.compare(env, domain, args.pings, args.ping_hz)
+    except RuntimeError as error:
+        print(f"{PROG}: error: {error}", file=sys.stderr)
+        return 3
+    lines = [
+        common.header(
+            f"{PROG}: one relay hop (ping -> relay -> pong) per rclpy executor",
+            common.command_line(PROG, argv),
+        ),
+        f"{args.pings} pings per executor and round at {args.ping_hz:g} Hz, two rounds "
+        "(single, gid, events, then back); the probe spins a SingleThreadedExecutor.",
+        "",
+        *executor_bench.table(times, args.pings),
+    ]
+    print("\n".join(lines), flush=True)
+    return 0
 
 
 def row(label: str, values_s: list[float]) -> list[str]:
@@ -169,8 +204,11 @@ def main(argv: list[str] | None = None) -> int:
     except scenarios.ScenarioError as error:
         print(f"{PROG}: error: {error}", file=sys.stderr)
         return 2
+    if args.pings < 1 or not (args.ping_hz > 0 and math.isfinite(args.ping_hz)):
+        print(f"{PROG}: error: --pings must be >= 1 and --ping-hz > 0", file=sys.stderr)
+        return 2
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    return run(args, argv)
+    return run_executors(args, argv) if args.executors else run(args, argv)
 
 
 if __name__ == "__main__":
