@@ -312,6 +312,7 @@ INVALID_OPTIONS = [
     ("los_evaluate-delays", "los_evaluate", ["6.4", "--delays", "-1"], "--delays"),
     ("los_bench_observer-steps", "los_bench_observer", ["--steps", "0"], "--steps"),
     ("los_bench_latency-rate", "los_bench_latency", ["--rate", "-1"], "--rate"),
+    ("los_bench_latency-pings", "los_bench_latency", ["--executors", "--pings", "0"], "--pings"),
     ("los_bench_rate-repeats", "los_bench_rate", ["--repeats", "0"], "--repeats"),
     ("los_bench_rate-start", "los_bench_rate", ["--start", "-1"], "start"),
     ("los_bench_scale-groups", "los_bench_scale", ["--groups", "0"], "--groups"),
