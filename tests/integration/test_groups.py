@@ -36,32 +36,29 @@ GROUP_TOPICS = [
 ]
 
 
-def test_two_groups_capture_each_in_its_namespace(tmp_path, domain_id):
+def run_groups(tmp_path, domain_id, groups: int, *extra: str, timeout: float = 300):
+    """``los_graph 6.4 --groups K --rate max`` to its end: (its stdout, result.json, run dir)."""
     exe = find_executable("los_graph")
     assert exe, "los_graph is not installed"
     run_dir = tmp_path / "run"
     out = subprocess.run(
-        [
-            exe,
-            "6.4",
-            "--groups",
-            "2",
-            "--rate",
-            "max",
-            "--run-dir",
-            str(run_dir),
-            "--quiet",
-        ],
+        [exe, "6.4", "--groups", str(groups), "--rate", "max", *extra]
+        + ["--run-dir", str(run_dir), "--quiet"],
         env=ros_env(domain_id),
         capture_output=True,
         text=True,
-        timeout=300,
+        timeout=timeout,
         cwd=tmp_path,
     )
     print(out.stdout)
     assert (run_dir / "result.json").is_file(), out.stdout + out.stderr
     result = json.loads((run_dir / "result.json").read_text())
     assert out.returncode == 0, out.stdout + out.stderr
+    return out.stdout, result, run_dir
+
+
+def test_two_groups_capture_each_in_its_namespace(tmp_path, domain_id):
+    _, result, run_dir = run_groups(tmp_path, domain_id, 2)
     assert result["groups"] == 2 and set(result["group_results"]) == {"g1", "g2"}
 
     scenario = scenarios.load("6.4")
@@ -109,26 +106,11 @@ def test_two_groups_capture_each_in_its_namespace(tmp_path, domain_id):
 
 def test_eight_groups_run_one_process_each_and_all_capture(tmp_path, domain_id):
     """K = 8 is 51 DDS participants with one process per node, past the 32 that LOCALHOST
-    discovery joins; los_graph then starts one group_host per group (10 processes). Still in
-    lockstep, every group equals the offline simulator, and each group's nodes are separate
-    nodes in its namespace (each logs under its own name)."""
-    exe = find_executable("los_graph")
-    assert exe, "los_graph is not installed"
-    run_dir = tmp_path / "run"
-    out = subprocess.run(
-        [exe, "6.4", "--groups", "8", "--rate", "max", "--no-record"]
-        + ["--run-dir", str(run_dir), "--quiet"],
-        env=ros_env(domain_id),
-        capture_output=True,
-        text=True,
-        timeout=600,
-        cwd=tmp_path,
-    )
-    print(out.stdout)
-    assert (run_dir / "result.json").is_file(), out.stdout + out.stderr
-    result = json.loads((run_dir / "result.json").read_text())
-    assert out.returncode == 0, out.stdout + out.stderr
-    assert "8 groups, 9 processes, lockstep" in out.stdout
+    discovery joins; los_graph then starts one group_host per group (with sim_clock, 9
+    processes). Still in lockstep, every group equals the offline simulator, and each group's
+    nodes are separate nodes in its namespace (each logs under its own name)."""
+    stdout, result, run_dir = run_groups(tmp_path, domain_id, 8, "--no-record", timeout=600)
+    assert "8 groups, 9 processes, lockstep" in stdout
     hosts = [f"g{i}/group_host" for i in range(1, 9)]
     assert sorted(result["processes"]) == sorted([*hosts, "sim_clock", "los_graph"])
     offline = simulate(scenarios.load("6.4"))

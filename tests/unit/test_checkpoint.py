@@ -66,7 +66,7 @@ def test_a_restored_observer_continues_exactly_as_the_one_that_wrote_it(tmp_path
         assert a_h == b_h
 
 
-def test_a_checkpoint_is_refused_for_another_configuration_an_older_first_stamp_or_age():
+def test_a_checkpoint_is_refused_for_another_configuration_an_older_first_stamp_an_age_or_origin():
     config = ObserverConfig.from_scenario(scenarios.load("6.4"))
     observer = Observer(config, with_centralised=False)
     cp = checkpoints.capture(observer, ORIGIN, ORIGIN + 10**10)
@@ -79,6 +79,12 @@ def test_a_checkpoint_is_refused_for_another_configuration_an_older_first_stamp_
     assert "not before the first" in checkpoints.resume_problem(cp, config, ORIGIN, max_age)
     late = ORIGIN + 10**10 + 6 * 10**9
     assert "more than 5 s" in checkpoints.resume_problem(cp, config, late, max_age)
+    # An observer whose time origin is fixed already resumes only a checkpoint of that origin.
+    first = ORIGIN + 10**10 + 5 * 10**8
+    assert checkpoints.resume_problem(cp, config, first, max_age, ORIGIN) is None
+    assert "time_origin differs" in checkpoints.resume_problem(
+        cp, config, first, max_age, ORIGIN + 1
+    )
 
 
 def test_a_file_that_is_no_checkpoint_is_a_checkpoint_error(tmp_path):

@@ -472,11 +472,12 @@ class ObserverNode(Node):
         """Continue the checkpoint's tracks, or say why not (then they start again)."""
         self._to_resume = None
         problem = checkpoints.resume_problem(
-            checkpoint, self.config, first_stamp, self.checkpoint_max_age_ns
+            checkpoint,
+            self.config,
+            first_stamp,
+            self.checkpoint_max_age_ns,
+            self.assembler.origin_ns,
         )
-        origin = self.assembler.origin_ns
-        if problem is None and origin is not None and origin != checkpoint.origin_ns:
-            problem = "its time_origin differs from this observer's"
         if problem is None:
             try:
                 checkpoints.restore(self.observer, checkpoint)

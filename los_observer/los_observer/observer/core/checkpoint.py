@@ -102,12 +102,19 @@ def restore(observer: Observer, checkpoint: Checkpoint) -> None:
 
 
 def resume_problem(
-    checkpoint: Checkpoint, config: ObserverConfig, first_stamp_ns: int, max_age_ns: int
+    checkpoint: Checkpoint,
+    config: ObserverConfig,
+    first_stamp_ns: int,
+    max_age_ns: int,
+    origin_ns: int | None = None,
 ) -> str | None:
-    """Why ``checkpoint`` must not be resumed from for a first detection at ``first_stamp_ns``;
-    None when it can."""
+    """Why ``checkpoint`` must not be resumed from for a first detection at ``first_stamp_ns``
+    by an observer whose time origin is ``origin_ns`` (None: not fixed yet, it takes the
+    checkpoint's); None when it can."""
     if checkpoint.fingerprint != fingerprint(config):
         return "written by an observer of another configuration (scenario, sensors, estimator)"
+    if origin_ns is not None and origin_ns != checkpoint.origin_ns:
+        return "its time_origin differs from this observer's"
     age = first_stamp_ns - checkpoint.stamp_ns
     if age <= 0:
         return (
