@@ -32,12 +32,24 @@ gets it under its own name, and the observer gets every sensor's subtree next to
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import yaml
 
-from los_interfaces_py.scenario import Scenario, SensorSpec
+from los_interfaces_py.scenario import (
+    MOTION_SETTINGS,
+    OBSERVER_POSITION,
+    DelaySpec,
+    EstimationSpec,
+    GuidanceSpec,
+    RobotSpec,
+    Scenario,
+    SensorSpec,
+    TargetSpec,
+)
+from los_interfaces_py.settings import Setting, row, rows
 
 CLOCK_NODE = "sim_clock"
 TARGET_NODE = "target_sim"
@@ -45,25 +57,76 @@ OBSERVER_NODE = "observer"
 LINK_NODE = "command_link"
 ROBOT_NODE = "robot_sim"
 
-#: Every target-motion parameter the target_sim node declares (the union over motion types);
-#: waypoint ``points`` travel flattened as [x0, y0, x1, y1, ...].
-MOTION_PARAMETER_DEFAULTS: dict[str, Any] = {
-    "centre": [0.0, 0.0],
-    "radius": 10.0,
-    "initial_phase": 0.0,
-    "clockwise": False,
-    "start": [0.0, 0.0],
-    "heading0": 0.0,
-    "amplitude": 0.0,
-    "angular_frequency": 0.0,
-    "heading_rate": 0.0,
-    "heading": 0.0,
-    "points": [0.0, 0.0, 1.0, 0.0],
+#: The spec dataclass of each section of a scenario file (``observer`` is one row).
+_FAMILIES: dict[str, type] = {
+    "target": TargetSpec,
+    "robot": RobotSpec,
+    "estimation": EstimationSpec,
+    "guidance": GuidanceSpec,
+    "delay": DelaySpec,
 }
 
 
-def _flat(points) -> list[float]:
-    return [float(c) for p in points for c in p]
+def scenario_row(path: str) -> Setting:
+    """The row of a scenario key: ``robot.speed``, ``estimation.fusion``, ``sample_time``."""
+    if path == "observer.position":
+        return OBSERVER_POSITION
+    section, _, key = path.rpartition(".")
+    return row(_FAMILIES[section] if section else Scenario, key)
+
+
+def scenario_value(scenario: Scenario, path: str) -> Any:
+    """The value of a scenario key, as the spec holds it."""
+    if path == "observer.position":
+        return scenario.observer
+    value: Any = scenario
+    for part in path.split("."):
+        value = getattr(value, part)
+    return value
+
+
+#: The parameters the nodes take from a scenario: (parameter name, scenario key). Each one's
+#: default, range and description is its scenario row's (``ros_params.scenario_parameters``).
+ESTIMATOR_KEYS: tuple[str, ...] = tuple(s.name for s in rows(EstimationSpec))
+OBSERVER_FROM_SCENARIO: tuple[tuple[str, str], ...] = (
+    ("observer_position", "observer.position"),
+    ("robot_speed", "robot.speed"),
+    ("delay_steps", "delay.steps"),
+    ("predictor", "delay.predictor"),
+    ("correction_gain", "guidance.correction_gain"),
+    ("target_accel_std", "target.process_noise_std"),
+    ("robot_accel_std", "robot.process_noise_std"),
+    *((key, f"estimation.{key}") for key in ESTIMATOR_KEYS),
+)
+ROBOT_FROM_SCENARIO: tuple[tuple[str, str], ...] = (
+    ("start", "robot.start"),
+    ("speed", "robot.speed"),
+    ("max_turn_rate", "robot.max_turn_rate"),
+)
+#: Every target-motion parameter the target_sim node declares: the union over motion types,
+#: each with the types that use it (waypoint ``points`` travel flattened as [x0, y0, ...]).
+MOTION_TYPES_OF: dict[str, tuple[str, ...]] = {}
+for _type, _rows in MOTION_SETTINGS.items():
+    for _row in _rows:
+        MOTION_TYPES_OF[_row.name] = (*MOTION_TYPES_OF.get(_row.name, ()), _type)
+
+
+def motion_settings() -> list[Setting]:
+    """One row per target-motion parameter (the first motion type's), its description prefixed
+    with the types that use it unless every type does (``circle: radius [m]``)."""
+    out = []
+    for name, types in MOTION_TYPES_OF.items():
+        first = next(r for r in MOTION_SETTINGS[types[0]] if r.name == name)
+        if len(types) < len(MOTION_SETTINGS):
+            first = replace(first, description=f"{', '.join(types)}: {first.description}")
+        out.append(first)
+    return out
+
+
+def _from_scenario(scenario: Scenario, mapping: tuple[tuple[str, str], ...]) -> dict[str, Any]:
+    return {
+        name: scenario_row(path).to_ros(scenario_value(scenario, path)) for name, path in mapping
+    }
 
 
 def target_parameters(scenario: Scenario, time_origin: float = 0.0) -> dict[str, Any]:
@@ -74,14 +137,9 @@ def target_parameters(scenario: Scenario, time_origin: float = 0.0) -> dict[str,
         "motion_type": motion.type,
         "speed": motion.speed,
     }
-    for key, value in motion.params.items():
-        if key == "speed":
-            continue
-        if key == "points":
-            value = _flat(value)
-        elif isinstance(value, tuple):
-            value = [float(v) for v in value]
-        params[key] = value
+    for r in MOTION_SETTINGS[motion.type]:
+        if r.name != "speed":
+            params[r.name] = r.to_ros(motion.params[r.name])
     return params
 
 
@@ -89,11 +147,7 @@ def sensor_subtree(sensor: SensorSpec) -> dict[str, Any]:
     """One sensor's parameters, nested under its name in the range_sensor's and the
     observer's parameters (``ros_params.SENSOR_PARAMETERS`` reads them back)."""
     return {
-        "position": [float(v) for v in sensor.position],
-        "sigma_range": sensor.sigma_range,
-        "sigma_bearing": sensor.sigma_bearing,
-        "rate": sensor.rate,
-        "seed": sensor.seed,
+        r.name: r.to_ros(getattr(sensor, r.name)) for r in rows(SensorSpec) if r.name != "name"
     }
 
 
@@ -107,48 +161,17 @@ def sensor_parameters(scenario: Scenario, index: int, time_origin: float = 0.0) 
     }
 
 
-#: The estimator's settings beyond the paper, as the observer node's parameters of the same names.
-ESTIMATOR_KEYS = (
-    "fusion",
-    "target_model",
-    "robot_model",
-    "turn_rate_std",
-    "mode_sojourn",
-    "initial_turn_rate_std",
-    "imm_accel_std",
-    "commanded_accel_std",
-    "delay_compensation",
-    "health_window",
-    "health_probability",
-    "health_recovery_probability",
-)
-
-
-def estimator_parameters(est: Any) -> dict[str, Any]:
-    """The estimator's settings of an EstimationSpec (``imm_accel_std`` None as 0: the
-    target's)."""
-    values = {key: getattr(est, key) for key in ESTIMATOR_KEYS}
-    values["imm_accel_std"] = 0.0 if est.imm_accel_std is None else float(est.imm_accel_std)
-    return values
+def estimator_parameters(est: EstimationSpec) -> dict[str, Any]:
+    """The estimator's settings of an EstimationSpec, as node parameters (``imm_accel_std``
+    None as 0: the target's)."""
+    return {r.name: r.to_ros(getattr(est, r.name)) for r in rows(EstimationSpec)}
 
 
 def observer_parameters(scenario: Scenario, time_origin: float = 0.0) -> dict[str, Any]:
-    est = scenario.estimation
     return {
         "sample_time": scenario.sample_time,
         "time_origin": time_origin,
-        "observer_position": [float(v) for v in scenario.observer],
-        "robot_speed": scenario.robot.speed,
-        "delay_steps": scenario.delay.steps,
-        "predictor": scenario.delay.predictor,
-        "correction_gain": scenario.guidance.correction_gain,
-        "target_accel_std": scenario.target.process_noise_std,
-        "robot_accel_std": scenario.robot.process_noise_std,
-        "initial_velocity_std": est.initial_velocity_std,
-        "min_sigma_range": est.min_sigma_range,
-        "min_sigma_bearing": est.min_sigma_bearing,
-        "innovation_gate": est.innovation_gate,
-        **estimator_parameters(est),
+        **_from_scenario(scenario, OBSERVER_FROM_SCENARIO),
         "sensors": [s.name for s in scenario.sensors],
         **{s.name: sensor_subtree(s) for s in scenario.sensors},
     }
@@ -170,14 +193,14 @@ def link_parameters(scenario: Scenario) -> dict[str, Any]:
 
 
 def robot_parameters(scenario: Scenario, time_origin: float = 0.0) -> dict[str, Any]:
-    robot = scenario.robot
+    values = _from_scenario(scenario, ROBOT_FROM_SCENARIO)
     return {
         "sample_time": scenario.sample_time,
         "time_origin": time_origin,
-        "start": [float(v) for v in robot.start],
-        "speed": robot.speed,
+        "start": values["start"],
+        "speed": values["speed"],
         "initial_heading": scenario.robot_initial_heading,
-        "max_turn_rate": robot.max_turn_rate if robot.max_turn_rate is not None else 0.0,
+        "max_turn_rate": values["max_turn_rate"],
     }
 
 

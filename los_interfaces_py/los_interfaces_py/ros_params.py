@@ -56,9 +56,10 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 from rclpy.type_support import check_is_valid_msg_type
 
-from los_interfaces_py import timebase
+from los_interfaces_py import params, timebase
 from los_interfaces_py.publisher_gid import GidExecutor
 from los_interfaces_py.scenario import SensorSpec
+from los_interfaces_py.settings import Setting, rows
 from los_interfaces_py.topics import QosSpec
 
 EXIT_INVALID_PARAMETER = 2
@@ -196,14 +197,29 @@ def declare_parameters(node: Node, params: Sequence[Param]) -> dict[str, Any]:
     return values
 
 
+def param_of(setting: Setting, name: str | None = None) -> Param:
+    """The node parameter of a schema row (``settings.Setting``): its default (``ros_default``),
+    range, choices, description and rule, under ``name`` (default: the row's)."""
+    numeric = setting.kind in ("float", "int")
+    return Param(
+        name or setting.name,
+        setting.ros_default(),
+        setting.text,
+        min=setting.low if numeric else None,
+        max=setting.high if numeric else None,
+        choices=setting.choices,
+        check=lambda value: setting.problem(setting.from_ros(value)),
+    )
+
+
+def scenario_parameters(mapping: Sequence[tuple[str, str]]) -> tuple[Param, ...]:
+    """The parameters a node takes from a scenario, ``(parameter, scenario key)`` pairs
+    (``params.OBSERVER_FROM_SCENARIO``), each from its scenario row."""
+    return tuple(param_of(params.scenario_row(path), name) for name, path in mapping)
+
+
 #: The sample grid of every node that stamps or reads samples (``timebase``).
-SAMPLE_TIME = Param(
-    "sample_time",
-    0.1,
-    "sample time T_s [s]; stamps lie on t_k = k T_s of ROS time (> 0, at least 1 ns)",
-    min=0.0,
-    check=timebase.sample_time_problem,
-)
+SAMPLE_TIME = param_of(params.scenario_row("sample_time"))
 TIME_ORIGIN = Param(
     "time_origin",
     -1.0,
@@ -215,20 +231,10 @@ GRID_PARAMETERS = (SAMPLE_TIME, TIME_ORIGIN)
 
 
 # --------------------------------------------------------------------------- sensors
-#: The parameters of one sensor, each under ``<sensor>.``; the observer and the range_sensor
-#: node read them alike. ``seed`` only matters to the range_sensor, which draws the noise.
-SENSOR_PARAMETERS = (
-    Param("position", [0.0, 0.0], "sensor position [x, y] in map [m]", check=point_problem),
-    Param("sigma_range", 0.0, "range noise standard deviation [m]", min=0.0),
-    Param("sigma_bearing", 0.0, "bearing noise standard deviation [rad]", min=0.0),
-    Param(
-        "rate",
-        0.0,
-        "report rate [Hz]; 1/rate must be a whole number of sample times (0: every sample)",
-        min=0.0,
-    ),
-    Param("seed", 0, "seed of the sensor's noise generator (the range_sensor's draws)", min=0),
-)
+#: The parameters of one sensor, each under ``<sensor>.`` (its scenario rows but the name); the
+#: observer and the range_sensor node read them alike. ``seed`` only matters to the
+#: range_sensor, which draws the noise.
+SENSOR_PARAMETERS = tuple(param_of(r) for r in rows(SensorSpec) if r.name != "name")
 #: A sensor name: a node name without namespace (it names the node, its topic and its subtree).
 SENSOR_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
@@ -269,20 +275,13 @@ def declare_sensor(node: Node, name: str, sample_time: float) -> SensorSpec:
     values = declare_parameters(
         node, [replace(p, name=f"{name}.{p.name}") for p in SENSOR_PARAMETERS]
     )
-    value = {p.name: values[f"{name}.{p.name}"] for p in SENSOR_PARAMETERS}
+    value = {r.name: r.from_ros(values[f"{name}.{r.name}"]) for r in rows(SensorSpec)[1:]}
     rate = value["rate"] or 1.0 / sample_time
     try:
         timebase.period_steps(rate, sample_time)
     except timebase.TimeBaseError as error:
         raise ParameterError(f"{name}.rate: {error}") from None
-    return SensorSpec(
-        name,
-        (float(value["position"][0]), float(value["position"][1])),
-        float(value["sigma_range"]),
-        float(value["sigma_bearing"]),
-        float(rate),
-        int(value["seed"]),
-    )
+    return SensorSpec(**{**value, "name": name, "rate": float(rate)})
 
 
 def declare_sensors(

@@ -14,7 +14,7 @@ al. 2018, Section 6) or ``chosen`` (left open by the paper and chosen here).
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
@@ -23,200 +23,105 @@ from typing import Any
 import yaml
 
 from los_interfaces_py import timebase
+from los_interfaces_py.settings import (
+    EXPONENT_FLOAT,
+    REQUIRED,
+    Setting,
+    SettingError,
+    row,
+    rows,
+    setting,
+)
 
 BUNDLED_PACKAGE = "los_interfaces_py"
 BUNDLED_FOLDER = "scenarios"
 DEFAULT_SCENARIO = "6.2a"
 OWN_PREFIX = "hard_"  # the project's own bundled cases: scenarios/hard_<name>.yaml
-#: The chi-square gate on each [range, bearing] innovation y^T S^-1 y (2 dof) is off by default
-#: (0). The NCV filters are too confident for a gate where the model does not follow the motion:
-#: at 18.4 (chi2(2) at 99.99 %) 6.4 captured in 27 of 50 runs; at 100 (about 10 sigma) 6.2a
-#: with its noise floors (0.01 m, 1e-4 rad) and a one-sample command hold gated 6011
-#: measurements and missed. ``RECOMMENDED_INNOVATION_GATE`` rejects a 50-sigma outlier
-#: (y^T S^-1 y ~ 2500) and gated nothing in 50 runs each of 6.3a and 6.4 (noisy sensors).
-#: The chi-square gate is on by default at the GATE_PROBABILITY quantile of chi2(2): a
-#: consistent filter rejects 1 measurement in 10,000 of a sensor that is right.
+#: The chi-square gate on each [range, bearing] innovation y^T S^-1 y (2 dof) is on by default
+#: at the GATE_PROBABILITY quantile of chi2(2): a consistent filter rejects 1 measurement in
+#: 10,000 of a sensor that is right. ``RECOMMENDED_INNOVATION_GATE`` is a looser gate, for
+#: filters that are not consistent: it rejects a 50-sigma outlier (y^T S^-1 y ~ 2500).
 GATE_PROBABILITY = 0.9999
 DEFAULT_INNOVATION_GATE = 18.420680743952367  # scipy.stats.chi2.ppf(GATE_PROBABILITY, 2)
-RECOMMENDED_INNOVATION_GATE = 100.0  # a looser gate, for filters that are not consistent
-#: The sensors' health monitor (observer/core/health.py) is on by default: a sensor is left out
-#: of the fusion when the mean normalised innovation of its last HEALTH_WINDOW reports exceeds
-#: the chi2(2 W) / W quantile at HEALTH_PROBABILITY, and taken back at or below the quantile at
-#: HEALTH_RECOVERY_PROBABILITY. A window of 0 turns it off (the paper's scenario files).
-HEALTH_WINDOW = 20
-HEALTH_PROBABILITY = 0.9999
-HEALTH_RECOVERY_PROBABILITY = 0.99
-MAX_HEALTH_WINDOW = 1000
-FUSION_RULES = ("scalar", "diagonal", "matrix")
-TARGET_MODELS = ("ncv", "imm")  # the paper's NCV model (29), or an IMM of NCV and coordinated turn
-ROBOT_MODELS = (
-    "ncv",
-    "commanded",
-)  # NCV, or the robot's kinematics under the commands sent (known input)
-COMPENSATIONS = ("full", "adaptive")  # the target's n-step prediction (40)-(41) whole, or weighted
-#: The default estimator's delay compensation: the one that measures best over the bundled
-#: noisy scenarios at n in {1, 2, 3, 5, 10} (docs/evaluation.md); the paper's files pin full.
-DEFAULT_COMPENSATION = "adaptive"
+RECOMMENDED_INNOVATION_GATE = 100.0
 PROVENANCE_VALUES = ("paper", "chosen")
 
 
-class ScenarioError(ValueError):
+class ScenarioError(SettingError):
     """A scenario file or mapping is invalid; the message names the offending key."""
 
 
-# --------------------------------------------------------------------------- converters
-_REQUIRED = object()
+def _non_zero(value: float) -> str | None:
+    return None if value != 0.0 else "must be non-zero (negative allowed), got 0.0"
 
 
-def _float(key: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ScenarioError(f"{key}: expected a number, got {value!r}")
-    try:
-        value = float(value)
-    except OverflowError:
-        raise ScenarioError(f"{key}: number out of range") from None
-    if not math.isfinite(value):
-        raise ScenarioError(f"{key}: must be finite, got {value!r}")
-    return value
-
-
-def _positive(key: str, value: Any) -> float:
-    value = _float(key, value)
-    if value <= 0.0:
-        raise ScenarioError(f"{key}: must be > 0, got {value!r}")
-    return value
-
-
-def _non_negative(key: str, value: Any) -> float:
-    value = _float(key, value)
-    if value < 0.0:
-        raise ScenarioError(f"{key}: must be >= 0, got {value!r}")
-    return value
-
-
-def _optional_positive(key: str, value: Any) -> float | None:
-    return None if value is None else _positive(key, value)
-
-
-def _int_non_negative(key: str, value: Any) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-        raise ScenarioError(f"{key}: expected an integer >= 0, got {value!r}")
-    return int(value)
-
-
-def _health_window(key: str, value: Any) -> int:
-    value = _int_non_negative(key, value)
-    if value > MAX_HEALTH_WINDOW:
-        raise ScenarioError(f"{key}: at most {MAX_HEALTH_WINDOW} reports, got {value!r}")
-    return value
-
-
-def _open_probability(key: str, value: Any) -> float:
-    value = _float(key, value)
-    if not 0.0 < value < 1.0:
-        raise ScenarioError(f"{key}: must be in (0, 1), got {value!r}")
-    return value
-
-
-def _check_health(estimation: EstimationSpec) -> None:
-    """The recovery quantile must lie below the exclusion one (the hysteresis)."""
-    if not estimation.health_recovery_probability < estimation.health_probability:
-        raise ScenarioError(
-            f"estimation.health_recovery_probability: must be below "
-            f"health_probability = {estimation.health_probability!r}, got "
-            f"{estimation.health_recovery_probability!r}"
-        )
-
-
-def _bool(key: str, value: Any) -> bool:
-    if not isinstance(value, bool):
-        raise ScenarioError(f"{key}: expected true or false, got {value!r}")
-    return value
-
-
-def _str(key: str, value: Any) -> str:
-    if not isinstance(value, str) or not value:
-        raise ScenarioError(f"{key}: expected a non-empty string, got {value!r}")
-    return value
-
-
-def _point(key: str, value: Any) -> tuple[float, float]:
-    if not isinstance(value, (list, tuple)) or len(value) != 2:
-        raise ScenarioError(f"{key}: expected [x, y], got {value!r}")
-    return (_float(f"{key}[0]", value[0]), _float(f"{key}[1]", value[1]))
-
-
-def _points(key: str, value: Any) -> tuple[tuple[float, float], ...]:
-    if not isinstance(value, (list, tuple)) or len(value) < 2:
-        raise ScenarioError(f"{key}: expected a list of at least two [x, y] points, got {value!r}")
-    return tuple(_point(f"{key}[{i}]", p) for i, p in enumerate(value))
-
-
-def _choice(*options: str) -> Callable[[str, Any], str]:
-    def convert(key: str, value: Any) -> str:
-        if value not in options:
-            raise ScenarioError(f"{key}: expected one of {', '.join(options)}, got {value!r}")
-        return value
-
-    return convert
-
-
-def _section(key: str, raw: Any, fields: Mapping[str, tuple[Callable, Any]]) -> dict[str, Any]:
-    """Convert one mapping: reject unknown keys, fill defaults, convert every value."""
-    if raw is None:
-        raw = {}
-    if not isinstance(raw, Mapping):
-        raise ScenarioError(f"{key or 'scenario'}: expected a mapping, got {type(raw).__name__}")
-    prefix = f"{key}." if key else ""
-    unknown = sorted(set(map(str, raw)) - set(fields))
-    if unknown:
-        raise ScenarioError(
-            f"{prefix}{unknown[0]}: unknown key (allowed: {', '.join(sorted(fields))})"
-        )
-    out = {}
-    for name, (convert, default) in fields.items():
-        if name in raw:
-            out[name] = convert(prefix + name, raw[name])
-        elif default is _REQUIRED:
-            raise ScenarioError(f"{prefix}{name}: required key is missing")
-        else:
-            out[name] = default
-    return out
-
-
-# --------------------------------------------------------------------------- dataclasses
-#: Target motion models and their parameters; los_target_sim.core.motion builds each.
-MOTION_FIELDS: dict[str, dict[str, tuple[Callable, Any]]] = {
-    "circle": {
-        "centre": (_point, _REQUIRED),
-        "radius": (_positive, _REQUIRED),
-        "initial_phase": (_float, _REQUIRED),
-        "clockwise": (_bool, _REQUIRED),
-        "speed": (_positive, _REQUIRED),
-    },
-    "time_varying_heading": {
-        "start": (_point, _REQUIRED),
-        "speed": (_positive, _REQUIRED),
-        "heading0": (_float, _REQUIRED),
-        "amplitude": (_float, 0.0),
-        "angular_frequency": (_float, 0.0),
-        "heading_rate": (_float, 0.0),
-    },
-    "straight": {
-        "start": (_point, _REQUIRED),
-        "heading": (_float, _REQUIRED),
-        "speed": (_positive, _REQUIRED),
-    },
-    "waypoints": {
-        "points": (_points, _REQUIRED),
-        "speed": (_positive, _REQUIRED),
-    },
+# --------------------------------------------------------------------------- target motion
+#: Target motion models and the rows of their parameters (``target.motion.*``);
+#: los_target_sim.core.motion builds each, the target_sim node declares their union.
+_START = Setting("position [x, y] at t = 0", kind="point", unit="m", node_default=[0.0, 0.0])
+_SPEED = Setting("target speed v_T", unit="m/s", low=0.0, low_open=True, node_default=1.0)
+MOTION_SETTINGS: dict[str, tuple[Setting, ...]] = {
+    "circle": (
+        Setting("centre [x, y]", kind="point", unit="m", node_default=[0.0, 0.0], name="centre"),
+        Setting("radius", unit="m", low=0.0, low_open=True, node_default=10.0, name="radius"),
+        Setting(
+            "angle of the start point seen from the centre",
+            unit="rad",
+            node_default=0.0,
+            name="initial_phase",
+        ),
+        Setting(
+            "move clockwise (else counter-clockwise)",
+            kind="bool",
+            node_default=False,
+            name="clockwise",
+        ),
+        replace(_SPEED, name="speed"),
+    ),
+    "time_varying_heading": (
+        replace(_START, name="start"),
+        replace(_SPEED, name="speed"),
+        Setting(
+            "theta(t) = heading0 + amplitude sin(angular_frequency t) + heading_rate t",
+            unit="rad",
+            node_default=0.0,
+            name="heading0",
+        ),
+        Setting("amplitude of the heading's sine term", unit="rad", name="amplitude", default=0.0),
+        Setting(
+            "angular frequency of the heading's sine term",
+            unit="rad/s",
+            name="angular_frequency",
+            default=0.0,
+        ),
+        Setting("constant turn rate", unit="rad/s", name="heading_rate", default=0.0),
+    ),
+    "straight": (
+        replace(_START, name="start"),
+        Setting(
+            "heading, counter-clockwise from +x of map",
+            unit="rad",
+            node_default=0.0,
+            name="heading",
+        ),
+        replace(_SPEED, name="speed"),
+    ),
+    "waypoints": (
+        Setting(
+            "the points, at least two (a node takes them flattened, [x0, y0, x1, y1, ...])",
+            kind="points",
+            unit="m",
+            node_default=[0.0, 0.0, 1.0, 0.0],
+            name="points",
+        ),
+        replace(_SPEED, name="speed"),
+    ),
 }
 
 
 @dataclass(frozen=True)
 class MotionSpec:
-    """A target motion model: ``type`` is a key of MOTION_FIELDS, ``params`` its values."""
+    """A target motion model: ``type`` is a key of MOTION_SETTINGS, ``params`` its values."""
 
     type: str
     params: Mapping[str, Any]
@@ -237,86 +142,276 @@ class MotionSpec:
         return self.params["start"]
 
 
+# --------------------------------------------------------------------------- the families
 @dataclass(frozen=True)
 class TargetSpec:
     motion: MotionSpec
-    process_noise_std: float  # filter's white-acceleration std for the target track [m/s^2]
+    process_noise_std: float = setting(
+        0.1, "the filters' white-acceleration std q of the target track", unit="m/s^2", low=0.0
+    )
 
 
 @dataclass(frozen=True)
 class RobotSpec:
-    start: tuple[float, float]
-    speed: float  # v_R [m/s], negative allowed (law (26))
-    initial_heading: float | None  # [rad]; None: along the initial LOS (law's own choice)
-    max_turn_rate: float | None  # [rad/s]; None: no limit (the paper's robot)
-    process_noise_std: float  # filter's white-acceleration std for the robot track
+    start: tuple[float, float] = setting(
+        REQUIRED, "start position [x, y] in map", unit="m", node_default=[0.0, 0.0]
+    )
+    speed: float = setting(
+        REQUIRED,
+        "signed robot speed v_R (negative: law (26), moving opposite to the heading)",
+        unit="m/s",
+        check=_non_zero,
+        node_default=8.0,
+    )
+    initial_heading: float | None = setting(
+        None,
+        "heading before the first command; none: along the initial LOS",
+        unit="rad",
+        kind="float",
+        optional=True,
+    )
+    max_turn_rate: float | None = setting(
+        None,
+        "turn-rate limit; none (0 as a node parameter): unlimited, the paper's robot",
+        unit="rad/s",
+        kind="float",
+        low=0.0,
+        low_open=True,
+        optional=True,
+        none_as=0.0,
+    )
+    process_noise_std: float = setting(
+        0.5, "the filters' white-acceleration std q of the robot track", unit="m/s^2", low=0.0
+    )
 
 
 @dataclass(frozen=True)
 class SensorSpec:
-    name: str
-    position: tuple[float, float]
-    sigma_range: float  # [m]
-    sigma_bearing: float  # [rad]
-    rate: float  # [Hz]; its period must be a whole number of sample times
-    seed: int
+    name: str = setting(
+        REQUIRED,
+        "the sensor's name (its node, topic and parameter subtree)",
+        kind="str",
+        default_text="`sensor_<i + 1>`",
+    )
+    position: tuple[float, float] = setting(
+        REQUIRED, "sensor position [x, y] in map", unit="m", node_default=[0.0, 0.0]
+    )
+    sigma_range: float = setting(
+        REQUIRED, "range noise standard deviation", unit="m", low=0.0, node_default=0.0
+    )
+    sigma_bearing: float = setting(
+        REQUIRED, "bearing noise standard deviation", unit="rad", low=0.0, node_default=0.0
+    )
+    rate: float = setting(
+        REQUIRED,
+        "report rate; 1 / rate must be a whole number of sample times (a node parameter of 0: "
+        "every sample)",
+        unit="Hz",
+        low=0.0,
+        low_open=True,
+        node_default=0.0,
+        none_as=0.0,
+        optional=True,
+        default_text="every sample",
+    )
+    seed: int = setting(
+        REQUIRED,
+        "seed of the sensor's noise generator (the range_sensor's draws)",
+        kind="int",
+        low=0,
+        node_default=0,
+        default_text="`<i + 1>`",
+    )
+
+
+FUSION_RULES = ("scalar", "diagonal", "matrix")
+TARGET_MODELS = ("ncv", "imm")  # the paper's NCV model (29), or an IMM of NCV and coordinated turn
+ROBOT_MODELS = ("ncv", "commanded")  # NCV, or the robot's kinematics under the commands sent
+COMPENSATIONS = ("full", "adaptive")  # the target's n-step prediction (40)-(41) whole, or weighted
 
 
 @dataclass(frozen=True)
 class EstimationSpec:
-    initial_velocity_std: float  # prior std of each velocity component at track start [m/s]
-    min_sigma_range: float  # floor on the filter's range std (noise-free sensors) [m]
-    min_sigma_bearing: float  # floor on the filter's bearing std [rad]
-    innovation_gate: float = (
-        DEFAULT_INNOVATION_GATE  # chi-square gate on each [range, bearing] innovation; 0 = off
+    """The estimator. Its defaults are the project's (consistent filters, then gated); the
+    paper's estimator is the preset ``paper`` (``PRESETS``)."""
+
+    initial_velocity_std: float = setting(
+        10.0, "prior std of each velocity component at track start", unit="m/s", low=1e-6
     )
-    fusion: str = "matrix"  # one of FUSION_RULES (the paper's is "scalar")
-    target_model: str = "imm"  # one of TARGET_MODELS (the paper's is "ncv")
-    robot_model: str = "commanded"  # one of ROBOT_MODELS (the paper's is "ncv")
-    turn_rate_std: float = 0.05  # the CT model's turn-rate random walk [rad/s^2]
-    mode_sojourn: float = 10.0  # mean time the IMM's target stays in one model [s]
-    initial_turn_rate_std: float = 0.1  # the turn-rate prior of a new track [rad/s]
-    imm_accel_std: float | None = (
-        None  # the IMM models' white acceleration [m/s^2]; None: target's
+    min_sigma_range: float = setting(
+        0.01, "floor on the filters' range std (noise-free sensors)", unit="m", low=1e-9
     )
-    commanded_accel_std: float = 0.3  # the commanded robot model's white acceleration [m/s^2]
-    delay_compensation: str = DEFAULT_COMPENSATION  # one of COMPENSATIONS (the paper's: full)
-    health_window: int = HEALTH_WINDOW  # reports per health window; 0 = no health monitor
-    health_probability: float = HEALTH_PROBABILITY  # left out above this quantile
-    health_recovery_probability: float = HEALTH_RECOVERY_PROBABILITY  # back at or below this
+    min_sigma_bearing: float = setting(
+        1e-4, "floor on the filters' bearing std", unit="rad", low=1e-12
+    )
+    innovation_gate: float = setting(
+        DEFAULT_INNOVATION_GATE,
+        "reject a measurement whose innovation y^T S^-1 y (chi-square, 2 dof) exceeds this; "
+        "0 = no gate (the default: chi2(2) at GATE_PROBABILITY)",
+        low=0.0,
+    )
+    fusion: str = setting("matrix", "the fusion rule of the local estimates", choices=FUSION_RULES)
+    target_model: str = setting(
+        "imm",
+        "the target's motion model: ncv (29), or imm (NCV and coordinated turn)",
+        choices=TARGET_MODELS,
+    )
+    robot_model: str = setting(
+        "commanded",
+        "the robot's motion model: ncv, or commanded (the commands sent as a known input)",
+        choices=ROBOT_MODELS,
+    )
+    turn_rate_std: float = setting(
+        0.05,
+        "the coordinated-turn model's turn-rate random walk",
+        unit="rad/s^2",
+        low=0.0,
+        low_open=True,
+    )
+    mode_sojourn: float = setting(
+        10.0, "mean time the IMM's target stays in one model", unit="s", low=0.0, low_open=True
+    )
+    initial_turn_rate_std: float = setting(
+        0.1, "the turn-rate prior of a new track", unit="rad/s", low=0.0, low_open=True
+    )
+    imm_accel_std: float | None = setting(
+        None,
+        "the IMM models' white acceleration; none (0 as a node parameter): the target's "
+        "process_noise_std",
+        unit="m/s^2",
+        kind="float",
+        low=0.0,
+        low_open=True,
+        optional=True,
+        none_as=0.0,
+    )
+    commanded_accel_std: float = setting(
+        0.3,
+        "the commanded robot model's white acceleration",
+        unit="m/s^2",
+        low=0.0,
+        low_open=True,
+    )
+    delay_compensation: str = setting(
+        "adaptive",
+        "full: the target's n-step prediction (40)-(41) as it is (the paper's); adaptive: "
+        "weighted by how far the target moves against how well its position is known",
+        choices=COMPENSATIONS,
+    )
+    health_window: int = setting(
+        20,
+        "sensor health: reports per window of normalised innovations; 0 = no health monitor "
+        "(every sensor always fused)",
+        unit="reports",
+        low=0,
+        high=1000,
+    )
+    health_probability: float = setting(
+        0.9999,
+        "sensor health: a sensor is left out of the fusion when its window's mean exceeds the "
+        "chi2(2 W) / W quantile at this probability",
+        low=0.0,
+        high=1.0,
+        low_open=True,
+        high_open=True,
+    )
+    health_recovery_probability: float = setting(
+        0.99,
+        "sensor health: a sensor left out is taken back when its last W innovations against the "
+        "fusion average at most the quantile at this probability (below health_probability)",
+        low=0.0,
+        high=1.0,
+        low_open=True,
+        high_open=True,
+    )
 
 
-#: The estimator of a scenario file that does not choose one: consistent filters, then gated.
-DEFAULT_ESTIMATOR: dict[str, Any] = {
-    "fusion": "matrix",
-    "target_model": "imm",
-    "robot_model": "commanded",
-    "innovation_gate": DEFAULT_INNOVATION_GATE,
-    "health_window": HEALTH_WINDOW,
-    "delay_compensation": DEFAULT_COMPENSATION,
+#: The estimator choices a preset sets (the rest of the estimation keys keep their values).
+PRESETS: dict[str, dict[str, Any]] = {
+    #: Feng et al. 2018: scalar-weighted fusion, NCV models, no gate, no health monitor, the
+    #: full n-step prediction.
+    "paper": {
+        "fusion": "scalar",
+        "target_model": "ncv",
+        "robot_model": "ncv",
+        "innovation_gate": 0.0,
+        "health_window": 0,
+        "delay_compensation": "full",
+    },
 }
+
+
+def preset(name: str) -> dict[str, Any]:
+    """The estimation values of a preset: ``paper``, or ``default`` (the schema's defaults of
+    the keys the presets set)."""
+    if name == "default":
+        return {key: row(EstimationSpec, key).default for key in PRESETS["paper"]}
+    if name not in PRESETS:
+        raise ScenarioError(
+            f"estimation.preset: expected one of default, {', '.join(PRESETS)}, got {name!r}"
+        )
+    return dict(PRESETS[name])
 
 
 @dataclass(frozen=True)
 class GuidanceSpec:
-    source: str  # "fused": estimates (38)-(39); "truth": ideal state feedback
-    correction_gain: float  # k in sigma_R' = sigma_T' + k (sigma_T - sigma_R); 0 = paper
+    source: str = setting(
+        "fused",
+        "fused: the law on the estimates (38)-(39); truth: ideal state feedback",
+        choices=("fused", "truth"),
+    )
+    correction_gain: float = setting(
+        0.0, "k steering back onto the LOS; 0 = the paper's law", unit="1/s", low=0.0
+    )
 
 
 @dataclass(frozen=True)
 class DelaySpec:
-    steps: int  # n: a command computed at t_k takes effect at t_{k+n}
-    predictor: bool  # evaluate the law at t_{k+n} with the n-step predictor (40)-(43)
+    steps: int = setting(
+        0,
+        "command delay n between observer and robot: a command computed at t_k takes effect at "
+        "t_k+n",
+        unit="samples",
+        low=0,
+        high=1000,
+    )
+    predictor: bool = setting(
+        True, "evaluate the law at t_k + n T_s with the n-step predictor (40)-(43)"
+    )
 
 
-@dataclass(frozen=True)
+#: The observer's position, ``observer.position`` of a scenario file.
+OBSERVER_POSITION = Setting(
+    "observer position [x, y] in map",
+    kind="point",
+    unit="m",
+    node_default=[0.0, 0.0],
+    name="position",
+)
+
+
+@dataclass(frozen=True, kw_only=True)
 class Scenario:
-    name: str
-    description: str
-    sample_time: float
-    duration: float
-    capture_radius: float
-    observer: tuple[float, float]
+    name: str = setting(REQUIRED, "the scenario's name", kind="str")
+    description: str = setting("", "one line on what it shows", kind="str")
+    sample_time: float = setting(
+        REQUIRED,
+        "sample time T_s; stamps lie on t_k = k T_s of ROS time (at least 1 ns)",
+        unit="s",
+        low=0.0,
+        low_open=True,
+        node_default=0.1,
+        check=timebase.sample_time_problem,
+    )
+    duration: float = setting(REQUIRED, "simulated time", unit="s", low=0.0, low_open=True)
+    capture_radius: float = setting(
+        REQUIRED,
+        "the robot captures the target within this distance",
+        unit="m",
+        low=0.0,
+        low_open=True,
+    )
+    observer: tuple[float, float]  # observer.position (OBSERVER_POSITION)
     target: TargetSpec
     robot: RobotSpec
     sensors: tuple[SensorSpec, ...]
@@ -349,188 +444,166 @@ class Scenario:
         return replace(self, **changes)
 
     def with_estimation(self, **changes: Any) -> Scenario:
-        """A copy with estimation settings replaced, checked as the loader checks them
-        (ScenarioError naming the key)."""
-        for key, choices in (
-            ("fusion", FUSION_RULES),
-            ("target_model", TARGET_MODELS),
-            ("robot_model", ROBOT_MODELS),
-            ("delay_compensation", COMPENSATIONS),
-        ):
-            if key in changes and changes[key] not in choices:
-                raise ScenarioError(
-                    f"estimation.{key}: expected one of {', '.join(choices)}, got {changes[key]!r}"
-                )
-        unknown = sorted(set(changes) - set(EstimationSpec.__dataclass_fields__))
-        if unknown:
-            raise ScenarioError(f"estimation.{unknown[0]}: unknown key")
-        estimation = replace(self.estimation, **changes)
-        for key, check in (
-            ("health_window", _health_window),
-            ("health_probability", _open_probability),
-            ("health_recovery_probability", _open_probability),
-        ):
-            if key in changes:
-                check(f"estimation.{key}", changes[key])
+        """A copy with estimation settings replaced, each checked as the loader checks it
+        (ScenarioError naming the key); ``preset=NAME`` first applies a preset."""
+        values = preset(changes.pop("preset")) if "preset" in changes else {}
+        values.update(changes)
+        estimation = replace(
+            self.estimation, **_section("estimation", values, rows(EstimationSpec), partial=True)
+        )
         _check_health(estimation)
         return replace(self, estimation=estimation)
 
     def with_default_estimator(self) -> Scenario:
-        """This scenario with the project's default estimator (``DEFAULT_ESTIMATOR``) in place
-        of its own: how the paper's scenarios are evaluated beyond the paper."""
-        return self.with_estimation(**DEFAULT_ESTIMATOR)
+        """This scenario with the project's default estimator choices (the preset
+        ``default``) in place of its own: how the paper's scenarios are evaluated beyond the
+        paper."""
+        return self.with_estimation(preset="default")
+
+
+#: The estimator choices of a scenario file that does not choose (``preset("default")``).
+DEFAULT_ESTIMATOR: dict[str, Any] = preset("default")
+#: The sensors' health monitor (observer/core/health.py), on by default: a sensor is left out of
+#: the fusion when the mean normalised innovation of its last HEALTH_WINDOW reports exceeds the
+#: chi2(2 W) / W quantile at HEALTH_PROBABILITY, and taken back at or below the quantile at
+#: HEALTH_RECOVERY_PROBABILITY. A window of 0 turns it off (the paper's scenario files).
+HEALTH_WINDOW: int = row(EstimationSpec, "health_window").default
+HEALTH_PROBABILITY: float = row(EstimationSpec, "health_probability").default
+HEALTH_RECOVERY_PROBABILITY: float = row(EstimationSpec, "health_recovery_probability").default
+MAX_HEALTH_WINDOW: int = row(EstimationSpec, "health_window").high  # type: ignore[assignment]
+#: The default estimator's delay compensation: the one that measures best over the bundled
+#: noisy scenarios at n in {1, 2, 3, 5, 10} (docs/evaluation.md); the paper's files pin full.
+DEFAULT_COMPENSATION: str = row(EstimationSpec, "delay_compensation").default
+
+
+def _check_health(estimation: EstimationSpec) -> None:
+    """The recovery quantile must lie below the exclusion one (the hysteresis)."""
+    if not estimation.health_recovery_probability < estimation.health_probability:
+        raise ScenarioError(
+            f"estimation.health_recovery_probability: must be below "
+            f"health_probability = {estimation.health_probability!r}, got "
+            f"{estimation.health_recovery_probability!r}"
+        )
 
 
 # --------------------------------------------------------------------------- loading
-def _scenario_from_mapping(raw: Any) -> Scenario:
-    top = _section(
-        "",
-        raw,
-        {
-            "name": (_str, _REQUIRED),
-            "description": (_str, ""),
-            "sample_time": (_positive, _REQUIRED),
-            "duration": (_positive, _REQUIRED),
-            "capture_radius": (_positive, _REQUIRED),
-            "observer": (lambda k, v: v, _REQUIRED),
-            "target": (lambda k, v: v, _REQUIRED),
-            "robot": (lambda k, v: v, _REQUIRED),
-            "sensors": (lambda k, v: v, _REQUIRED),
-            "estimation": (lambda k, v: v, None),
-            "guidance": (lambda k, v: v, None),
-            "delay": (lambda k, v: v, None),
-            "provenance": (lambda k, v: v, None),
-        },
-    )
-    observer = _section("observer", top["observer"], {"position": (_point, _REQUIRED)})
-
-    target_raw = _section(
-        "target",
-        top["target"],
-        {
-            "motion": (lambda k, v: v, _REQUIRED),
-            "process_noise_std": (_non_negative, 0.1),
-        },
-    )
-    motion_raw = target_raw["motion"]
-    if not isinstance(motion_raw, Mapping) or "type" not in motion_raw:
+def _section(
+    key: str,
+    raw: Any,
+    settings: Sequence[Setting],
+    sections: Sequence[str] = (),
+    partial: bool = False,
+) -> dict[str, Any]:
+    """Convert one mapping by its rows: reject unknown keys, fill defaults (``partial``: only
+    the keys given), convert every value; ``sections`` are nested keys passed through as
+    they are. ScenarioError naming the dotted key."""
+    if raw is None:
+        raw = {}
+    if not isinstance(raw, Mapping):
+        raise ScenarioError(f"{key or 'scenario'}: expected a mapping, got {type(raw).__name__}")
+    prefix = f"{key}." if key else ""
+    allowed = [s.name for s in settings] + list(sections)
+    unknown = sorted(set(map(str, raw)) - set(allowed))
+    if unknown:
         raise ScenarioError(
-            f"target.motion.type: required key is missing (one of {', '.join(MOTION_FIELDS)})"
+            f"{prefix}{unknown[0]}: unknown key (allowed: {', '.join(sorted(allowed))})"
         )
-    motion_type = _choice(*MOTION_FIELDS)("target.motion.type", motion_raw["type"])
-    motion_params = _section(
-        "target.motion",
-        {k: v for k, v in motion_raw.items() if k != "type"},
-        MOTION_FIELDS[motion_type],
-    )
-    target = TargetSpec(MotionSpec(motion_type, motion_params), target_raw["process_noise_std"])
+    out: dict[str, Any] = {name: raw.get(name) for name in sections}
+    for s in settings:
+        if s.name in raw:
+            try:
+                out[s.name] = s.convert(prefix + s.name, raw[s.name])
+            except SettingError as error:
+                raise ScenarioError(str(error)) from None
+        elif partial:
+            continue
+        elif s.required:
+            raise ScenarioError(f"{prefix}{s.name}: required key is missing")
+        else:
+            out[s.name] = s.default
+    return out
 
-    robot_raw = _section(
-        "robot",
-        top["robot"],
-        {
-            "start": (_point, _REQUIRED),
-            "speed": (_float, _REQUIRED),
-            "initial_heading": (lambda k, v: None if v is None else _float(k, v), None),
-            "max_turn_rate": (_optional_positive, None),
-            "process_noise_std": (_non_negative, 0.5),
-        },
-    )
-    robot = RobotSpec(**robot_raw)
 
-    sensors_raw = top["sensors"]
-    if not isinstance(sensors_raw, list) or not sensors_raw:
+def _motion(raw: Any) -> MotionSpec:
+    if not isinstance(raw, Mapping) or "type" not in raw:
+        raise ScenarioError(
+            f"target.motion.type: required key is missing (one of {', '.join(MOTION_SETTINGS)})"
+        )
+    kind = raw["type"]
+    if not isinstance(kind, str) or kind not in MOTION_SETTINGS:
+        raise ScenarioError(
+            f"target.motion.type: expected one of {', '.join(MOTION_SETTINGS)}, got {kind!r}"
+        )
+    params = {k: v for k, v in raw.items() if k != "type"}
+    return MotionSpec(kind, _section("target.motion", params, MOTION_SETTINGS[kind]))
+
+
+def _target(raw: Any) -> TargetSpec:
+    values = _section("target", raw, rows(TargetSpec), sections=("motion",))
+    if values["motion"] is None:
+        raise ScenarioError("target.motion: required key is missing")
+    return TargetSpec(**{**values, "motion": _motion(values["motion"])})
+
+
+def _sensors(raw: Any, sample_time: float) -> tuple[SensorSpec, ...]:
+    """Each sensor, with the defaults the loader computes: name ``sensor_<i + 1>``, seed
+    ``i + 1``, a report every sample."""
+    if not isinstance(raw, list) or not raw:
         raise ScenarioError("sensors: expected a non-empty list of sensors")
     sensors = []
-    for i, sensor_raw in enumerate(sensors_raw):
-        values = _section(
-            f"sensors[{i}]",
-            sensor_raw,
-            {
-                "name": (_str, f"sensor_{i + 1}"),
-                "position": (_point, _REQUIRED),
-                "sigma_range": (_non_negative, _REQUIRED),
-                "sigma_bearing": (_non_negative, _REQUIRED),
-                "rate": (_positive, None),
-                "seed": (_int_non_negative, i + 1),
-            },
-        )
+    for i, sensor_raw in enumerate(raw):
+        if isinstance(sensor_raw, Mapping):
+            sensor_raw = {"name": f"sensor_{i + 1}", "seed": i + 1, "rate": None, **sensor_raw}
+        values = _section(f"sensors[{i}]", sensor_raw, rows(SensorSpec))
         if values["rate"] is None:
-            values["rate"] = 1.0 / top["sample_time"]
+            values["rate"] = 1.0 / sample_time
         sensors.append(SensorSpec(**values))
+    return tuple(sensors)
 
-    estimation = EstimationSpec(
-        **_section(
-            "estimation",
-            top["estimation"],
-            {
-                "initial_velocity_std": (_positive, 10.0),
-                "min_sigma_range": (_positive, 0.01),
-                "min_sigma_bearing": (_positive, 1e-4),
-                "innovation_gate": (_non_negative, DEFAULT_INNOVATION_GATE),
-                "fusion": (_choice(*FUSION_RULES), "matrix"),
-                "target_model": (_choice(*TARGET_MODELS), "imm"),
-                "robot_model": (_choice(*ROBOT_MODELS), "commanded"),
-                "turn_rate_std": (_positive, 0.05),
-                "mode_sojourn": (_positive, 10.0),
-                "initial_turn_rate_std": (_positive, 0.1),
-                "imm_accel_std": (_optional_positive, None),
-                "commanded_accel_std": (_positive, 0.3),
-                "delay_compensation": (_choice(*COMPENSATIONS), DEFAULT_COMPENSATION),
-                "health_window": (_health_window, HEALTH_WINDOW),
-                "health_probability": (_open_probability, HEALTH_PROBABILITY),
-                "health_recovery_probability": (_open_probability, HEALTH_RECOVERY_PROBABILITY),
-            },
-        )
-    )
+
+def _estimation(raw: Any) -> EstimationSpec:
+    """The estimation section; ``preset: NAME`` first sets the preset's values."""
+    if isinstance(raw, Mapping) and "preset" in raw:
+        raw = {**preset(raw["preset"]), **{k: v for k, v in raw.items() if k != "preset"}}
+    estimation = EstimationSpec(**_section("estimation", raw, rows(EstimationSpec)))
     _check_health(estimation)
-    guidance = GuidanceSpec(
-        **_section(
-            "guidance",
-            top["guidance"],
-            {
-                "source": (_choice("fused", "truth"), "fused"),
-                "correction_gain": (_non_negative, 0.0),
-            },
-        )
-    )
-    delay = DelaySpec(
-        **_section(
-            "delay",
-            top["delay"],
-            {
-                "steps": (_int_non_negative, 0),
-                "predictor": (_bool, True),
-            },
-        )
-    )
+    return estimation
 
-    provenance_raw = top["provenance"] or {}
-    if not isinstance(provenance_raw, Mapping):
+
+def _provenance(raw: Any) -> dict[str, str]:
+    raw = raw or {}
+    if not isinstance(raw, Mapping):
         raise ScenarioError("provenance: expected a mapping of dotted key -> paper | chosen")
     provenance = {}
-    for key, origin in provenance_raw.items():
+    for key, origin in raw.items():
         if origin not in PROVENANCE_VALUES:
             raise ScenarioError(f"provenance.{key}: expected paper or chosen, got {origin!r}")
         provenance[str(key)] = origin
+    return provenance
 
+
+_SECTIONS = ("observer", "target", "robot", "sensors", "estimation", "guidance", "delay")
+
+
+def _scenario_from_mapping(raw: Any) -> Scenario:
+    top = _section("", raw, rows(Scenario), sections=(*_SECTIONS, "provenance"))
+    for name in ("observer", "target", "robot", "sensors"):
+        if top[name] is None:
+            raise ScenarioError(f"{name}: required key is missing")
+    observer = _section("observer", top["observer"], (OBSERVER_POSITION,))
     scenario = Scenario(
-        name=top["name"],
-        description=top["description"],
-        sample_time=top["sample_time"],
-        duration=top["duration"],
-        capture_radius=top["capture_radius"],
+        **{s.name: top[s.name] for s in rows(Scenario)},
         observer=observer["position"],
-        target=target,
-        robot=robot,
-        sensors=tuple(sensors),
-        estimation=estimation,
-        guidance=guidance,
-        delay=delay,
-        provenance=provenance,
+        target=_target(top["target"]),
+        robot=RobotSpec(**_section("robot", top["robot"], rows(RobotSpec))),
+        sensors=_sensors(top["sensors"], top["sample_time"]),
+        estimation=_estimation(top["estimation"]),
+        guidance=GuidanceSpec(**_section("guidance", top["guidance"], rows(GuidanceSpec))),
+        delay=DelaySpec(**_section("delay", top["delay"], rows(DelaySpec))),
+        provenance=_provenance(top["provenance"]),
     )
     validate(scenario)
-    stray_marks = [key for key in provenance if key not in leaf_keys(raw)]
+    stray_marks = [key for key in scenario.provenance if key not in leaf_keys(raw)]
     if stray_marks:
         raise ScenarioError(f"provenance.{stray_marks[0]}: names no key of this scenario")
     return scenario
@@ -549,9 +622,6 @@ def validate(scenario: Scenario) -> None:
             f"robot.speed: |v_R| = {abs(scenario.robot.speed)} must exceed the target speed "
             f"v_T = {v_target} (Assumption 3.1)"
         )
-    problem = timebase.sample_time_problem(scenario.sample_time)
-    if problem:
-        raise ScenarioError(f"sample_time: {problem}")
     if not math.isfinite(scenario.duration / scenario.sample_time):
         raise ScenarioError(
             f"duration: {scenario.duration} s is too many sample times of "
@@ -645,13 +715,26 @@ def _yaml_problem(error: yaml.YAMLError) -> str:
     return ": ".join(parts) if parts else " ".join(str(error).split())
 
 
+class _YamlLoader(yaml.SafeLoader):
+    """YAML as a user writes numbers: an unquoted ``2e-3`` or ``1e12`` is a float (YAML 1.2),
+    not the string PyYAML's YAML 1.1 makes of it; a quoted one stays a string."""
+
+
+_YamlLoader.add_implicit_resolver("tag:yaml.org,2002:float", EXPONENT_FLOAT, list("-+0123456789."))
+
+
+def read_yaml(text: str) -> Any:
+    """Parse YAML text with the scenario files' number rules (``_YamlLoader``)."""
+    return yaml.load(text, Loader=_YamlLoader)  # noqa: S506  (a SafeLoader subclass)
+
+
 def load(name_or_path: str | Path) -> Scenario:
     """Load a scenario from a YAML file path or by bundled name (``6.2a``)."""
     path = Path(name_or_path)
     if not path.is_file():
         path = bundled_path(str(name_or_path))
     try:
-        raw = yaml.safe_load(path.read_text())
+        raw = read_yaml(path.read_text())
     except yaml.YAMLError as error:
         raise ScenarioError(f"scenario {path}: not valid YAML: {_yaml_problem(error)}") from None
     except (OSError, UnicodeDecodeError) as error:

@@ -26,18 +26,18 @@ from los_interfaces_py.conversions import (
     odometry,
 )
 from los_interfaces_py.lockstep_participant import LOCKSTEP_PARAMETER, LockstepParticipant
-from los_interfaces_py.params import ROBOT_NODE
+from los_interfaces_py.params import ROBOT_FROM_SCENARIO, ROBOT_NODE
 from los_interfaces_py.ros_params import (
     GRID_PARAMETERS,
     Param,
     declare_parameters,
     diagnostics_message,
     on_backward_time_jump,
-    point_problem,
     positive_problem,
     qos_profile,
     report_matching_while_held,
     run_node,
+    scenario_parameters,
 )
 from los_interfaces_py.timebase import sample_period_ns, seconds_to_ns
 from los_interfaces_py.topics import (
@@ -59,22 +59,15 @@ from los_robot_sim.core.kinematics import RobotKinematics
 CHILD_FRAME = "robot"
 
 
-def _non_zero(value: float) -> str | None:
-    return None if value != 0.0 else "must be non-zero (negative allowed), got 0.0"
-
-
 PARAMETERS = (
     *GRID_PARAMETERS,  # the first tick is the grid point at or after time_origin
-    Param("start", [0.0, 0.0], "start position [x, y] in map [m]", check=point_problem),
+    # start, speed and max_turn_rate: their scenario rows (robot.*; params.ROBOT_FROM_SCENARIO)
+    *scenario_parameters(ROBOT_FROM_SCENARIO),
     Param(
-        "speed",
-        1.0,
-        "signed robot speed v_R [m/s] (non-zero; negative moves opposite to the heading)",
-        check=_non_zero,
-    ),
-    Param("initial_heading", 0.0, "heading before the first command [rad]"),
-    Param(
-        "max_turn_rate", 0.0, "turn-rate limit [rad/s]; 0 = unlimited (the paper's robot)", min=0.0
+        "initial_heading",
+        0.0,
+        "heading before the first command [rad] (los_graph gives the scenario's: "
+        "robot.initial_heading, or along the initial LOS)",
     ),
     Param(
         "command_timeout",

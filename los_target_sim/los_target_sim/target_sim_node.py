@@ -25,7 +25,7 @@ from los_interfaces_py.conversions import (
     odometry,
 )
 from los_interfaces_py.lockstep_participant import LOCKSTEP_PARAMETER, LockstepParticipant
-from los_interfaces_py.params import MOTION_PARAMETER_DEFAULTS
+from los_interfaces_py.params import motion_settings
 from los_interfaces_py.ros_params import (
     GRID_PARAMETERS,
     Param,
@@ -33,39 +33,21 @@ from los_interfaces_py.ros_params import (
     declare_parameters,
     diagnostics_message,
     on_backward_time_jump,
+    param_of,
     qos_profile,
     report_matching_while_held,
     run_node,
 )
-from los_interfaces_py.scenario import MOTION_FIELDS, MotionSpec, ScenarioError
+from los_interfaces_py.scenario import MOTION_SETTINGS, MotionSpec
+from los_interfaces_py.settings import SettingError
 from los_interfaces_py.timebase import SampleGrid
 from los_target_sim.core.motion import TargetMotion, make_motion
 
-_MOTION_DESCRIPTIONS = {
-    "centre": "circle: centre [x, y] [m]",
-    "radius": "circle: radius [m] (> 0)",
-    "initial_phase": "circle: angle of the start point seen from the centre [rad]",
-    "clockwise": "circle: move clockwise (else counter-clockwise)",
-    "start": "time_varying_heading, straight: position [x, y] at t = 0 [m]",
-    "heading0": "time_varying_heading: theta(t) = heading0 + amplitude sin(angular_frequency t) + "
-    "heading_rate t [rad]",
-    "amplitude": "time_varying_heading: amplitude of the heading's sine term [rad]",
-    "angular_frequency": "time_varying_heading: angular frequency of the heading's sine term "
-    "[rad/s]",
-    "heading_rate": "time_varying_heading: constant turn rate [rad/s]",
-    "heading": "straight: heading [rad, counter-clockwise from +x of map]",
-    "points": "waypoints: the points flattened, [x0, y0, x1, y1, ...] [m], at least two points",
-}
-
-
 PARAMETERS = (
     *GRID_PARAMETERS,
-    Param("motion_type", "straight", "target motion model", choices=tuple(MOTION_FIELDS)),
-    Param("speed", 1.0, "target speed v_T [m/s] (> 0)", min=0.0),
-    *(
-        Param(name, default, _MOTION_DESCRIPTIONS.get(name, f"target motion parameter {name}"))
-        for name, default in MOTION_PARAMETER_DEFAULTS.items()
-    ),
+    Param("motion_type", "straight", "target motion model", choices=tuple(MOTION_SETTINGS)),
+    # speed and every motion type's parameters: their scenario rows (target.motion.*)
+    *(param_of(r) for r in motion_settings()),
     Param(
         "max_catch_up",
         10000,
@@ -78,25 +60,21 @@ PARAMETERS = (
 
 
 def motion_from_parameters(values: dict[str, Any]) -> TargetMotion:
-    """The motion model of the chosen ``motion_type``, its parameters checked by the scenario
-    loader's converters; raises ParameterError naming the parameter."""
+    """The motion model of the chosen ``motion_type``, its parameters checked by their
+    scenario rows; raises ParameterError naming the parameter."""
     motion_type = values["motion_type"]
     params: dict[str, Any] = {}
-    for name, (convert, _default) in MOTION_FIELDS[motion_type].items():
-        if name not in values:
-            raise ParameterError(
-                f"{name}: motion type {motion_type} needs it, but target_sim does not declare it"
-            )
-        value = values[name]
-        if name == "points":
+    for r in MOTION_SETTINGS[motion_type]:
+        value = values[r.name]
+        if r.kind == "points":
             if len(value) % 2:
                 raise ParameterError(
                     f"points: expected [x0, y0, x1, y1, ...] (an even count), got {value!r}"
                 )
             value = [value[i : i + 2] for i in range(0, len(value), 2)]
         try:
-            params[name] = convert(name, value)
-        except ScenarioError as error:
+            params[r.name] = r.convert(r.name, value)
+        except SettingError as error:
             raise ParameterError(str(error)) from None
     try:
         motion = make_motion(MotionSpec(motion_type, params))

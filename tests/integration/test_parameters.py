@@ -9,6 +9,7 @@ mappings); each test has its own context and ROS domain (LOS_TEST_DOMAIN_BASE, c
 from __future__ import annotations
 
 import importlib
+from pathlib import Path
 
 import pytest
 import rclpy
@@ -153,3 +154,42 @@ def test_ros2_param_set_on_a_running_node_is_refused_and_an_old_flat_name_is_war
     code, _, err = node.stop()
     assert code == 0, err
     assert "ignored, not parameters of this node: sigma_range" in err, err
+
+
+def test_the_parameter_tables_are_generated_from_the_schema():
+    """docs/parameters.md is what the schema gives (regenerate: its first lines say how)."""
+    from los_observer.bringup import parameters_doc
+
+    committed = (Path(__file__).resolve().parents[2] / "docs" / "parameters.md").read_text()
+    assert committed == parameters_doc.render(), f"regenerate: {parameters_doc.COMMAND}"
+
+
+def test_a_default_changed_in_the_schema_shows_everywhere(nodes, monkeypatch):
+    """One default changed in its row (estimation.turn_rate_std) is the loader's default, the
+    generated node parameters', the observer node's declared parameter, its config object's
+    and the generated table's."""
+    from los_observer.bringup import parameters_doc
+
+    changed = 0.0625
+    field = scenarios.EstimationSpec.__dataclass_fields__["turn_rate_std"]
+    monkeypatch.setattr(field, "default", changed)
+    observer_module = importlib.reload(importlib.import_module("los_observer.observer.node"))
+    try:
+        raw = scenarios.read_yaml(scenarios.bundled_path("6.4").read_text())
+        del raw["estimation"]["turn_rate_std"], raw["provenance"]
+        loaded = scenarios.from_mapping(raw)
+        assert loaded.estimation.turn_rate_std == changed  # the loader
+        assert ObserverConfig.from_scenario(loaded).turn_rate_std == changed  # the config
+        assert params.observer_parameters(loaded)["turn_rate_std"] == changed  # config/*.yaml
+        node = nodes({}, "observer")
+        _, config = observer_module.declare_observer_parameters(node)
+        assert node.get_parameter("turn_rate_std").value == changed  # the declared parameter
+        assert "random walk" in node.describe_parameter("turn_rate_std").description
+        assert config.turn_rate_std == changed
+        table = importlib.reload(parameters_doc).render()
+        assert f"| `turn_rate_std` | float | `{changed!r}` |" in table  # scenario table
+        assert f"| `turn_rate_std` | `{changed!r}` |" in table  # the observer's table
+    finally:
+        monkeypatch.undo()
+        importlib.reload(observer_module)
+        importlib.reload(parameters_doc)

@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 
 from los_interfaces_py import scenario as sc
 from los_interfaces_py.measurement import wrap_angle
-from los_interfaces_py.scenario import MOTION_FIELDS, MotionSpec
+from los_interfaces_py.scenario import MOTION_SETTINGS, MotionSpec
 from los_target_sim.core.motion import (
     MOTION_MODELS,
     CircleMotion,
@@ -309,7 +309,7 @@ SPECS = {
 }
 
 
-@pytest.mark.parametrize("kind", sorted(MOTION_FIELDS))
+@pytest.mark.parametrize("kind", sorted(MOTION_SETTINGS))
 def test_make_motion_builds_each_type(kind):
     """make_motion builds the registered class, starting at the spec's start_position with its
     speed."""
@@ -340,23 +340,23 @@ def test_make_motion_from_bundled_scenarios(name):
 
 def test_motion_models_registry_matches_scenario_fields():
     """Every motion type the scenario schema knows has a model, and vice versa."""
-    assert set(MOTION_MODELS) == set(MOTION_FIELDS)
+    assert set(MOTION_MODELS) == set(MOTION_SETTINGS)
 
 
-@pytest.mark.parametrize("kind", sorted(MOTION_FIELDS))
+@pytest.mark.parametrize("kind", sorted(MOTION_SETTINGS))
 def test_model_keyword_parameters_equal_motion_fields(kind):
-    """The model's __init__ parameters are exactly MOTION_FIELDS[kind]; required/default agree."""
+    """The model's __init__ parameters are exactly the rows of MOTION_SETTINGS[kind]."""
     params = dict(inspect.signature(MOTION_MODELS[kind]).parameters)
-    assert set(params) == set(MOTION_FIELDS[kind])
-    for name, (_convert, default) in MOTION_FIELDS[kind].items():
-        if default is sc._REQUIRED:
-            assert params[name].default is inspect.Parameter.empty, name
+    assert set(params) == {row.name for row in MOTION_SETTINGS[kind]}
+    for row in MOTION_SETTINGS[kind]:
+        if row.required:
+            assert params[row.name].default is inspect.Parameter.empty, row.name
         else:
-            assert params[name].default == default, name
+            assert params[row.name].default == row.default, row.name
 
 
 # --------------------------------------------------------------------------- time checks
-@pytest.mark.parametrize("kind", sorted(MOTION_FIELDS))
+@pytest.mark.parametrize("kind", sorted(MOTION_SETTINGS))
 @pytest.mark.parametrize("t", [-1e-9, -1.0, math.nan, math.inf])
 def test_negative_or_non_finite_time_raises(kind, t):
     """state(t) with t < 0 or non-finite raises ValueError."""

@@ -16,16 +16,6 @@ from los_observer.simulation.batch import BatchResult, simulate_batch
 HISTORY_SECONDS = 60.0  # history kept per run (the runs go on to the scenario's duration)
 SKIP_SECONDS = 2.0  # the one-point start transient left out of the overall numbers
 ESTIMATORS = ("file", "paper", "default")
-#: The paper's estimator (Feng et al. 2018): scalar-weighted fusion, NCV models, no gate, no
-#: health monitor, the full n-step prediction.
-PAPER_ESTIMATOR: dict[str, Any] = {
-    "fusion": "scalar",
-    "target_model": "ncv",
-    "robot_model": "ncv",
-    "innovation_gate": 0.0,
-    "health_window": 0,
-    "delay_compensation": "full",
-}
 
 
 class EvaluationInputError(ValueError):
@@ -51,10 +41,8 @@ def load_scenarios(names: Sequence[str]) -> list[scenarios.Scenario]:
 
 def with_estimator(scenario: scenarios.Scenario, estimator: str) -> scenarios.Scenario:
     """The scenario with the estimator ``--estimator`` names (``file``: its own)."""
-    if estimator == "paper":
-        return scenario.with_estimation(**PAPER_ESTIMATOR)
-    if estimator == "default":
-        return scenario.with_default_estimator()
+    if estimator in ("paper", "default"):  # the presets (scenario.PRESETS)
+        return scenario.with_estimation(preset=estimator)
     return scenario
 
 

@@ -20,7 +20,7 @@ continues them from that file (``observer.core.checkpoint``).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -31,7 +31,6 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from sensor_msgs.msg import PointCloud2
 
-from los_interfaces_py import scenario as scenarios
 from los_interfaces_py import topics
 from los_interfaces_py.allowed_publishers import AllowedPublishers
 from los_interfaces_py.conversions import (
@@ -45,6 +44,7 @@ from los_interfaces_py.conversions import (
     odometry,
 )
 from los_interfaces_py.lockstep_participant import LOCKSTEP_PARAMETER, LockstepParticipant
+from los_interfaces_py.params import ESTIMATOR_KEYS, OBSERVER_FROM_SCENARIO, scenario_row
 from los_interfaces_py.ros_params import (
     SAMPLE_TIME,
     SENSORS,
@@ -55,13 +55,13 @@ from los_interfaces_py.ros_params import (
     declare_sensors,
     diagnostics_message,
     on_backward_time_jump,
-    point_problem,
     positive_problem,
     qos_profile,
     report_matching_while_held,
     run_node,
+    scenario_parameters,
 )
-from los_interfaces_py.scenario import DEFAULT_INNOVATION_GATE, DelaySpec, EstimationSpec
+from los_interfaces_py.scenario import DelaySpec, EstimationSpec
 from los_interfaces_py.timebase import sample_period_ns, seconds_to_ns
 from los_observer.observer.core import checkpoint as checkpoints
 from los_observer.observer.core.coasting import Coasting
@@ -95,137 +95,12 @@ class ResumeState:
         }
 
 
-def _open_probability(value: float) -> str | None:
-    return None if 0.0 < value < 1.0 else f"must be in (0, 1), got {value!r}"
-
-
-#: The estimator (scenario ``estimation.*``); the defaults are those of a scenario file that
-#: chooses none (``scenario.EstimationSpec``).
-ESTIMATOR_PARAMETERS = [
-    Param(
-        "fusion",
-        "matrix",
-        "the fusion rule of the local estimates",
-        choices=scenarios.FUSION_RULES,
-    ),
-    Param(
-        "target_model",
-        "imm",
-        "the target's motion model: ncv (29) or imm (NCV and coordinated turn)",
-        choices=scenarios.TARGET_MODELS,
-    ),
-    Param(
-        "robot_model",
-        "commanded",
-        "the robot's motion model: ncv, or commanded (the commands sent as a known input)",
-        choices=scenarios.ROBOT_MODELS,
-    ),
-    Param(
-        "turn_rate_std",
-        0.05,
-        "the coordinated-turn model's turn-rate random walk [rad/s^2]",
-        check=positive_problem,
-    ),
-    Param(
-        "mode_sojourn",
-        10.0,
-        "mean time the IMM's target stays in one model [s]",
-        check=positive_problem,
-    ),
-    Param(
-        "initial_turn_rate_std",
-        0.1,
-        "the turn-rate prior of a new track [rad/s]",
-        check=positive_problem,
-    ),
-    Param(
-        "imm_accel_std",
-        0.0,
-        "the IMM models' white acceleration [m/s^2]; 0 = target_accel_std",
-        min=0.0,
-    ),
-    Param(
-        "commanded_accel_std",
-        0.3,
-        "the commanded robot model's white acceleration [m/s^2]",
-        check=positive_problem,
-    ),
-    Param(
-        "delay_compensation",
-        scenarios.DEFAULT_COMPENSATION,
-        "full: the target's n-step prediction (40)-(41) as it "
-        "is (the paper's); adaptive: weighted by how far the target moves against how well its "
-        "position is known",
-        choices=scenarios.COMPENSATIONS,
-    ),
-    Param(
-        "health_window",
-        scenarios.HEALTH_WINDOW,
-        "sensor health: reports per window of "
-        "normalised innovations; 0 = no health monitor (every sensor always fused)",
-        min=0,
-        max=scenarios.MAX_HEALTH_WINDOW,
-    ),
-    Param(
-        "health_probability",
-        scenarios.HEALTH_PROBABILITY,
-        "sensor health: a sensor is left "
-        "out of the fusion when its window's mean exceeds the chi2(2 W) / W quantile at this "
-        "probability",
-        check=_open_probability,
-    ),
-    Param(
-        "health_recovery_probability",
-        scenarios.HEALTH_RECOVERY_PROBABILITY,
-        "sensor "
-        "health: a sensor left out is taken back when its last W innovations against the "
-        "fusion average at most the quantile at this probability (below health_probability)",
-        check=_open_probability,
-    ),
-]
-
-
 PARAMETERS = [
     SAMPLE_TIME,
     TIME_ORIGIN,  # negative: the first stamp seen
-    Param(
-        "observer_position", [0.0, 0.0], "observer position [x, y] in map [m]", check=point_problem
-    ),
-    Param(
-        "robot_speed",
-        8.0,
-        "signed robot speed v_R [m/s] (negative: law (26))",
-        check=lambda v: None if v != 0.0 else "must be non-zero",
-    ),
-    Param(
-        "delay_steps", 0, "command delay n [samples] between observer and robot", min=0, max=1000
-    ),
-    Param(
-        "predictor", True, "evaluate the law at t_k + n T_s with the n-step predictor (40)-(43)"
-    ),
-    Param(
-        "correction_gain", 0.0, "k [1/s] steering back onto the LOS; 0 = the paper's law", min=0.0
-    ),
-    Param(
-        "target_accel_std",
-        0.1,
-        "target white-acceleration std q of the NCV model [m/s^2]",
-        min=0.0,
-    ),
-    Param(
-        "robot_accel_std", 0.5, "robot white-acceleration std q of the NCV model [m/s^2]", min=0.0
-    ),
-    Param("initial_velocity_std", 10.0, "prior velocity std when a track starts [m/s]", min=1e-6),
-    Param("min_sigma_range", 0.01, "floor on the filters' range std [m]", min=1e-9),
-    Param("min_sigma_bearing", 1e-4, "floor on the filters' bearing std [rad]", min=1e-12),
-    Param(
-        "innovation_gate",
-        DEFAULT_INNOVATION_GATE,
-        "reject a measurement whose innovation y^T S^-1 y "
-        "(chi-square, 2 dof) exceeds this; 0 = no gate",
-        min=0.0,
-    ),
-    *ESTIMATOR_PARAMETERS,
+    # observer_position, robot_speed, the delay, the guidance gain, the tracks' process noise
+    # and every estimation.* key: each from its scenario row (settings.py, scenario.py).
+    *scenario_parameters(OBSERVER_FROM_SCENARIO),
     SENSORS,  # then each sensor's subtree <name>.* (ros_params.SENSOR_PARAMETERS)
     Param(
         "fusion_timeout",
@@ -285,31 +160,24 @@ def declare_observer_parameters(node: Node) -> tuple[dict[str, Any], ObserverCon
     ``ObserverConfig.from_sensors``. Raises ParameterError naming the parameter."""
     p = declare_parameters(node, PARAMETERS)
     specs = declare_sensors(node, p["sensors"], p["sample_time"])
-    if not p["health_recovery_probability"] < p["health_probability"]:
+    spec = {path: scenario_row(path).from_ros(p[name]) for name, path in OBSERVER_FROM_SCENARIO}
+    estimation = EstimationSpec(**{key: spec[f"estimation.{key}"] for key in ESTIMATOR_KEYS})
+    if not estimation.health_recovery_probability < estimation.health_probability:
         raise ParameterError(
             f"health_recovery_probability: must be below health_probability "
-            f"= {p['health_probability']!r}, got "
-            f"{p['health_recovery_probability']!r}"
+            f"= {estimation.health_probability!r}, got "
+            f"{estimation.health_recovery_probability!r}"
         )
-    estimation = EstimationSpec(
-        p["initial_velocity_std"],
-        p["min_sigma_range"],
-        p["min_sigma_bearing"],
-        p["innovation_gate"],
-        **{q.name: p[q.name] for q in ESTIMATOR_PARAMETERS},
-    )
-    if not estimation.imm_accel_std:
-        estimation = replace(estimation, imm_accel_std=None)
     config = ObserverConfig.from_sensors(
         specs,
         estimation,
-        observer_position=tuple(p["observer_position"]),
-        robot_speed=p["robot_speed"],
+        observer_position=spec["observer.position"],
+        robot_speed=spec["robot.speed"],
         sample_time=p["sample_time"],
-        delay=DelaySpec(p["delay_steps"], p["predictor"]),
-        correction_gain=p["correction_gain"],
-        target_accel_std=p["target_accel_std"],
-        robot_accel_std=p["robot_accel_std"],
+        delay=DelaySpec(spec["delay.steps"], spec["delay.predictor"]),
+        correction_gain=spec["guidance.correction_gain"],
+        target_accel_std=spec["target.process_noise_std"],
+        robot_accel_std=spec["robot.process_noise_std"],
     )
     return p, config
 
