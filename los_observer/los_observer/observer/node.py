@@ -19,8 +19,7 @@ continues them from that file (``observer.core.checkpoint``).
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -63,36 +62,15 @@ from los_interfaces_py.ros_params import (
 )
 from los_interfaces_py.scenario import DEFAULT_INNOVATION_GATE, DelaySpec, EstimationSpec
 from los_interfaces_py.timebase import sample_period_ns, seconds_to_ns
-from los_observer.observer.core import checkpoint as checkpoints
 from los_observer.observer.core.coasting import Coasting
 from los_observer.observer.core.config import ObserverConfig
+from los_observer.observer.core.counters import ObserverCounters
 from los_observer.observer.core.fusion import FusionError
+from los_observer.observer.core.health_book import HealthBook, HealthEvent
 from los_observer.observer.core.observer import Observer
-from los_observer.observer.core.sample_assembly import (
-    REPEATED_OBJECT,
-    UNKNOWN_OBJECT,
-    Sample,
-    SampleAssembler,
-    select_measurements,
-)
-
-
-@dataclass(frozen=True)
-class ResumeState:
-    """Whether this observer resumed from a checkpoint, for the diagnostics."""
-
-    resumed: bool = False
-    checkpoint_t: float = math.nan  # [s] the checkpoint's last sample
-    age: float = math.nan  # [s] from it to the first detection
-    refused: str = ""  # why a checkpoint found was not used
-
-    def values(self) -> dict[str, Any]:
-        return {
-            "resumed_from_checkpoint": str(self.resumed).lower(),
-            "checkpoint_t": self.checkpoint_t,
-            "checkpoint_age": self.age,
-            "checkpoint_refused": self.refused,
-        }
+from los_observer.observer.core.resume import CheckpointResume
+from los_observer.observer.core.sample_assembly import Sample, SampleAssembler, select_measurements
+from los_observer.observer.core.status import LastFusion, Level, observer_status
 
 
 def _open_probability(value: float) -> str | None:
@@ -315,20 +293,35 @@ def declare_observer_parameters(node: Node) -> tuple[dict[str, Any], ObserverCon
 
 
 class ObserverNode(Node):
-    """Thin wrapper: detections -> SampleAssembler -> Observer.step -> estimates and commands."""
+    """Thin wrapper: detections -> SampleAssembler -> Observer.step -> estimates and commands.
+    What it counts, the sensors' health, the checkpoint resume and the diagnostics status are
+    core objects (``ObserverCounters``, ``HealthBook``, ``CheckpointResume``,
+    ``observer_status``); the node converts messages and logs what they return."""
+
+    LEVELS = {Level.OK: DiagnosticStatus.OK, Level.WARN: DiagnosticStatus.WARN}
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("observer", **kwargs)
         p, self.config = declare_observer_parameters(self)
-        ts = p["sample_time"]
-        names = list(p["sensors"])
+        self.names = list(p["sensors"])
         # <sensor>.allowed_publishers: detections only from that sensor's node by default.
         self.allowed = AllowedPublishers(
-            self, {name: [topics.allowed_publisher(topics.DETECTIONS, name)] for name in names}
+            self,
+            {name: [topics.allowed_publisher(topics.DETECTIONS, name)] for name in self.names},
         )
-        n = len(names)
+        self._make_core(p)
+        self._make_publishers(p["lockstep"])
+        self._make_subscriptions()
+        self._make_timers(p["sample_time"], p["diagnostics_period"])
+        self.get_logger().info(
+            f"observer: {len(self.names)} sensors {self.names}, n = {p['delay_steps']}, "
+            f"predictor {'on' if p['predictor'] else 'off'}, k = {p['correction_gain']}"
+        )
+
+    def _make_core(self, p: dict[str, Any]) -> None:
+        """The filters, the sample grouping, coasting, counters, health and checkpoint."""
+        ts = p["sample_time"]
         periods = [s.period_steps for s in self.config.sensors]
-        self.names = names
         self.sample_time_ns = sample_period_ns(ts)
         origin = p["time_origin"]
         timeout = p["fusion_timeout"] or ts
@@ -340,23 +333,7 @@ class ObserverNode(Node):
             periods, self.sample_time_ns, origin_ns, timeout_ns
         )
         self.observer, self.assembler = self._new_observer(), self._new_assembler()
-        self.counters = {
-            "samples_fused": 0,
-            "fused_with_missing_sensor": 0,
-            "rejected_detections": 0,
-            "law_saturated": 0,
-            "fusion_fallbacks": 0,
-            "commands_sent": 0,
-            "coasted_samples": 0,
-            "commands_withheld": 0,
-            "future_detections": 0,
-            "time_resets": 0,
-            "wrong_frame_detections": 0,
-            "unknown_objects": 0,
-            "repeated_objects": 0,
-            "output_errors": 0,
-            "checkpoint_errors": 0,
-        }
+        self.counters = ObserverCounters()
         # By default at least 1 s: a loaded machine can hold detections back for a few
         # samples at a high clock rate, and a short wait would predict through samples whose
         # detections are coming.
@@ -364,34 +341,31 @@ class ObserverNode(Node):
         self.coasting = Coasting(seconds_to_ns(p["max_coast"]))
         self.max_future_ns = seconds_to_ns(p["max_future"])
         self.max_range = float(p["max_range"])
-        self.checkpoint_path = Path(p["checkpoint_file"]) if p["checkpoint_file"] else None
-        self.checkpoint_max_age_ns = seconds_to_ns(p["checkpoint_max_age"])
-        self.resume = ResumeState()
-        self._to_resume = self._read_checkpoint()
-        self.last_missing: list[str] = []
-        self.rejection_reasons: dict[str, int] = {}
-        self.last_weights = np.full(n, np.nan)
-        self.last_traces: dict[str, float] = {}
-        # The sensors' health (observer/core/health.py): who is in each track's fusion, counted
-        # here so that the counts survive a reset.
-        self.health_in: dict[str, np.ndarray] = {}
-        self.health_exclusions = dict.fromkeys(names, 0)
-        self.health_recoveries = dict.fromkeys(names, 0)
-        self.health_reasons: dict[tuple[str, str], str] = {}  # (sensor, track): the last reason
+        path = Path(p["checkpoint_file"]) if p["checkpoint_file"] else None
+        self.resume = CheckpointResume(path, seconds_to_ns(p["checkpoint_max_age"]))
+        refused = self.resume.read()
+        if refused:
+            self.get_logger().warning(refused)
+        self.last = LastFusion(self.names)
+        # Who is in each track's fusion, counted here so that the counts survive a reset.
+        self.health = HealthBook(self.names, self.config.health)
 
+    def _make_publishers(self, lockstep: bool) -> None:
         qos = qos_profile(topics.DATA_QOS)
         # Lockstep: message-driven; the fusion timeouts and coasting are checked on each tick.
-        self.lockstep = LockstepParticipant(self, p["lockstep"], on_tick=self.release_due)
+        self.lockstep = LockstepParticipant(self, lockstep, on_tick=self.release_due)
         pub = self.lockstep.publisher
         self.pub_target = pub(Odometry, "~/target", qos)
         self.pub_robot = pub(Odometry, "~/robot", qos)
         self.pub_predicted = pub(Odometry, "~/target_predicted", qos)
-        self.pub_local = [pub(Odometry, f"~/{name}/target", qos) for name in names]
+        self.pub_local = [pub(Odometry, f"~/{name}/target", qos) for name in self.names]
         self.pub_cmd = pub(TwistStamped, "~/cmd", qos)
         self.pub_diag = self.create_publisher(
             DiagnosticArray, topics.DIAGNOSTICS.name, qos_profile(topics.DIAGNOSTICS_QOS)
         )
-        for i, name in enumerate(names):
+
+    def _make_subscriptions(self) -> None:
+        for i, name in enumerate(self.names):
             self.lockstep.subscription(
                 PointCloud2,
                 f"{name}/detections",
@@ -399,120 +373,70 @@ class ObserverNode(Node):
                 qos_profile(topics.FRESH_READER_QOS),
                 gate=self.allowed.gate(name),
             )
+
+    def _make_timers(self, sample_time: float, diagnostics_period: float) -> None:
         if not self.lockstep.enabled:
-            self.create_timer(ts / 4.0, self.on_timer)
+            self.create_timer(sample_time / 4.0, self.on_timer)
         # A backward jump of ROS time (sim clock restarted, a bag looping) resets at once, before
         # the next detections of the new timeline are taken for late ones.
         self._jump_handle = on_backward_time_jump(self, self._on_time_jump)
         report_matching_while_held(self, self.pub_diag)
-        self.create_timer(p["diagnostics_period"], self.publish_diagnostics)
-        self.get_logger().info(
-            f"observer: {n} sensors {names}, n = {p['delay_steps']}, "
-            f"predictor {'on' if p['predictor'] else 'off'}, k = {p['correction_gain']}"
-        )
+        self.create_timer(diagnostics_period, self.publish_diagnostics)
 
     def now_ns(self) -> int:
         return self.lockstep.now_ns()
 
     def on_detections(self, sensor: int, msg: PointCloud2) -> None:
+        name = self.names[sensor]
         try:
             stamp, _, detections = detections_from_cloud(msg)
         except ConversionError as error:
-            self.counters["rejected_detections"] += 1
-            self.get_logger().warning(f"rejected detections from {self.names[sensor]}: {error}")
+            self.counters.rejected_detections += 1
+            self.get_logger().warning(f"rejected detections from {name}: {error}")
             return
         if stamp > self.now_ns() + self.max_future_ns:
-            self.counters["future_detections"] += 1
+            self.counters.future_detections += 1
             self.get_logger().warning(
-                f"rejected detections from {self.names[sensor]} stamped "
+                f"rejected detections from {name} stamped "
                 f"{(stamp - self.now_ns()) / NS_PER_S:.3f} s ahead of the clock",
                 throttle_duration_sec=5.0,
             )
             return
         if msg.header.frame_id != MAP_FRAME:
-            self.counters["wrong_frame_detections"] += 1
+            self.counters.wrong_frame_detections += 1
             self.get_logger().warning(
-                f"rejected detections from {self.names[sensor]} in frame "
+                f"rejected detections from {name} in frame "
                 f"{msg.header.frame_id!r}, expected {MAP_FRAME!r}",
                 throttle_duration_sec=5.0,
             )
             return
         objects, left_out = select_measurements(detections, (TARGET_ID, ROBOT_ID), self.max_range)
         for d in left_out:
-            if d.reason == UNKNOWN_OBJECT:
-                self.counters["unknown_objects"] += 1  # another object: not tracked here
-            elif d.reason == REPEATED_OBJECT:
-                self.counters["repeated_objects"] += 1  # the last valid one of the message is used
-            else:  # never reaches a filter
-                self.counters["rejected_detections"] += 1
-                self.rejection_reasons[d.reason] = self.rejection_reasons.get(d.reason, 0) + 1
+            if self.counters.left_out(d.reason):  # never reaches a filter
                 self.get_logger().warning(
-                    f"rejected a detection from {self.names[sensor]}: {d.reason} "
+                    f"rejected a detection from {name}: {d.reason} "
                     f"(range {d.range!r}, bearing {d.bearing!r})",
                     throttle_duration_sec=5.0,
                 )
-        if self._to_resume is not None:
-            self._resume(self._to_resume, stamp)
+        self._resume(stamp)
         for sample in self.assembler.add(sensor, stamp, objects, self.now_ns()):
             self.fuse(sample)
 
-    # ------------------------------------------------------------------ checkpoint
-    def _read_checkpoint(self) -> checkpoints.Checkpoint | None:
-        """The checkpoint a previous observer left (resumed from at the first detection)."""
-        if self.checkpoint_path is None or not self.checkpoint_path.exists():
-            return None
-        try:
-            return checkpoints.read(self.checkpoint_path)
-        except checkpoints.CheckpointError as error:
-            self.resume = ResumeState(refused=str(error))
-            self.get_logger().warning(f"not resuming: {error}")
-            return None
-
-    def _resume(self, checkpoint: checkpoints.Checkpoint, first_stamp: int) -> None:
-        """Continue the checkpoint's tracks, or say why not (then they start again)."""
-        self._to_resume = None
-        problem = checkpoints.resume_problem(
-            checkpoint,
-            self.config,
-            first_stamp,
-            self.checkpoint_max_age_ns,
-            self.assembler.origin_ns,
+    def _resume(self, first_stamp: int) -> None:
+        """At the first detection: continue the checkpoint's tracks, or say why not."""
+        outcome = self.resume.start(
+            self.observer, self.config, first_stamp, self.assembler.origin_ns
         )
-        if problem is None:
-            try:
-                checkpoints.restore(self.observer, checkpoint)
-            except checkpoints.CheckpointError as error:
-                self.observer = self._new_observer()
-                problem = str(error)
-        if problem is not None:
-            self.resume = ResumeState(refused=problem)
-            self.get_logger().warning(
-                f"not resuming from {self.checkpoint_path}: {problem}; tracks start again"
-            )
+        if outcome is None:
             return
-        self.assembler.origin_ns = checkpoint.origin_ns
-        self.assembler.last_released_ns = checkpoint.stamp_ns
-        t_c = (checkpoint.stamp_ns - checkpoint.origin_ns) / NS_PER_S
-        age = (first_stamp - checkpoint.stamp_ns) / NS_PER_S
-        self.resume = ResumeState(True, t_c, age)
-        self.get_logger().info(
-            f"resumed the tracks of t = {t_c:.3f} s from {self.checkpoint_path} ({age:.3f} s "
-            "before the first detection): local filters, cross-covariances, fusion and health "
-            "state, the commands sent; not restored: detections the previous observer had "
-            "taken for samples it had not fused, its counters"
-        )
-
-    def _write_checkpoint(self, stamp: int) -> None:
-        if self.checkpoint_path is None or self.assembler.origin_ns is None:
+        if outcome.discard_observer:
+            self.observer = self._new_observer()
+        if not outcome.resumed:
+            self.get_logger().warning(outcome.message)
             return
-        try:
-            checkpoints.write(
-                self.checkpoint_path,
-                checkpoints.capture(self.observer, self.assembler.origin_ns, stamp),
-            )
-        except OSError as error:
-            self.counters["checkpoint_errors"] += 1
-            self.get_logger().error(f"checkpoint not written: {error}", throttle_duration_sec=5.0)
+        self.assembler.origin_ns = outcome.origin_ns
+        self.assembler.last_released_ns = outcome.stamp_ns
+        self.get_logger().info(outcome.message)
 
     def _on_time_jump(self, delta_ns: int) -> None:
         if self.assembler.last_released_ns is not None:
@@ -530,12 +454,12 @@ class ObserverNode(Node):
 
     def reset(self, why: str, counter: str | None = "time_resets") -> None:
         """Start over: new filters, new sample grouping (a restarted sim clock, a looping bag, an
-        estimate gone non-finite); ``counter`` counts it."""
+        estimate gone non-finite); ``counter`` (a field of ``ObserverCounters``) counts it."""
         self.observer, self.assembler = self._new_observer(), self._new_assembler()
         self.coasting = Coasting(self.coasting.max_coast_ns)
-        self.health_in = {}
+        self.health.reset()
         if counter:
-            self.counters[counter] += 1
+            setattr(self.counters, counter, getattr(self.counters, counter) + 1)
         self.get_logger().warning(
             f"{why}: observer reset, tracks start again from the next detections"
         )
@@ -548,9 +472,9 @@ class ObserverNode(Node):
                 f"no detections since t = {(stamp - self.assembler.origin_ns) / NS_PER_S:.3f} "
                 "s: predicting without updates"
             )
-        self.counters["coasted_samples"] += 1
+        self.counters.coasted_samples += 1
         if not allow:
-            self.counters["commands_withheld"] += 1
+            self.counters.commands_withheld += 1
         self.fuse(Sample(stamp, stamp, frozenset()), allow_command=allow)
 
     def fuse(self, sample: Sample, allow_command: bool = True) -> None:
@@ -562,13 +486,13 @@ class ObserverNode(Node):
                 f"t = {t:.3f} s: detections again after {lasted / NS_PER_S:.3f} s"
             )
         if sample.missing and sample.reports:
-            self.counters["fused_with_missing_sensor"] += 1
-            self.last_missing = [self.names[i] for i in sample.missing]
+            self.counters.fused_with_missing_sensor += 1
+            self.last.missing = [self.names[i] for i in sample.missing]
             self.get_logger().warning(
-                f"t = {t:.3f} s fused without {self.last_missing}", throttle_duration_sec=1.0
+                f"t = {t:.3f} s fused without {self.last.missing}", throttle_duration_sec=1.0
             )
         elif sample.reports:
-            self.last_missing = []
+            self.last.missing = []
         try:
             step = self.observer.step_one(
                 t,
@@ -577,11 +501,11 @@ class ObserverNode(Node):
                 command=allow_command,
             )
         except (FusionError, ValueError) as error:
-            self.counters["rejected_detections"] += 1
+            self.counters.rejected_detections += 1
             self.get_logger().error(f"t = {t:.3f} s: step rejected: {error}")
             return
-        self.counters["samples_fused"] += 1
-        self.note_health(t)
+        self.counters.samples_fused += 1
+        self.log_health(self.health.note(t, self.monitors()))
         try:
             self.publish_step(step, sample.stamp_ns, origin)
         except ConversionError as error:  # a non-finite estimate or a stamp out of range
@@ -589,75 +513,26 @@ class ObserverNode(Node):
             return
         self._write_checkpoint(sample.stamp_ns)
 
-    def trackers(self):
-        return (("target", self.observer.target_tracker), ("robot", self.observer.robot_tracker))
+    def _write_checkpoint(self, stamp: int) -> None:
+        error = self.resume.write(self.observer, self.assembler.origin_ns, stamp)
+        if error:
+            self.counters.checkpoint_errors += 1
+            self.get_logger().error(error, throttle_duration_sec=5.0)
 
-    def note_health(self, t: float) -> None:
-        """Log and count each sensor that a track's health monitor left out or took back."""
-        for track, tracker in self.trackers():
-            if tracker.health is None:
-                continue
-            now = tracker.health.healthy[0].copy()
-            before = self.health_in.get(track, np.ones_like(now))
-            for i in np.flatnonzero(before & ~now):
-                name, reason = self.names[i], tracker.health.reason(0, i).text
-                self.health_exclusions[name] += 1
-                self.health_reasons[name, track] = f"{reason} (t = {t:.2f} s)"
-                self.get_logger().warning(
-                    f"t = {t:.3f} s: {name} left out of the {track} fusion: {reason}"
-                )
-            for i in np.flatnonzero(~before & now):
-                self.health_recoveries[self.names[i]] += 1
-                self.get_logger().info(
-                    f"t = {t:.3f} s: {self.names[i]} consistent again, back in the {track} fusion"
-                )
-            self.health_in[track] = now
+    def monitors(self) -> list[tuple[str, Any]]:
+        """(track, its health monitor or None) of the two tracks."""
+        return [
+            ("target", self.observer.target_tracker.health),
+            ("robot", self.observer.robot_tracker.health),
+        ]
 
-    def health_values(self) -> tuple[dict[str, Any], list[str]]:
-        """The sensors' health for the diagnostics (``health_<sensor>``: ok, or left out with the
-        reason; counts of exclusions and recoveries) and the sensors left out now."""
-        config = self.config
-        if not config.health.enabled:
-            return {"health_monitor": "off"}, []
-        values: dict[str, Any] = {
-            "health_monitor": (
-                f"on, {config.health_window} reports, p = {config.health_probability:g} (back at "
-                f"{config.health_recovery_probability:g})"
-            )
-        }
-        left_out = []
-        for i, name in enumerate(self.names):
-            out = [
-                f"{track}: {self.health_reasons[name, track]}"
-                for track, healthy in self.health_in.items()
-                if not healthy[i]
-            ]
-            if out:
-                left_out.append(name)
-            values[f"health_{name}"] = "left out (" + "; ".join(out) + ")" if out else "ok"
-            values[f"health_exclusions_{name}"] = self.health_exclusions[name]
-            values[f"health_recoveries_{name}"] = self.health_recoveries[name]
-            last = [
-                f"{track}: {text}"
-                for (sensor, track), text in self.health_reasons.items()
-                if sensor == name
-            ]
-            values[f"health_last_reason_{name}"] = "; ".join(last) or "none"
-        values["sensors_left_out"] = ",".join(left_out)
-        values["sensors_disagreeing"] = self.disagreeing()
-        return values, left_out
-
-    def disagreeing(self) -> str:
-        """The sensors in whose innovations against the fusion of the others fail (with two
-        sensors the monitor cannot tell which is wrong), per track, e.g. ``target: sensor_1,
-        sensor_2``; empty when none."""
-        parts = []
-        for track, tracker in self.trackers():
-            if tracker.health is not None:
-                names = [self.names[i] for i in np.flatnonzero(tracker.health.disagreeing()[0])]
-                if names:
-                    parts.append(f"{track}: {', '.join(names)}")
-        return "; ".join(parts)
+    def log_health(self, events: list[HealthEvent]) -> None:
+        """Each sensor a track's health monitor left out (a warning) or took back."""
+        for event in events:
+            if event.left_out:
+                self.get_logger().warning(event.text)
+            else:
+                self.get_logger().info(event.text)
 
     def publish_step(self, step, stamp: int, origin: int) -> None:
         """The command of one fused sample first (what the robot waits for), then its
@@ -666,8 +541,8 @@ class ObserverNode(Node):
         if command is not None:
             effect_ns = origin + int(round(command.stamp * NS_PER_S))
             self.pub_cmd.publish(command_twist(effect_ns, command.heading, command.speed))
-            self.counters["commands_sent"] += 1
-            self.counters["law_saturated"] += int(command.guidance.saturated)
+            self.counters.commands_sent += 1
+            self.counters.law_saturated += int(command.guidance.saturated)
             self.pub_predicted.publish(
                 odometry(command.target_state, command.target_covariance, effect_ns, "target")
             )
@@ -686,69 +561,31 @@ class ObserverNode(Node):
                 publisher.publish(
                     odometry(est.local_states[i], est.local_covariances[i], stamp, "target")
                 )
-        self.last_weights = est.fused.weights
-        self.last_traces = {
-            name: float(np.trace(est.local_covariances[i])) for i, name in enumerate(self.names)
-        }
-        self.last_traces["fused"] = float(np.trace(est.fused.covariance))
-        self.counters["fusion_fallbacks"] = int(self.observer.target_tracker.fusion_failures[0])
+        self.last.target(est.fused.weights, est.local_covariances, est.fused.covariance)
+        self.counters.fusion_fallbacks = int(self.observer.target_tracker.fusion_failures[0])
 
     def publish_diagnostics(self) -> None:
-        values = dict(self.counters)
-        values.update(
-            {f"weight_{name}": float(w) for name, w in zip(self.names, self.last_weights)}
-        )
-        values.update({f"trace_P_{key}": v for key, v in self.last_traces.items()})
-        values.update(
-            {f"rejected: {reason}": count for reason, count in self.rejection_reasons.items()}
-        )
-        values["gated_measurements"] = int(
-            self.observer.target_tracker.gated[0] + self.observer.robot_tracker.gated[0]
-        )
-        values["rejected_measurements"] = self.assembler.rejected_measurements
-        values.update(
-            {
-                "late_detections": self.assembler.rejected_late,
-                "off_grid_detections": self.assembler.rejected_off_grid,
-                "duplicate_detections": self.assembler.duplicates,
-            }
-        )
-        values["missing_sensors"] = ",".join(self.last_missing)
-        values.update(self.allowed.values())
-        values.update(self.resume.values())
-        health, left_out = self.health_values()
-        values.update(health)
-        values["coasting"] = str(self.coasting.active).lower()
-        if self.coasting.active:
-            now = self.now_ns()
-            state = (
-                f"coasting: no detections for {(now - self.coasting.since_ns) / NS_PER_S:.1f} s"
-                + (", commands withheld" if self.coasting.withholding(now) else "")
-            )
-        elif self.last_missing:
-            state = f"fusing without {', '.join(self.last_missing)}"
-        elif left_out:
-            state = "fusing without " + ", ".join(
-                f"{name} ({health['health_' + name]})" for name in left_out
-            )
-        else:
-            state = "fusing" if self.counters["samples_fused"] else "waiting for detections"
-        if health.get("sensors_disagreeing") and state == "fusing":
-            state = f"fusing, sensors disagree ({health['sensors_disagreeing']})"
-        warn = (
-            self.last_missing
-            or left_out
-            or self.coasting.active
-            or self.counters["law_saturated"]
-            or health.get("sensors_disagreeing")
+        now = self.now_ns()
+        status = observer_status(
+            counters=self.counters,
+            last=self.last,
+            gated=int(
+                self.observer.target_tracker.gated[0] + self.observer.robot_tracker.gated[0]
+            ),
+            assembler=self.assembler,
+            allowed=self.allowed.values(),
+            resume=self.resume.state,
+            health=self.health.report(self.monitors()),
+            coasting=self.coasting,
+            now_ns=now,
         )
         self.pub_diag.publish(
             diagnostics_message(
                 self.get_name(),
-                DiagnosticStatus.WARN if warn else DiagnosticStatus.OK,
-                state,
-                values,
-                self.now_ns(),
+                self.LEVELS[status.level],
+                status.message,
+                status.values,
+                now,
                 self.get_fully_qualified_name(),
             )
         )
