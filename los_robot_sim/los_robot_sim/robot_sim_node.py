@@ -132,6 +132,24 @@ class RobotSimNode(Node):
         super().__init__(ROBOT_NODE, **kwargs)
         p = declare_parameters(self, PARAMETERS)
         self._speed = p["speed"]
+        origin = seconds_to_ns(p["time_origin"]) if p["time_origin"] >= 0.0 else None
+        self._make_robot(p, origin)
+        self._was_stopped = False
+        self._speed_mismatch = 0
+        self._published = 0
+        self._time_resets = 0
+        self._skip_reported = False
+        self._make_publishers(p["lockstep"])
+        self._make_subscriptions()
+        self._make_timers(p)
+        origin_text = "the first tick" if origin is None else f"{p['time_origin']:.6g} s"
+        self.get_logger().info(
+            f"robot at {p['start']} m, v_R {p['speed']:.6g} m/s, T_s {p['sample_time']:.6g} s, "
+            f"time origin {origin_text}"
+        )
+
+    def _make_robot(self, p: dict, origin: int | None) -> None:
+        """The kinematics, the command schedule and the robot stepping them on the grid."""
         self._make_kinematics = lambda: RobotKinematics(
             tuple(p["start"]), p["speed"], p["initial_heading"], p["max_turn_rate"] or None
         )
@@ -143,7 +161,6 @@ class RobotSimNode(Node):
             seconds_to_ns(p["max_command_age"]) if p["max_command_age"] else None,
             seconds_to_ns(p["max_command_lead"]) if p["max_command_lead"] else None,
         )
-        origin = seconds_to_ns(p["time_origin"]) if p["time_origin"] >= 0.0 else None
         self._command_timeout = p["command_timeout"]
         sample_ns = sample_period_ns(p["sample_time"])
         self._robot = ScheduledRobot(
@@ -155,22 +172,20 @@ class RobotSimNode(Node):
             seconds_to_ns(p["command_timeout"]) if p["command_timeout"] else None,
             deferred=p["lockstep"],
         )
-        self._was_stopped = False
-        self._speed_mismatch = 0
-        self._published = 0
-        self._time_resets = 0
-        self._skip_reported = False
 
+    def _make_publishers(self, lockstep: bool) -> None:
         qos = qos_profile(DATA_QOS)
         # Lockstep: x(k) is published from the tick t_k and the step [t_k, t_k+1] integrated
         # from the tick t_k + 1 ns, when every command sent at t_k has arrived.
         self._lockstep = LockstepParticipant(
-            self, p["lockstep"], on_tick=self._advance, next_deadline=self._robot.next_tick_ns
+            self, lockstep, on_tick=self._advance, next_deadline=self._robot.next_tick_ns
         )
         self._truth_pub = self._lockstep.publisher(Odometry, ROBOT_TRUTH.name, qos)
         self._diag_pub = self.create_publisher(
             DiagnosticArray, DIAGNOSTICS.name, qos_profile(DIAGNOSTICS_QOS)
         )
+
+    def _make_subscriptions(self) -> None:
         # cmd.allowed_publishers: commands only from the command link by default.
         self._allowed = AllowedPublishers(self, {"cmd": [allowed_publisher(ROBOT_COMMAND)]})
         self._cmd_sub = self._lockstep.subscription(
@@ -180,17 +195,14 @@ class RobotSimNode(Node):
             qos_profile(FRESH_READER_QOS),
             gate=self._allowed.gate("cmd"),
         )
+
+    def _make_timers(self, p: dict) -> None:
         if not self._lockstep.enabled:
             period = p["check_period"] or p["sample_time"] / 4.0
             self._tick_timer = self.create_timer(period, self._on_timer)
         self._diag_timer = self.create_timer(p["diagnostics_period"], self._publish_diagnostics)
         self._jump_handle = on_backward_time_jump(self, self._on_time_jump)
         report_matching_while_held(self, self._diag_pub)
-        origin_text = "the first tick" if origin is None else f"{p['time_origin']:.6g} s"
-        self.get_logger().info(
-            f"robot at {p['start']} m, v_R {p['speed']:.6g} m/s, T_s {p['sample_time']:.6g} s, "
-            f"time origin {origin_text}"
-        )
 
     def _on_command(self, msg: TwistStamped) -> None:
         now = self._lockstep.now_ns()

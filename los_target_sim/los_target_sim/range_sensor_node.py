@@ -64,6 +64,7 @@ from los_interfaces_py.ros_params import (
     report_matching_while_held,
     run_node,
 )
+from los_interfaces_py.scenario import SensorSpec
 from los_interfaces_py.timebase import SampleGrid, period_steps, seconds_to_ns
 from los_target_sim.core.corruption import (
     CORRUPTION_KINDS,
@@ -179,6 +180,29 @@ class RangeSensorNode(Node):
         self.time_origin = float(p["time_origin"])
         spec = declare_sensor(self, self.get_name(), self.sample_time)
         self.period_steps = period_steps(spec.rate, self.sample_time)
+        self.pairer = self._make_pairer(p)
+        run_seed = None if p["run_seed"] < 0 else int(p["run_seed"])
+        self._make_models(p, spec, run_seed)
+        self._make_counters()
+        self._make_publishers(p["lockstep"])
+        self._make_subscriptions()
+        self._make_timers()
+        self.get_logger().info(
+            f"sensor at {list(spec.position)}, sigma {spec.sigma_range} m / "
+            f"{spec.sigma_bearing} rad, every {self.period_steps} sample(s) "
+            f"of {self.sample_time} s, seed {spec.seed}"
+            + ("" if run_seed is None else f" (run seed {run_seed})")
+            + f", detections on {self.detections_pub.topic_name}"
+            + (
+                f"; silent (fault injection) in {self.silent} s of scenario time"
+                if self.silent
+                else ""
+            )
+            + self._corruption_note(p)
+        )
+
+    def _make_pairer(self, p: dict) -> TruthPairer:
+        """The truth pairing (robot_wait, pair_horizon); raises ParameterError."""
         robot_wait = float(p["robot_wait"]) or 2.0 * self.sample_time
         horizon = float(p["pair_horizon"]) or max(10.0 * self.sample_time, 2.0 * robot_wait)
         if horizon <= robot_wait:
@@ -186,22 +210,25 @@ class RangeSensorNode(Node):
                 f"pair_horizon: must exceed robot_wait = {robot_wait!r} s, got {horizon!r}"
             )
         self.horizon_ns = seconds_to_ns(horizon)
-        self.pairer = TruthPairer(
+        return TruthPairer(
             horizon_ns=self.horizon_ns,
             robot_wait_ns=seconds_to_ns(robot_wait) if p["target_only"] else None,
         )
-        run_seed = None if p["run_seed"] < 0 else int(p["run_seed"])
+
+    def _make_models(self, p: dict, spec: SensorSpec, run_seed: int | None) -> None:
+        """The sensor model, its faults (silent, corrupted) and the sample grid."""
         self._make_sensor = lambda: RangeBearingSensor.from_spec(spec, self.period_steps, run_seed)
         self.sensor = self._make_sensor()
         self.silent = silent_intervals(p["silent_intervals"])
         self._make_corruptor = self._corruptor_factory(p, spec.seed, run_seed)
         self.corruptor = self._make_corruptor()
-        self.silenced = 0
-        self.corrupted = 0  # reports corrupted before the last time reset
         self.grid: SampleGrid | None = None
         if self.time_origin >= 0.0:
             self.grid = SampleGrid.create(self.sample_time, self.time_origin, 0)
 
+    def _make_counters(self) -> None:
+        self.silenced = 0
+        self.corrupted = 0  # reports corrupted before the last time reset
         self.rejected: Counter = Counter()
         self.before_origin = 0
         self.published = 0
@@ -209,14 +236,17 @@ class RangeSensorNode(Node):
         self.time_resets = 0
         self._reported_problems = 0
 
+    def _make_publishers(self, lockstep: bool) -> None:
         qos = qos_profile(topics.DATA_QOS)
         # Lockstep: message-driven (no deadline of its own); a silent one still takes and
         # reports, so its steps are done like any other's.
-        self.lockstep = LockstepParticipant(self, p["lockstep"])
+        self.lockstep = LockstepParticipant(self, lockstep)
         self.detections_pub = self.lockstep.publisher(PointCloud2, "~/detections", qos)
         self.diag_pub = self.create_publisher(
             DiagnosticArray, topics.DIAGNOSTICS.name, qos_profile(topics.DIAGNOSTICS_QOS)
         )
+
+    def _make_subscriptions(self) -> None:
         fresh = qos_profile(topics.FRESH_READER_QOS)
         # target_truth / robot_truth.allowed_publishers: the two simulators by default.
         self.allowed = AllowedPublishers(
@@ -240,22 +270,11 @@ class RangeSensorNode(Node):
             fresh,
             gate=self.allowed.gate("robot_truth"),
         )
+
+    def _make_timers(self) -> None:
         self.diag_timer = self.create_timer(1.0, self._publish_diagnostics)
         self._jump_handle = on_backward_time_jump(self, self._on_time_jump)
         report_matching_while_held(self, self.diag_pub)
-        self.get_logger().info(
-            f"sensor at {list(spec.position)}, sigma {spec.sigma_range} m / "
-            f"{spec.sigma_bearing} rad, every {self.period_steps} sample(s) "
-            f"of {self.sample_time} s, seed {spec.seed}"
-            + ("" if run_seed is None else f" (run seed {run_seed})")
-            + f", detections on {self.detections_pub.topic_name}"
-            + (
-                f"; silent (fault injection) in {self.silent} s of scenario time"
-                if self.silent
-                else ""
-            )
-            + self._corruption_note(p)
-        )
 
     def _corruption_note(self, p: dict) -> str:
         if self.corruptor is None:

@@ -35,6 +35,16 @@ from los_interfaces_py.ros_params import MATCH_REPORT_SUFFIX, qos_profile
 from los_interfaces_py.scenario import Scenario
 from los_observer.evaluation.capture import CaptureMonitor, rmse_by_stamp
 
+#: The monitor's inputs (allow-list key: topic), each only from the node the topic table names.
+INPUTS = {
+    "target_truth": topics.TARGET_TRUTH,
+    "robot_truth": topics.ROBOT_TRUTH,
+    "fused_target": topics.FUSED_TARGET,
+    "local_estimates": topics.LOCAL_ESTIMATE,
+    "observer_cmd": topics.COMMAND,
+    "robot_cmd": topics.ROBOT_COMMAND,
+}
+
 
 class GraphMonitorNode(Node):
     """Collects truth and estimates by stamp; feeds the capture monitor in stamp order."""
@@ -57,6 +67,26 @@ class GraphMonitorNode(Node):
         self.origin_ns = time_origin_ns
         self.sensor_names = [s.name for s in scenario.sensors]
         self.capture = CaptureMonitor(scenario.observer, scenario.capture_radius)
+        self._make_tables()
+        # Lockstep: the monitor takes part (what it reads is the run's result: a reader that
+        # lagged more than the topics' depth behind would lose samples, seen under load).
+        self.lockstep = LockstepParticipant(self, lockstep)
+        # Each input only from the node the topic table names (what it reads is the result).
+        self.allowed = AllowedPublishers(
+            self, {key: [topics.allowed_publisher(spec)] for key, spec in INPUTS.items()}
+        )
+        qos = qos_profile(topics.DATA_QOS)
+        self._subscribe_estimates(qos)
+        self.create_subscription(
+            DiagnosticArray,
+            diagnostics_topic,
+            self._on_diagnostics,
+            qos_profile(topics.DIAGNOSTICS_QOS),
+        )
+        self._subscribe_commands(qos)
+
+    def _make_tables(self) -> None:
+        """Truth and estimates by stamp, the diagnostics by node, the counts."""
         self.target_truth: dict[int, object] = {}
         self.robot_truth: dict[int, object] = {}
         self.fused: dict[int, object] = {}
@@ -69,22 +99,11 @@ class GraphMonitorNode(Node):
         self._fed_until = -1
         self.counted_until: int | None = None  # the last sample stamp before the capture
         self.latest_distance = math.nan
-        qos = qos_profile(topics.DATA_QOS)
-        # Lockstep: the monitor takes part (what it reads is the run's result: a reader that
-        # lagged more than the topics' depth behind would lose samples, seen under load).
-        self.lockstep = LockstepParticipant(self, lockstep)
-        # Each input only from the node the topic table names (what it reads is the result).
-        specs = {
-            "target_truth": topics.TARGET_TRUTH,
-            "robot_truth": topics.ROBOT_TRUTH,
-            "fused_target": topics.FUSED_TARGET,
-            "local_estimates": topics.LOCAL_ESTIMATE,
-            "observer_cmd": topics.COMMAND,
-            "robot_cmd": topics.ROBOT_COMMAND,
-        }
-        self.allowed = AllowedPublishers(
-            self, {key: [topics.allowed_publisher(spec)] for key, spec in specs.items()}
-        )
+        self.commands_seen = 0
+        self.robot_commands_seen = 0
+
+    def _subscribe_estimates(self, qos) -> None:
+        """The true states, the fused and each sensor's local target estimate."""
         gate = self.allowed.gate
         for key, table in (
             ("target_truth", self.target_truth),
@@ -93,7 +112,7 @@ class GraphMonitorNode(Node):
         ):
             self.lockstep.subscription(
                 Odometry,
-                specs[key].name,
+                INPUTS[key].name,
                 lambda m, table=table: self._store(table, m),
                 qos,
                 gate=gate(key),
@@ -106,22 +125,16 @@ class GraphMonitorNode(Node):
                 qos,
                 gate=gate("local_estimates"),
             )
-        self.create_subscription(
-            DiagnosticArray,
-            diagnostics_topic,
-            self._on_diagnostics,
-            qos_profile(topics.DIAGNOSTICS_QOS),
-        )
-        # Commands counted on both sides of the link (raw: never deserialized), so that the
-        # launcher can stop the graph once the link holds nothing.
-        self.commands_seen = 0
-        self.robot_commands_seen = 0
+
+    def _subscribe_commands(self, qos) -> None:
+        """Commands counted on both sides of the link (raw: never deserialized), so that the
+        launcher can stop the graph once the link holds nothing."""
         for key, count in (
             ("observer_cmd", self._count_command),
             ("robot_cmd", self._count_robot_command),
         ):
             self.lockstep.subscription(
-                TwistStamped, specs[key].name, count, qos, raw=True, gate=gate(key)
+                TwistStamped, INPUTS[key].name, count, qos, raw=True, gate=self.allowed.gate(key)
             )
 
     def _store(self, table: dict, msg: Odometry) -> None:
