@@ -14,7 +14,7 @@ diagnostics on /diagnostics. See los_interfaces_py.topics for every field.
 Each sensor's detections are taken only from the nodes in ``<sensor>.allowed_publishers``
 (default: the sensor's node) and ``extra_allowed_publishers`` (README, "Trust"). With
 ``checkpoint_file`` it writes its tracks' state after every fused sample and, started again,
-continues them from that file (``observer.core.checkpoint``).
+continues them from that file (``observer.core.resume``, ``observer.core.checkpoint``).
 """
 
 from __future__ import annotations
