@@ -93,7 +93,7 @@ def test_observer_node_matches_the_offline_observer(start_node, probe, tmp_path,
     n = scenario.delay.steps if predictor else 0
     probe.wait_for(lambda: len(commands) == STEPS, 10, "every command")
     for k in range(STEPS):
-        np.testing.assert_allclose(fused[k * ts_ns], history.target_fused[k], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(fused[k * ts_ns], history.target.fused[k], rtol=0, atol=1e-9)
         heading, speed = commands[(k + n) * ts_ns]
         assert angle_between(heading, history.commanded_heading[k]) <= 1e-9
         assert speed == pytest.approx(scenario.robot.speed)

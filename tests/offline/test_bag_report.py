@@ -124,29 +124,29 @@ def make_bag(
                 )
             if last:
                 break
-            if np.all(np.isfinite(h.target_fused[k])):
+            if np.all(np.isfinite(h.target.fused[k])):
                 write(
                     "/observer/target",
                     odom,
                     stamp,
-                    odometry(h.target_fused[k], h.target_fused_cov[k], stamp, "target"),
+                    odometry(h.target.fused[k], h.target.fused_cov[k], stamp, "target"),
                     lag=2,
                 )
             for i, name in enumerate(result.sensor_names):
-                if np.all(np.isfinite(h.target_local[k, i])):
+                if np.all(np.isfinite(h.target.local[k, i])):
                     write(
                         f"/observer/{name}/target",
                         odom,
                         stamp,
-                        odometry(h.target_local[k, i], h.target_local_cov[k, i], stamp, "target"),
+                        odometry(h.target.local[k, i], h.target.local_cov[k, i], stamp, "target"),
                         lag=2,
                     )
-            if np.all(np.isfinite(h.robot_fused[k])):
+            if np.all(np.isfinite(h.robot.fused[k])):
                 write(
                     "/observer/robot",
                     odom,
                     stamp,
-                    odometry(h.robot_fused[k], None, stamp, "robot"),
+                    odometry(h.robot.fused[k], None, stamp, "robot"),
                     lag=2,
                 )
             if math.isfinite(h.commanded_heading[k]):
@@ -357,5 +357,5 @@ def test_the_capture_star_is_where_the_robot_came_within_the_capture_radius(bag,
     distance = math.hypot(series.capture_point[0] - target[X], series.capture_point[1] - target[Y])
     assert distance == pytest.approx(series.capture.miss_distance, abs=1e-6)
     assert distance <= data.scenario.capture_radius
-    assert len(series.t) == len(series.los_deviation) == series.target_fused.shape[0]
+    assert len(series.t) == len(series.los_deviation) == series.target.fused.shape[0]
     assert_valid_png(bag_report.plot_report(data, tmp_path / "report.png"))

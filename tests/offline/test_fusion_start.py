@@ -19,8 +19,8 @@ def test_the_first_fused_estimates_are_near_the_truth_with_a_positive_covariance
     result = simulate_batch(scenario.with_estimation(fusion=rule), SEEDS, history_steps=30)
     h = result.history
     for track, truth in (("target", h.target_true[None]), ("robot", h.robot_true)):
-        state = getattr(h, f"{track}_fused")
-        cov = getattr(h, f"{track}_fused_cov")
+        state = getattr(h, track).fused
+        cov = getattr(h, track).fused_cov
         error = np.linalg.norm((state - truth)[..., [0, 2]], axis=-1)
         assert np.nanmax(error) < 30.0, (track, np.nanmax(error))
         position = cov[..., [0, 2], :][..., [0, 2]]

@@ -25,7 +25,7 @@ def redundant():
 
 def out_steps(history, track, sensor):
     """The times [s] at which ``sensor`` (index) was out of the track's fusion."""
-    return history.t[getattr(history, f"{track}_in_fusion")[:, sensor] == 0]
+    return history.t[getattr(history, track).in_fusion[:, sensor] == 0]
 
 
 @pytest.mark.parametrize("kind", CORRUPTION_KINDS)

@@ -35,13 +35,13 @@ def run():
 
 def test_the_precise_radar_stays_in_the_robots_fusion(run):
     radar = run.sensor_names.index("radar")
-    assert np.all(run.history.robot_in_fusion[:, :, radar] == 1.0)
+    assert np.all(run.history.robot.in_fusion[:, :, radar] == 1.0)
 
 
 def test_the_robot_fusion_is_near_the_centralised_filter(run):
     h = run.history
-    fused = np.linalg.norm((h.robot_fused - h.robot_true)[..., [0, 2]], axis=-1)
-    central = np.linalg.norm((h.robot_centralised - h.robot_true)[..., [0, 2]], axis=-1)
+    fused = np.linalg.norm((h.robot.fused - h.robot_true)[..., [0, 2]], axis=-1)
+    central = np.linalg.norm((h.robot.centralised - h.robot_true)[..., [0, 2]], axis=-1)
     assert np.sqrt(np.nanmean(fused[:, 20:] ** 2)) < 1.5 * np.sqrt(
         np.nanmean(central[:, 20:] ** 2)
     )

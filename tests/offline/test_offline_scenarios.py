@@ -88,8 +88,8 @@ def test_same_seed_same_run_and_different_seed_different_noise():
         simulate(scenario, run_seed=1),
         simulate(scenario, run_seed=2),
     )
-    np.testing.assert_array_equal(a.history.target_fused, b.history.target_fused)
-    assert not np.array_equal(a.history.target_fused[:10], c.history.target_fused[:10])
+    np.testing.assert_array_equal(a.history.target.fused, b.history.target.fused)
+    assert not np.array_equal(a.history.target.fused[:10], c.history.target.fused[:10])
 
 
 def test_command_delay_is_applied_n_steps_late():
@@ -145,8 +145,8 @@ def test_any_number_of_sensors_works(n_sensors):
     results = [simulate(scenario, run_seed=s, with_centralised=False) for s in range(5)]
     assert all(r.captured for r in results)
     h = results[0].history
-    assert h.target_local.shape[1] == n_sensors
-    np.testing.assert_allclose(np.nansum(h.target_weights, axis=1)[1:], 1.0)
+    assert h.target.local.shape[1] == n_sensors
+    np.testing.assert_allclose(np.nansum(h.target.weights, axis=1)[1:], 1.0)
     if n_sensors > 1:
         fused = np.sqrt(np.mean([r.target_rmse["fused"] ** 2 for r in results]))
         best = min(

@@ -3,6 +3,7 @@ bundled scenario: each loads, marks every value, and captures offline with the d
 estimator; the keys that tune only the default estimator leave the paper's runs as they were."""
 
 import subprocess
+from operator import attrgetter
 
 import numpy as np
 import pytest
@@ -83,9 +84,11 @@ def test_the_default_estimator_keys_of_a_paper_file_are_chosen_and_used(name):
     )
     seeds = [0, 1]
     paper = (simulate_batch(scenario, seeds), simulate_batch(untuned, seeds))
-    for field in ("target_fused", "target_fused_cov", "robot_fused", "commanded_heading"):
+    for field in ("target.fused", "target.fused_cov", "robot.fused", "commanded_heading"):
         assert np.array_equal(
-            getattr(paper[0].history, field), getattr(paper[1].history, field), equal_nan=True
+            attrgetter(field)(paper[0].history),
+            attrgetter(field)(paper[1].history),
+            equal_nan=True,
         ), field
     assert np.array_equal(paper[0].capture_time, paper[1].capture_time, equal_nan=True)
     default = (
@@ -93,7 +96,7 @@ def test_the_default_estimator_keys_of_a_paper_file_are_chosen_and_used(name):
         simulate_batch(untuned.with_default_estimator(), seeds),
     )
     assert not np.array_equal(
-        default[0].history.target_fused, default[1].history.target_fused, equal_nan=True
+        default[0].history.target.fused, default[1].history.target.fused, equal_nan=True
     )
 
 

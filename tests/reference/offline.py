@@ -14,6 +14,7 @@ from los_interfaces_py.scenario import Scenario
 from los_observer.evaluation.capture import CaptureMonitor
 from los_observer.evaluation.metrics import line_distance, position_rmse
 from los_observer.observer.core.config import ObserverConfig
+from los_observer.simulation.batch import TrackHistory
 from los_observer.simulation.offline import History, SimulationResult
 from los_robot_sim.core.kinematics import RobotKinematics
 from los_target_sim.core.motion import make_motion
@@ -56,8 +57,10 @@ def simulate(
     )
     pending: deque[tuple[int, Command]] = deque()
     n_sensors = len(sensors)
-    rows: dict[str, list] = {name: [] for name in History.__dataclass_fields__}
-    nan4, nan44 = np.full(4, np.nan), np.full((4, 4), np.nan)
+    rows: dict[str, list] = {
+        name: [] for name in History.__dataclass_fields__ if name not in ("target", "robot")
+    }
+    tracks: dict[str, dict[str, list]] = {"target": {}, "robot": {}}
 
     capture = CaptureMonitor(scenario.observer, scenario.capture_radius)
     for k in range(scenario.steps):
@@ -79,31 +82,11 @@ def simulate(
         while pending and pending[0][0] <= k:
             robot.apply_heading(pending.popleft()[1].heading, ts)
 
-        target_est, robot_est = step.target, step.robot
         rows["t"].append(t)
         rows["target_true"].append(target_true)
         rows["robot_true"].append(robot_true)
-        rows["target_fused"].append(target_est.fused.state if target_est else nan4)
-        rows["target_fused_cov"].append(target_est.fused.covariance if target_est else nan44)
-        rows["target_local"].append(
-            target_est.local_states if target_est else np.full((n_sensors, 4), np.nan)
-        )
-        rows["target_local_cov"].append(
-            target_est.local_covariances if target_est else np.full((n_sensors, 4, 4), np.nan)
-        )
-        central = target_est.centralised_state if target_est else None
-        rows["target_centralised"].append(nan4 if central is None else central)
-        central_cov = target_est.centralised_covariance if target_est else None
-        rows["target_centralised_cov"].append(nan44 if central_cov is None else central_cov)
-        rows["target_weights"].append(
-            target_est.fused.weights if target_est else np.full(n_sensors, np.nan)
-        )
-        rows["robot_fused"].append(robot_est.fused.state if robot_est else nan4)
-        rows["robot_local"].append(
-            robot_est.local_states if robot_est else np.full((n_sensors, 4), np.nan)
-        )
-        robot_central = robot_est.centralised_state if robot_est else None
-        rows["robot_centralised"].append(nan4 if robot_central is None else robot_central)
+        _record(tracks["target"], step.target, n_sensors)
+        _record(tracks["robot"], step.robot, n_sensors)
         rows["commanded_heading"].append(command.heading if command else math.nan)
         rows["applied_heading"].append(robot.state.heading if robot.has_command else math.nan)
         rows["saturated"].append(bool(command and command.guidance.saturated))
@@ -120,15 +103,19 @@ def simulate(
         ):
             break
 
-    history = History(**{name: np.asarray(values) for name, values in rows.items()})
+    history = History(
+        **{name: np.asarray(values) for name, values in rows.items()},
+        target=_track_history(tracks["target"]),
+        robot=_track_history(tracks["robot"]),
+    )
     names = [s.name for s in scenario.sensors]
 
-    def rmse_table(fused, local, central, truth) -> dict[str, float]:
-        table = {"fused": position_rmse(fused, truth)}
+    def rmse_table(track: TrackHistory, truth) -> dict[str, float]:
+        table = {"fused": position_rmse(track.fused, truth)}
         if with_centralised:
-            table["centralised"] = position_rmse(central, truth)
+            table["centralised"] = position_rmse(track.centralised, truth)
         for i, name in enumerate(names):
-            table[name] = position_rmse(local[:, i], truth)
+            table[name] = position_rmse(track.local[:, i], truth)
         return table
 
     return SimulationResult(
@@ -143,14 +130,31 @@ def simulate(
         los_deviation_rms=capture.los_deviation_rms,
         los_deviation_max=capture.los_deviation_max,
         saturated_steps=int(np.sum(history.saturated)),
-        target_rmse=rmse_table(
-            history.target_fused,
-            history.target_local,
-            history.target_centralised,
-            history.target_true,
-        ),
-        robot_rmse=rmse_table(
-            history.robot_fused, history.robot_local, history.robot_centralised, history.robot_true
-        ),
+        target_rmse=rmse_table(history.target, history.target_true),
+        robot_rmse=rmse_table(history.robot, history.robot_true),
         history=history,
     )
+
+
+def _record(rows: dict[str, list], estimate, n_sensors: int) -> None:
+    """One step of one track's estimates (NaN before its filters start)."""
+    nan4, nan44 = np.full(4, np.nan), np.full((4, 4), np.nan)
+    central = estimate.centralised_state if estimate else None
+    central_cov = estimate.centralised_covariance if estimate else None
+    values = {
+        "local": estimate.local_states if estimate else np.full((n_sensors, 4), np.nan),
+        "local_cov": (
+            estimate.local_covariances if estimate else np.full((n_sensors, 4, 4), np.nan)
+        ),
+        "fused": estimate.fused.state if estimate else nan4,
+        "fused_cov": estimate.fused.covariance if estimate else nan44,
+        "centralised": nan4 if central is None else central,
+        "centralised_cov": nan44 if central_cov is None else central_cov,
+        "weights": estimate.fused.weights if estimate else np.full(n_sensors, np.nan),
+    }
+    for name, value in values.items():
+        rows.setdefault(name, []).append(value)
+
+
+def _track_history(rows: dict[str, list]) -> TrackHistory:
+    return TrackHistory(**{name: np.asarray(values) for name, values in rows.items()})

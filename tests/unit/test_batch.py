@@ -12,6 +12,7 @@ and the one-run simulator (the same code) at 1e-6.
 """
 
 import dataclasses
+from operator import attrgetter
 
 import numpy as np
 import pytest
@@ -23,20 +24,20 @@ from los_observer.simulation.offline import simulate
 
 FIELDS = [
     "robot_true",
-    "target_local",
-    "target_local_cov",
-    "target_fused",
-    "target_fused_cov",
-    "target_centralised",
-    "target_centralised_cov",
-    "robot_local",
-    "robot_fused",
-    "robot_centralised",
+    "target.local",
+    "target.local_cov",
+    "target.fused",
+    "target.fused_cov",
+    "target.centralised",
+    "target.centralised_cov",
+    "robot.local",
+    "robot.fused",
+    "robot.centralised",
     "commanded_heading",
     "los_deviation",
     "distance",
     "saturated",
-    "target_weights",
+    "target.weights",
     "applied_heading",
 ]
 
@@ -59,7 +60,10 @@ def _assert_runs_equal(batch, scenario, seeds, simulator, rtol, overrides, **kwa
         assert batch.history.active[m].sum() == steps and batch.history.active[m, :steps].all()
         for name in FIELDS:
             tol = (overrides or {}).get(name, rtol)
-            got, want = getattr(batch.history, name)[m, :steps], getattr(single.history, name)
+            got, want = (
+                attrgetter(name)(batch.history)[m, :steps],
+                attrgetter(name)(single.history),
+            )
             assert np.allclose(got, want, rtol=tol, atol=tol, equal_nan=True), (
                 scenario.name,
                 seed,
@@ -91,8 +95,8 @@ def test_batch_equals_the_per_run_simulator_with_the_robot_starting_on_a_sensor(
         simulate_batch(scenario, seeds),
         scenario,
         seeds,
-        overrides={"robot_centralised": 1e-6},
-        reference_overrides={"robot_centralised": 1e-3},
+        overrides={"robot.centralised": 1e-6},
+        reference_overrides={"robot.centralised": 1e-3},
     )
 
 
@@ -121,10 +125,10 @@ def test_history_steps_truncates_the_record_but_not_the_runs():
     scenario = scenarios.load("6.3a")
     full = simulate_batch(scenario, [0, 1])
     short = simulate_batch(scenario, [0, 1], history_steps=50)
-    assert short.history.t.shape == (50,) and short.history.target_fused.shape[:2] == (2, 50)
+    assert short.history.t.shape == (50,) and short.history.target.fused.shape[:2] == (2, 50)
     np.testing.assert_array_equal(short.capture_time, full.capture_time)
     np.testing.assert_array_equal(short.los_deviation_rms, full.los_deviation_rms)
-    np.testing.assert_array_equal(short.history.target_fused, full.history.target_fused[:, :50])
+    np.testing.assert_array_equal(short.history.target.fused, full.history.target.fused[:, :50])
 
 
 def test_effect_steps_with_jitter():
@@ -193,10 +197,10 @@ def test_paired_runs_are_the_same_bit_for_bit_whatever_batch_they_share(name):
         alone = simulate_batch(scenario, part, **options)
         steps = alone.history.active.shape[1]
         assert not whole.history.active[start : start + len(part), steps:].any()
-        for name_ in [*FIELDS, "active", "target_fused_cov", "robot_fused_cov"]:
+        for name_ in [*FIELDS, "active", "target.fused_cov", "robot.fused_cov"]:
             np.testing.assert_array_equal(
-                getattr(alone.history, name_),
-                getattr(whole.history, name_)[start : start + len(part), :steps],
+                attrgetter(name_)(alone.history),
+                attrgetter(name_)(whole.history)[start : start + len(part), :steps],
                 err_msg=name_,
             )
         for field in ("captured", "capture_time", "miss_distance", "los_deviation_rms"):

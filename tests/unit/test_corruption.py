@@ -110,12 +110,12 @@ def test_the_batched_simulator_corrupts_through_the_corruptor_and_the_monitor_le
         corruptions=corrupt,
     )
     h = spoofed.history
-    assert h.t[np.flatnonzero(h.target_in_fusion[0, :, 1] == 0)[0]] == 5.0
-    assert (h.robot_in_fusion[0, 10:30, 1] == 0).all() and (h.target_in_fusion[0, :, 0] == 1).all()
+    assert h.t[np.flatnonzero(h.target.in_fusion[0, :, 1] == 0)[0]] == 5.0
+    assert (h.robot.in_fusion[0, 10:30, 1] == 0).all() and (h.target.in_fusion[0, :, 0] == 1).all()
 
     def worst_error(result):
         return np.nanmax(
-            np.hypot(*(result.history.target_fused[0] - result.history.target_true)[:, [0, 2]].T)
+            np.hypot(*(result.history.target.fused[0] - result.history.target_true)[:, [0, 2]].T)
         )
 
     assert worst_error(spoofed) < 2.0 * worst_error(clean)

@@ -36,7 +36,7 @@ from los_observer.evaluation.plots import (
 )
 from los_observer.observer.core.ekf import one_point_start as initial_state_from_detection
 from los_observer.observer.core.ncv import process_noise, transition_matrix
-from los_observer.simulation.batch import BatchHistory, BatchResult
+from los_observer.simulation.batch import BatchHistory, BatchResult, TrackHistory
 
 H_POS_X = np.array([[1.0, 0.0, 0.0, 0.0]])
 H_POS = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0]])
@@ -339,19 +339,24 @@ def synthetic_result(with_centralised: bool = True) -> BatchResult:
         active=active,
         target_true=target_true,
         robot_true=robot_true,
-        target_local=target_local,
-        target_local_cov=local_cov,
-        target_fused=estimates(target, 1.0),
-        target_fused_cov=cov,
-        target_centralised=estimates(target, 0.5) if with_centralised else nan,
-        target_centralised_cov=cov if with_centralised else np.full_like(cov, np.nan),
-        robot_local=robot_local,
-        robot_local_cov=local_cov,
-        robot_fused=estimates(robot_true, 1.0),
-        robot_fused_cov=cov,
-        robot_centralised=estimates(robot_true, 0.5) if with_centralised else nan,
-        robot_centralised_cov=cov if with_centralised else np.full_like(cov, np.nan),
-        target_weights=np.full((runs, steps, 2), 0.5),
+        target=TrackHistory(
+            local=target_local,
+            local_cov=local_cov,
+            fused=estimates(target, 1.0),
+            fused_cov=cov,
+            centralised=estimates(target, 0.5) if with_centralised else nan,
+            centralised_cov=cov if with_centralised else np.full_like(cov, np.nan),
+            weights=np.full((runs, steps, 2), 0.5),
+        ),
+        robot=TrackHistory(
+            local=robot_local,
+            local_cov=local_cov,
+            fused=estimates(robot_true, 1.0),
+            fused_cov=cov,
+            centralised=estimates(robot_true, 0.5) if with_centralised else nan,
+            centralised_cov=cov if with_centralised else np.full_like(cov, np.nan),
+            weights=np.full((runs, steps, 2), 0.5),
+        ),
         applied_heading=np.zeros((runs, steps)),
         commanded_heading=np.zeros((runs, steps)),
         saturated=np.array([[False, True, False], [False] * 3]),

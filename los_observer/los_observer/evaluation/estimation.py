@@ -508,22 +508,15 @@ def _track_estimates(
 ) -> tuple[Array, dict[str, tuple[Array, Array, list[int]]]]:
     """Truth (M, K, 4) and {estimator: (states (M, K, 4), covariances (M, K, 4, 4), sensors)}."""
     h = result.history
-    runs, steps = h.active.shape
-    truth = np.broadcast_to(getattr(h, f"{track}_true"), (runs, steps, STATE_DIM))
-    local, local_cov = getattr(h, f"{track}_local"), getattr(h, f"{track}_local_cov")
+    truth, estimated = h.truth(track), getattr(h, track)
     estimates = {
-        name: (local[:, :, i], local_cov[:, :, i], [i])
+        name: (estimated.local[:, :, i], estimated.local_cov[:, :, i], [i])
         for i, name in enumerate(result.sensor_names)
     }
     all_sensors = list(range(len(result.sensor_names)))
-    estimates["fused"] = (
-        getattr(h, f"{track}_fused"),
-        getattr(h, f"{track}_fused_cov"),
-        all_sensors,
-    )
-    central = getattr(h, f"{track}_centralised")
-    if np.any(np.isfinite(central)):
-        estimates["centralised"] = (central, getattr(h, f"{track}_centralised_cov"), all_sensors)
+    estimates["fused"] = (estimated.fused, estimated.fused_cov, all_sensors)
+    if np.any(np.isfinite(estimated.centralised)):
+        estimates["centralised"] = (estimated.centralised, estimated.centralised_cov, all_sensors)
     return truth, estimates
 
 

@@ -157,9 +157,9 @@ class RunRecords:
             steps = np.flatnonzero(h.active[m])
             steps = steps[steps >= skip]
             truth = h.target_true[steps]
-            rmse[0, m] = position_rmse(h.target_fused[m, steps], truth)
-            rmse[1, m] = position_rmse(h.target_centralised[m, steps], truth)
-            rmse[2, m] = position_rmse(h.robot_fused[m, steps], h.robot_true[m, steps])
+            rmse[0, m] = position_rmse(h.target.fused[m, steps], truth)
+            rmse[1, m] = position_rmse(h.target.centralised[m, steps], truth)
+            rmse[2, m] = position_rmse(h.robot.fused[m, steps], h.robot_true[m, steps])
         return cls(
             seeds=np.asarray(result.run_seeds, dtype=np.int64),
             captured=np.asarray(result.captured, dtype=bool),

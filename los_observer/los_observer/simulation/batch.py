@@ -21,8 +21,9 @@ range_sensor node's ``Corruptor``).
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
+from typing import cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -42,6 +43,43 @@ Array = NDArray[np.float64]
 
 
 @dataclass(frozen=True)
+class TrackHistory:
+    """One track's estimates per step, (M, K, ...) in a ``BatchHistory`` and (K, ...) in one
+    run's ``simulation.offline.History``; NaN where a run had no value (a filter not started,
+    a run over)."""
+
+    local: Array  # (M, K, N, 4) each sensor's local EKF
+    local_cov: Array  # (M, K, N, 4, 4)
+    fused: Array  # (M, K, 4) the fusion (36)
+    fused_cov: Array  # (M, K, 4, 4) (37)
+    centralised: Array  # (M, K, 4) NaN without the centralised EKF
+    centralised_cov: Array  # (M, K, 4, 4)
+    weights: Array  # (M, K, N) the fusion weights
+    in_fusion: Array | None = None  # (M, K, N) 1: the health monitor kept the sensor in
+
+    def map(self, fn: Callable[[Array], Array]) -> TrackHistory:
+        """Every array of the track through ``fn`` (``in_fusion`` None stays None)."""
+        return TrackHistory(
+            fn(self.local),
+            fn(self.local_cov),
+            fn(self.fused),
+            fn(self.fused_cov),
+            fn(self.centralised),
+            fn(self.centralised_cov),
+            fn(self.weights),
+            None if self.in_fusion is None else fn(self.in_fusion),
+        )
+
+    def run(self, m: int, steps: int) -> TrackHistory:
+        """Run m's first ``steps`` steps (K, ...)."""
+        return self.map(lambda a: a[m, :steps])
+
+
+#: The track histories a BatchHistory holds, by name (``getattr(history, track)``).
+TRACKS = ("target", "robot")
+
+
+@dataclass(frozen=True)
 class BatchHistory:
     """Per step k of M runs; NaN where a run had no value (a filter not started, a run over)."""
 
@@ -49,26 +87,38 @@ class BatchHistory:
     active: NDArray[np.bool_]  # (M, K) run m recorded step k (it had not captured before)
     target_true: Array  # (K, 4) [x, vx, y, vy], the same for every run
     robot_true: Array  # (M, K, 4)
-    target_local: Array  # (M, K, N, 4) each sensor's local EKF
-    target_local_cov: Array  # (M, K, N, 4, 4)
-    target_fused: Array  # (M, K, 4) scalar-weighted fusion (36)
-    target_fused_cov: Array  # (M, K, 4, 4) (37)
-    target_centralised: Array  # (M, K, 4) NaN without the centralised EKF
-    target_centralised_cov: Array  # (M, K, 4, 4)
-    robot_local: Array  # (M, K, N, 4)
-    robot_local_cov: Array  # (M, K, N, 4, 4)
-    robot_fused: Array  # (M, K, 4)
-    robot_fused_cov: Array  # (M, K, 4, 4)
-    robot_centralised: Array  # (M, K, 4)
-    robot_centralised_cov: Array  # (M, K, 4, 4)
-    target_weights: Array  # (M, K, N) the fusion weights of the target track
+    target: TrackHistory  # the target track's estimates
+    robot: TrackHistory  # the robot track's estimates
     commanded_heading: Array  # (M, K) NaN before the first command
     applied_heading: Array  # (M, K) the heading the robot moved with (NaN: waiting)
     saturated: NDArray[np.bool_]  # (M, K) the law clipped its argument (Assumption 3.1)
     los_deviation: Array  # (M, K) distance of the robot from the line observer-target
     distance: Array  # (M, K) robot-target distance
-    target_in_fusion: Array | None = None  # (M, K, N) 1: the health monitor kept the sensor in
-    robot_in_fusion: Array | None = None  # (M, K, N)
+
+    def truth(self, track: str) -> Array:
+        """The true states (M, K, 4) of ``track`` ("target" or "robot")."""
+        if track == "target":
+            return np.broadcast_to(self.target_true, self.robot_true.shape)
+        return self.robot_true
+
+    def map(
+        self, per_run: Callable[[Array], Array], shared: Callable[[Array], Array]
+    ) -> BatchHistory:
+        """Every array through ``per_run``, those without a runs axis (``t``, ``target_true``)
+        through ``shared``."""
+        return BatchHistory(
+            t=shared(self.t),
+            active=per_run(self.active),
+            target_true=shared(self.target_true),
+            robot_true=per_run(self.robot_true),
+            target=self.target.map(per_run),
+            robot=self.robot.map(per_run),
+            commanded_heading=per_run(self.commanded_heading),
+            applied_heading=per_run(self.applied_heading),
+            saturated=per_run(self.saturated),
+            los_deviation=per_run(self.los_deviation),
+            distance=per_run(self.distance),
+        )
 
 
 @dataclass(frozen=True)
@@ -279,28 +329,26 @@ def _apply_due(runs: _Runs, k: int) -> None:
     ]
 
 
-def _record(rows: dict, runs: _Runs, k: int, step: ObserverBatchStep, target_xy: Array) -> None:
+def _record(
+    rows: BatchHistory, runs: _Runs, k: int, step: ObserverBatchStep, target_xy: Array
+) -> None:
     live = runs.rows
-    for name, estimate in (("target", step.target), ("robot", step.robot)):
+    for track, estimate in ((rows.target, step.target), (rows.robot, step.robot)):
         if estimate is None:
             continue
-        rows[f"{name}_local"][live, k] = estimate.local_states
-        rows[f"{name}_local_cov"][live, k] = estimate.local_covariances
-        rows[f"{name}_fused"][live, k] = estimate.fused_state
-        rows[f"{name}_fused_cov"][live, k] = estimate.fused_covariance
+        track.local[live, k] = estimate.local_states
+        track.local_cov[live, k] = estimate.local_covariances
+        track.fused[live, k] = estimate.fused_state
+        track.fused_cov[live, k] = estimate.fused_covariance
         if estimate.centralised_state is not None:
-            rows[f"{name}_centralised"][live, k] = estimate.centralised_state
-            rows[f"{name}_centralised_cov"][live, k] = estimate.centralised_covariance
-    if step.target is not None:
-        rows["target_weights"][live, k] = step.target.weights
-    for name, estimate in (("target", step.target), ("robot", step.robot)):
-        if estimate is not None and estimate.in_fusion is not None:
-            rows[f"{name}_in_fusion"][live, k] = estimate.in_fusion
-    rows["applied_heading"][live, k] = np.where(runs.has_command, runs.heading, np.nan)
-    rows["los_deviation"][live, k] = line_distance_batch(
-        runs.scenario.observer, target_xy, runs.xy
-    )
-    rows["distance"][live, k] = np.linalg.norm(target_xy - runs.xy, axis=1)
+            track.centralised[live, k] = estimate.centralised_state
+            track.centralised_cov[live, k] = estimate.centralised_covariance
+        track.weights[live, k] = estimate.weights
+        if estimate.in_fusion is not None and track.in_fusion is not None:
+            track.in_fusion[live, k] = estimate.in_fusion
+    rows.applied_heading[live, k] = np.where(runs.has_command, runs.heading, np.nan)
+    rows.los_deviation[live, k] = line_distance_batch(runs.scenario.observer, target_xy, runs.xy)
+    rows.distance[live, k] = np.linalg.norm(target_xy - runs.xy, axis=1)
 
 
 def _advance_and_capture(
@@ -330,7 +378,7 @@ def _with_delay(scenario: Scenario, delay_steps: int | None, predictor: bool | N
 
 def _step(
     runs: _Runs,
-    rows: dict,
+    rows: BatchHistory,
     capture: CaptureBatch,
     k: int,
     jitter: float,
@@ -340,11 +388,11 @@ def _step(
     """One sample step of every running run (``sink``: see ``_kept``)."""
     scenario = runs.scenario
     t, ts, live = k * scenario.sample_time, scenario.sample_time, runs.rows
-    rows["active"][live, k] = True
+    rows.active[live, k] = True
     target_true = motion.state(t).as_state_vector()
-    rows["target_true"][k] = target_true
+    rows.target_true[k] = target_true
     robot_true = runs.robot_true()
-    rows["robot_true"][live, k] = robot_true
+    rows.robot_true[live, k] = robot_true
     z_target, z_robot, reported = _detections(runs, k, target_true, runs.periods)
     step = runs.observer.step(t, z_target, z_robot, reported, reported)
     commanded = _command(runs, t, target_true, robot_true, step)
@@ -358,7 +406,7 @@ def _step(
         runs.pending.append(
             [effect_steps(k, n_delay, scenario.delay.predictor, u, ts), k, commanded[0]]
         )
-        rows["commanded_heading"][live, k], rows["saturated"][live, k] = commanded
+        rows.commanded_heading[live, k], rows.saturated[live, k] = commanded
     _apply_due(runs, k)
     target_xy = target_true[[X, Y]]
     _record(rows, runs, k, step, target_xy)
@@ -456,7 +504,7 @@ def _result(
 ) -> BatchResult:
     t = np.asarray(np.arange(buffers.used) * scenario.sample_time, dtype=np.float64)  # no copy
     m = len(seeds)  # the rows of the seeds; a paired batch's sink row after them is dropped
-    history = BatchHistory(t=t, **buffers.trimmed(m))
+    history = replace(buffers.trimmed(m), t=t)
     return BatchResult(
         scenario=scenario,
         run_seeds=seeds,
@@ -478,60 +526,29 @@ GROWTH = 4
 class _HistoryBuffers:
     """The BatchHistory arrays, grown along the steps axis as the runs go on (a study whose
     runs all capture early never holds the scenario's whole duration), to at most ``limit``
-    steps (the steps recorded at most)."""
+    steps (the steps recorded at most). The steps write into ``arrays``, a BatchHistory."""
 
     def __init__(self, runs: int, n_sensors: int, capacity: int, limit: int) -> None:
-        vec, cov = (STATE_DIM,), (STATE_DIM, STATE_DIM)
-        self.trailing: dict[
-            str, tuple[tuple[int, ...], object, bool]
-        ] = {  # name: (shape after k, fill, per run)
-            "active": ((), False, True),
-            "target_true": (vec, np.nan, False),
-            "commanded_heading": ((), np.nan, True),
-            "saturated": ((), False, True),
-            "applied_heading": ((), np.nan, True),
-            "target_weights": ((n_sensors,), np.nan, True),
-            "target_in_fusion": ((n_sensors,), np.nan, True),
-            "robot_in_fusion": ((n_sensors,), np.nan, True),
-            "los_deviation": ((), np.nan, True),
-            "distance": ((), np.nan, True),
-        }
-        for name in (
-            "robot_true",
-            "target_fused",
-            "target_centralised",
-            "robot_fused",
-            "robot_centralised",
-        ):
-            self.trailing[name] = (vec, np.nan, True)
-        for name in (
-            "target_fused_cov",
-            "target_centralised_cov",
-            "robot_fused_cov",
-            "robot_centralised_cov",
-        ):
-            self.trailing[name] = (cov, np.nan, True)
-        for track in ("target", "robot"):
-            self.trailing[f"{track}_local"] = ((n_sensors, *vec), np.nan, True)
-            self.trailing[f"{track}_local_cov"] = ((n_sensors, *cov), np.nan, True)
-        self.runs, self.capacity, self.used, self.limit = runs, 0, 0, max(limit, 1)
-        self.arrays: dict[str, np.ndarray] = {}
-        self._grow(max(capacity, 1))
+        self.runs, self.used, self.limit = runs, 0, max(limit, 1)
+        self.capacity = max(capacity, 1)
+        self.arrays = _blank(runs, n_sensors, self.capacity)
 
     def _grow(self, capacity: int) -> None:
-        for name, (trailing, fill, per_run) in self.trailing.items():
-            lead = (self.runs, capacity) if per_run else (capacity,)
-            array = np.full(lead + trailing, fill, dtype=bool if isinstance(fill, bool) else float)
-            if name in self.arrays:
-                old = self.arrays[name]
-                array[:, : old.shape[1]] = old if per_run else None
-                if not per_run:
-                    array[: old.shape[0]] = old
-            self.arrays[name] = array
+        def per_run(old: Array) -> Array:
+            array = np.full((old.shape[0], capacity, *old.shape[2:]), _fill(old), old.dtype)
+            array[:, : old.shape[1]] = old
+            return array
+
+        def shared(old: Array) -> Array:
+            array = np.full((capacity, *old.shape[1:]), _fill(old), old.dtype)
+            array[: old.shape[0]] = old
+            return array
+
+        self.arrays = self.arrays.map(per_run, shared)
         self.capacity = capacity
 
     @property
-    def discard(self) -> _Discard:
+    def discard(self) -> BatchHistory:
         return _DISCARD
 
     def reserve(self, k: int) -> None:
@@ -540,27 +557,67 @@ class _HistoryBuffers:
             self._grow(max(min(GROWTH * self.capacity, self.limit), k + 1))
         self.used = max(self.used, k + 1)
 
-    def trimmed(self, runs: int) -> dict[str, np.ndarray]:
+    def trimmed(self, runs: int) -> BatchHistory:
         """The recorded steps of the first ``runs`` rows: the arrays themselves where they
         are all recorded (the buffers are not used after), else copies of their parts."""
-        whole = self.used == self.capacity and runs == self.runs
-        return {
-            name: a
-            if whole
-            else (a[:runs, : self.used] if self.trailing[name][2] else a[: self.used]).copy()
-            for name, a in self.arrays.items()
-        }
+        if self.used == self.capacity and runs == self.runs:
+            return self.arrays
+        used = self.used
+        return self.arrays.map(lambda a: a[:runs, :used].copy(), lambda a: a[:used].copy())
 
 
-class _Discard(dict):
-    """Stands in for the history arrays past ``history_steps``: every write is dropped."""
-
-    class _Sink:
-        def __setitem__(self, key, value) -> None:
-            pass
-
-    def __missing__(self, key):
-        return self._Sink()
+def _fill(array: Array) -> object:
+    """What a history array holds where nothing was recorded: False for flags, else NaN."""
+    return False if array.dtype == np.bool_ else np.nan
 
 
-_DISCARD = _Discard()
+def _blank(runs: int, n_sensors: int, steps: int) -> BatchHistory:
+    """A BatchHistory of ``steps`` unrecorded steps (NaN, flags False) of ``runs`` runs."""
+
+    def full(*trailing: int, per_run: bool = True, flag: bool = False) -> Array:
+        lead = (runs, steps) if per_run else (steps,)
+        return np.full(lead + trailing, False if flag else np.nan, bool if flag else float)
+
+    vec, n = STATE_DIM, n_sensors
+
+    def track() -> TrackHistory:
+        return TrackHistory(
+            local=full(n, vec),
+            local_cov=full(n, vec, vec),
+            fused=full(vec),
+            fused_cov=full(vec, vec),
+            centralised=full(vec),
+            centralised_cov=full(vec, vec),
+            weights=full(n),
+            in_fusion=full(n),
+        )
+
+    return BatchHistory(
+        t=full(per_run=False),
+        active=full(flag=True),
+        target_true=full(vec, per_run=False),
+        robot_true=full(vec),
+        target=track(),
+        robot=track(),
+        commanded_heading=full(),
+        applied_heading=full(),
+        saturated=full(flag=True),
+        los_deviation=full(),
+        distance=full(),
+    )
+
+
+class _Sink:
+    """Stands in for a history array past ``history_steps``: every write is dropped."""
+
+    def __setitem__(self, key: object, value: object) -> None:
+        pass
+
+
+def _discarding() -> BatchHistory:
+    sink = cast(Array, _Sink())
+    track = TrackHistory(sink, sink, sink, sink, sink, sink, sink, sink)
+    return BatchHistory(sink, sink, sink, sink, track, track, sink, sink, sink, sink, sink)
+
+
+_DISCARD = _discarding()

@@ -66,7 +66,7 @@ def left_out_rows(result: SimulationResult) -> list[tuple[str, str]]:
     rows = []
     h = result.history
     for track in ("target", "robot"):
-        in_fusion = getattr(h, f"{track}_in_fusion")
+        in_fusion = getattr(h, track).in_fusion
         if in_fusion is None:
             continue
         for i, name in enumerate(result.sensor_names):

@@ -19,34 +19,24 @@ from numpy.typing import NDArray
 
 from los_interfaces_py.scenario import Scenario
 from los_observer.evaluation.metrics import position_rmse
-from los_observer.simulation.batch import BatchResult, simulate_batch
+from los_observer.simulation.batch import BatchResult, TrackHistory, simulate_batch
 from los_target_sim.core.corruption import CorruptionSpec
 
 
 @dataclass
 class History:
-    """Per-step truth and estimates; arrays have one row per simulated step."""
+    """Per-step truth and estimates of one run; arrays have one row per simulated step."""
 
     t: NDArray[np.float64]
     target_true: NDArray[np.float64]  # (K, 4) [x, vx, y, vy]
     robot_true: NDArray[np.float64]  # (K, 4)
-    target_fused: NDArray[np.float64]  # (K, 4)
-    target_fused_cov: NDArray[np.float64]  # (K, 4, 4)
-    target_local: NDArray[np.float64]  # (K, N, 4)
-    target_local_cov: NDArray[np.float64]  # (K, N, 4, 4)
-    target_centralised: NDArray[np.float64]  # (K, 4)
-    target_centralised_cov: NDArray[np.float64]
-    target_weights: NDArray[np.float64]  # (K, N)
-    robot_fused: NDArray[np.float64]  # (K, 4)
-    robot_local: NDArray[np.float64]  # (K, N, 4)
-    robot_centralised: NDArray[np.float64]  # (K, 4)
+    target: TrackHistory  # (K, ...) the target track's estimates
+    robot: TrackHistory  # (K, ...)
     commanded_heading: NDArray[np.float64]  # (K,) command computed at t_k (NaN: none)
     applied_heading: NDArray[np.float64]  # (K,) heading the robot moved with (NaN: waiting)
     saturated: NDArray[np.bool_]  # (K,) the law's arcsin argument was clipped
     los_deviation: NDArray[np.float64]  # (K,) robot distance from the true line O-T [m]
     distance: NDArray[np.float64]  # (K,) robot-target distance [m]
-    target_in_fusion: NDArray[np.float64] | None = None  # (K, N) 1: the health monitor kept it in
-    robot_in_fusion: NDArray[np.float64] | None = None  # (K, N)
 
 
 @dataclass
@@ -92,20 +82,26 @@ def run_result(batch: BatchResult, m: int, with_centralised: bool = True) -> Sim
     """Run m of a batched simulation as the offline simulator's result."""
     h = batch.history
     steps = int(h.active[m].sum())
-    rows = {
-        name: getattr(h, name)[m, :steps]
-        for name in History.__dataclass_fields__
-        if name not in ("t", "target_true")
-    }
-    history = History(t=h.t[:steps], target_true=h.target_true[:steps], **rows)
+    history = History(
+        t=h.t[:steps],
+        target_true=h.target_true[:steps],
+        robot_true=h.robot_true[m, :steps],
+        target=h.target.run(m, steps),
+        robot=h.robot.run(m, steps),
+        commanded_heading=h.commanded_heading[m, :steps],
+        applied_heading=h.applied_heading[m, :steps],
+        saturated=h.saturated[m, :steps],
+        los_deviation=h.los_deviation[m, :steps],
+        distance=h.distance[m, :steps],
+    )
     names = list(batch.sensor_names)
 
-    def rmse_table(fused, local, central, truth) -> dict[str, float]:
-        table = {"fused": position_rmse(fused, truth)}
+    def rmse_table(track: TrackHistory, truth: NDArray[np.float64]) -> dict[str, float]:
+        table = {"fused": position_rmse(track.fused, truth)}
         if with_centralised:
-            table["centralised"] = position_rmse(central, truth)
+            table["centralised"] = position_rmse(track.centralised, truth)
         for i, name in enumerate(names):
-            table[name] = position_rmse(local[:, i], truth)
+            table[name] = position_rmse(track.local[:, i], truth)
         return table
 
     scenario = batch.scenario
@@ -122,14 +118,7 @@ def run_result(batch: BatchResult, m: int, with_centralised: bool = True) -> Sim
         los_deviation_rms=float(batch.los_deviation_rms[m]),
         los_deviation_max=float(batch.los_deviation_max[m]),
         saturated_steps=int(np.sum(history.saturated)),
-        target_rmse=rmse_table(
-            history.target_fused,
-            history.target_local,
-            history.target_centralised,
-            history.target_true,
-        ),
-        robot_rmse=rmse_table(
-            history.robot_fused, history.robot_local, history.robot_centralised, history.robot_true
-        ),
+        target_rmse=rmse_table(history.target, history.target_true),
+        robot_rmse=rmse_table(history.robot, history.robot_true),
         history=history,
     )
