@@ -71,7 +71,7 @@ def test_a_chunk_gives_each_run_what_the_whole_batch_gives_it(cases, serial):
     )
     assert_same_runs(sweep.RunRecords.of(whole, skip_steps(case.scenario)), serial[2])
     np.testing.assert_array_equal(whole.capture_time, serial[2].capture_time)
-    assert serial[2].summary()["capture_rate"] == 1.0
+    assert serial[2].summary().capture_rate == 1.0
 
 
 def test_by_default_a_case_is_spread_over_the_workers_in_chunks_of_at_most_500():

@@ -2,7 +2,7 @@
 
 import json
 import math
-from dataclasses import replace
+from dataclasses import fields, replace
 
 import numpy as np
 import pytest
@@ -34,6 +34,7 @@ from los_observer.evaluation.plots import (
     plot_position_rmse,
     predictor_stops_helping,
 )
+from los_observer.evaluation.summaries import GuidanceRow, GuidanceSummary
 from los_observer.observer.core.ekf import one_point_start as initial_state_from_detection
 from los_observer.observer.core.ncv import process_noise, transition_matrix
 from los_observer.simulation.batch import BatchHistory, BatchResult, TrackHistory
@@ -446,50 +447,49 @@ def test_ratios_and_pcrb_as_defined():
 
 def test_summary_is_json_serialisable_with_nan_as_none():
     summary = evaluate_estimation(synthetic_result(with_centralised=False))
-    text = json.dumps(summary, allow_nan=False)
-    assert "centralised" not in summary["target"]["estimators"]
-    assert summary["target"]["fused_to_centralised"] is None
-    assert summary["target"]["estimators"]["fused"]["position_rmse"] == pytest.approx(
-        math.sqrt(SQ_ALL)
-    )
-    assert summary["runs"] == 2 and summary["skip_steps"] == 0
+    text = json.dumps(summary.to_json(), allow_nan=False)
+    assert "centralised" not in summary.target.estimators
+    assert summary.target.fused_to_centralised is None
+    assert summary.target.estimators["fused"].position_rmse == pytest.approx(math.sqrt(SQ_ALL))
+    assert summary.runs == 2 and summary.skip_steps == 0
     with_series = estimation_metrics(synthetic_result()).summary(series=True)
-    json.dumps(with_series, allow_nan=False)
-    assert len(with_series["robot"]["estimators"]["sensor_1"]["position_rmse_t"]) == 3
+    json.dumps(with_series.to_json(), allow_nan=False)
+    assert len(with_series.robot.estimators["sensor_1"].position_rmse_t) == 3
     assert text
 
 
 def test_guidance_metrics():
     summary = evaluate_guidance(synthetic_result())
-    json.dumps(summary, allow_nan=False)
-    assert summary["capture_rate"] == 0.5 and summary["captured"] == 1
+    json.dumps(summary.to_json(), allow_nan=False)
+    assert summary.capture_rate == 0.5 and summary.captured == 1
     assert (
-        summary["capture_time_mean"]
-        == summary["capture_time_min"]
-        == summary["capture_time_max"]
-        == 12.5
+        summary.capture_time_mean == summary.capture_time_min == summary.capture_time_max == 12.5
     )
-    assert summary["capture_time_std"] is None  # one captured run
-    assert (
-        summary["miss_distance_mean"] == pytest.approx(2.75)
-        and summary["miss_distance_max"] == 4.0
-    )
-    assert (
-        summary["los_deviation_rms"] == pytest.approx(0.3) and summary["los_deviation_max"] == 1.1
-    )
-    assert summary["saturated_fraction"] == pytest.approx(1 / 5)
+    assert summary.capture_time_std is None  # one captured run
+    assert summary.miss_distance_mean == pytest.approx(2.75) and summary.miss_distance_max == 4.0
+    assert summary.los_deviation_rms == pytest.approx(0.3) and summary.los_deviation_max == 1.1
+    assert summary.saturated_fraction == pytest.approx(1 / 5)
 
 
 # ----------------------------------------------------------------------------------- plots
 
+
+def _sweep_row(n, predictor, los_deviation_rms, capture_rate):
+    """A delay case with the numbers the delay-sweep plot reads (the rest not measured)."""
+    unmeasured = dict.fromkeys(f.name for f in fields(GuidanceSummary))
+    guidance = GuidanceSummary(
+        **{
+            **unmeasured,
+            "los_deviation_rms": los_deviation_rms,
+            "capture_rate": capture_rate,
+            "capture_time_mean": 40.0 + n,
+        }
+    )
+    return GuidanceRow("s", "scalar", "delay", n, predictor, "full", 0.0, guidance)
+
+
 SWEEP = [
-    {
-        "n": n,
-        "predictor": p,
-        "los_deviation_rms": v,
-        "capture_rate": c,
-        "capture_time_mean": 40.0 + n,
-    }
+    _sweep_row(n, p, v, c)
     for n, p, v, c in [
         (0, True, 0.1, 1.0),
         (0, False, 0.1, 1.0),

@@ -68,6 +68,13 @@ from los_observer.evaluation.cases import (
     skip_steps,
     with_estimator,
 )
+from los_observer.evaluation.summaries import (
+    EstimationCase,
+    GoalRow,
+    GuidanceRow,
+    LosRow,
+    to_json,
+)
 from los_observer.simulation.batch import BatchResult
 
 PROG = "los_evaluate"
@@ -216,10 +223,25 @@ class Settings:
 
 @dataclass
 class Report:
-    """The markdown sections and the JSON of one evaluation, filled as the cases run."""
+    """The markdown sections and the results of one evaluation, filled as the cases run."""
 
     sections: list[str] = field(default_factory=list)
-    data: dict[str, Any] = field(default_factory=dict)
+    speed: dict[str, float] | None = None
+    estimation: dict[str, dict[str, EstimationCase]] | None = None  # scenario -> rule -> case
+    guidance: list[GuidanceRow] | None = None
+    goals: list[GoalRow] | None = None
+    los_deviation: list[LosRow] | None = None
+
+    def data(self) -> dict[str, Any]:
+        """The results as written to evaluation.json (what did not run left out)."""
+        parts = {
+            "speed": self.speed,
+            "estimation": self.estimation,
+            "guidance": self.guidance,
+            "goals": self.goals,
+            "los_deviation": self.los_deviation,
+        }
+        return {key: to_json(value) for key, value in parts.items() if value is not None}
 
     def image_links(self, settings: Settings, *names: str) -> str:
         if not settings.plots:
@@ -241,24 +263,29 @@ def case_scenario(
 
 def estimation_case(
     scenario: scenarios.Scenario, settings: Settings
-) -> tuple[dict[str, Any], BatchResult, evaluation.EstimationMetrics]:
-    """The estimation summary of one scenario with its estimator: ``summary()`` with the
+) -> tuple[EstimationCase, BatchResult, evaluation.EstimationMetrics]:
+    """The estimation case of one scenario with its estimator: ``summary()`` with the
     bound ratio of each track and the capture numbers of the same runs."""
     result = run(scenario, settings.runs, settings.first_seed)
     skip = skip_steps(scenario)
     metrics = evaluation.estimation_metrics(result, skip_steps=skip)
-    case = metrics.summary()
+    summary = metrics.summary()
     names = list(result.sensor_names)
-    for track in ("target", "robot"):
-        case[track]["bound_ratio"] = report.bound_ratio(case[track], names)
-    case["capture"] = evaluation.evaluate_guidance(result)
-    case["estimator"] = estimator_label(scenario)
+    case = EstimationCase(
+        estimation=summary,
+        bound_ratio={
+            track: report.bound_ratio(getattr(summary, track), names)
+            for track in ("target", "robot")
+        },
+        capture=evaluation.evaluate_guidance(result),
+        estimator=estimator_label(scenario),
+    )
     return case, result, metrics
 
 
 def estimation_section(
     scenario: scenarios.Scenario, rule: str, settings: Settings, out: Report
-) -> tuple[dict[str, Any], BatchResult]:
+) -> tuple[EstimationCase, BatchResult]:
     """Run one estimation case, plot it, add its section; returns its summary and result."""
     case, result, metrics = estimation_case(scenario, settings)
     stem = f"{_stem(scenario.name)}_{rule}"
@@ -274,7 +301,7 @@ def estimation_section(
             f"numbers from t = {SKIP_SECONDS:g} s)",
             settings.command,
         )
-        + f"\nEstimator: {case['estimator']}.\n\n{report.estimation_table(case)}"
+        + f"\nEstimator: {case.estimator}.\n\n{report.estimation_table(case)}"
         + out.image_links(settings, f"rmse_{stem}.png", f"nees_{stem}.png")
     )
     return case, result
@@ -285,24 +312,25 @@ def guidance_rows(
     rule: str,
     settings: Settings,
     as_filed: BatchResult | None = None,
-) -> list[dict[str, Any]]:
+) -> list[GuidanceRow]:
     """The guidance cases of one scenario and rule: no noise, as filed (``as_filed``: runs
     already made of it), each delay with the predictor on and off, the link's jitter."""
-    rows, runs, seed = [], settings.runs, settings.first_seed
+    rows: list[GuidanceRow] = []
+    runs, seed = settings.runs, settings.first_seed
 
     def add(label: str, result: BatchResult, jitter: float = 0.0) -> None:
         delay = result.scenario.delay
         rows.append(
-            {
-                "scenario": scenario.name,
-                "fusion": rule,
-                "case": label,
-                "n": delay.steps,
-                "predictor": delay.predictor,
-                "compensation": result.scenario.estimation.delay_compensation,
-                "jitter": jitter,
-                **evaluation.evaluate_guidance(result),
-            }
+            GuidanceRow(
+                scenario=scenario.name,
+                fusion=rule,
+                case=label,
+                n=delay.steps,
+                predictor=delay.predictor,
+                compensation=result.scenario.estimation.delay_compensation,
+                jitter=jitter,
+                guidance=evaluation.evaluate_guidance(result),
+            )
         )
 
     add("no noise (no gate)", run(noise_free(scenario), min(runs, NOISE_FREE_RUNS), seed))
@@ -330,7 +358,7 @@ def guidance_section(
     settings: Settings,
     out: Report,
     as_filed: BatchResult | None = None,
-) -> list[dict[str, Any]]:
+) -> list[GuidanceRow]:
     """Run the guidance cases of one scenario and rule, plot the delay sweep, add a section."""
     from los_observer.evaluation.plots import predictor_stops_helping
 
@@ -364,7 +392,9 @@ def guidance_section(
 
 def scenario_report(settings: Settings, out: Report) -> None:
     """Goals, LOS deviation, estimation and guidance of every scenario given, per rule."""
-    goals, guidance, estimation = [], [], {}
+    goals: list[GoalRow] = []
+    guidance: list[GuidanceRow] = []
+    estimation: dict[str, dict[str, EstimationCase]] = {}
     details = Report()
     for base in settings.scenarios:
         estimation[base.name] = {}
@@ -376,7 +406,7 @@ def scenario_report(settings: Settings, out: Report) -> None:
             goals.append(report.goal_row(base.name, used, case))
             guidance += guidance_section(scenario, used, settings, details, as_filed=result)
     los = report.los_rows(guidance)
-    out.data.update(estimation=estimation, guidance=guidance, goals=goals, los_deviation=los)
+    out.estimation, out.guidance, out.goals, out.los_deviation = estimation, guidance, goals, los
     out.sections.append(
         header(f"Goals ({settings.runs} runs per case)", settings.command)
         + f"\n{report.goals_table(goals)}\n\n{BOUND_NOTE}\n\n{DOMINANCE_NOTE}"
@@ -393,7 +423,7 @@ def scenario_report(settings: Settings, out: Report) -> None:
 
 def speed_section(settings: Settings, out: Report) -> None:
     timing = speed(settings.speed_runs, workers=settings.speed_workers)
-    out.data["speed"] = timing
+    out.speed = timing
     out.sections.append(
         header("Speed", settings.command)
         + f"\n{timing['runs']} runs of 6.3a: batched in one process {timing['batched_s']:.1f} s;"
@@ -411,21 +441,20 @@ def paper_report(settings: Settings, out: Report) -> None:
     """The report of the paper's scenarios (no scenario given): speed, estimation on 6.3a and
     6.3a-equal, guidance on 6.4 and 6.3a."""
     speed_section(settings, out)
-    estimation: dict[str, Any] = {}
+    estimation: dict[str, dict[str, EstimationCase]] = {}
     for base in (scenarios.load("6.3a"), consistent_6_3a()):
         estimation[base.name] = {}
         for rule in settings.rules:
             scenario = case_scenario(base, settings, rule)
             case, _ = estimation_section(scenario, scenario.estimation.fusion, settings, out)
             estimation[base.name][scenario.estimation.fusion] = case
-    guidance = []
+    guidance: list[GuidanceRow] = []
     for name in PAPER_GUIDANCE:
         for rule in settings.rules:
             scenario = case_scenario(scenarios.load(name), settings, rule)
             guidance += guidance_section(scenario, scenario.estimation.fusion, settings, out)
-    out.data.update(
-        estimation=estimation, guidance=guidance, los_deviation=report.los_rows(guidance)
-    )
+    out.estimation, out.guidance = estimation, guidance
+    out.los_deviation = report.los_rows(guidance)
 
 
 # ------------------------------------------------------------------------------------ main
@@ -570,9 +599,9 @@ def write(settings: Settings, out: Report, started: float) -> None:
         "estimator": settings.estimator,
         "delays": list(settings.delays),
         "fusion": [r for r in settings.rules if r is not None],
-        **out.data,
+        **out.data(),
     }
-    (settings.out / "evaluation.json").write_text(json.dumps(evaluation.to_json(data), indent=2))
+    (settings.out / "evaluation.json").write_text(json.dumps(to_json(data), indent=2))
     print(text)
     print(f"{PROG}: wrote {settings.markdown} and {settings.out / 'evaluation.json'}")
 

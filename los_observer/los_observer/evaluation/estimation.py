@@ -39,7 +39,7 @@ the sensor rate), so the caller chooses.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any, overload
 
@@ -57,6 +57,14 @@ from los_interfaces_py.measurement import (
     range_bearing_jacobian,
 )
 from los_interfaces_py.scenario import Scenario
+from los_observer.evaluation.summaries import (
+    EstimationSummary,
+    EstimatorSummary,
+    GuidanceSummary,
+    TrackSummary,
+    finite,
+    interval,
+)
 from los_observer.observer.core.config import ObserverConfig
 from los_observer.observer.core.ekf import one_point_start
 from los_observer.observer.core.ncv import process_noise, transition_matrix
@@ -379,29 +387,26 @@ class EstimatorMetrics:
     def velocity_rmse_to_pcrb(self) -> float:
         return _ratio(self.velocity_rmse, self.pcrb_velocity)
 
-    def summary(self, series: bool = False) -> dict[str, Any]:
-        out: dict[str, Any] = {
-            "position_rmse": self.position_rmse,
-            "velocity_rmse": self.velocity_rmse,
-            "nees": self.nees,
-            "nees_position": self.nees_position,
-            "nees_in_interval": self.nees_in_interval,
-            "pcrb_position": self.pcrb_position,
-            "pcrb_velocity": self.pcrb_velocity,
-            "rmse_to_pcrb": self.rmse_to_pcrb,
-            "velocity_rmse_to_pcrb": self.velocity_rmse_to_pcrb,
-            "samples": self.samples,
-        }
-        if series:
-            out.update(
-                samples_t=self.samples_t,
-                position_rmse_t=self.position_rmse_t,
-                velocity_rmse_t=self.velocity_rmse_t,
-                nees_t=self.nees_t,
-                nees_position_t=self.nees_position_t,
-                pcrb_position_t=self.pcrb_position_t,
-            )
-        return out
+    def summary(self, series: bool = False) -> EstimatorSummary:
+        """The overall numbers (NaN -> None); ``series`` adds the (K,) arrays."""
+        return EstimatorSummary(
+            position_rmse=finite(self.position_rmse),
+            velocity_rmse=finite(self.velocity_rmse),
+            nees=finite(self.nees),
+            nees_position=finite(self.nees_position),
+            nees_in_interval=finite(self.nees_in_interval),
+            pcrb_position=finite(self.pcrb_position),
+            pcrb_velocity=finite(self.pcrb_velocity),
+            rmse_to_pcrb=finite(self.rmse_to_pcrb),
+            velocity_rmse_to_pcrb=finite(self.velocity_rmse_to_pcrb),
+            samples=self.samples,
+            samples_t=self.samples_t if series else None,
+            position_rmse_t=self.position_rmse_t if series else None,
+            velocity_rmse_t=self.velocity_rmse_t if series else None,
+            nees_t=self.nees_t if series else None,
+            nees_position_t=self.nees_position_t if series else None,
+            pcrb_position_t=self.pcrb_position_t if series else None,
+        )
 
 
 @dataclass(frozen=True)
@@ -437,23 +442,22 @@ class TrackMetrics:
         """Overall position RMSE fused / the best local EKF's."""
         return self._overall_ratio("fused", self.best_local, "position_rmse")
 
-    def summary(self, series: bool = False) -> dict[str, Any]:
-        out: dict[str, Any] = {
-            "estimators": {name: m.summary(series) for name, m in self.estimators.items()},
-            "pcrb_position": self.pcrb_position,
-            "best_local": self.best_local,
-            "fused_to_centralised": self.fused_to_centralised,
-            "fused_to_best_local": self.fused_to_best_local,
-            "fused_to_centralised_velocity": self._overall_ratio(
-                "fused", "centralised", "velocity_rmse"
+    def summary(self, series: bool = False) -> TrackSummary:
+        return TrackSummary(
+            estimators={name: m.summary(series) for name, m in self.estimators.items()},
+            pcrb_position=finite(self.pcrb_position),
+            best_local=self.best_local,
+            fused_to_centralised=finite(self.fused_to_centralised),
+            fused_to_best_local=finite(self.fused_to_best_local),
+            fused_to_centralised_velocity=finite(
+                self._overall_ratio("fused", "centralised", "velocity_rmse")
             ),
-            "fused_to_best_local_velocity": self._overall_ratio(
-                "fused", self.best_local, "velocity_rmse"
+            fused_to_best_local_velocity=finite(
+                self._overall_ratio("fused", self.best_local, "velocity_rmse")
             ),
-        }
-        if series:
-            out.update(pcrb_position_t=self.pcrb_position_t, pcrb_velocity_t=self.pcrb_velocity_t)
-        return out
+            pcrb_position_t=self.pcrb_position_t if series else None,
+            pcrb_velocity_t=self.pcrb_velocity_t if series else None,
+        )
 
 
 def _nan_last(value: float) -> float:
@@ -471,36 +475,18 @@ class EstimationMetrics:
     confidence: float = 0.95
     intervals: dict[str, tuple[float, float]] = field(default_factory=dict)
 
-    def summary(self, series: bool = False) -> dict[str, Any]:
-        """Nested JSON-serialisable dict (NaN -> None); ``series`` adds the (K,) arrays as
-        lists."""
-        return to_json(
-            {
-                "runs": self.runs,
-                "steps": len(self.t),
-                "skip_steps": self.skip_steps,
-                "confidence": self.confidence,
-                "nees_intervals": self.intervals,
-                **{name: track.summary(series) for name, track in self.tracks.items()},
-            }
+    def summary(self, series: bool = False) -> EstimationSummary:
+        """The overall numbers of both tracks (NaN -> None); ``series`` adds the (K,) arrays
+        (``to_json()`` writes them as lists)."""
+        return EstimationSummary(
+            runs=self.runs,
+            steps=len(self.t),
+            skip_steps=self.skip_steps,
+            confidence=self.confidence,
+            nees_intervals={name: interval(pair) for name, pair in self.intervals.items()},
+            target=self.tracks["target"].summary(series),
+            robot=self.tracks["robot"].summary(series),
         )
-
-
-def to_json(value: Any) -> Any:
-    """Numpy scalars and arrays to Python, NaN and inf to None, recursively."""
-    if isinstance(value, Mapping):
-        return {str(k): to_json(v) for k, v in value.items()}
-    if isinstance(value, np.ndarray):
-        return to_json(value.tolist())
-    if isinstance(value, (list, tuple)):
-        return [to_json(v) for v in value]
-    if isinstance(value, (bool, np.bool_)):
-        return bool(value)
-    if isinstance(value, (int, np.integer)):
-        return int(value)
-    if isinstance(value, (float, np.floating)):
-        return float(value) if math.isfinite(value) else None
-    return value
 
 
 def _track_estimates(
@@ -631,12 +617,12 @@ def estimation_metrics(
     )
 
 
-def evaluate_estimation(result: BatchResult, skip_steps: int = 0) -> dict[str, Any]:
-    """``estimation_metrics(result, skip_steps).summary()``: overall numbers, JSON-serialisable."""
+def evaluate_estimation(result: BatchResult, skip_steps: int = 0) -> EstimationSummary:
+    """``estimation_metrics(result, skip_steps).summary()``: the overall numbers."""
     return estimation_metrics(result, skip_steps).summary()
 
 
-def evaluate_guidance(result: BatchResult) -> dict[str, Any]:
+def evaluate_guidance(result: BatchResult) -> GuidanceSummary:
     """``guidance_summary`` of a batch's runs."""
     return guidance_summary(
         result.captured,
@@ -657,7 +643,7 @@ def guidance_summary(
     los_deviation_max: ArrayLike,
     saturated: ArrayLike,
     active: ArrayLike,
-) -> dict[str, Any]:
+) -> GuidanceSummary:
     """Capture rate, capture time (over captured runs; std with ddof = 1, None below two),
     miss distance (closest approach, all runs), LOS deviation: ``los_deviation_rms`` is the mean
     over runs of each run's rms, ``los_deviation_max`` the largest over all runs; and the
@@ -673,21 +659,19 @@ def guidance_summary(
         values = values[np.isfinite(values)]
         return float(fn(values)) if values.size >= least else math.nan
 
-    return to_json(
-        {
-            "runs": int(captured.size),
-            "captured": int(captured.sum()),
-            "capture_rate": float(captured.mean()) if captured.size else math.nan,
-            "capture_time_mean": stat(np.mean, times),
-            "capture_time_std": stat(lambda v: np.std(v, ddof=1), times, 2),
-            "capture_time_min": stat(np.min, times),
-            "capture_time_max": stat(np.max, times),
-            "miss_distance_mean": stat(np.mean, miss),
-            "miss_distance_max": stat(np.max, miss),
-            "los_deviation_rms": stat(np.mean, rms),
-            "los_deviation_max": stat(np.max, peak),
-            "saturated_fraction": _mean(
-                np.asarray(saturated, dtype=float), np.asarray(active, dtype=bool)
-            ),
-        }
+    return GuidanceSummary(
+        runs=int(captured.size),
+        captured=int(captured.sum()),
+        capture_rate=float(captured.mean()) if captured.size else None,
+        capture_time_mean=finite(stat(np.mean, times)),
+        capture_time_std=finite(stat(lambda v: np.std(v, ddof=1), times, 2)),
+        capture_time_min=finite(stat(np.min, times)),
+        capture_time_max=finite(stat(np.max, times)),
+        miss_distance_mean=finite(stat(np.mean, miss)),
+        miss_distance_max=finite(stat(np.max, miss)),
+        los_deviation_rms=finite(stat(np.mean, rms)),
+        los_deviation_max=finite(stat(np.max, peak)),
+        saturated_fraction=finite(
+            _mean(np.asarray(saturated, dtype=float), np.asarray(active, dtype=bool))
+        ),
     )

@@ -5,7 +5,7 @@ Each function saves one PNG and returns its path.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -16,6 +16,7 @@ import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first
 import numpy as np  # noqa: E402
 
 from los_observer.evaluation.estimation import STATE_DOF, EstimationMetrics, nees_interval  # noqa: E402
+from los_observer.evaluation.summaries import GuidanceRow, GuidanceSummary  # noqa: E402
 
 COLOURS = {"fused": "tab:red", "centralised": "k"}
 LOCAL_COLOURS = ["tab:blue", "tab:green", "tab:purple", "tab:brown", "tab:olive", "tab:cyan"]
@@ -123,39 +124,37 @@ def plot_nees(
     return _save(fig, path)
 
 
-def predictor_stops_helping(rows: Sequence[Mapping[str, Any]]) -> int | None:
+def predictor_stops_helping(rows: Sequence[GuidanceRow]) -> int | None:
     """The smallest delay n > 0 at which the predictor's LOS deviation rms is no longer below the
     uncompensated one (None: it helps at every n measured with both)."""
-    on = {int(r["n"]): r["los_deviation_rms"] for r in rows if r["predictor"]}
-    off = {int(r["n"]): r["los_deviation_rms"] for r in rows if not r["predictor"]}
+    on = {int(r.n): r.guidance.los_deviation_rms for r in rows if r.predictor}
+    off = {int(r.n): r.guidance.los_deviation_rms for r in rows if not r.predictor}
     for n in sorted(set(on) & set(off)):
         if n > 0 and on[n] is not None and off[n] is not None and on[n] >= off[n]:
             return n
     return None
 
 
-def plot_delay_sweep(rows: Sequence[Mapping[str, Any]], path: str | Path, title: str = "") -> Path:
+def plot_delay_sweep(rows: Sequence[GuidanceRow], path: str | Path, title: str = "") -> Path:
     """LOS deviation rms, capture rate and mean capture time against the delay n, predictor on
-    and off; rows are {n, predictor, los_deviation_rms, capture_rate, capture_time_mean}. A
+    and off (the rows' n, predictor and guidance summary). A
     vertical line marks the smallest n where the predictor stops lowering the LOS deviation."""
     fig, axes = plt.subplots(
         3, 1, figsize=(8, 8.5), sharex=True, gridspec_kw={"height_ratios": [2, 1, 1]}
     )
-    keys = [
-        ("los_deviation_rms", "LOS deviation rms [m]"),
-        ("capture_rate", "capture rate"),
-        ("capture_time_mean", "capture time mean [s]"),
+    keys: list[tuple[Callable[[GuidanceSummary], float | None], str]] = [
+        (lambda g: g.los_deviation_rms, "LOS deviation rms [m]"),
+        (lambda g: g.capture_rate, "capture rate"),
+        (lambda g: g.capture_time_mean, "capture time mean [s]"),
     ]
     for predictor, colour, marker, label in (
         (True, "tab:red", "o", "predictor on"),
         (False, "tab:blue", "s", "no compensation"),
     ):
-        chosen = sorted(
-            (r for r in rows if bool(r["predictor"]) == predictor), key=lambda r: r["n"]
-        )
-        n = [r["n"] for r in chosen]
+        chosen = sorted((r for r in rows if bool(r.predictor) == predictor), key=lambda r: r.n)
+        n = [r.n for r in chosen]
         for ax, (key, _) in zip(axes, keys):
-            values = [np.nan if r.get(key) is None else r[key] for r in chosen]
+            values = [np.nan if (v := key(r.guidance)) is None else v for r in chosen]
             ax.plot(n, values, marker=marker, color=colour, label=label)
     stop = predictor_stops_helping(rows)
     for ax, (_, ylabel) in zip(axes, keys):
@@ -173,7 +172,7 @@ def plot_delay_sweep(rows: Sequence[Mapping[str, Any]], path: str | Path, title:
         axes[0].plot([], [], " ", label="predictor helps at every n > 0")
     axes[0].legend(fontsize=8)
     axes[-1].set_xlabel("delay n [samples]")
-    all_n = sorted({int(r["n"]) for r in rows})
+    all_n = sorted({int(r.n) for r in rows})
     axes[-1].set_xticks(all_n)
     fig.suptitle(title or "Command delay: LOS deviation and capture, predictor on and off")
     fig.tight_layout()

@@ -1,18 +1,28 @@
 """The markdown of ``los_evaluate``, built from the JSON summaries it also writes, so that every
 number a table shows is in ``evaluation.json`` under the same case.
 
-Pure: dictionaries in, markdown text out (no numpy arrays, no simulation). The summaries are
-``estimation_case`` (an ``EstimationMetrics.summary()`` with the capture numbers of the same
-runs), guidance rows (``evaluate_guidance`` with the case's labels) and goal rows
-(``goal_row``).
+Pure: typed summaries in (``evaluation.summaries``), markdown text out (no numpy arrays, no
+simulation). The summaries are ``EstimationCase`` (an ``EstimationMetrics.summary()`` with
+the capture numbers of the same runs), ``GuidanceRow`` (``evaluate_guidance`` with the case's
+labels), ``GoalRow`` (``goal_row``) and ``LosRow`` (``los_rows``).
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
-from typing import Any
+from collections.abc import Sequence
+from dataclasses import replace
 
 from los_observer.benchmarks.common import fmt, markdown_table
+from los_observer.evaluation.summaries import (
+    EstimationCase,
+    EstimatorSummary,
+    GoalRow,
+    Goals,
+    GuidanceRow,
+    Interval,
+    LosRow,
+    TrackSummary,
+)
 
 #: The goals of issue 11 that a Monte Carlo evaluation measures.
 FUSED_TO_CENTRALISED_GOAL = 1.10  # fused / centralised position RMSE, at most
@@ -33,14 +43,9 @@ ESTIMATOR_COLUMNS = [
 ]
 
 
-def _get(mapping: Mapping[str, Any] | None, *keys: str) -> Any:
-    """mapping[k0][k1]...; None where a key is missing."""
-    value: Any = mapping
-    for key in keys:
-        if not isinstance(value, Mapping) or key not in value:
-            return None
-        value = value[key]
-    return value
+def _estimator(track: TrackSummary, name: str) -> EstimatorSummary | None:
+    """The summary of the estimator ``name`` of a track; None where it did not run."""
+    return track.estimators.get(name)
 
 
 OTHER_CASE = "delay, the other compensation"  # the predictor with full <-> adaptive swapped
@@ -51,8 +56,8 @@ def _ratio(a: float | None, b: float | None) -> float | None:
     return a / b if a is not None and b is not None and b > 0 else None
 
 
-def _inside(value: float | None, interval: Sequence[float | None] | None) -> bool | None:
-    if value is None or not interval or None in interval:
+def _inside(value: float | None, interval: Interval | None) -> bool | None:
+    if value is None or not interval or interval[0] is None or interval[1] is None:
         return None
     return interval[0] <= value <= interval[1]
 
@@ -69,126 +74,126 @@ def mark(ok: bool | None) -> str:
 # ------------------------------------------------------------------------------ estimation
 
 
-def bound_ratio(track: Mapping[str, Any], local_names: Sequence[str]) -> float | None:
+def bound_ratio(track: TrackSummary, local_names: Sequence[str]) -> float | None:
     """sqrt PCRB of all sensors / the lowest single-sensor sqrt PCRB of one track summary."""
-    own = [_get(track, "estimators", name, "pcrb_position") for name in local_names]
+    own = [e.pcrb_position for e in map(track.estimators.get, local_names) if e is not None]
     own = [b for b in own if b is not None]
-    return _ratio(track.get("pcrb_position"), min(own)) if own else None
+    return _ratio(track.pcrb_position, min(own)) if own else None
 
 
-def estimation_table(case: Mapping[str, Any]) -> str:
+def estimation_table(case: EstimationCase) -> str:
     """Per track and estimator of one estimation case: RMSE, bound, NEES; then the ratios."""
-    rows = []
+    summary, rows = case.estimation, []
     for track in ("target", "robot"):
-        for name, e in case[track]["estimators"].items():
+        for name, e in getattr(summary, track).estimators.items():
             rows.append(
                 [
                     track,
                     name,
-                    fmt(e["position_rmse"]),
-                    fmt(e["velocity_rmse"]),
-                    fmt(e["pcrb_position"]),
-                    fmt(e["rmse_to_pcrb"], 2),
-                    fmt(e["nees"], 2),
-                    fmt(e["nees_position"], 2),
+                    fmt(e.position_rmse),
+                    fmt(e.velocity_rmse),
+                    fmt(e.pcrb_position),
+                    fmt(e.rmse_to_pcrb, 2),
+                    fmt(e.nees, 2),
+                    fmt(e.nees_position, 2),
                 ]
             )
     ratios = "; ".join(
-        f"{t}: fused / centralised {fmt(case[t]['fused_to_centralised'], 3)}, fused / best local "
-        f"({case[t]['best_local']}) {fmt(case[t]['fused_to_best_local'], 3)}, bound all sensors / "
-        f"best sensor {fmt(case[t]['bound_ratio'], 3)}"
-        for t in ("target", "robot")
+        f"{t}: fused / centralised {fmt(s.fused_to_centralised, 3)}, fused / best local "
+        f"({s.best_local}) {fmt(s.fused_to_best_local, 3)}, bound all sensors / "
+        f"best sensor {fmt(case.bound_ratio[t], 3)}"
+        for t, s in (("target", summary.target), ("robot", summary.robot))
     )
-    low4, high4 = case["nees_intervals"]["per_step_all_runs_4dof"]
-    low2, high2 = case["nees_intervals"]["per_step_all_runs_2dof"]
-    capture = case["capture"]
+    low4, high4 = summary.nees_intervals["per_step_all_runs_4dof"]
+    low2, high2 = summary.nees_intervals["per_step_all_runs_2dof"]
     return (
         f"{markdown_table(ESTIMATOR_COLUMNS, rows)}\n\nRatios (position RMSE): {ratios}. "
-        f"95 % interval of the average NEES over {case['runs']} runs: 4 dof "
+        f"95 % interval of the average NEES over {summary.runs} runs: 4 dof "
         f"[{fmt(low4, 2)}, {fmt(high4, 2)}], 2 dof [{fmt(low2, 2)}, {fmt(high2, 2)}]. "
-        f"Capture: {fmt(capture['capture_rate'], 3)} of the runs, at "
-        f"{fmt(capture['capture_time_mean'], 2)} s on average."
+        f"Capture: {fmt(case.capture.capture_rate, 3)} of the runs, at "
+        f"{fmt(case.capture.capture_time_mean, 2)} s on average."
     )
 
 
 # ----------------------------------------------------------------------------------- goals
 
 
-def goal_row(scenario: str, fusion: str, case: Mapping[str, Any]) -> dict[str, Any]:
+def goal_row(scenario: str, fusion: str, case: EstimationCase) -> GoalRow:
     """What the goals table shows of one estimation case, and whether each goal is met."""
-    target, robot = case["target"], case["robot"]
-    interval4 = case["nees_intervals"]["per_step_all_runs_4dof"]
-    interval2 = case["nees_intervals"]["per_step_all_runs_2dof"]
-    row = {
-        "scenario": scenario,
-        "fusion": fusion,
-        "fused_to_centralised": target["fused_to_centralised"],
-        "fused_to_best_local": target["fused_to_best_local"],
-        "best_local": target["best_local"],
-        "bound_ratio": target["bound_ratio"],
-        "target_nees_fused": _get(target, "estimators", "fused", "nees"),
-        "target_nees_centralised": _get(target, "estimators", "centralised", "nees"),
-        "nees_interval_4dof": list(interval4),
-        "robot_nees_position_fused": _get(robot, "estimators", "fused", "nees_position"),
-        "robot_nees_position_centralised": _get(
-            robot, "estimators", "centralised", "nees_position"
-        ),
-        "nees_interval_2dof": list(interval2),
-        "target_rmse_to_pcrb": _get(target, "estimators", "fused", "rmse_to_pcrb"),
-        "robot_rmse_to_pcrb": _get(robot, "estimators", "fused", "rmse_to_pcrb"),
-        "capture_rate": case["capture"]["capture_rate"],
-        "capture_time_mean": case["capture"]["capture_time_mean"],
-    }
-    row["goals"] = goals_met(row)
-    return row
+    target, robot = case.estimation.target, case.estimation.robot
+    intervals = case.estimation.nees_intervals
+
+    def value(track: TrackSummary, name: str, pick) -> float | None:
+        estimator = _estimator(track, name)
+        return None if estimator is None else pick(estimator)
+
+    row = GoalRow(
+        scenario=scenario,
+        fusion=fusion,
+        fused_to_centralised=target.fused_to_centralised,
+        fused_to_best_local=target.fused_to_best_local,
+        best_local=target.best_local,
+        bound_ratio=case.bound_ratio["target"],
+        target_nees_fused=value(target, "fused", lambda e: e.nees),
+        target_nees_centralised=value(target, "centralised", lambda e: e.nees),
+        nees_interval_4dof=intervals["per_step_all_runs_4dof"],
+        robot_nees_position_fused=value(robot, "fused", lambda e: e.nees_position),
+        robot_nees_position_centralised=value(robot, "centralised", lambda e: e.nees_position),
+        nees_interval_2dof=intervals["per_step_all_runs_2dof"],
+        target_rmse_to_pcrb=value(target, "fused", lambda e: e.rmse_to_pcrb),
+        robot_rmse_to_pcrb=value(robot, "fused", lambda e: e.rmse_to_pcrb),
+        capture_rate=case.capture.capture_rate,
+        capture_time_mean=case.capture.capture_time_mean,
+    )
+    return replace(row, goals=goals_met(row))
 
 
-def goals_met(row: Mapping[str, Any]) -> dict[str, bool | None]:
+def goals_met(row: GoalRow) -> Goals:
     """Each goal of one goal row: True met, False not, None not measured."""
-    dominated = row["bound_ratio"] is not None and row["bound_ratio"] > DOMINANCE_BOUND_RATIO
+    dominated = row.bound_ratio is not None and row.bound_ratio > DOMINANCE_BOUND_RATIO
     best_local_goal = 1.0 if dominated else FUSED_TO_BEST_LOCAL_GOAL
-    best_local = row["fused_to_best_local"]
+    best_local = row.fused_to_best_local
     nees = [
-        _inside(row["target_nees_fused"], row["nees_interval_4dof"]),
-        _inside(row["target_nees_centralised"], row["nees_interval_4dof"]),
-        _inside(row["robot_nees_position_fused"], row["nees_interval_2dof"]),
-        _inside(row["robot_nees_position_centralised"], row["nees_interval_2dof"]),
+        _inside(row.target_nees_fused, row.nees_interval_4dof),
+        _inside(row.target_nees_centralised, row.nees_interval_4dof),
+        _inside(row.robot_nees_position_fused, row.nees_interval_2dof),
+        _inside(row.robot_nees_position_centralised, row.nees_interval_2dof),
     ]
-    return {
-        "fused_to_centralised": _at_most(row["fused_to_centralised"], FUSED_TO_CENTRALISED_GOAL),
-        "fused_to_best_local": (
+    return Goals(
+        fused_to_centralised=_at_most(row.fused_to_centralised, FUSED_TO_CENTRALISED_GOAL),
+        fused_to_best_local=(
             None if best_local is None else best_local < 1.0 and best_local <= best_local_goal
         ),
-        "nees": None if None in nees else all(nees),
-        "rmse_to_pcrb": _at_most(row["target_rmse_to_pcrb"], RMSE_TO_PCRB_GOAL),
-    }
+        nees=None if None in nees else all(nees),
+        rmse_to_pcrb=_at_most(row.target_rmse_to_pcrb, RMSE_TO_PCRB_GOAL),
+    )
 
 
 def _pair(a: float | None, b: float | None, digits: int = 2) -> str:
     return f"{fmt(a, digits)} / {fmt(b, digits)}"
 
 
-def goals_table(rows: Sequence[Mapping[str, Any]]) -> str:
+def goals_table(rows: Sequence[GoalRow]) -> str:
     """One line per scenario and fusion rule: the goal measures and whether each is met."""
     body = []
     for r in rows:
-        goals = r["goals"]
+        goals = r.goals
         body.append(
             [
-                r["scenario"],
-                r["fusion"],
-                f"{fmt(r['fused_to_centralised'], 3)} {mark(goals['fused_to_centralised'])}",
-                f"{fmt(r['fused_to_best_local'], 3)} ({r['best_local']}) "
-                f"{mark(goals['fused_to_best_local'])}",
-                fmt(r["bound_ratio"], 3),
-                _pair(r["target_nees_fused"], r["target_nees_centralised"]),
-                _pair(*r["nees_interval_4dof"]),
-                _pair(r["robot_nees_position_fused"], r["robot_nees_position_centralised"]),
-                _pair(*r["nees_interval_2dof"]),
-                mark(goals["nees"]),
-                f"{fmt(r['target_rmse_to_pcrb'], 2)} {mark(goals['rmse_to_pcrb'])}",
-                fmt(r["robot_rmse_to_pcrb"], 2),
-                f"{fmt(r['capture_rate'], 3)} at {fmt(r['capture_time_mean'], 2)} s",
+                r.scenario,
+                r.fusion,
+                f"{fmt(r.fused_to_centralised, 3)} {mark(goals.fused_to_centralised)}",
+                f"{fmt(r.fused_to_best_local, 3)} ({r.best_local}) "
+                f"{mark(goals.fused_to_best_local)}",
+                fmt(r.bound_ratio, 3),
+                _pair(r.target_nees_fused, r.target_nees_centralised),
+                _pair(*r.nees_interval_4dof),
+                _pair(r.robot_nees_position_fused, r.robot_nees_position_centralised),
+                _pair(*r.nees_interval_2dof),
+                mark(goals.nees),
+                f"{fmt(r.target_rmse_to_pcrb, 2)} {mark(goals.rmse_to_pcrb)}",
+                fmt(r.robot_rmse_to_pcrb, 2),
+                f"{fmt(r.capture_rate, 3)} at {fmt(r.capture_time_mean, 2)} s",
             ]
         )
     columns = [
@@ -212,29 +217,29 @@ def goals_table(rows: Sequence[Mapping[str, Any]]) -> str:
 # -------------------------------------------------------------------------------- guidance
 
 
-def guidance_table(rows: Sequence[Mapping[str, Any]]) -> str:
+def guidance_table(rows: Sequence[GuidanceRow]) -> str:
     """Every guidance case: capture, miss distance, LOS deviation."""
     body = []
     for r in rows:
         capture_time = (
-            f"{fmt(r['capture_time_mean'], 2)} +- {fmt(r['capture_time_std'], 2)}"
-            if r.get("capture_time_mean") is not None
+            f"{fmt(r.guidance.capture_time_mean, 2)} +- {fmt(r.guidance.capture_time_std, 2)}"
+            if r.guidance.capture_time_mean is not None
             else "-"
         )
         body.append(
             [
-                r["scenario"],
-                r["fusion"],
-                r["case"],
-                r["n"],
-                ("on, " + str(r.get("compensation", "full"))) if r["predictor"] else "off",
-                fmt(r["jitter"], 2),
-                r["runs"],
-                fmt(r["capture_rate"], 3),
+                r.scenario,
+                r.fusion,
+                r.case,
+                r.n,
+                ("on, " + str(r.compensation)) if r.predictor else "off",
+                fmt(r.jitter, 2),
+                r.guidance.runs,
+                fmt(r.guidance.capture_rate, 3),
                 capture_time,
-                fmt(r["miss_distance_mean"], 3),
-                fmt(r["los_deviation_rms"], 3),
-                fmt(r["los_deviation_max"], 3),
+                fmt(r.guidance.miss_distance_mean, 3),
+                fmt(r.guidance.los_deviation_rms, 3),
+                fmt(r.guidance.los_deviation_max, 3),
             ]
         )
     return markdown_table(
@@ -256,83 +261,78 @@ def guidance_table(rows: Sequence[Mapping[str, Any]]) -> str:
     )
 
 
-def delay_sweep(rows: Sequence[Mapping[str, Any]], scenario: str, fusion: str) -> list[dict]:
+def delay_sweep(rows: Sequence[GuidanceRow], scenario: str, fusion: str) -> list[GuidanceRow]:
     """The delay cases (no jitter) of one scenario and rule."""
-    return [
-        r
-        for r in rows
-        if r["scenario"] == scenario and r["fusion"] == fusion and r["case"] == "delay"
-    ]
+    return [r for r in rows if r.scenario == scenario and r.fusion == fusion and r.case == "delay"]
 
 
-def los_rows(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
+def los_rows(rows: Sequence[GuidanceRow]) -> list[LosRow]:
     """Per scenario, rule and n > 0: LOS deviation and capture with the predictor and without,
     and the predictor's LOS deviation over that of n = 0 (when n = 0 was run)."""
     out = []
-    keys = dict.fromkeys((r["scenario"], r["fusion"]) for r in rows if r["case"] == "delay")
+    keys = dict.fromkeys((r.scenario, r.fusion) for r in rows if r.case == "delay")
     for scenario, fusion in keys:
         sweep = delay_sweep(rows, scenario, fusion)
-        on = {r["n"]: r for r in sweep if r["predictor"]}
-        off = {r["n"]: r for r in sweep if not r["predictor"]}
-        no_delay = on[0]["los_deviation_rms"] if 0 in on else None
+        on = {r.n: r for r in sweep if r.predictor}
+        off = {r.n: r for r in sweep if not r.predictor}
+        no_delay = on[0].guidance.los_deviation_rms if 0 in on else None
         other = _by_n(rows, scenario, fusion, OTHER_CASE)
         truth = _by_n(rows, scenario, fusion, TRUTH_CASE)
-        truth_no_delay = truth[0]["los_deviation_rms"] if 0 in truth else None
+        truth_no_delay = truth[0].guidance.los_deviation_rms if 0 in truth else None
         for n in sorted(set(on) & set(off)):
-            dev_on, dev_off = on[n]["los_deviation_rms"], off[n]["los_deviation_rms"]
-            dev_other = other[n]["los_deviation_rms"] if n in other else None
-            dev_truth = truth[n]["los_deviation_rms"] if n in truth else None
-            measured = dev_on is not None and dev_off is not None
+            dev_on, dev_off = on[n].guidance.los_deviation_rms, off[n].guidance.los_deviation_rms
+            dev_other = other[n].guidance.los_deviation_rms if n in other else None
+            dev_truth = truth[n].guidance.los_deviation_rms if n in truth else None
             out.append(
-                {
-                    "scenario": scenario,
-                    "fusion": fusion,
-                    "n": n,
-                    "los_deviation_on": dev_on,
-                    "los_deviation_off": dev_off,
-                    "ratio": _ratio(dev_on, dev_off),
-                    "to_no_delay": _ratio(dev_on, no_delay),
-                    "never_worse": dev_on <= dev_off if measured else None,
-                    "capture_on": on[n]["capture_rate"],
-                    "capture_off": off[n]["capture_rate"],
-                    "compensation": on[n].get("compensation"),
-                    "los_deviation_other": dev_other,
-                    "other_ratio": _ratio(dev_other, dev_off),
-                    "capture_other": other[n]["capture_rate"] if n in other else None,
-                    "los_deviation_truth": dev_truth,
-                    "truth_to_no_delay": _ratio(dev_truth, truth_no_delay),
-                }
+                LosRow(
+                    scenario=scenario,
+                    fusion=fusion,
+                    n=n,
+                    los_deviation_on=dev_on,
+                    los_deviation_off=dev_off,
+                    ratio=_ratio(dev_on, dev_off),
+                    to_no_delay=_ratio(dev_on, no_delay),
+                    never_worse=(
+                        dev_on <= dev_off if dev_on is not None and dev_off is not None else None
+                    ),
+                    capture_on=on[n].guidance.capture_rate,
+                    capture_off=off[n].guidance.capture_rate,
+                    compensation=on[n].compensation,
+                    los_deviation_other=dev_other,
+                    other_ratio=_ratio(dev_other, dev_off),
+                    capture_other=other[n].guidance.capture_rate if n in other else None,
+                    los_deviation_truth=dev_truth,
+                    truth_to_no_delay=_ratio(dev_truth, truth_no_delay),
+                )
             )
     return out
 
 
 def _by_n(
-    rows: Sequence[Mapping[str, Any]], scenario: str, fusion: str, case: str
-) -> dict[int, Mapping[str, Any]]:
+    rows: Sequence[GuidanceRow], scenario: str, fusion: str, case: str
+) -> dict[int, GuidanceRow]:
     return {
-        r["n"]: r
-        for r in rows
-        if r["scenario"] == scenario and r["fusion"] == fusion and r["case"] == case
+        r.n: r for r in rows if r.scenario == scenario and r.fusion == fusion and r.case == case
     }
 
 
-def los_table(rows: Sequence[Mapping[str, Any]]) -> str:
+def los_table(rows: Sequence[LosRow]) -> str:
     body = [
         [
-            r["scenario"],
-            r["fusion"],
-            r["n"],
-            fmt(r["los_deviation_on"], 3),
-            fmt(r["los_deviation_off"], 3),
-            fmt(r["ratio"], 3),
-            mark(r["never_worse"]),
-            fmt(r["to_no_delay"], 3),
-            fmt(r["capture_on"], 3),
-            fmt(r["capture_off"], 3),
-            fmt(r.get("other_ratio"), 3),
-            fmt(r.get("capture_other"), 3),
-            fmt(r.get("los_deviation_truth"), 3),
-            fmt(r.get("truth_to_no_delay"), 3),
+            r.scenario,
+            r.fusion,
+            r.n,
+            fmt(r.los_deviation_on, 3),
+            fmt(r.los_deviation_off, 3),
+            fmt(r.ratio, 3),
+            mark(r.never_worse),
+            fmt(r.to_no_delay, 3),
+            fmt(r.capture_on, 3),
+            fmt(r.capture_off, 3),
+            fmt(r.other_ratio, 3),
+            fmt(r.capture_other, 3),
+            fmt(r.los_deviation_truth, 3),
+            fmt(r.truth_to_no_delay, 3),
         ]
         for r in rows
     ]
@@ -357,9 +357,9 @@ def los_table(rows: Sequence[Mapping[str, Any]]) -> str:
     )
 
 
-def predictor_verdict(sweep: Sequence[Mapping[str, Any]], label: str, stop: int | None) -> str:
+def predictor_verdict(sweep: Sequence[GuidanceRow], label: str, stop: int | None) -> str:
     """One sentence on where the predictor stops helping (``plots.predictor_stops_helping``)."""
-    if not any(r["n"] > 0 for r in sweep):
+    if not any(r.n > 0 for r in sweep):
         return f"{label}: no delay n > 0 was run."
     if stop is None:
         return f"{label}: the predictor lowers the LOS deviation at every n > 0 tried."

@@ -26,7 +26,7 @@ import math
 import os
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass, fields
+from dataclasses import asdict, dataclass, fields
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -39,8 +39,9 @@ from los_observer.evaluation.cases import (
     skip_steps,
     with_estimator,
 )
-from los_observer.evaluation.estimation import guidance_summary, to_json
+from los_observer.evaluation.estimation import guidance_summary
 from los_observer.evaluation.metrics import position_rmse
+from los_observer.evaluation.summaries import SweepSummary, to_json
 from los_observer.simulation.batch import BatchResult, simulate_batch
 
 if TYPE_CHECKING:
@@ -187,12 +188,12 @@ class RunRecords:
         return cls(**joined)
 
     def per_run(self) -> dict[str, Any]:
-        """The (M,) fields as lists (JSON)."""
+        """The (M,) fields as lists: the JSON of each run's numbers (``los_sweep --json``)."""
         return to_json({n: getattr(self, n) for n in ("seeds", "captured", *PER_RUN_FIELDS)})
 
-    def summary(self) -> dict[str, Any]:
+    def summary(self) -> SweepSummary:
         """``guidance_summary`` of the runs and the mean over runs of each run's RMSE."""
-        out = guidance_summary(
+        guidance = guidance_summary(
             self.captured,
             self.capture_time,
             self.miss_distance,
@@ -201,11 +202,17 @@ class RunRecords:
             self.saturated,
             self.active,
         )
-        for name in RMSE_FIELDS:
-            values = getattr(self, name)
-            finite = values[np.isfinite(values)]
-            out[f"{name}_mean"] = float(np.mean(finite)) if finite.size else None
-        return out
+        return SweepSummary(
+            **asdict(guidance),
+            target_fused_rmse_mean=_finite_mean(self.target_fused_rmse),
+            target_centralised_rmse_mean=_finite_mean(self.target_centralised_rmse),
+            robot_fused_rmse_mean=_finite_mean(self.robot_fused_rmse),
+        )
+
+
+def _finite_mean(values: Array) -> float | None:
+    finite = values[np.isfinite(values)]
+    return float(np.mean(finite)) if finite.size else None
 
 
 def run_chunk(case: Case, seeds: Sequence[int]) -> RunRecords:

@@ -29,7 +29,6 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 from los_interfaces_py import scenario as scenarios
 from los_observer.benchmarks.common import command_line, fmt, header, markdown_table
@@ -41,7 +40,7 @@ from los_observer.evaluation.cases import (
     OneLineParser,
     load_scenarios,
 )
-from los_observer.evaluation.estimation import to_json
+from los_observer.evaluation.summaries import SweepSummary, to_json
 
 PROG = "los_sweep"
 COLUMNS = (
@@ -180,23 +179,23 @@ def execute(options: Options) -> Outcome:
     return Outcome(records, where, chunk, time.perf_counter() - started)
 
 
-def case_row(case: engine.Case, summary: dict[str, Any]) -> list[object]:
+def case_row(case: engine.Case, summary: SweepSummary) -> list[object]:
     return [
         case.scenario.name,
         case.estimator,
         case.scenario.estimation.fusion,
         case.delay,
         "yes" if case.uses_predictor else "no",
-        summary["runs"],
-        fmt(summary["capture_rate"]),
-        fmt(summary["capture_time_mean"], 2),
-        fmt(summary["miss_distance_mean"]),
-        fmt(summary["los_deviation_rms"]),
-        fmt(summary["los_deviation_max"]),
-        fmt(summary["target_fused_rmse_mean"]),
-        fmt(summary["target_centralised_rmse_mean"]),
-        fmt(summary["robot_fused_rmse_mean"]),
-        fmt(summary["saturated_fraction"]),
+        summary.runs,
+        fmt(summary.capture_rate),
+        fmt(summary.capture_time_mean, 2),
+        fmt(summary.miss_distance_mean),
+        fmt(summary.los_deviation_rms),
+        fmt(summary.los_deviation_max),
+        fmt(summary.target_fused_rmse_mean),
+        fmt(summary.target_centralised_rmse_mean),
+        fmt(summary.robot_fused_rmse_mean),
+        fmt(summary.saturated_fraction),
     ]
 
 
@@ -217,7 +216,7 @@ def render(options: Options, outcome: Outcome) -> str:
 
 def write_json(path: Path, options: Options, outcome: Outcome, text: str) -> None:
     cases = [
-        {"case": c.label(), **r.summary(), "per_run": r.per_run()}
+        {"case": c.label(), **r.summary().to_json(), "per_run": r.per_run()}
         for c, r in zip(options.cases, outcome.records, strict=True)
     ]
     path.parent.mkdir(parents=True, exist_ok=True)
