@@ -357,5 +357,5 @@ def test_the_capture_star_is_where_the_robot_came_within_the_capture_radius(bag,
     distance = math.hypot(series.capture_point[0] - target[X], series.capture_point[1] - target[Y])
     assert distance == pytest.approx(series.capture.miss_distance, abs=1e-6)
     assert distance <= data.scenario.capture_radius
-    assert len(series.t) == len(series.los_deviation) == series.target.fused.shape[0]
+    assert len(series.t) == len(series.los_deviation) == series.target_fused.shape[0]
     assert_valid_png(bag_report.plot_report(data, tmp_path / "report.png"))

@@ -23,7 +23,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
-from typing import cast
+from typing import Any, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -40,6 +40,7 @@ from los_target_sim.core.motion import make_motion
 from los_target_sim.core.sensor import noisy_range_bearing, sensor_seed
 
 Array = NDArray[np.float64]
+AnyArray = NDArray[Any]  # a history array of any dtype (flags or numbers)
 
 
 @dataclass(frozen=True)
@@ -57,7 +58,7 @@ class TrackHistory:
     weights: Array  # (M, K, N) the fusion weights
     in_fusion: Array | None = None  # (M, K, N) 1: the health monitor kept the sensor in
 
-    def map(self, fn: Callable[[Array], Array]) -> TrackHistory:
+    def map(self, fn: Callable[[AnyArray], AnyArray]) -> TrackHistory:
         """Every array of the track through ``fn`` (``in_fusion`` None stays None)."""
         return TrackHistory(
             fn(self.local),
@@ -102,7 +103,7 @@ class BatchHistory:
         return self.robot_true
 
     def map(
-        self, per_run: Callable[[Array], Array], shared: Callable[[Array], Array]
+        self, per_run: Callable[[AnyArray], AnyArray], shared: Callable[[AnyArray], AnyArray]
     ) -> BatchHistory:
         """Every array through ``per_run``, those without a runs axis (``t``, ``target_true``)
         through ``shared``."""
@@ -534,12 +535,12 @@ class _HistoryBuffers:
         self.arrays = _blank(runs, n_sensors, self.capacity)
 
     def _grow(self, capacity: int) -> None:
-        def per_run(old: Array) -> Array:
+        def per_run(old: AnyArray) -> AnyArray:
             array = np.full((old.shape[0], capacity, *old.shape[2:]), _fill(old), old.dtype)
             array[:, : old.shape[1]] = old
             return array
 
-        def shared(old: Array) -> Array:
+        def shared(old: AnyArray) -> AnyArray:
             array = np.full((capacity, *old.shape[1:]), _fill(old), old.dtype)
             array[: old.shape[0]] = old
             return array
@@ -566,7 +567,7 @@ class _HistoryBuffers:
         return self.arrays.map(lambda a: a[:runs, :used].copy(), lambda a: a[:used].copy())
 
 
-def _fill(array: Array) -> object:
+def _fill(array: AnyArray) -> object:
     """What a history array holds where nothing was recorded: False for flags, else NaN."""
     return False if array.dtype == np.bool_ else np.nan
 
@@ -574,7 +575,7 @@ def _fill(array: Array) -> object:
 def _blank(runs: int, n_sensors: int, steps: int) -> BatchHistory:
     """A BatchHistory of ``steps`` unrecorded steps (NaN, flags False) of ``runs`` runs."""
 
-    def full(*trailing: int, per_run: bool = True, flag: bool = False) -> Array:
+    def full(*trailing: int, per_run: bool = True, flag: bool = False) -> AnyArray:
         lead = (runs, steps) if per_run else (steps,)
         return np.full(lead + trailing, False if flag else np.nan, bool if flag else float)
 
@@ -615,7 +616,7 @@ class _Sink:
 
 
 def _discarding() -> BatchHistory:
-    sink = cast(Array, _Sink())
+    sink = cast(AnyArray, _Sink())
     track = TrackHistory(sink, sink, sink, sink, sink, sink, sink, sink)
     return BatchHistory(sink, sink, sink, sink, track, track, sink, sink, sink, sink, sink)
 
