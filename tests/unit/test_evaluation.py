@@ -335,29 +335,25 @@ def synthetic_result(with_centralised: bool = True) -> BatchResult:
     robot_local = np.stack([estimates(robot_true, 2.0), estimates(robot_true, 3.0)], axis=2)
     local_cov = np.stack([cov, cov], axis=2)
     nan = np.full((runs, steps, 4), np.nan)
+
+    def track(truth, local):
+        return TrackHistory(
+            local=local,
+            local_cov=local_cov,
+            fused=estimates(truth, 1.0),
+            fused_cov=cov,
+            centralised=estimates(truth, 0.5) if with_centralised else nan,
+            centralised_cov=cov if with_centralised else np.full_like(cov, np.nan),
+            weights=np.full((runs, steps, 2), 0.5),
+        )
+
     history = BatchHistory(
         t=np.arange(steps) * 0.1,
         active=active,
         target_true=target_true,
         robot_true=robot_true,
-        target=TrackHistory(
-            local=target_local,
-            local_cov=local_cov,
-            fused=estimates(target, 1.0),
-            fused_cov=cov,
-            centralised=estimates(target, 0.5) if with_centralised else nan,
-            centralised_cov=cov if with_centralised else np.full_like(cov, np.nan),
-            weights=np.full((runs, steps, 2), 0.5),
-        ),
-        robot=TrackHistory(
-            local=robot_local,
-            local_cov=local_cov,
-            fused=estimates(robot_true, 1.0),
-            fused_cov=cov,
-            centralised=estimates(robot_true, 0.5) if with_centralised else nan,
-            centralised_cov=cov if with_centralised else np.full_like(cov, np.nan),
-            weights=np.full((runs, steps, 2), 0.5),
-        ),
+        target=track(target, target_local),
+        robot=track(robot_true, robot_local),
         applied_heading=np.zeros((runs, steps)),
         commanded_heading=np.zeros((runs, steps)),
         saturated=np.array([[False, True, False], [False] * 3]),
