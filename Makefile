@@ -27,8 +27,7 @@ MYPY_FILES := los_interfaces_py/los_interfaces_py/timebase.py \
               los_interfaces_py/los_interfaces_py/scenario.py \
               los_target_sim/los_target_sim/core los_robot_sim/los_robot_sim/core \
               los_observer/los_observer/observer/core los_observer/los_observer/simulation \
-              los_observer/los_observer/evaluation/metrics.py \
-              los_observer/los_observer/evaluation/capture.py \
+              los_observer/los_observer/reporting.py \
               los_observer/los_observer/evaluation/estimation.py \
               los_observer/los_observer/evaluation/cases.py \
               los_observer/los_observer/evaluation/sweep.py

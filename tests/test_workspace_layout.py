@@ -1,6 +1,7 @@
-"""The four ament_python packages: their layout, the colcon build, the ament index, and the
-rule that every core is pure (no rclpy)."""
+"""The four ament_python packages: their layout, the colcon build, the ament index, the rule
+that every core is pure (no rclpy), and the rule that los_observer's roles import downward only."""
 
+import ast
 import configparser
 import os
 import re
@@ -177,8 +178,6 @@ PURE = {  # package: the folders (below the package's module) that hold pure cod
     "los_observer": [
         "observer/core",
         "simulation",
-        "evaluation/metrics.py",
-        "evaluation/capture.py",
         "evaluation/estimation.py",
     ],
 }
@@ -191,7 +190,7 @@ def test_cores_do_not_import_rclpy():
         "import los_interfaces_py.lockstep, los_interfaces_py.timebase\n"
         "import los_target_sim.core, los_robot_sim.core, los_observer.observer.core\n"
         "import los_observer.simulation.offline, los_observer.simulation.batch\n"
-        "import los_observer.evaluation.estimation, los_observer.evaluation.capture\n"
+        "import los_observer.evaluation.estimation, los_observer.simulation.capture\n"
         "assert 'rclpy' not in sys.modules, 'a core imported rclpy'\n"
     )
     subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT / "tests")
@@ -202,6 +201,98 @@ def test_cores_do_not_import_rclpy():
                 assert not re.search(r"^\s*(import|from)\s+rclpy", source.read_text(), re.M), (
                     f"{source} imports rclpy"
                 )
+
+
+# los_observer's role folders, low -> high, and what each may import of los_observer:
+#   observer/core < observer (the node) < simulation < evaluation < benchmarks;
+#   reporting (the markdown tables, fmt, the machine header) imports none of the roles and is
+#   imported by evaluation, bringup and benchmarks; bringup (los_graph) may import observer,
+#   simulation, evaluation and reporting; nothing imports benchmarks but benchmarks.
+ROLE_IMPORTS = {
+    "observer.core": {"observer.core"},
+    "observer": {"observer.core", "observer"},
+    "simulation": {"observer.core", "observer", "simulation"},
+    "evaluation": {"observer.core", "observer", "simulation", "reporting", "evaluation"},
+    "bringup": {"observer.core", "observer", "simulation", "evaluation", "reporting", "bringup"},
+    "benchmarks": {
+        "observer.core",
+        "observer",
+        "simulation",
+        "evaluation",
+        "reporting",
+        "bringup",
+        "benchmarks",
+    },
+    "reporting": {"reporting"},
+}
+
+
+def role_of(module: str) -> str | None:
+    """The role of a los_observer module ('los_observer.observer.core.ekf' -> 'observer.core');
+    None outside los_observer or for the package itself."""
+    parts = module.split(".")
+    if parts[0] != "los_observer" or len(parts) < 2:
+        return None
+    if parts[1] == "observer" and len(parts) > 2 and parts[2] == "core":
+        return "observer.core"
+    return parts[1]
+
+
+def imported_modules(source: Path, module: str) -> list[tuple[int, str]]:
+    """(line, absolute module) of every import in a file, relative ones resolved against
+    ``module`` (the file's own dotted name), imports inside functions included."""
+    package = module.split(".")[:-1] if source.name != "__init__.py" else module.split(".")
+    found = []
+    for node in ast.walk(ast.parse(source.read_text(), str(source))):
+        if isinstance(node, ast.Import):
+            found += [(node.lineno, alias.name) for alias in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                base = ".".join([*package[: len(package) - node.level + 1], *base.split(".")])
+                base = base.rstrip(".")
+            # 'from los_observer import reporting' imports los_observer.reporting
+            found += [(node.lineno, f"{base}.{alias.name}") for alias in node.names]
+    return found
+
+
+def test_los_observer_roles_import_downward_only():
+    """Order, low -> high: observer/core < observer < simulation < evaluation < benchmarks;
+    bringup may import observer, simulation, evaluation and reporting; nothing imports
+    benchmarks except benchmarks; reporting imports none of them (ROLE_IMPORTS)."""
+    package_root = ROOT / "los_observer" / "los_observer"
+    wrong, seen = [], set()
+    for source in sorted(package_root.rglob("*.py")):
+        relative = source.relative_to(package_root.parent).with_suffix("")
+        module = ".".join(relative.parts).removesuffix(".__init__")
+        role = role_of(module)
+        if role is None:
+            continue
+        assert role in ROLE_IMPORTS, f"{source}: role {role} is not in ROLE_IMPORTS"
+        seen.add(role)
+        for line, name in imported_modules(source, module):
+            target = role_of(name)
+            if target is not None and target not in ROLE_IMPORTS[role]:
+                wrong.append(f"{source.relative_to(ROOT)}:{line} ({role}) imports {name}")
+    assert seen == set(ROLE_IMPORTS), f"roles not found: {set(ROLE_IMPORTS) - seen}"
+    assert not wrong, "imports against the layering:\n" + "\n".join(wrong)
+
+
+def test_the_layering_check_sees_a_wrong_import(tmp_path):
+    """The check above reads absolute, relative and in-function imports."""
+    source = tmp_path / "batch.py"
+    source.write_text(
+        "from los_observer.evaluation.cases import run\n"
+        "def f():\n    from ..benchmarks import common\n"
+        "from . import offline\n"
+    )
+    names = sorted(name for _, name in imported_modules(source, "los_observer.simulation.batch"))
+    assert names == [
+        "los_observer.benchmarks.common",
+        "los_observer.evaluation.cases.run",
+        "los_observer.simulation.offline",
+    ]
+    assert [role_of(name) for name in names] == ["benchmarks", "evaluation", "simulation"]
 
 
 def test_ros_2_from_pypi_starts_a_node_on_localhost():

@@ -22,10 +22,12 @@ EXIT_OK, EXIT_BAG_ERROR, EXIT_USAGE = 0, 1, 2
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="los_bag", description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(
+        allow_abbrev=False, prog="los_bag", description=__doc__.split("\n")[0]
+    )
     sub = parser.add_subparsers(dest="command", required=True)
 
-    rec = sub.add_parser("record", help="record topics into a new bag")
+    rec = sub.add_parser("record", allow_abbrev=False, help="record topics into a new bag")
     rec.add_argument("topics", nargs="*", help="topics to record (default: all)")
     rec.add_argument(
         "-a", "--all", action="store_true", help="record every topic (the default without topics)"
@@ -45,7 +47,7 @@ def build_parser() -> argparse.ArgumentParser:
     rec.add_argument("--use-sim-time", action="store_true", help="stamp messages with /clock time")
     rec.add_argument("--custom-data", nargs="*", default=[], metavar="KEY=VALUE")
 
-    play = sub.add_parser("play", help="replay a bag into the graph")
+    play = sub.add_parser("play", allow_abbrev=False, help="replay a bag into the graph")
     play.add_argument("bag")
     play.add_argument("-r", "--rate", type=float, default=1.0)
     play.add_argument(
@@ -73,10 +75,14 @@ def build_parser() -> argparse.ArgumentParser:
         help="wait until every replayed topic has a subscriber",
     )
 
-    info = sub.add_parser("info", help="duration, start, end, topics and counts of a bag")
+    info = sub.add_parser(
+        "info", allow_abbrev=False, help="duration, start, end, topics and counts of a bag"
+    )
     info.add_argument("bag")
 
-    reindex = sub.add_parser("reindex", help="recover a bag whose recorder was killed")
+    reindex = sub.add_parser(
+        "reindex", allow_abbrev=False, help="recover a bag whose recorder was killed"
+    )
     reindex.add_argument("bag")
     return parser
 

@@ -14,8 +14,8 @@ import yaml
 from support import find_executable
 
 from los_interfaces_py import scenario as scenarios
-from los_observer.benchmarks.common import fmt
 from los_observer.evaluation import cli, report
+from los_observer.reporting import fmt
 
 EXE = find_executable("los_evaluate")
 FAST = ["--runs", "2", "--delays", "0", "1"]

@@ -11,9 +11,9 @@ import numpy as np
 
 from los_interfaces_py.measurement import X, Y
 from los_interfaces_py.scenario import Scenario
-from los_observer.evaluation.capture import CaptureMonitor
-from los_observer.evaluation.metrics import line_distance, position_rmse
 from los_observer.observer.core.config import ObserverConfig
+from los_observer.simulation.capture import CaptureMonitor
+from los_observer.simulation.metrics import line_distance, position_rmse
 from los_observer.simulation.offline import History, SimulationResult
 from los_robot_sim.core.kinematics import RobotKinematics
 from los_target_sim.core.motion import make_motion

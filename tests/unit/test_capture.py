@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from los_observer.evaluation.capture import CaptureMonitor, rmse_by_stamp
+from los_observer.simulation.capture import CaptureMonitor, rmse_by_stamp
 
 
 def test_capture_inside_a_step_is_found_on_the_segment():

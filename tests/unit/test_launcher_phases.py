@@ -34,6 +34,7 @@ from los_observer.bringup.results import (
     cpu_usage,
     exit_status,
     format_result,
+    is_nominal,
     summarise,
 )
 
@@ -682,6 +683,95 @@ def test_the_result_of_two_groups_captures_only_when_both_did(scenario_6_4):
     rows = format_result(result).splitlines()
     assert len(rows) == 4 and rows[2].split()[:3] == ["g1", "39.77", "s"]
     assert rows[3].split()[:2] == ["g2", "no"]
+
+
+NOMINAL_DIAGNOSTICS = {
+    "command_link": {
+        "configured_delay_ms": "500.000",
+        "applied_delay_max_ms": "0.000",
+        "applied_delay_count": "49",
+        "drop_probability": "0",
+        "dropped": "0",
+    },
+    "robot_sim": {
+        "commands_applied": "49",
+        "commands_early": "50",
+        "commands_late": "0",
+        "command_timeouts": "0",
+        "max_command_age_ms": "12.500",
+        "max_command_lateness_ms": "nan",
+        "last_late_command_stamp": "none",
+    },
+    "observer": {"fused_with_missing_sensor": "0", "coasted_samples": "0", "time_resets": "0"},
+    "sim_clock": {"achieved_rate_factor": "3.98", "slipped_steps": "0"},
+}
+
+
+@pytest.mark.parametrize(
+    "label, value, nominal",
+    [
+        ("robot commands_late", "0", True),
+        ("robot commands_late", "3", False),
+        ("robot max_command_lateness_ms", "nan", True),
+        ("robot max_command_lateness_ms", "125.000", False),
+        ("robot last_late_command_stamp", "none", True),
+        ("robot last_late_command_stamp", "9.000", False),
+        ("link applied_delay_max_ms", "0.000", True),
+        ("link applied_delay_max_ms", "750.000", True),  # activity, not a problem
+        ("link configured_delay_ms", "500.000", True),
+        ("link drop_probability", "0.2", False),  # a fault asked for
+        ("robot commands_early", "50", True),
+        ("robot commands_applied", "49", True),
+        ("robot commands_applied", "0", False),  # nothing reached the robot
+        ("observer coasted_samples", "18", False),
+    ],
+)
+def test_a_diagnostic_is_nominal_when_it_says_nothing_went_wrong(label, value, nominal):
+    assert is_nominal(label, value) is nominal
+
+
+def test_the_table_prints_the_result_and_only_what_is_not_nominal(scenario_6_4):
+    """The table after a clean run is the result alone; a problem count above zero, a clock
+    that did not hold the rate, a sensor fault each add their row; --verbose prints every row
+    (result.json keeps them all)."""
+    plan = make_plan(scenario_6_4, "--rate", "4")
+    clean = RunRecord(supervised=True, observations=[observation(**NOMINAL_DIAGNOSTICS)])
+    result = assemble_result(plan, clean)
+    rows = format_result(result).splitlines()
+    assert [row.split("  ")[1].strip() for row in rows[1:]] == [
+        "command delay",
+        "captured",
+        "miss distance",
+        "LOS deviation",
+        "target position RMSE",
+    ]
+    verbose = format_result(result, verbose=True)
+    assert "  clock achieved rate                 x3.98" in verbose
+    assert "  link applied_delay_max_ms           0.000" in verbose
+    assert "  robot max_command_lateness_ms       nan" in verbose
+    assert result["link"]["applied_delay_max_ms"] == "0.000"  # in result.json all the same
+    diagnostics = {
+        **NOMINAL_DIAGNOSTICS,
+        "robot_sim": {**NOMINAL_DIAGNOSTICS["robot_sim"], "commands_late": "2"},
+        "sim_clock": {"achieved_rate_factor": "2.10", "slipped_steps": "3"},
+        "sensor_2": {"silenced": "10"},
+    }
+    troubled = RunRecord(supervised=True, observations=[observation(**diagnostics)])
+    extra = format_result(assemble_result(plan, troubled)).splitlines()[6:]
+    assert extra == [
+        "  clock achieved rate                 x2.10, 3 /clock steps slipped (the machine was "
+        "busy)",
+        "  robot commands_late                 2",
+        "  sensor_2 silenced                   10",
+    ]
+    slow = {**NOMINAL_DIAGNOSTICS, "sim_clock": {"achieved_rate_factor": "3.70"}}
+    slow_run = RunRecord(supervised=True, observations=[observation(**slow)])
+    assert "clock achieved rate" in format_result(assemble_result(plan, slow_run))
+
+
+def test_los_graph_verbose_reaches_the_plan(scenario_6_4):
+    assert make_plan(scenario_6_4, "--verbose").verbose
+    assert not make_plan(scenario_6_4).verbose
 
 
 def test_a_run_that_was_not_supervised_to_its_end_exits_3(scenario_6_4):

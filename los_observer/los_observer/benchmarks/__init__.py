@@ -6,5 +6,6 @@
     los_bench_scale      K independent groups in one graph: capture, CPU per node, latency
 
 ``stats`` holds the pure helpers (percentiles, growth fit, rate search), ``common`` the
-machine header, the markdown table and the ``los_graph`` runner shared by the benchmarks.
+``los_graph`` runner shared by the benchmarks; the machine header and the markdown tables are
+``los_observer.reporting`` (shared with the evaluation commands).
 """

@@ -25,7 +25,8 @@ import subprocess
 import sys
 import time
 
-from los_observer.benchmarks import common, stats
+from los_observer import reporting
+from los_observer.benchmarks import stats
 
 KINDS = ("single", "gid", "events")
 ROUNDS = (KINDS, tuple(reversed(KINDS)))
@@ -177,15 +178,15 @@ def table(times: dict[str, list[float]], pings: int) -> list[str]:
             [
                 kind,
                 f"{s.count}/{2 * pings}",
-                common.fmt(s.p50, 3),
-                common.fmt(s.p99, 3),
-                common.fmt(s.max, 3),
-                common.fmt(s.p50 / ref.p50 if ref.p50 else None, 2),
-                common.fmt(s.p99 / ref.p99 if ref.p99 else None, 2),
+                reporting.fmt(s.p50, 3),
+                reporting.fmt(s.p99, 3),
+                reporting.fmt(s.max, 3),
+                reporting.fmt(s.p50 / ref.p50 if ref.p50 else None, 2),
+                reporting.fmt(s.p99 / ref.p99 if ref.p99 else None, 2),
             ]
         )
     head = ["relay executor", "pongs", "p50 [ms]", "p99 [ms]", "max [ms]", "p50 / single"]
-    return [common.markdown_table([*head, "p99 / single"], rows)]
+    return [reporting.markdown_table([*head, "p99 / single"], rows)]
 
 
 if __name__ == "__main__":

@@ -29,9 +29,11 @@ import os
 import sys
 import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 from los_interfaces_py import scenario as scenarios
+from los_observer import reporting
 from los_observer.benchmarks import common, stats
 from los_observer.benchmarks.probe import LatencyProbe, start_relay, stop_process
 
@@ -39,7 +41,9 @@ PROG = "los_bench_latency"
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(
+        allow_abbrev=False, prog=PROG, description=__doc__.split("\n")[0]
+    )
     parser.add_argument("--scenario", default="6.2a")
     parser.add_argument(
         "--rate", type=float, default=1.0, help="sim-clock rate factor of the graph"
@@ -84,9 +88,9 @@ def run_executors(args: argparse.Namespace, argv) -> int:
         print(f"{PROG}: error: {error}", file=sys.stderr)
         return 3
     lines = [
-        common.header(
+        reporting.header(
             f"{PROG}: one relay hop (ping -> relay -> pong) per rclpy executor",
-            common.command_line(PROG, argv),
+            reporting.command_line(PROG, argv),
         ),
         f"{args.pings} pings per executor and round at {args.ping_hz:g} Hz, two rounds "
         "(single, gid, events, then back); the probe spins a SingleThreadedExecutor.",
@@ -99,11 +103,42 @@ def run_executors(args: argparse.Namespace, argv) -> int:
 
 def row(label: str, values_s: list[float]) -> list[str]:
     s = stats.summarise([v * 1e3 for v in values_s])
-    return [label, str(s.count), common.fmt(s.p50), common.fmt(s.p99), common.fmt(s.max)]
+    return [label, str(s.count), reporting.fmt(s.p50), reporting.fmt(s.p99), reporting.fmt(s.max)]
 
 
-def run(args: argparse.Namespace, argv) -> int:
-    scenario = scenarios.load(args.scenario)
+@dataclass
+class LatencyRun:
+    """What one graph run measured: the graph's result.json, the probe's latencies [s] by
+    path, the first samples end to end, the relay floor idle and during the run."""
+
+    result: dict
+    latencies: dict[str, list[float]]
+    startup: list[float]
+    idle: list[float]
+    during: list[float]
+    unanswered: int
+    domain: int
+
+
+def graph_arguments(args: argparse.Namespace) -> list[str]:
+    """The ``los_graph`` arguments of the measured run: n = 0, free running, no bag."""
+    graph_args = [
+        args.scenario,
+        "--delay-steps",
+        "0",
+        "--rate",
+        f"{args.rate:g}",
+        "--free-running",
+        "--no-record",
+    ]
+    if args.time_limit:
+        graph_args += ["--time-limit", f"{args.time_limit:g}"]
+    return graph_args
+
+
+def measure(args: argparse.Namespace, scenario: scenarios.Scenario) -> LatencyRun | str:
+    """Run the relay, the idle pings and the graph with the probe spinning; the measurements,
+    or the one-line error."""
     env = common.ros_environment(args.domain_id)
     domain = int(env.get("ROS_DOMAIN_ID", "0"))
     work = Path(tempfile.mkdtemp(prefix="los_bench_latency_"))
@@ -112,86 +147,97 @@ def run(args: argparse.Namespace, argv) -> int:
     relay = start_relay(env, work / "relay.log")
     try:
         if not probe.wait_for_relay():
-            print(f"{PROG}: error: the relay (command_link) did not connect", file=sys.stderr)
-            return 3
+            return "the relay (command_link) did not connect"
         probe.pinging = True
         idle_start = time.perf_counter()
         probe.spin_for(args.idle_pings)
         idle_end = time.perf_counter()
-        graph_args = [
-            args.scenario,
-            "--delay-steps",
-            "0",
-            "--rate",
-            f"{args.rate:g}",
-            "--free-running",
-            "--no-record",
-        ]
-        if args.time_limit:
-            graph_args += ["--time-limit", f"{args.time_limit:g}"]
-        graph = common.run_graph(graph_args, env, run_dir, popen_hook=probe.spin_until_exit)
+        graph = common.run_graph(
+            graph_arguments(args), env, run_dir, popen_hook=probe.spin_until_exit
+        )
     finally:
         probe.pinging = False
         stop_process(relay)
     result = graph.result
     if result is None or result.get("failure"):
-        print(
-            f"{PROG}: error: the graph failed: "
-            f"{result.get('failure') if result else graph.stderr[-2000:]}",
-            file=sys.stderr,
-        )
         probe.close()
-        return 3
+        return f"the graph failed: {result.get('failure') if result else graph.stderr[-2000:]}"
     arrivals = probe.groups[""]
-    lat = arrivals.latencies()
-    startup = arrivals.latencies(warmup=0)["e2e_last"][:3]
-    first, last = arrivals.first_detection, arrivals.last_detection
-    idle = probe.relay_times(idle_start, idle_end)
-    during = probe.relay_times(first, last)
-    unanswered = arrivals.unanswered()
+    measured = LatencyRun(
+        result=result,
+        latencies=arrivals.latencies(),
+        startup=arrivals.latencies(warmup=0)["e2e_last"][:3],
+        idle=probe.relay_times(idle_start, idle_end),
+        during=probe.relay_times(arrivals.first_detection, arrivals.last_detection),
+        unanswered=arrivals.unanswered(),
+        domain=domain,
+    )
     probe.close()
+    return measured
 
-    rows = [
-        row("detection (last sensor of the sample) -> robot/cmd: end to end", lat["e2e_last"]),
-        row("detection (first sensor) -> robot/cmd", lat["e2e_first"]),
-        row("  of which: last detection -> observer/cmd (observer)", lat["observer"]),
-        row("  of which: observer/cmd -> robot/cmd (command_link, delay 0)", lat["link"]),
-        row("floor: ping -> command_link (delay 0) -> pong, during the run", during),
-        row("floor: the same, idle (before the graph started)", idle),
-    ]
-    e2e = stats.summarise(lat["e2e_last"])
-    floor = stats.summarise(during)
+
+def summary_line(measured: LatencyRun) -> str:
+    """End to end / floor, the unanswered samples, the graph's counters, the first samples."""
+    e2e = stats.summarise(measured.latencies["e2e_last"])
+    floor = stats.summarise(measured.during)
     ratio = e2e.p50 / floor.p50 if floor.count and floor.p50 > 0 else math.nan
     ratio99 = e2e.p99 / floor.p99 if floor.count and floor.p99 > 0 else math.nan
-    robot, observer = result.get("robot", {}), result.get("observer", {})
-    capture = (
-        f"captured at {result['capture_time']:.2f} s" if result.get("captured") else "not captured"
-    )
-    first_samples = ", ".join(f"{v * 1e3:.1f}" for v in startup)
-    summary = (
-        f"End to end / floor (during the run): p50 {common.fmt(ratio, 2)}x, p99 "
-        f"{common.fmt(ratio99, 2)}x. Samples without a command on robot/cmd: {unanswered}. Graph "
+    robot = measured.result.get("robot", {})
+    observer = measured.result.get("observer", {})
+    first_samples = ", ".join(f"{v * 1e3:.1f}" for v in measured.startup)
+    return (
+        f"End to end / floor (during the run): p50 {reporting.fmt(ratio, 2)}x, p99 "
+        f"{reporting.fmt(ratio99, 2)}x. Samples without a command on robot/cmd: "
+        f"{measured.unanswered}. Graph "
         f"counters: robot commands_late {robot.get('commands_late', '-')} (n = 0: a command "
         f"arriving after its stamp's /clock tick), max_command_age_ms "
         f"{robot.get('max_command_age_ms', '-')}, observer fused_with_missing_sensor "
         f"{observer.get('fused_with_missing_sensor', '-')}. The first three samples (left out "
         f"above): {first_samples} ms end to end."
     )
+
+
+def format_run(
+    args: argparse.Namespace, argv, scenario: scenarios.Scenario, measured: LatencyRun
+) -> str:
+    """The header, the run's line, the table of paths and the summary."""
+    lat, result = measured.latencies, measured.result
+    rows = [
+        row("detection (last sensor of the sample) -> robot/cmd: end to end", lat["e2e_last"]),
+        row("detection (first sensor) -> robot/cmd", lat["e2e_first"]),
+        row("  of which: last detection -> observer/cmd (observer)", lat["observer"]),
+        row("  of which: observer/cmd -> robot/cmd (command_link, delay 0)", lat["link"]),
+        row("floor: ping -> command_link (delay 0) -> pong, during the run", measured.during),
+        row("floor: the same, idle (before the graph started)", measured.idle),
+    ]
+    capture = (
+        f"captured at {result['capture_time']:.2f} s" if result.get("captured") else "not captured"
+    )
     lines = [
-        common.header(
+        reporting.header(
             f"{PROG}: detection -> command latency through the graph (wall clock)",
-            common.command_line(PROG, argv),
+            reporting.command_line(PROG, argv),
         ),
         (
             f"Scenario {scenario.name}, n = 0, rate x{args.rate:g}, no bag; {capture}, "
-            f"{result['samples']} samples; probe in the benchmark process; ROS_DOMAIN_ID={domain}."
+            f"{result['samples']} samples; probe in the benchmark process; "
+            f"ROS_DOMAIN_ID={measured.domain}."
         ),
         "",
-        common.markdown_table(["path", "samples", "p50 [ms]", "p99 [ms]", "max [ms]"], rows),
+        reporting.markdown_table(["path", "samples", "p50 [ms]", "p99 [ms]", "max [ms]"], rows),
         "",
-        summary,
+        summary_line(measured),
     ]
-    print("\n".join(lines), flush=True)
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace, argv) -> int:
+    scenario = scenarios.load(args.scenario)
+    measured = measure(args, scenario)
+    if isinstance(measured, str):
+        print(f"{PROG}: error: {measured}", file=sys.stderr)
+        return 3
+    print(format_run(args, argv, scenario, measured), flush=True)
     return 0
 
 

@@ -32,7 +32,8 @@ import numpy as np
 
 from los_interfaces_py import scenario as scenarios
 from los_interfaces_py.measurement import range_bearing
-from los_observer.benchmarks import common, stats
+from los_observer import reporting
+from los_observer.benchmarks import stats
 from los_observer.observer.core.config import ObserverConfig, SensorModel
 from los_observer.observer.core.observer import Observer
 
@@ -40,7 +41,9 @@ PROG = "los_bench_observer"
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(
+        allow_abbrev=False, prog=PROG, description=__doc__.split("\n")[0]
+    )
     parser.add_argument(
         "--scenario", default="6.3a", help="scenario whose observer settings are used"
     )
@@ -291,7 +294,7 @@ def engine_table(t: dict) -> str:
     )
     return (
         "One EKF step (predict + range-bearing update), same process, median per step:\n\n"
-        + common.markdown_table(["engine", "time per step [us]", "ratio to filterpy"], rows)
+        + reporting.markdown_table(["engine", "time per step [us]", "ratio to filterpy"], rows)
         + missing
     )
 
@@ -360,7 +363,7 @@ def format_table(rows: list[dict], args: argparse.Namespace, argv) -> str:
                 f"{c.p50 / f.p50:.2f}",
             ]
         )
-    table = common.markdown_table(
+    table = reporting.markdown_table(
         [
             "N sensors",
             "fused step p50 [ms]",
@@ -388,8 +391,8 @@ def format_table(rows: list[dict], args: argparse.Namespace, argv) -> str:
     )
     return "\n".join(
         [
-            common.header(
-                f"{PROG}: observer core time per fused step", common.command_line(PROG, argv)
+            reporting.header(
+                f"{PROG}: observer core time per fused step", reporting.command_line(PROG, argv)
             ),
             setup,
             "",

@@ -31,13 +31,16 @@ import tempfile
 from pathlib import Path
 
 from los_interfaces_py import scenario as scenarios
+from los_observer import reporting
 from los_observer.benchmarks import common, stats
 
 PROG = "los_bench_rate"
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(
+        allow_abbrev=False, prog=PROG, description=__doc__.split("\n")[0]
+    )
     parser.add_argument("--scenario", default="6.4")
     parser.add_argument("--start", type=float, default=4.0, help="first rate factor tried")
     parser.add_argument("--max-rate", type=float, default=128.0, help="highest rate tried")
@@ -92,7 +95,7 @@ def lockstep_lines(
         "",
         f"Lockstep (the default clock) at `--rate max`: its real-time factor{beside}.",
         "",
-        common.markdown_table(
+        reporting.markdown_table(
             ["scenario", "achieved rate", "captured", "= offline", "wall [s]", "failure"], rows
         ),
     ]
@@ -131,10 +134,10 @@ def lockstep_rows(env: dict, work: Path, time_limit: float) -> list[list]:
         rows.append(
             [
                 name,
-                common.fmt(achieved, 2),
+                reporting.fmt(achieved, 2),
                 f"{r['capture_time']:.2f} s" if r.get("captured") else "no",
                 "yes" if exact else "no",
-                common.fmt(r.get("wall_seconds", math.nan), 1),
+                reporting.fmt(r.get("wall_seconds", math.nan), 1),
                 r.get("failure") or (f"exit {run.returncode}" if run.returncode else ""),
             ]
         )
@@ -198,29 +201,85 @@ def judge(
     ), counters
 
 
-def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    try:
-        scenarios.load(args.scenario)
-        search = stats.RateSearch(
-            start=args.start,
-            max_rate=args.max_rate,
-            min_rate=args.min_rate,
-            rel_tol=args.tolerance,
-            max_runs=args.max_runs,
-        )
-        if args.repeats < 1:
-            raise ValueError("--repeats must be >= 1")
-    except (scenarios.ScenarioError, ValueError) as error:
-        print(f"{PROG}: error: {error}", file=sys.stderr)
-        return 2
-    env = common.ros_environment(args.domain_id)
-    work = Path(tempfile.mkdtemp(prefix="los_bench_rate_"))
-    from los_observer.simulation.offline import simulate
+TABLE_COLUMNS = [
+    "rate",
+    "run",
+    "verdict",
+    "clock achieved",
+    "slipped_steps",
+    "commands_late",
+    "fused_with_missing_sensor",
+    "commands_early",
+    "commands_applied",
+    "commands_superseded",
+    "command_timeouts",
+    "max_command_age_ms",
+    "link applied_delay_max_ms",
+    "captured",
+    "= offline",
+    "wall [s]",
+    "failure",
+]
 
-    offline = simulate(scenarios.load(args.scenario))
-    offline_capture = offline.capture_time if offline.captured else None
-    rows, strict = [], []
+
+def rate_search(args: argparse.Namespace) -> stats.RateSearch:
+    """The search of the command line; ScenarioError or ValueError on a bad option."""
+    scenarios.load(args.scenario)
+    search = stats.RateSearch(
+        start=args.start,
+        max_rate=args.max_rate,
+        min_rate=args.min_rate,
+        rel_tol=args.tolerance,
+        max_runs=args.max_runs,
+    )
+    if args.repeats < 1:
+        raise ValueError("--repeats must be >= 1")
+    return search
+
+
+def try_row(rate: float, repeat: int, ok: bool, c: dict) -> list:
+    """One table row: a try's verdict and counters."""
+    return [
+        f"x{rate:g}",
+        repeat + 1,
+        "pass" if ok else "FAIL",
+        reporting.fmt(c.get("achieved"), 2),
+        c.get("slipped", "-"),
+        c["late"],
+        c["missing"],
+        c.get("early", "-"),
+        c.get("applied", "-"),
+        c.get("superseded", "-"),
+        c.get("timeouts", "-"),
+        c.get("age", "-"),
+        c.get("link_max", "-"),
+        c.get("captured", "-"),
+        "yes" if c.get("exact") else "no",
+        reporting.fmt(c.get("wall"), 1),
+        c.get("failure") or "",
+    ]
+
+
+def is_strict(ok: bool, c: dict) -> bool:
+    """A pass that is also exact: the offline capture, no superseded command, no timeout."""
+    return bool(
+        ok
+        and c.get("exact")
+        and c.get("superseded") in ("0", "-")
+        and c.get("timeouts") in ("0", "-")
+    )
+
+
+def run_search(
+    args: argparse.Namespace,
+    env: dict[str, str],
+    work: Path,
+    search: stats.RateSearch,
+    offline_capture: float | None,
+) -> tuple[list[list], list[float]]:
+    """Try rates until the search ends: the table rows and the strictly passing rates."""
+    rows: list[list] = []
+    strict: list[float] = []
     while (rate := search.next_rate()) is not None:
         passed = True
         for repeat in range(args.repeats):
@@ -239,33 +298,8 @@ def main(argv: list[str] | None = None) -> int:
             )
             ok, c = judge(run.result, run.returncode, offline_capture, rate)
             passed = passed and ok
-            rows.append(
-                [
-                    f"x{rate:g}",
-                    repeat + 1,
-                    "pass" if ok else "FAIL",
-                    common.fmt(c.get("achieved"), 2),
-                    c.get("slipped", "-"),
-                    c["late"],
-                    c["missing"],
-                    c.get("early", "-"),
-                    c.get("applied", "-"),
-                    c.get("superseded", "-"),
-                    c.get("timeouts", "-"),
-                    c.get("age", "-"),
-                    c.get("link_max", "-"),
-                    c.get("captured", "-"),
-                    "yes" if c.get("exact") else "no",
-                    common.fmt(c.get("wall"), 1),
-                    c.get("failure") or "",
-                ]
-            )
-            if (
-                ok
-                and c.get("exact")
-                and c.get("superseded") in ("0", "-")
-                and c.get("timeouts") in ("0", "-")
-            ):
+            rows.append(try_row(rate, repeat, ok, c))
+            if is_strict(ok, c):
                 strict.append(rate)
             print(
                 f"  x{rate:g} run {repeat + 1}: {'pass' if ok else 'FAIL'} (late {c['late']}, "
@@ -276,29 +310,19 @@ def main(argv: list[str] | None = None) -> int:
             if not ok:
                 break
         search.record(rate, passed)
+    return rows, strict
+
+
+def search_lines(
+    args: argparse.Namespace,
+    argv,
+    search: stats.RateSearch,
+    rows: list[list],
+    strict: list[float],
+    offline_capture: float | None,
+) -> list[str]:
+    """The header, the setup, the table of tries and the answer."""
     answer = search.answer
-    table = common.markdown_table(
-        [
-            "rate",
-            "run",
-            "verdict",
-            "clock achieved",
-            "slipped_steps",
-            "commands_late",
-            "fused_with_missing_sensor",
-            "commands_early",
-            "commands_applied",
-            "commands_superseded",
-            "command_timeouts",
-            "max_command_age_ms",
-            "link applied_delay_max_ms",
-            "captured",
-            "= offline",
-            "wall [s]",
-            "failure",
-        ],
-        rows,
-    )
     exact_text = (
         f" Also exact (capture at the offline simulator's {offline_capture:.2f} s, no superseded "
         f"command, no command timeout) up to x{max(strict):g} among the rates tried."
@@ -316,14 +340,14 @@ def main(argv: list[str] | None = None) -> int:
         f"from x{args.start:g}, then bisection to {args.tolerance:.0%}; {args.repeats} run(s) per "
         f"rate."
     )
-    lines = [
-        common.header(
+    return [
+        reporting.header(
             f"{PROG}: highest sim-clock rate with no late command and no missing sensor",
-            common.command_line(PROG, argv),
+            reporting.command_line(PROG, argv),
         ),
         setup,
         "",
-        table,
+        reporting.markdown_table(TABLE_COLUMNS, rows),
         "",
         (
             f"Answer: x{answer:g} ({bracket})."
@@ -332,8 +356,25 @@ def main(argv: list[str] | None = None) -> int:
         )
         + exact_text,
     ]
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        search = rate_search(args)
+    except (scenarios.ScenarioError, ValueError) as error:
+        print(f"{PROG}: error: {error}", file=sys.stderr)
+        return 2
+    env = common.ros_environment(args.domain_id)
+    work = Path(tempfile.mkdtemp(prefix="los_bench_rate_"))
+    from los_observer.simulation.offline import simulate
+
+    offline = simulate(scenarios.load(args.scenario))
+    offline_capture = offline.capture_time if offline.captured else None
+    rows, strict = run_search(args, env, work, search, offline_capture)
+    lines = search_lines(args, argv, search, rows, strict, offline_capture)
     if not args.no_lockstep:
-        lines += lockstep_lines(env, work, args.time_limit, answer, strict)
+        lines += lockstep_lines(env, work, args.time_limit, search.answer, strict)
     print("\n".join(lines), flush=True)
     return 0
 

@@ -33,6 +33,7 @@ from collections import defaultdict
 from pathlib import Path
 
 from los_interfaces_py import scenario as scenarios
+from los_observer import reporting
 from los_observer.benchmarks import common, stats
 from los_observer.benchmarks.probe import LatencyProbe, start_relay, stop_process
 from los_observer.bringup.launcher import (
@@ -56,7 +57,9 @@ KINDS = [
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(
+        allow_abbrev=False, prog=PROG, description=__doc__.split("\n")[0]
+    )
     parser.add_argument(
         "--groups", type=int, nargs="+", default=[1, 2, 4, 8, 16], help="values of K"
     )
@@ -116,15 +119,8 @@ def processes_option(k: int, scenario, extra: int) -> str:
     return "node" if per_node <= LOCALHOST_PARTICIPANTS else "group"
 
 
-def run_one(k: int, args: argparse.Namespace, scenario, env, domain: int, work: Path) -> dict:
-    namespaces = group_namespaces(k)
-    sensor_names = [s.name for s in scenario.sensors]
-    probe = (
-        None
-        if args.no_probe
-        else LatencyProbe(domain, namespaces, sensor_names, observer_cmd=False)
-    )
-    relay = None if probe is None else start_relay(env, work / f"relay_k{k}.log")
+def graph_arguments(k: int, args: argparse.Namespace, scenario) -> list[str]:
+    """The ``los_graph`` arguments of the K-group run."""
     graph_args = [
         args.scenario,
         "--groups",
@@ -142,26 +138,11 @@ def run_one(k: int, args: argparse.Namespace, scenario, env, domain: int, work: 
     ]
     if args.time_limit:
         graph_args += ["--time-limit", f"{args.time_limit:g}"]
-    probe_cpu = math.nan
-    try:
-        if probe is not None:
-            if not probe.wait_for_relay():
-                raise RuntimeError("the relay (command_link) did not connect")
-            probe.pinging = True
-        cpu0 = time.process_time()
-        run = common.run_graph(
-            graph_args,
-            env,
-            work / f"k{k}",
-            timeout=600,
-            popen_hook=probe.spin_until_exit if probe is not None else None,
-        )
-        probe_cpu_seconds = time.process_time() - cpu0
-    finally:
-        if probe is not None:
-            probe.pinging = False
-        if relay is not None:
-            stop_process(relay)
+    return graph_args
+
+
+def result_row(k: int, args: argparse.Namespace, scenario, run: common.GraphRun) -> dict:
+    """The row of one K from the run's result.json: capture, counters, wall and CPU."""
     result = run.result or {}
     groups = result.get("group_results") or ({"": result} if result else {})
     row = {
@@ -182,23 +163,62 @@ def run_one(k: int, args: argparse.Namespace, scenario, env, domain: int, work: 
         "wall": result.get("wall_seconds", math.nan),
         "run_wall": result.get("run_wall_seconds") or math.nan,
     }
-    row["cpu"], row["cpu_total"] = cpu_by_kind(result.get("processes", {}), set(sensor_names))
-    if probe is not None:
-        e2e, floor, unanswered = [], [], 0
-        for arrivals in probe.groups.values():
-            e2e += arrivals.latencies()["e2e_last"]
-            unanswered += arrivals.unanswered()
-        firsts = [
-            a.first_detection for a in probe.groups.values() if a.first_detection is not None
-        ]
-        lasts = [a.last_detection for a in probe.groups.values() if a.last_detection is not None]
-        if firsts and lasts:
-            floor = probe.relay_times(min(firsts), max(lasts))
-        row.update(
-            e2e=stats.summarise([v * 1e3 for v in e2e]),
-            floor=stats.summarise([v * 1e3 for v in floor]),
-            unanswered=unanswered,
+    sensor_names = {s.name for s in scenario.sensors}
+    row["cpu"], row["cpu_total"] = cpu_by_kind(result.get("processes", {}), sensor_names)
+    return row
+
+
+def probe_row(probe: LatencyProbe) -> dict:
+    """The probe's part of a row: e2e latency pooled over the groups, the relay floor while
+    detections arrived, the samples without a command."""
+    e2e, floor, unanswered = [], [], 0
+    for arrivals in probe.groups.values():
+        e2e += arrivals.latencies()["e2e_last"]
+        unanswered += arrivals.unanswered()
+    firsts = [a.first_detection for a in probe.groups.values() if a.first_detection is not None]
+    lasts = [a.last_detection for a in probe.groups.values() if a.last_detection is not None]
+    if firsts and lasts:
+        floor = probe.relay_times(min(firsts), max(lasts))
+    return {
+        "e2e": stats.summarise([v * 1e3 for v in e2e]),
+        "floor": stats.summarise([v * 1e3 for v in floor]),
+        "unanswered": unanswered,
+    }
+
+
+def run_one(k: int, args: argparse.Namespace, scenario, env, domain: int, work: Path) -> dict:
+    namespaces = group_namespaces(k)
+    sensor_names = [s.name for s in scenario.sensors]
+    probe = (
+        None
+        if args.no_probe
+        else LatencyProbe(domain, namespaces, sensor_names, observer_cmd=False)
+    )
+    relay = None if probe is None else start_relay(env, work / f"relay_k{k}.log")
+    graph_args = graph_arguments(k, args, scenario)
+    probe_cpu = math.nan
+    try:
+        if probe is not None:
+            if not probe.wait_for_relay():
+                raise RuntimeError("the relay (command_link) did not connect")
+            probe.pinging = True
+        cpu0 = time.process_time()
+        run = common.run_graph(
+            graph_args,
+            env,
+            work / f"k{k}",
+            timeout=600,
+            popen_hook=probe.spin_until_exit if probe is not None else None,
         )
+        probe_cpu_seconds = time.process_time() - cpu0
+    finally:
+        if probe is not None:
+            probe.pinging = False
+        if relay is not None:
+            stop_process(relay)
+    row = result_row(k, args, scenario, run)
+    if probe is not None:
+        row.update(probe_row(probe))
         # The probe spins for the launcher's whole life: its CPU over the launcher's wall time.
         if row["wall"] and math.isfinite(row["wall"]):
             probe_cpu = probe_cpu_seconds / row["wall"]
@@ -226,30 +246,32 @@ def skipped_row(k: int, reason: str) -> dict:
     }
 
 
-def format_tables(rows: list[dict], args, scenario, argv) -> str:
-    first = [
-        [
-            "K",
-            "processes",
-            "processes per",
-            "groups captured",
-            "capture t [s] min / max",
-            "missing-sensor fusions (sum)",
-            "max command age [ms]",
-            "e2e p50 [ms]",
-            "e2e p99 [ms]",
-            "e2e max [ms]",
-            "floor p50 / p99 [ms]",
-            "samples without command",
-            "wall [s]",
-            "failure",
-        ]
-    ]
+CAPTURE_COLUMNS = [
+    "K",
+    "processes",
+    "processes per",
+    "groups captured",
+    "capture t [s] min / max",
+    "missing-sensor fusions (sum)",
+    "max command age [ms]",
+    "e2e p50 [ms]",
+    "e2e p99 [ms]",
+    "e2e max [ms]",
+    "floor p50 / p99 [ms]",
+    "samples without command",
+    "wall [s]",
+    "failure",
+]
+
+
+def capture_table(rows: list[dict]) -> str:
+    """The first table: per K, capture, counters and latency."""
+    table = []
     for r in rows:
         times = r["capture_times"]
         span = f"{min(times):.2f} / {max(times):.2f}" if times else "-"
         e2e, floor = r.get("e2e"), r.get("floor")
-        first.append(
+        table.append(
             [
                 r["k"],
                 r["processes"] or "-",
@@ -257,47 +279,59 @@ def format_tables(rows: list[dict], args, scenario, argv) -> str:
                 f"{r['captured']}/{r['k']}" if r["processes"] else "-",
                 span,
                 r["missing"],
-                common.fmt(r["max_age"], 0),
-                common.fmt(e2e.p50 if e2e else None, 2),
-                common.fmt(e2e.p99 if e2e else None, 2),
-                common.fmt(e2e.max if e2e else None, 2),
-                f"{common.fmt(floor.p50, 2)} / {common.fmt(floor.p99, 2)}" if floor else "-",
+                reporting.fmt(r["max_age"], 0),
+                reporting.fmt(e2e.p50 if e2e else None, 2),
+                reporting.fmt(e2e.p99 if e2e else None, 2),
+                reporting.fmt(e2e.max if e2e else None, 2),
+                f"{reporting.fmt(floor.p50, 2)} / {reporting.fmt(floor.p99, 2)}" if floor else "-",
                 r.get("unanswered", "-"),
-                common.fmt(r["wall"], 1),
+                reporting.fmt(r["wall"], 1),
                 r["failure"] or "",
             ]
         )
-    second = [
-        [
-            "K",
-            "clock ran [s wall]",
-            "CPU all processes [cores]",
-            "CPU per group [% core]",
-            *(f"{kind} [% core]" for kind in KINDS),
-            "probe [% core]",
-        ]
+    return reporting.markdown_table(CAPTURE_COLUMNS, table)
+
+
+def cpu_table(rows: list[dict]) -> str:
+    """The second table: per K, the CPU of all processes, per group and per node kind."""
+    columns = [
+        "K",
+        "clock ran [s wall]",
+        "CPU all processes [cores]",
+        "CPU per group [% core]",
+        *(f"{kind} [% core]" for kind in KINDS),
+        "probe [% core]",
     ]
+    table = []
     for r in rows:
-        second.append(
+        table.append(
             [
                 r["k"],
-                common.fmt(r["run_wall"], 1),
-                common.fmt(r["cpu_total"], 2) if r["cpu"] else "-",
-                common.fmt(100 * r["cpu_total"] / r["k"], 1) if r["cpu"] else "-",
+                reporting.fmt(r["run_wall"], 1),
+                reporting.fmt(r["cpu_total"], 2) if r["cpu"] else "-",
+                reporting.fmt(100 * r["cpu_total"] / r["k"], 1) if r["cpu"] else "-",
                 *(
-                    common.fmt(100 * r["cpu"][kind], 1) if kind in r["cpu"] else "-"
+                    reporting.fmt(100 * r["cpu"][kind], 1) if kind in r["cpu"] else "-"
                     for kind in KINDS
                 ),
-                common.fmt(100 * r["probe_cpu"], 1),
+                reporting.fmt(100 * r["probe_cpu"], 1),
             ]
         )
+    return reporting.markdown_table(columns, table)
+
+
+def growth_line(rows: list[dict]) -> str:
+    """The log-log growth of the CPU of all processes over K ('' with fewer than two K)."""
     fits = [(r["k"], r["cpu_total"]) for r in rows if r["cpu_total"] > 0]
-    growth = (
+    return (
         f"CPU of all processes grows as K^{stats.growth_exponent(*zip(*fits)):.2f} "
         f"(log-log fit over K)."
         if len({k for k, _ in fits}) >= 2
         else ""
     )
+
+
+def format_tables(rows: list[dict], args, scenario, argv) -> str:
     setup = (
         f"Scenario {scenario.name}, n = {args.delay_steps}, rate x{args.rate:g}, no bag; K groups "
         f"of {len(scenario.sensors) + 4} nodes in /g1 ... /gK (K = 1: the root namespace), one "
@@ -307,16 +341,16 @@ def format_tables(rows: list[dict], args, scenario, argv) -> str:
     )
     return "\n".join(
         [
-            common.header(
-                f"{PROG}: K independent groups in one graph", common.command_line(PROG, argv)
+            reporting.header(
+                f"{PROG}: K independent groups in one graph", reporting.command_line(PROG, argv)
             ),
             setup,
             "",
-            common.markdown_table(first[0], first[1:]),
+            capture_table(rows),
             "",
-            common.markdown_table(second[0], second[1:]),
+            cpu_table(rows),
             "",
-            growth,
+            growth_line(rows),
         ]
     )
 

@@ -33,7 +33,7 @@ from los_interfaces_py.lockstep_participant import LockstepParticipant
 from los_interfaces_py.measurement import X, Y
 from los_interfaces_py.ros_params import MATCH_REPORT_SUFFIX, qos_profile
 from los_interfaces_py.scenario import Scenario
-from los_observer.evaluation.capture import CaptureMonitor, rmse_by_stamp
+from los_observer.simulation.capture import CaptureMonitor, rmse_by_stamp
 
 
 class GraphMonitorNode(Node):

@@ -211,11 +211,8 @@ def corrupt_spec(text: str) -> tuple[str, float, float, str]:
         raise argparse.ArgumentTypeError(str(error)) from None
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """los_graph's options; each one's type checks its value (an error is one line)."""
-    parser = OneLineArgumentParser(prog="los_graph", description=__doc__.split("\n")[0])
-    add = parser.add_argument
-    add("scenario", nargs="?", default=scenarios.DEFAULT_SCENARIO)
+def add_clock_and_link_options(add) -> None:
+    """los_graph's options of the clock, the scenario's delay and the command link."""
     add(
         "--rate",
         type=rate_option,
@@ -250,6 +247,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     add("--drop", type=probability, default=0.0, help="command-link drop probability")
     add("--link-seed", type=nonnegative_int, default=0)
+
+
+def add_run_options(add) -> None:
+    """los_graph's options of the run: its folder, connection, processes, bag and output."""
     add("--run-dir", type=Path, default=None, help="default runs/graph_<scenario>_<utc time>")
     add(
         "--connect-timeout",
@@ -280,6 +281,16 @@ def build_parser() -> argparse.ArgumentParser:
     add("--compression", choices=("zstd", "none"), default="zstd", help="bag chunk compression")
     add("--quiet", action="store_true", help="no progress lines")
     add(
+        "--verbose",
+        action="store_true",
+        help="print every diagnostic after the result (default: only what is not nominal: a "
+        "fault, a problem count above zero, a sensor left out; result.json has them all)",
+    )
+
+
+def add_fault_options(add) -> None:
+    """los_graph's fault injection: --silence, --corrupt, --kill-observer-at."""
+    add(
         "--silence",
         type=silence_spec,
         action="append",
@@ -304,6 +315,10 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="T",
         help="fault injection: SIGKILL the observer at sim time T [s] and start it again",
     )
+
+
+def add_group_options(add) -> None:
+    """los_graph's --groups."""
     add(
         "--groups",
         type=group_count,
@@ -311,6 +326,21 @@ def build_parser() -> argparse.ArgumentParser:
         help=f"K independent groups of the scenario's nodes, in namespaces /g1 ... /gK, K <= "
         f"{MAX_GROUPS} (default 1: one group, in the root namespace)",
     )
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """los_graph's options; each one's type checks its value (an error is one line)."""
+    parser = OneLineArgumentParser(
+        allow_abbrev=False, prog="los_graph", description=__doc__.split("\n")[0]
+    )
+    parser.add_argument("scenario", nargs="?", default=scenarios.DEFAULT_SCENARIO)
+    for add_options in (
+        add_clock_and_link_options,
+        add_run_options,
+        add_fault_options,
+        add_group_options,
+    ):
+        add_options(parser.add_argument)
     return parser
 
 
@@ -362,7 +392,7 @@ def run(plan: LaunchPlan) -> int:
     finally:
         phases.finish(session, record)
     result = collect(plan, record)
-    print(format_result(result))
+    print(format_result(result, verbose=plan.verbose))
     if result["failure"]:
         print(failure_line(result["failure"], plan.run_dir), file=sys.stderr)
     return exit_status(result, record)

@@ -15,7 +15,7 @@ import copy
 import json
 import math
 import os
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from datetime import UTC, datetime
 from pathlib import Path
@@ -119,6 +119,7 @@ class LaunchPlan:
     lockstep_nodes: tuple[str, ...] = ()  # fully qualified names; empty: free-running
     hosted: bool = False  # one group_host process per group (--processes group)
     wait_for_nodes: tuple[str, ...] = ()  # fully qualified names the clock start waits for
+    verbose: bool = False  # print every diagnostic after the result (--verbose)
 
     @property
     def lockstep(self) -> bool:
@@ -404,6 +405,42 @@ def run_settings(args: argparse.Namespace, scenario: scenarios.Scenario, run_dir
     }
 
 
+def node_parameters(
+    scenario: scenarios.Scenario,
+    args: argparse.Namespace,
+    run_dir: Path,
+    namespaces: Sequence[str],
+    record: bool,
+) -> tuple[dict[str, dict[str, Any]], dict[str, dict[str, Any]]]:
+    """(one group's parameters by node, the parameter file's by fully qualified node: every
+    observer's checkpoint file and, when recording, the recorder's)."""
+    group = group_parameters(scenario, args)
+    parameters = qualified_parameters(group, namespaces)
+    for ns in namespaces:  # a restarted observer (--kill-observer-at) resumes from it
+        observer = f"{ns}/{node_params.OBSERVER_NODE}" if ns else node_params.OBSERVER_NODE
+        parameters[observer]["checkpoint_file"] = str(checkpoint_file(run_dir, ns))
+    if record:
+        parameters[RECORDER_NODE] = recorder_parameters(run_dir, args.compression)
+    return group, parameters
+
+
+def clock_counts(
+    scenario: scenarios.Scenario,
+    namespaces: Sequence[str],
+    record: bool,
+    participants: Sequence[str],
+) -> tuple[int, int, int]:
+    """(the recorder's /clock subscriptions, the /clock subscriptions the monitors must see,
+    those sim_clock waits for)."""
+    # The recorder's /clock subscription (use_sim_time) counts in the monitors' tally, and
+    # sim_clock also counts its raw /clock subscription.
+    recorder_clock = 1 if record else 0
+    clock_subscribers = len(namespaces) * clock_subscribers_per_group(scenario) + recorder_clock
+    # In lockstep each participant has a second /clock subscription: its ticks.
+    clock_wait = clock_subscribers + recorder_clock + len(participants)
+    return recorder_clock, clock_subscribers, clock_wait
+
+
 def plan_launch(
     args: argparse.Namespace,
     scenario: scenarios.Scenario,
@@ -419,22 +456,13 @@ def plan_launch(
     run_dir = args.run_dir or default_run_dir(scenario, now or datetime.now(UTC))
     namespaces = group_namespaces(args.groups)
     record = not args.no_record
-    group = group_parameters(scenario, args)
-    parameters = qualified_parameters(group, namespaces)
-    for ns in namespaces:  # a restarted observer (--kill-observer-at) resumes from it
-        observer = f"{ns}/{node_params.OBSERVER_NODE}" if ns else node_params.OBSERVER_NODE
-        parameters[observer]["checkpoint_file"] = str(checkpoint_file(run_dir, ns))
-    if record:
-        parameters[RECORDER_NODE] = recorder_parameters(run_dir, args.compression)
+    group, parameters = node_parameters(scenario, args, run_dir, namespaces, record)
     common = ["--params-file", str(run_dir / "params.yaml"), "-p", "use_sim_time:=true"]
-    # The recorder's /clock subscription (use_sim_time) counts in the monitors' tally, and
-    # sim_clock also counts its raw /clock subscription.
-    recorder_clock = 1 if record else 0
-    clock_subscribers = len(namespaces) * clock_subscribers_per_group(scenario) + recorder_clock
     participants = () if args.free_running else lockstep_nodes(scenario, namespaces)
     hosted = hosted_groups(args.processes, scenario, len(namespaces), record)
-    # In lockstep each participant has a second /clock subscription: its ticks.
-    clock_wait = clock_subscribers + recorder_clock + len(participants)
+    recorder_clock, clock_subscribers, clock_wait = clock_counts(
+        scenario, namespaces, record, participants
+    )
     drain = group[node_params.LINK_NODE]["delay"] + args.jitter + scenario.sample_time / 4.0
     recorder = [NodeLaunch(RECORDER_NODE, "recorder", "", tuple(common))] if record else []
     clock = clock_launch(scenario, args.rate, clock_wait, time_limit + 5.0 + drain, participants)
@@ -467,4 +495,5 @@ def plan_launch(
         lockstep_nodes=participants,
         wait_for_nodes=tuple(args.wait_for_node),
         hosted=hosted,
+        verbose=args.verbose,
     )

@@ -298,8 +298,69 @@ def _row(label: str, value: str) -> str:
     return f"  {label:<36}{value}"
 
 
-def format_result(result: dict) -> str:
-    """The table printed at the end of a run (one group; several: format_groups_result)."""
+#: Rows of the diagnostics (bag_report.diagnostics_rows) that describe a run's normal
+#: working, its settings, activity and timing, not a problem: printed with --verbose only.
+ACTIVITY_ROWS = (
+    "link applied_delay_",
+    "link configured_delay_ms",
+    "robot commands_early",
+    "robot last_command_age_ms",
+    "robot max_command_age_ms",
+)
+#: The values of a diagnostic that say nothing happened.
+NOMINAL_VALUES = ("", "-", "none", "false", "ok")
+
+
+def is_nominal(label: str, value: str) -> bool:
+    """Whether a diagnostic row says nothing went wrong: an activity row (ACTIVITY_ROWS), a
+    problem count of 0, a NaN or empty value; ``robot commands_applied`` is nominal above 0."""
+    if label.startswith(ACTIVITY_ROWS):
+        return True
+    text = str(value).strip().lower()
+    if text in NOMINAL_VALUES:
+        return True
+    try:
+        number = float(text)
+    except ValueError:
+        return False
+    if label == "robot commands_applied":
+        return number > 0
+    return number == 0.0 or math.isnan(number)
+
+
+def clock_is_nominal(result: dict) -> bool:
+    """The clock held the rate asked (at least 95 % of it) and slipped no /clock step; a run at
+    --rate max always shows its achieved rate."""
+    clock = result.get("clock") or {}
+    if "achieved_rate_factor" not in clock:
+        return True
+    rate = result.get("rate_factor")
+    if int(clock.get("slipped_steps", "0")) or rate == "max":
+        return False
+    return float(clock["achieved_rate_factor"]) >= MIN_ACHIEVED_FRACTION * float(rate)
+
+
+#: The clock held its rate when it ran at no less than this fraction of it.
+MIN_ACHIEVED_FRACTION = 0.95
+
+
+def diagnostic_lines(result: dict, verbose: bool) -> list[str]:
+    """The rows of the clock's and the nodes' last diagnostics (bag_report.diagnostics_rows):
+    all of them with ``verbose``, else only those that are not nominal (``is_nominal``)."""
+    lines = (
+        clock_rows(result.get("clock") or {}) if verbose or not clock_is_nominal(result) else []
+    )
+    pairs = diagnostics_rows(result, lambda label, value: (label, value))
+    lines += [
+        _row(label, value) for label, value in pairs if verbose or not is_nominal(label, value)
+    ]
+    return lines
+
+
+def format_result(result: dict, verbose: bool = False) -> str:
+    """The table printed at the end of a run (one group; several: format_groups_result): the
+    result, then the diagnostics that are not nominal (every one with ``verbose``), the sensors
+    silenced or corrupted, the observer's sensor health and the faults injected."""
     if "group_results" in result:
         return format_groups_result(result)
     miss = result["miss_distance"]
@@ -328,8 +389,7 @@ def format_result(result: dict) -> str:
             ", ".join(f"{k} {v:.3f} m" for k, v in result["target_rmse"].items()),
         ),
     ]
-    lines += clock_rows(result.get("clock") or {})
-    lines += diagnostics_rows(result, _row)
+    lines += diagnostic_lines(result, verbose)
     for name, values in result.get("sensors", {}).items():
         for key in ("silenced", "corrupted"):
             if values.get(key, "0") != "0":

@@ -52,8 +52,8 @@ from los_interfaces_py.conversions import (
     state_from_odometry,
 )
 from los_interfaces_py.measurement import X, Y
-from los_observer.evaluation.capture import CaptureMonitor, rmse_by_stamp
-from los_observer.evaluation.metrics import line_distance
+from los_observer.simulation.capture import CaptureMonitor, rmse_by_stamp
+from los_observer.simulation.metrics import line_distance
 
 if TYPE_CHECKING:  # the offline simulator is imported only to plot its results
     from los_observer.simulation.offline import SimulationResult
@@ -520,7 +520,7 @@ def plot_report(
     """Write the report PNG (trajectory map | errors over time) of a BagData, a bag folder (read
     with ``scenario`` as in read_bag) or, given ``scenario``, an offline SimulationResult.
     Returns the path written."""
-    from los_observer.evaluation import (
+    from los_observer.simulation import (
         run_plot as plotting,
     )  # matplotlib only when a plot is wanted
     from los_observer.simulation.offline import SimulationResult
@@ -550,7 +550,7 @@ def plot_report(
 # --------------------------------------------------------------------------- CLI
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
-        prog=PROG, description=__doc__.split("\n")[0].split(": ", 1)[-1]
+        allow_abbrev=False, prog=PROG, description=__doc__.split("\n")[0].split(": ", 1)[-1]
     )
     parser.add_argument(
         "bag", type=Path, help="the run's bag folder (rosbag2, metadata.yaml + .mcap)"

@@ -55,7 +55,6 @@ from pathlib import Path
 from typing import Any
 
 from los_interfaces_py import scenario as scenarios
-from los_observer.benchmarks.common import command_line, header, machine_line
 from los_observer.evaluation import estimation as evaluation
 from los_observer.evaluation import report, sweep
 from los_observer.evaluation.cases import (
@@ -68,6 +67,7 @@ from los_observer.evaluation.cases import (
     skip_steps,
     with_estimator,
 )
+from los_observer.reporting import command_line, header, machine_line
 from los_observer.simulation.batch import BatchResult
 
 PROG = "los_evaluate"
@@ -432,7 +432,7 @@ def paper_report(settings: Settings, out: Report) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = OneLineParser(prog=PROG, description=__doc__.split("\n")[0])
+    parser = OneLineParser(allow_abbrev=False, prog=PROG, description=__doc__.split("\n")[0])
     parser.add_argument(
         "scenarios",
         nargs="*",

@@ -12,7 +12,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from los_observer.benchmarks.common import fmt, markdown_table
+from los_observer.reporting import fmt, markdown_table
 
 #: The goals of issue 11 that a Monte Carlo evaluation measures.
 FUSED_TO_CENTRALISED_GOAL = 1.10  # fused / centralised position RMSE, at most

@@ -40,8 +40,8 @@ from los_observer.evaluation.cases import (
     with_estimator,
 )
 from los_observer.evaluation.estimation import guidance_summary, to_json
-from los_observer.evaluation.metrics import position_rmse
 from los_observer.simulation.batch import BatchResult, simulate_batch
+from los_observer.simulation.metrics import position_rmse
 
 if TYPE_CHECKING:
     from distributed import Client

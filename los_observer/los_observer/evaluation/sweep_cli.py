@@ -32,7 +32,6 @@ from pathlib import Path
 from typing import Any
 
 from los_interfaces_py import scenario as scenarios
-from los_observer.benchmarks.common import command_line, fmt, header, markdown_table
 from los_observer.evaluation import sweep as engine
 from los_observer.evaluation.cases import (
     ESTIMATORS,
@@ -42,6 +41,7 @@ from los_observer.evaluation.cases import (
     load_scenarios,
 )
 from los_observer.evaluation.estimation import to_json
+from los_observer.reporting import command_line, fmt, header, markdown_table
 
 PROG = "los_sweep"
 COLUMNS = (
@@ -86,7 +86,7 @@ class Options:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = OneLineParser(prog=PROG, description=__doc__.split("\n")[0])
+    parser = OneLineParser(allow_abbrev=False, prog=PROG, description=__doc__.split("\n")[0])
     add = parser.add_argument
     add("scenarios", nargs="+", metavar="SCENARIO", help="bundled scenario names or YAML files")
     add("--runs", type=int, default=200, help="Monte Carlo runs per case (default 200)")

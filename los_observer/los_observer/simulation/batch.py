@@ -29,10 +29,10 @@ from numpy.typing import NDArray
 
 from los_interfaces_py.measurement import STATE_DIM, X, Y, range_bearing
 from los_interfaces_py.scenario import Scenario
-from los_observer.evaluation.capture import CaptureBatch
-from los_observer.evaluation.metrics import line_distance_batch
 from los_observer.observer.core.config import ObserverConfig
 from los_observer.observer.core.observer import Observer, ObserverBatchStep
+from los_observer.simulation.capture import CaptureBatch
+from los_observer.simulation.metrics import line_distance_batch
 from los_robot_sim.core.kinematics import advance, turn_limited_heading
 from los_target_sim.core.corruption import CorruptionError, CorruptionSpec, Corruptor
 from los_target_sim.core.motion import make_motion

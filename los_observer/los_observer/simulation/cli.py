@@ -81,7 +81,9 @@ def left_out_rows(result: SimulationResult) -> list[tuple[str, str]]:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="los_offline_sim", description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(
+        allow_abbrev=False, prog="los_offline_sim", description=__doc__.split("\n")[0]
+    )
     parser.add_argument(
         "scenario",
         nargs="?",
@@ -167,7 +169,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     print(format_result(result))
     if not args.no_plot:
-        from los_observer.evaluation.run_plot import (
+        from los_observer.simulation.run_plot import (
             plot_trajectories,
         )  # matplotlib only when a plot is wanted
 

@@ -18,8 +18,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from los_interfaces_py.scenario import Scenario
-from los_observer.evaluation.metrics import position_rmse
 from los_observer.simulation.batch import BatchResult, simulate_batch
+from los_observer.simulation.metrics import position_rmse
 from los_target_sim.core.corruption import CorruptionSpec
 
 

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from los_observer.evaluation.metrics import (
+from los_observer.simulation.metrics import (
     closest_approach_batch,
     line_distance_batch,
     position_rmse,
