@@ -21,12 +21,8 @@ from los_interfaces_py.bag import store
 EXIT_OK, EXIT_BAG_ERROR, EXIT_USAGE = 0, 1, 2
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        allow_abbrev=False, prog="los_bag", description=__doc__.split("\n")[0]
-    )
-    sub = parser.add_subparsers(dest="command", required=True)
-
+def add_record_parser(sub) -> None:
+    """los_bag record: topics into a new bag."""
     rec = sub.add_parser("record", allow_abbrev=False, help="record topics into a new bag")
     rec.add_argument("topics", nargs="*", help="topics to record (default: all)")
     rec.add_argument(
@@ -47,6 +43,9 @@ def build_parser() -> argparse.ArgumentParser:
     rec.add_argument("--use-sim-time", action="store_true", help="stamp messages with /clock time")
     rec.add_argument("--custom-data", nargs="*", default=[], metavar="KEY=VALUE")
 
+
+def add_play_parser(sub) -> None:
+    """los_bag play: a bag into the graph."""
     play = sub.add_parser("play", allow_abbrev=False, help="replay a bag into the graph")
     play.add_argument("bag")
     play.add_argument("-r", "--rate", type=float, default=1.0)
@@ -74,6 +73,16 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="wait until every replayed topic has a subscriber",
     )
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        allow_abbrev=False, prog="los_bag", description=__doc__.split("\n")[0]
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    add_record_parser(sub)
+    add_play_parser(sub)
 
     info = sub.add_parser(
         "info", allow_abbrev=False, help="duration, start, end, topics and counts of a bag"

@@ -14,6 +14,7 @@ import time
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import yaml
 from rosbags.interfaces import Qos
@@ -419,10 +420,30 @@ def reindex(path: str | Path) -> RecoveryReport:
     the original file is kept beside it as ``<name>.mcap.damaged``. Custom data is lost (it is
     written only at close). Chunks compressed with zstd stay compressed with zstd.
     """
-    from mcap.exceptions import McapError
-    from mcap.records import Channel, Chunk, Message, Schema
-    from mcap.stream_reader import StreamReader
+    folder, source = _recovery_source(path)
+    records = _read_complete_records(source)
+    if not records.channels:
+        raise BagError(
+            f"bag {folder}: nothing recoverable in {source.name} ({records.stopped_at})"
+        )
+    scratch = folder.with_name(folder.name + ".reindex-tmp")
+    if scratch.exists():
+        raise BagError(
+            f"bag {folder}: {scratch} exists (a previous reindex was interrupted); remove it"
+        )
+    counts = _write_recovered(scratch, _recorded_compression(source), records)
+    damaged = source.with_name(source.name + ".damaged")
+    source.rename(damaged)
+    for produced in scratch.iterdir():
+        target_name = source.name if produced.suffix == ".mcap" else produced.name
+        produced.rename(folder / target_name)
+    scratch.rmdir()
+    _point_metadata_at(folder / METADATA_FILE, f"{scratch.name}.mcap", source.name)
+    return RecoveryReport(folder, sum(counts.values()), counts, damaged, records.stopped_at)
 
+
+def _recovery_source(path: str | Path) -> tuple[Path, Path]:
+    """(the bag folder, its single .mcap file); BagError when there is none or several."""
     folder = Path(path)
     if folder.is_file():
         folder = folder.parent
@@ -435,42 +456,64 @@ def reindex(path: str | Path) -> RecoveryReport:
         raise BagError(
             f"bag {folder}: {len(sources)} .mcap files; reindex recovers a single-file bag"
         )
-    source = sources[0]
+    return folder, sources[0]
 
-    schemas: dict[int, Schema] = {}
-    channels: dict[int, Channel] = {}
-    messages: list[Message] = []
-    stopped_at = "end of file"
+
+@dataclass
+class _Records:
+    """The complete records read from a cut .mcap, and why reading stopped."""
+
+    schemas: dict[int, Any]  # mcap.records.Schema by id
+    channels: dict[int, Any]  # mcap.records.Channel by id
+    messages: list[Any]  # mcap.records.Message, in file order
+    stopped_at: str
+
+
+def _read_complete_records(source: Path) -> _Records:
+    """Every schema, channel and message of the file up to the first damaged record."""
+    from mcap.exceptions import McapError
+    from mcap.records import Channel, Message, Schema
+    from mcap.stream_reader import StreamReader
+
+    records = _Records({}, {}, [], "end of file")
     try:
         with open(source, "rb") as stream:
             for record in StreamReader(stream, validate_crcs=True).records:
                 if isinstance(record, Schema):
-                    schemas[record.id] = record
+                    records.schemas[record.id] = record
                 elif isinstance(record, Channel):
-                    channels[record.id] = record
+                    records.channels[record.id] = record
                 elif isinstance(record, Message):
-                    messages.append(record)
+                    records.messages.append(record)
     except (McapError, EOFError, ValueError, OSError, KeyError) as error:
-        stopped_at = f"{type(error).__name__}: {error}" if str(error) else type(error).__name__
+        records.stopped_at = (
+            f"{type(error).__name__}: {error}" if str(error) else type(error).__name__
+        )
     except Exception as error:  # noqa: BLE001 (a cut file can fail inside the parser in many ways)
-        stopped_at = f"{type(error).__name__}: {error}"
-    if not channels:
-        raise BagError(f"bag {folder}: nothing recoverable in {source.name} ({stopped_at})")
+        records.stopped_at = f"{type(error).__name__}: {error}"
+    return records
+
+
+def _recorded_compression(source: Path) -> str:
+    """zstd or none: how the recorder compressed (its first chunk tells)."""
+    from mcap.records import Chunk
+    from mcap.stream_reader import StreamReader
+
     compression = "none"
     try:
-        with open(source, "rb") as stream:  # the first chunk tells how the recorder compressed
+        with open(source, "rb") as stream:
             for record in StreamReader(stream, emit_chunks=True).records:
                 if isinstance(record, Chunk):
                     compression = "zstd" if record.compression == "zstd" else "none"
                     break
     except Exception:  # noqa: BLE001 (the cut was found above; this pass only reads a label)
         pass
+    return compression
 
-    scratch = folder.with_name(folder.name + ".reindex-tmp")
-    if scratch.exists():
-        raise BagError(
-            f"bag {folder}: {scratch} exists (a previous reindex was interrupted); remove it"
-        )
+
+def _write_recovered(scratch: Path, compression: str, records: _Records) -> dict[str, int]:
+    """A finished bag in ``scratch`` of every channel with a schema and its messages; the
+    message count per topic. The writer is aborted on any error."""
     definitions = MessageDefinitions()
     writer = Writer(scratch, version=9, storage_plugin=StoragePlugin.MCAP)
     if compression == "zstd":
@@ -479,8 +522,8 @@ def reindex(path: str | Path) -> RecoveryReport:
     connections = {}
     counts: dict[str, int] = {}
     try:
-        for channel_id, channel in sorted(channels.items()):
-            schema = schemas.get(channel.schema_id)
+        for channel_id, channel in sorted(records.channels.items()):
+            schema = records.schemas.get(channel.schema_id)
             if schema is None:
                 continue
             msgtype, text = schema.name, schema.data.decode()
@@ -499,7 +542,7 @@ def reindex(path: str | Path) -> RecoveryReport:
                 offered_qos_profiles=parse_qos(qos_text),
             )
             counts[channel.topic] = 0
-        for message in messages:
+        for message in records.messages:
             connection = connections.get(message.channel_id)
             if connection is not None:
                 writer.write(connection, message.log_time, message.data)
@@ -508,14 +551,7 @@ def reindex(path: str | Path) -> RecoveryReport:
     except BaseException:
         writer.abort()
         raise
-    damaged = source.with_name(source.name + ".damaged")
-    source.rename(damaged)
-    for produced in scratch.iterdir():
-        target_name = source.name if produced.suffix == ".mcap" else produced.name
-        produced.rename(folder / target_name)
-    scratch.rmdir()
-    _point_metadata_at(folder / METADATA_FILE, f"{scratch.name}.mcap", source.name)
-    return RecoveryReport(folder, sum(counts.values()), counts, damaged, stopped_at)
+    return counts
 
 
 def _point_metadata_at(metadata: Path, old_name: str, new_name: str) -> None:

@@ -431,22 +431,22 @@ def paper_report(settings: Settings, out: Report) -> None:
 # ------------------------------------------------------------------------------------ main
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = OneLineParser(allow_abbrev=False, prog=PROG, description=__doc__.split("\n")[0])
-    parser.add_argument(
+def add_case_options(add) -> None:
+    """The cases: scenarios, runs and seeds, the delays, fusion rules and estimator."""
+    add(
         "scenarios",
         nargs="*",
         metavar="SCENARIO",
         help="bundled scenario names or YAML files (none: the paper report)",
     )
-    parser.add_argument("--runs", type=int, default=200, help="Monte Carlo runs per case")
-    parser.add_argument(
+    add("--runs", type=int, default=200, help="Monte Carlo runs per case")
+    add(
         "--first-seed",
         type=int,
         default=0,
         help="the runs' seeds are FIRST_SEED .. FIRST_SEED + RUNS - 1 (default 0)",
     )
-    parser.add_argument(
+    add(
         "--delays",
         type=int,
         nargs="+",
@@ -455,48 +455,56 @@ def build_parser() -> argparse.ArgumentParser:
         help=f"the delays n [samples] of the predictor sweep (default "
         f"{' '.join(map(str, DELAYS))})",
     )
-    parser.add_argument(
+    add(
         "--fusion",
         nargs="+",
         choices=scenarios.FUSION_RULES,
         default=None,
         help="fusion rules, reported side by side (default: the estimator's)",
     )
-    parser.add_argument(
+    add(
         "--estimator",
         choices=ESTIMATORS,
         default="file",
         help="file: as each scenario file says (default); paper: the paper's; "
         "default: the project's default estimator",
     )
-    parser.add_argument(
-        "--speed-runs", type=int, default=1000, help="runs of the speed comparison (paper report)"
-    )
-    parser.add_argument(
+
+
+def add_speed_options(add) -> None:
+    """The speed comparison's runs and workers."""
+    add("--speed-runs", type=int, default=1000, help="runs of the speed comparison (paper report)")
+    add(
         "--speed-workers",
         type=int,
         default=os.cpu_count() or 1,
         help="worker processes of the speed comparison's LocalCluster (default: one per core)",
     )
-    parser.add_argument(
+
+
+def add_output_options(add) -> None:
+    """Where the report goes, and the shortcuts (--quick, --speed-only)."""
+    add(
         "--out",
         type=Path,
         default=Path("runs") / "evaluation",
         help="folder of evaluation.json and the plots",
     )
-    parser.add_argument(
+    add(
         "--markdown",
         type=Path,
         default=None,
         help="where to write the markdown (default OUT/evaluation.md)",
     )
-    parser.add_argument("--no-plots", action="store_true", help="write no PNG")
-    parser.add_argument(
-        "--quick", action="store_true", help="50 runs per case, 200 for the speed comparison"
-    )
-    parser.add_argument(
-        "--speed-only", action="store_true", help="only the speed comparison (no scenarios)"
-    )
+    add("--no-plots", action="store_true", help="write no PNG")
+    add("--quick", action="store_true", help="50 runs per case, 200 for the speed comparison")
+    add("--speed-only", action="store_true", help="only the speed comparison (no scenarios)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = OneLineParser(allow_abbrev=False, prog=PROG, description=__doc__.split("\n")[0])
+    for add_options in (add_case_options, add_speed_options, add_output_options):
+        add_options(parser.add_argument)
     return parser
 
 
