@@ -21,7 +21,8 @@ is connected (and the recorder subscribed to every topic) and every node reports
 its publishers and subscriptions has matched all its peers in the graph
 (``ros_params.report_matching_while_held``); then it calls sim_clock's ``~/start`` service.
 It shows progress (sim time, robot-target distance), stops every process with SIGINT when the
-robot captures the target or the time limit passes, and prints the result. The run folder
+robot captures the target or the time limit passes, and prints the result, followed only by
+the diagnostics that are not nominal (``--verbose``: all of them). The run folder
 gets the bag (``bag/``, every topic, on sim time, with the scenario in its custom_data),
 result.json, the report from the bag (``report.json``, ``report.png``), logs and parameters.
 Exit status: 0 captured, 1 not captured, 3 a node failed or the graph never connected, 2
