@@ -40,9 +40,9 @@ from los_observer.evaluation.cases import (
     with_estimator,
 )
 from los_observer.evaluation.estimation import guidance_summary
-from los_observer.evaluation.metrics import position_rmse
 from los_observer.evaluation.summaries import SweepSummary, to_json
 from los_observer.simulation.batch import BatchResult, simulate_batch
+from los_observer.simulation.metrics import position_rmse
 
 if TYPE_CHECKING:
     from distributed import Client

@@ -31,7 +31,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from los_interfaces_py import scenario as scenarios
-from los_observer.benchmarks.common import command_line, fmt, header, markdown_table
 from los_observer.evaluation import sweep as engine
 from los_observer.evaluation.cases import (
     ESTIMATORS,
@@ -41,6 +40,7 @@ from los_observer.evaluation.cases import (
     load_scenarios,
 )
 from los_observer.evaluation.summaries import SweepSummary, to_json
+from los_observer.reporting import command_line, fmt, header, markdown_table
 
 PROG = "los_sweep"
 COLUMNS = (
@@ -85,7 +85,7 @@ class Options:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = OneLineParser(prog=PROG, description=__doc__.split("\n")[0])
+    parser = OneLineParser(allow_abbrev=False, prog=PROG, description=__doc__.split("\n")[0])
     add = parser.add_argument
     add("scenarios", nargs="+", metavar="SCENARIO", help="bundled scenario names or YAML files")
     add("--runs", type=int, default=200, help="Monte Carlo runs per case (default 200)")
