@@ -1,5 +1,5 @@
-"""Reference: one object's tracker of one run on filterpy EKFs, as it was (TrackEstimate
-shared)."""
+"""Reference: one object's tracker of one run on filterpy EKFs, as it was (TrackStep shared, in
+its one-run view)."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from numpy.typing import ArrayLike, NDArray
 from los_interfaces_py.measurement import STATE_DIM, VX, VY
 from los_observer.observer.core.config import SensorModel
 from los_observer.observer.core.ncv import process_noise, transition_matrix
-from los_observer.observer.core.tracker import TrackEstimate
+from los_observer.observer.core.track_step import TrackStep
 from reference.centralised import CentralisedEKF
 from reference.fusion import FusedEstimate, FusionError, fuse, propagate_cross_covariance
 from reference.local_ekf import LocalEKF, initial_state_from_detection
@@ -62,7 +62,7 @@ class FusionTracker:
     def initialised(self) -> bool:
         return any(f.initialised for f in self.filters)
 
-    def step(self, t: float, measurements: Mapping[int, ArrayLike]) -> TrackEstimate | None:
+    def step(self, t: float, measurements: Mapping[int, ArrayLike]) -> TrackStep | None:
         """Advance to time t [s] and take the [range, bearing] measurements {sensor index: z}.
 
         Returns None until a first measurement has started the track.
@@ -142,7 +142,7 @@ class FusionTracker:
                     self.cross[i, j] = self.cross[j, i] = shared_prior if j in started else 0.0
         return started
 
-    def _estimate(self, t: float, reported: NDArray[np.bool_]) -> TrackEstimate:
+    def _estimate(self, t: float, reported: NDArray[np.bool_]) -> TrackStep:
         n = len(self.filters)
         states = np.full((n, STATE_DIM), np.nan)
         covariances = np.full((n, STATE_DIM, STATE_DIM), np.nan)
@@ -166,13 +166,19 @@ class FusionTracker:
             weights[best] = 1.0
             fused = FusedEstimate(states[best], covariances[best], weights)
         central = self.centralised
-        return TrackEstimate(
-            t,
-            fused,
-            states,
-            covariances,
-            reported,
-            central.state if central is not None and central.initialised else None,
-            central.covariance if central is not None and central.initialised else None,
-            fallback,
+        central_on = central is not None and central.initialised
+        return TrackStep(
+            t=t,
+            fused_state=fused.state,
+            fused_covariance=fused.covariance,
+            weights=fused.weights,
+            fallback=np.bool_(fallback),
+            local_states=states,
+            local_covariances=covariances,
+            reported=reported,
+            centralised_state=central.state if central_on else None,
+            centralised_covariance=central.covariance if central_on else None,
+            full_state=fused.state,
+            full_covariance=fused.covariance,
+            mode_probabilities=np.ones(1),
         )

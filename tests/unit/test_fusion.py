@@ -28,8 +28,9 @@ def test_cross_covariance_hand_values():
     # P12 = 0.5 I, F(1), no process noise, sensor 1 with I - K1 H1 = diag(0.5, 1, 0.5, 1),
     # sensor 2 silent.
     update_1 = np.diag([0.5, 1.0, 0.5, 1.0])
+    f = transition_matrix(1.0)
     result = propagate_cross_covariance(
-        0.5 * np.eye(4), transition_matrix(1.0), np.zeros((4, 4)), update_1, np.eye(4)
+        0.5 * np.eye(4), f, f, np.zeros((4, 4)), update_1, np.eye(4)
     )
     block = np.array([[0.5, 0.25], [0.5, 0.5]])  # diag(0.5, 1) @ (0.5 * [[2, 1], [1, 1]])
     expected = np.zeros((4, 4))
@@ -40,9 +41,8 @@ def test_cross_covariance_hand_values():
 
 def test_cross_covariance_includes_process_noise():
     gqg = process_noise(1.0, 1.0)
-    result = propagate_cross_covariance(
-        np.zeros((4, 4)), transition_matrix(1.0), gqg, np.eye(4), np.eye(4)
-    )
+    f = transition_matrix(1.0)
+    result = propagate_cross_covariance(np.zeros((4, 4)), f, f, gqg, np.eye(4), np.eye(4))
     np.testing.assert_allclose(result, gqg)  # common process noise correlates the local errors
 
 

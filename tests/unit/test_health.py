@@ -219,10 +219,10 @@ def test_the_fusion_is_that_of_the_sensors_in_and_the_one_out_is_not_updated():
     tracker, steps = biased_run([True], steps=BIAS[0] + 5)
     _, last = steps[-1]
     assert last.in_fusion[0].tolist() == [True, False, True] and last.weights[0, 1] == 0.0
-    x, p = tracker.combined()
+    x, p = tracker.filters.combined()
     keep = [0, 2]
     blocks = np.array(
-        [[p[0, i] if i == j else tracker.cross[0, i, j] for j in keep] for i in keep]
+        [[p[0, i] if i == j else tracker.filters.cross[0, i, j] for j in keep] for i in keep]
     )
     expected = fuse(x[0, keep], blocks, "matrix")
     np.testing.assert_allclose(last.full_state[0], expected.state, rtol=1e-12, atol=1e-12)

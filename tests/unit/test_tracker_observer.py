@@ -42,14 +42,16 @@ def run_tracker(seed, steps=40, dt=0.1, sensors=SENSORS, skip=None):
 def test_filters_started_together_share_the_velocity_prior():
     tracker = FusionTracker(SENSORS, 0.1, initial_velocity_std=5.0)
     tracker.step_one(0.0, {0: [100.0, 0.5], 1: [60.0, 1.0]})
-    np.testing.assert_allclose(tracker.cross[0, 0, 1], np.diag([0.0, 25.0, 0.0, 25.0]))
-    np.testing.assert_allclose(tracker.cross[0, 1, 0], tracker.cross[0, 0, 1].T)
+    np.testing.assert_allclose(tracker.filters.cross[0, 0, 1], np.diag([0.0, 25.0, 0.0, 25.0]))
+    np.testing.assert_allclose(tracker.filters.cross[0, 1, 0], tracker.filters.cross[0, 0, 1].T)
 
 
 def test_fused_estimate_is_equations_36_37_of_the_local_ones():
     tracker, estimate, _ = run_tracker(seed=3)
-    x, p = tracker.combined()
-    blocks = np.array([[p[0, 0], tracker.cross[0, 0, 1]], [tracker.cross[0, 1, 0], p[0, 1]]])
+    x, p = tracker.filters.combined()
+    blocks = np.array(
+        [[p[0, 0], tracker.filters.cross[0, 0, 1]], [tracker.filters.cross[0, 1, 0], p[0, 1]]]
+    )
     expected = fuse(x[0], blocks)
     np.testing.assert_allclose(estimate.fused.state, expected.state)
     np.testing.assert_allclose(estimate.fused.covariance, expected.covariance)
@@ -88,7 +90,7 @@ def test_cross_covariance_recursion_matches_the_empirical_cross_covariance():
                 k * dt, {i: measure(rng, s, truth[[0, 2]]) for i, s in enumerate(sensors)}
             )
         errors.append(estimate.local_states - truth)
-        predicted = tracker.cross[0, 0, 1]
+        predicted = tracker.filters.cross[0, 0, 1]
     errors = np.array(errors)  # (runs, 2 sensors, 4)
     empirical = np.einsum("ra,rb->ab", errors[:, 0], errors[:, 1]) / len(errors)
     assert np.trace(predicted) > 0.3  # the correlation is large enough to test
@@ -102,13 +104,13 @@ def test_cross_covariance_recursion_matches_the_empirical_cross_covariance():
 def test_silent_sensor_propagates_without_update():
     tracker, estimate, _ = run_tracker(seed=5, steps=10, skip=lambda k, i: i == 1 and k == 9)
     assert list(estimate.reported) == [True, False]
-    np.testing.assert_array_equal(tracker.factors[0, 1], np.eye(4))
-    assert not np.allclose(tracker.factors[0, 0], np.eye(4))  # sensor_1 did update
+    np.testing.assert_array_equal(tracker.filters.factors[0, 1], np.eye(4))
+    assert not np.allclose(tracker.filters.factors[0, 0], np.eye(4))  # sensor_1 did update
 
 
 def test_late_sensor_starts_its_filter_when_it_first_reports():
     tracker, estimate, _ = run_tracker(seed=6, steps=10, skip=lambda k, i: i == 1 and k < 5)
-    assert tracker.started.all()
+    assert tracker.filters.started.all()
     assert np.all(np.isfinite(estimate.fused.state))
 
 

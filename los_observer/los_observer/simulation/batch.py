@@ -31,8 +31,9 @@ from los_interfaces_py.measurement import STATE_DIM, X, Y, range_bearing
 from los_interfaces_py.scenario import Scenario
 from los_observer.evaluation.capture import CaptureBatch
 from los_observer.evaluation.metrics import line_distance_batch
+from los_observer.observer.core.commander import CommandBatch
 from los_observer.observer.core.config import ObserverConfig
-from los_observer.observer.core.observer import Observer, ObserverBatchStep
+from los_observer.observer.core.observer import Observer, ObserverStep
 from los_robot_sim.core.kinematics import advance, turn_limited_heading
 from los_target_sim.core.corruption import CorruptionError, CorruptionSpec, Corruptor
 from los_target_sim.core.motion import make_motion
@@ -245,7 +246,7 @@ def _corruptors(
 
 
 def _command(
-    runs: _Runs, t: float, target_true: Array, robot_true: Array, step: ObserverBatchStep
+    runs: _Runs, t: float, target_true: Array, robot_true: Array, step: ObserverStep[CommandBatch]
 ) -> tuple[Array, NDArray[np.bool_]] | None:
     """(heading, saturated) (M,) that the observer commands at t, or None (no estimate yet)."""
     batch = step.command
@@ -279,7 +280,9 @@ def _apply_due(runs: _Runs, k: int) -> None:
     ]
 
 
-def _record(rows: dict, runs: _Runs, k: int, step: ObserverBatchStep, target_xy: Array) -> None:
+def _record(
+    rows: dict, runs: _Runs, k: int, step: ObserverStep[CommandBatch], target_xy: Array
+) -> None:
     live = runs.rows
     for name, estimate in (("target", step.target), ("robot", step.robot)):
         if estimate is None:

@@ -5,7 +5,10 @@ once over a leading runs axis (the node runs one run, the Monte Carlo many).
 - ``ekf``: the EKF's time and measurement updates (30)-(33), the one-point start
 - ``fusion``: the cross-covariance (34) and the scalar-weighted fusion (35)-(37)
 - ``centralised``: the centralised EKF over the stacked measurements (the reference)
-- ``tracker``: one object's N local EKFs, their cross-covariances, the fusion
+- ``tracker``: one object's N local EKFs, their cross-covariances, the fusion, by phase:
+  ``filter_bank`` (their state), ``sensor_set``, ``filter_start``, ``local_update`` (the
+  updates and (34)), ``sensor_check`` (innovations, the health verdict), ``bank_fusion``;
+  ``track_step`` (what a step produced)
 - ``health``: each sensor's consistency from its normalised innovations; who is fused
 - ``predictor``: the n-step predictor (40)-(41)
 - ``guidance``: the LOS law (12)/(26)
@@ -28,7 +31,8 @@ from los_observer.observer.core.guidance import GuidanceCommand, los_heading
 from los_observer.observer.core.ncv import noise_gain, process_noise, transition_matrix
 from los_observer.observer.core.observer import Observer
 from los_observer.observer.core.predictor import predict_n_steps
-from los_observer.observer.core.tracker import FusionTracker, TrackEstimate
+from los_observer.observer.core.track_step import TrackStep
+from los_observer.observer.core.tracker import FusionTracker
 
 __all__ = [
     "ObserverConfig",
@@ -48,5 +52,5 @@ __all__ = [
     "Observer",
     "predict_n_steps",
     "FusionTracker",
-    "TrackEstimate",
+    "TrackStep",
 ]

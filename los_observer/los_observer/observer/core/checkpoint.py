@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from los_observer.observer.core import filter_bank
 from los_observer.observer.core.config import ObserverConfig
 from los_observer.observer.core.observer import Observer
 
@@ -56,7 +57,7 @@ def fingerprint(config: ObserverConfig) -> str:
 def _parts(observer: Observer):
     """(prefix, object, field names) of every stateful part of the observer."""
     for track, tracker in zip(TRACKS, (observer.target_tracker, observer.robot_tracker)):
-        yield track, tracker, tracker.STATE
+        yield track, tracker.filters, filter_bank.STATE
         if tracker.health is not None:
             yield f"{track}.health", tracker.health, tracker.health.STATE
             yield f"{track}.health.own", tracker.health.own, tracker.health.own.STATE
@@ -73,7 +74,7 @@ def capture(observer: Observer, origin_ns: int, stamp_ns: int) -> Checkpoint:
         last = tracker.last_time
         arrays[f"{track}.last_time"] = np.array(np.nan if last is None else last)
     issued = list(observer.commander.issued)
-    runs = observer.target_tracker.x.shape[0]
+    runs = observer.target_tracker.filters.runs
     arrays["commands.stamp"] = np.array([s for s, _ in issued], dtype=float)
     arrays["commands.heading"] = (
         np.stack([h for _, h in issued]) if issued else np.zeros((0, runs))

@@ -76,23 +76,23 @@ def lmv_solve(sigma: NDArray[np.float64], rhs: NDArray[np.float64]) -> NDArray[n
 
 
 def propagate_cross_covariance(
-    cross_covariance: ArrayLike,
-    transition: ArrayLike,
-    process_noise: ArrayLike,
-    update_i: ArrayLike,
-    update_j: ArrayLike,
+    cross_covariance: NDArray[np.float64],
+    transition_i: NDArray[np.float64],
+    transition_j: NDArray[np.float64],
+    shared_noise: NDArray[np.float64],
+    update_i: NDArray[np.float64],
+    update_j: NDArray[np.float64],
 ) -> NDArray[np.float64]:
-    """Equation (34): P_ij(k|k) from P_ij(k-1|k-1), over any leading axes (runs).
+    """Equation (34): P_ij(k|k) = L_i [F_i P_ij(k-1|k-1) F_j^T + Q_ij] L_j^T, over any leading
+    axes (runs); arrays only. The tracker's: F_i, F_j and L_i = I - K_i H_i (the identity when
+    sensor i had no measurement) each filter's mode-weighted one, Q_ij the process noise the
+    two share (with one model F_i = F_j = F and Q_ij = G Q G^T: the paper's (34)).
 
-    ``update_i`` is I - K_i H_i of filter i at this step (the identity when sensor i had no
-    measurement). For i == j this is not P_ii: the local filter's own covariance also
-    carries K_i R_i K_i^T, which has no counterpart between independent sensors.
+    For i == j this is not P_ii: the local filter's own covariance also carries
+    K_i R_i K_i^T, which has no counterpart between independent sensors.
     """
-    transition = np.asarray(transition, dtype=float)
-    predicted = transition @ np.asarray(cross_covariance, dtype=float) @ transition.T + np.asarray(
-        process_noise
-    )
-    return np.asarray(update_i) @ predicted @ np.swapaxes(np.asarray(update_j), -1, -2)
+    predicted = transition_i @ cross_covariance @ transition_j.mT + shared_noise
+    return update_i @ predicted @ update_j.mT
 
 
 def trace_matrix(covariance_blocks: ArrayLike) -> NDArray[np.float64]:

@@ -8,7 +8,7 @@ degrees of freedom when the sensor and the filters are right:
 - ``reference``: against the fused prediction of the other sensors still in (leave-one-out),
   whose errors are independent of this report's noise (the tracker fuses them by covariance
   intersection, compares in x, y, and gives a sensor in a reference only where it is much more
-  precise than the sensor's detection: ``tracker.REFERENCE_RULE``, ``REFERENCE_PRECISION``).
+  precise than the sensor's detection: ``sensor_check.REFERENCE_RULE``, ``REFERENCE_PRECISION``).
 The monitor keeps the last W of each per sensor and run. The mean of n of them, times n, is
 chi-square with 2n degrees of freedom, so the mean is compared with
 threshold(n) = chi2.ppf(p, 2n) / n (``window_thresholds``).

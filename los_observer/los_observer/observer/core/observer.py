@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Generic, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -18,12 +18,8 @@ from los_observer.observer.core.commander import CommandBatch, Commander
 from los_observer.observer.core.config import ObserverConfig
 from los_observer.observer.core.guidance import GuidanceCommand
 from los_observer.observer.core.imm import robot_models, target_models
-from los_observer.observer.core.tracker import (
-    FusionTracker,
-    TrackEstimate,
-    TrackStep,
-    measurement_arrays,
-)
+from los_observer.observer.core.track_step import TrackStep
+from los_observer.observer.core.tracker import FusionTracker, measurement_arrays
 
 Array = NDArray[np.float64]
 
@@ -58,18 +54,29 @@ class Command:
         )
 
 
-@dataclass(frozen=True)
-class ObserverStep:
-    target: TrackEstimate | None
-    robot: TrackEstimate | None
-    command: Command | None
+#: An observer step's command: ``CommandBatch`` for M runs, ``Command`` in one run's view.
+C = TypeVar("C", CommandBatch, Command)
 
 
 @dataclass(frozen=True)
-class ObserverBatchStep:
+class ObserverStep(Generic[C]):
+    """One sample's tracks and command: for M runs from ``Observer.step``; ``run(m)`` is run
+    m's alone (the tracks' ``TrackStep.run``, the command as a ``Command``)."""
+
     target: TrackStep | None
     robot: TrackStep | None
-    command: CommandBatch | None
+    command: C | None
+
+    def run(self: ObserverStep[CommandBatch], m: int) -> ObserverStep[Command]:
+        command = self.command
+        issued = None
+        if command is not None and self.robot is not None:  # a command comes with a robot step
+            issued = Command.from_batch(command, self.robot.fused_state[m], m)
+        return ObserverStep(
+            None if self.target is None else self.target.run(m),
+            None if self.robot is None else self.robot.run(m),
+            issued,
+        )
 
 
 class Observer:
@@ -113,7 +120,7 @@ class Observer:
         reported_target: NDArray[np.bool_],
         reported_robot: NDArray[np.bool_],
         command: bool = True,
-    ) -> ObserverBatchStep:
+    ) -> ObserverStep[CommandBatch]:
         """Fuse one sample of M runs (detections (M, N, 2) per object, which sensors reported)
         and command (unless ``command`` is False). With no measurements the filters only
         predict."""
@@ -134,7 +141,7 @@ class Observer:
                 robot.fused_state,
                 target.mode_probabilities,
             )
-        return ObserverBatchStep(target, robot, issued)
+        return ObserverStep(target, robot, issued)
 
     def step_one(
         self,
@@ -142,25 +149,19 @@ class Observer:
         target_measurements: Mapping[int, ArrayLike],
         robot_measurements: Mapping[int, ArrayLike],
         command: bool = True,
-    ) -> ObserverStep:
+    ) -> ObserverStep[Command]:
         """One run's sample, {sensor index: [range, bearing]} per object: ``step`` with M = 1."""
         n = self.target_tracker.n_sensors
         z_target, reported_target = measurement_arrays(target_measurements, n)
         z_robot, reported_robot = measurement_arrays(robot_measurements, n)
         out = self.step(t, z_target, z_robot, reported_target, reported_robot, command)
-        issued = None
         if out.command is not None and out.robot is not None:  # a command comes with a robot step
             if not out.command.guidance.valid[0]:
                 self.commander.issued.pop()
                 raise ValueError(
                     "guidance inputs must be finite, with the target away from the observer"
                 )
-            issued = Command.from_batch(out.command, out.robot.fused_state[0])
-        return ObserverStep(
-            None if out.target is None else out.target.run(0),
-            None if out.robot is None else out.robot.run(0),
-            issued,
-        )
+        return out.run(0)
 
     def predict_target(
         self, target_state: ArrayLike, target_covariance: ArrayLike
