@@ -62,3 +62,23 @@ def assert_parameter_error(node, exe: str, name: str, within: float = 10.0) -> N
 #: Example 6.4 with four sensors, the target farther out and the default estimator (its health
 #: monitor on): the scenario of the corrupted-sensor checks.
 REDUNDANT_SCENARIO = Path(__file__).resolve().parent / "data" / "redundant_sensors.yaml"
+
+
+def fuse_one(states, blocks, rule: str = "scalar"):
+    """One run's estimates (N, n) and blocks (N, N, n, n) fused by the core's
+    ``fusion.fuse_batch``: its result for that run (``FusedBatch`` without the runs axis)."""
+    import numpy as np
+
+    from los_observer.observer.core.fusion import FusedBatch, fuse_batch
+
+    fused = fuse_batch(np.asarray(states)[None], np.asarray(blocks)[None], rule)
+    return FusedBatch(fused.state[0], fused.covariance[0], fused.weights[0], fused.failed[0])
+
+
+def track_one(tracker, t: float, measurements):
+    """One run's tracker step from {sensor index: [range, bearing]} (as ``Observer.step_one``
+    takes it): ``FusionTracker.step`` and the step's one-run view; None before a start."""
+    from los_observer.observer.core.tracker import measurement_arrays
+
+    step = tracker.step(t, *measurement_arrays(measurements, tracker.n_sensors))
+    return None if step is None else step.run(0)

@@ -4,16 +4,28 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from support import fuse_one
 
 from los_observer.observer.core.fusion import (
-    FusionError,
-    fuse,
     propagate_cross_covariance,
-    scalar_weights,
+    scalar_weights_batch,
     trace_matrix,
-    two_sensor_weights,
 )
 from los_observer.observer.core.ncv import process_noise, transition_matrix
+
+
+def equation_35(p1, p2, p12):
+    """The weights (35) written out for two sensors."""
+    t1, t2, t12 = np.trace(p1), np.trace(p2), np.trace(p12)
+    denominator = t1 + t2 - 2.0 * t12
+    return (t2 - t12) / denominator, (t1 - t12) / denominator
+
+
+def scalar_weights(sigma):
+    """The core's lambda for one trace matrix Sigma (N, N)."""
+    weights, usable = scalar_weights_batch(sigma[None])
+    assert usable[0]
+    return weights[0]
 
 
 def joint_local_covariances(seed: int, n_sensors: int, dim: int = 4) -> np.ndarray:
@@ -49,8 +61,13 @@ def test_cross_covariance_includes_process_noise():
 def test_two_sensor_hand_values():
     # tr P1 = 4, tr P2 = 8, tr P12 = 1: lambda_1 = (8 - 1) / (4 + 8 - 2), lambda_2 = (4 - 1) / 10.
     p1, p2, p12 = np.eye(4), 2 * np.eye(4), 0.25 * np.eye(4)
-    assert two_sensor_weights(p1, p2, p12) == pytest.approx((0.7, 0.3))
-    fused = fuse(np.array([[1.0, 0, 0, 0], [2.0, 0, 0, 0]]), np.array([[p1, p12], [p12.T, p2]]))
+    assert equation_35(p1, p2, p12) == pytest.approx((0.7, 0.3))
+    assert scalar_weights(trace_matrix(np.array([[p1, p12], [p12.T, p2]]))) == pytest.approx(
+        [0.7, 0.3]
+    )
+    fused = fuse_one(
+        np.array([[1.0, 0, 0, 0], [2.0, 0, 0, 0]]), np.array([[p1, p12], [p12.T, p2]])
+    )
     np.testing.assert_allclose(fused.weights, [0.7, 0.3])
     np.testing.assert_allclose(fused.state, [0.7 * 1 + 0.3 * 2, 0, 0, 0])
     expected_p0 = 0.49 * p1 + 0.09 * p2 + 0.21 * (p12 + p12.T)  # (37)
@@ -62,7 +79,7 @@ def test_two_sensor_hand_values():
 def test_n_sensor_rule_equals_equation_35_at_two_sensors(seed):
     blocks = joint_local_covariances(seed, 2)
     lam = scalar_weights(trace_matrix(blocks))
-    lam1, lam2 = two_sensor_weights(blocks[0, 0], blocks[1, 1], blocks[0, 1])
+    lam1, lam2 = equation_35(blocks[0, 0], blocks[1, 1], blocks[0, 1])
     np.testing.assert_allclose(lam, [lam1, lam2], rtol=1e-9, atol=1e-12)
 
 
@@ -71,7 +88,7 @@ def test_n_sensor_rule_equals_equation_35_at_two_sensors(seed):
 def test_weights_sum_to_one_and_fused_trace_is_at_most_each_local(seed, n_sensors):
     blocks = joint_local_covariances(seed, n_sensors)
     rng = np.random.default_rng(seed + 1)
-    fused = fuse(rng.standard_normal((n_sensors, 4)), blocks)
+    fused = fuse_one(rng.standard_normal((n_sensors, 4)), blocks)
     assert fused.weights.sum() == pytest.approx(1.0, abs=1e-12)
     local_traces = [np.trace(blocks[i, i]) for i in range(n_sensors)]
     assert np.trace(fused.covariance) <= min(local_traces) * (1 + 1e-9)
@@ -86,14 +103,13 @@ def test_weights_sum_to_one_and_fused_trace_is_at_most_each_local(seed, n_sensor
 
 def test_identical_fully_correlated_estimates_still_fuse():
     p = np.eye(4)
-    fused = fuse(np.ones((2, 4)), np.array([[p, p], [p, p]]))  # Sigma singular
+    fused = fuse_one(np.ones((2, 4)), np.array([[p, p], [p, p]]))  # Sigma singular
     assert fused.weights.sum() == pytest.approx(1.0)
     np.testing.assert_allclose(fused.covariance, p)
 
 
 @pytest.mark.parametrize("bad", [np.nan, np.inf])
-def test_non_finite_covariances_raise_fusion_error(bad):
+def test_non_finite_covariances_fail_the_fusion(bad):
     blocks = joint_local_covariances(0, 2)
     blocks[0, 0, 0, 0] = bad
-    with pytest.raises(FusionError):
-        fuse(np.zeros((2, 4)), blocks)
+    assert fuse_one(np.zeros((2, 4)), blocks).failed

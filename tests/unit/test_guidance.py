@@ -7,19 +7,42 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from los_observer.observer.core.guidance import los_heading
+from los_observer.observer.core.guidance import los_heading_batch
+
+
+def heading_one_run(
+    observer, robot_position, target_position, target_velocity, robot_speed, correction_gain=0.0
+):
+    """One run's command of the core's law ``los_heading_batch``; ValueError on inputs it
+    rejects (``valid`` False, or a speed it refuses)."""
+    target = [[target_position[0], target_velocity[0], target_position[1], target_velocity[1]]]
+    batch = los_heading_batch(
+        observer,
+        np.asarray(robot_position, dtype=float)[None, :2],
+        target,
+        robot_speed,
+        correction_gain,
+    )
+    if not batch.valid[0]:
+        raise ValueError("the law cannot use these inputs")
+    return batch.run(0)
+
+
+def radial_speed(cmd):
+    """v_R cos(theta_R - sigma_R): the robot's speed outward along its LOS."""
+    return cmd.robot_speed * math.cos(cmd.heading - cmd.sigma_robot)
 
 
 def test_hand_value_positive_speed_law_12():
     # sigma = 0, r_R = 10, r_T = 20, v_T = 2 heading +y, v_R = 4: a = (2 * 10) / (4 * 20) = 0.25.
-    cmd = los_heading((0, 0), (10, 0), (20, 0), (0, 2), 4.0)
+    cmd = heading_one_run((0, 0), (10, 0), (20, 0), (0, 2), 4.0)
     assert cmd.sin_argument == pytest.approx(0.25)
     assert cmd.heading == pytest.approx(math.asin(0.25))
     assert not cmd.saturated
 
 
 def test_hand_value_negative_speed_law_26_moves_the_same_way():
-    cmd = los_heading((0, 0), (10, 0), (20, 0), (0, 2), -4.0)
+    cmd = heading_one_run((0, 0), (10, 0), (20, 0), (0, 2), -4.0)
     assert cmd.heading == pytest.approx(
         math.pi - math.asin(-0.25) - 2 * math.pi
     )  # wrapped to (-pi, pi]
@@ -31,16 +54,16 @@ def test_hand_value_negative_speed_law_26_moves_the_same_way():
 def test_robot_at_the_observer_heads_along_the_target_los():
     """Example 6.2b: r_R = 0, the robot's own LOS angle is undefined."""
     sigma = math.atan2(-189, 310)
-    cmd = los_heading((0, 0), (0, 0), (310, -189), (0, 6), -9.0)
+    cmd = heading_one_run((0, 0), (0, 0), (310, -189), (0, 6), -9.0)
     assert cmd.sigma_robot == pytest.approx(sigma)
     assert cmd.sin_argument == 0.0
     assert cmd.heading == pytest.approx(sigma + math.pi)  # sigma < 0, so already in (-pi, pi]
-    assert cmd.radial_speed == pytest.approx(9.0)
+    assert radial_speed(cmd) == pytest.approx(9.0)
 
 
 def test_saturation_flag_when_assumption_3_1_fails():
     # Robot almost at the target's range, target faster than the robot, moving across the LOS.
-    cmd = los_heading((0, 0), (19.9, 0), (20, 0), (0, 10), 4.0)
+    cmd = heading_one_run((0, 0), (19.9, 0), (20, 0), (0, 10), 4.0)
     assert cmd.saturated and abs(cmd.sin_argument) > 1
     assert cmd.heading == pytest.approx(math.pi / 2)  # asin(1): clipped, finite
 
@@ -64,9 +87,11 @@ def test_radial_speed_is_positive_and_los_rates_match(
     direction = np.array([math.cos(sigma), math.sin(sigma)])
     r_robot = robot_fraction * r_target
     target_velocity = v_target * np.array([math.cos(theta_target), math.sin(theta_target)])
-    cmd = los_heading((0, 0), r_robot * direction, r_target * direction, target_velocity, v_robot)
+    cmd = heading_one_run(
+        (0, 0), r_robot * direction, r_target * direction, target_velocity, v_robot
+    )
     assert not cmd.saturated
-    assert cmd.radial_speed > 0
+    assert radial_speed(cmd) > 0
     if r_robot > 1e-3:
         robot_rate = v_robot * math.sin(cmd.heading - cmd.sigma_robot) / r_robot
         target_rate = v_target * math.sin(theta_target - cmd.sigma_target) / r_target
@@ -79,8 +104,8 @@ def test_correction_gain_turns_the_robot_toward_the_los(offset, gain, negative):
     assume(abs(offset) > 1e-3)
     v_robot = -8.0 if negative else 8.0
     robot = 50.0 * np.array([math.cos(offset), math.sin(offset)])
-    plain = los_heading((0, 0), robot, (100, 0), (0, 0), v_robot, 0.0)
-    corrected = los_heading((0, 0), robot, (100, 0), (0, 0), v_robot, gain)
+    plain = heading_one_run((0, 0), robot, (100, 0), (0, 0), v_robot, 0.0)
+    corrected = heading_one_run((0, 0), robot, (100, 0), (0, 0), v_robot, gain)
     # Angular rate of the robot about the observer: r sigma_R' = v_R sin(theta_R - sigma_R).
     rate_plain = v_robot * math.sin(plain.heading - plain.sigma_robot)
     rate_corrected = v_robot * math.sin(corrected.heading - corrected.sigma_robot)
@@ -107,4 +132,4 @@ def test_invalid_inputs_raise_value_error(bad):
     )
     args.update(bad)
     with pytest.raises(ValueError):
-        los_heading(**args)
+        heading_one_run(**args)

@@ -6,10 +6,10 @@ tracker's hook on a synthetic range bias (the fusion is that of the healthy sens
 import numpy as np
 import pytest
 from scipy.stats import chi2
+from support import fuse_one
 
 from los_interfaces_py.measurement import range_bearing
 from los_observer.observer.core.config import SensorModel
-from los_observer.observer.core.fusion import fuse
 from los_observer.observer.core.health import (
     OWN,
     REFERENCE,
@@ -224,7 +224,7 @@ def test_the_fusion_is_that_of_the_sensors_in_and_the_one_out_is_not_updated():
     blocks = np.array(
         [[p[0, i] if i == j else tracker.filters.cross[0, i, j] for j in keep] for i in keep]
     )
-    expected = fuse(x[0, keep], blocks, "matrix")
+    expected = fuse_one(x[0, keep], blocks, "matrix")
     np.testing.assert_allclose(last.full_state[0], expected.state, rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(
         last.full_covariance[0], expected.covariance, rtol=1e-12, atol=1e-12

@@ -3,6 +3,7 @@ not pulled off; good measurements pass."""
 
 import numpy as np
 import pytest
+from support import track_one
 
 from los_interfaces_py.measurement import range_bearing
 from los_interfaces_py.scenario import RECOMMENDED_INNOVATION_GATE as DEFAULT_INNOVATION_GATE
@@ -75,8 +76,8 @@ def test_the_fused_track_ignores_an_outlier_of_one_sensor():
         }
         if k == 20:
             z[1] = z[1] + [50 * SIGMA_R, 0.0]  # sensor_2 reports a 50-sigma outlier
-        estimate = gated.step_one(k * 0.1, z)
-        outlier_taken = plain.step_one(k * 0.1, z)
+        estimate = track_one(gated, k * 0.1, z)
+        outlier_taken = track_one(plain, k * 0.1, z)
     error = np.hypot(*(estimate.fused.state[[0, 2]] - position))
     pulled = np.hypot(*(outlier_taken.fused.state[[0, 2]] - position))
     assert gated.gated == 1 and gated.centralised.gated == 1

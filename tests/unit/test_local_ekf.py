@@ -96,8 +96,8 @@ def test_centralised_with_one_sensor_equals_its_local_ekf():
             local.update(z)
             central.predict(0.1)
             central.update(z[None, None], np.array([True]))
-    np.testing.assert_allclose(central.x[0], local.state, rtol=1e-9, atol=1e-9)
-    np.testing.assert_allclose(central.p[0], local.covariance, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(central.combined()[0][0], local.state, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(central.combined()[1][0], local.covariance, rtol=1e-9, atol=1e-12)
 
 
 def test_centralised_update_with_no_measurement_is_a_no_op():
@@ -106,7 +106,7 @@ def test_centralised_update_with_no_measurement_is_a_no_op():
     )
     both = np.array([True, True])
     central.start(np.array([[[50.0, 0.5], [45.0, 0.6]]]), both, 10.0)
-    before = central.x.copy()
+    before = central.combined()[0].copy()
     central.update(np.zeros((1, 2, 2)), np.array([False, False]))
-    np.testing.assert_array_equal(central.x, before)
-    assert central.p[0, 0, 0] < 4.0  # two sensors' information combined at start
+    np.testing.assert_array_equal(central.combined()[0], before)
+    assert central.combined()[1][0, 0, 0] < 4.0  # two sensors' information combined at start

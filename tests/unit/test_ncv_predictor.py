@@ -6,7 +6,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from los_observer.observer.core.ncv import noise_gain, process_noise, transition_matrix
-from los_observer.observer.core.predictor import predict_n_steps
+from los_observer.observer.core.predictor import apply_n_step, n_step_matrices
+
+
+def predict_n_steps(x, p, f, gqg, n):
+    """(40)-(41) by the core's two steps."""
+    return apply_n_step(x, p, *n_step_matrices(f, gqg, n))
 
 
 def test_transition_matrix_hand_values():

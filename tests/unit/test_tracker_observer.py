@@ -4,10 +4,10 @@ import math
 
 import numpy as np
 import pytest
+from support import fuse_one, track_one
 
 from los_interfaces_py.measurement import range_bearing
 from los_observer.observer.core.config import ObserverConfig, SensorModel
-from los_observer.observer.core.fusion import fuse
 from los_observer.observer.core.ncv import noise_gain, transition_matrix
 from los_observer.observer.core.observer import Observer
 from los_observer.observer.core.tracker import FusionTracker
@@ -32,7 +32,7 @@ def run_tracker(seed, steps=40, dt=0.1, sensors=SENSORS, skip=None):
             for i, s in enumerate(sensors)
             if not (skip and skip(k, i))
         }
-        estimate = tracker.step_one(k * dt, measurements)
+        estimate = track_one(tracker, k * dt, measurements)
     truth = np.array(
         [*(x0 + v * (steps - 1) * dt)[:1], v[0], (x0 + v * (steps - 1) * dt)[1], v[1]]
     )
@@ -41,7 +41,7 @@ def run_tracker(seed, steps=40, dt=0.1, sensors=SENSORS, skip=None):
 
 def test_filters_started_together_share_the_velocity_prior():
     tracker = FusionTracker(SENSORS, 0.1, initial_velocity_std=5.0)
-    tracker.step_one(0.0, {0: [100.0, 0.5], 1: [60.0, 1.0]})
+    track_one(tracker, 0.0, {0: [100.0, 0.5], 1: [60.0, 1.0]})
     np.testing.assert_allclose(tracker.filters.cross[0, 0, 1], np.diag([0.0, 25.0, 0.0, 25.0]))
     np.testing.assert_allclose(tracker.filters.cross[0, 1, 0], tracker.filters.cross[0, 0, 1].T)
 
@@ -52,7 +52,7 @@ def test_fused_estimate_is_equations_36_37_of_the_local_ones():
     blocks = np.array(
         [[p[0, 0], tracker.filters.cross[0, 0, 1]], [tracker.filters.cross[0, 1, 0], p[0, 1]]]
     )
-    expected = fuse(x[0], blocks)
+    expected = fuse_one(x[0], blocks)
     np.testing.assert_allclose(estimate.fused.state, expected.state)
     np.testing.assert_allclose(estimate.fused.covariance, expected.covariance)
     assert np.trace(estimate.fused.covariance) <= min(np.trace(c) for c in p[0])
@@ -86,8 +86,8 @@ def test_cross_covariance_recursion_matches_the_empirical_cross_covariance():
         for k in range(steps):
             if k:
                 truth = f @ truth + g @ (accel_std * rng.standard_normal(2))
-            estimate = tracker.step_one(
-                k * dt, {i: measure(rng, s, truth[[0, 2]]) for i, s in enumerate(sensors)}
+            estimate = track_one(
+                tracker, k * dt, {i: measure(rng, s, truth[[0, 2]]) for i, s in enumerate(sensors)}
             )
         errors.append(estimate.local_states - truth)
         predicted = tracker.filters.cross[0, 0, 1]
@@ -117,10 +117,10 @@ def test_late_sensor_starts_its_filter_when_it_first_reports():
 def test_tracker_rejects_unknown_sensor_and_backward_time():
     tracker = FusionTracker(SENSORS, 0.1, 5.0)
     with pytest.raises(ValueError, match="unknown sensor"):
-        tracker.step_one(0.0, {2: [10.0, 0.0]})
-    tracker.step_one(1.0, {0: [10.0, 0.0]})
+        track_one(tracker, 0.0, {2: [10.0, 0.0]})
+    track_one(tracker, 1.0, {0: [10.0, 0.0]})
     with pytest.raises(ValueError, match="backwards"):
-        tracker.step_one(0.5, {0: [10.0, 0.0]})
+        track_one(tracker, 0.5, {0: [10.0, 0.0]})
 
 
 def make_observer(delay_steps=2, predictor=True):
@@ -130,20 +130,21 @@ def make_observer(delay_steps=2, predictor=True):
 
 
 def test_robot_prediction_uses_the_commands_in_flight():
-    observer = make_observer(delay_steps=2)
-    target = np.array([100.0, 0.0, 0.0, 0.0])
+    commander = make_observer(delay_steps=2).commander
+    target, robot = np.array([[100.0, 0.0, 0.0, 0.0]]), np.array([[10.0, 0.0, 0.0, 0.0]])
     # Before any command the robot stands still.
-    np.testing.assert_allclose(observer.predict_robot_position(0.0, (10.0, 0.0)), (10.0, 0.0))
-    first = observer.command(0.0, target, np.eye(4), np.array([10.0, 0.0, 0.0, 0.0]))
+    np.testing.assert_allclose(
+        commander.predict_robot_position(0.0, robot[:, [0, 2]]), [(10.0, 0.0)]
+    )
+    first = commander.command(0.0, target, np.eye(4)[None], robot)
     assert first.stamp == pytest.approx(1.0)  # t_k + n T_s
-    second = observer.command(0.5, target, np.eye(4), np.array([10.0, 0.0, 0.0, 0.0]))
+    second = commander.command(0.5, target, np.eye(4)[None], robot)
     # At t = 1.0 the first command (stamp 1.0) holds until the second's stamp 1.5, then the second.
-    predicted = observer.predict_robot_position(1.0, (10.0, 0.0))
+    predicted = commander.predict_robot_position(1.0, robot[:, [0, 2]])[0]
     step = 5.0 * 0.5
-    expected = (
-        np.array([10.0, 0.0])
-        + step * np.array([math.cos(first.heading), math.sin(first.heading)])
-        + step * np.array([math.cos(second.heading), math.sin(second.heading)])
+    headings = (first.guidance.heading[0], second.guidance.heading[0])
+    expected = np.array([10.0, 0.0]) + sum(
+        step * np.array([math.cos(h), math.sin(h)]) for h in headings
     )
     np.testing.assert_allclose(predicted, expected)
 
@@ -151,11 +152,11 @@ def test_robot_prediction_uses_the_commands_in_flight():
 def test_target_prediction_is_the_n_step_predictor_and_off_without_predictor():
     target = np.array([100.0, -1.0, 20.0, 2.0])
     on, off = make_observer(2, True), make_observer(2, False)
-    x_on, _ = on.predict_target(target, np.eye(4))
-    x_off, _ = off.predict_target(target, np.eye(4))
+    x_on, _ = on.commander.predict_target(target, np.eye(4))
+    x_off, _ = off.commander.predict_target(target, np.eye(4))
     np.testing.assert_allclose(x_on, [99.0, -1.0, 22.0, 2.0])  # F^2 at T_s = 0.5
     np.testing.assert_allclose(x_off, target)
-    assert off.command(0.0, target, np.eye(4), np.zeros(4)).stamp == 0.0
+    assert off.commander.command(0.0, target[None], np.eye(4)[None], np.zeros((1, 4))).stamp == 0.0
 
 
 def test_adaptive_compensation_weighs_prediction_by_displacement_against_position_noise():

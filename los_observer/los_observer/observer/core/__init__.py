@@ -21,16 +21,15 @@ from los_observer.observer.core.config import ObserverConfig, SensorModel
 from los_observer.observer.core.fusion import (
     FusedEstimate,
     FusionError,
-    fuse,
+    fuse_batch,
     propagate_cross_covariance,
-    scalar_weights,
+    scalar_weights_batch,
     trace_matrix,
-    two_sensor_weights,
 )
-from los_observer.observer.core.guidance import GuidanceCommand, los_heading
+from los_observer.observer.core.guidance import GuidanceCommand, los_heading_batch
 from los_observer.observer.core.ncv import noise_gain, process_noise, transition_matrix
 from los_observer.observer.core.observer import Observer
-from los_observer.observer.core.predictor import predict_n_steps
+from los_observer.observer.core.predictor import apply_n_step, n_step_matrices
 from los_observer.observer.core.track_step import TrackStep
 from los_observer.observer.core.tracker import FusionTracker
 
@@ -39,18 +38,18 @@ __all__ = [
     "SensorModel",
     "FusedEstimate",
     "FusionError",
-    "fuse",
+    "fuse_batch",
     "propagate_cross_covariance",
-    "scalar_weights",
+    "scalar_weights_batch",
     "trace_matrix",
-    "two_sensor_weights",
     "GuidanceCommand",
-    "los_heading",
+    "los_heading_batch",
     "noise_gain",
     "process_noise",
     "transition_matrix",
     "Observer",
-    "predict_n_steps",
+    "apply_n_step",
+    "n_step_matrices",
     "FusionTracker",
     "TrackStep",
 ]

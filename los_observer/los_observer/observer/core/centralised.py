@@ -44,16 +44,8 @@ class CentralisedEKF:
         self.initialised = False
         self._last_dt: float | None = None
 
-    @property
-    def x(self) -> Array:
-        """The combined estimate (M, d)."""
-        return self.combined()[0]
-
-    @property
-    def p(self) -> Array:
-        return self.combined()[1]
-
     def combined(self) -> tuple[Array, Array]:
+        """The combined estimate (M, d) and its covariance (M, d, d)."""
         return imm.combine(self.mu, self.xs, self.ps)
 
     def set_state(self, x: Array, p: Array) -> None:

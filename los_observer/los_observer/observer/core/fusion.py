@@ -123,31 +123,14 @@ def scalar_weights_batch(sigma: ArrayLike) -> tuple[NDArray[np.float64], NDArray
     return where_runs(usable, weights, np.nan), usable
 
 
-def scalar_weights(sigma: ArrayLike) -> NDArray[np.float64]:
-    """lambda for one N x N trace matrix Sigma; raises FusionError when it gives no weights."""
-    sigma = np.asarray(sigma, dtype=float)
-    if sigma.ndim != 2 or sigma.shape[0] != sigma.shape[1] or not np.all(np.isfinite(sigma)):
-        raise FusionError(f"trace matrix must be a finite square matrix, got {sigma!r}")
-    weights, usable = scalar_weights_batch(sigma[None])
-    if not usable[0]:
-        raise FusionError(f"trace matrix gives no weights: {sigma!r}")
-    return weights[0]
-
-
-def two_sensor_weights(p1: ArrayLike, p2: ArrayLike, p12: ArrayLike) -> tuple[float, float]:
-    """Equation (35) written out for two sensors."""
-    t1, t2, t12 = np.trace(p1), np.trace(p2), np.trace(p12)
-    denominator = t1 + t2 - 2.0 * t12
-    if not np.isfinite(denominator) or denominator <= 0.0:
-        raise FusionError(f"tr P1 + tr P2 - 2 tr P12 must be > 0, got {denominator!r}")
-    return float((t2 - t12) / denominator), float((t1 - t12) / denominator)
-
-
 @dataclass(frozen=True)
 class FusedEstimate:
-    state: NDArray[np.float64]  # X_0, shape (n,)
-    covariance: NDArray[np.float64]  # P_0, shape (n, n)
-    weights: NDArray[np.float64]  # lambda, shape (N,)
+    """A fused estimate as a track step holds it (``TrackStep.fused``): (M, ...) for M runs,
+    without the runs axis in one run's view."""
+
+    state: NDArray[np.float64]  # X_0, (M, n)
+    covariance: NDArray[np.float64]  # P_0, (M, n, n)
+    weights: NDArray[np.float64]  # lambda, (M, N)
 
 
 @dataclass(frozen=True)
@@ -295,16 +278,3 @@ def _fall_back_to_best_local(
         fused.state[m], fused.covariance[m] = states[m, best[m]], blocks[m, best[m], best[m]]
         fused.weights[m] = 0.0
         fused.weights[m, best[m]] = 1.0
-
-
-def fuse(states: ArrayLike, covariance_blocks: ArrayLike, rule: str = "scalar") -> FusedEstimate:
-    """One run of N local estimates fused with ``rule`` (default the paper's (35)-(37));
-    raises FusionError when they cannot be fused (not finite, or Sigma gives no weights)."""
-    states = np.asarray(states, dtype=float)
-    blocks = np.asarray(covariance_blocks, dtype=float)
-    if not (np.all(np.isfinite(states)) and np.all(np.isfinite(blocks))):
-        raise FusionError("local estimates or covariances are not finite")
-    fused = fuse_batch(states[None], blocks[None], rule)
-    if fused.failed[0]:
-        raise FusionError(f"the {rule} rule gives no weights for these covariances")
-    return FusedEstimate(fused.state[0], fused.covariance[0], fused.weights[0])

@@ -18,7 +18,6 @@ the target. |a| > 1 breaks Assumption 3.1 (the robot cannot keep up); a is then 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -45,11 +44,6 @@ class GuidanceCommand:
     target_heading: float  # theta_T [rad]
     sin_argument: float  # a before clipping
     saturated: bool  # |a| > 1: Assumption 3.1 violated, a was clipped
-
-    @property
-    def radial_speed(self) -> float:
-        """v_R cos(theta_R - sigma_R): the robot's speed outward along its LOS."""
-        return self.robot_speed * math.cos(self.heading - self.sigma_robot)
 
 
 @dataclass(frozen=True)
@@ -131,38 +125,3 @@ def los_heading_batch(
         np.abs(argument) > 1.0,
         valid,
     )
-
-
-def los_heading(
-    observer: Sequence[float],
-    robot_position: Sequence[float],
-    target_position: Sequence[float],
-    target_velocity: Sequence[float],
-    robot_speed: float,
-    correction_gain: float = 0.0,
-) -> GuidanceCommand:
-    """The heading theta_R that the LOS law commands for one run, from positions and the
-    target's velocity; raises ValueError on inputs the law cannot use."""
-    values = [
-        *observer[:2],
-        *robot_position[:2],
-        *target_position[:2],
-        *target_velocity[:2],
-        correction_gain,
-    ]
-    if not all(math.isfinite(v) for v in values):
-        raise ValueError("guidance inputs must be finite")
-    target = np.array(
-        [[target_position[0], target_velocity[0], target_position[1], target_velocity[1]]],
-        dtype=float,
-    )
-    batch = los_heading_batch(
-        observer,
-        np.asarray(robot_position, dtype=float)[None, :2],
-        target,
-        robot_speed,
-        correction_gain,
-    )
-    if not batch.valid[0]:
-        raise ValueError("the target is at the observer: the LOS is undefined")
-    return batch.run(0)

@@ -163,44 +163,6 @@ class Observer:
                 )
         return out.run(0)
 
-    def predict_target(
-        self, target_state: ArrayLike, target_covariance: ArrayLike
-    ) -> tuple[Array, Array]:
-        """X_T(k+n|k), P_T(k+n|k) of the n-step predictor (40)-(41), n = prediction_steps,
-        through the target's motion models (states in the models' dimensions)."""
-        return self.commander.predict_target(
-            np.asarray(target_state, dtype=float), np.asarray(target_covariance, dtype=float)
-        )
-
-    def predict_robot_position(self, t: float, robot_position: ArrayLike) -> Array:
-        """One run's robot position at t + n T_s under the commands already sent (42)."""
-        return self.commander.predict_robot_position(
-            t, np.asarray(robot_position, dtype=float)[None, :2]
-        )[0]
-
-    def command(
-        self,
-        t: float,
-        target_state: ArrayLike,
-        target_covariance: ArrayLike,
-        robot_state: ArrayLike,
-    ) -> Command:
-        """One run's command on the given states at t (predicted to t + n T_s when the
-        predictor is on); raises ValueError on states the law cannot use."""
-        robot_state = np.asarray(robot_state, dtype=float)
-        batch = self.commander.command(
-            t,
-            np.asarray(target_state, dtype=float)[None],
-            np.asarray(target_covariance, dtype=float)[None],
-            robot_state[None],
-        )
-        if not batch.guidance.valid[0]:
-            self.commander.issued.pop()
-            raise ValueError(
-                "guidance inputs must be finite, with the target away from the observer"
-            )
-        return Command.from_batch(batch, robot_state)
-
     def keep(self, mask: NDArray[np.bool_]) -> None:
         """Drop the runs where ``mask`` is False."""
         for part in (self.target_tracker, self.robot_tracker, self.commander):

@@ -3,25 +3,14 @@
     X(k+n|k) = F^n X(k|k)
     P(k+n|k) = F^n P(k|k) (F^n)^T + sum_{j=0}^{n-1} F^j G Q G^T (F^j)^T
 
-over any leading axes (runs): states (..., 4), covariances (..., 4, 4).
+over any leading axes (runs): states (..., 4), covariances (..., 4, 4). ``n_step_matrices``
+gives F^n and the accumulated noise, ``apply_n_step`` applies them.
 """
 
 from __future__ import annotations
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-
-
-def predict_n_steps(
-    state: ArrayLike,
-    covariance: ArrayLike,
-    transition: ArrayLike,
-    process_noise: ArrayLike,
-    n: int,
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """(X(k+n|k), P(k+n|k)) from (X(k|k), P(k|k)), F and G Q G^T; n = 0 returns the input."""
-    f_n, accumulated = n_step_matrices(transition, process_noise, n)
-    return apply_n_step(state, covariance, f_n, accumulated)
 
 
 def n_step_matrices(

@@ -113,12 +113,6 @@ class FusionTracker:
             return self._everyone
         return self.health.healthy
 
-    def step_one(self, t: float, measurements: Mapping[int, ArrayLike]) -> TrackStep | None:
-        """One run's step from {sensor index: [range, bearing]}: ``step`` with M = 1."""
-        z, reported = measurement_arrays(measurements, self.n_sensors)
-        estimate = self.step(t, z, reported)
-        return None if estimate is None else estimate.run(0)
-
     def step(
         self, t: float, z: Array, reported: NDArray[np.bool_], known: KnownMotion | None = None
     ) -> TrackStep | None:
