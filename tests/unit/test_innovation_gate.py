@@ -95,8 +95,8 @@ def test_the_centralised_filter_drops_only_the_gated_sensor():
     good = range_bearing((100.0, 50.0), (0.0, 0.0))
     bad = range_bearing((100.0, 50.0), (50.0, -20.0)) + [80.0, 0.0]
     only_good = CentralisedEKF(ekf.positions, ekf.sigmas, 0.1)
-    only_good.set_state(ekf.x.copy(), ekf.p.copy())
+    only_good.set_state(*(a.copy() for a in ekf.combined()))
     ekf.update(np.array([[good, bad]]), np.array([True, True]))
     only_good.update(np.array([[good, bad]]), np.array([True, False]))
     assert ekf.gated.tolist() == [1]  # sensor 1 was gated: the update is sensor 0's alone
-    np.testing.assert_array_equal(ekf.x, only_good.x)
+    np.testing.assert_array_equal(ekf.combined()[0], only_good.combined()[0])
