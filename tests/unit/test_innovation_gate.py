@@ -3,6 +3,7 @@ not pulled off; good measurements pass."""
 
 import numpy as np
 import pytest
+from support import track_one
 
 from los_interfaces_py.measurement import range_bearing
 from los_interfaces_py.scenario import RECOMMENDED_INNOVATION_GATE as DEFAULT_INNOVATION_GATE
@@ -75,8 +76,8 @@ def test_the_fused_track_ignores_an_outlier_of_one_sensor():
         }
         if k == 20:
             z[1] = z[1] + [50 * SIGMA_R, 0.0]  # sensor_2 reports a 50-sigma outlier
-        estimate = gated.step_one(k * 0.1, z)
-        outlier_taken = plain.step_one(k * 0.1, z)
+        estimate = track_one(gated, k * 0.1, z)
+        outlier_taken = track_one(plain, k * 0.1, z)
     error = np.hypot(*(estimate.fused.state[[0, 2]] - position))
     pulled = np.hypot(*(outlier_taken.fused.state[[0, 2]] - position))
     assert gated.gated == 1 and gated.centralised.gated == 1
@@ -94,8 +95,8 @@ def test_the_centralised_filter_drops_only_the_gated_sensor():
     good = range_bearing((100.0, 50.0), (0.0, 0.0))
     bad = range_bearing((100.0, 50.0), (50.0, -20.0)) + [80.0, 0.0]
     only_good = CentralisedEKF(ekf.positions, ekf.sigmas, 0.1)
-    only_good.set_state(ekf.x.copy(), ekf.p.copy())
+    only_good.set_state(*(a.copy() for a in ekf.combined()))
     ekf.update(np.array([[good, bad]]), np.array([True, True]))
     only_good.update(np.array([[good, bad]]), np.array([True, False]))
     assert ekf.gated.tolist() == [1]  # sensor 1 was gated: the update is sensor 0's alone
-    np.testing.assert_array_equal(ekf.x, only_good.x)
+    np.testing.assert_array_equal(ekf.combined()[0], only_good.combined()[0])

@@ -76,23 +76,23 @@ def lmv_solve(sigma: NDArray[np.float64], rhs: NDArray[np.float64]) -> NDArray[n
 
 
 def propagate_cross_covariance(
-    cross_covariance: ArrayLike,
-    transition: ArrayLike,
-    process_noise: ArrayLike,
-    update_i: ArrayLike,
-    update_j: ArrayLike,
+    cross_covariance: NDArray[np.float64],
+    transition_i: NDArray[np.float64],
+    transition_j: NDArray[np.float64],
+    shared_noise: NDArray[np.float64],
+    update_i: NDArray[np.float64],
+    update_j: NDArray[np.float64],
 ) -> NDArray[np.float64]:
-    """Equation (34): P_ij(k|k) from P_ij(k-1|k-1), over any leading axes (runs).
+    """Equation (34): P_ij(k|k) = L_i [F_i P_ij(k-1|k-1) F_j^T + Q_ij] L_j^T, over any leading
+    axes (runs); arrays only. The tracker's: F_i, F_j and L_i = I - K_i H_i (the identity when
+    sensor i had no measurement) each filter's mode-weighted one, Q_ij the process noise the
+    two share (with one model F_i = F_j = F and Q_ij = G Q G^T: the paper's (34)).
 
-    ``update_i`` is I - K_i H_i of filter i at this step (the identity when sensor i had no
-    measurement). For i == j this is not P_ii: the local filter's own covariance also
-    carries K_i R_i K_i^T, which has no counterpart between independent sensors.
+    For i == j this is not P_ii: the local filter's own covariance also carries
+    K_i R_i K_i^T, which has no counterpart between independent sensors.
     """
-    transition = np.asarray(transition, dtype=float)
-    predicted = transition @ np.asarray(cross_covariance, dtype=float) @ transition.T + np.asarray(
-        process_noise
-    )
-    return np.asarray(update_i) @ predicted @ np.swapaxes(np.asarray(update_j), -1, -2)
+    predicted = transition_i @ cross_covariance @ transition_j.mT + shared_noise
+    return update_i @ predicted @ update_j.mT
 
 
 def trace_matrix(covariance_blocks: ArrayLike) -> NDArray[np.float64]:
@@ -123,31 +123,14 @@ def scalar_weights_batch(sigma: ArrayLike) -> tuple[NDArray[np.float64], NDArray
     return where_runs(usable, weights, np.nan), usable
 
 
-def scalar_weights(sigma: ArrayLike) -> NDArray[np.float64]:
-    """lambda for one N x N trace matrix Sigma; raises FusionError when it gives no weights."""
-    sigma = np.asarray(sigma, dtype=float)
-    if sigma.ndim != 2 or sigma.shape[0] != sigma.shape[1] or not np.all(np.isfinite(sigma)):
-        raise FusionError(f"trace matrix must be a finite square matrix, got {sigma!r}")
-    weights, usable = scalar_weights_batch(sigma[None])
-    if not usable[0]:
-        raise FusionError(f"trace matrix gives no weights: {sigma!r}")
-    return weights[0]
-
-
-def two_sensor_weights(p1: ArrayLike, p2: ArrayLike, p12: ArrayLike) -> tuple[float, float]:
-    """Equation (35) written out for two sensors."""
-    t1, t2, t12 = np.trace(p1), np.trace(p2), np.trace(p12)
-    denominator = t1 + t2 - 2.0 * t12
-    if not np.isfinite(denominator) or denominator <= 0.0:
-        raise FusionError(f"tr P1 + tr P2 - 2 tr P12 must be > 0, got {denominator!r}")
-    return float((t2 - t12) / denominator), float((t1 - t12) / denominator)
-
-
 @dataclass(frozen=True)
 class FusedEstimate:
-    state: NDArray[np.float64]  # X_0, shape (n,)
-    covariance: NDArray[np.float64]  # P_0, shape (n, n)
-    weights: NDArray[np.float64]  # lambda, shape (N,)
+    """A fused estimate as a track step holds it (``TrackStep.fused``): (M, ...) for M runs,
+    without the runs axis in one run's view."""
+
+    state: NDArray[np.float64]  # X_0, (M, n)
+    covariance: NDArray[np.float64]  # P_0, (M, n, n)
+    weights: NDArray[np.float64]  # lambda, (M, N)
 
 
 @dataclass(frozen=True)
@@ -295,16 +278,3 @@ def _fall_back_to_best_local(
         fused.state[m], fused.covariance[m] = states[m, best[m]], blocks[m, best[m], best[m]]
         fused.weights[m] = 0.0
         fused.weights[m, best[m]] = 1.0
-
-
-def fuse(states: ArrayLike, covariance_blocks: ArrayLike, rule: str = "scalar") -> FusedEstimate:
-    """One run of N local estimates fused with ``rule`` (default the paper's (35)-(37));
-    raises FusionError when they cannot be fused (not finite, or Sigma gives no weights)."""
-    states = np.asarray(states, dtype=float)
-    blocks = np.asarray(covariance_blocks, dtype=float)
-    if not (np.all(np.isfinite(states)) and np.all(np.isfinite(blocks))):
-        raise FusionError("local estimates or covariances are not finite")
-    fused = fuse_batch(states[None], blocks[None], rule)
-    if fused.failed[0]:
-        raise FusionError(f"the {rule} rule gives no weights for these covariances")
-    return FusedEstimate(fused.state[0], fused.covariance[0], fused.weights[0])
