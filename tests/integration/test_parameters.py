@@ -179,13 +179,14 @@ def test_a_default_changed_in_the_schema_shows_everywhere(nodes, monkeypatch):
         del raw["estimation"]["turn_rate_std"], raw["provenance"]
         loaded = scenarios.from_mapping(raw)
         assert loaded.estimation.turn_rate_std == changed  # the loader
-        assert ObserverConfig.from_scenario(loaded).turn_rate_std == changed  # the config
+        config = ObserverConfig.from_scenario(loaded)
+        assert config.estimation.turn_rate_std == changed  # the config object
         assert params.observer_parameters(loaded)["turn_rate_std"] == changed  # config/*.yaml
         node = nodes({}, "observer")
         _, config = observer_module.declare_observer_parameters(node)
         assert node.get_parameter("turn_rate_std").value == changed  # the declared parameter
         assert "random walk" in node.describe_parameter("turn_rate_std").description
-        assert config.turn_rate_std == changed
+        assert config.estimation.turn_rate_std == changed
         table = importlib.reload(parameters_doc).render()
         assert f"| `turn_rate_std` | float | `{changed!r}` |" in table  # scenario table
         assert f"| `turn_rate_std` | `{changed!r}` |" in table  # the observer's table

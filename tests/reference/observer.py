@@ -27,16 +27,16 @@ class Observer:
         self.target_tracker = FusionTracker(
             config.sensors,
             config.target_accel_std,
-            config.initial_velocity_std,
+            config.estimation.initial_velocity_std,
             with_centralised,
-            config.innovation_gate,
+            config.estimation.innovation_gate,
         )
         self.robot_tracker = FusionTracker(
             config.sensors,
             config.robot_accel_std,
-            config.initial_velocity_std,
+            config.estimation.initial_velocity_std,
             with_centralised,
-            config.innovation_gate,
+            config.estimation.innovation_gate,
         )
         dt = config.sample_time
         self._transition = transition_matrix(dt)

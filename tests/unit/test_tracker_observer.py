@@ -7,6 +7,7 @@ import pytest
 from support import fuse_one, track_one
 
 from los_interfaces_py.measurement import range_bearing
+from los_interfaces_py.scenario import EstimationSpec, preset
 from los_observer.observer.core.config import ObserverConfig, SensorModel
 from los_observer.observer.core.ncv import noise_gain, transition_matrix
 from los_observer.observer.core.observer import Observer
@@ -124,8 +125,9 @@ def test_tracker_rejects_unknown_sensor_and_backward_time():
 
 
 def make_observer(delay_steps=2, predictor=True):
+    paper = EstimationSpec(**{**preset("paper"), "initial_velocity_std": 5.0})
     return Observer(
-        ObserverConfig((0.0, 0.0), 5.0, 0.5, delay_steps, predictor, 0.0, 0.1, 0.5, 5.0, SENSORS)
+        ObserverConfig((0.0, 0.0), 5.0, 0.5, delay_steps, predictor, 0.0, 0.1, 0.5, SENSORS, paper)
     )
 
 

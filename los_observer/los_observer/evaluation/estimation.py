@@ -274,7 +274,7 @@ def scenario_pcrb(
     reports = report_schedule(scenario, states.shape[-2])[:, use]
     accel = config.target_accel_std if track == "target" else config.robot_accel_std
     j0 = initial_information(
-        states[..., 0, :], positions, sig, config.initial_velocity_std, reports[0]
+        states[..., 0, :], positions, sig, config.estimation.initial_velocity_std, reports[0]
     )
     return pcrb(states, positions, sig, reports, config.sample_time, accel, j0)
 

@@ -37,7 +37,7 @@ from los_observer.simulation.capture import CaptureBatch
 from los_observer.simulation.metrics import line_distance_batch
 from los_robot_sim.core.kinematics import advance, turn_limited_heading
 from los_target_sim.core.corruption import CorruptionError, CorruptionSpec, Corruptor
-from los_target_sim.core.motion import make_motion
+from los_target_sim.core.motion import TargetMotion, make_motion
 from los_target_sim.core.sensor import noisy_range_bearing, sensor_seed
 
 Array = NDArray[np.float64]
@@ -485,6 +485,21 @@ def simulate_batch(
         width, len(scenario.sensors), capacity=min(recorded, 256), limit=recorded
     )
     capture = CaptureBatch(scenario.observer, scenario.capture_radius, width)
+    _run_steps(scenario, runs, buffers, capture, jitter, motion, sink, history_limit)
+    return _result(scenario, seeds, buffers, capture)
+
+
+def _run_steps(
+    scenario: Scenario,
+    runs: _Runs,
+    buffers: _HistoryBuffers,
+    capture: CaptureBatch,
+    jitter: float,
+    motion: TargetMotion,
+    sink: int | None,
+    history_limit: int | None,
+) -> None:
+    """Step every run still going to the scenario's duration, recording the first steps."""
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         for k in range(scenario.steps):
             if not len(runs.live):
@@ -495,7 +510,6 @@ def simulate_batch(
             else:
                 rows = buffers.discard
             _step(runs, rows, capture, k, jitter, motion, sink)
-    return _result(scenario, seeds, buffers, capture)
 
 
 def _result(

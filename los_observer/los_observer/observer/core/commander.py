@@ -87,7 +87,8 @@ class Commander:
         predicted, predicted_cov = models.predict_n(
             state, covariance, mu, self.config.sample_time, self.config.prediction_steps
         )
-        if self.config.delay_compensation == "adaptive" and self.config.prediction_steps > 0:
+        adaptive = self.config.estimation.delay_compensation == "adaptive"
+        if adaptive and self.config.prediction_steps > 0:
             weight = prediction_weight(state, covariance, predicted)
             predicted = state + weight[..., None] * (predicted - state)
         return predicted, predicted_cov

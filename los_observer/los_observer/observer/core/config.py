@@ -27,6 +27,9 @@ class SensorModel:
 
 @dataclass(frozen=True)
 class ObserverConfig:
+    """The observer's setting and its estimator. No defaults here: the estimator's are its
+    schema rows (``scenario.EstimationSpec``), read once by the loader or the node."""
+
     observer_position: tuple[float, float]
     robot_speed: float
     sample_time: float
@@ -35,25 +38,8 @@ class ObserverConfig:
     correction_gain: float
     target_accel_std: float
     robot_accel_std: float
-    initial_velocity_std: float
     sensors: tuple[SensorModel, ...]
-    innovation_gate: float = 0.0  # chi-square threshold on each sensor's innovation; 0 = no gate
-    fusion: str = "scalar"  # the fusion rule (fusion.FUSION_RULES)
-    target_model: str = "ncv"  # "ncv" (29) or "imm" (NCV + coordinated turn)
-    robot_model: str = "ncv"  # "ncv" or "commanded" (the commands sent as known input)
-    turn_rate_std: float = 0.05  # [rad/s^2] the CT model's turn-rate random walk
-    mode_sojourn: float = 10.0  # [s] mean time in one IMM model
-    initial_turn_rate_std: float = 0.1  # [rad/s]
-    imm_accel_std: float | None = (
-        None  # [m/s^2] the IMM models' white acceleration (None: target_accel_std)
-    )
-    commanded_accel_std: float = 0.3  # [m/s^2] the commanded robot model's white acceleration
-    delay_compensation: str = (
-        "full"  # "full" (40)-(41) or "adaptive" (``commander.prediction_weight``)
-    )
-    health_window: int = 0  # reports per sensor health window; 0 = no health monitor
-    health_probability: float = 0.9999  # left out above the chi2(2W)/W quantile at this
-    health_recovery_probability: float = 0.99  # ... and taken back at or below this one's
+    estimation: EstimationSpec
 
     @classmethod
     def from_sensors(
@@ -82,29 +68,16 @@ class ObserverConfig:
             for s in sensors
         )
         return cls(
-            (float(observer_position[0]), float(observer_position[1])),
-            robot_speed,
-            sample_time,
-            delay.steps,
-            delay.predictor,
-            correction_gain,
-            target_accel_std,
-            robot_accel_std,
-            estimation.initial_velocity_std,
-            models,
-            estimation.innovation_gate,
-            estimation.fusion,
-            estimation.target_model,
-            estimation.robot_model,
-            estimation.turn_rate_std,
-            estimation.mode_sojourn,
-            estimation.initial_turn_rate_std,
-            estimation.imm_accel_std,
-            estimation.commanded_accel_std,
-            estimation.delay_compensation,
-            estimation.health_window,
-            estimation.health_probability,
-            estimation.health_recovery_probability,
+            observer_position=(float(observer_position[0]), float(observer_position[1])),
+            robot_speed=robot_speed,
+            sample_time=sample_time,
+            delay_steps=delay.steps,
+            predictor=delay.predictor,
+            correction_gain=correction_gain,
+            target_accel_std=target_accel_std,
+            robot_accel_std=robot_accel_std,
+            sensors=models,
+            estimation=estimation,
         )
 
     @classmethod
@@ -125,9 +98,8 @@ class ObserverConfig:
     @property
     def health(self) -> HealthSettings:
         """The sensors' health monitor (``health``; off with a window of 0)."""
-        return HealthSettings(
-            self.health_window, self.health_probability, self.health_recovery_probability
-        )
+        e = self.estimation
+        return HealthSettings(e.health_window, e.health_probability, e.health_recovery_probability)
 
     @property
     def prediction_steps(self) -> int:

@@ -263,20 +263,21 @@ def effective(weights: Array, matrices: Array) -> Array:
 def target_models(config) -> ModelSet:
     """The target's model set of an ``ObserverConfig``: the paper's NCV model, or the IMM of
     NCV and coordinated turn (both with the target's white acceleration)."""
-    if config.target_model == "ncv":
+    e = config.estimation
+    if e.target_model == "ncv":
         return ModelSet((NcvModel(config.target_accel_std),))
-    sojourn = float(config.mode_sojourn)
-    accel = config.target_accel_std if config.imm_accel_std is None else config.imm_accel_std
+    sojourn = float(e.mode_sojourn)
+    accel = config.target_accel_std if e.imm_accel_std is None else e.imm_accel_std
     return ModelSet(
-        (NcvModel(accel, CT_DIM), CtModel(accel, config.turn_rate_std)),
+        (NcvModel(accel, CT_DIM), CtModel(accel, e.turn_rate_std)),
         (sojourn, sojourn),
         (0.5, 0.5),
-        config.initial_turn_rate_std,
+        e.initial_turn_rate_std,
     )
 
 
 def robot_models(config) -> ModelSet:
     """The robot's model set: NCV, or its kinematics under the commands sent."""
-    if config.robot_model == "ncv":
+    if config.estimation.robot_model == "ncv":
         return ModelSet((NcvModel(config.robot_accel_std),))
-    return ModelSet((CommandedModel(config.commanded_accel_std),))
+    return ModelSet((CommandedModel(config.estimation.commanded_accel_std),))

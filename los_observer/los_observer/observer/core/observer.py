@@ -90,27 +90,27 @@ class Observer:
         targets, robots = target_models(config), robot_models(config)
         shared: dict[str, Any] = dict(
             with_centralised=with_centralised,
-            innovation_gate=config.innovation_gate,
+            innovation_gate=config.estimation.innovation_gate,
             runs=runs,
-            fusion_rule=config.fusion,
+            fusion_rule=config.estimation.fusion,
             health=config.health,
         )
         self.target_tracker = FusionTracker(
             config.sensors,
             config.target_accel_std,
-            config.initial_velocity_std,
+            config.estimation.initial_velocity_std,
             models=targets,
             **shared,
         )
         self.robot_tracker = FusionTracker(
             config.sensors,
             config.robot_accel_std,
-            config.initial_velocity_std,
+            config.estimation.initial_velocity_std,
             models=robots,
             **shared,
         )
         self.commander = Commander(config, targets)
-        self._known_input = config.robot_model == "commanded"
+        self._known_input = config.estimation.robot_model == "commanded"
 
     def step(
         self,
