@@ -1,7 +1,7 @@
 # Two commands on a fresh machine (see README):
 #   make run    create .venv, install everything, run the main job: the ROS 2 graph of the
 #               default scenario, every node its own process, at RATE x real time
-#   make test   install (if needed) and run the whole test suite
+#   make test   install (if needed) and run the whole test suite (make test-fast: no graphs)
 #   make lint   ruff over the tree (ruff.toml), mypy over the pure cores (mypy.ini)
 VENV      ?= .venv
 SCENARIO  ?= 6.2a
@@ -16,7 +16,7 @@ SOURCES   := $(shell find $(PACKAGES) -type f -not -path '*/__pycache__/*' -not 
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
 .DEFAULT_GOAL := run
-.PHONY: run offline test lint install clean bags
+.PHONY: run offline test test-fast lint install clean bags
 
 # What mypy checks: the pure cores and the simulation (what they import is followed).
 MYPY_PATH  := los_interfaces_py:los_target_sim:los_robot_sim:los_observer
@@ -41,8 +41,27 @@ offline: install
 run: install
 	PATH="$(abspath $(VENV))/bin:$$PATH" $(VENV)/bin/los_graph $(SCENARIO) --rate $(RATE)
 
+# The suite in two passes: every test not marked serial on TEST_WORKERS pytest-xdist workers
+# (each its own slice of ROS domain ids; tests sharing a module fixture on one worker), then the serial
+# ones (pytest.ini: about wall time or load) alone; both always run, then the 20 slowest of
+# both. test-fast: the unit and offline tiers only (no ROS graph).
+TEST_WORKERS ?= 2
+TEST_ENV      = PATH="$(abspath $(VENV))/bin:$$PATH" LOS_TEST_DURATIONS="$(abspath $(VENV))/durations.tsv"
+PARALLEL      = $(if $(filter-out 0 1,$(TEST_WORKERS)),-n $(TEST_WORKERS) --dist loadgroup)
+FAST_TESTS    = tests/unit tests/offline tests/test_workspace_layout.py
+
 test: install
-	PATH="$(abspath $(VENV))/bin:$$PATH" $(VENV)/bin/pytest
+	@rm -f $(VENV)/durations.tsv; status=0; \
+	$(TEST_ENV) $(VENV)/bin/pytest $(PARALLEL) -m "not serial" || status=1; \
+	$(TEST_ENV) $(VENV)/bin/pytest -m serial || status=1; \
+	$(VENV)/bin/python tests/slowest.py $(VENV)/durations.tsv 20; \
+	exit $$status
+
+test-fast: install
+	@rm -f $(VENV)/durations.tsv; status=0; \
+	$(TEST_ENV) $(VENV)/bin/pytest $(PARALLEL) $(FAST_TESTS) || status=1; \
+	$(VENV)/bin/python tests/slowest.py $(VENV)/durations.tsv 20; \
+	exit $$status
 
 # Both checks always run (each reports in full); the target fails if either failed.
 lint: $(VENV)/.requirements-installed

@@ -21,7 +21,30 @@ from los_interfaces_py import shm_cleanup
 
 # Domain ids from LOS_TEST_DOMAIN_BASE (20) up, one per test that asks; 232 is the last one
 # Fast DDS can map to ports. tests/test_* smoke tests use 10-19.
-_domain_ids = itertools.count(int(os.environ.get("LOS_TEST_DOMAIN_BASE", "20")))
+LAST_DOMAIN_ID = 232
+
+
+def domain_id_range(
+    base: int, worker: str | None, workers: int, last: int = LAST_DOMAIN_ID
+) -> range:
+    """This process's domain ids: all of base .. last, or under pytest-xdist (``worker``
+    gw<i> of ``workers``) the i-th of ``workers`` equal disjoint slices of it, so that two
+    workers' graphs never share a domain."""
+    if not worker:
+        return range(base, last + 1)
+    index, span = int(worker.removeprefix("gw")), (last + 1 - base) // workers
+    assert span > 0, f"no domain ids for {workers} workers from {base}"
+    return range(base + index * span, base + (index + 1) * span)
+
+
+_domain_range = domain_id_range(
+    int(os.environ.get("LOS_TEST_DOMAIN_BASE", "20")),
+    os.environ.get("PYTEST_XDIST_WORKER"),
+    int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1")),
+)
+# The suite asks for about 190 ids: one run alone never reuses one; an xdist worker that
+# exhausts its slice starts it over (its earlier tests' processes are long gone by then).
+_domain_ids = itertools.cycle(_domain_range)
 
 
 @pytest.fixture(autouse=True)
@@ -33,12 +56,31 @@ def no_stale_shared_memory():
     shm_cleanup.remove_stale_segments()
 
 
+def next_domain_id() -> int:
+    value = next(_domain_ids)
+    assert value in _domain_range and value <= LAST_DOMAIN_ID, "ran out of ROS domain ids"
+    return value
+
+
 @pytest.fixture
 def domain_id() -> int:
     """A fresh ROS_DOMAIN_ID for this test's graph."""
-    value = next(_domain_ids)
-    assert value < 233, "ran out of ROS domain ids"
-    return value
+    return next_domain_id()
+
+
+@pytest.fixture(scope="session")
+def observer_killed_at_15_s(tmp_path_factory):
+    """One lockstep run of 6.4, recorded, whose observer the launcher kills (SIGKILL) at 15 s
+    and starts again: (the finished los_graph, result.json, the run folder). test_lockstep
+    checks the clock's side of it (restart, capture, no timeout), test_trust the resumed
+    tracks; under xdist both are on the worker that runs it (tests/conftest.py)."""
+    from graph_runs import run_lockstep
+
+    tmp = tmp_path_factory.mktemp("observer_killed_at_15_s")
+    out, result = run_lockstep(
+        tmp, next_domain_id(), "6.4", "--kill-observer-at", "15", record=True
+    )
+    return out, result, tmp / "run"
 
 
 class NodeProcess:

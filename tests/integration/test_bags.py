@@ -219,6 +219,7 @@ def bag_messages_by_topic(bag: Path, topics) -> dict[str, list[bytes]]:
     return table
 
 
+@pytest.mark.serial  # the player paces the bag on wall time (pytest.ini)
 def test_record_replay_record_keeps_bytes_and_order(tmp_path, start_node, domain_id):
     source = REPO / "bags" / "paper_6_4"
     source_info = store.info(source)
@@ -269,6 +270,7 @@ def test_info_and_player_refuse_a_missing_or_corrupt_bag_in_one_line(tmp_path, d
         ), result.stderr
 
 
+@pytest.mark.serial  # the player paces the bag on wall time (pytest.ini)
 def test_player_clock_remap_loop_and_recorded_qos(tmp_path, start_node, probe):
     from rclpy.serialization import serialize_message
     from rosgraph_msgs.msg import Clock

@@ -495,6 +495,7 @@ def test_malformed_commands_are_rejected_and_counted(start_node, probe):
     assert diag["commands_applied"] == "1"
 
 
+@pytest.mark.serial  # a free-running graph (pytest.ini)
 def test_the_graph_captures_through_a_lossy_jittery_link(tmp_path, domain_id):
     exe = find_executable("los_graph")
     run_dir = tmp_path / "run"
@@ -561,6 +562,7 @@ def run_graph(tmp_path, domain_id, *options: str) -> tuple[dict, str]:
     return json.loads((run_dir / "result.json").read_text()), out.stdout + out.stderr
 
 
+@pytest.mark.serial  # a free-running graph (pytest.ini)
 def test_the_graph_captures_with_one_sensor_silent_for_5_s(tmp_path, domain_id):
     """Case 1 on the whole graph: sensor_2 publishes nothing for 5 s of scenario time (10
     samples of 6.4); the observer fuses sensor_1 alone for them, says so, and the robot
@@ -575,6 +577,7 @@ def test_the_graph_captures_with_one_sensor_silent_for_5_s(tmp_path, domain_id):
     assert result["faults"]["silence"] == [["sensor_2", 5.0, 10.0]]
 
 
+@pytest.mark.serial  # a free-running graph (pytest.ini)
 def test_the_observer_killed_with_sigkill_mid_run_restarts_and_the_robot_still_captures(
     tmp_path, domain_id
 ):

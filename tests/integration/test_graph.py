@@ -36,6 +36,8 @@ from los_interfaces_py import scenario as scenarios
 from los_interfaces_py.bag import store
 from los_observer.simulation.offline import simulate
 
+pytestmark = pytest.mark.serial  # free-running on wall time (pytest.ini)
+
 
 def run_graph(tmp_path, domain_id, *args, timeout=240):
     exe = find_executable("los_graph")

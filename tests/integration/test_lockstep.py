@@ -37,6 +37,10 @@ from los_observer.simulation.offline import simulate
 DATA = Path(__file__).resolve().parents[1] / "data"
 THREE_SENSORS = DATA / "three_sensors_rates.yaml"
 PAPER = ["6.1ccw", "6.1cw", "6.2a", "6.2b", "6.3a", "6.3b", "6.4"]
+# A test not about processes runs each group's nodes in one group_host (fewer processes to
+# start; lockstep is exact either way): 6.4 and 6.2a at max rate, under load, killed and
+# restarted, and the trust tests keep one process per node.
+GROUP_HOST = ("--processes", "group")
 
 
 @pytest.mark.parametrize("name", ["6.4", "6.2a"])
@@ -60,19 +64,19 @@ def test_lockstep_at_max_rate_equals_the_offline_simulator(tmp_path, domain_id, 
 
 @pytest.mark.parametrize("name", [s for s in PAPER if s not in ("6.4", "6.2a")])
 def test_every_paper_scenario_is_exact_in_lockstep(tmp_path, domain_id, name):
-    out, result = run_lockstep(tmp_path, domain_id, name)
+    out, result = run_lockstep(tmp_path, domain_id, name, *GROUP_HOST)
     assert out.returncode == 0, out.stderr
     assert_equals_offline(result, scenarios.load(name))
 
 
 def test_three_sensors_at_different_rates_are_exact_in_lockstep(tmp_path, domain_id):
-    out, result = run_lockstep(tmp_path, domain_id, str(THREE_SENSORS))
+    out, result = run_lockstep(tmp_path, domain_id, str(THREE_SENSORS), *GROUP_HOST)
     assert out.returncode == 0, out.stderr
     assert_equals_offline(result, scenarios.load(str(THREE_SENSORS)))
 
 
 def test_two_groups_under_one_lockstep_clock_are_each_exact(tmp_path, domain_id):
-    out, result = run_lockstep(tmp_path, domain_id, "6.4", "--groups", "2")
+    out, result = run_lockstep(tmp_path, domain_id, "6.4", "--groups", "2", *GROUP_HOST)
     assert out.returncode == 0, out.stderr
     for group in ("g1", "g2"):
         assert_equals_offline(
@@ -106,6 +110,7 @@ def sim_time_probe(probe) -> dict:
     return seen
 
 
+@pytest.mark.serial  # it loads both cores itself and times a 2 s stop (pytest.ini)
 @pytest.mark.parametrize("name", ["6.4", "6.2a"])
 def test_lockstep_is_exact_with_busy_cores_and_a_node_stopped_for_2_s(
     tmp_path, domain_id, probe, name
@@ -155,8 +160,10 @@ def test_lockstep_is_exact_with_busy_cores_and_a_node_stopped_for_2_s(
 
 
 # --------------------------------------------------------------------------- restart, leave
-def test_lockstep_observer_killed_at_15_s_and_restarted_captures_within_2_s(tmp_path, domain_id):
-    out, result = run_lockstep(tmp_path, domain_id, "6.4", "--kill-observer-at", "15")
+def test_lockstep_observer_killed_at_15_s_and_restarted_captures_within_2_s(
+    observer_killed_at_15_s,
+):
+    out, result, _ = observer_killed_at_15_s  # recorded: test_trust reads the bag
     assert out.returncode == 0, out.stderr
     offline = simulate(scenarios.load("6.4"), with_centralised=False)
     print(f"graph {result['capture_time']:.2f} s, uninterrupted {offline.capture_time:.2f} s")
@@ -259,6 +266,7 @@ def test_faults_keep_their_meaning_in_lockstep(tmp_path, domain_id):
         "0.5",
         "--link-seed",
         "3",
+        *GROUP_HOST,
     )
     assert out.returncode == 0, out.stderr
     assert result["sensors"]["sensor_2"]["silenced"] == "10"

@@ -38,6 +38,7 @@ def recorded(bag: Path, topic: str, cls):
     return [deserialize_message(m.data, cls) for m in store.read_messages(bag, [topic])]
 
 
+@pytest.mark.serial  # the player paces the bag on wall time (pytest.ini)
 @pytest.mark.parametrize("scenario_bag, rate", [("paper_6_4", 10.0), ("paper_6_2a", 4.0)])
 def test_replayed_detections_reproduce_the_recorded_estimates_and_commands(
     scenario_bag, rate, tmp_path, start_node, probe

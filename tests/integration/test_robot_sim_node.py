@@ -67,6 +67,7 @@ def check_grid(stamps: list[int]) -> None:
 
 
 # --------------------------------------------------------------------------- wall time
+@pytest.mark.serial  # on wall time (pytest.ini)
 def test_wall_time_past_command_starts_motion_on_the_grid(start_node, probe):
     speed, heading, start = 2.0, 0.5, (1.0, -1.0)
     node = start_node(

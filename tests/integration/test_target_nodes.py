@@ -111,6 +111,7 @@ def assert_clean_exit(node) -> None:
 
 
 # --------------------------------------------------------------------------- (a) sim_clock
+@pytest.mark.serial  # sim_clock paced on wall time (pytest.ini)
 def test_sim_clock_runs_ten_times_faster_than_wall_time_monotonically(start_node, probe):
     node = start_node("sim_clock", ["-p", "rate_factor:=10.0", "-p", "step:=0.02"])
     diagnostics = diagnostics_of(probe, "sim_clock")
@@ -151,6 +152,7 @@ def test_sim_clock_runs_ten_times_faster_than_wall_time_monotonically(start_node
     assert_clean_exit(node)
 
 
+@pytest.mark.serial  # sim_clock paced on wall time (pytest.ini)
 @pytest.mark.parametrize("catch_up", [False, True])
 def test_sim_clock_after_a_stall_slips_one_step_or_catches_up(start_node, probe, catch_up):
     """The process stopped for 0.5 s of wall time (SIGSTOP; 5 s of sim time at x10, 50 steps):
@@ -204,6 +206,7 @@ def test_sim_clock_after_a_stall_slips_one_step_or_catches_up(start_node, probe,
     assert_clean_exit(node)
 
 
+@pytest.mark.serial  # sim_clock paced on wall time (pytest.ini)
 def test_sim_clock_waits_for_subscribers_then_starts(start_node, probe):
     node = start_node(
         "sim_clock",
@@ -245,6 +248,7 @@ def test_sim_clock_waits_for_subscribers_then_starts(start_node, probe):
     assert_clean_exit(node)
 
 
+@pytest.mark.serial  # sim_clock paced on wall time (pytest.ini)
 def test_sim_clock_waits_for_its_start_service(start_node, probe):
     """With wait_for_start the time stays at start_time, whatever subscribes to /clock, until
     ~/start is called (what los_graph does once every data path is matched)."""
@@ -273,6 +277,7 @@ def test_sim_clock_waits_for_its_start_service(start_node, probe):
     assert_clean_exit(node)
 
 
+@pytest.mark.serial  # sim_clock paced on wall time (pytest.ini)
 def test_sim_clock_holds_at_end_time(start_node, probe):
     node = start_node(
         "sim_clock",

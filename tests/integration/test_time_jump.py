@@ -87,16 +87,23 @@ class Graph:
         for status in msg.status:
             self.diagnostics[status.name.lstrip("/")] = {kv.key: kv.value for kv in status.values}
 
-    def run_clock(self, until_ns: int, more=lambda: False, limit_ns: int = 0) -> None:
+    def run_clock(self, until_ns: int, more=lambda: False, limit_ns: int = 0) -> int:
         """/clock from 0 to ``until_ns`` in STEP_NS steps, one step per STEP_WALL of wall time,
-        and on while ``more()``, up to ``limit_ns``."""
-        now = 0
+        and on while ``more()``, up to ``limit_ns``; returns the last time published."""
+        now, last = 0, 0
         while now <= until_ns or (more() and now <= limit_ns):
             self.clock.publish(clock_message(now))
-            now += STEP_NS
+            now, last = now + STEP_NS, now
             deadline = time.monotonic() + STEP_WALL
             while time.monotonic() < deadline:
                 self.probe.executor.spin_once(timeout_sec=0.005)
+        return last
+
+    def second_run_has_arrived(self) -> bool:
+        """The second run's truths, detections (on stamps of the first run's) and estimates are
+        in: on a loaded machine they arrive later in wall time than the clock's steps."""
+        common = set(self.detections[0]) & set(self.detections[1])
+        return len(self.target[1]) >= 10 and len(common) >= 5 and self.estimates[1] > 0
 
     def wait(self, condition, timeout: float, what: str) -> None:
         """probe.wait_for, and on a time-out what the graph has shown so far."""
@@ -114,6 +121,7 @@ class Graph:
         return {name: self.diagnostics.get(name, {}).get("time_resets") for name in NODES}
 
 
+@pytest.mark.serial  # the probe paces /clock on wall time (pytest.ini)
 def test_every_node_resets_on_a_backward_time_jump_and_starts_over(start_node, probe, tmp_path):
     params_file = tmp_path / "graph.yaml"
     params_file.write_text(params.parameters_yaml(params.node_parameters(SCENARIO)))
@@ -157,12 +165,12 @@ def test_every_node_resets_on_a_backward_time_jump_and_starts_over(start_node, p
         "the first run's estimates and every node's diagnostics",
     )
 
-    graph.run = 1  # the sim clock restarts at 0
-    graph.run_clock(RUN_NS)
+    graph.run = 1  # the sim clock restarts at 0; on, as the first run, until its data are in
+    last = graph.run_clock(RUN_NS, lambda: not graph.second_run_has_arrived(), 3 * RUN_NS)
     graph.wait(
         lambda: (
             all(v == "1" for v in graph.resets().values())
-            or graph.clock.publish(clock_message(RUN_NS))
+            or graph.clock.publish(clock_message(last))
         ),
         15.0,
         "every node's reset in its diagnostics",

@@ -184,18 +184,18 @@ def recorded_states(bag: Path, topic: str) -> dict[int, tuple[np.ndarray, np.nda
     return out
 
 
-def test_a_restarted_observer_resumes_its_tracks_within_3_sigma(tmp_path, domain_id):
+def test_a_restarted_observer_resumes_its_tracks_within_3_sigma(observer_killed_at_15_s):
     """SIGKILL at t = 15 s and restart (lockstep): the new observer resumes from the checkpoint
     the old one wrote; its first estimates of target and robot are within 3 sigma of the truth
     on every state component, with a velocity covariance that is not a one-point start's, and
     the capture is at the uninterrupted run's time (cost printed)."""
-    out, result = run_lockstep(tmp_path, domain_id, "6.4", "--kill-observer-at", "15", record=True)
+    out, result, run_dir = observer_killed_at_15_s  # shared with test_lockstep
     assert out.returncode == 0, out.stderr
     observer = result["observer"]
     assert observer["resumed_from_checkpoint"] == "true", observer["checkpoint_refused"]
     scenario = scenarios.load("6.4")
     first = seconds_to_ns(float(observer["checkpoint_t"]) + float(observer["checkpoint_age"]))
-    bag = tmp_path / "run" / "bag"
+    bag = run_dir / "bag"
     v_std = scenario.estimation.initial_velocity_std
     for estimate, truth in (
         ("observer/target", "target/truth"),

@@ -201,25 +201,27 @@ def test_the_estimator_option_chooses_the_estimator(estimator, label, tmp_path):
     assert case["estimator"].startswith(label) and label.startswith(rule)
 
 
-def test_a_hard_case_as_filed_gets_the_default_estimator_and_paper_gets_the_papers(tmp_path):
-    for estimator, rule in (("file", "matrix"), ("paper", "scalar")):
-        out = tmp_path / estimator
-        done = run(
-            "hard_long_delay",
-            "--runs",
-            "2",
-            "--delays",
-            "0",
-            "--estimator",
-            estimator,
-            "--out",
-            out,
-            "--no-plots",
-            cwd=tmp_path,
-        )
-        assert done.returncode == 0, done.stderr
-        data = json.loads((out / "evaluation.json").read_text())
-        assert list(data["estimation"]["hard_long_delay"]) == [rule]
+@pytest.mark.parametrize("estimator, rule", [("file", "matrix"), ("paper", "scalar")])
+def test_a_hard_case_as_filed_gets_the_default_estimator_and_paper_gets_the_papers(
+    estimator, rule, tmp_path
+):
+    out = tmp_path / estimator
+    done = run(
+        "hard_long_delay",
+        "--runs",
+        "2",
+        "--delays",
+        "0",
+        "--estimator",
+        estimator,
+        "--out",
+        out,
+        "--no-plots",
+        cwd=tmp_path,
+    )
+    assert done.returncode == 0, done.stderr
+    data = json.loads((out / "evaluation.json").read_text())
+    assert list(data["estimation"]["hard_long_delay"]) == [rule]
 
 
 def test_plots_are_linked_from_the_markdown_wherever_it_is_written(tmp_path):
