@@ -1,7 +1,8 @@
 """Target motion models. Each gives position, velocity and heading at any time t >= 0.
 
 To add your own model, subclass :class:`TargetMotion`, implement ``state(t)``, and register
-it in ``MOTION_MODELS`` (and the rows of its parameters in ``los_interfaces_py.scenario.MOTION_SETTINGS``).
+it in ``MOTION_MODELS`` (and the rows of its parameters in
+``los_interfaces_py.scenario.MOTION_SETTINGS``).
 """
 
 from __future__ import annotations
