@@ -461,8 +461,6 @@ class Scenario:
         return self.with_estimation(preset="default")
 
 
-#: The estimator choices of a scenario file that does not choose (``preset("default")``).
-DEFAULT_ESTIMATOR: dict[str, Any] = preset("default")
 #: The sensors' health monitor (observer/core/health.py), on by default: a sensor is left out of
 #: the fusion when the mean normalised innovation of its last HEALTH_WINDOW reports exceeds the
 #: chi2(2 W) / W quantile at HEALTH_PROBABILITY, and taken back at or below the quantile at
@@ -476,14 +474,22 @@ MAX_HEALTH_WINDOW: int = row(EstimationSpec, "health_window").high  # type: igno
 DEFAULT_COMPENSATION: str = row(EstimationSpec, "delay_compensation").default
 
 
+def health_problem(estimation: EstimationSpec) -> str | None:
+    """The rule across two rows: the recovery quantile must lie below the exclusion one (the
+    hysteresis); the problem, naming the key, or None. The loader and the observer node both
+    apply it."""
+    if estimation.health_recovery_probability < estimation.health_probability:
+        return None
+    return (
+        f"health_recovery_probability: must be below health_probability = "
+        f"{estimation.health_probability!r}, got {estimation.health_recovery_probability!r}"
+    )
+
+
 def _check_health(estimation: EstimationSpec) -> None:
-    """The recovery quantile must lie below the exclusion one (the hysteresis)."""
-    if not estimation.health_recovery_probability < estimation.health_probability:
-        raise ScenarioError(
-            f"estimation.health_recovery_probability: must be below "
-            f"health_probability = {estimation.health_probability!r}, got "
-            f"{estimation.health_recovery_probability!r}"
-        )
+    problem = health_problem(estimation)
+    if problem:
+        raise ScenarioError(f"estimation.{problem}")
 
 
 # --------------------------------------------------------------------------- loading

@@ -299,14 +299,15 @@ def table(settings: Iterable[Setting]) -> str:
         if s.default_text:
             default = s.default_text
         else:
-            default = "required" if s.required else _default_text(s.default)
+            default = "required" if s.required else default_text(s.default)
         kind = s.kind + (" or none" if s.optional and s.default is None else "")
         text = s.description.replace("|", "\\|")
         lines.append(f"| `{s.name}` | {kind} | {default} | {s.range_text()} | {s.unit} | {text} |")
     return "\n".join(lines) + "\n"
 
 
-def _default_text(value: Any) -> str:
+def default_text(value: Any) -> str:
+    """A default as the tables show it: `0.1`, `true`, `[0.0, 0.0]`, none."""
     if value is None:
         return "none"
     if value == "":

@@ -12,12 +12,11 @@ import sys
 from collections.abc import Iterable, Sequence
 from dataclasses import replace
 from pathlib import Path
-from typing import Any
 
 from los_interfaces_py import allowed_publishers, params, player_node, recorder_node, ros_params
 from los_interfaces_py import scenario as sc
 from los_interfaces_py.ros_params import Param
-from los_interfaces_py.settings import Setting, rows, table
+from los_interfaces_py.settings import Setting, default_text, rows, table
 from los_observer.observer import node as observer_node
 from los_robot_sim import command_link_node, robot_sim_node
 from los_target_sim import range_sensor_node, sim_clock_node, target_sim_node
@@ -68,14 +67,8 @@ def _presets() -> str:
     ]
     for name in ("default", *sc.PRESETS):
         values = sc.preset(name)
-        lines.append(f"| `{name}` | " + " | ".join(_value(values[k]) for k in keys) + " |")
+        lines.append(f"| `{name}` | " + " | ".join(default_text(values[k]) for k in keys) + " |")
     return "\n".join(lines) + "\n"
-
-
-def _value(value: Any) -> str:
-    if isinstance(value, bool):
-        return f"`{str(value).lower()}`"
-    return f"`{value!r}`" if isinstance(value, float) else f"`{value}`"
 
 
 def _param_range(param: Param) -> str:
@@ -96,7 +89,9 @@ def param_table(parameters: Iterable[Param], origin: dict[str, str] | None = Non
     for p in parameters:
         text = p.description.replace("|", "\\|")
         key = f"`{origin[p.name]}`" if p.name in origin else ""
-        lines.append(f"| `{p.name}` | {_value(p.default)} | {_param_range(p)} | {text} | {key} |")
+        lines.append(
+            f"| `{p.name}` | {default_text(p.default)} | {_param_range(p)} | {text} | {key} |"
+        )
     return "\n".join(lines) + "\n"
 
 

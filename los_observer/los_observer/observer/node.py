@@ -59,7 +59,7 @@ from los_interfaces_py.ros_params import (
     run_node,
     scenario_parameters,
 )
-from los_interfaces_py.scenario import DelaySpec, EstimationSpec
+from los_interfaces_py.scenario import DelaySpec, EstimationSpec, health_problem
 from los_interfaces_py.timebase import sample_period_ns, seconds_to_ns
 from los_observer.observer.core.coasting import Coasting
 from los_observer.observer.core.config import ObserverConfig
@@ -138,12 +138,9 @@ def declare_observer_parameters(node: Node) -> tuple[dict[str, Any], ObserverCon
     specs = declare_sensors(node, p["sensors"], p["sample_time"])
     spec = {path: scenario_row(path).from_ros(p[name]) for name, path in OBSERVER_FROM_SCENARIO}
     estimation = EstimationSpec(**{key: spec[f"estimation.{key}"] for key in ESTIMATOR_KEYS})
-    if not estimation.health_recovery_probability < estimation.health_probability:
-        raise ParameterError(
-            f"health_recovery_probability: must be below health_probability "
-            f"= {estimation.health_probability!r}, got "
-            f"{estimation.health_recovery_probability!r}"
-        )
+    problem = health_problem(estimation)
+    if problem:
+        raise ParameterError(problem)
     config = ObserverConfig.from_sensors(
         specs,
         estimation,
