@@ -81,6 +81,9 @@ def bare(domain_id, tmp_path):
         process.stop()
 
 
+# On wall time, its bag's content depends on discovery timing (the recorder matched and took
+# the target's truths before it stopped): beside another graph's load the bag once held none.
+@pytest.mark.serial
 def test_every_node_started_bare_publishes_on_its_defaults(bare, probe, tmp_path):
     heard: dict[str, int] = {exe: 0 for exe in BARE}
     qos = QoSProfile(depth=10)
