@@ -56,7 +56,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 from rclpy.type_support import check_is_valid_msg_type
 
-from los_interfaces_py import params, timebase
+from los_interfaces_py import dds_profile, params, timebase
 from los_interfaces_py.publisher_gid import GidExecutor
 from los_interfaces_py.scenario import SensorSpec
 from los_interfaces_py.settings import Setting, rows
@@ -433,7 +433,9 @@ def report_matching_while_held(node: Node, diagnostics_pub) -> None:
 def init_rclpy(args: list[str] | None, prog: str, install_signal_handlers: bool = True) -> bool:
     """``rclpy.init(args=args)``; False, after one line on stderr naming the problem, when rcl
     rejects the command line (a malformed ``--params-file`` or ``--ros-args``). rcl itself has
-    then already logged ``[ERROR] [...] [rcl]: Failed to parse global arguments``."""
+    then already logged ``[ERROR] [...] [rcl]: Failed to parse global arguments``. The
+    project's Fast DDS profile applies unless the user has one (``dds_profile``)."""
+    dds_profile.use_project_profile()
     try:
         rclpy.init(
             args=args,

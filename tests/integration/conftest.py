@@ -68,6 +68,12 @@ def domain_id() -> int:
     return next_domain_id()
 
 
+@pytest.fixture(scope="module")
+def module_domain_id() -> int:
+    """A fresh ROS_DOMAIN_ID for a module-scoped fixture's processes."""
+    return next_domain_id()
+
+
 @pytest.fixture(scope="session")
 def observer_killed_at_15_s(tmp_path_factory):
     """One lockstep run of 6.4, recorded, whose observer the launcher kills (SIGKILL) at 15 s

@@ -2,10 +2,12 @@
 malformed params file, a malformed scenario file, an invalid option value or a missing bag,
 exits non-zero with one line on stderr naming what is wrong, and never with a traceback.
 
-Each case starts the installed executable as its own process (its own session, so that a
-hang is killed with everything it started) in the test's ROS domain with discovery on the
-local host. No case should get as far as starting a node's spin or a graph: each one is
-rejected while the command line, the parameters or the scenario are read.
+Each node case starts the installed executable as its own process (its own session, so that
+a hang is killed with everything it started) in the test's ROS domain with discovery on the
+local host; the command-line cases of each CLI run in one process of their own
+(``entry_points.run_cases``, the console script's entry point called once per case). No case
+should get as far as starting a node's spin or a graph: each one is rejected while the command
+line, the parameters or the scenario are read.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ import subprocess
 from pathlib import Path
 
 import pytest
+from entry_points import Case, run_cases
 from support import find_executable, ros_env
 
 WORKSPACE = Path(__file__).resolve().parents[2]
@@ -270,19 +273,41 @@ def scenario_args(exe: str, path: Path, out: Path) -> list[str]:
     return ["--scenario", str(path)]
 
 
+@pytest.fixture(scope="module")
+def rejected(tmp_path_factory, module_domain_id):
+    """Every case of the two CLI sweeps below, by (exe, id): (its folder, its Outcome). Each
+    executable's cases run in one process of their own (``entry_points.run_cases``: about a
+    second of imports each instead of one per case); every case in a folder of its own."""
+    cases: dict[str, list[tuple[str, Case]]] = {}
+    for kind, text, _ in MALFORMED_SCENARIOS:
+        for exe in SCENARIO_CLIS:
+            folder = tmp_path_factory.mktemp(f"{exe}-{kind}")
+            path = folder / f"{kind}.yaml"
+            path.write_text(text())
+            args = scenario_args(exe, path, folder / "out")
+            cases.setdefault(exe, []).append((kind, Case(args, folder)))
+    for case_id, exe, args, _ in INVALID_OPTIONS:
+        cases.setdefault(exe, []).append((case_id, Case(args, tmp_path_factory.mktemp(case_id))))
+    env = ros_env(module_domain_id)
+    env["PATH"] = os.pathsep.join([str(VENV_BIN), env.get("PATH", "")])
+    outcomes = {}
+    for exe, named in cases.items():
+        done = run_cases(exe, [case for _, case in named], env)
+        outcomes.update({(exe, name): (case.cwd, o) for (name, case), o in zip(named, done)})
+    return outcomes
+
+
 @pytest.mark.parametrize(
-    "kind, text, names", MALFORMED_SCENARIOS, ids=[row[0] for row in MALFORMED_SCENARIOS]
+    "kind, names",
+    [(kind, names) for kind, _, names in MALFORMED_SCENARIOS],
+    ids=[row[0] for row in MALFORMED_SCENARIOS],
 )
 @pytest.mark.parametrize("exe", SCENARIO_CLIS)
-def test_cli_with_a_malformed_scenario_exits_2_naming_the_file_and_key(
-    exe, kind, text, names, domain_id, tmp_path
-):
-    path = tmp_path / f"{kind}.yaml"
-    path.write_text(text())
-    out = tmp_path / "out"
-    code, lines, err = run(exe, scenario_args(exe, path, out), domain_id, tmp_path)
-    assert_one_line(code, lines, err, exe, f"scenario {path}", *names, status=2)
-    assert not out.exists()  # nothing was started or written
+def test_cli_with_a_malformed_scenario_exits_2_naming_the_file_and_key(exe, kind, names, rejected):
+    folder, done = rejected[(exe, kind)]
+    path = folder / f"{kind}.yaml"
+    assert_one_line(done.status, done.lines, done.err, exe, f"scenario {path}", *names, status=2)
+    assert not (folder / "out").exists()  # nothing was started or written
 
 
 # ------------------------------------------------------------------- CLIs: an invalid option value
@@ -335,20 +360,18 @@ INVALID_OPTIONS = [
 
 
 @pytest.mark.parametrize(
-    "exe, args, name",
-    [row[1:] for row in INVALID_OPTIONS],
-    ids=[row[0] for row in INVALID_OPTIONS],
+    "case_id, exe, args, name", INVALID_OPTIONS, ids=[row[0] for row in INVALID_OPTIONS]
 )
-def test_cli_with_an_invalid_option_exits_non_zero(exe, args, name, domain_id, tmp_path):
-    code, lines, err = run(exe, args, domain_id, tmp_path)
+def test_cli_with_an_invalid_option_exits_non_zero(case_id, exe, args, name, rejected):
+    folder, done = rejected[(exe, case_id)]
     if name is None:  # argparse: usage lines and "<prog>: error: argument ...", status 2
-        assert code == 2 and "Traceback" not in err, err
-        assert "error: argument" in lines[-1], err
+        assert done.status == 2 and "Traceback" not in done.err, done.err
+        assert "error: argument" in done.lines[-1], done.err
     else:
         # los_bag play runs the player's main, which names itself "player"
         prog = "player" if args[0] == "play" else exe
-        assert_one_line(code, lines, err, prog, name, status=2)
-    assert not list(tmp_path.iterdir())  # no bag, run folder or plot
+        assert_one_line(done.status, done.lines, done.err, prog, name, status=2)
+    assert not list(folder.iterdir())  # no bag, run folder or plot
 
 
 # --------------------------------------------------------------------------- a missing bag

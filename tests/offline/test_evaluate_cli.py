@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 import yaml
+from entry_points import Case, run_cases
 from support import find_executable
 
 from los_interfaces_py import scenario as scenarios
@@ -340,37 +341,53 @@ BAD_INPUT = [  # (id, args, what the one line names)
     ("speed-workers", ["--speed-workers", "0"], "--speed-workers"),
     ("speed-only-scenario", ["6.4", "--speed-only"], "--speed-only"),
 ]
+WRONG_KIND = [("--out", "file"), ("--markdown", "folder")]
 
 
-@pytest.mark.parametrize(
-    "args, names", [row[1:] for row in BAD_INPUT], ids=[row[0] for row in BAD_INPUT]
-)
-def test_bad_input_exits_2_with_one_line(args, names, tmp_path):
-    done = run(*args, "--out", tmp_path / "out", cwd=tmp_path)
-    lines = done.stderr.strip().splitlines()
-    assert done.returncode == 2 and len(lines) == 1, done.stderr
-    assert lines[0].startswith("los_evaluate: error: ") and names in lines[0], lines[0]
-    assert list(tmp_path.iterdir()) == []
-
-
-def test_a_bad_scenario_file_exits_2_naming_the_file_and_key(tmp_path):
-    bad = tmp_path / "bad.yaml"
+@pytest.fixture(scope="module")
+def rejected(tmp_path_factory):
+    """The refused command lines below, by id: (the case's folder, its Outcome); all in one
+    process (``entry_points.run_cases``), each case in a folder of its own."""
+    cases = {}
+    for case_id, args, _ in BAD_INPUT:
+        folder = tmp_path_factory.mktemp(case_id)
+        cases[case_id] = Case([*args, "--out", str(folder / "out")], folder)
+    folder = tmp_path_factory.mktemp("bad-file")
+    bad = folder / "bad.yaml"
     bad.write_text(
         scenarios.bundled_path("6.4").read_text().replace("sample_time: 0.5", "sample_time: -0.5")
     )
-    done = run("6.4", bad, "--out", tmp_path / "out", cwd=tmp_path)
-    lines = done.stderr.strip().splitlines()
-    assert done.returncode == 2 and len(lines) == 1, done.stderr
-    assert f"scenario {bad}" in lines[0] and "sample_time" in lines[0]
-    assert not (tmp_path / "out").exists()
+    cases["bad-file"] = Case(["6.4", str(bad), "--out", str(folder / "out")], folder)
+    for option, make in WRONG_KIND:
+        folder = tmp_path_factory.mktemp(option.strip("-"))
+        path = folder / "taken"
+        path.mkdir() if make == "folder" else path.write_text("x")
+        extra = ["--out", str(folder / "out")] if option == "--markdown" else []
+        cases[option] = Case(["6.4", option, str(path), *extra], folder)
+    done = run_cases("los_evaluate", list(cases.values()))
+    return {key: (case.cwd, outcome) for (key, case), outcome in zip(cases.items(), done)}
 
 
-@pytest.mark.parametrize("option, make", [("--out", "file"), ("--markdown", "folder")])
-def test_an_output_path_of_the_wrong_kind_exits_2(option, make, tmp_path):
-    path = tmp_path / "taken"
-    path.mkdir() if make == "folder" else path.write_text("x")
-    args = [option, path] + (["--out", tmp_path / "out"] if option == "--markdown" else [])
-    done = run("6.4", *args, cwd=tmp_path)
-    lines = done.stderr.strip().splitlines()
-    assert done.returncode == 2 and len(lines) == 1 and option in lines[0], done.stderr
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["taken"]
+@pytest.mark.parametrize(
+    "case_id, names", [(r[0], r[2]) for r in BAD_INPUT], ids=[r[0] for r in BAD_INPUT]
+)
+def test_bad_input_exits_2_with_one_line(case_id, names, rejected):
+    folder, done = rejected[case_id]
+    assert done.status == 2 and len(done.lines) == 1, done.err
+    line = done.lines[0]
+    assert line.startswith("los_evaluate: error: ") and names in line, line
+    assert list(folder.iterdir()) == []
+
+
+def test_a_bad_scenario_file_exits_2_naming_the_file_and_key(rejected):
+    folder, done = rejected["bad-file"]
+    assert done.status == 2 and len(done.lines) == 1, done.err
+    assert f"scenario {folder / 'bad.yaml'}" in done.lines[0] and "sample_time" in done.lines[0]
+    assert not (folder / "out").exists()
+
+
+@pytest.mark.parametrize("option, make", WRONG_KIND)
+def test_an_output_path_of_the_wrong_kind_exits_2(option, make, rejected):
+    folder, done = rejected[option]
+    assert done.status == 2 and len(done.lines) == 1 and option in done.lines[0], done.err
+    assert sorted(p.name for p in folder.iterdir()) == ["taken"]

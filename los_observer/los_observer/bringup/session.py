@@ -18,8 +18,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+from los_interfaces_py import dds_profile, shm_cleanup, topics
 from los_interfaces_py import params as node_params
-from los_interfaces_py import shm_cleanup, topics
 from los_interfaces_py.allow_list import qualify
 from los_observer.bringup.plan import MONITOR_NODE, RECORDER_NODE, LaunchPlan
 from los_observer.bringup.processes import Graph, LaunchError
@@ -90,6 +90,7 @@ def open_session(plan: LaunchPlan) -> Session:
     """Set the launcher's environment, clear stale Fast DDS segments, start rclpy and one
     monitor per group. No node process runs yet (start_processes)."""
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = plan.env["ROS_AUTOMATIC_DISCOVERY_RANGE"]
+    dds_profile.use_project_profile()  # the nodes set it themselves (ros_params.init_rclpy)
     stale = shm_cleanup.remove_stale_segments()
     if stale:
         print(

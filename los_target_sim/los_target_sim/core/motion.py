@@ -14,7 +14,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.integrate import quad
 
 from los_interfaces_py.measurement import wrap_angle
 from los_interfaces_py.scenario import MotionSpec
@@ -166,6 +165,11 @@ class TimeVaryingHeadingMotion(TargetMotion):
         )
 
     def _displacement(self, t0: float, t1: float) -> tuple[float, float]:
+        # Imported here, not at the top: scipy.integrate takes 0.6 s to import, and every
+        # target_sim and range_sensor process (which import this module) paid it at start,
+        # also for the motions that never integrate.
+        from scipy.integrate import quad
+
         dx, _ = quad(
             lambda s: self.speed * math.cos(self.heading(s)), t0, t1, epsabs=1e-11, epsrel=1e-11
         )
