@@ -89,7 +89,10 @@ def test_graph_6_4_with_predictor_reproduces_offline_and_commands_arrive_on_time
         # late); most arrive before it and wait, one the machine held back may arrive at its
         # stamp's very instant (on time, seen under load: 47 early of 49): each acts at its
         # stamp's tick (age 0), and the graph computes what the offline simulator computes.
-        assert 0 < int(robot["commands_early"]) <= int(robot["commands_applied"])
+        # An early command still waiting for its stamp when the graph stops is pending, not
+        # applied (seen: 50 early, 49 applied, 1 pending).
+        early, applied = int(robot["commands_early"]), int(robot["commands_applied"])
+        assert 0 < early <= applied + int(robot["commands_pending"])
         assert float(robot["max_command_age_ms"]) == pytest.approx(0.0, abs=1e-6)
         assert int(robot["commands_superseded"]) == 0
         assert_matches_offline(result, offline, scenario.sample_time)

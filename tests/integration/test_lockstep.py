@@ -2,7 +2,8 @@
 capture time, the miss distance, the LOS deviation and the target RMSE to every digit
 ``los_graph`` and ``los_offline_sim`` print (and to 1e-9),
 whatever the machine does: at ``--rate max``, with two busy loops on the cores, with a node
-stopped (SIGSTOP) for 2 s mid-run. n = 0 included: a command computed from the sample at t_k
+stopped (SIGSTOP) for 2 s mid-run (6.2a runs only so: the test under load checks all the test
+without it would). n = 0 included: a command computed from the sample at t_k
 acts from t_k (6.2a captures at the offline 40.90 s; the free-running graph's one-sample hold
 gave 41.10 s).
 
@@ -43,22 +44,19 @@ PAPER = ["6.1ccw", "6.1cw", "6.2a", "6.2b", "6.3a", "6.3b", "6.4"]
 GROUP_HOST = ("--processes", "group")
 
 
-@pytest.mark.parametrize("name", ["6.4", "6.2a"])
-def test_lockstep_at_max_rate_equals_the_offline_simulator(tmp_path, domain_id, name):
-    out, result = run_lockstep(tmp_path, domain_id, name, record=name == "6.4")
+def test_lockstep_at_max_rate_equals_the_offline_simulator_and_its_bag(tmp_path, domain_id):
+    """6.4, recorded (6.2a at max rate: under load, below)."""
+    out, result = run_lockstep(tmp_path, domain_id, "6.4", record=True)
     assert out.returncode == 0, out.stderr
-    assert_equals_offline(result, scenarios.load(name))
-    if name == "6.4":  # recorded: the bag's report gives the same numbers, no command lost
-        from los_interfaces_py.bag import store
+    assert_equals_offline(result, scenarios.load("6.4"))
+    from los_interfaces_py.bag import store
 
-        report = json.loads((tmp_path / "run" / "report.json").read_text())
-        assert report["capture_time"] == result["capture_time"]
-        assert report["target_rmse"] == pytest.approx(result["target_rmse"], rel=1e-12)
-        counts = {t.name: t.count for t in store.info(tmp_path / "run" / "bag").topics}
-        assert counts["/observer/cmd"] == counts["/robot/cmd"] > 0  # the drain released all
-    if name == "6.2a":  # n = 0: each command acts at its own sample, as offline
-        assert f"{result['capture_time']:.2f}" == "40.90"
-        assert result["robot"]["max_command_age_ms"] == "0.000"
+    # the bag's report gives the same numbers, no command lost
+    report = json.loads((tmp_path / "run" / "report.json").read_text())
+    assert report["capture_time"] == result["capture_time"]
+    assert report["target_rmse"] == pytest.approx(result["target_rmse"], rel=1e-12)
+    counts = {t.name: t.count for t in store.info(tmp_path / "run" / "bag").topics}
+    assert counts["/observer/cmd"] == counts["/robot/cmd"] > 0  # the drain released all
     print(f"achieved rate x{float(result['clock']['achieved_rate_factor']):.2f}")
 
 
@@ -152,6 +150,9 @@ def test_lockstep_is_exact_with_busy_cores_and_a_node_stopped_for_2_s(
     assert graph.returncode == 0, err
     result = read_result(run_dir, out + err)
     assert_equals_offline(result, scenarios.load(name))
+    if name == "6.2a":  # n = 0: each command acts at its own sample, as offline
+        assert f"{result['capture_time']:.2f}" == "40.90"
+        assert result["robot"]["max_command_age_ms"] == "0.000"
     # The clock named the node that held it and for how long.
     held = [
         line for line in (run_dir / "sim_clock.log").read_text().splitlines() if "held at" in line

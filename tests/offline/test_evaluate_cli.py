@@ -44,9 +44,11 @@ def table(markdown: str, title: str) -> list[list[str]]:
 
 
 def own_file(tmp_path: Path) -> Path:
-    """6.4 as a user's file of another name (estimation: the file's, the paper's)."""
+    """6.4 as a user's file of another name (estimation: the file's, the paper's) and a
+    duration of 40 s instead of 300 s: it captures at about 24 s, and the runs that do not
+    capture (the delay without the predictor) end at 40 s."""
     raw = yaml.safe_load(scenarios.bundled_path("6.4").read_text())
-    raw["name"] = "my_6_4"
+    raw["name"], raw["duration"] = "my_6_4", 40.0
     path = tmp_path / "my.yaml"
     path.write_text(yaml.safe_dump(raw))
     return path
@@ -174,73 +176,109 @@ def test_each_table_has_the_command_and_the_machine_above_it(two_scenarios_two_r
         assert after.startswith("`.venv/bin/los_evaluate 6.4 ") and " UTC; " in after
 
 
-@pytest.mark.parametrize(
-    "estimator, label",
-    [
-        ("file", "scalar fusion, ncv target, ncv robot, no gate, no health monitor, full"),
-        ("paper", "scalar fusion, ncv target, ncv robot, no gate, no health monitor, full"),
-        ("default", "matrix fusion, imm target, commanded robot, gate 18.42, health window 20"),
-    ],
-)
-def test_the_estimator_option_chooses_the_estimator(estimator, label, tmp_path):
-    done = run(
-        "6.4",
-        "--runs",
-        "2",
-        "--delays",
-        "0",
-        "--estimator",
-        estimator,
-        "--out",
-        tmp_path / "out",
-        "--no-plots",
-        cwd=tmp_path,
+ESTIMATOR_LABELS = [
+    ("file", "scalar fusion, ncv target, ncv robot, no gate, no health monitor, full"),
+    ("paper", "scalar fusion, ncv target, ncv robot, no gate, no health monitor, full"),
+    ("default", "matrix fusion, imm target, commanded robot, gate 18.42, health window 20"),
+]
+HARD_CASE_RULES = [("file", "matrix"), ("paper", "scalar")]
+ONE_DELAY = ["--runs", "2", "--delays", "0"]
+
+
+@pytest.fixture(scope="module")
+def small_runs(tmp_path_factory):
+    """Short evaluations, by id: (the case's folder, its Outcome), all in one process
+    (``entry_points.run_cases``): each estimator on 6.4, hard_long_delay as filed and with the
+    paper's estimator, the plots beside a markdown file elsewhere, and a markdown file with
+    hand-written text around the marks."""
+    cases = {}
+    for estimator, _ in ESTIMATOR_LABELS:
+        folder = tmp_path_factory.mktemp(f"estimator-{estimator}")
+        cases[f"6.4-{estimator}"] = Case(
+            [
+                "6.4",
+                *ONE_DELAY,
+                "--estimator",
+                estimator,
+                "--out",
+                str(folder / "out"),
+                "--no-plots",
+            ],
+            folder,
+        )
+    for estimator, _ in HARD_CASE_RULES:
+        folder = tmp_path_factory.mktemp(f"hard-{estimator}")
+        cases[f"hard-{estimator}"] = Case(
+            [
+                "hard_long_delay",
+                *ONE_DELAY,
+                "--estimator",
+                estimator,
+                "--out",
+                str(folder / "out"),
+                "--no-plots",
+            ],
+            folder,
+        )
+    folder = tmp_path_factory.mktemp("plots")
+    cases["plots"] = Case(
+        [
+            "6.4",
+            "--runs",
+            "2",
+            "--delays",
+            "0",
+            "1",
+            "--out",
+            str(folder / "out"),
+            "--markdown",
+            str(folder / "docs" / "report.md"),
+        ],
+        folder,
     )
-    assert done.returncode == 0, done.stderr
-    data = json.loads((tmp_path / "out" / "evaluation.json").read_text())
+    folder = tmp_path_factory.mktemp("marks")
+    (folder / "doc.md").write_text(
+        f"# Hand-written\n\nkept\n\n{cli.BEGIN_MARK}\nold tables\n{cli.END_MARK}\n\nkept too\n"
+    )
+    cases["marks"] = Case(
+        [
+            "6.4",
+            *ONE_DELAY,
+            "--out",
+            str(folder / "out"),
+            "--markdown",
+            str(folder / "doc.md"),
+            "--no-plots",
+        ],
+        folder,
+    )
+    done = run_cases("los_evaluate", list(cases.values()))
+    return {key: (case.cwd, outcome) for (key, case), outcome in zip(cases.items(), done)}
+
+
+@pytest.mark.parametrize("estimator, label", ESTIMATOR_LABELS)
+def test_the_estimator_option_chooses_the_estimator(estimator, label, small_runs):
+    folder, done = small_runs[f"6.4-{estimator}"]
+    assert done.status == 0, done.err
+    data = json.loads((folder / "out" / "evaluation.json").read_text())
     ((rule, case),) = data["estimation"]["6.4"].items()
     assert case["estimator"].startswith(label) and label.startswith(rule)
 
 
-@pytest.mark.parametrize("estimator, rule", [("file", "matrix"), ("paper", "scalar")])
+@pytest.mark.parametrize("estimator, rule", HARD_CASE_RULES)
 def test_a_hard_case_as_filed_gets_the_default_estimator_and_paper_gets_the_papers(
-    estimator, rule, tmp_path
+    estimator, rule, small_runs
 ):
-    out = tmp_path / estimator
-    done = run(
-        "hard_long_delay",
-        "--runs",
-        "2",
-        "--delays",
-        "0",
-        "--estimator",
-        estimator,
-        "--out",
-        out,
-        "--no-plots",
-        cwd=tmp_path,
-    )
-    assert done.returncode == 0, done.stderr
-    data = json.loads((out / "evaluation.json").read_text())
+    folder, done = small_runs[f"hard-{estimator}"]
+    assert done.status == 0, done.err
+    data = json.loads((folder / "out" / "evaluation.json").read_text())
     assert list(data["estimation"]["hard_long_delay"]) == [rule]
 
 
-def test_plots_are_linked_from_the_markdown_wherever_it_is_written(tmp_path):
-    out, markdown = tmp_path / "out", tmp_path / "docs" / "report.md"
-    done = run(
-        "6.4",
-        "--runs",
-        "2",
-        "--delays",
-        "0",
-        "1",
-        "--out",
-        out,
-        "--markdown",
-        markdown,
-        cwd=tmp_path,
-    )
-    assert done.returncode == 0, done.stderr
+def test_plots_are_linked_from_the_markdown_wherever_it_is_written(small_runs):
+    folder, done = small_runs["plots"]
+    assert done.status == 0, done.err
+    out, markdown = folder / "out", folder / "docs" / "report.md"
     links = re.findall(r"!\[[^]]*\]\(([^)]+)\)", markdown.read_text())
     assert len(links) == 3  # RMSE, NEES, delay sweep
     for link in links:
@@ -249,26 +287,10 @@ def test_plots_are_linked_from_the_markdown_wherever_it_is_written(tmp_path):
     assert not (out / "evaluation.md").exists()
 
 
-def test_the_generated_text_replaces_only_what_stands_between_the_marks(tmp_path):
-    markdown = tmp_path / "doc.md"
-    markdown.write_text(
-        f"# Hand-written\n\nkept\n\n{cli.BEGIN_MARK}\nold tables\n{cli.END_MARK}\n\nkept too\n"
-    )
-    done = run(
-        "6.4",
-        "--runs",
-        "2",
-        "--delays",
-        "0",
-        "--out",
-        tmp_path / "out",
-        "--markdown",
-        markdown,
-        "--no-plots",
-        cwd=tmp_path,
-    )
-    assert done.returncode == 0, done.stderr
-    text = markdown.read_text()
+def test_the_generated_text_replaces_only_what_stands_between_the_marks(small_runs):
+    folder, done = small_runs["marks"]
+    assert done.status == 0, done.err
+    text = (folder / "doc.md").read_text()
     assert text.startswith("# Hand-written\n\nkept\n\n") and text.endswith("\nkept too\n")
     assert "old tables" not in text and "### Goals" in text
     assert cli.splice("no marks", "new") == "new"

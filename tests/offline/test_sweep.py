@@ -9,6 +9,7 @@ import sys
 
 import numpy as np
 import pytest
+from entry_points import Case, run_cases
 from support import find_executable
 
 from los_interfaces_py import scenario as scenarios
@@ -142,12 +143,20 @@ BAD_INPUT = [  # (id, args, what the one line names)
 ]
 
 
+@pytest.fixture(scope="module")
+def rejected(tmp_path_factory):
+    """Each BAD_INPUT case by id: (its folder, its Outcome), all in one process
+    (``entry_points.run_cases``)."""
+    cases = {row[0]: Case(row[1], tmp_path_factory.mktemp(row[0])) for row in BAD_INPUT}
+    done = run_cases("los_sweep", list(cases.values()))
+    return {key: (case.cwd, outcome) for (key, case), outcome in zip(cases.items(), done)}
+
+
 @pytest.mark.parametrize(
-    "args, names", [row[1:] for row in BAD_INPUT], ids=[row[0] for row in BAD_INPUT]
+    "case_id, names", [(row[0], row[2]) for row in BAD_INPUT], ids=[row[0] for row in BAD_INPUT]
 )
-def test_bad_input_exits_2_with_one_line(args, names, tmp_path):
-    done = run(*args, cwd=tmp_path)
-    lines = done.stderr.strip().splitlines()
-    assert done.returncode == 2 and len(lines) == 1, done.stderr
-    assert lines[0].startswith("los_sweep: error: ") and names in lines[0], lines[0]
-    assert done.stdout == "" and list(tmp_path.iterdir()) == []
+def test_bad_input_exits_2_with_one_line(case_id, names, rejected):
+    folder, done = rejected[case_id]
+    assert done.status == 2 and len(done.lines) == 1, done.err
+    assert done.lines[0].startswith("los_sweep: error: ") and names in done.lines[0], done.err
+    assert done.out == "" and list(folder.iterdir()) == []
