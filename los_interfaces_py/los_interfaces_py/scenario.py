@@ -250,6 +250,15 @@ class EstimationSpec:
         "0 = no gate (the default: chi2(2) at GATE_PROBABILITY)",
         low=0.0,
     )
+    track_reset_after: int = setting(
+        3,
+        "track loss: a filter whose measurements the gate rejected this many reports in a row "
+        "(the centralised reference: every detection of a report) starts again from the "
+        "current detection; 0 = never (no gate: never)",
+        unit="reports",
+        low=0,
+        high=1000,
+    )
     fusion: str = setting("matrix", "the fusion rule of the local estimates", choices=FUSION_RULES)
     target_model: str = setting(
         "imm",

@@ -17,6 +17,7 @@ observer:
     min_sigma_range: 0.01
     min_sigma_bearing: 0.0001
     innovation_gate: 0.0
+    track_reset_after: 3
     fusion: scalar
     target_model: ncv
     robot_model: ncv

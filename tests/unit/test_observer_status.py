@@ -18,6 +18,7 @@ from los_observer.observer.core.status import (
     Level,
     observer_status,
     status_text,
+    track_reset_values,
 )
 
 S = 1_000_000_000
@@ -45,6 +46,7 @@ def status(counters=None, missing=(), health=HEALTHY, coast=None, now_s=10.0, la
         health=health,
         coasting=coast or coasting(),
         now_ns=int(now_s * S),
+        resets=track_reset_values(NAMES, [0, 1, 0], [0, 0, 2]),
     )
 
 
@@ -124,6 +126,8 @@ def test_the_values_in_their_published_order():
         "trace_P_fused",
         "rejected: non-finite range",
         "gated_measurements",
+        "track_resets",
+        "track_resets_by_filter",
         "rejected_measurements",
         "late_detections",
         "off_grid_detections",
@@ -147,3 +151,10 @@ def test_before_a_target_estimate_the_weights_are_nan_and_no_traces():
     values = status().values
     assert math.isnan(values["weight_sensor_1"]) and math.isnan(values["weight_sensor_2"])
     assert not any(key.startswith("trace_P_") for key in values)
+
+
+def test_track_resets_are_counted_and_named_per_track_and_filter():
+    values = status().values
+    assert values["track_resets"] == 3
+    assert values["track_resets_by_filter"] == "target sensor_2 1, robot centralised 2"
+    assert track_reset_values(NAMES, [0, 0, 0], [0, 0, 0])["track_resets_by_filter"] == "none"

@@ -69,7 +69,12 @@ from los_observer.observer.core.health_book import HealthBook, HealthEvent
 from los_observer.observer.core.observer import Observer
 from los_observer.observer.core.resume import CheckpointResume
 from los_observer.observer.core.sample_assembly import Sample, SampleAssembler, select_measurements
-from los_observer.observer.core.status import LastFusion, Level, observer_status
+from los_observer.observer.core.status import (
+    LastFusion,
+    Level,
+    observer_status,
+    track_reset_values,
+)
 
 PARAMETERS = [
     SAMPLE_TIME,
@@ -441,6 +446,11 @@ class ObserverNode(Node):
             health=self.health.report(self.monitors()),
             coasting=self.coasting,
             now_ns=now,
+            resets=track_reset_values(
+                self.names,
+                self.observer.target_tracker.track_resets[0],
+                self.observer.robot_tracker.track_resets[0],
+            ),
         )
         self.pub_diag.publish(
             diagnostics_message(

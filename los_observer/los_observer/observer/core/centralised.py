@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from los_observer.observer.core import ekf, imm, linalg
+from los_observer.observer.core import ekf, imm, linalg, track_loss
 from los_observer.observer.core.imm import KnownMotion, ModelSet, NcvModel
 
 Array = NDArray[np.float64]
@@ -28,6 +28,7 @@ class CentralisedEKF:
         runs: int = 1,
         innovation_gate: float = 0.0,
         models: ModelSet | None = None,
+        reset_after: int = 0,
     ) -> None:
         self.positions, self.sigmas = (
             np.asarray(positions, dtype=float),
@@ -41,6 +42,10 @@ class CentralisedEKF:
         self.ps = np.full((runs, r, d, d), np.nan)
         self.mu = np.full((runs, r), np.nan)
         self.gated = np.zeros(runs, dtype=np.int64)
+        # track loss (``track_loss``): reports in a row whose every detection was gated out
+        self.reset_after, self.misses = int(reset_after), np.zeros(runs, dtype=np.int64)
+        self.resets = np.zeros(runs, dtype=np.int64)  # starts again so far, per run
+        self.velocity_std = 0.0  # the start's velocity prior (``start``)
         self.initialised = False
         self._last_dt: float | None = None
 
@@ -58,15 +63,25 @@ class CentralisedEKF:
     def start(self, z: Array, reported: NDArray[np.bool_], velocity_std: float) -> None:
         """Start from the information-weighted mean of the reporting sensors' one-point
         starts; with one sensor, the same start as its local EKF."""
+        self.velocity_std = float(velocity_std)
+        self.set_state(*self._one_point_start(z, reported))
+
+    def _one_point_start(self, z: Array, reported: NDArray[np.bool_]) -> tuple[Array, Array]:
         starts = [
             ekf.one_point_start(
-                z[:, i], self.positions[i], self.sigmas[i, 0], self.sigmas[i, 1], velocity_std
+                z[:, i], self.positions[i], self.sigmas[i, 0], self.sigmas[i, 1], self.velocity_std
             )
             for i in np.flatnonzero(reported)
         ]
-        self.set_state(
-            *self.models.embed_start(*ekf.information_weighted_start(starts, velocity_std))
-        )
+        return self.models.embed_start(*ekf.information_weighted_start(starts, self.velocity_std))
+
+    def _start_again(self, z: Array, reported: NDArray[np.bool_], runs: NDArray[np.bool_]) -> None:
+        """Start the track again in ``runs`` (M,) from this report (``track_loss``)."""
+        x, p = self._one_point_start(z, reported)
+        self.xs[runs] = x[runs, None]
+        self.ps[runs] = p[runs, None]
+        self.mu[runs] = np.asarray(self.models.initial, dtype=float)
+        self.resets += runs
 
     def predict(self, dt: float, known: KnownMotion | None = None) -> None:
         c, x0, p0 = imm.mix(self.mu, self.models.markov(dt), self.xs, self.ps)
@@ -99,6 +114,13 @@ class CentralisedEKF:
         for pattern, members in linalg.patterns(accept):
             if pattern.any():
                 self._stacked_update(members, order[pattern], z)
+        if self.gate > 0.0:
+            judged = usable.any(axis=1)
+            self.misses, lost = track_loss.rows_of_misses(
+                self.misses, judged, judged & ~accept.any(axis=1), self.reset_after
+            )
+            if lost.any():
+                self._start_again(z, reported, lost)
 
     def _stacked_update(
         self, members: NDArray[np.int64] | slice, sensors: NDArray[np.int64], z: Array
@@ -126,3 +148,4 @@ class CentralisedEKF:
             self.mu[mask],
             self.gated[mask],
         )
+        self.misses, self.resets = self.misses[mask], self.resets[mask]

@@ -31,6 +31,8 @@ class FilterBank:
     started: NDArray[np.bool_]  # (N,) which filters have started (the same in every run)
     local_gated: NDArray[np.int64]  # (M,) measurements rejected at the gate so far
     fusion_failures: NDArray[np.int64]  # (M,) steps whose fusion fell back to one filter
+    misses: NDArray[np.int64]  # (M, N) reports in a row the gate rejected (``track_loss``)
+    resets: NDArray[np.int64]  # (M, N) times each filter lost its track and started again
 
     @classmethod
     def empty(cls, runs: int, n: int, r: int, d: int) -> FilterBank:
@@ -46,6 +48,8 @@ class FilterBank:
             started=np.zeros(n, dtype=bool),
             local_gated=np.zeros(runs, dtype=np.int64),
             fusion_failures=np.zeros(runs, dtype=np.int64),
+            misses=np.zeros((runs, n), dtype=np.int64),
+            resets=np.zeros((runs, n), dtype=np.int64),
         )
 
     @property

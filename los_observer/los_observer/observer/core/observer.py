@@ -91,6 +91,7 @@ class Observer:
         shared: dict[str, Any] = dict(
             with_centralised=with_centralised,
             innovation_gate=config.estimation.innovation_gate,
+            track_reset_after=config.estimation.track_reset_after,
             runs=runs,
             fusion_rule=config.estimation.fusion,
             health=config.health,

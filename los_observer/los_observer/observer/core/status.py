@@ -66,6 +66,25 @@ class ObserverStatus:
     values: dict[str, Any]
 
 
+def track_reset_values(
+    names: Sequence[str], target: Sequence[int], robot: Sequence[int]
+) -> dict[str, Any]:
+    """``track_resets`` (how often a track was lost and started again, ``track_loss``) and
+    ``track_resets_by_filter`` naming them, from each tracker's counts per local filter (the
+    sensors ``names``) and, last, the centralised reference."""
+    filters = [*names, "centralised"]
+    named = [
+        f"{track} {name} {int(count)}"
+        for track, counts in (("target", target), ("robot", robot))
+        for name, count in zip(filters, counts)
+        if count
+    ]
+    return {
+        "track_resets": int(sum(target) + sum(robot)),
+        "track_resets_by_filter": ", ".join(named) or "none",
+    }
+
+
 def status_values(
     counters: ObserverCounters,
     last: LastFusion,
@@ -75,6 +94,7 @@ def status_values(
     resume: ResumeState,
     health: HealthReport,
     coasting: bool,
+    resets: dict[str, Any],
 ) -> dict[str, Any]:
     """The key/value pairs, in the published order."""
     values: dict[str, Any] = counters.values()
@@ -82,6 +102,7 @@ def status_values(
     values.update({f"trace_P_{key}": v for key, v in last.traces.items()})
     values.update(counters.reason_values())
     values["gated_measurements"] = int(gated)
+    values.update(resets)
     values["rejected_measurements"] = assembler.rejected_measurements
     values["late_detections"] = assembler.rejected_late
     values["off_grid_detections"] = assembler.rejected_off_grid
@@ -140,10 +161,13 @@ def observer_status(
     health: HealthReport,
     coasting: Coasting,
     now_ns: int,
+    resets: dict[str, Any],
 ) -> ObserverStatus:
     """The level, the text and the values of the observer's diagnostics at ``now_ns``."""
     return ObserverStatus(
         status_level(coasting, last.missing, health, counters.law_saturated),
         status_text(coasting, now_ns, last.missing, health, counters.samples_fused > 0),
-        status_values(counters, last, gated, assembler, allowed, resume, health, coasting.active),
+        status_values(
+            counters, last, gated, assembler, allowed, resume, health, coasting.active, resets
+        ),
     )

@@ -29,7 +29,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from los_interfaces_py.measurement import STATE_DIM
-from los_observer.observer.core import linalg, local_update, sensor_check
+from los_observer.observer.core import linalg, local_update, sensor_check, track_loss
 from los_observer.observer.core.bank_fusion import fuse_filters, fused_modes
 from los_observer.observer.core.centralised import CentralisedEKF
 from los_observer.observer.core.config import SensorModel
@@ -57,6 +57,7 @@ class FusionTracker:
         fusion_rule: str = "scalar",
         models: ModelSet | None = None,
         health: HealthSettings | None = None,
+        track_reset_after: int = 0,
     ) -> None:
         if not sensors:
             raise ValueError("a tracker needs at least one sensor")
@@ -66,6 +67,7 @@ class FusionTracker:
         self.sensor_set = SensorSet.of(self.sensors)
         self.accel_std, self.initial_velocity_std = float(accel_std), float(initial_velocity_std)
         self.gate, self.fusion_rule = float(innovation_gate), fusion_rule
+        self.reset_after = int(track_reset_after)  # ``track_loss``; 0: never
         self.filters = FilterBank.empty(runs, n, self.models.r, self.models.dim)
         self.health = (
             HealthMonitor(n, runs, health) if health is not None and health.enabled else None
@@ -78,6 +80,7 @@ class FusionTracker:
                 runs,
                 innovation_gate,
                 self.models,
+                self.reset_after,
             )
             if with_centralised
             else None
@@ -163,6 +166,8 @@ class FusionTracker:
             )
         local_update.store(bank, selection, states, factors)
         local_update.propagate_cross(bank, selection, predicted, models.r == 1)
+        if len(selection.updated) and self.gate > 0.0:
+            self._start_lost_again(selection, z, usable)
         if verdict is not None:
             restart = verdict.taken_back
             for u in np.flatnonzero(restart.any(axis=0)):
@@ -175,6 +180,33 @@ class FusionTracker:
                     z,
                     restart[:, u],
                 )
+
+    def _start_lost_again(self, selection: Selection, z: Array, usable: NDArray[np.bool_]) -> None:
+        """``track_loss``: the filters ``selection.sensors`` whose gate rejected their sensor's
+        measurement reset_after reports in a row start again from this one."""
+        bank, at = self.filters, selection.at
+        nis = bank.nis[:, at]
+        judged = usable & np.isfinite(nis)
+        bank.misses[:, at], lost = track_loss.rows_of_misses(
+            bank.misses[:, at], judged, judged & (nis > self.gate), self.reset_after
+        )
+        for u in np.flatnonzero(lost.any(axis=0)):
+            i = int(selection.sensors[u])
+            restart_filter(
+                bank, self.sensor_set, self.models, self.initial_velocity_std, i, z, lost[:, u]
+            )
+            bank.resets[:, i] += lost[:, u]
+
+    @property
+    def track_resets(self) -> NDArray[np.int64]:
+        """(M, N + 1): how often each local filter and (last) the centralised reference lost
+        the track and started again (``track_loss``), per run."""
+        central = (
+            self.centralised.resets
+            if self.centralised is not None
+            else np.zeros(self.filters.runs, dtype=np.int64)
+        )
+        return np.concatenate([self.filters.resets, central[:, None]], axis=1)
 
     def _centralised_step(
         self, t: float, z: Array, reported: NDArray[np.bool_], known: KnownMotion | None
