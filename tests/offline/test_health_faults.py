@@ -70,3 +70,26 @@ def test_without_the_monitor_the_gate_alone_lets_the_spoofed_values_in(redundant
         f"capture {gate_only.capture_time}"
     )
     assert gate_only.target_rmse["fused"] > 2.0 * clean.target_rmse["fused"]
+
+
+def test_the_evaluation_counts_the_reports_a_sensor_was_left_out():
+    """``estimation.left_out_fractions``: the corrupted sensor's share of reports out of the
+    fusion is what the history says; the healthy ones' is 0 (the goals table's column)."""
+    from los_observer.evaluation.estimation import estimation_metrics
+    from los_observer.simulation.batch import simulate_batch
+
+    scenario = scenarios.load(REDUNDANT_SCENARIO)
+    result = simulate_batch(
+        scenario,
+        [0, 1],
+        with_centralised=False,
+        corruptions={"sensor_2": CorruptionSpec(((START, END),), "offset")},
+    )
+    track = estimation_metrics(result).tracks["target"]
+    h = result.history
+    active = np.asarray(h.active, dtype=bool)
+    out = active & (h.target.in_fusion[..., 1] == 0)
+    assert track.left_out["sensor_2"] == pytest.approx(out.sum() / active.sum())
+    assert track.left_out["sensor_2"] > 0.1
+    assert [track.left_out[s] for s in ("sensor_1", "sensor_3", "sensor_4")] == [0.0] * 3
+    assert estimation_metrics(result).summary().target.left_out == track.left_out

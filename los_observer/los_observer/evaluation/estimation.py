@@ -420,6 +420,9 @@ class TrackMetrics:
     pcrb_position_t: Array  # (K,) sqrt tr position bound, all sensors (RMS over active runs)
     pcrb_velocity_t: Array  # (K,)
     pcrb_position: float  # over the active samples, k >= skip
+    # sensor -> the fraction of its reports (active samples, k >= skip) at which the health
+    # monitor had it out of this track's fusion; 0 without a monitor
+    left_out: dict[str, float] = field(default_factory=dict)
 
     @property
     def best_local(self) -> str:
@@ -457,7 +460,23 @@ class TrackMetrics:
             ),
             pcrb_position_t=self.pcrb_position_t if series else None,
             pcrb_velocity_t=self.pcrb_velocity_t if series else None,
+            left_out={name: finite(value) for name, value in self.left_out.items()},
         )
+
+
+def left_out_fractions(
+    result: BatchResult, track: str, counted: NDArray[np.bool_]
+) -> dict[str, float]:
+    """Each sensor's fraction of its reports at the samples ``counted`` (M, K) at which the
+    health monitor had it out of ``track``'s fusion (0 without a monitor; NaN: no report)."""
+    in_fusion = getattr(result.history, track).in_fusion
+    reports = report_schedule(result.scenario, counted.shape[1])[None] & counted[..., None]
+    fractions = {}
+    for i, name in enumerate(result.sensor_names):
+        total = int(reports[..., i].sum())
+        out = 0 if in_fusion is None else int((reports[..., i] & (in_fusion[..., i] < 0.5)).sum())
+        fractions[name] = out / total if total else math.nan
+    return fractions
 
 
 def _nan_last(value: float) -> float:
@@ -600,6 +619,7 @@ def estimation_metrics(
             _rms(bound_pos, active, 0),
             _rms(bound_vel, active, 0),
             _rms(bound_pos, active & overall),
+            left_out_fractions(result, track, active & overall),
         )
     total = int((active & overall).sum())
     intervals = {

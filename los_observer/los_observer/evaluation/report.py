@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import replace
+from typing import Any
 
 from los_observer.evaluation.summaries import (
     EstimationCase,
@@ -28,6 +29,9 @@ from los_observer.reporting import fmt, markdown_table
 FUSED_TO_CENTRALISED_GOAL = 1.10  # fused / centralised position RMSE, at most
 FUSED_TO_BEST_LOCAL_GOAL = 0.85  # fused / best local, at most, where no single sensor dominates
 RMSE_TO_PCRB_GOAL = 1.2  # fused RMSE / sqrt(PCRB), at most
+#: A healthy sensor left out of the fusion for at most this fraction of its reports (issue 20;
+#: the evaluation's sensors are all healthy: every exclusion is a false one).
+LEFT_OUT_GOAL = 0.005
 #: One sensor dominates a track when even the bound of all sensors together is above this
 #: fraction of the best single sensor's own bound: then no fusion can gain 15 %.
 DOMINANCE_BOUND_RATIO = 0.85
@@ -144,8 +148,18 @@ def goal_row(scenario: str, fusion: str, case: EstimationCase) -> GoalRow:
         robot_rmse_to_pcrb=value(robot, "fused", lambda e: e.rmse_to_pcrb),
         capture_rate=case.capture.capture_rate,
         capture_time_mean=case.capture.capture_time_mean,
+        **_most_left_out(target),
     )
     return replace(row, goals=goals_met(row))
+
+
+def _most_left_out(track: TrackSummary) -> dict[str, Any]:
+    """The sensor the health monitor left out of ``track`` most often, and how often."""
+    known = {name: v for name, v in track.left_out.items() if v is not None}
+    if not known:
+        return {"left_out_max": None, "left_out_sensor": ""}
+    name = max(known, key=lambda n: known[n])
+    return {"left_out_max": known[name], "left_out_sensor": name}
 
 
 def goals_met(row: GoalRow) -> Goals:
@@ -166,6 +180,7 @@ def goals_met(row: GoalRow) -> Goals:
         ),
         nees=None if None in nees else all(nees),
         rmse_to_pcrb=_at_most(row.target_rmse_to_pcrb, RMSE_TO_PCRB_GOAL),
+        left_out=_at_most(row.left_out_max, LEFT_OUT_GOAL),
     )
 
 
@@ -194,6 +209,7 @@ def goals_table(rows: Sequence[GoalRow]) -> str:
                 f"{fmt(r.target_rmse_to_pcrb, 2)} {mark(goals.rmse_to_pcrb)}",
                 fmt(r.robot_rmse_to_pcrb, 2),
                 f"{fmt(r.capture_rate, 3)} at {fmt(r.capture_time_mean, 2)} s",
+                _left_out_cell(r),
             ]
         )
     columns = [
@@ -210,8 +226,17 @@ def goals_table(rows: Sequence[GoalRow]) -> str:
         "target RMSE / sqrt PCRB (<= 1.2)",
         "robot RMSE / sqrt PCRB",
         "capture",
+        "healthy sensor left out (<= 0.5 %)",
     ]
     return markdown_table(columns, body)
+
+
+def _left_out_cell(r: GoalRow) -> str:
+    """The most a healthy sensor was left out, in percent of its reports, and which."""
+    if r.left_out_max is None:
+        return "-"
+    who = f" ({r.left_out_sensor})" if r.left_out_max > 0 else ""
+    return f"{100 * r.left_out_max:.2f} %{who} {mark(r.goals.left_out if r.goals else None)}"
 
 
 # -------------------------------------------------------------------------------- guidance

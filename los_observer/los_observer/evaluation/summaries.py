@@ -103,6 +103,8 @@ class TrackSummary(JsonRecord):
     fused_to_best_local_velocity: float | None
     pcrb_position_t: Array | None = field(default=None, metadata=OMIT_NONE)
     pcrb_velocity_t: Array | None = field(default=None, metadata=OMIT_NONE)
+    #: sensor -> fraction of its reports the health monitor had it out of the fusion
+    left_out: dict[str, float | None] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -202,6 +204,7 @@ class Goals(JsonRecord):
     fused_to_best_local: bool | None
     nees: bool | None
     rmse_to_pcrb: bool | None
+    left_out: bool | None = None
 
 
 @dataclass(frozen=True)
@@ -224,6 +227,8 @@ class GoalRow(JsonRecord):
     robot_rmse_to_pcrb: float | None
     capture_rate: float | None
     capture_time_mean: float | None
+    left_out_max: float | None = None  # the most any healthy sensor was left out (target)
+    left_out_sensor: str = ""  # ... which one
     goals: Goals | None = None
 
 
