@@ -115,9 +115,10 @@ class CentralisedEKF:
             if pattern.any():
                 self._stacked_update(members, order[pattern], z)
         if self.gate > 0.0:
-            judged = usable.any(axis=1)
+            judged: NDArray[np.bool_] = np.any(usable, axis=1)
+            rejected: NDArray[np.bool_] = judged & ~np.any(accept, axis=1)
             self.misses, lost = track_loss.rows_of_misses(
-                self.misses, judged, judged & ~accept.any(axis=1), self.reset_after
+                self.misses, judged, rejected, self.reset_after
             )
             if lost.any():
                 self._start_again(z, reported, lost)
