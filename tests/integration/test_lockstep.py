@@ -49,6 +49,11 @@ def test_lockstep_at_max_rate_equals_the_offline_simulator_and_its_bag(tmp_path,
     out, result = run_lockstep(tmp_path, domain_id, "6.4", record=True)
     assert out.returncode == 0, out.stderr
     assert_equals_offline(result, scenarios.load("6.4"))
+    # the observer's diagnostics carry the track-loss counts (none: the paper's filters)
+    assert (result["observer"]["track_resets"], result["observer"]["track_resets_by_filter"]) == (
+        "0",
+        "none",
+    )
     from los_interfaces_py.bag import store
 
     # the bag's report gives the same numbers, no command lost

@@ -160,6 +160,12 @@ def declare_observer_parameters(node: Node) -> tuple[dict[str, Any], ObserverCon
     return p, config
 
 
+def _track_resets(observer: Observer, names: list[str]) -> dict[str, Any]:
+    """The diagnostics of the tracks lost and started again (``status.track_reset_values``)."""
+    target, robot = observer.target_tracker.track_resets[0], observer.robot_tracker.track_resets[0]
+    return track_reset_values(names, target, robot)
+
+
 class ObserverNode(Node):
     """Thin wrapper: detections -> SampleAssembler -> Observer.step -> estimates and commands.
     What it counts, the sensors' health, the checkpoint resume and the diagnostics status are
@@ -446,11 +452,7 @@ class ObserverNode(Node):
             health=self.health.report(self.monitors()),
             coasting=self.coasting,
             now_ns=now,
-            resets=track_reset_values(
-                self.names,
-                self.observer.target_tracker.track_resets[0],
-                self.observer.robot_tracker.track_resets[0],
-            ),
+            resets=_track_resets(self.observer, self.names),
         )
         self.pub_diag.publish(
             diagnostics_message(
