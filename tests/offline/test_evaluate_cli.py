@@ -192,34 +192,13 @@ def small_runs(tmp_path_factory):
     paper's estimator, the plots beside a markdown file elsewhere, and a markdown file with
     hand-written text around the marks."""
     cases = {}
-    for estimator, _ in ESTIMATOR_LABELS:
-        folder = tmp_path_factory.mktemp(f"estimator-{estimator}")
-        cases[f"6.4-{estimator}"] = Case(
-            [
-                "6.4",
-                *ONE_DELAY,
-                "--estimator",
-                estimator,
-                "--out",
-                str(folder / "out"),
-                "--no-plots",
-            ],
-            folder,
-        )
-    for estimator, _ in HARD_CASE_RULES:
-        folder = tmp_path_factory.mktemp(f"hard-{estimator}")
-        cases[f"hard-{estimator}"] = Case(
-            [
-                "hard_long_delay",
-                *ONE_DELAY,
-                "--estimator",
-                estimator,
-                "--out",
-                str(folder / "out"),
-                "--no-plots",
-            ],
-            folder,
-        )
+    estimators = [("6.4", e, f"6.4-{e}") for e, _ in ESTIMATOR_LABELS] + [
+        ("hard_long_delay", e, f"hard-{e}") for e, _ in HARD_CASE_RULES
+    ]
+    for name, estimator, key in estimators:
+        folder = tmp_path_factory.mktemp(key)
+        args = [name, *ONE_DELAY, "--estimator", estimator, "--out", str(folder / "out")]
+        cases[key] = Case([*args, "--no-plots"], folder)
     folder = tmp_path_factory.mktemp("plots")
     cases["plots"] = Case(
         [
