@@ -169,17 +169,7 @@ class FusionTracker:
         if len(selection.updated) and self.gate > 0.0:
             self._start_lost_again(selection, z, usable)
         if verdict is not None:
-            restart = verdict.taken_back
-            for u in np.flatnonzero(restart.any(axis=0)):
-                restart_filter(
-                    bank,
-                    self.sensor_set,
-                    models,
-                    self.initial_velocity_std,
-                    selection.sensors[u],
-                    z,
-                    restart[:, u],
-                )
+            self._restart(selection, z, verdict.taken_back)
 
     def _start_lost_again(self, selection: Selection, z: Array, usable: NDArray[np.bool_]) -> None:
         """``track_loss``: the filters ``selection.sensors`` whose gate rejected their sensor's
@@ -190,12 +180,22 @@ class FusionTracker:
         bank.misses[:, at], lost = track_loss.rows_of_misses(
             bank.misses[:, at], judged, judged & (nis > self.gate), self.reset_after
         )
-        for u in np.flatnonzero(lost.any(axis=0)):
-            i = int(selection.sensors[u])
+        self._restart(selection, z, lost)
+        bank.resets[:, selection.sensors] += lost
+
+    def _restart(self, selection: Selection, z: Array, runs: NDArray[np.bool_]) -> None:
+        """Start the filters ``selection.sensors`` again from this measurement in ``runs``
+        (M, U) (``filter_start.restart_filter``)."""
+        for u in np.flatnonzero(runs.any(axis=0)):
             restart_filter(
-                bank, self.sensor_set, self.models, self.initial_velocity_std, i, z, lost[:, u]
+                self.filters,
+                self.sensor_set,
+                self.models,
+                self.initial_velocity_std,
+                int(selection.sensors[u]),
+                z,
+                runs[:, u],
             )
-            bank.resets[:, i] += lost[:, u]
 
     @property
     def track_resets(self) -> NDArray[np.int64]:
