@@ -43,7 +43,7 @@ run: install
 # The suite in two passes: every test not marked serial on TEST_WORKERS pytest-xdist workers
 # (each its own slice of ROS domain ids; tests sharing a module fixture on one worker), then the serial
 # ones (pytest.ini: about wall time or load) alone; both always run, then the 20 slowest of
-# both. test-fast: the unit and offline tiers only (no ROS graph).
+# both. test-fast: the unit and offline tiers only (no ROS graph, no colcon build).
 TEST_WORKERS ?= 2
 TEST_ENV      = PATH="$(abspath $(VENV))/bin:$$PATH" LOS_TEST_DURATIONS="$(abspath $(VENV))/durations.tsv"
 PARALLEL      = $(if $(filter-out 0 1,$(TEST_WORKERS)),-n $(TEST_WORKERS) --dist loadgroup)
@@ -58,7 +58,7 @@ test: install
 
 test-fast: install
 	@rm -f $(VENV)/durations.tsv; status=0; \
-	$(TEST_ENV) $(VENV)/bin/pytest $(PARALLEL) $(FAST_TESTS) || status=1; \
+	$(TEST_ENV) $(VENV)/bin/pytest $(PARALLEL) -m "not build" $(FAST_TESTS) || status=1; \
 	$(VENV)/bin/python tests/slowest.py $(VENV)/durations.tsv 20; \
 	exit $$status
 

@@ -57,6 +57,7 @@ def test_installed_packages_are_in_the_ament_index(monkeypatch):
     assert hard == ["hard_long_delay", "hard_unequal_sensors", "hard_zigzag"]
 
 
+@pytest.mark.build
 def test_colcon_build_gives_ros2_run_layout(tmp_path):
     """Build with colcon into a temporary folder and find each executable as `ros2 run` does:
     the package's prefix from the ament index, then lib/<pkg>/<exe>."""

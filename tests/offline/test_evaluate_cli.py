@@ -203,11 +203,7 @@ def small_runs(tmp_path_factory):
     cases["plots"] = Case(
         [
             "6.4",
-            "--runs",
-            "2",
-            "--delays",
-            "0",
-            "1",
+            *ONE_DELAY,
             "--out",
             str(folder / "out"),
             "--markdown",

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from los_interfaces_py import scenario as scenarios
-from los_observer.simulation.offline import simulate
+from los_observer.simulation.batch import simulate_batch
+from los_observer.simulation.offline import run_result, simulate
 
 MONTE_CARLO_RUNS = 20
 
@@ -33,7 +34,9 @@ def test_robot_captures_the_target_in_every_paper_scenario(name):
 @pytest.mark.parametrize("name", ["6.3a", "6.3b"])
 def test_fused_rmse_beats_each_single_sensor_over_monte_carlo(name):
     scenario = scenarios.load(name)
-    results = [simulate(scenario, run_seed=seed) for seed in range(MONTE_CARLO_RUNS)]
+    # batched: the same runs as simulate's one at a time (tests/unit/test_batch.py)
+    batch = simulate_batch(scenario, range(MONTE_CARLO_RUNS))
+    results = [run_result(batch, m) for m in range(MONTE_CARLO_RUNS)]
     assert all(r.captured for r in results)
 
     def pooled(key):
@@ -56,14 +59,16 @@ def test_fused_rmse_beats_each_single_sensor_over_monte_carlo(name):
 def test_predictor_gives_smaller_los_deviation_than_no_compensation_in_6_4():
     scenario = scenarios.load("6.4")
     assert scenario.delay.steps == 2
-    with_predictor = [
-        simulate(scenario, run_seed=s, predictor=True, with_centralised=False)
-        for s in range(MONTE_CARLO_RUNS)
-    ]
-    without = [
-        simulate(scenario, run_seed=s, predictor=False, with_centralised=False)
-        for s in range(MONTE_CARLO_RUNS)
-    ]
+    with_predictor, without = (
+        [
+            run_result(batch, m, with_centralised=False)
+            for m in range(MONTE_CARLO_RUNS)
+        ]
+        for batch in (
+            simulate_batch(scenario, range(MONTE_CARLO_RUNS), predictor=on, with_centralised=False)
+            for on in (True, False)
+        )
+    )
     dev_on = np.mean([r.los_deviation_rms for r in with_predictor])
     dev_off = np.mean([r.los_deviation_rms for r in without])
     t_on = np.mean([r.capture_time for r in with_predictor if r.captured])
@@ -108,12 +113,16 @@ def test_paper_law_without_correction_drifts_more_than_with_it():
     """k = 0 is the paper's law; in discrete time its LOS deviation grows (reported, not
     hidden)."""
     scenario = scenarios.load("6.2a")
-    paper = simulate(
-        scenario.with_overrides(guidance=scenarios.GuidanceSpec("truth", 0.0)),
-        with_centralised=False,
-    )
     corrected = simulate(
         scenario.with_overrides(guidance=scenarios.GuidanceSpec("truth", 0.5)),
+        with_centralised=False,
+    )
+    assert corrected.captured
+    # The same time span for both: k = 0 never captures and would run to the duration.
+    paper = simulate(
+        scenario.with_overrides(
+            guidance=scenarios.GuidanceSpec("truth", 0.0), duration=corrected.capture_time
+        ),
         with_centralised=False,
     )
     print(

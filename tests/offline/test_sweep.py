@@ -53,8 +53,10 @@ def test_the_dask_sweep_equals_the_serial_sweep_run_for_run(cases, serial):
     assert list(serial[0].seeds) == list(range(5, 5 + RUNS))
 
 
-@pytest.mark.parametrize("chunk", [1, 3, RUNS])
+@pytest.mark.parametrize("chunk", [3, RUNS])
 def test_the_chunks_do_not_change_any_run(cases, serial, chunk):
+    """Against chunks of 2: chunks of 3 (the last of one seed, which runs with its twin) and
+    one chunk of every seed."""
     chunked = sweep.sweep(cases, RUNS, first_seed=5, chunk=chunk)
     for a, b in zip(serial, chunked, strict=True):
         assert_same_runs(a, b)

@@ -70,29 +70,24 @@ def test_cross_covariance_recursion_matches_the_empirical_cross_covariance():
     prior, white accelerations), 600 seeded runs: the empirical cross-covariance agrees.
     Distant, accurate sensors keep the EKFs in their near-linear regime, where (34) is exact."""
     sensors = (SensorModel((-1000.0, 0.0), 0.5, 0.0005), SensorModel((0.0, -1000.0), 0.3, 0.001))
-    accel_std, velocity_std, dt, steps = 1.0, 5.0, 0.5, 12
+    accel_std, velocity_std, dt, steps, runs = 1.0, 5.0, 0.5, 12, 600
     f, g = transition_matrix(dt), noise_gain(dt)
-    errors, predicted = [], None
-    for seed in range(600):
-        rng = np.random.default_rng(seed)
-        tracker = FusionTracker(sensors, accel_std, velocity_std)
-        truth = np.array(
-            [
-                120.0,
-                velocity_std * rng.standard_normal(),
-                80.0,
-                velocity_std * rng.standard_normal(),
-            ]
-        )
-        for k in range(steps):
+    rngs = [np.random.default_rng(seed) for seed in range(runs)]
+    truth = np.array(
+        [[120.0, velocity_std * r.standard_normal(), 80.0, velocity_std * r.standard_normal()]
+         for r in rngs]
+    )
+    # All runs in one batched tracker: each run's draws are those of its own generator.
+    tracker = FusionTracker(sensors, accel_std, velocity_std, runs=runs)
+    for k in range(steps):
+        z = np.empty((runs, len(sensors), 2))
+        for m, rng in enumerate(rngs):
             if k:
-                truth = f @ truth + g @ (accel_std * rng.standard_normal(2))
-            estimate = track_one(
-                tracker, k * dt, {i: measure(rng, s, truth[[0, 2]]) for i, s in enumerate(sensors)}
-            )
-        errors.append(estimate.local_states - truth)
-        predicted = tracker.filters.cross[0, 0, 1]
-    errors = np.array(errors)  # (runs, 2 sensors, 4)
+                truth[m] = f @ truth[m] + g @ (accel_std * rng.standard_normal(2))
+            z[m] = [measure(rng, s, truth[m, [0, 2]]) for s in sensors]
+        estimate = tracker.step(k * dt, z, np.ones(len(sensors), dtype=bool))
+    errors = estimate.local_states - truth[:, None]  # (runs, 2 sensors, 4)
+    predicted = tracker.filters.cross[:, 0, 1].mean(axis=0)
     empirical = np.einsum("ra,rb->ab", errors[:, 0], errors[:, 1]) / len(errors)
     assert np.trace(predicted) > 0.3  # the correlation is large enough to test
     assert np.trace(empirical) == pytest.approx(np.trace(predicted), rel=0.1)

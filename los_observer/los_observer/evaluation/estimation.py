@@ -45,7 +45,7 @@ from typing import Any, overload
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.stats import chi2
+from scipy.special import gammaincinv
 
 from los_interfaces_py.measurement import (
     STATE_DIM,
@@ -305,6 +305,12 @@ def nees(errors: ArrayLike, covariances: ArrayLike) -> Array:
     return out.reshape(shape)
 
 
+def _chi2_quantile(p: float, dof: Any) -> Any:
+    """chi2.ppf(p, dof) as scipy.stats computes it (2 gammaincinv(dof / 2, p)), without
+    importing scipy.stats (1.3 s at every los_evaluate start)."""
+    return 2.0 * gammaincinv(np.asarray(dof, dtype=float) / 2.0, p)
+
+
 def nees_interval(dof: int, runs: int | ArrayLike, confidence: float = 0.95) -> tuple[Any, Any]:
     """Two-sided interval of the AVERAGE NEES over ``runs`` independent samples of a consistent
     filter: chi2.ppf([(1-c)/2, (1+c)/2], runs * dof) / runs. ``runs`` may be an array (one
@@ -312,8 +318,8 @@ def nees_interval(dof: int, runs: int | ArrayLike, confidence: float = 0.95) -> 
     n = np.asarray(runs, dtype=float)
     alpha = 0.5 * (1.0 - confidence)
     with np.errstate(divide="ignore", invalid="ignore"):
-        low = np.where(n > 0, chi2.ppf(alpha, n * dof) / n, np.nan)
-        high = np.where(n > 0, chi2.ppf(1.0 - alpha, n * dof) / n, np.nan)
+        low = np.where(n > 0, _chi2_quantile(alpha, n * dof) / n, np.nan)
+        high = np.where(n > 0, _chi2_quantile(1.0 - alpha, n * dof) / n, np.nan)
     if low.ndim == 0:
         return float(low), float(high)
     return low, high

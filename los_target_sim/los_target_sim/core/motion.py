@@ -156,6 +156,9 @@ class TimeVaryingHeadingMotion(TargetMotion):
             self.MAX_KNOT_SPACING, self.MAX_TURN_PER_KNOT / max(max_turn_rate, 1e-12)
         )
         self._knots: list[tuple[float, float]] = [self.start]
+        # The last states asked for: a simulator asks for t_k and then t_k + T_s, and the next
+        # step for t_k + T_s again (the same answer: quad over the same interval).
+        self._recent: dict[float, MotionState] = {}
 
     def heading(self, t: float) -> float:
         return (
@@ -180,6 +183,15 @@ class TimeVaryingHeadingMotion(TargetMotion):
 
     def state(self, t: float) -> MotionState:
         t = self._check_time(t)
+        known = self._recent.get(t)
+        if known is None:
+            known = self._integrated_state(t)
+            if len(self._recent) >= 4:
+                self._recent.pop(next(iter(self._recent)))
+            self._recent[t] = known
+        return known
+
+    def _integrated_state(self, t: float) -> MotionState:
         knot = int(t // self.knot_spacing)
         while len(self._knots) <= knot:
             i = len(self._knots) - 1

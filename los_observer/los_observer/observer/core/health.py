@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
@@ -81,8 +82,13 @@ def chi2_even_quantile(probability: float, half_dof: int) -> float:
 def window_thresholds(window: int, probability: float) -> Array:
     """(W + 1,): entry n is chi2.ppf(p, 2 n) / n, the largest mean of n consistent 2-dof
     normalised innovations at probability p (entry 0 is inf: no reports, no verdict)."""
-    means = [chi2_even_quantile(probability, n) / n for n in range(1, window + 1)]
-    return np.array([math.inf] + means)
+    return np.array(_window_thresholds(window, probability))
+
+
+@lru_cache(maxsize=64)
+def _window_thresholds(window: int, probability: float) -> tuple[float, ...]:
+    # every monitor of a batch, a sweep or a test asks for the same few (about 10 ms each)
+    return (math.inf, *(chi2_even_quantile(probability, n) / n for n in range(1, window + 1)))
 
 
 @dataclass(frozen=True)
