@@ -209,6 +209,7 @@ def param_of(setting: Setting, name: str | None = None) -> Param:
         max=setting.high if numeric else None,
         choices=setting.choices,
         check=lambda value: setting.problem(setting.from_ros(value)),
+        array_of=float if setting.kind == "floats" else None,
     )
 
 

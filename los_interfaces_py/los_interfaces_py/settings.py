@@ -28,7 +28,9 @@ from typing import Any
 
 #: The field metadata key under which a dataclass field keeps its row.
 METADATA_KEY = "setting"
-KINDS = ("float", "int", "bool", "str", "point", "points", "names")
+#: ``floats``: a list of numbers (a node: a double array, empty for none); ``path``: a file name
+#: (a string; the scenario loader resolves a relative one against the scenario file's folder).
+KINDS = ("float", "int", "bool", "str", "point", "points", "names", "floats", "path")
 
 
 class SettingError(ValueError):
@@ -91,16 +93,16 @@ class Setting:
             return self.node_default
         value = self.default
         if value is None:
-            return self.none_as
-        if self.kind == "point":
+            return [] if self.kind == "floats" else self.none_as
+        if self.kind in ("point", "floats"):
             return [float(v) for v in value]
         return value
 
     def to_ros(self, value: Any) -> Any:
         """A spec's value as a node parameter (None -> ``none_as``, tuples -> lists)."""
         if value is None:
-            return self.none_as
-        if self.kind == "point":
+            return [] if self.kind == "floats" else self.none_as
+        if self.kind in ("point", "floats"):
             return [float(v) for v in value]
         if self.kind == "points":
             return [float(c) for p in value for c in p]
@@ -108,7 +110,9 @@ class Setting:
 
     def from_ros(self, value: Any) -> Any:
         """A node parameter's value as the spec holds it (``none_as`` -> None, lists ->
-        tuples)."""
+        tuples; an empty list of ``floats`` -> None)."""
+        if self.kind == "floats":
+            return None if self.optional and not len(value) else tuple(float(v) for v in value)
         if self.optional and self.none_as is not None and value == self.none_as:
             return None
         if self.kind == "point" and len(value) == 2:
@@ -143,6 +147,8 @@ class Setting:
             len(value) != 2 or not all(math.isfinite(float(v)) for v in value)
         ):
             return f"must be [x, y], two finite numbers, got {list(value)!r}"
+        if self.kind == "floats":
+            return self._items_problem(value)
         if self.choices is not None and (not isinstance(value, str) or value not in self.choices):
             return f"expected one of {', '.join(self.choices)}, got {value!r}"
         if isinstance(value, (int, float)) and not isinstance(value, bool):
@@ -150,6 +156,16 @@ class Setting:
             if bound:
                 return f"{bound}, got {value!r}"
         return self.check(value) if self.check else None
+
+    def _items_problem(self, values: Any) -> str | None:
+        """The first invalid item of a list of numbers (``floats``), or None."""
+        for i, value in enumerate(values):
+            if not math.isfinite(value):
+                return f"item [{i}] must be finite, got {value!r}"
+            bound = self._bound_problem(value)
+            if bound:
+                return f"item [{i}] {bound}, got {value!r}"
+        return self.check(tuple(values)) if self.check else None
 
     def _bound_problem(self, value: float) -> str | None:
         low, high = self.low, self.high
@@ -227,6 +243,12 @@ def _points(key: str, value: Any) -> tuple[tuple[float, float], ...]:
     return tuple(to_point(f"{key}[{i}]", p) for i, p in enumerate(value))
 
 
+def _floats(key: str, value: Any) -> tuple[float, ...]:
+    if not isinstance(value, (list, tuple)) or not value:
+        raise SettingError(f"{key}: expected a non-empty list of numbers, got {value!r}")
+    return tuple(to_float(f"{key}[{i}]", v) for i, v in enumerate(value))
+
+
 def _names(key: str, value: Any) -> tuple[str, ...]:
     if not isinstance(value, (list, tuple)):
         raise SettingError(f"{key}: expected a list of names, got {value!r}")
@@ -241,6 +263,8 @@ _CONVERTERS: dict[str, Callable[[str, Any], Any]] = {
     "point": to_point,
     "points": _points,
     "names": _names,
+    "floats": _floats,
+    "path": _str,
 }
 
 

@@ -71,6 +71,9 @@ def test_one_set_of_defaults_and_the_paper_as_a_preset():
         (Setting("x", kind="point"), [1.0], "expected [x, y]"),
         (Setting("x"), "2e-3", "expected a number, got '2e-3'"),
         (Setting("x"), math.inf, "must be finite"),
+        (Setting("x", kind="floats", low=0.0), [1, -1], "item [1] must be >= 0, got -1.0"),
+        (Setting("x", kind="floats"), [], "expected a non-empty list of numbers"),
+        (Setting("x", kind="path"), "", "expected a non-empty string"),
     ],
 )
 def test_a_row_refuses_a_bad_value_naming_the_key(setting, value, message):
@@ -86,6 +89,16 @@ def test_optional_rows_spell_none_as_a_node_value():
     assert r.optional and r.convert("k", None) is None
     assert r.to_ros(None) == 0.0 and r.from_ros(0.0) is None and r.from_ros(2.0) == 2.0
     assert row(sc.SensorSpec, "position").default is REQUIRED
+
+
+def test_a_list_of_numbers_is_a_double_array_and_none_an_empty_one():
+    """``floats`` (waypoints' speeds): a tuple in the spec, a list of floats as a node
+    parameter (declared as a double array), an empty one for none."""
+    r = Setting("x", kind="floats", low=0.0, low_open=True, optional=True, default=None)
+    assert r.convert("k", [1, 2.5]) == (1.0, 2.5) and r.convert("k", None) is None
+    assert r.to_ros((1.0, 2.5)) == [1.0, 2.5] and r.to_ros(None) == [] == r.ros_default()
+    assert r.from_ros([1.0, 2.5]) == (1.0, 2.5) and r.from_ros([]) is None
+    assert r.problem(r.from_ros([1.0, 0.0])) == "item [1] must be > 0, got 0.0"
 
 
 @pytest.mark.parametrize(
