@@ -130,14 +130,19 @@ def _from_scenario(scenario: Scenario, mapping: tuple[tuple[str, str], ...]) -> 
 
 
 def target_parameters(scenario: Scenario, time_origin: float = 0.0) -> dict[str, Any]:
+    """The target_sim node's: the grid, the motion type and its rows' values; ``speed`` is
+    v_T (``MotionSpec.speed``: of waypoints with ``speeds``, the fastest leg, which the node
+    leaves to ``speeds``), a trajectory has none (its file is an absolute path)."""
     motion = scenario.target.motion
     params: dict[str, Any] = {
         "sample_time": scenario.sample_time,
         "time_origin": time_origin,
         "motion_type": motion.type,
-        "speed": motion.speed,
     }
-    for r in MOTION_SETTINGS[motion.type]:
+    motion_rows = MOTION_SETTINGS[motion.type]
+    if any(r.name == "speed" for r in motion_rows):
+        params["speed"] = motion.speed
+    for r in motion_rows:
         if r.name != "speed":
             params[r.name] = r.to_ros(motion.params[r.name])
     return params

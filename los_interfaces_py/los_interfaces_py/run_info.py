@@ -36,13 +36,18 @@ def scenario_text(
     name_or_path: str | Path, delay_steps: int | None = None, predictor: bool | None = None
 ) -> str:
     """The YAML text of a scenario file (bundled name or path) with the run's delay overrides,
-    and every estimation key (the file's or the default) so that the bag names its estimator."""
+    every estimation key (the file's or the default) so that the bag names its estimator, and
+    a file it names (a trajectory's) by its absolute path, so that the text loads anywhere."""
     path = Path(name_or_path)
     if not path.is_file():
         path = scenarios.bundled_path(str(name_or_path))
     raw = yaml.safe_load(path.read_text())
-    estimation = scenarios.load(path).estimation
+    loaded = scenarios.load(path)
+    estimation, motion = loaded.estimation, loaded.target.motion
     raw["estimation"] = {key: getattr(estimation, key) for key in estimation.__dataclass_fields__}
+    for row in scenarios.MOTION_SETTINGS[motion.type]:
+        if row.kind == "path":
+            raw["target"]["motion"][row.name] = motion.params[row.name]
     provenance = raw.setdefault("provenance", {})
     for key, value in (("steps", delay_steps), ("predictor", predictor)):
         if value is not None and raw["delay"].get(key) != value:

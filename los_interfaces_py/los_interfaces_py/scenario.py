@@ -3,7 +3,9 @@
 A scenario holds everything one run needs: sample time, geometry, target motion, robot,
 sensors, estimation settings, guidance settings and the command delay. Every key is
 checked: an unknown key, a missing required key or an invalid value raises
-:class:`ScenarioError` whose message names the dotted key (``sensors[1].sigma_range``).
+:class:`ScenarioError` whose message names the dotted key (``sensors[1].sigma_range``). A
+file a scenario names (a trajectory's ``target.motion.file``) is resolved against the scenario
+file's folder and held as an absolute path, and read and checked at load.
 
 The paper's examples ship with the package (``list_bundled()``, ``load("6.2a")``), and so do
 the project's own hard cases, named by their file (``list_own()``, ``load("hard_zigzag")``).
@@ -14,6 +16,7 @@ al. 2018, Section 6) or ``chosen`` (left open by the paper and chosen here).
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from importlib import resources
@@ -22,7 +25,7 @@ from typing import Any
 
 import yaml
 
-from los_interfaces_py import timebase
+from los_interfaces_py import timebase, trajectory
 from los_interfaces_py.settings import (
     EXPONENT_FLOAT,
     REQUIRED,
@@ -114,7 +117,61 @@ MOTION_SETTINGS: dict[str, tuple[Setting, ...]] = {
             node_default=[0.0, 0.0, 1.0, 0.0],
             name="points",
         ),
-        replace(_SPEED, name="speed"),
+        replace(
+            _SPEED,
+            description="every leg's speed (give speed or speeds)",
+            name="speed",
+            optional=True,
+            default=None,
+        ),
+        Setting(
+            "one speed per leg; none: every leg at speed (a node: [] is none, and speeds given "
+            "win over speed)",
+            kind="floats",
+            unit="m/s",
+            low=0.0,
+            low_open=True,
+            optional=True,
+            name="speeds",
+            default=None,
+        ),
+        Setting(
+            "time standing still at each waypoint after the first, one per leg end, 0 for no "
+            "stop; none: no stops (a node: [])",
+            kind="floats",
+            unit="s",
+            low=0.0,
+            optional=True,
+            name="stops",
+            default=None,
+        ),
+        Setting(
+            "limit of the speed changes between legs and to and from stops (a trapezoidal "
+            "profile, docs/usage.md); none (0 as a node parameter): instantaneous",
+            unit="m/s^2",
+            low=0.0,
+            low_open=True,
+            optional=True,
+            none_as=0.0,
+            name="max_accel",
+            default=None,
+        ),
+    ),
+    "trajectory": (
+        Setting(
+            "CSV file of the recorded trajectory, header t,x,y (docs/usage.md); a relative path: "
+            "to the scenario file's folder (a node: to its working directory)",
+            kind="path",
+            node_default="",
+            name="file",
+        ),
+        Setting(
+            "between the rows: cubic (scipy CubicSpline, not-a-knot) or linear",
+            kind="str",
+            choices=trajectory.INTERPOLATIONS,
+            name="interpolation",
+            default="cubic",
+        ),
     ),
 }
 
@@ -128,6 +185,12 @@ class MotionSpec:
 
     @property
     def speed(self) -> float:
+        """v_T, the target's top speed (Assumption 3.1): ``speed``; the fastest leg of
+        ``waypoints`` with ``speeds``; the top speed of a ``trajectory``'s interpolant."""
+        if self.type == "waypoints" and self.params.get("speeds"):
+            return float(max(self.params["speeds"]))
+        if self.type == "trajectory":
+            return self.recorded().max_speed
         return float(self.params["speed"])
 
     @property
@@ -139,7 +202,33 @@ class MotionSpec:
             return (cx + radius * math.cos(phase), cy + radius * math.sin(phase))
         if self.type == "waypoints":
             return self.params["points"][0]
+        if self.type == "trajectory":
+            return self.recorded().start
         return self.params["start"]
+
+    def recorded(self) -> trajectory.Trajectory:
+        """A ``trajectory``'s interpolant, read from its file (once per file version)."""
+        return trajectory.load(self.params["file"], self.params.get("interpolation", "cubic"))
+
+
+def motion_problem(spec: MotionSpec) -> str | None:
+    """The rules across a motion's rows, or None: a waypoints target needs ``speed`` or
+    ``speeds``, and ``speeds`` and ``stops`` one value per leg. The problem names the key
+    (``speeds: ...``); the loader and the target_sim node both apply it."""
+    if spec.type != "waypoints":
+        return None
+    legs = len(spec.params["points"]) - 1
+    speeds, stops = spec.params.get("speeds"), spec.params.get("stops")
+    if spec.params.get("speed") is None and speeds is None:
+        return "speed: required key is missing (or give speeds, one per leg)"
+    if speeds is not None and len(speeds) != legs:
+        return f"speeds: expected one speed per leg ({legs} legs), got {len(speeds)}"
+    if stops is not None and len(stops) != legs:
+        return (
+            f"stops: expected one stop per leg end ({legs}: the waypoints after the first), "
+            f"got {len(stops)}"
+        )
+    return None
 
 
 # --------------------------------------------------------------------------- the families
@@ -539,7 +628,9 @@ def _section(
     return out
 
 
-def _motion(raw: Any) -> MotionSpec:
+def _motion(raw: Any, base: Path) -> MotionSpec:
+    """``target.motion``: its type's rows, a file name made absolute (relative to ``base``),
+    the rules across rows, and a trajectory's file read and checked."""
     if not isinstance(raw, Mapping) or "type" not in raw:
         raise ScenarioError(
             f"target.motion.type: required key is missing (one of {', '.join(MOTION_SETTINGS)})"
@@ -550,14 +641,31 @@ def _motion(raw: Any) -> MotionSpec:
             f"target.motion.type: expected one of {', '.join(MOTION_SETTINGS)}, got {kind!r}"
         )
     params = {k: v for k, v in raw.items() if k != "type"}
-    return MotionSpec(kind, _section("target.motion", params, MOTION_SETTINGS[kind]))
+    values = _section("target.motion", params, MOTION_SETTINGS[kind])
+    for s in MOTION_SETTINGS[kind]:
+        if s.kind == "path":
+            values[s.name] = os.path.abspath(base / Path(values[s.name]).expanduser())
+    spec = MotionSpec(kind, values)
+    if kind == "waypoints" and values["speed"] is not None and values["speeds"] is not None:
+        raise ScenarioError(
+            "target.motion.speeds: give speed (every leg) or speeds (one per leg), not both"
+        )
+    problem = motion_problem(spec)
+    if problem:
+        raise ScenarioError(f"target.motion.{problem}")
+    if kind == "trajectory":
+        try:
+            spec.recorded()
+        except trajectory.TrajectoryError as error:
+            raise ScenarioError(f"target.motion.file: {error}") from None
+    return spec
 
 
-def _target(raw: Any) -> TargetSpec:
+def _target(raw: Any, base: Path) -> TargetSpec:
     values = _section("target", raw, rows(TargetSpec), sections=("motion",))
     if values["motion"] is None:
         raise ScenarioError("target.motion: required key is missing")
-    return TargetSpec(**{**values, "motion": _motion(values["motion"])})
+    return TargetSpec(**{**values, "motion": _motion(values["motion"], base)})
 
 
 def _sensors(raw: Any, sample_time: float) -> tuple[SensorSpec, ...]:
@@ -600,7 +708,7 @@ def _provenance(raw: Any) -> dict[str, str]:
 _SECTIONS = ("observer", "target", "robot", "sensors", "estimation", "guidance", "delay")
 
 
-def _scenario_from_mapping(raw: Any) -> Scenario:
+def _scenario_from_mapping(raw: Any, base: Path) -> Scenario:
     top = _section("", raw, rows(Scenario), sections=(*_SECTIONS, "provenance"))
     for name in ("observer", "target", "robot", "sensors"):
         if top[name] is None:
@@ -609,7 +717,7 @@ def _scenario_from_mapping(raw: Any) -> Scenario:
     scenario = Scenario(
         **{s.name: top[s.name] for s in rows(Scenario)},
         observer=observer["position"],
-        target=_target(top["target"]),
+        target=_target(top["target"], base),
         robot=RobotSpec(**_section("robot", top["robot"], rows(RobotSpec))),
         sensors=_sensors(top["sensors"], top["sample_time"]),
         estimation=_estimation(top["estimation"]),
@@ -673,10 +781,11 @@ def leaf_keys(raw: Any, prefix: str = "") -> list[str]:
     return keys
 
 
-def from_mapping(raw: Any, source: str = "<mapping>") -> Scenario:
-    """Build a Scenario from an already-parsed mapping."""
+def from_mapping(raw: Any, source: str = "<mapping>", base: str | Path | None = None) -> Scenario:
+    """Build a Scenario from an already-parsed mapping; a relative file name in it (a
+    trajectory's ``file``) is resolved against ``base`` (default: the working directory)."""
     try:
-        return _scenario_from_mapping(raw)
+        return _scenario_from_mapping(raw, Path.cwd() if base is None else Path(base))
     except ScenarioError as error:
         raise ScenarioError(f"scenario {source}: {error}") from None
 
@@ -754,4 +863,4 @@ def load(name_or_path: str | Path) -> Scenario:
         raise ScenarioError(f"scenario {path}: not valid YAML: {_yaml_problem(error)}") from None
     except (OSError, UnicodeDecodeError) as error:
         raise ScenarioError(f"scenario {path}: cannot be read: {error}") from None
-    return from_mapping(raw, str(path))
+    return from_mapping(raw, str(path), base=path.parent)

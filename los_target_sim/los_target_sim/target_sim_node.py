@@ -38,7 +38,7 @@ from los_interfaces_py.ros_params import (
     report_matching_while_held,
     run_node,
 )
-from los_interfaces_py.scenario import MOTION_SETTINGS, MotionSpec
+from los_interfaces_py.scenario import MOTION_SETTINGS, MotionSpec, motion_problem
 from los_interfaces_py.settings import SettingError
 from los_interfaces_py.timebase import SampleGrid
 from los_target_sim.core.motion import TargetMotion, make_motion
@@ -61,7 +61,8 @@ PARAMETERS = (
 
 def motion_from_parameters(values: dict[str, Any]) -> TargetMotion:
     """The motion model of the chosen ``motion_type``, its parameters checked by their
-    scenario rows; raises ParameterError naming the parameter."""
+    scenario rows (``motion_problem`` too; waypoints: ``speeds``, when not empty, wins over
+    ``speed``); raises ParameterError naming the parameter."""
     motion_type = values["motion_type"]
     params: dict[str, Any] = {}
     for r in MOTION_SETTINGS[motion_type]:
@@ -73,16 +74,21 @@ def motion_from_parameters(values: dict[str, Any]) -> TargetMotion:
                 )
             value = [value[i : i + 2] for i in range(0, len(value), 2)]
         try:
-            params[r.name] = r.convert(r.name, value)
+            params[r.name] = r.convert(r.name, r.from_ros(value))
         except SettingError as error:
             raise ParameterError(str(error)) from None
+    if params.get("speeds") is not None:
+        params["speed"] = None
+    spec = MotionSpec(motion_type, params)
+    problem = motion_problem(spec)
+    if problem:
+        raise ParameterError(problem)
     try:
-        motion = make_motion(MotionSpec(motion_type, params))
+        motion = make_motion(spec)
         motion.state(0.0)
     except (ValueError, ArithmeticError) as error:
-        raise ParameterError(
-            f"{'points' if motion_type == 'waypoints' else 'motion_type'}: {motion_type}: {error}"
-        ) from None
+        key = {"waypoints": "points", "trajectory": "file"}.get(motion_type, "motion_type")
+        raise ParameterError(f"{key}: {motion_type}: {error}") from None
     return motion
 
 

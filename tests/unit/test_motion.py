@@ -2,6 +2,7 @@
 
 import inspect
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -22,6 +23,7 @@ from los_target_sim.core.motion import (
 )
 
 PI = math.pi
+TRACK = Path(__file__).resolve().parents[1] / "data" / "recorded_track.csv"
 
 
 def assert_same_angle(a, b, tol=1e-9):
@@ -306,19 +308,23 @@ SPECS = {
     "waypoints": MotionSpec(
         "waypoints", {"points": ((0.0, 0.0), (10.0, 0.0), (10.0, 10.0)), "speed": 2.0}
     ),
+    "trajectory": MotionSpec("trajectory", {"file": str(TRACK), "interpolation": "cubic"}),
 }
 
 
 @pytest.mark.parametrize("kind", sorted(MOTION_SETTINGS))
 def test_make_motion_builds_each_type(kind):
     """make_motion builds the registered class, starting at the spec's start_position with its
-    speed."""
+    speed (a recorded trajectory: at most its top speed, the spec's)."""
     spec = SPECS[kind]
     motion = make_motion(spec)
     assert type(motion) is MOTION_MODELS[kind]
     s = motion.state(0.0)
     assert (s.x, s.y) == pytest.approx(tuple(spec.start_position), abs=1e-12)
-    assert s.speed == pytest.approx(spec.speed)
+    if kind == "trajectory":
+        assert 0.0 < s.speed <= spec.speed
+    else:
+        assert s.speed == pytest.approx(spec.speed)
     assert motion.speed == spec.speed
 
 
