@@ -348,6 +348,21 @@ class EstimationSpec:
         low=0,
         high=1000,
     )
+    noise_window: int = setting(
+        0,
+        "adaptive process noise (experimental, off by default): the scale of every filter's Q "
+        "estimated from the innovations of this many last steps with reports (covariance "
+        "matching, kept while they are consistent); 0 = the file's process noise as it is",
+        unit="steps",
+        low=0,
+        high=1000,
+    )
+    noise_max_scale: float = setting(
+        1e4,
+        "adaptive process noise: the largest scale of the file's Q",
+        low=1.0,
+        high=1e6,
+    )
     fusion: str = setting("matrix", "the fusion rule of the local estimates", choices=FUSION_RULES)
     target_model: str = setting(
         "imm",

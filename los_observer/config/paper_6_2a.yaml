@@ -18,6 +18,8 @@ observer:
     min_sigma_bearing: 0.0001
     innovation_gate: 0.0
     track_reset_after: 3
+    noise_window: 0
+    noise_max_scale: 10000.0
     fusion: scalar
     target_model: ncv
     robot_model: ncv

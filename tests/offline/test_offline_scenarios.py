@@ -60,10 +60,7 @@ def test_predictor_gives_smaller_los_deviation_than_no_compensation_in_6_4():
     scenario = scenarios.load("6.4")
     assert scenario.delay.steps == 2
     with_predictor, without = (
-        [
-            run_result(batch, m, with_centralised=False)
-            for m in range(MONTE_CARLO_RUNS)
-        ]
+        [run_result(batch, m, with_centralised=False) for m in range(MONTE_CARLO_RUNS)]
         for batch in (
             simulate_batch(scenario, range(MONTE_CARLO_RUNS), predictor=on, with_centralised=False)
             for on in (True, False)

@@ -164,17 +164,20 @@ def test_jitter_is_seeded_and_changes_only_what_it_should():
     [
         ("6.3a", "matrix"),
         ("6.4", "diagonal"),
-        ("hard_zigzag", None),
+        ("hard_zigzag", "adaptive"),
         ("hard_unequal_sensors", None),
         ("hard_long_delay", None),
     ],
 )
 def test_batch_equals_one_run_at_a_time_with_the_default_estimators(name, fusion):
     """Beyond the paper's estimator (the reference covers that): IMM, commanded robot, gate,
-    health monitor and each fusion rule give, run by run, what the one-run simulator gives."""
+    health monitor, each fusion rule and the adaptive process noise give, run by run, what
+    the one-run simulator gives."""
     scenario = scenarios.load(name)
     if name.startswith("6."):
         scenario = scenario.with_default_estimator().with_estimation(fusion=fusion)
+    if fusion == "adaptive":
+        scenario = scenario.with_estimation(noise_window=4)
     seeds = [0, 5]
     batch = simulate_batch(scenario, seeds)
     _assert_runs_equal(batch, scenario, seeds, simulate, 1e-9, None)

@@ -74,8 +74,10 @@ def test_cross_covariance_recursion_matches_the_empirical_cross_covariance():
     f, g = transition_matrix(dt), noise_gain(dt)
     rngs = [np.random.default_rng(seed) for seed in range(runs)]
     truth = np.array(
-        [[120.0, velocity_std * r.standard_normal(), 80.0, velocity_std * r.standard_normal()]
-         for r in rngs]
+        [
+            [120.0, velocity_std * r.standard_normal(), 80.0, velocity_std * r.standard_normal()]
+            for r in rngs
+        ]
     )
     # All runs in one batched tracker: each run's draws are those of its own generator.
     tracker = FusionTracker(sensors, accel_std, velocity_std, runs=runs)

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from los_observer.observer.core import ekf, imm, linalg, track_loss
+from los_observer.observer.core import ekf, imm, linalg, noise_scale, track_loss
 from los_observer.observer.core.imm import KnownMotion, ModelSet, NcvModel
 
 Array = NDArray[np.float64]
@@ -83,9 +83,15 @@ class CentralisedEKF:
         self.mu[runs] = np.asarray(self.models.initial, dtype=float)
         self.resets += runs
 
-    def predict(self, dt: float, known: KnownMotion | None = None) -> None:
+    def predict(
+        self, dt: float, known: KnownMotion | None = None, scale: Array | None = None
+    ) -> None:
+        """The time update over dt; ``scale`` (M,) scales Q (``noise_scale``: the local
+        filters' estimate, so that the reference assumes what they assume)."""
         c, x0, p0 = imm.mix(self.mu, self.models.markov(dt), self.xs, self.ps)
-        self.xs, self.ps, _, _ = self.models.predict(x0, p0, dt, known)
+        self.xs, self.ps, _, q = self.models.predict(x0, p0, dt, known)
+        if scale is not None:
+            self.ps, _ = noise_scale.scaled(self.ps, q, scale)
         self.mu = c
 
     def update(

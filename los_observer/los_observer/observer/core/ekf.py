@@ -129,10 +129,15 @@ def innovation_distance(
     return linearised_distance(linearise(x, z, sensor_position), p, noise)
 
 
+def innovation_covariance(linearised: Linearisation, p: Array, noise: Array) -> Array:
+    """S = H P H^T + R at the linearisation of a prediction with covariance P."""
+    jac = linearised.jac
+    return jac @ p @ jac.mT + noise
+
+
 def linearised_distance(linearised: Linearisation, p: Array, noise: Array) -> Array:
     """``innovation_distance`` from the linearisation at the prediction."""
-    jac = linearised.jac
-    return normalised_innovation(linearised.residual, jac @ p @ jac.mT + noise)
+    return normalised_innovation(linearised.residual, innovation_covariance(linearised, p, noise))
 
 
 def one_point_start(

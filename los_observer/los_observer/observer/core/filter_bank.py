@@ -33,10 +33,16 @@ class FilterBank:
     fusion_failures: NDArray[np.int64]  # (M,) steps whose fusion fell back to one filter
     misses: NDArray[np.int64]  # (M, N) reports in a row the gate rejected (``track_loss``)
     resets: NDArray[np.int64]  # (M, N) times each filter lost its track and started again
+    noise_scale: Array  # (M,) the scale of every filter's Q (``noise_scale``); 1: the file's
+    noise_evidence: Array  # (M, W) its window's evidence, one entry per step with reports
+    noise_weight: Array  # (M, W) ... and weight (W = 0: the file's process noise as it is)
+    noise_nis: Array  # (M, W) the sum of the step's normalised innovations
+    noise_count: Array  # (M, W) ... and their number
 
     @classmethod
-    def empty(cls, runs: int, n: int, r: int, d: int) -> FilterBank:
-        """M runs of N filters not yet started."""
+    def empty(cls, runs: int, n: int, r: int, d: int, noise_window: int = 0) -> FilterBank:
+        """M runs of N filters not yet started; ``noise_window`` steps of process-noise
+        evidence (0: the file's process noise, never scaled)."""
         return cls(
             x=np.full((runs, n, r, d), np.nan),
             p=np.full((runs, n, r, d, d), np.nan),
@@ -50,7 +56,17 @@ class FilterBank:
             fusion_failures=np.zeros(runs, dtype=np.int64),
             misses=np.zeros((runs, n), dtype=np.int64),
             resets=np.zeros((runs, n), dtype=np.int64),
+            noise_scale=np.ones(runs),
+            noise_evidence=np.zeros((runs, noise_window)),
+            noise_weight=np.zeros((runs, noise_window)),
+            noise_nis=np.zeros((runs, noise_window)),
+            noise_count=np.zeros((runs, noise_window)),
         )
+
+    @property
+    def adaptive(self) -> bool:
+        """Whether the process noise is estimated online (a window of at least one step)."""
+        return bool(self.noise_evidence.shape[1])
 
     @property
     def runs(self) -> int:

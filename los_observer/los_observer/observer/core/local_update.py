@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from los_observer.observer.core import ekf, imm, linalg
+from los_observer.observer.core import ekf, imm, linalg, noise_scale
 from los_observer.observer.core.filter_bank import FilterBank, ModeStates, Selection, TimeUpdate
 from los_observer.observer.core.fusion import propagate_cross_covariance
 from los_observer.observer.core.imm import KnownMotion, ModelSet
@@ -28,10 +28,13 @@ Array = NDArray[np.float64]
 def time_update(
     bank: FilterBank, selection: Selection, models: ModelSet, dt: float, known: KnownMotion | None
 ) -> TimeUpdate:
-    """The prediction over dt of the filters ``selection.active`` (the bank unchanged)."""
+    """The prediction over dt of the filters ``selection.active`` (the bank unchanged), with
+    the bank's scale of Q when it estimates it."""
     on = selection.on
     c, x0, p0 = imm.mix(bank.mu[:, on], models.markov(dt), bank.x[:, on], bank.p[:, on])
     x, p, f, q = models.predict(x0, p0, dt, known)
+    if bank.adaptive:
+        p, q = noise_scale.scaled(p, q, bank.noise_scale)
     # before bank.mu changes (c may view it)
     return TimeUpdate(ModeStates(x, p, c), imm.effective(c, f), imm.effective(c, q))
 

@@ -92,6 +92,8 @@ class Observer:
             with_centralised=with_centralised,
             innovation_gate=config.estimation.innovation_gate,
             track_reset_after=config.estimation.track_reset_after,
+            noise_window=config.estimation.noise_window,
+            noise_max_scale=config.estimation.noise_max_scale,
             runs=runs,
             fusion_rule=config.estimation.fusion,
             health=config.health,

@@ -17,7 +17,7 @@ from los_interfaces_py.measurement import (
     polar_to_cartesian_covariance,
     position_from_range_bearing,
 )
-from los_observer.observer.core import ekf, imm
+from los_observer.observer.core import ekf, imm, noise_scale
 from los_observer.observer.core.bank_fusion import fuse_filters, fused_modes
 from los_observer.observer.core.filter_bank import FilterBank, ModeStates, Selection
 from los_observer.observer.core.health import HealthMonitor
@@ -45,15 +45,22 @@ class Verdict:
 
 
 def own_innovations(
-    bank: FilterBank, sensors: SensorSet, selection: Selection, z: Array, predicted: ModeStates
-) -> ekf.Linearisation:
+    bank: FilterBank,
+    sensors: SensorSet,
+    selection: Selection,
+    z: Array,
+    predicted: ModeStates,
+    q: Array | None = None,
+) -> tuple[ekf.Linearisation, Array | None]:
     """``bank.nis`` of the reporting sensors against their own combined predictions; the
-    linearisation there (``ekf.Linearisation``)."""
+    linearisation there (``ekf.Linearisation``) and, given the filters' process noise ``q``
+    (M, U, d, d), its share of each innovation (``noise_scale.process_share``)."""
     up, at = selection.up, selection.at
     mean, cov = imm.combine(predicted.mu[:, up], predicted.x[:, up], predicted.p[:, up])
     own = ekf.linearise(mean, z[:, at], sensors.positions[at])
-    bank.nis[:, at] = ekf.linearised_distance(own, cov, sensors.noise[at])
-    return own
+    s = ekf.innovation_covariance(own, cov, sensors.noise[at])
+    bank.nis[:, at] = ekf.normalised_innovation(own.residual, s)
+    return own, None if q is None else noise_scale.process_share(own.jac, s, q)
 
 
 def monitor_verdict(
@@ -101,9 +108,11 @@ def _predict_fused(
     state, cov = fused.state, fused.covariance
     mode = fused_modes(fused.weights[:, active], bank.mu[:, active])
     r = models.r
-    xs, ps, _, _ = models.predict(
+    xs, ps, _, qs = models.predict(
         np.repeat(state[:, None], r, axis=1), np.repeat(cov[:, None], r, axis=1), dt, known
     )
+    if bank.adaptive:
+        ps, _ = noise_scale.scaled(ps, qs, bank.noise_scale)
     return imm.combine(mode @ models.markov(dt), xs, ps)
 
 

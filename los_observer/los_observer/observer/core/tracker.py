@@ -29,7 +29,13 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from los_interfaces_py.measurement import STATE_DIM
-from los_observer.observer.core import linalg, local_update, sensor_check, track_loss
+from los_observer.observer.core import (
+    linalg,
+    local_update,
+    noise_scale,
+    sensor_check,
+    track_loss,
+)
 from los_observer.observer.core.bank_fusion import fuse_filters, fused_modes
 from los_observer.observer.core.centralised import CentralisedEKF
 from los_observer.observer.core.config import SensorModel
@@ -58,6 +64,8 @@ class FusionTracker:
         models: ModelSet | None = None,
         health: HealthSettings | None = None,
         track_reset_after: int = 0,
+        noise_window: int = 0,
+        noise_max_scale: float = 100.0,
     ) -> None:
         if not sensors:
             raise ValueError("a tracker needs at least one sensor")
@@ -68,7 +76,8 @@ class FusionTracker:
         self.accel_std, self.initial_velocity_std = float(accel_std), float(initial_velocity_std)
         self.gate, self.fusion_rule = float(innovation_gate), fusion_rule
         self.reset_after = int(track_reset_after)  # ``track_loss``; 0: never
-        self.filters = FilterBank.empty(runs, n, self.models.r, self.models.dim)
+        self.filters = FilterBank.empty(runs, n, self.models.r, self.models.dim, noise_window)
+        self.noise_max_scale = float(noise_max_scale)  # ``noise_scale``
         self.health = (
             HealthMonitor(n, runs, health) if health is not None and health.enabled else None
         )
@@ -145,6 +154,8 @@ class FusionTracker:
         (``sensor_check``), measurement update of each that reported and is in, and the
         cross-covariances (34) of every started pair; filters taken back start again."""
         bank, models = self.filters, self.models
+        if bank.adaptive:
+            bank.noise_scale = noise_scale.estimate(bank, self.noise_max_scale)
         selection = Selection.of(bank.started, reported)
         predicted = local_update.time_update(bank, selection, models, dt, known)
         states, factors = predicted.states, linalg.identity(models.dim)  # I - K H: not updated
@@ -152,13 +163,18 @@ class FusionTracker:
         bank.reference_nis[:, selection.on] = np.nan
         verdict = None  # without a monitor
         if len(selection.updated):
-            own = sensor_check.own_innovations(bank, self.sensor_set, selection, z, states)
+            q = predicted.q[:, selection.up] if bank.adaptive else None
+            own, share = sensor_check.own_innovations(
+                bank, self.sensor_set, selection, z, states, q
+            )
             usable = np.ones((bank.runs, len(selection.updated)), dtype=bool)
             if self.health is not None:
                 verdict = sensor_check.monitor_verdict(
                     bank, self.health, self.sensor_set, models, selection, z, t, dt, known
                 )
                 usable = verdict.in_fusion & ~verdict.taken_back
+            if share is not None:
+                noise_scale.record(bank, bank.nis[:, selection.at], share, usable)
             # one model: the combined prediction is the model's, linearised once for both
             at_model = own.with_models_axis() if models.r == 1 else None
             states, factors = local_update.measurement_update(
@@ -217,7 +233,8 @@ class FusionTracker:
         if not central.initialised and reported.any():
             central.start(z, reported, self.initial_velocity_std)
         elif central.initialised and self.last_time is not None:
-            central.predict(float(t) - self.last_time, known)
+            scale = self.filters.noise_scale if self.filters.adaptive else None
+            central.predict(float(t) - self.last_time, known, scale)
             central.update(z, reported, None if self.health is None else self.health.healthy)
 
     def _estimate(self, t: float, reported: NDArray[np.bool_]) -> TrackStep:
