@@ -261,10 +261,25 @@ def fuse_batch(
         raise ValueError(f"fusion rule must be one of {', '.join(FUSION_RULES)}, got {rule!r}")
     states = np.asarray(states, dtype=float)
     blocks = np.asarray(covariance_blocks, dtype=float)
+    if states.shape[1] == 1:
+        return _one_estimate(states, blocks)
     fused = _RULES[rule](states, blocks)
     if fused.failed.any():
         _fall_back_to_best_local(fused, states, blocks)
     return fused
+
+
+def _one_estimate(states: NDArray[np.float64], blocks: NDArray[np.float64]) -> FusedBatch:
+    """The fusion of one estimate by any rule: the estimate itself, weight 1 (what each rule
+    gives, without its linear algebra: the health monitor's reference of two sensors fuses
+    one)."""
+    cov = blocks[:, 0, 0]
+    return FusedBatch(
+        states[:, 0].copy(),
+        0.5 * (cov + cov.mT),
+        np.ones(states.shape[:2]),
+        ~_finite_runs(states, blocks),
+    )
 
 
 def _fall_back_to_best_local(
