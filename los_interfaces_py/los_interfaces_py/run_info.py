@@ -19,17 +19,11 @@ from los_interfaces_py import scenario as scenarios
 SCENARIO_KEY = "los_scenario"  # YAML text of the scenario as run
 RUN_KEY = "los_run"  # JSON: rate factor, link settings, run folder, ...
 #: What a bag ran when its scenario does not name an estimation key: bags recorded before a key
-#: existed (the keys came with the default estimator) ran the paper's estimator, gate and health
-#: monitor off; each key the stored scenario leaves out takes that value. A bag recorded since
-#: names every estimation key (``scenario_text``).
-RECORDED_BEFORE_ESTIMATORS = {
-    "innovation_gate": 0.0,
-    "fusion": "scalar",
-    "target_model": "ncv",
-    "robot_model": "ncv",
-    "health_window": 0,
-    "delay_compensation": "full",
-}
+#: existed (the keys came with the default estimator, and with the adaptive process noise) ran
+#: the paper's estimator (the preset ``paper``: gate, health monitor and adaptive noise off);
+#: each key the stored scenario leaves out takes that value. A bag recorded since names every
+#: estimation key (``scenario_text``).
+RECORDED_BEFORE_ESTIMATORS = dict(scenarios.PRESETS["paper"])
 
 
 def scenario_text(

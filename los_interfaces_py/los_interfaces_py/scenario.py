@@ -349,10 +349,10 @@ class EstimationSpec:
         high=1000,
     )
     noise_window: int = setting(
-        0,
-        "adaptive process noise (experimental, off by default): the scale of every filter's Q "
-        "estimated from the innovations of this many last steps with reports (covariance "
-        "matching, kept while they are consistent); 0 = the file's process noise as it is",
+        10,
+        "adaptive process noise: the scale of every filter's Q estimated from the innovations "
+        "of this many last steps with reports (covariance matching, moved only when its "
+        "interval excludes the scale in force); 0 = the file's process noise as it is",
         unit="steps",
         low=0,
         high=1000,
@@ -450,6 +450,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         "innovation_gate": 0.0,
         "health_window": 0,
         "delay_compensation": "full",
+        "noise_window": 0,
     },
 }
 

@@ -1,6 +1,7 @@
 """The adaptive process noise (``observer.core.noise_scale``): the moment estimate of the
-scale of Q, taken only when the innovations leave their interval, and what it does on a
-target that dodges in sharp turns against the same estimator with the file's noise."""
+scale of Q with its interval, the scale moved only when the interval excludes it, and what
+it does on a target that dodges in sharp turns against the same estimator with the file's
+noise."""
 
 from pathlib import Path
 
@@ -13,14 +14,17 @@ from los_observer.observer.core import noise_scale
 from los_observer.observer.core.filter_bank import FilterBank
 from los_observer.simulation.batch import simulate_batch
 
+EVERY = np.ones((2, 2), dtype=bool)
+
 
 def bank(window=4, runs=2):
     return FilterBank.empty(runs, 2, 1, 4, noise_window=window)
 
 
-def test_the_scale_estimates_the_true_scale_of_q_from_the_innovations():
+def test_the_estimate_finds_the_true_scale_of_q_from_the_innovations():
     """Innovations drawn with S_true = A + a_true B while the filter assumes a = 1: each
-    report's a (nis - 2 + beta) averages a_true beta, so the window's ratio finds a_true."""
+    report's a (nis - 2 + beta) averages a_true beta, so the window's ratio finds a_true and
+    the scale moves to the near end of its interval, just below."""
     rng = np.random.default_rng(3)
     b = bank(window=200, runs=1)
     a_matrix, b_matrix = np.diag([1.0, 0.5]), np.diag([2.0, 1.0])  # S = A + B at scale 1
@@ -30,33 +34,35 @@ def test_the_scale_estimates_the_true_scale_of_q_from_the_innovations():
     for _ in range(200):
         y = rng.multivariate_normal(np.zeros(2), a_matrix + true * b_matrix, size=2)
         nis = np.einsum("ua,ab,ub->u", y, np.linalg.inv(s), y)[None]
-        noise_scale.record(b, nis, np.full((1, 2), beta), np.ones((1, 2), dtype=bool))
-    assert noise_scale.estimate(b, 1e4)[0] == pytest.approx(true, rel=0.15)
+        noise_scale.record(b, nis, np.full((1, 2), beta), EVERY[:1])
+    centre = b.noise_evidence.sum() / b.noise_weight.sum()
+    assert centre == pytest.approx(true, rel=0.15)
+    assert 0.8 * true < noise_scale.estimate(b, 1e4)[0] < centre
 
 
-def test_the_scale_in_force_is_kept_while_the_innovations_are_consistent():
+def test_the_scale_in_force_is_kept_while_its_interval_holds_it():
     b = bank()
     b.noise_scale[:] = [5.0, 5.0]
     for _ in range(4):
-        # run 0: consistent innovations (mean 2); run 1: ten times too large
-        noise_scale.record(
-            b, np.array([[2.1, 1.9], [20.0, 22.0]]), np.full((2, 2), 1.0), np.ones((2, 2), bool)
-        )
+        # run 0: innovations consistent with the scale in force; run 1: ten times too large
+        noise_scale.record(b, np.array([[2.1, 1.9], [20.0, 22.0]]), np.ones((2, 2)), EVERY)
+    centre = b.noise_evidence.sum(axis=1) / b.noise_weight.sum(axis=1)
     scale = noise_scale.estimate(b, 1e4)
-    assert scale[0] == 5.0  # kept
-    assert scale[1] == pytest.approx(5.0 * (21.0 - 2.0 + 1.0) / 1.0)  # the moment estimate
+    assert scale[0] == 5.0  # kept exactly
+    assert 5.0 < scale[1] < centre[1]  # moved, to the near end of the interval
 
 
 def test_the_scale_stays_within_its_bounds_and_uncounted_reports_leave_the_window():
     b = bank(window=2, runs=1)
-    noise_scale.record(b, np.array([[0.0, 0.0]]), np.ones((1, 2)), np.ones((1, 2), bool))
-    noise_scale.record(b, np.array([[0.0, 0.0]]), np.ones((1, 2)), np.ones((1, 2), bool))
+    for _ in range(2):
+        noise_scale.record(b, np.array([[0.0, 0.0]]), np.ones((1, 2)), EVERY[:1])
     assert noise_scale.estimate(b, 1e4)[0] == noise_scale.MIN_SCALE  # never below the file's
-    noise_scale.record(b, np.array([[1e9, 1e9]]), np.ones((1, 2)), np.ones((1, 2), bool))
+    for _ in range(2):
+        noise_scale.record(b, np.array([[1e9, 1e9]]), np.ones((1, 2)), EVERY[:1])
     assert noise_scale.estimate(b, 50.0)[0] == 50.0
-    before = b.noise_nis.copy()
-    noise_scale.record(b, np.array([[3.0, np.nan]]), np.ones((1, 2)), np.zeros((1, 2), bool))
-    np.testing.assert_array_equal(b.noise_nis, before)
+    before = b.noise_variance.copy()
+    noise_scale.record(b, np.array([[3.0, np.nan]]), np.ones((1, 2)), ~EVERY[:1])
+    np.testing.assert_array_equal(b.noise_variance, before)
 
 
 def test_scaled_adds_the_extra_q_to_the_predicted_covariance():
@@ -76,21 +82,20 @@ def dodging():
 
 def test_on_a_dodging_target_the_adaptive_noise_is_far_less_over_confident():
     """The file's noise: the filters are over-confident at every corner (NEES far above 4)
-    and the health monitor leaves healthy sensors out; the adaptive scale brings the fused
-    NEES and RMSE down and keeps the sensors in (not yet inside the interval: the first
-    report after a corner is still a surprise)."""
+    and the health monitor leaves healthy sensors out; with the adaptive scale (the default
+    window) the fused NEES is near its 4 degrees of freedom and the sensors stay in."""
     out = {}
-    for window in (0, 4):
+    for window in (0, scenarios.EstimationSpec().noise_window):
         scenario = dodging().with_estimation(noise_window=window)
         result = simulate_batch(scenario, [0, 1])
         summary = estimation_metrics(result, skip_steps=40).summary().target
         fused = summary.estimators["fused"]
         out[window] = (fused.position_rmse, fused.nees, max(summary.left_out.values()))
-    (rmse0, nees0, left0), (rmse4, nees4, left4) = out[0], out[4]
+    (rmse0, nees0, left0), (rmse4, nees4, left4) = out.values()
     print(
         f"\nfile's noise: RMSE {rmse0:.2f} m NEES {nees0:.1f} left out {left0:.3f}; "
         f"adaptive: RMSE {rmse4:.2f} m NEES {nees4:.1f} left out {left4:.3f}"
     )
-    assert nees0 > 20.0 and nees4 < 0.6 * nees0
-    assert rmse4 < 0.4 * rmse0
+    assert nees0 > 20.0 and nees4 < 8.0
+    assert rmse4 < 0.3 * rmse0
     assert left4 < left0

@@ -22,6 +22,7 @@ def ran_estimator(est):
         est.innovation_gate,
         est.health_window,
         est.delay_compensation,
+        est.noise_window,
         est.initial_velocity_std,
         est.min_sigma_range,
         est.min_sigma_bearing,

@@ -36,8 +36,7 @@ class FilterBank:
     noise_scale: Array  # (M,) the scale of every filter's Q (``noise_scale``); 1: the file's
     noise_evidence: Array  # (M, W) its window's evidence, one entry per step with reports
     noise_weight: Array  # (M, W) ... and weight (W = 0: the file's process noise as it is)
-    noise_nis: Array  # (M, W) the sum of the step's normalised innovations
-    noise_count: Array  # (M, W) ... and their number
+    noise_variance: Array  # (M, W) ... and the evidence's variance
 
     @classmethod
     def empty(cls, runs: int, n: int, r: int, d: int, noise_window: int = 0) -> FilterBank:
@@ -59,8 +58,7 @@ class FilterBank:
             noise_scale=np.ones(runs),
             noise_evidence=np.zeros((runs, noise_window)),
             noise_weight=np.zeros((runs, noise_window)),
-            noise_nis=np.zeros((runs, noise_window)),
-            noise_count=np.zeros((runs, noise_window)),
+            noise_variance=np.zeros((runs, noise_window)),
         )
 
     @property
