@@ -49,7 +49,12 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="noise_bench", description=__doc__, allow_abbrev=False)
     parser.add_argument("scenarios", nargs="+", help="scenario names or files")
     parser.add_argument("--runs", type=int, default=10)
-    parser.add_argument("--window", type=int, default=4, help="noise_window when on")
+    parser.add_argument(
+        "--window",
+        type=int,
+        default=scenarios.EstimationSpec().noise_window,
+        help="noise_window when on (default: the schema's)",
+    )
     args = parser.parse_args(argv)
     command = reporting.command_line("python -m los_observer.benchmarks.noise_bench", argv)
     print(reporting.header("Adaptive process noise, off / on", command.replace(".venv/bin/", "")))
