@@ -158,3 +158,9 @@ def test_track_resets_are_counted_and_named_per_track_and_filter():
     assert values["track_resets"] == 3
     assert values["track_resets_by_filter"] == "target sensor_2 1, robot centralised 2"
     assert track_reset_values(NAMES, [0, 0, 0], [0, 0, 0])["track_resets_by_filter"] == "none"
+
+
+def test_the_noise_scale_of_each_track_is_reported():
+    from los_observer.observer.core.status import noise_scale_values
+
+    assert noise_scale_values(1.0, 12.5) == {"noise_scale_target": 1.0, "noise_scale_robot": 12.5}

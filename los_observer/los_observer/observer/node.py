@@ -72,6 +72,7 @@ from los_observer.observer.core.sample_assembly import Sample, SampleAssembler, 
 from los_observer.observer.core.status import (
     LastFusion,
     Level,
+    noise_scale_values,
     observer_status,
     track_reset_values,
 )
@@ -161,9 +162,12 @@ def declare_observer_parameters(node: Node) -> tuple[dict[str, Any], ObserverCon
 
 
 def _track_resets(observer: Observer, names: list[str]) -> dict[str, Any]:
-    """The diagnostics of the tracks lost and started again (``status.track_reset_values``)."""
-    target, robot = observer.target_tracker.track_resets[0], observer.robot_tracker.track_resets[0]
-    return track_reset_values(names, target, robot)
+    """The diagnostics of the tracks lost and started again (``status.track_reset_values``)
+    and of their process noise's scale (``status.noise_scale_values``)."""
+    target, robot = observer.target_tracker, observer.robot_tracker
+    return track_reset_values(names, target.track_resets[0], robot.track_resets[0]) | (
+        noise_scale_values(target.filters.noise_scale[0], robot.filters.noise_scale[0])
+    )
 
 
 class ObserverNode(Node):

@@ -85,6 +85,12 @@ def track_reset_values(
     }
 
 
+def noise_scale_values(target: float, robot: float) -> dict[str, Any]:
+    """``noise_scale_target`` / ``noise_scale_robot``: the scale of each track's process noise
+    the filters assume now (``noise_scale``; 1: the file's)."""
+    return {"noise_scale_target": float(target), "noise_scale_robot": float(robot)}
+
+
 def status_values(
     counters: ObserverCounters,
     last: LastFusion,
