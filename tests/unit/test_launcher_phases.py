@@ -724,6 +724,8 @@ NOMINAL_DIAGNOSTICS = {
         ("robot commands_applied", "49", True),
         ("robot commands_applied", "0", False),  # nothing reached the robot
         ("observer coasted_samples", "18", False),
+        ("observer noise_scale_target", "1.0", True),  # the file's process noise
+        ("observer noise_scale_target", "37.5", False),
     ],
 )
 def test_a_diagnostic_is_nominal_when_it_says_nothing_went_wrong(label, value, nominal):

@@ -313,7 +313,8 @@ NOMINAL_VALUES = ("", "-", "none", "false", "ok")
 
 def is_nominal(label: str, value: str) -> bool:
     """Whether a diagnostic row says nothing went wrong: an activity row (ACTIVITY_ROWS), a
-    problem count of 0, a NaN or empty value; ``robot commands_applied`` is nominal above 0."""
+    problem count of 0, a NaN or empty value; ``robot commands_applied`` is nominal above 0, a
+    track's ``noise_scale_*`` at 1."""
     if label.startswith(ACTIVITY_ROWS):
         return True
     text = str(value).strip().lower()
@@ -325,6 +326,8 @@ def is_nominal(label: str, value: str) -> bool:
         return False
     if label == "robot commands_applied":
         return number > 0
+    if "noise_scale_" in label:  # the file's process noise as it is
+        return number == 1.0
     return number == 0.0 or math.isnan(number)
 
 
