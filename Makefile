@@ -27,6 +27,8 @@ MYPY_FILES := los_interfaces_py/los_interfaces_py/timebase.py \
               los_interfaces_py/los_interfaces_py/scenario.py \
               los_interfaces_py/los_interfaces_py/settings.py \
               los_interfaces_py/los_interfaces_py/params.py \
+              los_interfaces_py/los_interfaces_py/family \
+              los_interfaces_py/los_interfaces_py/scenario_cli.py \
               los_target_sim/los_target_sim/core los_robot_sim/los_robot_sim/core \
               los_observer/los_observer/observer/core los_observer/los_observer/simulation \
               los_observer/los_observer/reporting.py \

@@ -29,6 +29,7 @@ setup(
             'recorder = los_interfaces_py.recorder_node:main',
             'player = los_interfaces_py.player_node:main',
             'los_bag = los_interfaces_py.bag_cli:main',
+            'los_scenario = los_interfaces_py.scenario_cli:main',
         ],
     },
 )

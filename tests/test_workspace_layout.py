@@ -173,7 +173,7 @@ def test_colcon_build_gives_ros2_run_layout(tmp_path):
 
 
 PURE = {  # package: the folders (below the package's module) that hold pure code
-    "los_interfaces_py": ["lockstep.py", "timebase.py"],
+    "los_interfaces_py": ["lockstep.py", "timebase.py", "family"],
     "los_target_sim": ["core"],
     "los_robot_sim": ["core"],
     "los_observer": [
@@ -189,6 +189,7 @@ def test_cores_do_not_import_rclpy():
         "import sys\n"
         "import los_interfaces_py.scenario, los_interfaces_py.measurement\n"
         "import los_interfaces_py.lockstep, los_interfaces_py.timebase\n"
+        "import los_interfaces_py.family\n"
         "import los_target_sim.core, los_robot_sim.core, los_observer.observer.core\n"
         "import los_observer.simulation.offline, los_observer.simulation.batch\n"
         "import los_observer.evaluation.estimation, los_observer.simulation.capture\n"
