@@ -14,6 +14,7 @@ import yaml
 from entry_points import Case, run_cases
 from support import find_executable
 
+from los_interfaces_py import family
 from los_interfaces_py import scenario as scenarios
 from los_observer.evaluation import cli, report
 from los_observer.reporting import fmt
@@ -170,7 +171,8 @@ def test_the_los_table_sets_the_other_compensation_and_the_law_on_true_states_be
 def test_each_table_has_the_command_and_the_machine_above_it(two_scenarios_two_rules):
     markdown, _ = two_scenarios_two_rules
     headings = re.findall(r"^### .*$", markdown, flags=re.M)
-    assert len(headings) == 2 + 2 * 2 * 2  # goals, LOS; estimation and guidance per case
+    # goals, LOS; estimation and guidance per case; with two scenarios a family table per rule
+    assert len(headings) == 2 + 2 * 2 * 2 + 2
     for heading in headings:
         after = markdown[markdown.index(heading) :].split("\n")[2]
         assert after.startswith("`.venv/bin/los_evaluate 6.4 ") and " UTC; " in after
@@ -182,6 +184,7 @@ ESTIMATOR_LABELS = [
     ("default", "matrix fusion, imm target, commanded robot, gate 18.42, health window 20"),
 ]
 HARD_CASE_RULES = [("file", "matrix"), ("paper", "scalar")]
+FAMILY = ("mixed", 4, 2)  # two generated files (los_scenario generate), quick to simulate
 ONE_DELAY = ["--runs", "2", "--delays", "0"]
 
 
@@ -227,6 +230,11 @@ def small_runs(tmp_path_factory):
         ],
         folder,
     )
+    folder = tmp_path_factory.mktemp("family")
+    for generated in family.generate_family(*FAMILY):
+        (folder / "fam" / generated.file_name).parent.mkdir(exist_ok=True)
+        (folder / "fam" / generated.file_name).write_text(generated.text)
+    cases["family"] = Case(["fam", *ONE_DELAY, "--out", "out", "--no-plots"], folder)
     done = run_cases("los_evaluate", list(cases.values()))
     return {key: (case.cwd, outcome) for (key, case), outcome in zip(cases.items(), done)}
 
@@ -269,6 +277,44 @@ def test_the_generated_text_replaces_only_what_stands_between_the_marks(small_ru
     assert text.startswith("# Hand-written\n\nkept\n\n") and text.endswith("\nkept too\n")
     assert "old tables" not in text and "### Goals" in text
     assert cli.splice("no marks", "new") == "new"
+
+
+def test_a_folder_of_generated_files_ends_with_the_family_table(small_runs):
+    """A folder: every *.yaml in it, sorted; with more than one scenario, last, the family
+    table: each scenario's goals row and the fraction of the scenarios meeting each goal."""
+    folder, done = small_runs["family"]
+    assert done.status == 0, done.err
+    markdown = (folder / "out" / "evaluation.md").read_text()
+    data = json.loads((folder / "out" / "evaluation.json").read_text())
+    names = [family.file_stem(*FAMILY[:2], i) for i in range(FAMILY[2])]
+    assert list(data["estimation"]) == names
+    headings = re.findall(r"^### .*$", markdown, flags=re.M)
+    assert headings[-1] == "### Family table (2 scenarios, 2 runs per case)"
+    rows = table(markdown, "### Family table")
+    goals = table(markdown, "### Goals")
+    assert rows[:-1] == goals and [r[0] for r in goals] == names
+    last = rows[-1]
+    assert last[0] == "**fraction meeting the goal** (2 scenarios)" and last[1] == "matrix"
+    (summary,) = data["family"]
+    assert summary["scenarios"] == names and summary["fusion"] is None
+    for column, goal in ((2, "fused_to_centralised"), (3, "fused_to_best_local"), (9, "nees")):
+        count = summary[goal]
+        met = [g["goals"][goal] for g in data["goals"]]
+        assert count["met"] == met.count(True) and count["measured"] == 2 - met.count(None)
+        assert last[column] == f"{fmt(count['fraction'], 2)} ({count['met']} of 2)"
+    # capture: the scenarios whose every run of the estimation case captured
+    captured = sum(1 for g in data["goals"] if g["capture_rate"] == 1.0)
+    assert summary["captured"] == {"met": captured, "measured": 2, "fraction": captured / 2}
+    assert last[12] == f"{fmt(captured / 2, 2)} ({captured} of 2)"
+    assert last[4] == ""  # not a goal
+
+
+def test_a_single_scenario_has_no_family_table(small_runs):
+    folder, done = small_runs["6.4-file"]
+    assert done.status == 0, done.err
+    data = json.loads((folder / "out" / "evaluation.json").read_text())
+    assert "family" not in data
+    assert "### Family table" not in (folder / "out" / "evaluation.md").read_text()
 
 
 def test_without_scenarios_the_paper_report(tmp_path):
@@ -355,6 +401,9 @@ def rejected(tmp_path_factory):
         scenarios.bundled_path("6.4").read_text().replace("sample_time: 0.5", "sample_time: -0.5")
     )
     cases["bad-file"] = Case(["6.4", str(bad), "--out", str(folder / "out")], folder)
+    folder = tmp_path_factory.mktemp("empty-folder")
+    (folder / "empty").mkdir()
+    cases["empty-folder"] = Case(["empty", "--out", str(folder / "out")], folder)
     for option, make in WRONG_KIND:
         folder = tmp_path_factory.mktemp(option.strip("-"))
         path = folder / "taken"
@@ -381,6 +430,13 @@ def test_a_bad_scenario_file_exits_2_naming_the_file_and_key(rejected):
     assert done.status == 2 and len(done.lines) == 1, done.err
     assert f"scenario {folder / 'bad.yaml'}" in done.lines[0] and "sample_time" in done.lines[0]
     assert not (folder / "out").exists()
+
+
+def test_a_folder_without_a_scenario_file_exits_2(rejected):
+    folder, done = rejected["empty-folder"]
+    assert done.status == 2 and len(done.lines) == 1, done.err
+    assert done.lines[0] == "los_evaluate: error: empty: a folder without a *.yaml scenario file"
+    assert sorted(p.name for p in folder.iterdir()) == ["empty"]
 
 
 @pytest.mark.parametrize("option, make", WRONG_KIND)

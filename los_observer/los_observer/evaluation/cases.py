@@ -1,13 +1,15 @@
 """What the Monte Carlo commands (``los_evaluate``, ``los_sweep``) share (pure): the
-scenarios named on the command line, the estimator choice, the runs of one case, and their
-one-line input errors."""
+scenarios named on the command line (and the files of a folder named), the estimator choice,
+the runs of one case, and their one-line input errors."""
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
 import math
+import re
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any, NoReturn
 
 from los_interfaces_py import scenario as scenarios
@@ -26,6 +28,28 @@ class OneLineParser(argparse.ArgumentParser):
     def error(self, message: str) -> NoReturn:
         """argparse's own errors on one line (no usage block), exit status 2."""
         self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _natural(path: Path) -> list[str | int]:
+    """A sort key in which runs of digits count by value (``x_2`` before ``x_10``)."""
+    return [int(part) if part.isdigit() else part for part in re.split(r"(\d+)", path.name)]
+
+
+def scenario_files(names: Sequence[str]) -> list[str]:
+    """The names with each folder among them replaced by its ``*.yaml`` files, sorted by name
+    (numbers by value: ``sharp_0_2`` before ``sharp_0_10``); EvaluationInputError for a
+    folder without one."""
+    out: list[str] = []
+    for name in names:
+        folder = Path(name)
+        if not folder.is_dir():
+            out.append(name)
+            continue
+        files = sorted((p for p in folder.glob("*.yaml") if p.is_file()), key=_natural)
+        if not files:
+            raise EvaluationInputError(f"{name}: a folder without a *.yaml scenario file")
+        out += [str(p) for p in files]
+    return out
 
 
 def load_scenarios(names: Sequence[str]) -> list[scenarios.Scenario]:

@@ -3,6 +3,7 @@
     los_evaluate                                  # the paper report, 200 runs per case
     los_evaluate 6.3a hard_zigzag my.yaml --estimator default --fusion matrix scalar
     los_evaluate 6.4 --delays 1 2 3 5 10 --runs 100 --out /tmp/eval
+    los_evaluate runs/families/sharp --runs 100   # a folder: every *.yaml, a family table
     los_evaluate --quick                          # 50 runs per case, a smoke run
     los_evaluate --speed-only --no-plots          # the speed comparison alone
 
@@ -13,8 +14,9 @@ holds the lines BEGIN_MARK and END_MARK, only the text between them is replaced)
 ``evaluation.json`` and the PNG plots into ``--out``. Every table has above it the command that
 regenerates it, the date and the machine.
 
-With scenarios (bundled names, ``los_offline_sim --list``, or YAML files), for each scenario
-and each ``--fusion`` rule:
+With scenarios (bundled names, ``los_offline_sim --list``, YAML files, or folders: every
+``*.yaml`` in one, sorted by name with numbers by value), for each scenario and each
+``--fusion`` rule:
 
 1. goals: fused / centralised and fused / best local position RMSE, the average NEES of the
    fused and the centralised estimate (target 4 dof, robot position 2 dof) against the 95 %
@@ -24,7 +26,10 @@ and each ``--fusion`` rule:
 4. guidance: no noise (the innovation gate off: noise-free sensors make the filters' noise
    floors fail any gate where the model does not follow the motion), the scenario as filed,
    each delay n with the predictor on and off, and the link's jitter (half the delay) at n = 2
-   and 5.
+   and 5;
+5. with more than one scenario, last, the family table of each ``--fusion`` rule: the goals
+   table's row of every scenario and a last row with the fraction of the scenarios that meet
+   each goal (and whose every run captured), e.g. over a family of ``los_scenario generate``.
 
 Without scenarios, the paper report: a speed comparison (1,000 runs of 6.3a batched in one
 process and in chunks on a dask LocalCluster of ``--speed-workers`` processes, against the
@@ -39,7 +44,7 @@ fusion, IMM target, commanded robot, the gate on) with each file's own tuning of
 ``--fusion`` replaces the fusion rule of that estimator by each rule given, side by side.
 
 Exit status: 0 done, 2 invalid input (one line on stderr: an unknown scenario name, a bad
-file naming its key, a bad option).
+file naming its key, a folder without a ``*.yaml`` file, a bad option).
 """
 
 from __future__ import annotations
@@ -64,11 +69,13 @@ from los_observer.evaluation.cases import (
     OneLineParser,
     load_scenarios,
     run,
+    scenario_files,
     skip_steps,
     with_estimator,
 )
 from los_observer.evaluation.summaries import (
     EstimationCase,
+    FamilySummary,
     GoalRow,
     GuidanceRow,
     LosRow,
@@ -93,6 +100,11 @@ BOUND_NOTE = (
     "It is not a bound for the IMM or for the commanded robot model (which knows the robot's "
     "velocity), and every bundled noisy scenario's target turns, so the true motion leaves "
     "the NCV model: the ratio compares with that reference, it is not a limit."
+)
+FAMILY_NOTE = (
+    "Each scenario's row is its row of the goals table; the last row counts the scenarios "
+    "that meet each goal, of those where it was measured, and under capture those whose every "
+    "run captured."
 )
 DOMINANCE_NOTE = (
     f"fused / best local: the goal is < 1, and <= {report.FUSED_TO_BEST_LOCAL_GOAL} where no "
@@ -231,6 +243,7 @@ class Report:
     guidance: list[GuidanceRow] | None = None
     goals: list[GoalRow] | None = None
     los_deviation: list[LosRow] | None = None
+    family: list[FamilySummary] | None = None  # one per --fusion rule, with several scenarios
 
     def data(self) -> dict[str, Any]:
         """The results as written to evaluation.json (what did not run left out)."""
@@ -240,6 +253,7 @@ class Report:
             "guidance": self.guidance,
             "goals": self.goals,
             "los_deviation": self.los_deviation,
+            "family": self.family,
         }
         return {key: to_json(value) for key, value in parts.items() if value is not None}
 
@@ -393,6 +407,7 @@ def guidance_section(
 def scenario_report(settings: Settings, out: Report) -> None:
     """Goals, LOS deviation, estimation and guidance of every scenario given, per rule."""
     goals: list[GoalRow] = []
+    by_rule: dict[str | None, list[GoalRow]] = {rule: [] for rule in settings.rules}
     guidance: list[GuidanceRow] = []
     estimation: dict[str, dict[str, EstimationCase]] = {}
     details = Report()
@@ -404,6 +419,7 @@ def scenario_report(settings: Settings, out: Report) -> None:
             case, result = estimation_section(scenario, used, settings, details)
             estimation[base.name][used] = case
             goals.append(report.goal_row(base.name, used, case))
+            by_rule[rule].append(goals[-1])
             guidance += guidance_section(scenario, used, settings, details, as_filed=result)
     los = report.los_rows(guidance)
     out.estimation, out.guidance, out.goals, out.los_deviation = estimation, guidance, goals, los
@@ -419,6 +435,26 @@ def scenario_report(settings: Settings, out: Report) -> None:
         + f"\n{report.los_table(los)}"
     )
     out.sections += details.sections
+    if len(settings.scenarios) > 1:
+        family_sections(by_rule, settings, out)
+
+
+def family_sections(
+    by_rule: dict[str | None, list[GoalRow]], settings: Settings, out: Report
+) -> None:
+    """The family table of each --fusion rule (None: each estimator's own), last."""
+    out.family = []
+    for rule, rows in by_rule.items():
+        summary = report.family_summary(rows, rule)
+        out.family.append(summary)
+        title = "Family table" + (f", {rule} fusion" if rule else "")
+        out.sections.append(
+            header(
+                f"{title} ({len(rows)} scenarios, {settings.runs} runs per case)",
+                settings.command,
+            )
+            + f"\n{report.family_table(rows, summary)}\n\n{FAMILY_NOTE}"
+        )
 
 
 def speed_section(settings: Settings, out: Report) -> None:
@@ -466,7 +502,8 @@ def add_case_options(add) -> None:
         "scenarios",
         nargs="*",
         metavar="SCENARIO",
-        help="bundled scenario names or YAML files (none: the paper report)",
+        help="bundled scenario names, YAML files or folders of them (every *.yaml; "
+        "none: the paper report)",
     )
     add("--runs", type=int, default=200, help="Monte Carlo runs per case")
     add(
@@ -556,7 +593,7 @@ def settings_from(args: argparse.Namespace, argv: list[str] | None) -> Settings:
             kind = "a file" if option == "--out" else "a folder"
             raise EvaluationInputError(f"{option}: {path} is {kind}")
     rules = tuple(dict.fromkeys(args.fusion)) if args.fusion else (None,)
-    unique = load_scenarios(args.scenarios)
+    unique = load_scenarios(scenario_files(args.scenarios))
     return Settings(
         runs=args.runs,
         first_seed=args.first_seed,

@@ -4,7 +4,8 @@ number a table shows is in ``evaluation.json`` under the same case.
 Pure: typed summaries in (``evaluation.summaries``), markdown text out (no numpy arrays, no
 simulation). The summaries are ``EstimationCase`` (an ``EstimationMetrics.summary()`` with
 the capture numbers of the same runs), ``GuidanceRow`` (``evaluate_guidance`` with the case's
-labels), ``GoalRow`` (``goal_row``) and ``LosRow`` (``los_rows``).
+labels), ``GoalRow`` (``goal_row``), ``LosRow`` (``los_rows``) and ``FamilySummary``
+(``family_summary``: the family table's last row).
 """
 
 from __future__ import annotations
@@ -16,6 +17,8 @@ from typing import Any
 from los_observer.evaluation.summaries import (
     EstimationCase,
     EstimatorSummary,
+    FamilySummary,
+    GoalCount,
     GoalRow,
     Goals,
     GuidanceRow,
@@ -188,47 +191,48 @@ def _pair(a: float | None, b: float | None, digits: int = 2) -> str:
     return f"{fmt(a, digits)} / {fmt(b, digits)}"
 
 
+GOAL_COLUMNS = [
+    "scenario",
+    "fusion",
+    "fused / centralised (<= 1.10)",
+    "fused / best local",
+    "bound all / best sensor",
+    "target NEES fused / centr. (4 dof)",
+    "interval 4 dof",
+    "robot pos NEES fused / centr. (2 dof)",
+    "interval 2 dof",
+    "NEES inside",
+    "target RMSE / sqrt PCRB (<= 1.2)",
+    "robot RMSE / sqrt PCRB",
+    "capture",
+    "healthy sensor left out (<= 0.5 %)",
+]
+
+
+def goal_cells(r: GoalRow) -> list[str]:
+    """One goals-table row: the goal measures and whether each is met (GOAL_COLUMNS)."""
+    goals = r.goals
+    return [
+        r.scenario,
+        r.fusion,
+        f"{fmt(r.fused_to_centralised, 3)} {mark(goals.fused_to_centralised)}",
+        f"{fmt(r.fused_to_best_local, 3)} ({r.best_local}) {mark(goals.fused_to_best_local)}",
+        fmt(r.bound_ratio, 3),
+        _pair(r.target_nees_fused, r.target_nees_centralised),
+        _pair(*r.nees_interval_4dof),
+        _pair(r.robot_nees_position_fused, r.robot_nees_position_centralised),
+        _pair(*r.nees_interval_2dof),
+        mark(goals.nees),
+        f"{fmt(r.target_rmse_to_pcrb, 2)} {mark(goals.rmse_to_pcrb)}",
+        fmt(r.robot_rmse_to_pcrb, 2),
+        f"{fmt(r.capture_rate, 3)} at {fmt(r.capture_time_mean, 2)} s",
+        _left_out_cell(r),
+    ]
+
+
 def goals_table(rows: Sequence[GoalRow]) -> str:
     """One line per scenario and fusion rule: the goal measures and whether each is met."""
-    body = []
-    for r in rows:
-        goals = r.goals
-        body.append(
-            [
-                r.scenario,
-                r.fusion,
-                f"{fmt(r.fused_to_centralised, 3)} {mark(goals.fused_to_centralised)}",
-                f"{fmt(r.fused_to_best_local, 3)} ({r.best_local}) "
-                f"{mark(goals.fused_to_best_local)}",
-                fmt(r.bound_ratio, 3),
-                _pair(r.target_nees_fused, r.target_nees_centralised),
-                _pair(*r.nees_interval_4dof),
-                _pair(r.robot_nees_position_fused, r.robot_nees_position_centralised),
-                _pair(*r.nees_interval_2dof),
-                mark(goals.nees),
-                f"{fmt(r.target_rmse_to_pcrb, 2)} {mark(goals.rmse_to_pcrb)}",
-                fmt(r.robot_rmse_to_pcrb, 2),
-                f"{fmt(r.capture_rate, 3)} at {fmt(r.capture_time_mean, 2)} s",
-                _left_out_cell(r),
-            ]
-        )
-    columns = [
-        "scenario",
-        "fusion",
-        "fused / centralised (<= 1.10)",
-        "fused / best local",
-        "bound all / best sensor",
-        "target NEES fused / centr. (4 dof)",
-        "interval 4 dof",
-        "robot pos NEES fused / centr. (2 dof)",
-        "interval 2 dof",
-        "NEES inside",
-        "target RMSE / sqrt PCRB (<= 1.2)",
-        "robot RMSE / sqrt PCRB",
-        "capture",
-        "healthy sensor left out (<= 0.5 %)",
-    ]
-    return markdown_table(columns, body)
+    return markdown_table(GOAL_COLUMNS, [goal_cells(r) for r in rows])
 
 
 def _left_out_cell(r: GoalRow) -> str:
@@ -237,6 +241,60 @@ def _left_out_cell(r: GoalRow) -> str:
         return "-"
     who = f" ({r.left_out_sensor})" if r.left_out_max > 0 else ""
     return f"{100 * r.left_out_max:.2f} %{who} {mark(r.goals.left_out if r.goals else None)}"
+
+
+# ---------------------------------------------------------------------------------- family
+
+
+def goal_count(met: Sequence[bool | None]) -> GoalCount:
+    """How many of ``met`` are True, of those measured (not None)."""
+    measured = [m for m in met if m is not None]
+    hits = sum(1 for m in measured if m)
+    return GoalCount(hits, len(measured), hits / len(measured) if measured else None)
+
+
+def family_summary(rows: Sequence[GoalRow], fusion: str | None) -> FamilySummary:
+    """The fraction of the scenarios (one goal row each) that meet each goal."""
+    goals = [r.goals if r.goals is not None else goals_met(r) for r in rows]
+
+    def count(name: str) -> GoalCount:
+        return goal_count([getattr(g, name) for g in goals])
+
+    return FamilySummary(
+        fusion=fusion,
+        scenarios=[r.scenario for r in rows],
+        fused_to_centralised=count("fused_to_centralised"),
+        fused_to_best_local=count("fused_to_best_local"),
+        nees=count("nees"),
+        rmse_to_pcrb=count("rmse_to_pcrb"),
+        left_out=count("left_out"),
+        captured=goal_count(
+            [None if r.capture_rate is None else r.capture_rate == 1.0 for r in rows]
+        ),
+    )
+
+
+def _count_cell(count: GoalCount) -> str:
+    return f"{fmt(count.fraction, 2)} ({count.met} of {count.measured})"
+
+
+def family_table(rows: Sequence[GoalRow], summary: FamilySummary) -> str:
+    """The goals table of a family of scenarios (GOAL_COLUMNS, one row each) and a last row:
+    the fraction of the scenarios meeting each goal (capture: every run captured)."""
+    rules = {r.fusion for r in rows}
+    last = [""] * len(GOAL_COLUMNS)
+    last[0] = f"**fraction meeting the goal** ({len(rows)} scenarios)"
+    last[1] = rules.pop() if len(rules) == 1 else "-"
+    for column, count in (
+        (2, summary.fused_to_centralised),
+        (3, summary.fused_to_best_local),
+        (9, summary.nees),
+        (10, summary.rmse_to_pcrb),
+        (12, summary.captured),
+        (13, summary.left_out),
+    ):
+        last[column] = _count_cell(count)
+    return markdown_table(GOAL_COLUMNS, [*(goal_cells(r) for r in rows), last])
 
 
 # -------------------------------------------------------------------------------- guidance

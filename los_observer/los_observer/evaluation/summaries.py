@@ -253,3 +253,28 @@ class LosRow(JsonRecord):
     capture_other: float | None
     los_deviation_truth: float | None
     truth_to_no_delay: float | None
+
+
+@dataclass(frozen=True)
+class GoalCount(JsonRecord):
+    """How many scenarios of a family met one goal, of those where it was measured."""
+
+    met: int
+    measured: int
+    fraction: float | None  # met / measured; None when it was measured in none
+
+
+@dataclass(frozen=True)
+class FamilySummary(JsonRecord):
+    """The family table's last row (``report.family_summary``): per goal of the goals table,
+    how many of the scenarios met it; ``captured``: every run of the estimation case captured.
+    ``fusion`` is the ``--fusion`` rule of the table, None for each estimator's own."""
+
+    fusion: str | None
+    scenarios: list[str]
+    fused_to_centralised: GoalCount
+    fused_to_best_local: GoalCount
+    nees: GoalCount
+    rmse_to_pcrb: GoalCount
+    left_out: GoalCount
+    captured: GoalCount
