@@ -53,7 +53,7 @@ SCENARIO_CLIS = [
     "los_evaluate",
     "los_sweep",
 ]
-OTHER_CLIS = ["los_bag"]
+OTHER_CLIS = ["los_bag", "los_scenario"]
 HOSTS = ["group_host"]  # the nodes of one group in one process (test_group_host_*)
 
 ROS_LOG_LINE = re.compile(r"^\[(DEBUG|INFO|WARN|ERROR|FATAL)\] \[\d+\.\d+\] \[")
@@ -356,6 +356,8 @@ INVALID_OPTIONS = [
         "invalid parameter regex:",
     ),
     ("los_bag-record-compression", "los_bag", ["record", "--compression", "lzma"], None),
+    ("los_scenario-family", "los_scenario", ["generate", "nope"], "unknown family 'nope'"),
+    ("los_scenario-count", "los_scenario", ["generate", "smooth", "--count", "0"], "--count"),
 ]
 
 
