@@ -11,7 +11,8 @@ import pytest
 from support import REDUNDANT_SCENARIO
 
 from los_interfaces_py import scenario as scenarios
-from los_observer.simulation.offline import simulate
+from los_observer.simulation.batch import simulate_batch
+from los_observer.simulation.offline import run_result, simulate
 from los_target_sim.core.corruption import CORRUPTION_KINDS, CorruptionSpec
 
 START, END = 5.0, 25.0
@@ -23,20 +24,33 @@ def redundant():
     return scenario, simulate(scenario, with_centralised=False)
 
 
+@pytest.fixture(scope="module")
+def corrupted(redundant):
+    """kind -> the batched run (as ``simulate`` runs it) with sensor_2 corrupted that way."""
+    scenario, _ = redundant
+    return {
+        kind: simulate_batch(
+            scenario,
+            [None],
+            with_centralised=False,
+            corruptions={"sensor_2": CorruptionSpec(((START, END),), kind)},
+        )
+        for kind in CORRUPTION_KINDS
+    }
+
+
 def out_steps(history, track, sensor):
     """The times [s] at which ``sensor`` (index) was out of the track's fusion."""
     return history.t[getattr(history, track).in_fusion[:, sensor] == 0]
 
 
 @pytest.mark.parametrize("kind", CORRUPTION_KINDS)
-def test_one_of_four_sensors_corrupted_for_20_s_costs_under_10_percent(redundant, kind):
+def test_one_of_four_sensors_corrupted_for_20_s_costs_under_10_percent(
+    redundant, corrupted, kind
+):
     scenario, clean = redundant
     assert scenario.estimation.health_window == scenarios.HEALTH_WINDOW
-    result = simulate(
-        scenario,
-        with_centralised=False,
-        corruptions={"sensor_2": CorruptionSpec(((START, END),), kind)},
-    )
+    result = run_result(corrupted[kind], 0, with_centralised=False)
     h = result.history
     ratio = result.target_rmse["fused"] / clean.target_rmse["fused"]
     out = out_steps(h, "target", 1)
@@ -72,19 +86,12 @@ def test_without_the_monitor_the_gate_alone_lets_the_spoofed_values_in(redundant
     assert gate_only.target_rmse["fused"] > 2.0 * clean.target_rmse["fused"]
 
 
-def test_the_evaluation_counts_the_reports_a_sensor_was_left_out():
+def test_the_evaluation_counts_the_reports_a_sensor_was_left_out(corrupted):
     """``estimation.left_out_fractions``: the corrupted sensor's share of reports out of the
     fusion is what the history says; the healthy ones' is 0 (the goals table's column)."""
     from los_observer.evaluation.estimation import estimation_metrics
-    from los_observer.simulation.batch import simulate_batch
 
-    scenario = scenarios.load(REDUNDANT_SCENARIO)
-    result = simulate_batch(
-        scenario,
-        [0, 1],
-        with_centralised=False,
-        corruptions={"sensor_2": CorruptionSpec(((START, END),), "offset")},
-    )
+    result = corrupted["offset"]
     track = estimation_metrics(result).tracks["target"]
     h = result.history
     active = np.asarray(h.active, dtype=bool)
