@@ -18,7 +18,10 @@ from los_observer.evaluation.estimation import estimation_metrics
 from los_observer.simulation.batch import simulate_batch
 
 #: The tuned keys of the bundled own cases, at the schema's defaults.
-UNTUNED = dict(imm_accel_std=None, turn_rate_std=0.05, mode_sojourn=10.0, commanded_accel_std=0.3)
+UNTUNED = {
+    key: scenarios.row(scenarios.EstimationSpec, key).default
+    for key in ("imm_accel_std", "turn_rate_std", "mode_sojourn", "commanded_accel_std")
+}
 
 
 @dataclass(frozen=True)

@@ -29,6 +29,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from los_interfaces_py.measurement import STATE_DIM
+from los_interfaces_py.scenario import EstimationSpec, row
 from los_observer.observer.core import (
     linalg,
     local_update,
@@ -65,7 +66,7 @@ class FusionTracker:
         health: HealthSettings | None = None,
         track_reset_after: int = 0,
         noise_window: int = 0,
-        noise_max_scale: float = 100.0,
+        noise_max_scale: float = row(EstimationSpec, "noise_max_scale").default,
     ) -> None:
         if not sensors:
             raise ValueError("a tracker needs at least one sensor")
