@@ -363,6 +363,14 @@ class EstimationSpec:
         low=1.0,
         high=1e6,
     )
+    converted_within: float = setting(
+        5.0,
+        "close to a sensor: a detection whose range is below this many times "
+        "sqrt(sigma_range^2 + tr P_pos) of the prediction updates the filter as a position "
+        "(the unbiased converted measurement), where the EKF's linearisation fails; 0 = never",
+        low=0.0,
+        high=1e3,
+    )
     fusion: str = setting("matrix", "the fusion rule of the local estimates", choices=FUSION_RULES)
     target_model: str = setting(
         "imm",
@@ -451,6 +459,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         "health_window": 0,
         "delay_compensation": "full",
         "noise_window": 0,
+        "converted_within": 0.0,
     },
 }
 

@@ -20,6 +20,7 @@ observer:
     track_reset_after: 3
     noise_window: 0
     noise_max_scale: 10000.0
+    converted_within: 0.0
     fusion: scalar
     target_model: ncv
     robot_model: ncv

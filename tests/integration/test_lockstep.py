@@ -30,7 +30,7 @@ from graph_runs import (
     read_result,
     run_lockstep,
 )
-from support import ros_env
+from support import find_executable, ros_env
 
 from los_interfaces_py import scenario as scenarios
 from los_observer.simulation.offline import simulate
@@ -76,6 +76,39 @@ def test_three_sensors_at_different_rates_are_exact_in_lockstep(tmp_path, domain
     out, result = run_lockstep(tmp_path, domain_id, str(THREE_SENSORS), *GROUP_HOST)
     assert out.returncode == 0, out.stderr
     assert_equals_offline(result, scenarios.load(str(THREE_SENSORS)))
+
+
+def test_a_generated_scenario_is_exact_in_lockstep(tmp_path, domain_id):
+    """A file of ``los_scenario generate`` (mixed, seed 7, file 4: three unequal sensors at
+    different rates, no estimation section, so the default estimator), as a user would run
+    it. The robot passes close to a range-poor sensor, so the converted update near a
+    sensor is part of what is compared."""
+    made = subprocess.run(
+        [
+            find_executable("los_scenario") or "los_scenario",
+            "generate",
+            "mixed",
+            "--seed",
+            "7",
+            "--count",
+            "5",
+            "--out",
+            "fam",
+        ],
+        env=ros_env(domain_id),
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert made.returncode == 0, made.stderr
+    path = tmp_path / "fam" / "mixed_7_4.yaml"
+    scenario = scenarios.load(str(path))
+    far = simulate(scenario.with_estimation(converted_within=0.0), with_centralised=False)
+    assert far.robot_rmse != simulate(scenario, with_centralised=False).robot_rmse
+    out, result = run_lockstep(tmp_path, domain_id, str(path), *GROUP_HOST)
+    assert out.returncode == 0, out.stderr
+    assert_equals_offline(result, scenario)
 
 
 def test_two_groups_under_one_lockstep_clock_are_each_exact(tmp_path, domain_id):

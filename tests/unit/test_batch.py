@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 from reference.offline import simulate as reference_simulate
 
+from los_interfaces_py import family
 from los_interfaces_py import scenario as scenarios
 from los_observer.simulation.batch import effect_steps, simulate_batch
 from los_observer.simulation.offline import simulate
@@ -180,6 +181,21 @@ def test_batch_equals_one_run_at_a_time_with_the_default_estimators(name, fusion
         scenario = scenario.with_estimation(noise_window=4)
     seeds = [0, 5]
     batch = simulate_batch(scenario, seeds)
+    _assert_runs_equal(batch, scenario, seeds, simulate, 1e-9, None)
+
+
+def test_batch_equals_one_run_at_a_time_with_the_converted_update_near_a_sensor(tmp_path):
+    """A generated file (mixed, seed 7, file 4) whose robot passes close to a range-poor
+    sensor: the converted update (``estimation.converted_within``) takes some runs' detections
+    and not others', and each run is still what the one-run simulator gives."""
+    generated = family.generate("mixed", 7, 4)
+    path = tmp_path / generated.file_name
+    path.write_text(generated.text)
+    scenario = scenarios.load(str(path))
+    seeds = [0, 5]
+    batch = simulate_batch(scenario, seeds)
+    near = simulate_batch(scenario.with_estimation(converted_within=0.0), seeds)
+    assert not np.allclose(batch.history.robot.fused, near.history.robot.fused, equal_nan=True)
     _assert_runs_equal(batch, scenario, seeds, simulate, 1e-9, None)
 
 

@@ -23,6 +23,7 @@ def ran_estimator(est):
         est.health_window,
         est.delay_compensation,
         est.noise_window,
+        est.converted_within,
         est.initial_velocity_std,
         est.min_sigma_range,
         est.min_sigma_bearing,

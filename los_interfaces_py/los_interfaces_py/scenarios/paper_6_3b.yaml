@@ -40,7 +40,8 @@ estimation: {initial_velocity_std: 10.0, min_sigma_range: 0.01, min_sigma_bearin
              imm_accel_std: 0.03, turn_rate_std: 0.2, mode_sojourn: 20.0,
              commanded_accel_std: 0.3,
              health_window: 0,
-             delay_compensation: full, noise_window: 0}
+             delay_compensation: full, noise_window: 0,
+             converted_within: 0.0}
 guidance: {source: fused, correction_gain: 0.5}
 delay: {steps: 0, predictor: true}
 # Where each value comes from: the paper (Section 6) or chosen here.
@@ -77,6 +78,7 @@ provenance:
   estimation.health_window: paper
   estimation.delay_compensation: paper
   estimation.noise_window: paper
+  estimation.converted_within: paper
   guidance.source: paper
   guidance.correction_gain: chosen
   delay.steps: paper

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from los_observer.observer.core import ekf, imm, linalg, noise_scale, track_loss
+from los_observer.observer.core import converted, ekf, imm, linalg, noise_scale, track_loss
 from los_observer.observer.core.imm import KnownMotion, ModelSet, NcvModel
 
 Array = NDArray[np.float64]
@@ -29,6 +29,7 @@ class CentralisedEKF:
         innovation_gate: float = 0.0,
         models: ModelSet | None = None,
         reset_after: int = 0,
+        converted_within: float = 0.0,
     ) -> None:
         self.positions, self.sigmas = (
             np.asarray(positions, dtype=float),
@@ -45,6 +46,7 @@ class CentralisedEKF:
         # track loss (``track_loss``): reports in a row whose every detection was gated out
         self.reset_after, self.misses = int(reset_after), np.zeros(runs, dtype=np.int64)
         self.resets = np.zeros(runs, dtype=np.int64)  # starts again so far, per run
+        self.converted_within = float(converted_within)  # ``converted.near``; 0: never
         self.velocity_std = 0.0  # the start's velocity prior (``start``)
         self.initialised = False
         self._last_dt: float | None = None
@@ -109,17 +111,20 @@ class CentralisedEKF:
             else np.asarray(usable, dtype=bool)[:, order]
         )
         accept = usable.copy()
+        mean, cov = self.combined()
+        near = converted.near(
+            z[:, order], self.sigmas[order, 0], cov[:, None], self.converted_within
+        )
         if self.gate > 0.0:
-            mean, cov = self.combined()
             for a, i in enumerate(order):
                 distance = ekf.innovation_distance(
-                    mean, cov, z[:, i], self.positions[i], self.noise[i]
+                    mean, cov, z[:, i], self.positions[i], self.noise[i], near[:, a]
                 )
                 accept[:, a] &= distance <= self.gate
             self.gated += np.sum(usable & ~accept, axis=1)
         for pattern, members in linalg.patterns(accept):
             if pattern.any():
-                self._stacked_update(members, order[pattern], z)
+                self._stacked_update(members, order[pattern], z, near[members][:, pattern])
         if self.gate > 0.0:
             judged: NDArray[np.bool_] = np.any(usable, axis=1)
             rejected: NDArray[np.bool_] = judged & ~np.any(accept, axis=1)
@@ -130,7 +135,11 @@ class CentralisedEKF:
                 self._start_again(z, reported, lost)
 
     def _stacked_update(
-        self, members: NDArray[np.int64] | slice, sensors: NDArray[np.int64], z: Array
+        self,
+        members: NDArray[np.int64] | slice,
+        sensors: NDArray[np.int64],
+        z: Array,
+        near: NDArray[np.bool_],
     ) -> None:
         r = np.zeros((2 * len(sensors), 2 * len(sensors)))
         for a, i in enumerate(sensors):
@@ -138,7 +147,12 @@ class CentralisedEKF:
         picked = z[members][:, sensors]
         stacked = picked.reshape(picked.shape[0], 1, -1)
         out = ekf.update_full(
-            self.xs[members], self.ps[members], stacked, self.positions[sensors], r
+            self.xs[members],
+            self.ps[members],
+            stacked,
+            self.positions[sensors],
+            r,
+            converted=near[:, None] if near.any() else None,
         )
         if self.models.r > 1:
             nis = ekf.normalised_innovation(out.residual, out.s)

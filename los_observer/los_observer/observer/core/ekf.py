@@ -29,6 +29,7 @@ from los_interfaces_py.measurement import (
     range_bearing_h_and_jacobian,
     range_bearing_residual,
 )
+from los_observer.observer.core import converted as conversion
 from los_observer.observer.core import linalg
 from los_observer.observer.core.ncv import process_noise, transition_matrix
 
@@ -50,25 +51,81 @@ def stacked_h_and_jacobian(x: Array, sensor_positions: Array) -> tuple[Array, Ar
 
 @dataclass(frozen=True)
 class Linearisation:
-    """h(x), H = dh/dx and the residual z - h(x) (bearings wrapped) at states x: (..., m),
-    (..., m, d), (..., m) for m measurement components (2 per sensor)."""
+    """h(x), H = dh/dx, the residual z - h(x) (bearings wrapped) and the residual's noise
+    covariance R at states x: (..., m), (..., m, d), (..., m), (..., m, m) for m measurement
+    components (2 per sensor). Where a detection is taken converted (``converted``), its two
+    components are the position, H selects x and y and R is the conversion's."""
 
     h: Array
     jac: Array
     residual: Array
+    noise: Array
 
     def with_models_axis(self) -> Linearisation:
         """The same with an axis of one before the measurement's: of an IMM's one model."""
         return Linearisation(
-            self.h[..., None, :], self.jac[..., None, :, :], self.residual[..., None, :]
+            self.h[..., None, :],
+            self.jac[..., None, :, :],
+            self.residual[..., None, :],
+            self.noise[..., None, :, :],
         )
 
 
-def linearise(x: Array, z: Array, sensor_position: Array) -> Linearisation:
-    """h, H and z - h of one sensor's [range, bearing] (..., 2) at states (..., d) seen from
-    (..., 2)."""
-    hx, jac = range_bearing_h_and_jacobian(x, sensor_position)
-    return Linearisation(hx, jac, range_bearing_residual(z, hx))
+def linearise(
+    x: Array,
+    z: Array,
+    sensor_position: Array,
+    noise: Array,
+    converted: NDArray[np.bool_] | None = None,
+) -> Linearisation:
+    """h, H, z - h and R of one sensor's [range, bearing] (..., 2) at states (..., d) seen from
+    (..., 2) with noise R (..., 2, 2); the detection converted to a position where
+    ``converted`` (...,) (``converted.near``)."""
+    return stacked_linearise(
+        x,
+        z,
+        sensor_position[..., None, :],
+        noise,
+        None if converted is None else converted[..., None],
+    )
+
+
+def stacked_linearise(
+    x: Array,
+    z: Array,
+    sensor_positions: Array,
+    noise: Array,
+    converted: NDArray[np.bool_] | None = None,
+) -> Linearisation:
+    """``linearise`` of s sensors stacked: z (..., 2 s), sensor positions (..., s, 2), R
+    (..., 2 s, 2 s) block-diagonal, ``converted`` (..., s) or None (none converted)."""
+    hx, jac = stacked_h_and_jacobian(x, sensor_positions)
+    residual = range_bearing_residual(z, hx)
+    if converted is None or not np.any(converted):
+        return Linearisation(hx, jac, residual, noise)
+    s, d = sensor_positions.shape[-2], x.shape[-1]
+    blocks = [noise[..., 2 * a : 2 * a + 2, 2 * a : 2 * a + 2] for a in range(s)]
+    sigmas = np.sqrt(np.stack([np.diagonal(b, axis1=-2, axis2=-1) for b in blocks], axis=-2))
+    zs = z.reshape(z.shape[:-1] + (s, 2))
+    at = x[..., None, [X, Y]]
+    shape = np.broadcast_shapes(zs.shape, at.shape, np.shape(converted) + (2,))
+    on = np.broadcast_to(np.asarray(converted)[..., None], shape)
+    h = np.where(on, at, hx.reshape(hx.shape[:-1] + (s, 2)))
+    measured = conversion.position(zs, sensor_positions, sigmas[..., 1])
+    residual = np.where(on, measured - at, residual.reshape(residual.shape[:-1] + (s, 2)))
+    jac = np.where(on[..., None], conversion.selection(d), jac.reshape(jac.shape[:-2] + (s, 2, d)))
+    r = np.where(
+        on[..., None],
+        conversion.covariance(zs, sigmas[..., 0], sigmas[..., 1]),
+        np.stack(blocks, axis=-3),
+    )
+    stacked = np.zeros(r.shape[:-3] + (2 * s, 2 * s))
+    for a in range(s):
+        stacked[..., 2 * a : 2 * a + 2, 2 * a : 2 * a + 2] = r[..., a, :, :]
+    flat = shape[:-2] + (2 * s,)
+    return Linearisation(
+        h.reshape(flat), jac.reshape(flat + (d,)), residual.reshape(flat), stacked
+    )
 
 
 @dataclass(frozen=True)
@@ -91,14 +148,14 @@ def update_full(
     sensor_positions: Array,
     noise: Array,
     linearised: Linearisation | None = None,
+    converted: NDArray[np.bool_] | None = None,
 ) -> Update:
     """Measurement update (32)-(33) with stacked measurements, Joseph form. ``linearised``:
-    h, H and the residual at x, when the caller has them (they are computed otherwise)."""
+    h, H, the residual and R at x, when the caller has them (they are computed otherwise,
+    the detections converted where ``converted`` (..., s))."""
     if linearised is None:
-        hx, jac = stacked_h_and_jacobian(x, sensor_positions)
-        residual = range_bearing_residual(z, hx)
-    else:
-        jac, residual = linearised.jac, linearised.residual
+        linearised = stacked_linearise(x, z, sensor_positions, noise, converted)
+    jac, residual, noise = linearised.jac, linearised.residual, linearised.noise
     pht = p @ jac.mT
     s = jac @ pht + noise
     gain = pht @ linalg.inv(s)
@@ -122,22 +179,28 @@ def normalised_innovation(residual: Array, s: Array) -> Array:
 
 
 def innovation_distance(
-    x: Array, p: Array, z: Array, sensor_position: Array, noise: Array
+    x: Array,
+    p: Array,
+    z: Array,
+    sensor_position: Array,
+    noise: Array,
+    converted: NDArray[np.bool_] | None = None,
 ) -> Array:
-    """y^T S^-1 y (...,) of one sensor's [range, bearing] (..., 2) against the prediction:
-    chi-square with 2 degrees of freedom for a consistent filter."""
-    return linearised_distance(linearise(x, z, sensor_position), p, noise)
+    """y^T S^-1 y (...,) of one sensor's [range, bearing] (..., 2) against the prediction
+    (converted to a position where ``converted``): chi-square with 2 degrees of freedom for a
+    consistent filter."""
+    return linearised_distance(linearise(x, z, sensor_position, noise, converted), p)
 
 
-def innovation_covariance(linearised: Linearisation, p: Array, noise: Array) -> Array:
+def innovation_covariance(linearised: Linearisation, p: Array) -> Array:
     """S = H P H^T + R at the linearisation of a prediction with covariance P."""
     jac = linearised.jac
-    return jac @ p @ jac.mT + noise
+    return jac @ p @ jac.mT + linearised.noise
 
 
-def linearised_distance(linearised: Linearisation, p: Array, noise: Array) -> Array:
+def linearised_distance(linearised: Linearisation, p: Array) -> Array:
     """``innovation_distance`` from the linearisation at the prediction."""
-    return normalised_innovation(linearised.residual, innovation_covariance(linearised, p, noise))
+    return normalised_innovation(linearised.residual, innovation_covariance(linearised, p))
 
 
 def one_point_start(

@@ -49,18 +49,21 @@ def measurement_update(
     predicted: ModeStates,
     usable: NDArray[np.bool_],
     linearised: ekf.Linearisation | None,
+    converted: NDArray[np.bool_] | None = None,
 ) -> tuple[ModeStates, Array]:
     """The update of the filters ``selection.sensors`` that are ``usable`` (M, U) (in the
     fusion): each model's EKF (at ``linearised``, each model's h, H and residual, when given),
     the gate on the combined prediction (its distance in ``bank.nis``; rejections counted in
-    ``bank.local_gated``), the mode probabilities from the models' likelihoods. ``predicted``:
+    ``bank.local_gated``), the mode probabilities from the models' likelihoods; each model's
+    detection converted to a position where ``converted`` (M, U). ``predicted``:
     the filters ``selection.active``; returns them updated and the factors I - K H (the
     posterior arrays themselves when every filter was updated in every run)."""
     x, p, c = predicted.x, predicted.p, predicted.mu
     up, at = selection.up, selection.at
     xu, pu, cu = x[:, up], p[:, up], c[:, up]
     positions, noise = sensors.positions[at][:, None, None, :], sensors.noise[at][:, None]
-    out = ekf.update_full(xu, pu, z[:, at][:, :, None, :], positions, noise, linearised)
+    near = None if converted is None else converted[:, :, None, None]
+    out = ekf.update_full(xu, pu, z[:, at][:, :, None, :], positions, noise, linearised, near)
     accept = usable
     if gate > 0.0:
         passed = bank.nis[:, at] <= gate

@@ -94,6 +94,7 @@ class Observer:
             track_reset_after=config.estimation.track_reset_after,
             noise_window=config.estimation.noise_window,
             noise_max_scale=config.estimation.noise_max_scale,
+            converted_within=config.estimation.converted_within,
             runs=runs,
             fusion_rule=config.estimation.fusion,
             health=config.health,

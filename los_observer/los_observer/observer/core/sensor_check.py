@@ -17,7 +17,7 @@ from los_interfaces_py.measurement import (
     polar_to_cartesian_covariance,
     position_from_range_bearing,
 )
-from los_observer.observer.core import ekf, imm, noise_scale
+from los_observer.observer.core import converted, ekf, imm, noise_scale
 from los_observer.observer.core.bank_fusion import fuse_filters, fused_modes
 from los_observer.observer.core.filter_bank import FilterBank, ModeStates, Selection
 from los_observer.observer.core.health import HealthMonitor
@@ -51,16 +51,20 @@ def own_innovations(
     z: Array,
     predicted: ModeStates,
     q: Array | None = None,
-) -> tuple[ekf.Linearisation, Array | None]:
+    converted_within: float = 0.0,
+) -> tuple[ekf.Linearisation, NDArray[np.bool_], Array | None]:
     """``bank.nis`` of the reporting sensors against their own combined predictions; the
-    linearisation there (``ekf.Linearisation``) and, given the filters' process noise ``q``
-    (M, U, d, d), its share of each innovation (``noise_scale.process_share``)."""
+    linearisation there (``ekf.Linearisation``), where each detection is taken converted to a
+    position (``converted.near`` at ``converted_within``; (M, U)) and, given the filters'
+    process noise ``q`` (M, U, d, d), its share of each innovation
+    (``noise_scale.process_share``)."""
     up, at = selection.up, selection.at
     mean, cov = imm.combine(predicted.mu[:, up], predicted.x[:, up], predicted.p[:, up])
-    own = ekf.linearise(mean, z[:, at], sensors.positions[at])
-    s = ekf.innovation_covariance(own, cov, sensors.noise[at])
+    near = converted.near(z[:, at], sensors.sigmas[at, 0], cov, converted_within)
+    own = ekf.linearise(mean, z[:, at], sensors.positions[at], sensors.noise[at], near)
+    s = ekf.innovation_covariance(own, cov)
     bank.nis[:, at] = ekf.normalised_innovation(own.residual, s)
-    return own, None if q is None else noise_scale.process_share(own.jac, s, q)
+    return own, near, None if q is None else noise_scale.process_share(own.jac, s, q)
 
 
 def monitor_verdict(

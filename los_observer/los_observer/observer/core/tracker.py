@@ -67,6 +67,7 @@ class FusionTracker:
         track_reset_after: int = 0,
         noise_window: int = 0,
         noise_max_scale: float = row(EstimationSpec, "noise_max_scale").default,
+        converted_within: float = 0.0,
     ) -> None:
         if not sensors:
             raise ValueError("a tracker needs at least one sensor")
@@ -79,6 +80,7 @@ class FusionTracker:
         self.reset_after = int(track_reset_after)  # ``track_loss``; 0: never
         self.filters = FilterBank.empty(runs, n, self.models.r, self.models.dim, noise_window)
         self.noise_max_scale = float(noise_max_scale)  # ``noise_scale``
+        self.converted_within = float(converted_within)  # ``converted.near``; 0: never
         self.health = (
             HealthMonitor(n, runs, health) if health is not None and health.enabled else None
         )
@@ -91,6 +93,7 @@ class FusionTracker:
                 innovation_gate,
                 self.models,
                 self.reset_after,
+                self.converted_within,
             )
             if with_centralised
             else None
@@ -165,8 +168,8 @@ class FusionTracker:
         verdict = None  # without a monitor
         if len(selection.updated):
             q = predicted.q[:, selection.up] if bank.adaptive else None
-            own, share = sensor_check.own_innovations(
-                bank, self.sensor_set, selection, z, states, q
+            own, near, share = sensor_check.own_innovations(
+                bank, self.sensor_set, selection, z, states, q, self.converted_within
             )
             usable = np.ones((bank.runs, len(selection.updated)), dtype=bool)
             if self.health is not None:
@@ -179,7 +182,16 @@ class FusionTracker:
             # one model: the combined prediction is the model's, linearised once for both
             at_model = own.with_models_axis() if models.r == 1 else None
             states, factors = local_update.measurement_update(
-                bank, self.sensor_set, models, self.gate, selection, z, states, usable, at_model
+                bank,
+                self.sensor_set,
+                models,
+                self.gate,
+                selection,
+                z,
+                states,
+                usable,
+                at_model,
+                near,
             )
         local_update.store(bank, selection, states, factors)
         local_update.propagate_cross(bank, selection, predicted, models.r == 1)
