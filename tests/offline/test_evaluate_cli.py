@@ -297,15 +297,31 @@ def test_a_folder_of_generated_files_ends_with_the_family_table(small_runs):
     assert last[0] == "**fraction meeting the goal** (2 scenarios)" and last[1] == "matrix"
     (summary,) = data["family"]
     assert summary["scenarios"] == names and summary["fusion"] is None
-    for column, goal in ((2, "fused_to_centralised"), (3, "fused_to_best_local"), (9, "nees")):
+    for name, goal in (
+        ("fused / centralised (<= 1.10)", "fused_to_centralised"),
+        ("fused / best local", "fused_to_best_local"),
+        ("NEES inside", "nees"),
+        ("NEES < 1.5 dof", "nees_bounded"),
+        ("capture (law on true states)", "capture"),
+        ("lost target tracks (runs)", "no_lost_track"),
+    ):
         count = summary[goal]
         met = [g["goals"][goal] for g in data["goals"]]
         assert count["met"] == met.count(True) and count["measured"] == 2 - met.count(None)
-        assert last[column] == f"{fmt(count['fraction'], 2)} ({count['met']} of 2)"
-    # capture: the scenarios whose every run of the estimation case captured
+        cell = last[report.GOAL_COLUMNS.index(name)]
+        measured = count["measured"]
+        assert cell == (
+            f"{fmt(count['fraction'], 2)} ({count['met']} of {measured})"
+            if measured
+            else "- (0 of 0)"
+        )
+    # the JSON keeps the scenarios whose every run of the estimation case captured
     captured = sum(1 for g in data["goals"] if g["capture_rate"] == 1.0)
     assert summary["captured"] == {"met": captured, "measured": 2, "fraction": captured / 2}
-    assert last[12] == f"{fmt(captured / 2, 2)} ({captured} of 2)"
+    # capture's goal applies where the law on the true states captures (its rate in the JSON)
+    for g in data["goals"]:
+        truth = g["truth_capture_rate"]
+        assert g["goals"]["capture"] == (None if truth < 0.99 else g["capture_rate"] >= 0.99)
     assert last[4] == ""  # not a goal
 
 

@@ -61,7 +61,7 @@ from typing import Any
 
 from los_interfaces_py import scenario as scenarios
 from los_observer.evaluation import estimation as evaluation
-from los_observer.evaluation import report, sweep
+from los_observer.evaluation import lost_track, report, sweep
 from los_observer.evaluation.cases import (
     ESTIMATORS,
     SKIP_SECONDS,
@@ -105,6 +105,14 @@ FAMILY_NOTE = (
     "Each scenario's row is its row of the goals table; the last row counts the scenarios "
     "that meet each goal, of those where it was measured, and under capture those whose every "
     "run captured."
+)
+GOALS_NOTE = (
+    f"NEES < 1.5 dof: all four averages below {report.NEES_BOUND_FACTOR} x their degrees of "
+    f"freedom. capture: the rate, at the mean capture time, and in brackets the rate of the "
+    f"law on the true states at the file's delay; the goal (>= {report.CAPTURE_GOAL}) applies "
+    f"where that one captures so. lost target tracks: runs whose fused position error stayed "
+    f"above {lost_track.LOST_SIGMAS:g} sqrt(tr P_pos) or {lost_track.LOST_METRES:g} m for more "
+    f"than {lost_track.LOST_SECONDS:g} s."
 )
 DOMINANCE_NOTE = (
     f"fused / best local: the goal is < 1, and <= {report.FUSED_TO_BEST_LOCAL_GOAL} where no "
@@ -231,6 +239,7 @@ class Settings:
     plots: bool
     command: str
     scenarios: list[scenarios.Scenario] = field(default_factory=list)
+    goals_only: bool = False  # no guidance sweep: the goals (and family) tables
 
 
 @dataclass
@@ -285,6 +294,7 @@ def estimation_case(
     metrics = evaluation.estimation_metrics(result, skip_steps=skip)
     summary = metrics.summary()
     names = list(result.sensor_names)
+    truth = run(truth_guided(scenario), NOISE_FREE_RUNS, settings.first_seed)
     case = EstimationCase(
         estimation=summary,
         bound_ratio={
@@ -293,6 +303,8 @@ def estimation_case(
         },
         capture=evaluation.evaluate_guidance(result),
         estimator=estimator_label(scenario),
+        lost_runs=lost_track.lost_runs(result, skip),
+        truth_capture_rate=evaluation.evaluate_guidance(truth).capture_rate,
     )
     return case, result, metrics
 
@@ -420,20 +432,22 @@ def scenario_report(settings: Settings, out: Report) -> None:
             estimation[base.name][used] = case
             goals.append(report.goal_row(base.name, used, case))
             by_rule[rule].append(goals[-1])
-            guidance += guidance_section(scenario, used, settings, details, as_filed=result)
+            if not settings.goals_only:
+                guidance += guidance_section(scenario, used, settings, details, as_filed=result)
     los = report.los_rows(guidance)
     out.estimation, out.guidance, out.goals, out.los_deviation = estimation, guidance, goals, los
     out.sections.append(
         header(f"Goals ({settings.runs} runs per case)", settings.command)
-        + f"\n{report.goals_table(goals)}\n\n{BOUND_NOTE}\n\n{DOMINANCE_NOTE}"
+        + f"\n{report.goals_table(goals)}\n\n{BOUND_NOTE}\n\n{DOMINANCE_NOTE}\n\n{GOALS_NOTE}"
     )
-    out.sections.append(
-        header(
-            f"LOS deviation with and without the predictor ({settings.runs} runs per case)",
-            settings.command,
+    if not settings.goals_only:
+        out.sections.append(
+            header(
+                f"LOS deviation with and without the predictor ({settings.runs} runs per case)",
+                settings.command,
+            )
+            + f"\n{report.los_table(los)}"
         )
-        + f"\n{report.los_table(los)}"
-    )
     out.sections += details.sections
     if len(settings.scenarios) > 1:
         family_sections(by_rule, settings, out)
@@ -565,6 +579,11 @@ def add_output_options(add) -> None:
     add("--no-plots", action="store_true", help="write no PNG")
     add("--quick", action="store_true", help="50 runs per case, 200 for the speed comparison")
     add("--speed-only", action="store_true", help="only the speed comparison (no scenarios)")
+    add(
+        "--goals-only",
+        action="store_true",
+        help="only the goals (and family) tables: no guidance sweep over --delays",
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -608,6 +627,7 @@ def settings_from(args: argparse.Namespace, argv: list[str] | None) -> Settings:
         plots=not args.no_plots,
         command=command_line(PROG, argv),
         scenarios=unique,
+        goals_only=args.goals_only,
     )
 
 

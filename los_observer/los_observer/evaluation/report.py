@@ -35,6 +35,10 @@ RMSE_TO_PCRB_GOAL = 1.2  # fused RMSE / sqrt(PCRB), at most
 #: A healthy sensor left out of the fusion for at most this fraction of its reports (issue 20;
 #: the evaluation's sensors are all healthy: every exclusion is a false one).
 LEFT_OUT_GOAL = 0.005
+#: Every average NEES below this times its degrees of freedom, in every scenario (issue 20).
+NEES_BOUND_FACTOR = 1.5
+#: Capture at least this rate wherever the law on the true states captures at least it.
+CAPTURE_GOAL = 0.99
 #: One sensor dominates a track when even the bound of all sensors together is above this
 #: fraction of the best single sensor's own bound: then no fusion can gain 15 %.
 DOMINANCE_BOUND_RATIO = 0.85
@@ -151,6 +155,8 @@ def goal_row(scenario: str, fusion: str, case: EstimationCase) -> GoalRow:
         robot_rmse_to_pcrb=value(robot, "fused", lambda e: e.rmse_to_pcrb),
         capture_rate=case.capture.capture_rate,
         capture_time_mean=case.capture.capture_time_mean,
+        lost_runs=case.lost_runs,
+        truth_capture_rate=case.truth_capture_rate,
         **_most_left_out(target),
     )
     return replace(row, goals=goals_met(row))
@@ -176,6 +182,12 @@ def goals_met(row: GoalRow) -> Goals:
         _inside(row.robot_nees_position_fused, row.nees_interval_2dof),
         _inside(row.robot_nees_position_centralised, row.nees_interval_2dof),
     ]
+    bounded = [
+        _at_most(row.target_nees_fused, 4 * NEES_BOUND_FACTOR),
+        _at_most(row.target_nees_centralised, 4 * NEES_BOUND_FACTOR),
+        _at_most(row.robot_nees_position_fused, 2 * NEES_BOUND_FACTOR),
+        _at_most(row.robot_nees_position_centralised, 2 * NEES_BOUND_FACTOR),
+    ]
     return Goals(
         fused_to_centralised=_at_most(row.fused_to_centralised, FUSED_TO_CENTRALISED_GOAL),
         fused_to_best_local=(
@@ -184,7 +196,18 @@ def goals_met(row: GoalRow) -> Goals:
         nees=None if None in nees else all(nees),
         rmse_to_pcrb=_at_most(row.target_rmse_to_pcrb, RMSE_TO_PCRB_GOAL),
         left_out=_at_most(row.left_out_max, LEFT_OUT_GOAL),
+        nees_bounded=None if None in bounded else all(bounded),
+        no_lost_track=None if row.lost_runs is None else row.lost_runs == 0,
+        capture=_capture_goal(row),
     )
+
+
+def _capture_goal(row: GoalRow) -> bool | None:
+    """Capture >= CAPTURE_GOAL where the law on the true states captures so (else None)."""
+    truth, rate = row.truth_capture_rate, row.capture_rate
+    if truth is None or rate is None or truth < CAPTURE_GOAL:
+        return None
+    return rate >= CAPTURE_GOAL
 
 
 def _pair(a: float | None, b: float | None, digits: int = 2) -> str:
@@ -202,10 +225,12 @@ GOAL_COLUMNS = [
     "robot pos NEES fused / centr. (2 dof)",
     "interval 2 dof",
     "NEES inside",
+    "NEES < 1.5 dof",
     "target RMSE / sqrt PCRB (<= 1.2)",
     "robot RMSE / sqrt PCRB",
-    "capture",
+    "capture (law on true states)",
     "healthy sensor left out (<= 0.5 %)",
+    "lost target tracks (runs)",
 ]
 
 
@@ -223,10 +248,13 @@ def goal_cells(r: GoalRow) -> list[str]:
         _pair(r.robot_nees_position_fused, r.robot_nees_position_centralised),
         _pair(*r.nees_interval_2dof),
         mark(goals.nees),
+        mark(goals.nees_bounded),
         f"{fmt(r.target_rmse_to_pcrb, 2)} {mark(goals.rmse_to_pcrb)}",
         fmt(r.robot_rmse_to_pcrb, 2),
-        f"{fmt(r.capture_rate, 3)} at {fmt(r.capture_time_mean, 2)} s",
+        f"{fmt(r.capture_rate, 3)} at {fmt(r.capture_time_mean, 2)} s "
+        f"({fmt(r.truth_capture_rate, 2)}) {mark(goals.capture)}",
         _left_out_cell(r),
+        "-" if r.lost_runs is None else f"{r.lost_runs} {mark(goals.no_lost_track)}",
     ]
 
 
@@ -271,6 +299,9 @@ def family_summary(rows: Sequence[GoalRow], fusion: str | None) -> FamilySummary
         captured=goal_count(
             [None if r.capture_rate is None else r.capture_rate == 1.0 for r in rows]
         ),
+        nees_bounded=count("nees_bounded"),
+        no_lost_track=count("no_lost_track"),
+        capture=count("capture"),
     )
 
 
@@ -280,20 +311,23 @@ def _count_cell(count: GoalCount) -> str:
 
 def family_table(rows: Sequence[GoalRow], summary: FamilySummary) -> str:
     """The goals table of a family of scenarios (GOAL_COLUMNS, one row each) and a last row:
-    the fraction of the scenarios meeting each goal (capture: every run captured)."""
+    the fraction of the scenarios meeting each goal (capture: of those where the law on the
+    true states captures at least CAPTURE_GOAL; lost tracks: with none)."""
     rules = {r.fusion for r in rows}
     last = [""] * len(GOAL_COLUMNS)
     last[0] = f"**fraction meeting the goal** ({len(rows)} scenarios)"
     last[1] = rules.pop() if len(rules) == 1 else "-"
     for column, count in (
-        (2, summary.fused_to_centralised),
-        (3, summary.fused_to_best_local),
-        (9, summary.nees),
-        (10, summary.rmse_to_pcrb),
-        (12, summary.captured),
-        (13, summary.left_out),
+        ("fused / centralised (<= 1.10)", summary.fused_to_centralised),
+        ("fused / best local", summary.fused_to_best_local),
+        ("NEES inside", summary.nees),
+        ("NEES < 1.5 dof", summary.nees_bounded),
+        ("target RMSE / sqrt PCRB (<= 1.2)", summary.rmse_to_pcrb),
+        ("capture (law on true states)", summary.capture),
+        ("healthy sensor left out (<= 0.5 %)", summary.left_out),
+        ("lost target tracks (runs)", summary.no_lost_track),
     ):
-        last[column] = _count_cell(count)
+        last[GOAL_COLUMNS.index(column)] = _count_cell(count)
     return markdown_table(GOAL_COLUMNS, [*(goal_cells(r) for r in rows), last])
 
 

@@ -166,6 +166,8 @@ class EstimationCase(JsonRecord):
     bound_ratio: dict[str, float | None]  # by track
     capture: GuidanceSummary
     estimator: str
+    lost_runs: int | None = None  # runs that lost the target track (``lost_track``)
+    truth_capture_rate: float | None = None  # the law on the true states, the file's delay
 
     def to_json(self) -> dict[str, Any]:
         out = self.estimation.to_json()
@@ -173,6 +175,8 @@ class EstimationCase(JsonRecord):
             out[track]["bound_ratio"] = ratio
         out["capture"] = self.capture.to_json()
         out["estimator"] = self.estimator
+        out["lost_runs"] = self.lost_runs
+        out["truth_capture_rate"] = self.truth_capture_rate
         return out
 
 
@@ -205,6 +209,9 @@ class Goals(JsonRecord):
     nees: bool | None
     rmse_to_pcrb: bool | None
     left_out: bool | None = None
+    nees_bounded: bool | None = None  # every NEES below 1.5 x its degrees of freedom
+    no_lost_track: bool | None = None
+    capture: bool | None = None  # >= 0.99 where the law on the true states captures >= 0.99
 
 
 @dataclass(frozen=True)
@@ -229,6 +236,8 @@ class GoalRow(JsonRecord):
     capture_time_mean: float | None
     left_out_max: float | None = None  # the most any healthy sensor was left out (target)
     left_out_sensor: str = ""  # ... which one
+    lost_runs: int | None = None  # runs that lost the target track
+    truth_capture_rate: float | None = None  # the law on the true states
     goals: Goals | None = None
 
 
@@ -278,3 +287,6 @@ class FamilySummary(JsonRecord):
     rmse_to_pcrb: GoalCount
     left_out: GoalCount
     captured: GoalCount
+    nees_bounded: GoalCount
+    no_lost_track: GoalCount
+    capture: GoalCount
