@@ -24,10 +24,10 @@ observer:
     fusion: scalar
     target_model: ncv
     robot_model: ncv
-    turn_rate_std: 0.2
-    mode_sojourn: 20.0
+    turn_rate_std: 0.05
+    mode_sojourn: 10.0
     initial_turn_rate_std: 0.1
-    imm_accel_std: 0.03
+    imm_accel_std: 0.0
     commanded_accel_std: 0.3
     delay_compensation: full
     health_window: 0

@@ -1,9 +1,8 @@
 """The project's own hard cases (``scenarios/hard_*.yaml``) and the default estimator on every
 bundled scenario: each loads, marks every value, and captures offline with the default
-estimator; the keys that tune only the default estimator leave the paper's runs as they were."""
+estimator, which no bundled file tunes."""
 
 import subprocess
-from operator import attrgetter
 
 import numpy as np
 import pytest
@@ -11,12 +10,10 @@ import yaml
 from support import find_executable
 
 from los_interfaces_py import scenario as scenarios
-from los_observer.simulation.batch import simulate_batch
 from los_observer.simulation.offline import simulate
 
 OWN = ["hard_long_delay", "hard_unequal_sensors", "hard_zigzag"]
 DEFAULT_ONLY_KEYS = ("imm_accel_std", "turn_rate_std", "mode_sojourn", "commanded_accel_std")
-NOISY_PAPER = ["6.3a", "6.3b", "6.4"]
 
 
 def raw(name):
@@ -70,34 +67,19 @@ def test_every_bundled_scenario_captures_offline_with_the_default_estimator(name
     assert result.captured, (name, result.miss_distance)
 
 
-@pytest.mark.parametrize("name", NOISY_PAPER)
-def test_the_default_estimator_keys_of_a_paper_file_are_chosen_and_used(name):
-    scenario = scenarios.load(name)
-    e = scenario.estimation
+@pytest.mark.parametrize("name", scenarios.list_bundled() + OWN)
+def test_no_bundled_file_tunes_the_default_estimator(name):
+    """The defaults serve: an own case has no estimation section, and a paper file sets only
+    the paper's estimator (which the bags replay), none of the keys that only the default
+    estimator reads."""
+    estimation = raw(name).get("estimation")
+    if name in OWN:
+        assert estimation is None
+        return
+    assert not set(DEFAULT_ONLY_KEYS) & set(estimation)
+    e = scenarios.load(name).estimation
     assert (e.fusion, e.target_model, e.robot_model) == ("scalar", "ncv", "ncv")
     assert e.innovation_gate == 0.0
-    estimation = raw(name)["estimation"]
-    for key in DEFAULT_ONLY_KEYS:
-        assert key in estimation and scenario.provenance[f"estimation.{key}"] == "chosen"
-    untuned = scenario.with_estimation(
-        imm_accel_std=None, turn_rate_std=0.05, mode_sojourn=10.0, commanded_accel_std=0.3
-    )
-    seeds = [0, 1]
-    paper = (simulate_batch(scenario, seeds), simulate_batch(untuned, seeds))
-    for field in ("target.fused", "target.fused_cov", "robot.fused", "commanded_heading"):
-        assert np.array_equal(
-            attrgetter(field)(paper[0].history),
-            attrgetter(field)(paper[1].history),
-            equal_nan=True,
-        ), field
-    assert np.array_equal(paper[0].capture_time, paper[1].capture_time, equal_nan=True)
-    default = (
-        simulate_batch(scenario.with_default_estimator(), seeds),
-        simulate_batch(untuned.with_default_estimator(), seeds),
-    )
-    assert not np.array_equal(
-        default[0].history.target.fused, default[1].history.target.fused, equal_nan=True
-    )
 
 
 def test_los_offline_sim_lists_and_runs_an_own_case(tmp_path):

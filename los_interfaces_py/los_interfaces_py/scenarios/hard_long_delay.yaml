@@ -2,7 +2,7 @@
 # T_s = 0.2 s (1 s), compensated by the n-step predictor, on a target that weaves hard
 # (heading +-1 rad about a slow right turn, period 31 s, up to 0.25 rad/s), seen by two
 # sensors at different rates (5 Hz and 2.5 Hz). Every value is chosen here; the estimator is
-# the project's default, its process noise tuned for this motion (docs/evaluation.md says how).
+# the project's default, untuned: the file has no estimation section.
 name: hard_long_delay
 description: 'Own hard case: a command delay of n = 5 samples (1 s) on a weaving target'
 sample_time: 0.2
@@ -37,10 +37,6 @@ sensors:
   sigma_bearing: 0.006
   rate: 2.5
   seed: 2
-estimation: {initial_velocity_std: 10.0, min_sigma_range: 0.01, min_sigma_bearing: 0.0001,
-             innovation_gate: 18.420680743952367, fusion: matrix, target_model: imm,
-             robot_model: commanded, imm_accel_std: 0.42, turn_rate_std: 0.05, mode_sojourn: 10.0,
-             initial_turn_rate_std: 0.1, commanded_accel_std: 0.08}
 guidance: {source: fused, correction_gain: 0.5}
 delay: {steps: 5, predictor: true}
 # Where each value comes from: all chosen here (this case is not in the paper).
@@ -63,18 +59,6 @@ provenance:
   robot.speed: chosen
   robot.process_noise_std: chosen
   sensors: chosen
-  estimation.initial_velocity_std: chosen
-  estimation.min_sigma_range: chosen
-  estimation.min_sigma_bearing: chosen
-  estimation.innovation_gate: chosen
-  estimation.fusion: chosen
-  estimation.target_model: chosen
-  estimation.robot_model: chosen
-  estimation.imm_accel_std: chosen
-  estimation.turn_rate_std: chosen
-  estimation.mode_sojourn: chosen
-  estimation.initial_turn_rate_std: chosen
-  estimation.commanded_accel_std: chosen
   guidance.source: chosen
   guidance.correction_gain: chosen
   delay.steps: chosen

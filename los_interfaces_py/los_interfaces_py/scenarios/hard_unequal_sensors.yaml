@@ -4,8 +4,8 @@
 # line of sight crosses the radar's at about 45 degrees, and a coarse beacon to the north
 # (poor in both, 2 Hz). No single sensor dominates: the radar's and the camera's error
 # ellipses are long in different directions. The target weaves (0.6 rad amplitude, period
-# 21 s) about a slow left turn. Every value is chosen here; the estimator is the project's
-# default, its process noise tuned for this motion (docs/evaluation.md says how).
+# 21 s) about a slow left turn. Every value is chosen here; the estimator is
+# the project's default, untuned: the file has no estimation section.
 name: hard_unequal_sensors
 description: 'Own hard case: radar, camera and beacon of very different quality, placement, rate'
 sample_time: 0.1
@@ -46,10 +46,6 @@ sensors:
   sigma_bearing: 0.05
   rate: 2.0
   seed: 3
-estimation: {initial_velocity_std: 10.0, min_sigma_range: 0.01, min_sigma_bearing: 0.0001,
-             innovation_gate: 18.420680743952367, fusion: matrix, target_model: imm,
-             robot_model: commanded, imm_accel_std: 0.65, turn_rate_std: 0.05, mode_sojourn: 10.0,
-             initial_turn_rate_std: 0.1, commanded_accel_std: 0.3}
 guidance: {source: fused, correction_gain: 0.5}
 delay: {steps: 0, predictor: true}
 # Where each value comes from: all chosen here (this case is not in the paper).
@@ -72,18 +68,6 @@ provenance:
   robot.speed: chosen
   robot.process_noise_std: chosen
   sensors: chosen
-  estimation.initial_velocity_std: chosen
-  estimation.min_sigma_range: chosen
-  estimation.min_sigma_bearing: chosen
-  estimation.innovation_gate: chosen
-  estimation.fusion: chosen
-  estimation.target_model: chosen
-  estimation.robot_model: chosen
-  estimation.imm_accel_std: chosen
-  estimation.turn_rate_std: chosen
-  estimation.mode_sojourn: chosen
-  estimation.initial_turn_rate_std: chosen
-  estimation.commanded_accel_std: chosen
   guidance.source: chosen
   guidance.correction_gain: chosen
   delay.steps: chosen

@@ -4,7 +4,7 @@
 # rate of 0.75 rad/s at 3 m/s, 2.25 m/s^2 of lateral acceleration) drawn as chords of at most
 # 10 degrees, so the turns are sharp but a vehicle could fly them. Past the last waypoint the
 # target goes straight on. Every value is chosen here; the estimator is the project's default,
-# its process noise tuned for this motion (docs/evaluation.md says how).
+# untuned: the file has no estimation section.
 name: hard_zigzag
 description: 'Own hard case: a target zig-zagging through 120-degree turns every 5 s, two sensors'
 sample_time: 0.1
@@ -54,10 +54,6 @@ sensors:
   sigma_range: 0.3
   sigma_bearing: 0.01
   seed: 2
-estimation: {initial_velocity_std: 10.0, min_sigma_range: 0.01, min_sigma_bearing: 0.0001,
-             innovation_gate: 18.420680743952367, fusion: matrix, target_model: imm,
-             robot_model: commanded, imm_accel_std: 3.0, turn_rate_std: 1.0, mode_sojourn: 2.0,
-             initial_turn_rate_std: 0.1, commanded_accel_std: 0.1}
 guidance: {source: fused, correction_gain: 3.0}
 delay: {steps: 0, predictor: true}
 # Where each value comes from: all chosen here (this case is not in the paper).
@@ -76,18 +72,6 @@ provenance:
   robot.speed: chosen
   robot.process_noise_std: chosen
   sensors: chosen
-  estimation.initial_velocity_std: chosen
-  estimation.min_sigma_range: chosen
-  estimation.min_sigma_bearing: chosen
-  estimation.innovation_gate: chosen
-  estimation.fusion: chosen
-  estimation.target_model: chosen
-  estimation.robot_model: chosen
-  estimation.imm_accel_std: chosen
-  estimation.turn_rate_std: chosen
-  estimation.mode_sojourn: chosen
-  estimation.initial_turn_rate_std: chosen
-  estimation.commanded_accel_std: chosen
   guidance.source: chosen
   guidance.correction_gain: chosen
   delay.steps: chosen

@@ -34,13 +34,9 @@ sensors:
   sigma_range: 0.3
   sigma_bearing: 0.004
   seed: 2
-# The paper's estimator above (scalar, ncv, ncv, no gate); the next four keys tune only the
-# project's default estimator (with_default_estimator: IMM target, commanded robot), chosen
-# so that its fused and centralised NEES lie in the 95 % interval (docs/evaluation.md).
+# The paper's estimator (scalar, ncv, ncv, no gate), which the bags replay.
 estimation: {initial_velocity_std: 10.0, min_sigma_range: 0.01, min_sigma_bearing: 0.0001,
-             innovation_gate: 0.0, fusion: scalar, target_model: ncv, robot_model: ncv,
-             imm_accel_std: 0.017, turn_rate_std: 0.07, mode_sojourn: 10.0,
-             commanded_accel_std: 0.01, health_window: 0,
+             innovation_gate: 0.0, fusion: scalar, target_model: ncv, robot_model: ncv, health_window: 0,
              delay_compensation: full, noise_window: 0,
              converted_within: 0.0}
 guidance: {source: fused, correction_gain: 0.5}
@@ -72,10 +68,6 @@ provenance:
   estimation.fusion: paper
   estimation.target_model: paper
   estimation.robot_model: paper
-  estimation.imm_accel_std: chosen
-  estimation.turn_rate_std: chosen
-  estimation.mode_sojourn: chosen
-  estimation.commanded_accel_std: chosen
   estimation.health_window: paper
   estimation.delay_compensation: paper
   estimation.noise_window: paper

@@ -1,7 +1,6 @@
 """The adaptive process noise (``estimation.noise_window``) against the file's noise, side by
 side on the same seeds: the target track's fused RMSE and NEES, the centralised NEES and the
-largest share of a healthy sensor's reports left out, per scenario (the default estimator;
-a bundled own case ``hard_*`` with its tuned keys reset to the defaults, as a user's file).
+largest share of a healthy sensor's reports left out, per scenario (the default estimator).
 
     python -m los_observer.benchmarks.noise_bench tests/data/dodging.yaml hard_zigzag
 """
@@ -17,12 +16,6 @@ from los_observer import reporting
 from los_observer.evaluation.estimation import estimation_metrics
 from los_observer.simulation.batch import simulate_batch
 
-#: The tuned keys of the bundled own cases, at the schema's defaults.
-UNTUNED = {
-    key: scenarios.row(scenarios.EstimationSpec, key).default
-    for key in ("imm_accel_std", "turn_rate_std", "mode_sojourn", "commanded_accel_std")
-}
-
 
 @dataclass(frozen=True)
 class Row:
@@ -35,10 +28,7 @@ class Row:
 
 def measure(name: str, window: int, runs: int) -> Row:
     """One scenario with ``noise_window`` = window over seeds 0 .. runs - 1."""
-    scenario = scenarios.load(name).with_default_estimator()
-    if scenario.name.startswith("hard_"):
-        scenario = scenario.with_estimation(**UNTUNED)
-    scenario = scenario.with_estimation(noise_window=window)
+    scenario = scenarios.load(name).with_default_estimator().with_estimation(noise_window=window)
     result = simulate_batch(scenario, list(range(runs)))
     summary = estimation_metrics(result, skip_steps=int(round(2.0 / scenario.sample_time)))
     target = summary.summary().target
