@@ -80,22 +80,32 @@ def dodging():
     return scenarios.load(path).with_overrides(duration=10.0)
 
 
-def test_on_a_dodging_target_the_adaptive_noise_is_far_less_over_confident():
-    """The file's noise: the filters are over-confident at every corner (NEES far above 4)
-    and the health monitor leaves healthy sensors out; with the adaptive scale (the default
-    window) the fused NEES is near its 4 degrees of freedom and the sensors stay in."""
+def test_on_a_dodging_target_the_adaptive_noise_is_inside_the_interval_the_fixed_one_far_above():
+    """The file's noise: the filters are over-confident at every corner (NEES far above the
+    95 % interval of the average over the runs) and the health monitor leaves healthy sensors
+    out; with the adaptive scale (the default window) the fused and the centralised NEES lie
+    inside that interval and the sensors stay in."""
     out = {}
     for window in (0, scenarios.EstimationSpec().noise_window):
         scenario = dodging().with_estimation(noise_window=window)
-        result = simulate_batch(scenario, [0, 1])
-        summary = estimation_metrics(result, skip_steps=40).summary().target
-        fused = summary.estimators["fused"]
-        out[window] = (fused.position_rmse, fused.nees, max(summary.left_out.values()))
-    (rmse0, nees0, left0), (rmse4, nees4, left4) = out.values()
+        result = simulate_batch(scenario, list(range(6)))
+        summary = estimation_metrics(result, skip_steps=40).summary()
+        target = summary.target
+        fused, central = target.estimators["fused"], target.estimators["centralised"]
+        out[window] = (
+            fused.position_rmse,
+            fused.nees,
+            central.nees,
+            max(target.left_out.values()),
+        )
+        low, high = summary.nees_intervals["per_step_all_runs_4dof"]
+    (rmse0, nees0, central0, left0), (rmse1, nees1, central1, left1) = out.values()
     print(
-        f"\nfile's noise: RMSE {rmse0:.2f} m NEES {nees0:.1f} left out {left0:.3f}; "
-        f"adaptive: RMSE {rmse4:.2f} m NEES {nees4:.1f} left out {left4:.3f}"
+        f"\nfile's noise: RMSE {rmse0:.2f} m NEES {nees0:.1f} / {central0:.1f} left out "
+        f"{left0:.3f}; adaptive: RMSE {rmse1:.2f} m NEES {nees1:.1f} / {central1:.1f} left out "
+        f"{left1:.3f}; interval {low:.2f} to {high:.2f}"
     )
-    assert nees0 > 20.0 and nees4 < 8.0
-    assert rmse4 < 0.3 * rmse0
-    assert left4 < left0
+    assert nees0 > 10 * high and central0 > 10 * high
+    assert low <= nees1 <= high and low <= central1 <= high
+    assert rmse1 < 0.3 * rmse0
+    assert left1 < left0
