@@ -103,8 +103,8 @@ BOUND_NOTE = (
 )
 FAMILY_NOTE = (
     "Each scenario's row is its row of the goals table; the last row counts the scenarios "
-    "that meet each goal, of those where it was measured, and under capture those whose every "
-    "run captured."
+    "that meet each goal, of those where it was measured (capture: where the law on the true "
+    "states captures at least 0.99)."
 )
 GOALS_NOTE = (
     f"NEES < 1.5 dof: all four averages below {report.NEES_BOUND_FACTOR} x their degrees of "
