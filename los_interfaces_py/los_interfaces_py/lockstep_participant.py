@@ -88,6 +88,7 @@ class LockstepParticipant:
         self.sent: Counter = Counter()
         self.taken: Counter = Counter()
         self.done_ns: int | None = None
+        self.hold_at_ns: int | None = None  # ``hold``: the reports from this tick on wait
         self.incarnation = f"{os.getpid()}.{time.time_ns()}"
         self.name = node.get_fully_qualified_name()
         self._report_pub = None
@@ -216,10 +217,23 @@ class LockstepParticipant:
         )
 
     def report(self) -> None:
-        """Publish the report (lockstep, once the first tick came); else nothing."""
+        """Publish the report (lockstep, once the first tick came, and not held); else
+        nothing."""
         if self._report_pub is None or self.done_ns is None:
             return
+        if self.hold_at_ns is not None and self.done_ns >= self.hold_at_ns:
+            return
         self._report_pub.publish(status_message(self.step_report()))
+
+    def hold(self, t_ns: int) -> None:
+        """Withhold the reports of the ticks at or after t_ns until ``release``: the clock
+        then waits at the first such tick (the launcher's faults act at an exact time)."""
+        self.hold_at_ns = int(t_ns)
+
+    def release(self) -> None:
+        """Report again (the held tick's report at once)."""
+        self.hold_at_ns = None
+        self.report()
 
 
 def status_message(report: lockstep.StepReport) -> DiagnosticStatus:

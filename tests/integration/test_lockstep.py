@@ -206,7 +206,8 @@ def test_lockstep_observer_killed_at_15_s_and_restarted_captures_within_2_s(
     assert out.returncode == 0, out.stderr
     offline = simulate(scenarios.load("6.4"), with_centralised=False)
     print(f"graph {result['capture_time']:.2f} s, uninterrupted {offline.capture_time:.2f} s")
-    assert result["faults"]["observer_killed_at"] == pytest.approx(15.0, abs=0.5)
+    # the monitors hold the clock at 15 s until the kill (session.hold_faults): exact
+    assert result["faults"]["observer_killed_at"] == 15.0
     assert result["captured"]
     assert abs(result["capture_time"] - offline.capture_time) <= 2.0
     assert "/observer:1" in result["clock"]["restarts"]

@@ -176,7 +176,8 @@ def test_a_default_changed_in_the_schema_shows_everywhere(nodes, monkeypatch):
     observer_module = importlib.reload(importlib.import_module("los_observer.observer.node"))
     try:
         raw = scenarios.read_yaml(scenarios.bundled_path("6.4").read_text())
-        del raw["estimation"]["turn_rate_std"], raw["provenance"]
+        raw["estimation"].pop("turn_rate_std", None)  # (no bundled file sets it)
+        del raw["provenance"]
         loaded = scenarios.from_mapping(raw)
         assert loaded.estimation.turn_rate_std == changed  # the loader
         config = ObserverConfig.from_scenario(loaded)

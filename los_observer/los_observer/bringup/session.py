@@ -297,6 +297,7 @@ def supervise(session: Session, record: RunRecord) -> None:
     that does not start within the connect timeout, ends the run with record.failure."""
     plan, monitor = session.plan, session.monitor
     last_report = 0.0
+    hold_faults(session)
     # sim_clock holds the time at 0 until it has matched every /clock subscription itself.
     clock_deadline = time.monotonic() + plan.connect_timeout
     while (
@@ -328,6 +329,17 @@ def supervise(session: Session, record: RunRecord) -> None:
     record.supervised = not record.failure
 
 
+def hold_faults(session: Session) -> None:
+    """In lockstep, the monitors withhold their reports from --kill-observer-at's time on, so
+    that the clock waits there until the kill (``inject_faults``): the observer is killed at
+    that step, however fast the clock runs and whatever the machine does."""
+    kill_at = session.plan.faults.kill_observer_at
+    if kill_at is None:
+        return
+    for monitor in session.monitors:
+        monitor.lockstep.hold(monitor.origin_ns + int(round(kill_at * 1e9)))
+
+
 def inject_faults(session: Session, record: RunRecord) -> None:
     """--kill-observer-at T: once sim time reaches T, SIGKILL every observer and start it
     again (once per run); record.faults["observer_killed_at"] says when."""
@@ -339,6 +351,8 @@ def inject_faults(session: Session, record: RunRecord) -> None:
     record.faults["observer_killed_at"] = session.monitor.sim_time
     for label in session.plan.observer_labels:
         session.graph.kill_and_restart(label, f"--kill-observer-at {kill_at:g}")
+    for monitor in session.monitors:  # held at kill_at (``hold_faults``): the clock goes on
+        monitor.lockstep.release()
     if not session.plan.quiet:
         print(
             f"  sim t = {record.faults['observer_killed_at']:7.2f} s   observer killed with "
