@@ -414,6 +414,19 @@ class FakeClock:
         self.steady += session.SPIN_SECONDS
 
 
+class FakeLockstep:
+    """A monitor's LockstepParticipant: what was held and released, in order."""
+
+    def __init__(self) -> None:
+        self.calls: list[tuple[str, int | None]] = []
+
+    def hold(self, t_ns: int) -> None:
+        self.calls.append(("hold", t_ns))
+
+    def release(self) -> None:
+        self.calls.append(("release", None))
+
+
 class FakeMonitor:
     """What the phases read of a GraphMonitorNode; sim time from a FakeClock."""
 
@@ -423,6 +436,8 @@ class FakeMonitor:
         self.latest_distance = 12.5
         self.missing: list[str] = []  # what graph_ready answers
         self.nodes: list[str] = []  # the graph's nodes, fully qualified
+        self.origin_ns = 0
+        self.lockstep = FakeLockstep()
 
     @property
     def capture(self) -> SimpleNamespace:
@@ -480,10 +495,11 @@ def test_supervise_kills_every_observer_once_at_the_time_and_stops_at_the_limit(
     clock = FakeClock(step=0.25)
     graph = FakeGraph()
     record = RunRecord(faults=plan.faults.initial_record())
-    session.supervise(
-        fake_session(plan, clock, [FakeMonitor(clock, "/g1"), FakeMonitor(clock, "/g2")], graph),
-        record,
-    )
+    monitors = [FakeMonitor(clock, "/g1"), FakeMonitor(clock, "/g2")]
+    session.supervise(fake_session(plan, clock, monitors, graph), record)
+    # each monitor held the lockstep clock at 15 s until the kill, then let it go
+    for monitor in monitors:
+        assert monitor.lockstep.calls == [("hold", 15_000_000_000), ("release", None)]
     assert graph.killed == [
         ("g1/observer", "--kill-observer-at 15"),
         ("g2/observer", "--kill-observer-at 15"),
