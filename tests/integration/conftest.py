@@ -179,3 +179,19 @@ def probe(domain_id):
     p = Probe(domain_id)
     yield p
     p.close()
+
+
+@pytest.fixture
+def two_hosts():
+    """Two network namespaces joined by a veth pair (``netns.TwoHosts``), removed after the
+    test; skipped, with the reason, where they cannot be made (not root)."""
+    from netns import NamespaceUnavailable, TwoHosts
+
+    try:
+        made = TwoHosts.make()
+    except NamespaceUnavailable as why:
+        pytest.skip(f"two hosts: {why}")
+    try:
+        yield made
+    finally:
+        made.close()

@@ -14,25 +14,12 @@ import sys
 import threading
 import time
 
-import pytest
-from netns import NamespaceUnavailable, TwoHosts
+from netns import TwoHosts
 from support import find_executable
 
 PORT = 8786
 SWEEP = ["6.4", "--estimator", "file", "default", "--first-seed", "5"]
 EXE = find_executable("los_sweep")
-
-
-@pytest.fixture
-def hosts():
-    try:
-        made = TwoHosts.make()
-    except NamespaceUnavailable as why:
-        pytest.skip(f"two hosts: {why}")
-    try:
-        yield made
-    finally:
-        made.close()
 
 
 def dask_exe() -> str:
@@ -115,7 +102,8 @@ def serial_sweep(tmp_path, runs: int, chunk: int) -> list:
     return per_run(out)
 
 
-def test_a_sweep_on_a_scheduler_across_two_hosts_equals_the_serial_one(hosts, tmp_path):
+def test_a_sweep_on_a_scheduler_across_two_hosts_equals_the_serial_one(two_hosts, tmp_path):
+    hosts = two_hosts
     address, _ = start_cluster(hosts, workers=2)
     out = tmp_path / "cluster.json"
     done = subprocess.run(
@@ -142,9 +130,10 @@ def test_a_sweep_on_a_scheduler_across_two_hosts_equals_the_serial_one(hosts, tm
     assert per_run(out) == serial_sweep(tmp_path, 7, 2)
 
 
-def test_a_worker_killed_during_the_sweep_leaves_the_numbers_unchanged(hosts, tmp_path):
+def test_a_worker_killed_during_the_sweep_leaves_the_numbers_unchanged(two_hosts, tmp_path):
     """Worker w0 is SIGKILLed once the first chunk is done; the scheduler gives its tasks to
     w1 and the sweep completes with every run as the serial sweep has it."""
+    hosts = two_hosts
     address, workers = start_cluster(hosts, workers=2)
     out = tmp_path / "cluster.json"
     sweep = subprocess.Popen(
