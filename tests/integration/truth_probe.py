@@ -1,5 +1,6 @@
-"""A probe for a graph on another host: take /robot/truth (the topic table's QoS) until the
-sim clock passes UNTIL seconds, then print one JSON line {stamp_ns: [x, y]} and exit.
+"""A probe for a graph on another host: take /robot/truth and /target/truth (the topic
+table's QoS) until the sim clock passes UNTIL seconds, then print one JSON line
+{"clock": t, "robot": {stamp_ns: [x, y]}, "target": {...}} and exit.
 
     python truth_probe.py UNTIL TIMEOUT
 """
@@ -22,26 +23,30 @@ def main() -> None:
     until, timeout = float(sys.argv[1]), float(sys.argv[2])
     rclpy.init()
     node = rclpy.create_node("truth_probe")
-    seen: dict[int, list[float]] = {}
+    seen: dict[str, dict[int, list[float]]] = {"robot": {}, "target": {}}
     now = [0.0]
 
-    def on_truth(msg: Odometry) -> None:
+    def store(table: dict[int, list[float]], msg: Odometry) -> None:
         stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-        seen[stamp] = [msg.pose.pose.position.x, msg.pose.pose.position.y]
+        table[stamp] = [msg.pose.pose.position.x, msg.pose.pose.position.y]
 
     def on_clock(msg: Clock) -> None:
         now[0] = msg.clock.sec + msg.clock.nanosec * 1e-9
 
-    node.create_subscription(
-        Odometry, "/" + topics.ROBOT_TRUTH.name, on_truth, qos_profile(topics.ROBOT_TRUTH.qos)
-    )
+    for key, spec in (("robot", topics.ROBOT_TRUTH), ("target", topics.TARGET_TRUTH)):
+        node.create_subscription(
+            Odometry,
+            "/" + spec.name,
+            lambda msg, table=seen[key]: store(table, msg),
+            qos_profile(spec.qos),
+        )
     node.create_subscription(Clock, "/clock", on_clock, qos_profile(topics.CLOCK_QOS))
     deadline = time.monotonic() + timeout
     while now[0] <= until and time.monotonic() < deadline:
         rclpy.spin_once(node, timeout_sec=0.05)
     for _ in range(20):  # what is still in flight
         rclpy.spin_once(node, timeout_sec=0.05)
-    print(json.dumps({"clock": now[0], "truth": seen}), flush=True)
+    print(json.dumps({"clock": now[0], **seen}), flush=True)
 
 
 if __name__ == "__main__":
