@@ -14,9 +14,12 @@ import sys
 import threading
 import time
 
+import pytest
 from netns import TwoHosts
 from support import find_executable
 
+# The cluster's processes and the serial sweep load both cores: never beside another graph.
+pytestmark = pytest.mark.serial
 PORT = 8786
 SWEEP = ["6.4", "--estimator", "file", "default", "--first-seed", "5"]
 EXE = find_executable("los_sweep")

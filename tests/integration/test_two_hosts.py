@@ -15,6 +15,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 from support import find_executable
 
 from los_interfaces_py import scenario as scenarios
@@ -51,6 +52,10 @@ def start_split_graph(hosts, env: dict[str, str], log, lockstep: bool) -> None:
     hosts.start(1, *node("robot_sim", "los_robot_sim", *sync, *GRID), **out)
     hosts.start(1, *node("command_link", "los_robot_sim", *sync), **out)
     hosts.start(1, *node("observer", "los_observer", *sync, *GRID), **out)
+
+
+def start_clock(hosts, out: dict, lockstep: bool) -> None:
+    """sim_clock on host 0 (started last, as by hand)."""
     clock = find_executable("sim_clock")
     assert clock, "sim_clock is not installed: make install"
     listed = ", ".join(f"'{n}'" for n in NODES)
@@ -83,22 +88,28 @@ def run_split_graph(hosts, domain_id: int, tmp_path: Path, lockstep: bool) -> di
     }
     with (tmp_path / "nodes.log").open("w") as log:
         start_split_graph(hosts, env, log, lockstep)
-        probe = subprocess.run(
-            hosts.command(
-                1, sys.executable, str(Path(__file__).with_name("truth_probe.py")), "30", "120"
-            ),
+        probe = hosts.start(
+            1,
+            sys.executable,
+            str(Path(__file__).with_name("truth_probe.py")),
+            "30",
+            "120",
             env=env,
-            capture_output=True,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
             text=True,
-            timeout=180,
         )
-    assert probe.returncode == 0, probe.stderr
-    seen = json.loads(probe.stdout.strip().splitlines()[-1])
+        assert probe.stdout.readline().strip() == "READY"
+        start_clock(hosts, dict(env=env, stdout=log, stderr=subprocess.STDOUT), lockstep)
+        stdout, stderr = probe.communicate(timeout=180)
+    assert probe.returncode == 0, stderr
+    seen = json.loads(stdout.strip().splitlines()[-1])
     nodes_log = (tmp_path / "nodes.log").read_text()
     assert seen["clock"] > 30.0, f"the clock stopped at {seen['clock']} s:\n{nodes_log[-3000:]}"
     return {key: {int(k): v for k, v in seen[key].items()} for key in ("robot", "target")}
 
 
+@pytest.mark.serial  # eight processes at once: never beside another graph
 def test_the_lockstep_graph_split_over_two_hosts_equals_the_offline_simulator(
     two_hosts, domain_id, tmp_path
 ):

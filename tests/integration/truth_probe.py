@@ -3,6 +3,8 @@ table's QoS) until the sim clock passes UNTIL seconds, then print one JSON line
 {"clock": t, "robot": {stamp_ns: [x, y]}, "target": {...}} and exit.
 
     python truth_probe.py UNTIL TIMEOUT
+
+It prints READY once it has matched both truths' publishers.
 """
 
 from __future__ import annotations
@@ -33,15 +35,23 @@ def main() -> None:
     def on_clock(msg: Clock) -> None:
         now[0] = msg.clock.sec + msg.clock.nanosec * 1e-9
 
+    subs = []
     for key, spec in (("robot", topics.ROBOT_TRUTH), ("target", topics.TARGET_TRUTH)):
-        node.create_subscription(
-            Odometry,
-            "/" + spec.name,
-            lambda msg, table=seen[key]: store(table, msg),
-            qos_profile(spec.qos),
+        subs.append(
+            node.create_subscription(
+                Odometry,
+                "/" + spec.name,
+                lambda msg, table=seen[key]: store(table, msg),
+                qos_profile(spec.qos),
+            )
         )
     node.create_subscription(Clock, "/clock", on_clock, qos_profile(topics.CLOCK_QOS))
     deadline = time.monotonic() + timeout
+    # READY once both truths' publishers have matched: the clock is started after it, so
+    # that the lockstep graph (which does not wait for this probe) sends nothing it misses
+    while min(sub.get_publisher_count() for sub in subs) < 1 and time.monotonic() < deadline:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    print("READY", flush=True)
     while now[0] <= until and time.monotonic() < deadline:
         rclpy.spin_once(node, timeout_sec=0.05)
     for _ in range(20):  # what is still in flight
