@@ -82,24 +82,15 @@ def per_run(path) -> list:
     return [(c["case"], c["per_run"]) for c in json.loads(path.read_text())["cases"]]
 
 
-def serial_sweep(tmp_path, runs: int, chunk: int) -> list:
+def sweep_argv(runs: int, out, *where: str) -> list[str]:
+    """los_sweep of SWEEP's cases on ``runs`` seeds in chunks of 2, every run to ``out``."""
+    return [EXE, *SWEEP, "--runs", str(runs), "--chunk", "2", *where, "--json", str(out)]
+
+
+def serial_sweep(tmp_path, runs: int) -> list:
     out = tmp_path / "serial.json"
     done = subprocess.run(
-        [
-            EXE,
-            *SWEEP,
-            "--runs",
-            str(runs),
-            "--chunk",
-            str(chunk),
-            "--serial",
-            "--quiet",
-            "--json",
-            str(out),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=300,
+        sweep_argv(runs, out, "--serial", "--quiet"), capture_output=True, text=True, timeout=300
     )
     assert done.returncode == 0, done.stderr
     return per_run(out)
@@ -110,27 +101,14 @@ def test_a_sweep_on_a_scheduler_across_two_hosts_equals_the_serial_one(two_hosts
     address, _ = start_cluster(hosts, workers=2)
     out = tmp_path / "cluster.json"
     done = subprocess.run(
-        hosts.command(
-            0,
-            EXE,
-            *SWEEP,
-            "--runs",
-            "7",
-            "--chunk",
-            "2",
-            "--scheduler",
-            address,
-            "--quiet",
-            "--json",
-            str(out),
-        ),
+        hosts.command(0, *sweep_argv(7, out, "--scheduler", address, "--quiet")),
         capture_output=True,
         text=True,
         timeout=300,
     )
     assert done.returncode == 0, done.stderr
     assert f"on the dask scheduler {address}: 2 worker processes" in done.stdout
-    assert per_run(out) == serial_sweep(tmp_path, 7, 2)
+    assert per_run(out) == serial_sweep(tmp_path, 7)
 
 
 def test_a_worker_killed_during_the_sweep_leaves_the_numbers_unchanged(two_hosts, tmp_path):
@@ -140,19 +118,7 @@ def test_a_worker_killed_during_the_sweep_leaves_the_numbers_unchanged(two_hosts
     address, workers = start_cluster(hosts, workers=2)
     out = tmp_path / "cluster.json"
     sweep = subprocess.Popen(
-        hosts.command(
-            0,
-            EXE,
-            *SWEEP,
-            "--runs",
-            "24",
-            "--chunk",
-            "2",
-            "--scheduler",
-            address,
-            "--json",
-            str(out),
-        ),
+        hosts.command(0, *sweep_argv(24, out, "--scheduler", address)),
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -175,4 +141,4 @@ def test_a_worker_killed_during_the_sweep_leaves_the_numbers_unchanged(two_hosts
     # chunks finished well after the kill (not lines already in the pipe): the sweep went on
     # on the one worker left
     assert any(delay > 0.3 and " done (" in line for delay, line in later)
-    assert per_run(out) == serial_sweep(tmp_path, 24, 2)
+    assert per_run(out) == serial_sweep(tmp_path, 24)

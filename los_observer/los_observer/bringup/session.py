@@ -18,7 +18,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from los_interfaces_py import dds_profile, shm_cleanup, topics
+from los_interfaces_py import dds_profile, shm_cleanup, timebase, topics
 from los_interfaces_py import params as node_params
 from los_interfaces_py.allow_list import qualify
 from los_observer.bringup.plan import MONITOR_NODE, RECORDER_NODE, LaunchPlan
@@ -337,7 +337,7 @@ def hold_faults(session: Session) -> None:
     if kill_at is None:
         return
     for monitor in session.monitors:
-        monitor.lockstep.hold(monitor.origin_ns + int(round(kill_at * 1e9)))
+        monitor.lockstep.hold(monitor.origin_ns + timebase.seconds_to_ns(kill_at))
 
 
 def inject_faults(session: Session, record: RunRecord) -> None:

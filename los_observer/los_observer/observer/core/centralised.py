@@ -111,10 +111,12 @@ class CentralisedEKF:
             else np.asarray(usable, dtype=bool)[:, order]
         )
         accept = usable.copy()
-        mean, cov = self.combined()
-        near = converted.near(
-            z[:, order], self.sigmas[order, 0], cov[:, None], self.converted_within
-        )
+        near = np.zeros(usable.shape, dtype=bool)  # ``converted.near``
+        if self.gate > 0.0 or self.converted_within > 0.0:
+            mean, cov = self.combined()
+            near = converted.near(
+                z[:, order], self.sigmas[order, 0], cov[:, None], self.converted_within
+            )
         if self.gate > 0.0:
             for a, i in enumerate(order):
                 distance = ekf.innovation_distance(

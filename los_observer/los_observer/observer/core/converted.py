@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from los_interfaces_py.measurement import BEARING, RANGE, X, Y
+from los_interfaces_py.measurement import BEARING, RANGE, X, Y, position_from_range_bearing
 
 Array = NDArray[np.float64]
 
@@ -37,16 +37,12 @@ def near(z: Array, sigma_range: Array, prediction_cov: Array, within: float) -> 
 
 
 def position(z: Array, sensor_position: Array, sigma_bearing: Array) -> Array:
-    """The unbiased position (..., 2) of detections z (..., 2) from sensors at (..., 2)."""
-    rng, bearing = z[..., RANGE], z[..., BEARING]
-    scale = rng * np.exp(0.5 * np.asarray(sigma_bearing) ** 2)
-    return np.stack(
-        [
-            sensor_position[..., 0] + scale * np.cos(bearing),
-            sensor_position[..., 1] + scale * np.sin(bearing),
-        ],
-        axis=-1,
+    """The unbiased position (..., 2) of detections z (..., 2) from sensors at (..., 2): the
+    range scaled by 1 / lambda, then ``measurement.position_from_range_bearing``."""
+    scaled = np.stack(
+        [z[..., RANGE] * np.exp(0.5 * np.asarray(sigma_bearing) ** 2), z[..., BEARING]], axis=-1
     )
+    return position_from_range_bearing(scaled, sensor_position)
 
 
 def covariance(z: Array, sigma_range: Array, sigma_bearing: Array) -> Array:
